@@ -1,5 +1,21 @@
-//! Spacetime optimisation of planar articulated motion.
+//! Spacetime optimisation of planar articulated motion: the joint torques
+//! that drive a planar chain from a start state to a goal state with the
+//! least effort J = Σ u_tᵀ u_t.
+//!
+//! * [`model`]: the chain, its recursive dynamics and integrators;
+//! * [`diff`]: derivatives by forward-mode automatic differentiation;
+//! * [`problem`] and [`presets`]: the optimal-control problem;
+//! * [`solver`]: PD guess, DDP/iLQR, adjoint, SQP and the KKT check.
+// Index loops mirror the subscripts of the maths they implement (M_ij,
+// F_x[i][k], …); iterator chains would hide that correspondence.
+#![allow(clippy::needless_range_loop)]
+
+pub mod diff;
+pub mod error;
 pub mod model;
+pub mod presets;
+pub mod problem;
+pub mod solver;
 
 #[cfg(target_arch = "wasm32")]
 pub mod wasm;

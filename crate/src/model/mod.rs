@@ -1,1 +1,12 @@
+//! The planar chain: parameters, recursive dynamics, the two-link closed form
+//! as an oracle, and time discretisations.
 
+pub mod chain;
+pub mod discrete;
+pub mod dynamics;
+pub mod integrator;
+pub mod two_link;
+
+pub use chain::{Chain, Link, MAX_LINKS};
+pub use discrete::Discrete;
+pub use integrator::{Integrator, MAX_STATE};

@@ -1,0 +1,41 @@
+//! The discrete-time model x_{t+1} = F(x_t, u_t): a chain, an integrator and
+//! a time step.
+
+use super::chain::Chain;
+use super::integrator::Integrator;
+use crate::diff::Real;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Discrete {
+    pub chain: Chain,
+    pub integrator: Integrator,
+    pub dt: f64,
+}
+
+impl Discrete {
+    pub fn n(&self) -> usize {
+        self.chain.n()
+    }
+    /// State dimension 2n: x = [q; q̇].
+    pub fn nx(&self) -> usize {
+        2 * self.chain.n()
+    }
+    /// Control dimension n: one torque per joint.
+    pub fn nu(&self) -> usize {
+        self.chain.n()
+    }
+    /// x_{t+1} = F(x_t, u_t), generic over the scalar.
+    #[inline]
+    pub fn step<T: Real>(&self, x: &[T], u: &[T], out: &mut [T]) {
+        self.integrator.step(&self.chain, self.dt, x, u, out)
+    }
+    /// x_0, x_1, …, x_N under controls u_0 … u_{N−1} (flat, row per step).
+    pub fn rollout(&self, x0: &[f64], us: &[f64], xs: &mut [f64]) {
+        let (nx, nu) = (self.nx(), self.nu());
+        xs[..nx].copy_from_slice(x0);
+        for (t, u) in us.chunks_exact(nu).enumerate() {
+            let (done, rest) = xs.split_at_mut((t + 1) * nx);
+            self.step(&done[t * nx..], u, &mut rest[..nx]);
+        }
+    }
+}

@@ -1,0 +1,99 @@
+//! Named task presets shared by the CLI, the tests and the page.
+
+use crate::error::ProblemError;
+use crate::model::Chain;
+use crate::problem::{PdGains, Problem, Terminal};
+use std::f64::consts::PI;
+
+/// Every preset, with a one-line description.
+pub const PRESETS: &[(&str, &str)] = &[
+    (
+        "seed",
+        "the report's task: 2 links, [0,0,0,0] to [3π/4, −π/2, 0, 0], T = 2 s, N = 200",
+    ),
+    (
+        "swingup2",
+        "2 links from hanging [−π/2, 0] to upright [π/2, 0], T = 3 s, N = 300",
+    ),
+    (
+        "chain5",
+        "5 links of 1 kg, 0.5 m, hanging to upright, T = 4 s, N = 400",
+    ),
+    ("seed_limited", "seed with |u_i| ≤ 15 N·m"),
+];
+
+fn problem(chain: Chain, start: Vec<f64>, goal: Vec<f64>, horizon: f64, steps: usize) -> Problem {
+    Problem {
+        chain,
+        start,
+        goal,
+        horizon,
+        steps,
+        integrator: Default::default(),
+        control_weight: vec![],
+        state_weight: vec![],
+        terminal: Terminal::Hard,
+        torque_limit: None,
+        via_points: vec![],
+        pd: PdGains::default(),
+    }
+}
+
+/// The preset called `name`.
+pub fn preset(name: &str) -> Result<Problem, ProblemError> {
+    let two = Chain::uniform(2, 1.0, 1.0);
+    Ok(match name {
+        "seed" => problem(
+            two,
+            vec![0.0; 4],
+            vec![3.0 * PI / 4.0, -PI / 2.0, 0.0, 0.0],
+            2.0,
+            200,
+        ),
+        "swingup2" => problem(
+            two,
+            vec![-PI / 2.0, 0.0, 0.0, 0.0],
+            vec![PI / 2.0, 0.0, 0.0, 0.0],
+            3.0,
+            300,
+        ),
+        "chain5" => {
+            let mut start = vec![0.0; 10];
+            let mut goal = vec![0.0; 10];
+            start[0] = -PI / 2.0;
+            goal[0] = PI / 2.0;
+            problem(Chain::uniform(5, 1.0, 0.5), start, goal, 4.0, 400)
+        }
+        "seed_limited" => {
+            let mut p = preset("seed")?;
+            p.torque_limit = Some(vec![15.0; 2]);
+            p
+        }
+        _ => {
+            return Err(ProblemError::UnknownName {
+                kind: "task",
+                name: name.to_string(),
+                expected: PRESETS
+                    .iter()
+                    .map(|(n, _)| *n)
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_preset_is_valid() {
+        for (name, _) in PRESETS {
+            let p = preset(name).unwrap();
+            let ocp = p.discretise().unwrap();
+            assert!(ocp.dt() > 0.0);
+        }
+        assert!(preset("nope").unwrap_err().to_string().contains("seed"));
+    }
+}

@@ -1,0 +1,590 @@
+//! The optimal-control problem, one definition shared by every solver.
+//!
+//! Given a chain, start x₀, goal x_g, horizon T and N steps (dt = T/N),
+//! find u_0 … u_{N−1} minimising
+//!
+//! ```text
+//!     J = Σ_{t=0}^{N−1} [ u_tᵀ R u_t + (x_t − x_g)ᵀ Q (x_t − x_g) ] + w ‖x_N − x_g‖²   (soft terminal only)
+//! ```
+//!
+//! subject to x_{t+1} = F(x_t, u_t), x_N = x_g (hard terminal, the default),
+//! via-points c_j(x_{t_j}) = 0 (Cohen 1992, Liu 1996 keyframes) and torque
+//! limits |u_t,i| ≤ u_max,i. R = I and Q = 0 by default: the report's Σ uᵀu,
+//! with no dt factor.
+//!
+//! [`Problem`] is the serde type that the CLI, tests and page share;
+//! [`Problem::discretise`] validates it into an [`Ocp`], which solvers read.
+
+use crate::diff::{Dual, Real};
+use crate::error::ProblemError;
+use crate::model::dynamics::end_effector;
+use crate::model::{Chain, Discrete, Integrator, MAX_STATE};
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+/// Largest N. Solver workspaces grow linearly in N (a few kB per step for
+/// n = 8), so this keeps memory below a few hundred MB.
+pub const MAX_STEPS: usize = 20_000;
+
+/// Gains of the computed-torque PD initial guess (report §III.b, App. B).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PdGains {
+    /// K_p, s⁻². Default 25.
+    pub kp: f64,
+    /// K_v, s⁻¹. Default 10: with K_p = 25, critically damped (K_v = 2√K_p).
+    pub kv: f64,
+}
+
+impl Default for PdGains {
+    fn default() -> Self {
+        PdGains { kp: 25.0, kv: 10.0 }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum Terminal {
+    /// x_N = x_g exactly.
+    #[default]
+    Hard,
+    /// w ‖x_N − x_g‖² added to J.
+    Soft { weight: f64 },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum ViaTarget {
+    /// All joint angles q at that time.
+    Joints { q: Vec<f64> },
+    /// The end effector's position (x, y) at that time.
+    EndEffector { x: f64, y: f64 },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ViaPoint {
+    /// Time in seconds; rounded to the nearest step t = round(time / dt).
+    pub time: f64,
+    #[serde(flatten)]
+    pub target: ViaTarget,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Problem {
+    pub chain: Chain,
+    /// x₀ = [q; q̇], length 2n.
+    pub start: Vec<f64>,
+    /// x_g = [q; q̇], length 2n.
+    pub goal: Vec<f64>,
+    /// T, seconds.
+    pub horizon: f64,
+    /// N.
+    pub steps: usize,
+    #[serde(default)]
+    pub integrator: Integrator,
+    /// Diagonal of R (length n); empty means R = I.
+    #[serde(default)]
+    pub control_weight: Vec<f64>,
+    /// Diagonal of Q (length 2n); empty means Q = 0.
+    #[serde(default)]
+    pub state_weight: Vec<f64>,
+    #[serde(default)]
+    pub terminal: Terminal,
+    /// |u_i| ≤ torque_limit[i] (length n), or none.
+    #[serde(default)]
+    pub torque_limit: Option<Vec<f64>>,
+    #[serde(default)]
+    pub via_points: Vec<ViaPoint>,
+    #[serde(default)]
+    pub pd: PdGains,
+}
+
+/// An equality constraint c(x_t) = 0 on the state at one step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StateConstraint {
+    pub step: usize,
+    pub kind: ConstraintKind,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum ConstraintKind {
+    /// x_t − target = 0 (the hard terminal condition).
+    State(Vec<f64>),
+    /// q_t − target = 0.
+    Joints(Vec<f64>),
+    /// p_ee(q_t) − target = 0.
+    EndEffector([f64; 2]),
+}
+
+/// A validated, discretised problem: what solvers see.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Ocp {
+    pub model: Discrete,
+    pub x0: Vec<f64>,
+    pub goal: Vec<f64>,
+    /// N.
+    pub steps: usize,
+    /// diag R.
+    pub r: Vec<f64>,
+    /// diag Q (all zero if unset).
+    pub q: Vec<f64>,
+    /// Soft terminal weight w, or `None` for the hard terminal constraint.
+    pub terminal_weight: Option<f64>,
+    pub umax: Option<Vec<f64>>,
+    /// Equality constraints, sorted by step; the hard terminal one is last.
+    pub constraints: Vec<StateConstraint>,
+    pub pd: PdGains,
+}
+
+fn check_finite(field: &str, v: &[f64]) -> Result<(), ProblemError> {
+    for (index, &value) in v.iter().enumerate() {
+        if !value.is_finite() {
+            return Err(ProblemError::NonFinite {
+                field: field.to_string(),
+                index,
+                value,
+            });
+        }
+    }
+    Ok(())
+}
+
+fn check_len(field: &str, v: &[f64], expected: usize) -> Result<(), ProblemError> {
+    if v.len() != expected {
+        return Err(ProblemError::Length {
+            field: field.to_string(),
+            got: v.len(),
+            expected,
+        });
+    }
+    check_finite(field, v)
+}
+
+fn check_positive(field: &str, value: f64) -> Result<(), ProblemError> {
+    if !(value.is_finite() && value > 0.0) {
+        return Err(ProblemError::NonPositive {
+            field: field.to_string(),
+            value,
+        });
+    }
+    Ok(())
+}
+
+impl Problem {
+    /// Validates every field and builds the discretised problem.
+    pub fn discretise(&self) -> Result<Ocp, ProblemError> {
+        self.chain.validate()?;
+        let n = self.chain.n();
+        let nx = 2 * n;
+        check_len("start", &self.start, nx)?;
+        check_len("goal", &self.goal, nx)?;
+        check_positive("horizon", self.horizon)?;
+        if self.steps == 0 || self.steps > MAX_STEPS {
+            return Err(ProblemError::Steps(self.steps));
+        }
+        let dt = self.horizon / self.steps as f64;
+        if !(dt > 0.0 && dt <= 0.1) {
+            return Err(ProblemError::TimeStep(dt));
+        }
+        let r = if self.control_weight.is_empty() {
+            vec![1.0; n]
+        } else {
+            check_len("control_weight", &self.control_weight, n)?;
+            for &w in &self.control_weight {
+                check_positive("control_weight", w)?;
+            }
+            self.control_weight.clone()
+        };
+        let q = if self.state_weight.is_empty() {
+            vec![0.0; nx]
+        } else {
+            check_len("state_weight", &self.state_weight, nx)?;
+            for &w in &self.state_weight {
+                if w < 0.0 {
+                    return Err(ProblemError::NonFinite {
+                        field: "state_weight (must be ≥ 0)".into(),
+                        index: 0,
+                        value: w,
+                    });
+                }
+            }
+            self.state_weight.clone()
+        };
+        let terminal_weight = match self.terminal {
+            Terminal::Hard => None,
+            Terminal::Soft { weight } => {
+                check_positive("terminal.weight", weight)?;
+                Some(weight)
+            }
+        };
+        if let Some(u) = &self.torque_limit {
+            check_len("torque_limit", u, n)?;
+            for &v in u {
+                check_positive("torque_limit", v)?;
+            }
+        }
+        check_positive("pd.kp", self.pd.kp)?;
+        check_finite("pd.kv", &[self.pd.kv])?;
+        let mut constraints = Vec::new();
+        for (index, v) in self.via_points.iter().enumerate() {
+            check_finite("via_points.time", &[v.time])?;
+            let step = (v.time / dt).round();
+            if !(step >= 1.0 && step < self.steps as f64) {
+                return Err(ProblemError::ViaStep {
+                    index,
+                    step: step.max(0.0) as usize,
+                    steps: self.steps,
+                });
+            }
+            let step = step as usize;
+            let kind = match &v.target {
+                ViaTarget::Joints { q } => {
+                    check_len(&format!("via_points[{index}].q"), q, n)?;
+                    ConstraintKind::Joints(q.clone())
+                }
+                ViaTarget::EndEffector { x, y } => {
+                    check_finite(&format!("via_points[{index}]"), &[*x, *y])?;
+                    let reach = self.chain.reach();
+                    if x.hypot(*y) > reach {
+                        return Err(ProblemError::Unreachable {
+                            index,
+                            x: *x,
+                            y: *y,
+                            reach,
+                        });
+                    }
+                    ConstraintKind::EndEffector([*x, *y])
+                }
+            };
+            constraints.push(StateConstraint { step, kind });
+        }
+        constraints.sort_by_key(|c| c.step);
+        if terminal_weight.is_none() {
+            constraints.push(StateConstraint {
+                step: self.steps,
+                kind: ConstraintKind::State(self.goal.clone()),
+            });
+        }
+        Ok(Ocp {
+            model: Discrete {
+                chain: self.chain.clone(),
+                integrator: self.integrator,
+                dt,
+            },
+            x0: self.start.clone(),
+            goal: self.goal.clone(),
+            steps: self.steps,
+            r,
+            q,
+            terminal_weight,
+            umax: self.torque_limit.clone(),
+            constraints,
+            pd: self.pd,
+        })
+    }
+}
+
+impl StateConstraint {
+    pub fn dim(&self) -> usize {
+        match &self.kind {
+            ConstraintKind::State(v) | ConstraintKind::Joints(v) => v.len(),
+            ConstraintKind::EndEffector(_) => 2,
+        }
+    }
+
+    /// c(x) into `out` (length [`dim`](Self::dim)).
+    pub fn eval(&self, chain: &Chain, x: &[f64], out: &mut [f64]) {
+        match &self.kind {
+            ConstraintKind::State(g) | ConstraintKind::Joints(g) => {
+                for (i, gi) in g.iter().enumerate() {
+                    out[i] = x[i] - gi;
+                }
+            }
+            ConstraintKind::EndEffector(p) => {
+                let e = end_effector(chain, &x[..chain.n()]);
+                out[0] = e[0] - p[0];
+                out[1] = e[1] - p[1];
+            }
+        }
+    }
+
+    /// ∂c/∂x, a dim × 2n matrix written into the top-left of `jac`.
+    pub fn jacobian(&self, chain: &Chain, x: &[f64], jac: &mut DMatrix<f64>) {
+        let n = chain.n();
+        for r in 0..self.dim() {
+            for c in 0..2 * n {
+                jac[(r, c)] = 0.0;
+            }
+        }
+        match &self.kind {
+            ConstraintKind::State(g) | ConstraintKind::Joints(g) => {
+                for i in 0..g.len() {
+                    jac[(i, i)] = 1.0;
+                }
+            }
+            ConstraintKind::EndEffector(_) => {
+                let mut qd = [Dual::<f64, 8>::constant(0.0); 8];
+                for i in 0..n {
+                    qd[i] = Dual::var(x[i], i);
+                }
+                let e = end_effector(chain, &qd[..n]);
+                for i in 0..n {
+                    jac[(0, i)] = e[0].eps[i];
+                    jac[(1, i)] = e[1].eps[i];
+                }
+            }
+        }
+    }
+
+    /// Σ_r w_r ∇²c_r(x), written into the top-left 2n × 2n of `h`
+    /// (zero for the linear constraints).
+    pub fn weighted_hessian(&self, chain: &Chain, x: &[f64], w: &[f64], h: &mut DMatrix<f64>) {
+        let n = chain.n();
+        for r in 0..2 * n {
+            for c in 0..2 * n {
+                h[(r, c)] = 0.0;
+            }
+        }
+        if let ConstraintKind::EndEffector(_) = self.kind {
+            type D1 = Dual<f64, 1>;
+            for j in 0..n {
+                let mut qd = [Dual::<D1, 8>::constant(D1::constant(0.0)); 8];
+                for i in 0..n {
+                    let inner = if i == j {
+                        D1::var(x[i], 0)
+                    } else {
+                        D1::constant(x[i])
+                    };
+                    qd[i] = Dual::var(inner, i);
+                }
+                let e = end_effector(chain, &qd[..n]);
+                for i in 0..n {
+                    h[(i, j)] = w[0] * e[0].eps[i].eps[0] + w[1] * e[1].eps[i].eps[0];
+                }
+            }
+        }
+    }
+}
+
+impl Ocp {
+    pub fn nx(&self) -> usize {
+        self.model.nx()
+    }
+    pub fn nu(&self) -> usize {
+        self.model.nu()
+    }
+    pub fn dt(&self) -> f64 {
+        self.model.dt
+    }
+    pub fn has_state_cost(&self) -> bool {
+        self.q.iter().any(|&w| w != 0.0)
+    }
+
+    /// Running cost ℓ_t = uᵀRu + (x − x_g)ᵀQ(x − x_g).
+    pub fn running_cost(&self, x: &[f64], u: &[f64]) -> f64 {
+        let mut c = 0.0;
+        for i in 0..u.len() {
+            c += self.r[i] * u[i] * u[i];
+        }
+        for i in 0..x.len() {
+            let d = x[i] - self.goal[i];
+            c += self.q[i] * d * d;
+        }
+        c
+    }
+
+    /// Terminal cost: w ‖x_N − x_g‖² when soft, else 0.
+    pub fn terminal_cost(&self, x: &[f64]) -> f64 {
+        match self.terminal_weight {
+            Some(w) => {
+                w * x
+                    .iter()
+                    .zip(&self.goal)
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>()
+            }
+            None => 0.0,
+        }
+    }
+
+    /// J of a trajectory (flat xs of (N+1)·2n, us of N·n).
+    pub fn cost(&self, xs: &[f64], us: &[f64]) -> f64 {
+        let (nx, nu) = (self.nx(), self.nu());
+        let mut j = 0.0;
+        for t in 0..self.steps {
+            j += self.running_cost(&xs[t * nx..(t + 1) * nx], &us[t * nu..(t + 1) * nu]);
+        }
+        j + self.terminal_cost(&xs[self.steps * nx..])
+    }
+
+    /// max-abs of x_N − x_g.
+    pub fn terminal_error(&self, xs: &[f64]) -> f64 {
+        let nx = self.nx();
+        xs[self.steps * nx..]
+            .iter()
+            .zip(&self.goal)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    }
+
+    /// max-abs of all equality-constraint residuals (terminal and via-points).
+    pub fn constraint_violation(&self, xs: &[f64]) -> f64 {
+        let nx = self.nx();
+        let mut buf = [0.0; MAX_STATE];
+        let mut worst: f64 = 0.0;
+        for c in &self.constraints {
+            let m = c.dim();
+            c.eval(
+                &self.model.chain,
+                &xs[c.step * nx..(c.step + 1) * nx],
+                &mut buf[..m],
+            );
+            worst = buf[..m].iter().fold(worst, |a, b| a.max(b.abs()));
+        }
+        worst
+    }
+
+    /// max over t, i of (|u_t,i| − u_max,i)₊, or 0 without limits.
+    pub fn bound_violation(&self, us: &[f64]) -> f64 {
+        match &self.umax {
+            None => 0.0,
+            Some(lim) => us
+                .chunks_exact(self.nu())
+                .flat_map(|u| u.iter().zip(lim).map(|(a, l)| (a.abs() - l).max(0.0)))
+                .fold(0.0, f64::max),
+        }
+    }
+
+    /// Total number of equality-constraint rows.
+    pub fn constraint_rows(&self) -> usize {
+        self.constraints.iter().map(|c| c.dim()).sum()
+    }
+
+    /// Clamps u into the torque box.
+    pub fn project_controls(&self, u: &mut [f64]) {
+        if let Some(lim) = &self.umax {
+            for (i, v) in u.iter_mut().enumerate() {
+                let l = lim[i % lim.len()];
+                *v = v.clamp(-l, l);
+            }
+        }
+    }
+}
+
+/// `T::re` for a slice: the plain values of a dual-valued vector.
+pub fn values<T: Real>(v: &[T], out: &mut [f64]) {
+    for (o, x) in out.iter_mut().zip(v) {
+        *o = x.re();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets;
+
+    #[test]
+    fn bad_fields_are_named_typed_errors() {
+        let good = presets::preset("seed").unwrap();
+        let mut p = good.clone();
+        p.steps = 0;
+        assert_eq!(p.discretise().unwrap_err(), ProblemError::Steps(0));
+        p.steps = MAX_STEPS + 1;
+        assert!(matches!(p.discretise(), Err(ProblemError::Steps(_))));
+        let mut p = good.clone();
+        p.horizon = -1.0;
+        let e = p.discretise().unwrap_err();
+        assert!(e.to_string().contains("horizon"), "{e}");
+        let mut p = good.clone();
+        p.start[2] = f64::NAN;
+        let e = p.discretise().unwrap_err();
+        assert!(matches!(&e, ProblemError::NonFinite { field, index: 2, .. } if field == "start"));
+        let mut p = good.clone();
+        p.goal.pop();
+        assert!(matches!(
+            p.discretise(),
+            Err(ProblemError::Length {
+                expected: 4,
+                got: 3,
+                ..
+            })
+        ));
+        let mut p = good.clone();
+        p.chain.links[0].mass = -2.0;
+        assert!(matches!(p.discretise(), Err(ProblemError::Model(_))));
+        let mut p = good.clone();
+        p.via_points.push(ViaPoint {
+            time: 1.0,
+            target: ViaTarget::EndEffector { x: 5.0, y: 0.0 },
+        });
+        assert!(matches!(
+            p.discretise(),
+            Err(ProblemError::Unreachable { .. })
+        ));
+        let mut p = good.clone();
+        p.via_points.push(ViaPoint {
+            time: 2.0,
+            target: ViaTarget::Joints { q: vec![0.0, 0.0] },
+        });
+        assert!(matches!(p.discretise(), Err(ProblemError::ViaStep { .. })));
+        let mut p = good;
+        p.torque_limit = Some(vec![1.0, 0.0]);
+        assert!(p.discretise().is_err());
+    }
+
+    #[test]
+    fn json_round_trip_and_defaults() {
+        let p = presets::preset("seed_limited").unwrap();
+        let s = serde_json::to_string(&p).unwrap();
+        let back: Problem = serde_json::from_str(&s).unwrap();
+        assert_eq!(p, back);
+        let minimal = r#"{"chain":{"links":[{"mass":1,"length":1,"com":0.5,"inertia":0.1}]},
+            "start":[0,0],"goal":[1,0],"horizon":1,"steps":10}"#;
+        let p: Problem = serde_json::from_str(minimal).unwrap();
+        let ocp = p.discretise().unwrap();
+        assert_eq!(ocp.r, vec![1.0]);
+        assert_eq!(ocp.constraints.len(), 1);
+        assert_eq!(p.pd, PdGains::default());
+        assert!(serde_json::from_str::<Problem>("{\"chain\":3}").is_err());
+    }
+
+    #[test]
+    fn end_effector_constraint_derivatives_match_differences() {
+        let chain = Chain::uniform(3, 1.0, 0.7);
+        let c = StateConstraint {
+            step: 1,
+            kind: ConstraintKind::EndEffector([0.3, 0.2]),
+        };
+        let x = [0.3, -0.5, 1.1, 0.0, 0.0, 0.0];
+        let mut jac = DMatrix::zeros(2, 6);
+        c.jacobian(&chain, &x, &mut jac);
+        let w = [0.7, -1.3];
+        let mut h = DMatrix::zeros(6, 6);
+        c.weighted_hessian(&chain, &x, &w, &mut h);
+        let eval = |x: &[f64]| {
+            let mut o = [0.0; 2];
+            c.eval(&chain, x, &mut o);
+            o
+        };
+        let hstep = 1e-6;
+        for k in 0..3 {
+            let mut xp = x;
+            let mut xm = x;
+            xp[k] += hstep;
+            xm[k] -= hstep;
+            let (a, b) = (eval(&xp), eval(&xm));
+            for r in 0..2 {
+                let fd = (a[r] - b[r]) / (2.0 * hstep);
+                assert!((fd - jac[(r, k)]).abs() < 1e-8);
+            }
+            let mut ja = DMatrix::zeros(2, 6);
+            let mut jb = DMatrix::zeros(2, 6);
+            c.jacobian(&chain, &xp, &mut ja);
+            c.jacobian(&chain, &xm, &mut jb);
+            for j in 0..3 {
+                let fd = (w[0] * (ja[(0, j)] - jb[(0, j)]) + w[1] * (ja[(1, j)] - jb[(1, j)]))
+                    / (2.0 * hstep);
+                assert!((fd - h[(j, k)]).abs() < 1e-7);
+            }
+        }
+    }
+}

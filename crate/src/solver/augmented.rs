@@ -1,0 +1,234 @@
+//! The augmented-Lagrangian treatment of equality constraints on states (the
+//! hard terminal condition and via-points), shared by DDP and the adjoint
+//! method (Hestenes 1969, Powell 1969; as used in ALTRO, Howell, Jackson &
+//! Manchester 2019).
+//!
+//! The inner solver minimises
+//!
+//! ```text
+//!     J_A = J + Σ_j [ ν_jᵀ c_j(x_{t_j}) + ½ ρ ‖c_j(x_{t_j})‖² ]
+//! ```
+//!
+//! and the outer loop updates ν_j ← ν_j + ρ c_j, raising ρ by `growth` when
+//! the violation did not fall below `shrink` times its previous value. At a
+//! converged inner solve, ∇J + Σ Cᵀ(ν + ρc) = 0, so ν + ρc are the KKT
+//! multipliers of the constrained problem.
+
+use crate::model::MAX_STATE;
+use crate::problem::Ocp;
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AlSettings {
+    /// Initial penalty ρ₀. Default 10.
+    pub rho0: f64,
+    /// Factor by which ρ grows when the violation stalls. Default 10.
+    pub growth: f64,
+    /// Largest ρ. Default 1e8: beyond, the inner problem is too ill-conditioned.
+    pub rho_max: f64,
+    /// Required ratio of successive violations to keep ρ. Default 0.25.
+    pub shrink: f64,
+}
+
+impl Default for AlSettings {
+    fn default() -> Self {
+        AlSettings {
+            rho0: 10.0,
+            growth: 10.0,
+            rho_max: 1e8,
+            shrink: 0.25,
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct AugmentedLagrangian {
+    pub settings: AlSettings,
+    /// ν, one entry per constraint row in the order of `ocp.constraints`.
+    pub nu: Vec<f64>,
+    pub rho: f64,
+    /// Row offset of each constraint in `nu`.
+    offset: Vec<usize>,
+    last_violation: f64,
+    jac: DMatrix<f64>,
+    hess: DMatrix<f64>,
+}
+
+impl AugmentedLagrangian {
+    pub fn new(ocp: &Ocp, settings: AlSettings) -> Self {
+        let mut offset = Vec::with_capacity(ocp.constraints.len());
+        let mut o = 0;
+        for c in &ocp.constraints {
+            offset.push(o);
+            o += c.dim();
+        }
+        let nx = ocp.nx();
+        AugmentedLagrangian {
+            settings,
+            nu: vec![0.0; o],
+            rho: settings.rho0,
+            offset,
+            last_violation: f64::INFINITY,
+            jac: DMatrix::zeros(nx, nx),
+            hess: DMatrix::zeros(nx, nx),
+        }
+    }
+
+    /// Whether any constraint sits at step `t`.
+    pub fn active_at(&self, ocp: &Ocp, t: usize) -> bool {
+        ocp.constraints.iter().any(|c| c.step == t)
+    }
+
+    /// Σ_j [ν_jᵀ c_j + ½ ρ ‖c_j‖²] over constraints at step `t`, state `x`.
+    pub fn stage_penalty(&self, ocp: &Ocp, t: usize, x: &[f64]) -> f64 {
+        let mut buf = [0.0; MAX_STATE];
+        let mut s = 0.0;
+        for (k, c) in ocp.constraints.iter().enumerate() {
+            if c.step != t {
+                continue;
+            }
+            let m = c.dim();
+            c.eval(&ocp.model.chain, x, &mut buf[..m]);
+            for r in 0..m {
+                s += self.nu[self.offset[k] + r] * buf[r] + 0.5 * self.rho * buf[r] * buf[r];
+            }
+        }
+        s
+    }
+
+    /// Σ over all steps with constraints.
+    pub fn penalty(&self, ocp: &Ocp, xs: &[f64]) -> f64 {
+        let nx = ocp.nx();
+        ocp.constraints
+            .iter()
+            .map(|c| c.step)
+            .fold(Vec::<usize>::new(), |mut v, t| {
+                if v.last() != Some(&t) {
+                    v.push(t);
+                }
+                v
+            })
+            .into_iter()
+            .map(|t| self.stage_penalty(ocp, t, &xs[t * nx..(t + 1) * nx]))
+            .sum()
+    }
+
+    /// Adds the gradient Cᵀ(ν + ρc) and Hessian ρ CᵀC + Σ_r (ν + ρc)_r ∇²c_r
+    /// of the step-`t` penalty at `x` into `lx` and `lxx`.
+    pub fn add_derivatives(
+        &mut self,
+        ocp: &Ocp,
+        t: usize,
+        x: &[f64],
+        lx: &mut [f64],
+        lxx: &mut DMatrix<f64>,
+    ) {
+        let nx = ocp.nx();
+        let chain = &ocp.model.chain;
+        let mut c_val = [0.0; MAX_STATE];
+        let mut w = [0.0; MAX_STATE];
+        for (k, c) in ocp.constraints.iter().enumerate() {
+            if c.step != t {
+                continue;
+            }
+            let m = c.dim();
+            c.eval(chain, x, &mut c_val[..m]);
+            c.jacobian(chain, x, &mut self.jac);
+            for r in 0..m {
+                w[r] = self.nu[self.offset[k] + r] + self.rho * c_val[r];
+            }
+            for a in 0..nx {
+                let mut g = 0.0;
+                for r in 0..m {
+                    g += self.jac[(r, a)] * w[r];
+                }
+                lx[a] += g;
+                for b in 0..nx {
+                    let mut h = 0.0;
+                    for r in 0..m {
+                        h += self.jac[(r, a)] * self.jac[(r, b)];
+                    }
+                    lxx[(a, b)] += self.rho * h;
+                }
+            }
+            c.weighted_hessian(chain, x, &w[..m], &mut self.hess);
+            for a in 0..nx {
+                for b in 0..nx {
+                    lxx[(a, b)] += self.hess[(a, b)];
+                }
+            }
+        }
+    }
+
+    /// Outer update after an inner solve ending at states `xs`:
+    /// ν ← ν + ρ c, and ρ ← min(growth·ρ, ρ_max) if the violation did not
+    /// shrink enough. Returns the violation max |c|.
+    pub fn update(&mut self, ocp: &Ocp, xs: &[f64]) -> f64 {
+        let nx = ocp.nx();
+        let mut buf = [0.0; MAX_STATE];
+        let mut viol: f64 = 0.0;
+        for (k, c) in ocp.constraints.iter().enumerate() {
+            let m = c.dim();
+            c.eval(
+                &ocp.model.chain,
+                &xs[c.step * nx..(c.step + 1) * nx],
+                &mut buf[..m],
+            );
+            for r in 0..m {
+                self.nu[self.offset[k] + r] += self.rho * buf[r];
+                viol = viol.max(buf[r].abs());
+            }
+        }
+        if viol > self.settings.shrink * self.last_violation {
+            self.rho = (self.rho * self.settings.growth).min(self.settings.rho_max);
+        }
+        self.last_violation = viol;
+        viol
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets::preset;
+
+    #[test]
+    fn derivatives_match_differences_of_the_penalty() {
+        let mut p = preset("seed").unwrap();
+        p.via_points.push(crate::problem::ViaPoint {
+            time: 1.0,
+            target: crate::problem::ViaTarget::EndEffector { x: 0.5, y: 1.2 },
+        });
+        let ocp = p.discretise().unwrap();
+        let mut al = AugmentedLagrangian::new(&ocp, AlSettings::default());
+        al.nu = vec![0.3, -0.7];
+        let t = 100;
+        let x = [0.4, 0.9, 0.1, -0.2];
+        let mut lx = vec![0.0; 4];
+        let mut lxx = DMatrix::zeros(4, 4);
+        al.add_derivatives(&ocp, t, &x, &mut lx, &mut lxx);
+        let h = 1e-5;
+        for a in 0..4 {
+            let mut xp = x;
+            let mut xm = x;
+            xp[a] += h;
+            xm[a] -= h;
+            let fd = (al.stage_penalty(&ocp, t, &xp) - al.stage_penalty(&ocp, t, &xm)) / (2.0 * h);
+            assert!(
+                (fd - lx[a]).abs() < 1e-6 * (1.0 + fd.abs()),
+                "{a}: {fd} {}",
+                lx[a]
+            );
+            let mut gp = vec![0.0; 4];
+            let mut gm = vec![0.0; 4];
+            let mut tmp = DMatrix::zeros(4, 4);
+            al.add_derivatives(&ocp, t, &xp, &mut gp, &mut tmp);
+            al.add_derivatives(&ocp, t, &xm, &mut gm, &mut tmp);
+            for b in 0..4 {
+                let fd = (gp[b] - gm[b]) / (2.0 * h);
+                assert!((fd - lxx[(b, a)]).abs() < 1e-5 * (1.0 + fd.abs()));
+            }
+        }
+    }
+}

@@ -1,0 +1,78 @@
+//! The computed-torque PD initial guess (report §III.b and Appendix B):
+//!
+//! ```text
+//!     u_t = C(q_t, q̇_t) + G(q_t) + M(q_t) [K_p (q_d − q_t) + K_v (q̇_d − q̇_t)]
+//! ```
+//!
+//! i.e. inverse dynamics of the desired acceleration, rolled out with the
+//! problem's integrator. With q̇_d = 0 this is the report's
+//! −K_v q̇_t. The report's §III.b writes M⁻¹ in front of the bracket and its
+//! Appendix B writes M: M is right, since the bracket is an acceleration and
+//! M maps accelerations to torques (with M⁻¹ the units do not even agree).
+//! Under torque limits each u_t is clamped into the box before the step.
+
+use super::Trajectory;
+use crate::model::dynamics::inverse_dynamics;
+use crate::model::MAX_LINKS;
+use crate::problem::{Ocp, PdGains};
+
+/// Rolls the PD law out from x₀ over N steps.
+pub fn pd_guess(ocp: &Ocp, gains: PdGains) -> Trajectory {
+    let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.model.n());
+    let chain = &ocp.model.chain;
+    let mut traj = Trajectory::zeros(nx, nu, ocp.steps);
+    traj.xs[..nx].copy_from_slice(&ocp.x0);
+    let mut qdd = [0.0; MAX_LINKS];
+    for t in 0..ocp.steps {
+        let (q, qd) = {
+            let x = traj.x(t);
+            (x[..n].to_vec(), x[n..].to_vec())
+        };
+        for i in 0..n {
+            qdd[i] = gains.kp * (ocp.goal[i] - q[i]) + gains.kv * (ocp.goal[n + i] - qd[i]);
+        }
+        let u = &mut traj.us[t * nu..(t + 1) * nu];
+        inverse_dynamics(chain, &q, &qd, &qdd[..n], chain.gravity, u);
+        ocp.project_controls(u);
+        let (done, rest) = traj.xs.split_at_mut((t + 1) * nx);
+        ocp.model.step(
+            &done[t * nx..],
+            &traj.us[t * nu..(t + 1) * nu],
+            &mut rest[..nx],
+        );
+    }
+    traj
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets::preset;
+
+    #[test]
+    fn pd_guess_reaches_near_goal_on_seed() {
+        let ocp = preset("seed").unwrap().discretise().unwrap();
+        let g = pd_guess(&ocp, ocp.pd);
+        // Critically damped error after T = 2 s at ω = 5: (1 + ωT) e^{−ωT} ≈ 5e−4 of
+        // the initial error; explicit Euler changes this only slightly.
+        let err = ocp.terminal_error(&g.xs);
+        assert!(err < 0.01, "terminal error {err}");
+        assert!(err > 1e-6, "PD is not exact: {err}");
+        // Computed torque makes the joint error follow ë = −K_p e − K_v ė
+        // exactly, so after one Euler step q̇ = dt·K_p·(q_d − q₀).
+        let n = 2;
+        let x1 = g.x(1);
+        for i in 0..n {
+            let expect = ocp.dt() * 25.0 * (ocp.goal[i] - ocp.x0[i]);
+            assert!((x1[n + i] - expect).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn pd_guess_respects_torque_limits() {
+        let ocp = preset("seed_limited").unwrap().discretise().unwrap();
+        let g = pd_guess(&ocp, ocp.pd);
+        assert!(g.max_torque() <= 15.0);
+        assert_eq!(ocp.bound_violation(&g.us), 0.0);
+    }
+}
