@@ -12,6 +12,7 @@
 
 pub mod diff;
 pub mod error;
+pub mod export;
 pub mod model;
 pub mod presets;
 pub mod problem;

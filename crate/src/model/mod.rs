@@ -5,6 +5,7 @@ pub mod chain;
 pub mod discrete;
 pub mod dynamics;
 pub mod integrator;
+pub mod kinematics;
 pub mod two_link;
 
 pub use chain::{Chain, Link, MAX_LINKS};
