@@ -77,7 +77,7 @@ if [ -z "${CHROMEDRIVER:-}" ]; then
     elif command -v chromedriver >/dev/null 2>&1; then
         CHROMEDRIVER="$(command -v chromedriver)"
     fi
-    [ -n "${CHROMEDRIVER:-}" ] && export CHROMEDRIVER
+    if [ -n "${CHROMEDRIVER:-}" ]; then export CHROMEDRIVER; fi
 fi
 export PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1
 

@@ -15,7 +15,8 @@
 #   6. npm dependencies of web/ and tests/page/ (only if their package.json exists)
 #
 # Environment knobs:
-#   WASM_PACK_VERSION=x.y.z   require that wasm-pack version (default: any installed)
+#   WASM_PACK_VERSION=x.y.z   wasm-pack version to require (default 0.15.1, the verified
+#                             one; WASM_PACK_VERSION= accepts any installed version)
 #   BINARYEN_VERSION=N        npm binaryen version spec (default: latest)
 set -euo pipefail
 export DEBIAN_FRONTEND=noninteractive
@@ -32,6 +33,7 @@ mkdir -p "$TOOLS"
 
 t_start=$SECONDS
 say() { printf 'setup: %s\n' "$*"; }
+trap 'printf "setup: ERROR: line %s: %s (exit %s)\n" "$LINENO" "$BASH_COMMAND" "$?" >&2' ERR
 die() { printf 'setup: ERROR: %s\n' "$*" >&2; exit 1; }
 
 as_root() {
@@ -76,7 +78,9 @@ pkgs=(chromium chromium-driver)
 command -v cc >/dev/null 2>&1 || pkgs+=(gcc libc6-dev)
 command -v npm >/dev/null 2>&1 || pkgs+=(nodejs npm)
 command -v pkg-config >/dev/null 2>&1 || pkgs+=(pkg-config)
-[ -n "$SPACETIME_WASM_TOOLCHAIN" ] && pkgs+=(rustc-web cargo-web rust-web-src lld-19)
+if [ -n "$SPACETIME_WASM_TOOLCHAIN" ]; then
+    pkgs+=(rustc-web cargo-web rust-web-src lld-19)
+fi
 apt_install "${pkgs[@]}"
 
 # ---------------------------------------------------------------------------
@@ -183,7 +187,7 @@ cargo_install() { # cargo_install CRATE BIN WANTED_VERSION_OR_EMPTY
 }
 
 cargo_install wasm-bindgen-cli wasm-bindgen "$(wasm_bindgen_version)"
-cargo_install wasm-pack wasm-pack "${WASM_PACK_VERSION:-}"
+cargo_install wasm-pack wasm-pack "${WASM_PACK_VERSION-0.15.1}"
 
 # ---------------------------------------------------------------------------
 # 5. wasm-opt (npm binaryen; Debian's binaryen is too old)
@@ -215,9 +219,16 @@ install_npm_deps() { # install_npm_deps DIR
         return 0
     fi
     stamp="$dir/node_modules/.spacetime-npm-stamp"
-    sum="$(cat "$dir/package.json" "$dir/package-lock.json" 2>/dev/null | sha256sum | cut -d' ' -f1)"
+    npm_sum() { cat "$dir/package.json" "$(ls "$dir/package-lock.json" 2>/dev/null || echo /dev/null)" | sha256sum | cut -d' ' -f1; }
+    sum="$(npm_sum)"
     if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$sum" ]; then
         say "npm: $1 dependencies up to date"
+        return 0
+    fi
+    # node_modules installed by hand (no stamp yet) and consistent: adopt it.
+    if [ ! -f "$stamp" ] && [ -d "$dir/node_modules" ] && npm ls --prefix "$dir" >/dev/null 2>&1; then
+        printf '%s\n' "$sum" >"$stamp"
+        say "npm: $1 dependencies present (adopted existing node_modules)"
         return 0
     fi
     log="$TOOLS/npm-$(printf '%s' "$1" | tr '/' '-').log"
@@ -228,7 +239,8 @@ install_npm_deps() { # install_npm_deps DIR
         say "npm: npm install in $1 (no package-lock.json)"
         npm install --prefix "$dir" --no-audit --no-fund >"$log" 2>&1 || { tail -n 30 "$log" >&2; die "npm install in $1 failed (log: $log)"; }
     fi
-    printf '%s\n' "$sum" >"$stamp"
+    mkdir -p "$dir/node_modules"
+    npm_sum >"$stamp" # after the install: `npm install` may have written package-lock.json
 }
 
 install_npm_deps web

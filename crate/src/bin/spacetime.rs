@@ -6,252 +6,264 @@
 //! spacetime presets
 //! ```
 
-use clap::{Parser, Subcommand};
-use serde_json::json;
-use spacetime::export;
-use spacetime::presets::{preset, PRESETS};
-use spacetime::problem::{Ocp, Problem};
-use spacetime::solver::multistart::multistart;
-use spacetime::solver::pd::pd_guess;
-use spacetime::solver::{solve, IterationReport, Settings, SolveResult, SolverKind};
-use std::process::ExitCode;
+#[cfg(not(target_arch = "wasm32"))]
+mod cli {
+    use clap::{Parser, Subcommand};
+    use serde_json::json;
+    use spacetime::export;
+    use spacetime::presets::{preset, PRESETS};
+    use spacetime::problem::{Ocp, Problem};
+    use spacetime::solver::multistart::multistart;
+    use spacetime::solver::pd::pd_guess;
+    use spacetime::solver::{solve, IterationReport, Settings, SolveResult, SolverKind};
+    use std::process::ExitCode;
 
-#[derive(Parser)]
-#[command(
-    name = "spacetime",
-    version,
-    about = "Minimum-effort motion of a planar arm"
-)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(clap::Args)]
-struct ProblemArgs {
-    /// Task preset (see `spacetime presets`).
-    #[arg(long, default_value = "seed")]
-    task: String,
-    /// A problem as JSON (the serde form of `Problem`); overrides --task.
-    #[arg(long)]
-    problem: Option<std::path::PathBuf>,
-    /// Integrator: euler, semi-implicit or rk4 (default: the task's, euler).
-    #[arg(long)]
-    integrator: Option<String>,
-    /// Print one JSON object instead of text.
-    #[arg(long)]
-    json: bool,
-}
-
-#[derive(Subcommand)]
-enum Command {
-    /// Roll out the PD initial guess and print terminal error and J.
-    Simulate {
-        #[command(flatten)]
-        p: ProblemArgs,
-    },
-    /// Solve a task: per-iteration table, then the result.
-    Solve {
-        #[command(flatten)]
-        p: ProblemArgs,
-        /// ddp, ilqr, adjoint, sqp, or all.
-        #[arg(long, default_value = "ddp")]
-        solver: String,
-        /// Write the trajectory (t, q, q̇, u) to FILE: .csv or .json.
-        #[arg(long)]
-        out: Option<std::path::PathBuf>,
-        /// Solve from K perturbed initial guesses (in parallel) and keep the best.
-        #[arg(long)]
-        multistart: Option<usize>,
-        /// Solver settings as JSON (the serde form of `Settings`).
-        #[arg(long)]
-        settings: Option<String>,
-    },
-    /// List the task presets.
-    Presets,
-}
-
-fn load(p: &ProblemArgs) -> Result<(String, Problem, Ocp), String> {
-    let (name, mut problem) = match &p.problem {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-            let prob: Problem = serde_json::from_str(&text)
-                .map_err(|e| format!("malformed problem JSON in {}: {e}", path.display()))?;
-            (path.display().to_string(), prob)
-        }
-        None => (p.task.clone(), preset(&p.task).map_err(|e| e.to_string())?),
-    };
-    if let Some(i) = &p.integrator {
-        problem.integrator = i
-            .parse()
-            .map_err(|e: spacetime::error::ProblemError| e.to_string())?;
+    #[derive(Parser)]
+    #[command(
+        name = "spacetime",
+        version,
+        about = "Minimum-effort motion of a planar arm"
+    )]
+    struct Cli {
+        #[command(subcommand)]
+        command: Command,
     }
-    let ocp = problem.discretise().map_err(|e| e.to_string())?;
-    Ok((name, problem, ocp))
-}
 
-fn summary(task: &str, ocp: &Ocp, r: &SolveResult) -> serde_json::Value {
-    json!({
-        "task": task,
-        "solver": r.solver,
-        "integrator": ocp.model.integrator.name(),
-        "status": r.status.name(),
-        "reason": match &r.status {
-            spacetime::solver::Status::Stalled(s) | spacetime::solver::Status::Diverged(s) => s.clone(),
-            _ => String::new(),
+    #[derive(clap::Args)]
+    struct ProblemArgs {
+        /// Task preset (see `spacetime presets`).
+        #[arg(long, default_value = "seed")]
+        task: String,
+        /// A problem as JSON (the serde form of `Problem`); overrides --task.
+        #[arg(long)]
+        problem: Option<std::path::PathBuf>,
+        /// Integrator: euler, semi-implicit or rk4 (default: the task's, euler).
+        #[arg(long)]
+        integrator: Option<String>,
+        /// Print one JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+    }
+
+    #[derive(Subcommand)]
+    enum Command {
+        /// Roll out the PD initial guess and print terminal error and J.
+        Simulate {
+            #[command(flatten)]
+            p: ProblemArgs,
         },
-        "iterations": r.iterations,
-        "cost": r.cost,
-        "terminal_error": r.terminal_error,
-        "violation": r.violation,
-        "kkt": r.kkt,
-        "max_torque": r.max_torque,
-        "solve_ms": r.solve_ms,
-        "iterations_per_s": if r.solve_ms > 0.0 { r.iterations as f64 / (r.solve_ms * 1e-3) } else { 0.0 },
-    })
-}
+        /// Solve a task: per-iteration table, then the result.
+        Solve {
+            #[command(flatten)]
+            p: ProblemArgs,
+            /// ddp, ilqr, adjoint, sqp, or all.
+            #[arg(long, default_value = "ddp")]
+            solver: String,
+            /// Write the trajectory (t, q, q̇, u) to FILE: .csv or .json.
+            #[arg(long)]
+            out: Option<std::path::PathBuf>,
+            /// Solve from K perturbed initial guesses (in parallel) and keep the best.
+            #[arg(long)]
+            multistart: Option<usize>,
+            /// Solver settings as JSON (the serde form of `Settings`).
+            #[arg(long)]
+            settings: Option<String>,
+        },
+        /// List the task presets.
+        Presets,
+    }
 
-fn print_row(r: &IterationReport) {
-    println!(
-        "{:>5} {:>14.6e} {:>11.3e} {:>11.3e} {:>8.4} {:>10.2e} {:>10.2}",
-        r.iteration, r.cost, r.violation, r.kkt, r.step, r.regularization, r.elapsed_ms
-    );
-}
-
-fn write_out(path: &std::path::Path, r: &SolveResult, dt: f64) -> Result<(), String> {
-    let text = match path.extension().and_then(|e| e.to_str()) {
-        Some("csv") => export::csv(&r.trajectory, dt),
-        Some("json") => export::json(&r.trajectory, dt),
-        _ => {
-            return Err(format!(
-                "--out {}: use a .csv or .json file",
-                path.display()
-            ))
-        }
-    };
-    std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
-}
-
-fn run(cli: Cli) -> Result<(), String> {
-    match cli.command {
-        Command::Presets => {
-            for (name, what) in PRESETS {
-                println!("{name:<14} {what}");
+    fn load(p: &ProblemArgs) -> Result<(String, Problem, Ocp), String> {
+        let (name, mut problem) = match &p.problem {
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+                let prob: Problem = serde_json::from_str(&text)
+                    .map_err(|e| format!("malformed problem JSON in {}: {e}", path.display()))?;
+                (path.display().to_string(), prob)
             }
+            None => (p.task.clone(), preset(&p.task).map_err(|e| e.to_string())?),
+        };
+        if let Some(i) = &p.integrator {
+            problem.integrator = i
+                .parse()
+                .map_err(|e: spacetime::error::ProblemError| e.to_string())?;
         }
-        Command::Simulate { p } => {
-            let (task, _, ocp) = load(&p)?;
-            let g = pd_guess(&ocp, ocp.pd);
-            let cost = ocp.cost(&g.xs, &g.us);
-            let err = ocp.terminal_error(&g.xs);
-            if p.json {
-                println!(
-                    "{}",
-                    json!({"task": task, "integrator": ocp.model.integrator.name(),
+        let ocp = problem.discretise().map_err(|e| e.to_string())?;
+        Ok((name, problem, ocp))
+    }
+
+    fn summary(task: &str, ocp: &Ocp, r: &SolveResult) -> serde_json::Value {
+        json!({
+            "task": task,
+            "solver": r.solver,
+            "integrator": ocp.model.integrator.name(),
+            "status": r.status.name(),
+            "reason": match &r.status {
+                spacetime::solver::Status::Stalled(s) | spacetime::solver::Status::Diverged(s) => s.clone(),
+                _ => String::new(),
+            },
+            "iterations": r.iterations,
+            "cost": r.cost,
+            "terminal_error": r.terminal_error,
+            "violation": r.violation,
+            "kkt": r.kkt,
+            "max_torque": r.max_torque,
+            "solve_ms": r.solve_ms,
+            "iterations_per_s": if r.solve_ms > 0.0 { r.iterations as f64 / (r.solve_ms * 1e-3) } else { 0.0 },
+        })
+    }
+
+    fn print_row(r: &IterationReport) {
+        println!(
+            "{:>5} {:>14.6e} {:>11.3e} {:>11.3e} {:>8.4} {:>10.2e} {:>10.2}",
+            r.iteration, r.cost, r.violation, r.kkt, r.step, r.regularization, r.elapsed_ms
+        );
+    }
+
+    fn write_out(path: &std::path::Path, r: &SolveResult, dt: f64) -> Result<(), String> {
+        let text = match path.extension().and_then(|e| e.to_str()) {
+            Some("csv") => export::csv(&r.trajectory, dt),
+            Some("json") => export::json(&r.trajectory, dt),
+            _ => {
+                return Err(format!(
+                    "--out {}: use a .csv or .json file",
+                    path.display()
+                ))
+            }
+        };
+        std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+    }
+
+    fn run(cli: Cli) -> Result<(), String> {
+        match cli.command {
+            Command::Presets => {
+                for (name, what) in PRESETS {
+                    println!("{name:<14} {what}");
+                }
+            }
+            Command::Simulate { p } => {
+                let (task, _, ocp) = load(&p)?;
+                let g = pd_guess(&ocp, ocp.pd);
+                let cost = ocp.cost(&g.xs, &g.us);
+                let err = ocp.terminal_error(&g.xs);
+                if p.json {
+                    println!(
+                        "{}",
+                        json!({"task": task, "integrator": ocp.model.integrator.name(),
                            "cost": cost, "terminal_error": err, "max_torque": g.max_torque(),
                            "steps": ocp.steps, "dt": ocp.dt()})
-                );
-            } else {
-                println!(
-                    "task {task}: PD guess (K_p = {}, K_v = {}), {} steps of {} s, {}",
-                    ocp.pd.kp,
-                    ocp.pd.kv,
-                    ocp.steps,
-                    ocp.dt(),
-                    ocp.model.integrator.name()
-                );
-                println!(
-                    "J = {cost:.6e}   terminal error = {err:.3e}   max |u| = {:.3}",
-                    g.max_torque()
-                );
+                    );
+                } else {
+                    println!(
+                        "task {task}: PD guess (K_p = {}, K_v = {}), {} steps of {} s, {}",
+                        ocp.pd.kp,
+                        ocp.pd.kv,
+                        ocp.steps,
+                        ocp.dt(),
+                        ocp.model.integrator.name()
+                    );
+                    println!(
+                        "J = {cost:.6e}   terminal error = {err:.3e}   max |u| = {:.3}",
+                        g.max_torque()
+                    );
+                }
+            }
+            Command::Solve {
+                p,
+                solver,
+                out,
+                multistart: starts,
+                settings,
+            } => {
+                let (task, _, ocp) = load(&p)?;
+                let settings: Settings = match settings {
+                    Some(s) => serde_json::from_str(&s)
+                        .map_err(|e| format!("malformed --settings JSON: {e}"))?,
+                    None => Settings::default(),
+                };
+                let kinds: Vec<SolverKind> = if solver == "all" {
+                    SolverKind::ALL.to_vec()
+                } else {
+                    vec![solver
+                        .parse()
+                        .map_err(|e: spacetime::error::ProblemError| e.to_string())?]
+                };
+                let mut last = None;
+                for kind in kinds {
+                    let result = if let Some(k) = starts {
+                        let ms = multistart(&ocp, kind, &settings, k);
+                        if !p.json {
+                            for (i, r) in ms.results.iter().enumerate() {
+                                println!("start {i:>3}: {:<16} J = {:.6e}  iterations {}  terminal error {:.2e}", r.status.name(), r.cost, r.iterations, r.terminal_error);
+                            }
+                        }
+                        let best = ms.best.unwrap_or(0);
+                        ms.results
+                            .into_iter()
+                            .nth(best)
+                            .expect("at least one start")
+                    } else {
+                        let guess = pd_guess(&ocp, ocp.pd);
+                        if !p.json {
+                            println!("{kind:?} on {task}");
+                            println!(
+                                "{:>5} {:>14} {:>11} {:>11} {:>8} {:>10} {:>10}",
+                                "iter", "J", "violation", "kkt", "step", "reg", "ms"
+                            );
+                        }
+                        let json_mode = p.json;
+                        let mut obs = |r: &IterationReport| {
+                            if !json_mode {
+                                print_row(r);
+                            }
+                            true
+                        };
+                        solve(kind, &ocp, &guess, &settings, &mut obs)
+                    };
+                    let s = summary(&task, &ocp, &result);
+                    if p.json {
+                        println!("{s}");
+                    } else {
+                        println!("{}: {}  J = {:.9e}  terminal error = {:.3e}  max |u| = {:.4}  {} iterations in {:.2} ms",
+                        result.solver, result.status.name(), result.cost, result.terminal_error, result.max_torque, result.iterations, result.solve_ms);
+                        if let spacetime::solver::Status::Stalled(why)
+                        | spacetime::solver::Status::Diverged(why) = &result.status
+                        {
+                            println!("reason: {why}");
+                        }
+                    }
+                    if let Some(path) = &out {
+                        write_out(path, &result, ocp.dt())?;
+                    }
+                    last = Some(result);
+                }
+                if let Some(r) = last {
+                    if r.status != spacetime::solver::Status::Converged {
+                        return Err(format!("solver ended with status {}", r.status.name()));
+                    }
+                }
             }
         }
-        Command::Solve {
-            p,
-            solver,
-            out,
-            multistart: starts,
-            settings,
-        } => {
-            let (task, _, ocp) = load(&p)?;
-            let settings: Settings = match settings {
-                Some(s) => serde_json::from_str(&s)
-                    .map_err(|e| format!("malformed --settings JSON: {e}"))?,
-                None => Settings::default(),
-            };
-            let kinds: Vec<SolverKind> = if solver == "all" {
-                SolverKind::ALL.to_vec()
-            } else {
-                vec![solver
-                    .parse()
-                    .map_err(|e: spacetime::error::ProblemError| e.to_string())?]
-            };
-            let mut last = None;
-            for kind in kinds {
-                let result = if let Some(k) = starts {
-                    let ms = multistart(&ocp, kind, &settings, k);
-                    if !p.json {
-                        for (i, r) in ms.results.iter().enumerate() {
-                            println!("start {i:>3}: {:<16} J = {:.6e}  iterations {}  terminal error {:.2e}", r.status.name(), r.cost, r.iterations, r.terminal_error);
-                        }
-                    }
-                    let best = ms.best.unwrap_or(0);
-                    ms.results
-                        .into_iter()
-                        .nth(best)
-                        .expect("at least one start")
-                } else {
-                    let guess = pd_guess(&ocp, ocp.pd);
-                    if !p.json {
-                        println!("{kind:?} on {task}");
-                        println!(
-                            "{:>5} {:>14} {:>11} {:>11} {:>8} {:>10} {:>10}",
-                            "iter", "J", "violation", "kkt", "step", "reg", "ms"
-                        );
-                    }
-                    let json_mode = p.json;
-                    let mut obs = |r: &IterationReport| {
-                        if !json_mode {
-                            print_row(r);
-                        }
-                        true
-                    };
-                    solve(kind, &ocp, &guess, &settings, &mut obs)
-                };
-                let s = summary(&task, &ocp, &result);
-                if p.json {
-                    println!("{s}");
-                } else {
-                    println!("{}: {}  J = {:.9e}  terminal error = {:.3e}  max |u| = {:.4}  {} iterations in {:.2} ms",
-                        result.solver, result.status.name(), result.cost, result.terminal_error, result.max_torque, result.iterations, result.solve_ms);
-                    if let spacetime::solver::Status::Stalled(why)
-                    | spacetime::solver::Status::Diverged(why) = &result.status
-                    {
-                        println!("reason: {why}");
-                    }
-                }
-                if let Some(path) = &out {
-                    write_out(path, &result, ocp.dt())?;
-                }
-                last = Some(result);
-            }
-            if let Some(r) = last {
-                if r.status != spacetime::solver::Status::Converged {
-                    return Err(format!("solver ended with status {}", r.status.name()));
-                }
+        Ok(())
+    }
+
+    pub fn main() -> ExitCode {
+        match run(Cli::parse()) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::FAILURE
             }
         }
     }
-    Ok(())
 }
 
-fn main() -> ExitCode {
-    match run(Cli::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
-        }
-    }
+#[cfg(not(target_arch = "wasm32"))]
+fn main() -> std::process::ExitCode {
+    cli::main()
 }
+
+// The CLI is native only; `cargo test --target wasm32` still builds every bin.
+#[cfg(target_arch = "wasm32")]
+fn main() {}

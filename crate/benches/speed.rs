@@ -1,0 +1,85 @@
+//! Speed benchmarks (criterion, release): dynamics and derivatives per call
+//! for n = 2, 5, 8; one iteration of each solver; a full solve of each preset
+//! by each solver. Run with `cargo bench -p spacetime --bench speed`.
+
+use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion};
+use nalgebra::DMatrix;
+use spacetime::diff::step::{jacobian, weighted_hessian};
+use spacetime::model::{Chain, Discrete, Integrator};
+use spacetime::presets::preset;
+use spacetime::solver::pd::pd_guess;
+use spacetime::solver::{method, solve, Settings, Silent, SolverKind};
+
+fn dynamics(c: &mut Criterion) {
+    let mut g = c.benchmark_group("dynamics");
+    for n in [2, 5, 8] {
+        let d = Discrete {
+            chain: Chain::uniform(n, 1.0, 0.5),
+            integrator: Integrator::Euler,
+            dt: 0.01,
+        };
+        let x: Vec<f64> = (0..2 * n).map(|i| 0.1 * i as f64).collect();
+        let u: Vec<f64> = (0..n).map(|i| 1.0 + i as f64).collect();
+        let mut out = vec![0.0; 2 * n];
+        let mut fx = DMatrix::zeros(2 * n, 2 * n);
+        let mut fu = DMatrix::zeros(2 * n, n);
+        let mut h = DMatrix::zeros(3 * n, 3 * n);
+        let w = vec![1.0; 2 * n];
+        g.bench_with_input(BenchmarkId::new("step", n), &n, |b, _| {
+            b.iter(|| d.step(black_box(&x), black_box(&u), &mut out))
+        });
+        g.bench_with_input(BenchmarkId::new("jacobian", n), &n, |b, _| {
+            b.iter(|| jacobian(&d, black_box(&x), black_box(&u), &mut out, &mut fx, &mut fu))
+        });
+        g.bench_with_input(BenchmarkId::new("second_derivatives", n), &n, |b, _| {
+            b.iter(|| weighted_hessian(&d, black_box(&x), black_box(&u), &w, &mut h))
+        });
+    }
+    g.finish();
+}
+
+fn iterations(c: &mut Criterion) {
+    let mut g = c.benchmark_group("one_iteration");
+    g.sample_size(20);
+    for task in ["seed", "chain5"] {
+        let ocp = preset(task).unwrap().discretise().unwrap();
+        let guess = pd_guess(&ocp, ocp.pd);
+        for kind in SolverKind::ALL {
+            let mut m = method(kind, &ocp, &Settings::default());
+            if m.start(&ocp, &guess).is_err() {
+                continue;
+            }
+            g.bench_function(BenchmarkId::new(kind.name(), task), |b| {
+                b.iter(|| {
+                    // Direction and step from the same iterate each time would
+                    // need a reset; iterating onward is what a solve does.
+                    let _ = m.compute_direction(&ocp).and_then(|_| m.try_step(&ocp));
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+fn solves(c: &mut Criterion) {
+    let mut g = c.benchmark_group("solve");
+    g.sample_size(10);
+    for task in ["seed", "swingup2", "chain5", "seed_limited"] {
+        for integrator in [Integrator::Euler, Integrator::SemiImplicit] {
+            let mut p = preset(task).unwrap();
+            p.integrator = integrator;
+            let ocp = p.discretise().unwrap();
+            let guess = pd_guess(&ocp, ocp.pd);
+            for kind in SolverKind::ALL {
+                let id = format!("{task}/{}/{}", integrator.name(), kind.name());
+                g.bench_function(id, |b| {
+                    b.iter(|| solve(kind, &ocp, &guess, &Settings::default(), &mut Silent))
+                });
+            }
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, dynamics, iterations, solves);
+criterion_main!(benches);
