@@ -69,8 +69,11 @@ mod cli {
             #[arg(long)]
             settings: Option<String>,
         },
-        /// List the task presets.
-        Presets,
+        /// List the task presets (with --json: each with its full problem).
+        Presets {
+            #[arg(long)]
+            json: bool,
+        },
     }
 
     fn load(p: &ProblemArgs) -> Result<(String, Problem, Ocp), String> {
@@ -137,9 +140,20 @@ mod cli {
 
     fn run(cli: Cli) -> Result<(), String> {
         match cli.command {
-            Command::Presets => {
-                for (name, what) in PRESETS {
-                    println!("{name:<14} {what}");
+            Command::Presets { json } => {
+                if json {
+                    let v: Vec<_> = PRESETS
+                        .iter()
+                        .map(|(name, what)| {
+                            json!({"name": name, "description": what,
+                                   "problem": preset(name).expect("presets are valid")})
+                        })
+                        .collect();
+                    println!("{}", serde_json::Value::Array(v));
+                } else {
+                    for (name, what) in PRESETS {
+                        println!("{name:<14} {what}");
+                    }
                 }
             }
             Command::Simulate { p } => {
