@@ -116,6 +116,7 @@ if want page; then
     step page
     if [ -f tests/page/package.json ]; then
         # playwright-core with executablePath /usr/bin/chromium (never `playwright install`).
+        [ -f web/dist/index.html ] || npm run --prefix web build
         npm test --prefix tests/page
         step_ok
     else

@@ -1,0 +1,358 @@
+// Page tests: the built static page (web/dist, built beforehand by
+// `npm run build --prefix web`) served by web/serve.mjs on a free port and
+// driven in Debian's Chromium (/usr/bin/chromium) through playwright-core.
+// Never downloads a browser. Screenshots and metrics go to tests/artifacts/.
+//
+//   npm test --prefix tests/page
+//   CHROMIUM=/path/to/chrome npm test --prefix tests/page   (another browser binary)
+
+import { after, before, describe, test } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn } from 'node:child_process';
+import { mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync, appendFileSync, existsSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { dirname, join } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { gzipSync } from 'node:zlib';
+import { chromium } from 'playwright-core';
+
+const here = dirname(fileURLToPath(import.meta.url));
+const root = join(here, '..', '..');
+const dist = join(root, 'web', 'dist');
+const artifacts = join(root, 'tests', 'artifacts');
+const SOLVE_TIMEOUT = 90_000;
+
+let server;
+let base;
+let context;
+let profile;
+
+function metric(line) {
+  console.log(`PAGE-METRIC ${line}`);
+  appendFileSync(join(artifacts, 'metrics.txt'), `${line}\n`);
+}
+
+before(async () => {
+  assert.ok(existsSync(join(dist, 'index.html')), 'web/dist is missing: run `npm run build --prefix web` first');
+  mkdirSync(artifacts, { recursive: true });
+  writeFileSync(join(artifacts, 'metrics.txt'), '');
+  server = spawn(process.execPath, [join(root, 'web', 'serve.mjs')], { env: { ...process.env, PORT: '0' }, stdio: ['ignore', 'pipe', 'inherit'] });
+  base = await new Promise((resolve, reject) => {
+    let out = '';
+    server.stdout.on('data', (d) => {
+      out += d;
+      const m = out.match(/http:\/\/127\.0\.0\.1:\d+\//);
+      if (m) resolve(m[0]);
+    });
+    server.on('exit', (code) => reject(new Error(`static server exited (${code})`)));
+  });
+  profile = mkdtempSync(join(tmpdir(), 'spacetime-chromium-'));
+  context = await chromium.launchPersistentContext(profile, {
+    executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
+    headless: true,
+    args: [
+      '--headless=new', '--no-sandbox', '--disable-gpu', '--disable-dev-shm-usage', '--disable-background-networking',
+      '--disable-component-update', '--disable-sync', '--no-first-run',
+    ],
+    viewport: { width: 1400, height: 1000 },
+    deviceScaleFactor: 1,
+    acceptDownloads: true,
+  });
+});
+
+after(async () => {
+  await context?.close();
+  server?.kill();
+  if (profile) rmSync(profile, { recursive: true, force: true });
+});
+
+/** Opens the page at `query`; collects console errors and page errors. */
+async function open(query = '', opts = {}) {
+  const page = await context.newPage();
+  if (opts.viewport) await page.setViewportSize(opts.viewport);
+  const problems = [];
+  page.on('console', (m) => {
+    if (m.type() === 'error') problems.push(`console.error: ${m.text()}`);
+  });
+  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
+  await page.goto(base + query);
+  await page.waitForFunction(() => window.__spacetime?.ready === true, null, { timeout: 30_000 });
+  return { page, problems };
+}
+
+/** Waits until the solve with id ≥ `minId` has finished; returns the hooks. */
+async function finished(page, minId = 1) {
+  await page.waitForFunction((id) => window.__spacetime.solveId >= id && window.__spacetime.finished, minId, { timeout: SOLVE_TIMEOUT });
+  return page.evaluate(() => JSON.parse(JSON.stringify(window.__spacetime)));
+}
+
+/** The id of the newest solve once input has settled (at least `min`). */
+async function lastSolve(page, min) {
+  await page.waitForFunction((m) => window.__spacetime.solveId >= m, min, { timeout: 10_000 });
+  await page.waitForTimeout(150);
+  return page.evaluate(() => window.__spacetime.solveId);
+}
+
+const setScrub = (page, value) =>
+  page.evaluate((v) => {
+    const s = document.getElementById('scrub');
+    s.value = String(v);
+    s.dispatchEvent(new Event('input', { bubbles: true }));
+  }, value);
+
+const canvasPixels = (page) => page.evaluate(() => document.getElementById('arm').toDataURL('image/png'));
+
+describe('page', () => {
+  test('loads the built page with no console errors, and reports the wasm size', async () => {
+    const wasm = readFileSync(join(dist, 'spacetime_bg.wasm'));
+    metric(`wasm_bytes=${wasm.length}`);
+    metric(`wasm_gzip_bytes=${gzipSync(wasm, { level: 9 }).length}`);
+    const { page, problems } = await open('');
+    await finished(page);
+    await page.waitForTimeout(500);
+    assert.deepEqual(problems, []);
+    assert.match(await page.title(), /Spacetime constraints/);
+    await page.close();
+  });
+
+  test('solves the default problem: the status line reports convergence', async () => {
+    const { page, problems } = await open('');
+    const h = await finished(page);
+    metric(`time_to_first_converged_ms=${h.firstConvergedMs === null ? 'never' : h.firstConvergedMs.toFixed(0)} (page load to the first converged seed/ddp answer)`);
+    assert.equal(h.status, 'converged', `status ${h.status}: ${JSON.stringify(h.results)}`);
+    assert.ok(h.results.ddp.terminal_error <= 1e-8, `terminal error ${h.results.ddp.terminal_error}`);
+    assert.match(await page.locator('#status').innerText(), /DDP\s+converged/);
+    // Let the tour reach the final answer, then keep a screenshot of the default view.
+    await page.click('#final');
+    await page.waitForTimeout(600);
+    await page.screenshot({ path: join(artifacts, 'default.png'), fullPage: true });
+    assert.deepEqual(problems, []);
+    await page.close();
+  });
+
+  test('the animation runs: canvas pixels differ between frames; keys play, pause and step', async () => {
+    const { page, problems } = await open('');
+    await page.waitForFunction(() => window.__spacetime.iterationsReceived > 0, null, { timeout: SOLVE_TIMEOUT });
+    const a = await canvasPixels(page);
+    await page.waitForTimeout(350);
+    const b = await canvasPixels(page);
+    assert.notEqual(a, b, 'the canvas did not change between frames');
+    await finished(page);
+    // Space pauses: the frame then stays put.
+    await page.locator('#arm').focus();
+    await page.keyboard.press('Space');
+    await page.waitForFunction(() => document.getElementById('play').textContent === '▶', null, { timeout: 5000 });
+    await page.waitForTimeout(100);
+    const c = await canvasPixels(page);
+    await page.waitForTimeout(300);
+    assert.equal(await canvasPixels(page), c, 'paused, but the canvas kept changing');
+    // Arrows step through iterations and time.
+    const label = (id, re, want) =>
+      page.waitForFunction(([i, r, w]) => new RegExp(r).test(document.getElementById(i).textContent) === w, [id, re, want], { timeout: 5000 });
+    await page.keyboard.press('Home');
+    await label('iter-label', '^iteration 0 /', true);
+    await page.keyboard.press('ArrowRight');
+    await label('iter-label', '^iteration 0 /', false);
+    const t0 = await page.locator('#time-label').innerText();
+    await page.keyboard.press('Shift+ArrowRight');
+    await page.waitForFunction((t) => document.getElementById('time-label').textContent !== t, t0, { timeout: 5000 });
+    await page.keyboard.press('End');
+    await page.keyboard.press('Space');
+    await label('play', '❚❚', true);
+    assert.deepEqual(problems, []);
+    await page.close();
+  });
+
+  test('dragging the goal with a synthetic pointer (mouse, then touch) starts a new solve that converges', async () => {
+    const { page, problems } = await open('');
+    const first = await finished(page);
+    const goal0 = JSON.parse(first.problem).goal;
+    const ee = await page.evaluate(() => window.__spacetime.handle('ee'));
+    assert.ok(ee, 'no end-effector handle');
+    await page.mouse.move(ee.x, ee.y);
+    await page.mouse.down();
+    for (let i = 1; i <= 8; i++) await page.mouse.move(ee.x - 6 * i, ee.y + 5 * i);
+    await page.mouse.up();
+    const h = await finished(page, await lastSolve(page, first.solveId + 1));
+    const goal1 = JSON.parse(h.problem).goal;
+    assert.notDeepEqual(goal1.slice(0, 2), goal0.slice(0, 2), 'the goal did not move');
+    assert.equal(h.status, 'converged', `after the drag: ${JSON.stringify(h.results)}`);
+    assert.ok(h.solveId > first.solveId);
+    assert.match(page.url(), /qg=/);
+    assert.ok(!page.url().includes(`qg=${goal0.slice(0, 2).join(',')}`), 'URL still has the old goal');
+
+    // A joint handle, dragged by touch (pointerType "touch") through CDP.
+    const j = await page.evaluate(() => window.__spacetime.handle(0));
+    assert.ok(j, 'no joint handle');
+    const cdp = await context.newCDPSession(page);
+    const touch = (type, x, y) => cdp.send('Input.dispatchTouchEvent', { type, touchPoints: type === 'touchEnd' ? [] : [{ x, y }] });
+    await touch('touchStart', j.x, j.y);
+    for (let i = 1; i <= 6; i++) await touch('touchMove', j.x + 4 * i, j.y + 6 * i);
+    await touch('touchEnd');
+    const h2 = await finished(page, await lastSolve(page, h.solveId + 1));
+    const goal2 = JSON.parse(h2.problem).goal;
+    assert.notEqual(goal2[0], goal1[0], 'the touch drag did not turn joint 1');
+    assert.equal(h2.status, 'converged', `after the touch drag: ${JSON.stringify(h2.results)}`);
+    assert.deepEqual(problems, []);
+    await page.close();
+  });
+
+  test('a URL with parameters reproduces the problem and J to 1e-9', async () => {
+    // Edit through the form, then open the page's own URL in a fresh page.
+    const { page, problems } = await open('');
+    const first = await finished(page);
+    await page.fill('#steps', '150');
+    await page.press('#steps', 'Enter');
+    const goalCell = page.locator('#link-rows tr:first-child td:nth-child(5) input');
+    await goalCell.fill('120');
+    await goalCell.press('Enter');
+    await page.selectOption('#integrator', 'rk4');
+    const a = await finished(page, first.solveId + 3);
+    assert.equal(a.status, 'converged', JSON.stringify(a.results));
+    const href = page.url();
+    assert.match(href, /N=150/);
+    assert.match(href, /int=rk4/);
+    const b = await open(href.slice(base.length));
+    const hb = await finished(b.page);
+    assert.equal(hb.problem, a.problem, 'the URL did not reproduce the problem');
+    assert.equal(hb.status, 'converged');
+    assert.ok(Math.abs(hb.cost - a.cost) <= 1e-9, `J ${a.cost} vs ${hb.cost}`);
+
+    // A hand-written URL sets the fields and solves the same problem every time.
+    const q = '?preset=seed&solver=ilqr&n=2&m=1,1.5&l=1,0.8&T=2.5&N=180&int=semi-implicit&q0=0,0&qg=2,-1.2';
+    const c = await open(q);
+    const hc = await finished(c.page);
+    assert.equal(await c.page.inputValue('#steps'), '180');
+    assert.equal(await c.page.inputValue('#horizon'), '2.5');
+    assert.equal(await c.page.inputValue('#solver'), 'ilqr');
+    assert.equal(await c.page.inputValue('#link-rows tr:nth-child(2) td:nth-child(2) input'), '1.5');
+    const p = JSON.parse(hc.problem);
+    assert.deepEqual(p.goal, [2, -1.2, 0, 0]);
+    assert.equal(p.integrator, 'semi-implicit');
+    const d = await open(q);
+    const hd = await finished(d.page);
+    assert.equal(hc.status, 'converged', JSON.stringify(hc.results));
+    assert.ok(Math.abs(hc.cost - hd.cost) <= 1e-9, `J ${hc.cost} vs ${hd.cost}`);
+    assert.deepEqual([...problems, ...b.problems, ...c.problems, ...d.problems], []);
+    for (const x of [page, b.page, c.page, d.page]) await x.close();
+  });
+
+  test('malformed parameters show messages next to their fields; the page stays usable', async () => {
+    const evil = encodeURIComponent('<img src=x onerror="window.__pwned=1">');
+    const { page, problems } = await open(`?N=abc&T=-1&m=1,x&solver=nope&qg=1,2,3&preset=${evil}&bogus=1`);
+    const h = await finished(page);
+    const err = (field) => page.locator(`[data-error-for="${field}"]`).innerText();
+    assert.match(await err('steps'), /N.*not a number/);
+    assert.match(await err('horizon'), /T.*greater than 0/);
+    assert.match(await err('links'), /masses/);
+    assert.match(await err('solver'), /unknown solver/);
+    assert.match(await err('goal'), /expected 2 values/);
+    assert.match(await err('preset'), /<img src=x/); // shown as text …
+    assert.equal(await page.locator('img').count(), 0); // … never as HTML
+    assert.equal(await page.evaluate(() => window.__pwned), undefined);
+    assert.ok(await page.locator('#notice').isVisible());
+    // The last valid problem (the default) was kept and solved.
+    const p = JSON.parse(h.problem);
+    assert.equal(p.steps, 200);
+    assert.equal(h.status, 'converged', JSON.stringify(h.results));
+    // A bad field value: message next to it, problem unchanged.
+    await page.fill('#horizon', '2,5x');
+    await page.press('#horizon', 'Enter');
+    assert.match(await err('horizon'), /not a number/);
+    assert.equal(await page.getAttribute('#horizon', 'aria-invalid'), 'true');
+    await page.fill('#steps', '10');
+    await page.press('#steps', 'Enter');
+    assert.match(await err('steps'), /above 0\.1 s/);
+    assert.equal(JSON.parse(await page.evaluate(() => window.__spacetime.problem)).steps, 200);
+    // Still usable: a valid edit solves and converges.
+    await page.fill('#steps', '120');
+    await page.press('#steps', 'Enter');
+    const h2 = await finished(page, h.solveId + 1);
+    assert.equal(JSON.parse(h2.problem).steps, 120);
+    assert.equal(h2.status, 'converged', JSON.stringify(h2.results));
+    assert.equal(await err('steps'), '');
+    assert.deepEqual(problems, []);
+    await page.close();
+  });
+
+  test('via-points: a click on the canvas adds one at the scrubber time, a click on it removes it', async () => {
+    const { page, problems } = await open('');
+    const h = await finished(page);
+    await page.click('#final');
+    await setScrub(page, 500); // t = T/2
+    const box = await page.locator('#arm').boundingBox();
+    // 0.6 m right of and 0.9 m above the base, well inside the reach.
+    const ee = await page.evaluate(() => window.__spacetime.handle('ee'));
+    const x = box.x + box.width / 2 + 60;
+    const y = box.y + box.height / 2 - 120;
+    assert.ok(Math.hypot(x - ee.x, y - ee.y) > 30);
+    await page.mouse.click(x, y);
+    const h2 = await finished(page, h.solveId + 1);
+    const via = JSON.parse(h2.problem).via_points;
+    assert.equal(via.length, 1);
+    assert.equal(via[0].kind, 'end-effector');
+    assert.ok(Math.abs(via[0].time - 1) < 1e-9, `time ${via[0].time}`);
+    assert.match(page.url(), /via=ee,1,/);
+    assert.equal(h2.status, 'converged', JSON.stringify(h2.results));
+    await page.mouse.click(x, y);
+    const h3 = await finished(page, h2.solveId + 1);
+    assert.equal(JSON.parse(h3.problem).via_points.length, 0);
+    assert.deepEqual(problems, []);
+    await page.close();
+  });
+
+  test('solver "all" runs the four solvers on one problem and overlays them', async () => {
+    const { page, problems } = await open('?preset=seed&solver=all');
+    const h = await finished(page);
+    assert.deepEqual(Object.keys(h.results).sort(), ['adjoint', 'ddp', 'ilqr', 'sqp']);
+    for (const [s, r] of Object.entries(h.results)) assert.equal(r.status, 'converged', `${s}: ${JSON.stringify(r)}`);
+    assert.equal(await page.locator('#status .line').count(), 4);
+    assert.ok(await page.locator('#focus-row').isVisible());
+    await page.click('#final');
+    await page.waitForTimeout(300);
+    await page.screenshot({ path: join(artifacts, 'all-solvers.png'), fullPage: true });
+    assert.deepEqual(problems, []);
+    await page.close();
+  });
+
+  test('exports the shown trajectory as JSON and CSV, and the canvas as PNG', async () => {
+    const { page, problems } = await open('');
+    await finished(page);
+    await page.click('#final');
+    const read = async (button) => {
+      const [dl] = await Promise.all([page.waitForEvent('download'), page.click(button)]);
+      const path = join(artifacts, dl.suggestedFilename());
+      await dl.saveAs(path);
+      return { name: dl.suggestedFilename(), data: readFileSync(path) };
+    };
+    const json = await read('#export-json');
+    assert.match(json.name, /\.json$/);
+    const j = JSON.parse(json.data.toString());
+    assert.ok(j.dt > 0 && Array.isArray(j.t), `unexpected JSON export keys ${Object.keys(j)}`);
+    const csv = await read('#export-csv');
+    assert.match(csv.name, /\.csv$/);
+    assert.ok(csv.data.toString().trim().split('\n').length >= 201);
+    const png = await read('#export-png');
+    assert.deepEqual([...png.data.subarray(1, 4)], [0x50, 0x4e, 0x47]);
+    assert.deepEqual(problems, []);
+    await page.close();
+  });
+
+  test('embed mode shows only the canvas and a minimal control strip', async () => {
+    const { page, problems } = await open('?preset=swingup2&solver=ddp&embed=1', { viewport: { width: 720, height: 520 } });
+    const h = await finished(page);
+    assert.equal(h.embed, true);
+    assert.ok(await page.locator('#arm').isVisible());
+    assert.ok(await page.locator('#play').isVisible());
+    assert.ok(await page.locator('#scrub').isVisible());
+    for (const hidden of ['.panel', '.plots', 'header.top', '#export-json']) assert.equal(await page.locator(hidden).isVisible(), false, `${hidden} is visible`);
+    assert.match(await page.getAttribute('#open-full', 'href'), /preset=swingup2/);
+    assert.doesNotMatch(await page.getAttribute('#open-full', 'href'), /embed/);
+    assert.equal(h.status, 'converged', JSON.stringify(h.results));
+    await page.click('#final');
+    await page.waitForTimeout(500);
+    await page.screenshot({ path: join(artifacts, 'embed.png') });
+    assert.deepEqual(problems, []);
+    await page.close();
+  });
+});

@@ -1,0 +1,36 @@
+// Bundles src/main.ts and src/worker.ts with esbuild into dist/, and copies
+// index.html, style.css and the wasm-pack output (pkg/spacetime_bg.wasm) next
+// to them. dist/ is a static folder: any static file server can serve it.
+import { build } from 'esbuild';
+import { copyFile, mkdir, rm, stat } from 'node:fs/promises';
+import { dirname, join } from 'node:path';
+import { fileURLToPath } from 'node:url';
+
+const here = dirname(fileURLToPath(import.meta.url));
+const dist = join(here, 'dist');
+const wasm = join(here, 'pkg', 'spacetime_bg.wasm');
+
+try {
+  await stat(wasm);
+} catch {
+  console.error('web/pkg/spacetime_bg.wasm is missing: build the wasm package first:\n' +
+    '  source scripts/env.sh && wasm_env wasm-pack build crate --target web --release --out-dir ../web/pkg');
+  process.exit(1);
+}
+
+await rm(dist, { recursive: true, force: true });
+await mkdir(dist, { recursive: true });
+await build({
+  entryPoints: { main: join(here, 'src/main.ts'), worker: join(here, 'src/worker.ts') },
+  outdir: dist,
+  bundle: true,
+  format: 'esm',
+  target: ['es2022'],
+  minify: true,
+  sourcemap: true,
+  legalComments: 'none',
+  logLevel: 'info',
+});
+for (const f of ['index.html', 'style.css']) await copyFile(join(here, f), join(dist, f));
+await copyFile(wasm, join(dist, 'spacetime_bg.wasm'));
+console.log(`built ${dist}`);

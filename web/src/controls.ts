@@ -1,0 +1,270 @@
+// The form: solver (with "all"), preset, links (count, masses, lengths,
+// start and goal angles), T, N, integrator, torque limit, via-point list.
+// Every edit builds a candidate problem; a value that does not parse or is
+// out of range shows a message next to its field and the last valid problem
+// stays. Messages are set with textContent only.
+
+import { MAX_DT, MAX_LINKS, MAX_STEPS, isRod, links, normalise, rod, withLinkCount } from './problem';
+import type { FieldError, FieldKey, PageState } from './url';
+import { InputError, parseList, parseRanged } from './url';
+import type { Preset, Problem, Solver, SolverChoice } from './types';
+import { INTEGRATORS, SOLVER_CHOICES, SOLVERS } from './types';
+
+export interface ControlsHost {
+  /** Validates and applies a candidate problem; returns an error message or null. */
+  commit(p: Problem, field: FieldKey): string | null;
+  setSolver(s: SolverChoice): void;
+  setFocus(s: Solver): void;
+  loadPreset(name: string): void;
+}
+
+const DEG = 180 / Math.PI;
+
+function el<T extends HTMLElement>(id: string): T {
+  const e = document.getElementById(id);
+  if (!e) throw new Error(`missing #${id}`);
+  return e as T;
+}
+
+function fmtDeg(rad: number): string {
+  return String(Math.round(rad * DEG * 100) / 100);
+}
+
+export class Controls {
+  private host: ControlsHost;
+  private presets: Preset[];
+  private state: PageState | null = null;
+  private errors = new Map<FieldKey, string>();
+  private readonly solver = el<HTMLSelectElement>('solver');
+  private readonly focus = el<HTMLSelectElement>('focus');
+  private readonly preset = el<HTMLSelectElement>('preset');
+  private readonly linkCount = el<HTMLInputElement>('link-count');
+  private readonly rows = el<HTMLTableSectionElement>('link-rows');
+  private readonly horizon = el<HTMLInputElement>('horizon');
+  private readonly steps = el<HTMLInputElement>('steps');
+  private readonly integrator = el<HTMLSelectElement>('integrator');
+  private readonly torque = el<HTMLInputElement>('torque');
+  private readonly viaList = el<HTMLUListElement>('via-list');
+
+  constructor(host: ControlsHost, presets: Preset[]) {
+    this.host = host;
+    this.presets = presets;
+    for (const p of presets) {
+      const o = document.createElement('option');
+      o.value = p.name;
+      o.textContent = p.name;
+      this.preset.append(o);
+    }
+    this.solver.addEventListener('change', () => {
+      const v = this.solver.value;
+      if ((SOLVER_CHOICES as readonly string[]).includes(v)) host.setSolver(v as SolverChoice);
+    });
+    this.focus.addEventListener('change', () => {
+      const v = this.focus.value;
+      if ((SOLVERS as readonly string[]).includes(v)) host.setFocus(v as Solver);
+    });
+    this.preset.addEventListener('change', () => host.loadPreset(this.preset.value));
+    this.linkCount.addEventListener('change', () =>
+      this.edit('links', this.linkCount, (p) => withLinkCount(p, parseRanged(this.linkCount.value, 'link count', { min: 1, max: MAX_LINKS, integer: true }))),
+    );
+    this.horizon.addEventListener('change', () =>
+      this.edit('horizon', this.horizon, (p) => {
+        const T = parseRanged(this.horizon.value, 'horizon T', { above: 0, max: 100 });
+        if (T / p.steps > MAX_DT) throw new InputError(`T/N = ${(T / p.steps).toPrecision(3)} s is above ${MAX_DT} s: raise N first`);
+        return { ...p, horizon: T };
+      }),
+    );
+    this.steps.addEventListener('change', () =>
+      this.edit('steps', this.steps, (p) => {
+        const N = parseRanged(this.steps.value, 'steps N', { min: 1, max: MAX_STEPS, integer: true });
+        if (p.horizon / N > MAX_DT) throw new InputError(`T/N = ${(p.horizon / N).toPrecision(3)} s is above ${MAX_DT} s: N must be at least ${Math.ceil(p.horizon / MAX_DT)}`);
+        return { ...p, steps: N };
+      }),
+    );
+    this.integrator.addEventListener('change', () =>
+      this.edit('integrator', this.integrator, (p) => {
+        const v = this.integrator.value;
+        if (!(INTEGRATORS as readonly string[]).includes(v)) throw new InputError(`unknown integrator ${v}`);
+        return { ...p, integrator: v as Problem['integrator'] };
+      }),
+    );
+    this.torque.addEventListener('change', () =>
+      this.edit('torque', this.torque, (p) => {
+        const t = this.torque.value.trim();
+        const lim = t === '' || t.toLowerCase() === 'none' ? null : parseList(t, 'torque limit', links(p), { above: 0, max: 1e6 }, true);
+        return { ...p, torque_limit: lim };
+      }),
+    );
+    el<HTMLButtonElement>('via-clear').addEventListener('click', () => this.edit('via', null, (p) => ({ ...p, via_points: [] })));
+    // Enter in a text field applies it without submitting the form.
+    el<HTMLFormElement>('form').addEventListener('submit', (e) => e.preventDefault());
+  }
+
+  /** Applies `f` to the current problem; shows a parse error or the host's validation error next to `field`. */
+  private edit(field: FieldKey, input: HTMLInputElement | HTMLSelectElement | null, f: (p: Problem) => Problem): void {
+    if (!this.state) return;
+    let candidate: Problem;
+    try {
+      candidate = normalise(f(normalise(this.state.problem)));
+    } catch (e) {
+      if (!(e instanceof InputError)) throw e;
+      this.setError(field, e.message, input);
+      return;
+    }
+    const err = this.host.commit(candidate, field);
+    if (err !== null) this.setError(field, err, input);
+    else this.setError(field, null, input);
+  }
+
+  private setError(field: FieldKey, msg: string | null, input: HTMLInputElement | HTMLSelectElement | null): void {
+    if (msg === null) this.errors.delete(field);
+    else this.errors.set(field, msg);
+    if (input) {
+      if (msg === null) input.removeAttribute('aria-invalid');
+      else input.setAttribute('aria-invalid', 'true');
+    }
+    this.paintErrors();
+  }
+
+  /** Replaces the messages of `fields` (e.g. after parsing a URL). */
+  showErrors(list: FieldError[]): void {
+    for (const e of list) {
+      const prev = this.errors.get(e.field);
+      this.errors.set(e.field, prev && prev !== e.message ? `${prev}\n${e.message}` : e.message);
+    }
+    this.paintErrors();
+  }
+
+  clearErrors(): void {
+    this.errors.clear();
+    for (const i of document.querySelectorAll('[aria-invalid="true"]')) i.removeAttribute('aria-invalid');
+    this.paintErrors();
+  }
+
+  errorMessages(): string[] {
+    return [...this.errors.values()];
+  }
+
+  private paintErrors(): void {
+    for (const p of document.querySelectorAll<HTMLElement>('.field-error')) {
+      const key = p.dataset.errorFor as FieldKey | undefined;
+      p.textContent = (key && this.errors.get(key)) || '';
+    }
+  }
+
+  /** Shows `state` in every field. */
+  render(state: PageState, focus: Solver): void {
+    this.state = state;
+    const p = state.problem;
+    const n = links(p);
+    this.solver.value = state.solver;
+    this.focus.value = focus;
+    el<HTMLElement>('focus-row').hidden = state.solver !== 'all';
+    this.preset.value = state.preset;
+    el<HTMLElement>('preset-description').textContent = this.presets.find((x) => x.name === state.preset)?.description ?? '';
+    this.linkCount.value = String(n);
+    this.horizon.value = String(p.horizon);
+    this.steps.value = String(p.steps);
+    el<HTMLElement>('dt-hint').textContent = `dt = T/N = ${(p.horizon / p.steps).toPrecision(3)} s (at most ${MAX_DT} s)`;
+    this.integrator.value = p.integrator;
+    const lim = p.torque_limit;
+    this.torque.value = lim === null ? '' : lim.every((v) => v === lim[0]) ? String(lim[0]) : lim.join(', ');
+    for (const i of [this.linkCount, this.horizon, this.steps, this.torque]) i.removeAttribute('aria-invalid');
+    this.renderLinks(p);
+    this.renderVia(p);
+    for (const d of document.querySelectorAll<HTMLDetailsElement>('details.how')) {
+      const s = d.dataset.solver;
+      const on = state.solver === 'all' || s === state.solver;
+      d.classList.toggle('dim', !on);
+      if (state.solver !== 'all') d.open = on;
+    }
+  }
+
+  private renderLinks(p: Problem): void {
+    const n = links(p);
+    const cell = (value: string, label: string, apply: (text: string, q: Problem) => Problem, field: FieldKey) => {
+      const td = document.createElement('td');
+      const input = document.createElement('input');
+      input.type = 'text';
+      input.inputMode = 'decimal';
+      input.value = value;
+      input.setAttribute('aria-label', label);
+      input.addEventListener('change', () => this.edit(field, input, (q) => apply(input.value, q)));
+      td.append(input);
+      return td;
+    };
+    const rows: HTMLTableRowElement[] = [];
+    for (let i = 0; i < n; i++) {
+      const l = p.chain.links[i];
+      const tr = document.createElement('tr');
+      const th = document.createElement('td');
+      th.textContent = String(i + 1);
+      tr.append(
+        th,
+        cell(String(l.mass), `mass of link ${i + 1} (kg)`, (t, q) => {
+          const m = parseRanged(t, `mass of link ${i + 1}`, { above: 0, max: 1000 });
+          const old = q.chain.links[i];
+          q.chain.links[i] = isRod(old) ? rod(m, old.length) : { ...old, mass: m, inertia: old.inertia * (m / old.mass) };
+          return q;
+        }, 'links'),
+        cell(String(l.length), `length of link ${i + 1} (m)`, (t, q) => {
+          const len = parseRanged(t, `length of link ${i + 1}`, { above: 0, max: 100 });
+          const old = q.chain.links[i];
+          q.chain.links[i] = isRod(old) ? rod(old.mass, len) : { ...old, length: len, com: Math.min(old.com, len) };
+          return q;
+        }, 'links'),
+        cell(fmtDeg(p.start[i]), `start angle of joint ${i + 1} (degrees)`, (t, q) => {
+          q.start[i] = parseRanged(t, `start angle of joint ${i + 1}`, { min: -5000, max: 5000 }) / DEG;
+          return q;
+        }, 'start'),
+        cell(fmtDeg(p.goal[i]), `goal angle of joint ${i + 1} (degrees)`, (t, q) => {
+          q.goal[i] = parseRanged(t, `goal angle of joint ${i + 1}`, { min: -5000, max: 5000 }) / DEG;
+          return q;
+        }, 'goal'),
+      );
+      rows.push(tr);
+    }
+    this.rows.replaceChildren(...rows);
+  }
+
+  private renderVia(p: Problem): void {
+    const items: HTMLLIElement[] = [];
+    p.via_points.forEach((v, i) => {
+      const li = document.createElement('li');
+      const what = document.createElement('span');
+      what.className = 'what';
+      what.textContent =
+        v.kind === 'end-effector' ? `${i + 1}. end effector at (${v.x.toFixed(3)}, ${v.y.toFixed(3)}) m, t =` : `${i + 1}. joints (${v.q.map((x) => fmtDeg(x)).join('°, ')}°), t =`;
+      const time = document.createElement('input');
+      time.type = 'text';
+      time.inputMode = 'decimal';
+      time.value = String(v.time);
+      time.setAttribute('aria-label', `time of via-point ${i + 1} (s)`);
+      time.addEventListener('change', () =>
+        this.edit('via', time, (q) => {
+          const t = parseRanged(time.value, `time of via-point ${i + 1}`, { above: 0 });
+          if (!(t < q.horizon)) throw new InputError(`time of via-point ${i + 1} must be inside (0, T = ${q.horizon}) s`);
+          q.via_points[i] = { ...q.via_points[i], time: t };
+          return q;
+        }),
+      );
+      const unit = document.createElement('span');
+      unit.textContent = 's';
+      const del = document.createElement('button');
+      del.type = 'button';
+      del.className = 'btn small';
+      del.textContent = 'Remove';
+      del.setAttribute('aria-label', `remove via-point ${i + 1}`);
+      del.addEventListener('click', () => this.edit('via', null, (q) => ({ ...q, via_points: q.via_points.filter((_, j) => j !== i) })));
+      li.append(what, time, unit, del);
+      items.push(li);
+    });
+    if (items.length === 0) {
+      const li = document.createElement('li');
+      li.className = 'empty';
+      li.textContent = 'None.';
+      items.push(li);
+    }
+    this.viaList.replaceChildren(...items);
+  }
+}

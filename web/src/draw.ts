@@ -1,0 +1,417 @@
+// The arm canvas: crisp on high-DPI screens (the backing store follows
+// devicePixelRatio and the element's size through a ResizeObserver), world
+// coordinates in metres with y up and the first joint at the centre.
+// Draws the start and goal poses as ghosts (the goal one with drag handles),
+// the via-points, the end effector's path of the shown trajectory, a fading
+// trail of earlier iterations, and the arm itself: links, joints and centres
+// of mass.
+
+import { comPositions, endEffector, jointPositions, reach, type Pt } from './problem';
+import type { Chain, ViaPoint } from './types';
+
+export interface ArmTrajectory {
+  xs: Float64Array;
+  nx: number;
+  /** Index of the shown state, fractional between steps. */
+  at: number;
+  colour: string;
+  label?: string;
+}
+
+export interface TrailEntry {
+  xs: Float64Array;
+  nx: number;
+  alpha: number;
+  colour: string;
+}
+
+export type Handle = { kind: 'ee' } | { kind: 'joint'; link: number } | { kind: 'via'; index: number };
+
+export interface Scene {
+  chain: Chain;
+  start: number[];
+  goal: number[];
+  via: ViaPoint[];
+  dt: number;
+  arms: ArmTrajectory[];
+  trail: TrailEntry[];
+  /** Show the goal's drag handles. */
+  editable: boolean;
+  hover: Handle | null;
+  active: Handle | null;
+  /** A short message drawn on the canvas (e.g. a failed solve). */
+  banner: string | null;
+}
+
+const INK = '#1e293b';
+const GOAL = '#16a34a';
+const START = '#64748b';
+const VIA = '#db2777';
+
+export class ArmView {
+  readonly canvas: HTMLCanvasElement;
+  private ctx: CanvasRenderingContext2D;
+  private cssW = 1;
+  private cssH = 1;
+  private dpr = 1;
+  private scale = 100;
+  private onResize: () => void;
+  /** Scene geometry last drawn, for hit tests. */
+  private last: Scene | null = null;
+
+  constructor(canvas: HTMLCanvasElement, onResize: () => void) {
+    this.canvas = canvas;
+    const ctx = canvas.getContext('2d');
+    if (!ctx) throw new Error('no 2D canvas context');
+    this.ctx = ctx;
+    this.onResize = onResize;
+    new ResizeObserver(() => this.resize()).observe(canvas);
+    window.matchMedia?.(`(resolution: ${window.devicePixelRatio}dppx)`).addEventListener?.('change', () => this.resize());
+    this.resize();
+  }
+
+  resize(): void {
+    const r = this.canvas.getBoundingClientRect();
+    this.cssW = Math.max(1, r.width);
+    this.cssH = Math.max(1, r.height);
+    this.dpr = window.devicePixelRatio || 1;
+    const w = Math.round(this.cssW * this.dpr);
+    const h = Math.round(this.cssH * this.dpr);
+    if (this.canvas.width !== w || this.canvas.height !== h) {
+      this.canvas.width = w;
+      this.canvas.height = h;
+    }
+    this.onResize();
+  }
+
+  private fit(chain: Chain): void {
+    const R = Math.max(reach(chain), 1e-3);
+    this.scale = Math.min(this.cssW, this.cssH) / (2 * R * 1.12);
+  }
+
+  /** World point (metres) to CSS pixels. */
+  toScreen(p: Pt): Pt {
+    return [this.cssW / 2 + p[0] * this.scale, this.cssH / 2 - p[1] * this.scale];
+  }
+
+  /** Client coordinates of a pointer event to world metres. */
+  toWorld(clientX: number, clientY: number): Pt {
+    const r = this.canvas.getBoundingClientRect();
+    return [(clientX - r.left - this.cssW / 2) / this.scale, -(clientY - r.top - this.cssH / 2) / this.scale];
+  }
+
+  /** Screen position of a handle of the last drawn scene. */
+  handlePositions(): { handle: Handle; at: Pt; r: number }[] {
+    const s = this.last;
+    if (!s) return [];
+    const out: { handle: Handle; at: Pt; r: number }[] = [];
+    s.via.forEach((v, index) => {
+      if (v.kind === 'end-effector') out.push({ handle: { kind: 'via', index }, at: this.toScreen([v.x, v.y]), r: 10 });
+    });
+    if (s.editable) {
+      const pts = jointPositions(s.chain, s.goal);
+      for (let i = 0; i + 1 < s.chain.links.length; i++) out.push({ handle: { kind: 'joint', link: i }, at: this.toScreen(pts[i + 1]), r: 11 });
+      out.push({ handle: { kind: 'ee' }, at: this.toScreen(pts[pts.length - 1]), r: 14 });
+    }
+    return out;
+  }
+
+  /** The handle under a client point, goal handles first. */
+  hit(clientX: number, clientY: number): Handle | null {
+    const r = this.canvas.getBoundingClientRect();
+    const x = clientX - r.left;
+    const y = clientY - r.top;
+    let best: Handle | null = null;
+    let bestD = Infinity;
+    for (const h of this.handlePositions()) {
+      const d = Math.hypot(h.at[0] - x, h.at[1] - y);
+      const slack = h.handle.kind === 'via' ? 0 : 6; // generous for touch
+      if (d <= h.r + slack && (d < bestD || (best?.kind === 'via' && h.handle.kind !== 'via'))) {
+        best = h.handle;
+        bestD = d;
+      }
+    }
+    return best;
+  }
+
+  draw(s: Scene): void {
+    this.last = s;
+    const ctx = this.ctx;
+    this.fit(s.chain);
+    ctx.setTransform(this.dpr, 0, 0, this.dpr, 0, 0);
+    ctx.clearRect(0, 0, this.cssW, this.cssH);
+    ctx.fillStyle = '#ffffff';
+    ctx.fillRect(0, 0, this.cssW, this.cssH);
+    this.grid(s.chain);
+    const n = s.chain.links.length;
+    const lw = Math.max(3, Math.min(12, this.scale * 0.06 * (2 / Math.max(2, n)) ** 0.5));
+
+    // Reach circle.
+    ctx.save();
+    ctx.strokeStyle = '#e2e8f0';
+    ctx.setLineDash([4, 6]);
+    ctx.lineWidth = 1;
+    ctx.beginPath();
+    const o = this.toScreen([0, 0]);
+    ctx.arc(o[0], o[1], reach(s.chain) * this.scale, 0, 2 * Math.PI);
+    ctx.stroke();
+    ctx.restore();
+
+    // Ghosts.
+    this.arm(s.chain, s.start, 0, { colour: START, alpha: 0.28, width: lw, com: false });
+    this.label(endEffector(s.chain, s.start), 'start', START);
+    this.arm(s.chain, s.goal, 0, { colour: GOAL, alpha: 0.35, width: lw, com: false });
+    this.label(endEffector(s.chain, s.goal), 'goal', GOAL);
+
+    // Trail of earlier iterations, then the shown paths.
+    for (const t of s.trail) this.path(t.xs, t.nx, s.chain, t.colour, t.alpha, 1.5);
+    for (const a of s.arms) this.path(a.xs, a.nx, s.chain, a.colour, 0.9, 2.25);
+
+    // Via-points.
+    s.via.forEach((v, i) => this.via(s, v, i, lw));
+
+    // The arms at the shown time.
+    for (const a of s.arms) {
+      const q = stateAt(a.xs, a.nx, a.at);
+      this.arm(s.chain, q, 0, { colour: a.colour, alpha: 1, width: lw, com: true });
+    }
+
+    if (s.editable) this.handles(s);
+    if (s.banner) this.bannerText(s.banner);
+  }
+
+  private grid(chain: Chain): void {
+    const ctx = this.ctx;
+    const R = reach(chain);
+    const stepM = R > 4 ? 1 : R > 1.5 ? 0.5 : 0.25;
+    ctx.save();
+    ctx.strokeStyle = '#f1f5f9';
+    ctx.lineWidth = 1;
+    const maxX = this.cssW / 2 / this.scale;
+    const maxY = this.cssH / 2 / this.scale;
+    ctx.beginPath();
+    for (let x = 0; x <= maxX; x += stepM) {
+      for (const sx of x === 0 ? [0] : [x, -x]) {
+        const p = this.toScreen([sx, 0]);
+        ctx.moveTo(Math.round(p[0]) + 0.5, 0);
+        ctx.lineTo(Math.round(p[0]) + 0.5, this.cssH);
+      }
+    }
+    for (let y = 0; y <= maxY; y += stepM) {
+      for (const sy of y === 0 ? [0] : [y, -y]) {
+        const p = this.toScreen([0, sy]);
+        ctx.moveTo(0, Math.round(p[1]) + 0.5);
+        ctx.lineTo(this.cssW, Math.round(p[1]) + 0.5);
+      }
+    }
+    ctx.stroke();
+    // Gravity arrow and scale bar.
+    ctx.fillStyle = '#94a3b8';
+    ctx.strokeStyle = '#94a3b8';
+    ctx.font = '11px system-ui, sans-serif';
+    const gx = 18;
+    const gy = 18;
+    ctx.beginPath();
+    ctx.moveTo(gx, gy);
+    ctx.lineTo(gx, gy + 26);
+    ctx.stroke();
+    ctx.beginPath();
+    ctx.moveTo(gx - 4, gy + 20);
+    ctx.lineTo(gx, gy + 28);
+    ctx.lineTo(gx + 4, gy + 20);
+    ctx.fill();
+    ctx.fillText('g', gx + 7, gy + 18);
+    const bar = stepM * this.scale;
+    const by = this.cssH - 16;
+    ctx.beginPath();
+    ctx.moveTo(14, by);
+    ctx.lineTo(14 + bar, by);
+    ctx.moveTo(14, by - 4);
+    ctx.lineTo(14, by + 4);
+    ctx.moveTo(14 + bar, by - 4);
+    ctx.lineTo(14 + bar, by + 4);
+    ctx.stroke();
+    ctx.fillText(`${stepM} m`, 18 + bar, by + 4);
+    ctx.restore();
+  }
+
+  private arm(chain: Chain, q: ArrayLike<number>, offset: number, o: { colour: string; alpha: number; width: number; com: boolean }): void {
+    const ctx = this.ctx;
+    const pts = jointPositions(chain, q, offset).map((p) => this.toScreen(p));
+    ctx.save();
+    ctx.globalAlpha = o.alpha;
+    ctx.lineCap = 'round';
+    ctx.lineJoin = 'round';
+    ctx.strokeStyle = o.colour;
+    ctx.lineWidth = o.width;
+    ctx.beginPath();
+    ctx.moveTo(pts[0][0], pts[0][1]);
+    for (const p of pts.slice(1)) ctx.lineTo(p[0], p[1]);
+    ctx.stroke();
+    // Joints.
+    const jr = Math.max(2.5, o.width * 0.55);
+    ctx.lineWidth = Math.max(1.5, o.width * 0.3);
+    for (let i = 0; i < pts.length - 1; i++) {
+      ctx.beginPath();
+      ctx.arc(pts[i][0], pts[i][1], jr, 0, 2 * Math.PI);
+      ctx.fillStyle = '#ffffff';
+      ctx.fill();
+      ctx.stroke();
+    }
+    // End effector.
+    const e = pts[pts.length - 1];
+    ctx.beginPath();
+    ctx.arc(e[0], e[1], jr * 0.9, 0, 2 * Math.PI);
+    ctx.fillStyle = o.colour;
+    ctx.fill();
+    // Base mount.
+    if (o.alpha === 1) {
+      ctx.fillStyle = INK;
+      ctx.beginPath();
+      ctx.moveTo(pts[0][0], pts[0][1]);
+      ctx.lineTo(pts[0][0] - 9, pts[0][1] + 14);
+      ctx.lineTo(pts[0][0] + 9, pts[0][1] + 14);
+      ctx.closePath();
+      ctx.globalAlpha = 0.15;
+      ctx.fill();
+    }
+    if (o.com) {
+      // Centre-of-mass symbol: a circle with two opposite quadrants filled.
+      ctx.globalAlpha = 1;
+      const r = Math.max(3, o.width * 0.5);
+      for (const c of comPositions(chain, q, offset).map((p) => this.toScreen(p))) {
+        ctx.beginPath();
+        ctx.arc(c[0], c[1], r, 0, 2 * Math.PI);
+        ctx.fillStyle = '#ffffff';
+        ctx.fill();
+        ctx.fillStyle = INK;
+        for (const a of [0, Math.PI]) {
+          ctx.beginPath();
+          ctx.moveTo(c[0], c[1]);
+          ctx.arc(c[0], c[1], r, a, a + Math.PI / 2);
+          ctx.closePath();
+          ctx.fill();
+        }
+        ctx.lineWidth = 1;
+        ctx.strokeStyle = INK;
+        ctx.beginPath();
+        ctx.arc(c[0], c[1], r, 0, 2 * Math.PI);
+        ctx.stroke();
+      }
+    }
+    ctx.restore();
+  }
+
+  private path(xs: Float64Array, nx: number, chain: Chain, colour: string, alpha: number, width: number): void {
+    const ctx = this.ctx;
+    const count = Math.floor(xs.length / nx);
+    if (count < 2) return;
+    const stride = Math.max(1, Math.floor(count / 600));
+    ctx.save();
+    ctx.globalAlpha = alpha;
+    ctx.strokeStyle = colour;
+    ctx.lineWidth = width;
+    ctx.lineJoin = 'round';
+    ctx.beginPath();
+    for (let k = 0; k < count; k += stride) {
+      const p = this.toScreen(endEffector(chain, xs, k * nx));
+      if (k === 0) ctx.moveTo(p[0], p[1]);
+      else ctx.lineTo(p[0], p[1]);
+    }
+    const e = this.toScreen(endEffector(chain, xs, (count - 1) * nx));
+    ctx.lineTo(e[0], e[1]);
+    ctx.stroke();
+    ctx.restore();
+  }
+
+  private via(s: Scene, v: ViaPoint, i: number, lw: number): void {
+    const ctx = this.ctx;
+    const hovered = s.hover?.kind === 'via' && s.hover.index === i;
+    if (v.kind === 'joints') {
+      this.arm(s.chain, v.q, 0, { colour: VIA, alpha: 0.3, width: lw * 0.8, com: false });
+      this.label(endEffector(s.chain, v.q), `q @ ${v.time.toFixed(2)} s`, VIA);
+      return;
+    }
+    const p = this.toScreen([v.x, v.y]);
+    ctx.save();
+    ctx.strokeStyle = VIA;
+    ctx.lineWidth = 2;
+    ctx.beginPath();
+    ctx.arc(p[0], p[1], hovered ? 10 : 7, 0, 2 * Math.PI);
+    ctx.stroke();
+    ctx.beginPath();
+    ctx.moveTo(p[0] - 11, p[1]);
+    ctx.lineTo(p[0] + 11, p[1]);
+    ctx.moveTo(p[0], p[1] - 11);
+    ctx.lineTo(p[0], p[1] + 11);
+    ctx.lineWidth = 1.25;
+    ctx.stroke();
+    ctx.restore();
+    this.label([v.x, v.y], hovered ? 'click to remove' : `${v.time.toFixed(2)} s`, VIA);
+  }
+
+  private handles(s: Scene): void {
+    const ctx = this.ctx;
+    for (const h of this.handlePositions()) {
+      if (h.handle.kind === 'via') continue;
+      const isOn = (x: Handle | null) =>
+        !!x && x.kind === h.handle.kind && (x.kind !== 'joint' || (h.handle.kind === 'joint' && x.link === h.handle.link));
+      const hot = isOn(s.hover) || isOn(s.active);
+      ctx.save();
+      ctx.strokeStyle = GOAL;
+      ctx.fillStyle = hot ? 'rgba(22,163,74,0.25)' : 'rgba(22,163,74,0.10)';
+      ctx.lineWidth = h.handle.kind === 'ee' ? 2 : 1.5;
+      if (h.handle.kind === 'joint') ctx.setLineDash([3, 3]);
+      ctx.beginPath();
+      ctx.arc(h.at[0], h.at[1], h.r, 0, 2 * Math.PI);
+      ctx.fill();
+      ctx.stroke();
+      ctx.restore();
+    }
+  }
+
+  private label(p: Pt, text: string, colour: string): void {
+    const ctx = this.ctx;
+    const s = this.toScreen(p);
+    ctx.save();
+    ctx.font = '12px system-ui, -apple-system, Segoe UI, sans-serif';
+    ctx.fillStyle = colour;
+    ctx.globalAlpha = 0.9;
+    ctx.textBaseline = 'bottom';
+    const right = s[0] > this.cssW - 90;
+    ctx.textAlign = right ? 'right' : 'left';
+    ctx.fillText(text, s[0] + (right ? -12 : 12), s[1] - 8);
+    ctx.restore();
+  }
+
+  private bannerText(text: string): void {
+    const ctx = this.ctx;
+    ctx.save();
+    ctx.font = '600 13px system-ui, sans-serif';
+    const w = Math.min(this.cssW - 24, ctx.measureText(text).width + 24);
+    ctx.fillStyle = 'rgba(254,242,242,0.95)';
+    ctx.strokeStyle = '#fca5a5';
+    ctx.beginPath();
+    ctx.roundRect(this.cssW / 2 - w / 2, 12, w, 30, 6);
+    ctx.fill();
+    ctx.stroke();
+    ctx.fillStyle = '#b91c1c';
+    ctx.textAlign = 'center';
+    ctx.textBaseline = 'middle';
+    ctx.fillText(text, this.cssW / 2, 27, w - 16);
+    ctx.restore();
+  }
+}
+
+/** Joint angles at a fractional step index, linearly interpolated. */
+export function stateAt(xs: Float64Array, nx: number, at: number): Float64Array {
+  const count = Math.floor(xs.length / nx);
+  const a = Math.max(0, Math.min(count - 1, at));
+  const i = Math.min(count - 2, Math.floor(a));
+  const n = nx / 2;
+  const q = new Float64Array(n);
+  if (i < 0) return q;
+  const f = a - i;
+  for (let j = 0; j < n; j++) q[j] = xs[i * nx + j] * (1 - f) + xs[(i + 1) * nx + j] * f;
+  return q;
+}

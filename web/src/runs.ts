@@ -1,0 +1,215 @@
+// What the worker sent for the current solve (one run per solver) and the
+// playback position within it: which iteration is shown (k) and the time t
+// within that iteration's trajectory.
+//
+// Playback modes:
+//   tour    the report's video: the PD guess (iteration 0) at real speed, then
+//           successive iterations quickly (a dozen at most are shown), then
+//           the final answer, looping; earlier iterations fade as a trail.
+//   follow  always the newest iteration (used while dragging, and after a tour).
+//   manual  the iteration the user stepped to.
+
+import type { FromWorker, Solver, SolveResult } from './types';
+
+export interface Iterate {
+  iteration: number;
+  xs: Float64Array;
+  us: Float64Array;
+}
+
+export interface Run {
+  solver: Solver;
+  nx: number;
+  nu: number;
+  steps: number;
+  dt: number;
+  /** Stored trajectories, thinned beyond MAX_STORED (iteration 0 and the newest are kept). */
+  iterates: Iterate[];
+  history: { iteration: number[]; cost: number[]; violation: number[] };
+  result: SolveResult | null;
+  done: boolean;
+  error: string | null;
+}
+
+const MAX_STORED = 240;
+
+export class RunSet {
+  readonly id: number;
+  readonly solvers: Solver[];
+  readonly problem: string;
+  readonly runs = new Map<Solver, Run>();
+  finished = false;
+
+  constructor(id: number, solvers: Solver[], problem: string) {
+    this.id = id;
+    this.solvers = solvers;
+    this.problem = problem;
+  }
+
+  /** Applies a worker message of this solve; returns true if anything changed. */
+  apply(m: FromWorker): boolean {
+    if (!('id' in m) || m.id !== this.id) return false;
+    switch (m.type) {
+      case 'start':
+        this.runs.set(m.solver, {
+          solver: m.solver,
+          nx: m.nx,
+          nu: m.nu,
+          steps: m.steps,
+          dt: m.dt,
+          iterates: [],
+          history: { iteration: [], cost: [], violation: [] },
+          result: null,
+          done: false,
+          error: null,
+        });
+        return true;
+      case 'iteration': {
+        const r = this.runs.get(m.solver);
+        if (!r) return false;
+        r.iterates.push({ iteration: m.report.iteration, xs: m.xs, us: m.us });
+        if (r.iterates.length > MAX_STORED) {
+          const keep = r.iterates.filter((_, i) => i === 0 || i === r.iterates.length - 1 || i % 2 === 0);
+          r.iterates = keep;
+        }
+        r.history.iteration.push(m.report.iteration);
+        r.history.cost.push(m.result.cost);
+        r.history.violation.push(m.result.violation);
+        r.result = m.result;
+        return true;
+      }
+      case 'done': {
+        const r = this.runs.get(m.solver);
+        if (!r) return false;
+        r.result = m.result;
+        r.done = true;
+        return true;
+      }
+      case 'error': {
+        let r = m.solver ? this.runs.get(m.solver) : undefined;
+        if (m.solver && !r) {
+          r = {
+            solver: m.solver,
+            nx: 0,
+            nu: 0,
+            steps: 0,
+            dt: 0,
+            iterates: [],
+            history: { iteration: [], cost: [], violation: [] },
+            result: null,
+            done: true,
+            error: m.message,
+          };
+          this.runs.set(m.solver, r);
+        }
+        if (r) {
+          r.error = m.message;
+          r.done = true;
+        }
+        if (m.fatal) this.finished = true;
+        return true;
+      }
+      case 'finished':
+        this.finished = true;
+        return true;
+      default:
+        return false;
+    }
+  }
+
+  list(): Run[] {
+    return this.solvers.map((s) => this.runs.get(s)).filter((r): r is Run => !!r);
+  }
+
+  /** Sorted iteration numbers stored by any run. */
+  storedIterations(): number[] {
+    const set = new Set<number>();
+    for (const r of this.runs.values()) for (const it of r.iterates) set.add(it.iteration);
+    return [...set].sort((a, b) => a - b);
+  }
+
+  maxIteration(): number {
+    let m = 0;
+    for (const r of this.runs.values()) {
+      const last = r.iterates[r.iterates.length - 1];
+      if (last) m = Math.max(m, last.iteration);
+    }
+    return m;
+  }
+
+  allDone(): boolean {
+    return this.finished || (this.runs.size === this.solvers.length && this.list().every((r) => r.done));
+  }
+}
+
+/** The newest stored iterate of `r` with iteration ≤ k. */
+export function iterateAt(r: Run, k: number): Iterate | null {
+  let best: Iterate | null = null;
+  for (const it of r.iterates) {
+    if (it.iteration <= k) best = it;
+    else break;
+  }
+  return best ?? r.iterates[0] ?? null;
+}
+
+export type Mode = 'tour' | 'follow' | 'manual';
+
+export class Player {
+  mode: Mode = 'tour';
+  /** Shown iteration number. */
+  k = 0;
+  /** Time within the trajectory, s. */
+  t = 0;
+  playing = true;
+  speed = 1;
+
+  reset(mode: Mode): void {
+    this.mode = mode;
+    this.k = mode === 'follow' ? Number.MAX_SAFE_INTEGER : 0;
+    if (mode === 'tour') this.t = 0;
+    this.playing = true;
+  }
+
+  /** Advances by `wall` seconds; returns true if the frame changed. */
+  tick(wall: number, set: RunSet | null, horizon: number): boolean {
+    if (!set) return false;
+    const maxK = set.maxIteration();
+    if (this.mode === 'follow') this.k = maxK;
+    if (!this.playing) return false;
+    const stored = set.storedIterations();
+    const isFinal = this.k >= maxK && set.allDone();
+    let rate = this.speed;
+    if (this.mode === 'tour' && this.k > 0 && !isFinal) rate = Math.max(this.speed, horizon / 0.7);
+    this.t += wall * rate;
+    if (this.t >= horizon) {
+      if (this.mode === 'tour') {
+        const later = stored.filter((k) => k > this.k);
+        if (later.length > 0) {
+          const stride = Math.max(1, Math.ceil(stored.length / 12));
+          this.k = later[Math.min(later.length - 1, stride - 1)];
+        } else if (set.allDone()) {
+          this.mode = 'follow';
+        }
+        this.t = 0;
+      } else {
+        this.t %= horizon;
+      }
+    }
+    return true;
+  }
+
+  /** The shown iteration, clamped to what exists. */
+  shown(set: RunSet | null): number {
+    if (!set) return 0;
+    return Math.min(this.k, set.maxIteration());
+  }
+
+  step(set: RunSet | null, dir: 1 | -1): void {
+    if (!set) return;
+    const stored = set.storedIterations();
+    const k = this.shown(set);
+    const next = dir > 0 ? stored.find((x) => x > k) : [...stored].reverse().find((x) => x < k);
+    if (next !== undefined) this.k = next;
+    this.mode = 'manual';
+  }
+}

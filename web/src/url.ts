@@ -1,0 +1,331 @@
+// Every problem setting lives in the URL. This module turns a query string
+// into a problem (validating every parameter: a bad one is reported against
+// its field and ignored, the rest applies; a problem the wasm validator
+// rejects as a whole keeps the last valid one) and a problem back into a
+// query string. Nothing parsed here is ever inserted into the page as HTML.
+//
+// Parameters (lists are comma-separated, angles in radians, SI units):
+//   preset   seed | swingup2 | chain5 | seed_limited   base problem
+//   solver   ddp | ilqr | adjoint | sqp | all
+//   n        link count 1–8
+//   m, l     masses (kg) and lengths (m), one per link (or one for all)
+//   com, I   centre-of-mass distances (m) and inertias (kg·m²); default: uniform rods
+//   g        gravity (m/s²), default 9.81
+//   T, N     horizon (s) and steps; T/N ≤ 0.1 s
+//   int      euler | semi-implicit | rk4
+//   q0, qd0  start angles and velocities; qg, qdg goal angles and velocities
+//   umax     torque limits (N·m), one per joint or one for all; absent = none
+//   via      via-points separated by ';': "ee,t,x,y" (end effector at time t)
+//            or "q,t,q1,…,qn" (joint angles at time t)
+//   R, Q     diagonal control weights (n) and state weights (2n)
+//   term     hard | soft,W
+//   kp, kv   gains of the PD initial guess
+//   embed    1 = only the canvas and a minimal control strip
+
+import { MAX_DT, MAX_LINKS, MAX_STEPS, isRod, links, normalise, reach, rod, withLinkCount } from './problem';
+import type { Preset, Problem, SolverChoice, ViaPoint } from './types';
+import { INTEGRATORS, SOLVER_CHOICES } from './types';
+
+/** The form fields an error message can be attached to. */
+export type FieldKey =
+  | 'preset'
+  | 'solver'
+  | 'links'
+  | 'gravity'
+  | 'horizon'
+  | 'steps'
+  | 'integrator'
+  | 'start'
+  | 'goal'
+  | 'torque'
+  | 'via'
+  | 'weights'
+  | 'terminal'
+  | 'pd'
+  | 'embed'
+  | 'general';
+
+export interface FieldError {
+  field: FieldKey;
+  param: string;
+  message: string;
+}
+
+export interface PageState {
+  preset: string;
+  solver: SolverChoice;
+  problem: Problem;
+  embed: boolean;
+}
+
+/** Thrown by the parsers below; the message names the value and the rule. */
+export class InputError extends Error {}
+
+const NUMBER = /^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$/;
+
+/** A finite decimal number (no hex, no empty string, no Infinity). */
+export function parseNumber(text: string, what: string): number {
+  const s = text.trim();
+  if (!NUMBER.test(s)) throw new InputError(`${what}: “${clip(s)}” is not a number`);
+  const v = Number(s);
+  if (!Number.isFinite(v)) throw new InputError(`${what}: “${clip(s)}” is not finite`);
+  return v;
+}
+
+export interface Range {
+  min?: number;
+  max?: number;
+  /** min is exclusive */
+  above?: number;
+  integer?: boolean;
+}
+
+export function checkRange(v: number, what: string, r: Range): number {
+  if (r.integer && !Number.isInteger(v)) throw new InputError(`${what} must be a whole number, got ${v}`);
+  if (r.above !== undefined && !(v > r.above)) throw new InputError(`${what} must be greater than ${r.above}, got ${v}`);
+  if (r.min !== undefined && v < r.min) throw new InputError(`${what} must be at least ${r.min}, got ${v}`);
+  if (r.max !== undefined && v > r.max) throw new InputError(`${what} must be at most ${r.max}, got ${v}`);
+  return v;
+}
+
+export function parseRanged(text: string, what: string, r: Range): number {
+  return checkRange(parseNumber(text, what), what, r);
+}
+
+/** A comma-separated list of `len` numbers (or one, repeated, if `broadcast`). */
+export function parseList(text: string, what: string, len: number, r: Range = {}, broadcast = false): number[] {
+  const parts = text.split(',');
+  if (parts.length === 1 && broadcast && len > 1) {
+    const v = parseRanged(parts[0], what, r);
+    return new Array<number>(len).fill(v);
+  }
+  if (parts.length !== len) {
+    throw new InputError(`${what}: expected ${len} value${len === 1 ? '' : 's'}${broadcast ? ' (or one for all)' : ''}, got ${parts.length}`);
+  }
+  return parts.map((p, i) => parseRanged(p, `${what} [${i + 1}]`, r));
+}
+
+function clip(s: string): string {
+  return s.length > 40 ? `${s.slice(0, 40)}…` : s;
+}
+
+const ANGLE: Range = { min: -100, max: 100 };
+const SPEED: Range = { min: -1000, max: 1000 };
+
+/** Which field a message of the wasm validator is about. */
+export function fieldOfMessage(msg: string): FieldKey {
+  const m = msg.toLowerCase();
+  if (/via/.test(m)) return 'via';
+  if (/torque/.test(m)) return 'torque';
+  if (/horizon/.test(m)) return 'horizon';
+  if (/step|dt|time step/.test(m)) return 'steps';
+  if (/goal/.test(m)) return 'goal';
+  if (/start/.test(m)) return 'start';
+  if (/mass|length|inertia|link|centre/.test(m)) return 'links';
+  if (/gravity/.test(m)) return 'gravity';
+  if (/weight/.test(m)) return 'weights';
+  if (/pd\./.test(m)) return 'pd';
+  if (/integrator/.test(m)) return 'integrator';
+  return 'general';
+}
+
+function parseVia(text: string, p: Problem): ViaPoint[] {
+  const n = links(p);
+  const r = reach(p.chain);
+  return text.split(';').map((entry, i) => {
+    const what = `via-point ${i + 1}`;
+    const parts = entry.split(',');
+    const kind = parts[0].trim();
+    const time = parseRanged(parts[1] ?? '', `${what} time`, { above: 0 });
+    if (!(time < p.horizon)) throw new InputError(`${what} time must be inside (0, T = ${p.horizon}), got ${time}`);
+    if (kind === 'ee') {
+      if (parts.length !== 4) throw new InputError(`${what}: "ee,t,x,y" needs 4 entries, got ${parts.length}`);
+      const x = parseNumber(parts[2], `${what} x`);
+      const y = parseNumber(parts[3], `${what} y`);
+      if (Math.hypot(x, y) > r) throw new InputError(`${what}: (${x}, ${y}) is out of reach (${r.toFixed(3)} m)`);
+      return { time, kind: 'end-effector', x, y };
+    }
+    if (kind === 'q') {
+      if (parts.length !== 2 + n) throw new InputError(`${what}: "q,t,q1..q${n}" needs ${2 + n} entries, got ${parts.length}`);
+      return { time, kind: 'joints', q: parts.slice(2).map((s, j) => parseRanged(s, `${what} q${j + 1}`, ANGLE)) };
+    }
+    throw new InputError(`${what}: kind must be "ee" or "q", got “${clip(kind)}”`);
+  });
+}
+
+const KNOWN = new Set([
+  'preset', 'solver', 'n', 'm', 'l', 'com', 'I', 'g', 'T', 'N', 'int', 'q0', 'qd0', 'qg', 'qdg',
+  'umax', 'via', 'R', 'Q', 'term', 'kp', 'kv', 'embed',
+]);
+
+/**
+ * Parses a query string. `validate` is the wasm validator (returns an error
+ * message or null); `fallback` is the last valid state, kept if the parsed
+ * problem is rejected as a whole.
+ */
+export function parseSearch(
+  search: string,
+  presets: Preset[],
+  validate: (p: Problem) => string | null,
+  fallback: PageState,
+): { state: PageState; errors: FieldError[] } {
+  const q = new URLSearchParams(search);
+  const errors: FieldError[] = [];
+  const attempt = (param: string, field: FieldKey, f: (text: string) => void) => {
+    const text = q.get(param);
+    if (text === null) return;
+    try {
+      f(text);
+    } catch (e) {
+      if (!(e instanceof InputError)) throw e;
+      errors.push({ field, param, message: `URL parameter ${param}: ${e.message}` });
+    }
+  };
+  for (const key of q.keys()) {
+    if (!KNOWN.has(key)) errors.push({ field: 'general', param: key, message: `unknown URL parameter “${clip(key)}” ignored` });
+  }
+
+  let preset = fallback.preset;
+  let p: Problem = normalise(presets.find((x) => x.name === preset)?.problem ?? fallback.problem);
+  attempt('preset', 'preset', (t) => {
+    const found = presets.find((x) => x.name === t);
+    if (!found) throw new InputError(`unknown preset “${clip(t)}” (one of ${presets.map((x) => x.name).join(', ')})`);
+    preset = found.name;
+    p = normalise(found.problem);
+  });
+  let solver: SolverChoice = fallback.solver;
+  attempt('solver', 'solver', (t) => {
+    if (!(SOLVER_CHOICES as readonly string[]).includes(t)) throw new InputError(`unknown solver “${clip(t)}” (one of ${SOLVER_CHOICES.join(', ')})`);
+    solver = t as SolverChoice;
+  });
+  let embed = false;
+  attempt('embed', 'embed', (t) => {
+    if (t !== '0' && t !== '1') throw new InputError(`must be 0 or 1, got “${clip(t)}”`);
+    embed = t === '1';
+  });
+
+  attempt('n', 'links', (t) => {
+    p = withLinkCount(p, parseRanged(t, 'link count n', { min: 1, max: MAX_LINKS, integer: true }));
+  });
+  const n = links(p);
+  let masses = p.chain.links.map((l) => l.mass);
+  let lengths = p.chain.links.map((l) => l.length);
+  let changed = false;
+  attempt('m', 'links', (t) => {
+    masses = parseList(t, 'masses m', n, { above: 0, max: 1000 }, true);
+    changed = true;
+  });
+  attempt('l', 'links', (t) => {
+    lengths = parseList(t, 'lengths l', n, { above: 0, max: 100 }, true);
+    changed = true;
+  });
+  if (changed) p.chain.links = p.chain.links.map((_, i) => rod(masses[i], lengths[i]));
+  attempt('com', 'links', (t) => {
+    const c = parseList(t, 'centres of mass com', n, { min: 0 }, true);
+    c.forEach((v, i) => {
+      if (v > p.chain.links[i].length) throw new InputError(`centre of mass of link ${i + 1} (${v}) lies beyond its length ${p.chain.links[i].length}`);
+    });
+    c.forEach((v, i) => (p.chain.links[i].com = v));
+  });
+  attempt('I', 'links', (t) => {
+    const c = parseList(t, 'inertias I', n, { min: 0 }, true);
+    c.forEach((v, i) => (p.chain.links[i].inertia = v));
+  });
+  attempt('g', 'gravity', (t) => {
+    p.chain.gravity = parseRanged(t, 'gravity g', { min: -100, max: 100 });
+  });
+  attempt('T', 'horizon', (t) => {
+    p.horizon = parseRanged(t, 'horizon T', { above: 0, max: 100 });
+  });
+  attempt('N', 'steps', (t) => {
+    p.steps = parseRanged(t, 'steps N', { min: 1, max: MAX_STEPS, integer: true });
+  });
+  if (p.horizon / p.steps > MAX_DT) {
+    errors.push({
+      field: 'steps',
+      param: 'N',
+      message: `time step T/N = ${(p.horizon / p.steps).toPrecision(3)} s is above ${MAX_DT} s: raise N or lower T`,
+    });
+  }
+  attempt('int', 'integrator', (t) => {
+    if (!(INTEGRATORS as readonly string[]).includes(t)) throw new InputError(`unknown integrator “${clip(t)}” (one of ${INTEGRATORS.join(', ')})`);
+    p.integrator = t as Problem['integrator'];
+  });
+  attempt('q0', 'start', (t) => p.start.splice(0, n, ...parseList(t, 'start angles q0', n, ANGLE)));
+  attempt('qd0', 'start', (t) => p.start.splice(n, n, ...parseList(t, 'start velocities qd0', n, SPEED)));
+  attempt('qg', 'goal', (t) => p.goal.splice(0, n, ...parseList(t, 'goal angles qg', n, ANGLE)));
+  attempt('qdg', 'goal', (t) => p.goal.splice(n, n, ...parseList(t, 'goal velocities qdg', n, SPEED)));
+  attempt('umax', 'torque', (t) => {
+    p.torque_limit = t === 'none' ? null : parseList(t, 'torque limit umax', n, { above: 0, max: 1e6 }, true);
+  });
+  attempt('via', 'via', (t) => {
+    p.via_points = t === '' ? [] : parseVia(t, p);
+  });
+  attempt('R', 'weights', (t) => {
+    p.control_weight = parseList(t, 'control weights R', n, { above: 0, max: 1e9 });
+  });
+  attempt('Q', 'weights', (t) => {
+    p.state_weight = parseList(t, 'state weights Q', 2 * n, { min: 0, max: 1e9 });
+  });
+  attempt('term', 'terminal', (t) => {
+    if (t === 'hard') p.terminal = { kind: 'hard' };
+    else if (t.startsWith('soft,')) p.terminal = { kind: 'soft', weight: parseRanged(t.slice(5), 'soft terminal weight', { above: 0, max: 1e12 }) };
+    else throw new InputError(`must be "hard" or "soft,W", got “${clip(t)}”`);
+  });
+  attempt('kp', 'pd', (t) => {
+    p.pd.kp = parseRanged(t, 'PD gain kp', { above: 0, max: 1e6 });
+  });
+  attempt('kv', 'pd', (t) => {
+    p.pd.kv = parseRanged(t, 'PD gain kv', { min: 0, max: 1e6 });
+  });
+
+  const problemError = p.horizon / p.steps > MAX_DT ? 'time step too large' : validate(p);
+  if (problemError !== null) {
+    if (p.horizon / p.steps <= MAX_DT) {
+      errors.push({ field: fieldOfMessage(problemError), param: '', message: `URL problem rejected: ${problemError}` });
+    }
+    return { state: { ...fallback, embed, solver }, errors };
+  }
+  return { state: { preset, solver, problem: p, embed }, errors };
+}
+
+const num = (x: number) => String(x);
+const list = (v: number[]) => v.map(num).join(',');
+
+/** The query string (without "?") of a state: every problem setting. */
+export function toSearch(s: PageState): string {
+  const p = s.problem;
+  const n = links(p);
+  const out: [string, string][] = [
+    ['preset', s.preset],
+    ['solver', s.solver],
+    ['n', String(n)],
+    ['m', list(p.chain.links.map((l) => l.mass))],
+    ['l', list(p.chain.links.map((l) => l.length))],
+  ];
+  if (!p.chain.links.every(isRod)) {
+    out.push(['com', list(p.chain.links.map((l) => l.com))], ['I', list(p.chain.links.map((l) => l.inertia))]);
+  }
+  if (p.chain.gravity !== 9.81) out.push(['g', num(p.chain.gravity)]);
+  out.push(['T', num(p.horizon)], ['N', String(p.steps)], ['int', p.integrator], ['q0', list(p.start.slice(0, n))]);
+  if (p.start.slice(n).some((v) => v !== 0)) out.push(['qd0', list(p.start.slice(n))]);
+  out.push(['qg', list(p.goal.slice(0, n))]);
+  if (p.goal.slice(n).some((v) => v !== 0)) out.push(['qdg', list(p.goal.slice(n))]);
+  if (p.torque_limit) out.push(['umax', p.torque_limit.every((v) => v === p.torque_limit![0]) ? num(p.torque_limit[0]) : list(p.torque_limit)]);
+  if (p.via_points.length) {
+    out.push([
+      'via',
+      p.via_points
+        .map((v) => (v.kind === 'end-effector' ? `ee,${num(v.time)},${num(v.x)},${num(v.y)}` : `q,${num(v.time)},${list(v.q)}`))
+        .join(';'),
+    ]);
+  }
+  if (p.control_weight.length) out.push(['R', list(p.control_weight)]);
+  if (p.state_weight.length) out.push(['Q', list(p.state_weight)]);
+  if (p.terminal.kind === 'soft') out.push(['term', `soft,${num(p.terminal.weight)}`]);
+  if (p.pd.kp !== 25 || p.pd.kv !== 10) out.push(['kp', num(p.pd.kp)], ['kv', num(p.pd.kv)]);
+  if (s.embed) out.push(['embed', '1']);
+  return out
+    .map(([k, v]) => `${k}=${encodeURIComponent(v).replace(/%2C/g, ',').replace(/%3B/g, ';')}`)
+    .join('&');
+}
