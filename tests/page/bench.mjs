@@ -1,0 +1,105 @@
+// Solve timings native vs wasm (Node and headless Chromium), with ratios.
+//   node tests/page/bench.mjs [repeats]      (scripts/bench.sh runs it after building)
+// Native figures are the CLI's solve_ms (release build), wasm figures include
+// constructing the Session (validation and the PD guess, well under 1 ms).
+import { chromium } from "playwright-core";
+import { execFileSync } from "node:child_process";
+import fs from "node:fs";
+import http from "node:http";
+import path from "node:path";
+import { fileURLToPath } from "node:url";
+import { benchCore } from "./bench_core.mjs";
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const root = path.resolve(here, "../..");
+const repeats = Number(process.argv[2] ?? 5);
+const solvers = ["ddp", "ilqr", "adjoint", "sqp"];
+const cases = [];
+for (const task of ["seed", "swingup2", "chain5", "seed_limited"]) {
+  for (const solver of solvers) cases.push({ task, solver });
+}
+for (const solver of solvers) cases.push({ task: "seed", solver, integrator: "semi-implicit" });
+cases.push({ task: "chain5", solver: "ddp", steps: 100 });
+cases.push({ task: "chain5", solver: "ilqr", steps: 100 });
+
+function median(v) {
+  return [...v].sort((a, b) => a - b)[Math.floor(v.length / 2)];
+}
+
+function native(c) {
+  const cli = path.join(root, "target/release/spacetime");
+  const args = ["solve", "--task", c.task, "--solver", c.solver, "--json"];
+  if (c.integrator) args.push("--integrator", c.integrator);
+  let file = null;
+  if (c.steps) {
+    // a custom problem: the preset with fewer steps at the same dt
+    const p = JSON.parse(execFileSync(cli, ["presets", "--json"]).toString())
+      .find((x) => x.name === c.task).problem;
+    p.horizon = (p.horizon * c.steps) / p.steps;
+    p.steps = c.steps;
+    file = path.join(here, `.bench-${c.task}-${c.steps}.json`);
+    fs.writeFileSync(file, JSON.stringify(p));
+    args.splice(1, 2, "--problem", file);
+  }
+  const times = [];
+  const perIter = [];
+  let last;
+  for (let r = 0; r < repeats; r++) {
+    let out;
+    try {
+      out = execFileSync(cli, args).toString();
+    } catch (e) {
+      out = e.stdout.toString();
+    }
+    last = JSON.parse(out.trim().split("\n").pop());
+    times.push(last.solve_ms);
+    perIter.push(last.solve_ms / Math.max(1, last.iterations));
+  }
+  if (file) fs.unlinkSync(file);
+  return { median: median(times), min: Math.min(...times), max: Math.max(...times), per_iteration: median(perIter), status: last.status, iterations: last.iterations, cost: last.cost };
+}
+
+async function inNode() {
+  const wasm = await import(path.join(root, "web/pkg/spacetime.js"));
+  wasm.initSync({ module: fs.readFileSync(path.join(root, "web/pkg/spacetime_bg.wasm")) });
+  return benchCore(wasm, cases, repeats);
+}
+
+async function inChromium() {
+  const types = { ".html": "text/html", ".js": "text/javascript", ".mjs": "text/javascript", ".wasm": "application/wasm" };
+  const server = http.createServer((req, res) => {
+    const p = path.join(root, decodeURIComponent(new URL(req.url, "http://x").pathname));
+    if (!p.startsWith(root) || !fs.existsSync(p)) { res.writeHead(404); res.end(); return; }
+    res.writeHead(200, { "content-type": types[path.extname(p)] ?? "application/octet-stream" });
+    fs.createReadStream(p).pipe(res);
+  });
+  await new Promise((r) => server.listen(0, "127.0.0.1", r));
+  const port = server.address().port;
+  const browser = await chromium.launch({
+    executablePath: "/usr/bin/chromium",
+    args: ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+      "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run"],
+  });
+  try {
+    const page = await browser.newPage();
+    await page.goto(`http://127.0.0.1:${port}/tests/page/bench.html`);
+    await page.waitForFunction(() => window.benchReady === true, null, { timeout: 60000 });
+    return await page.evaluate(([c, r]) => window.bench(c, r), [cases, repeats]);
+  } finally {
+    await browser.close();
+    server.close();
+  }
+}
+
+const nat = cases.map(native);
+const nodeRes = await inNode();
+const chrome = await inChromium();
+const f = (v) => v.toFixed(2).padStart(9);
+console.log(`wasm vs native, ${repeats} runs each, median ms (min–max); ${new Date().toISOString()}`);
+console.log("| case | status | iterations | native ms | node ms | chromium ms | node/native | chromium/native | chromium ms/iteration |");
+console.log("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+cases.forEach((c, i) => {
+  const name = `${c.task}${c.steps ? `(N=${c.steps})` : ""}/${c.integrator ?? "euler"}/${c.solver}`;
+  const n = nat[i], o = nodeRes[i], b = chrome[i];
+  console.log(`| ${name} | ${b.status} | ${b.iterations} | ${f(n.median)} (${n.min.toFixed(2)}–${n.max.toFixed(2)}) | ${f(o.median)} (${o.min.toFixed(2)}–${o.max.toFixed(2)}) | ${f(b.median)} (${b.min.toFixed(2)}–${b.max.toFixed(2)}) | ${(o.median / n.median).toFixed(2)} | ${(b.median / n.median).toFixed(2)} | ${b.per_iteration.toFixed(3)} |`);
+});
