@@ -96,6 +96,16 @@ mod cli {
         Ok((name, problem, ocp))
     }
 
+    /// Terminal error when the solver's controls are re-simulated open loop
+    /// from x₀: on ill-conditioned problems (chain5, explicit Euler) rounding
+    /// is amplified along the horizon, so this can be far larger than the
+    /// error of the solver's own trajectory.
+    fn open_loop_error(ocp: &Ocp, r: &SolveResult) -> f64 {
+        let mut t = r.trajectory.clone();
+        t.rollout(ocp);
+        ocp.terminal_error(&t.xs)
+    }
+
     fn summary(task: &str, ocp: &Ocp, r: &SolveResult) -> serde_json::Value {
         json!({
             "task": task,
@@ -109,6 +119,7 @@ mod cli {
             "iterations": r.iterations,
             "cost": r.cost,
             "terminal_error": r.terminal_error,
+            "open_loop_terminal_error": open_loop_error(ocp, r),
             "violation": r.violation,
             "kkt": r.kkt,
             "max_torque": r.max_torque,
