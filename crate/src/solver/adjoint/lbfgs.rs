@@ -64,7 +64,8 @@ impl Lbfgs {
             ss += s * s;
             yy += y * y;
         }
-        if !(sy > 1e-10 * (ss * yy).sqrt()) {
+        let safe = sy > 1e-10 * (ss * yy).sqrt();
+        if !safe {
             return false;
         }
         for i in 0..n {
@@ -146,8 +147,7 @@ mod tests {
             let un: Vec<f64> = (0..3).map(|i| u[i] + alpha * d[i]).collect();
             let gn = mul(&un);
             assert!(l.push(&un, &u, &gn, &g));
-            let (s, y): (Vec<f64>, Vec<f64>) =
-                (0..3).map(|i| (un[i] - u[i], gn[i] - g[i])).unzip();
+            let (s, y): (Vec<f64>, Vec<f64>) = (0..3).map(|i| (un[i] - u[i], gn[i] - g[i])).unzip();
             let mut hy = vec![0.0; 3];
             l.direction(&y, &mut hy);
             for i in 0..3 {

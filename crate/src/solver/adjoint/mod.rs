@@ -1,8 +1,87 @@
-//! The indirect method: forward state sweep, backward costate sweep, and a
-//! line-searched projected L-BFGS step on the controls, inside an
-//! augmented-Lagrangian loop for the terminal and via-point constraints.
+//! The indirect method, done on the discrete problem so that its gradient
+//! is exact: forward state sweep, backward costate sweep, and a line-searched
+//! projected L-BFGS step on the controls, inside an augmented-Lagrangian loop
+//! for the terminal and via-point constraints.
 //!
-//! DOCS: to be expanded.
+//! # What is computed
+//!
+//! With the penalties P_j = ν_jᵀc_j + ½ρ‖c_j‖² of [`crate::solver::augmented`]
+//! (Hestenes 1969, Powell 1969) the inner objective is
+//! J_A(u) = Σ_t ℓ(x_t, u_t) + Φ(x_N) + Σ_j P_j(x_{t_j}). One gradient costs one
+//! forward sweep with AD Jacobians and one backward sweep ([`sweep`]):
+//!
+//! ```text
+//!     λ_N = Φ_x + ∂P/∂x_N,   λ_t = ℓ_x + F_xᵀ λ_{t+1} + ∂P/∂x_t,
+//!     ∂J_A/∂u_t = H_u = 2R u_t + F_uᵀ λ_{t+1}
+//! ```
+//!
+//! (tested against central differences of J_A). The variables are by
+//! default feed-forward torques v under the linearised PD feedback,
+//! u_t = v_t + K_t(x_t − x̄_t) ([`feedback`]): an exact change of variables
+//! whose only purpose is conditioning (from the PD guess the open-loop
+//! ∂x_N/∂u_0 is ~10⁷ on swingup2). The gradient in v is the same H_u with the
+//! closed-loop costate.
+//!
+//! # One iteration
+//!
+//! * `compute_direction`: the L-BFGS two-loop recursion ([`lbfgs`]; Nocedal
+//!   1980, Liu & Nocedal 1989; memory m = `memory`, H₀ = γI with
+//!   γ = sᵀy/yᵀy of the newest pair, H₀ = (2R)⁻¹ before any pair) applied to
+//!   the *projected* gradient: components at a torque limit whose descent
+//!   direction points out of the box are zeroed before and after the
+//!   recursion (the active-set projected L-BFGS of e.g. Kim, Sra & Dhillon
+//!   2010). The result is a descent direction for the free variables.
+//! * `try_step`: a line search on the projected path v(α) = P(v + αd):
+//!   Armijo on φ(α) − φ(0) ≤ c₁ gᵀ(v(α) − v), backtracking by safeguarded
+//!   quadratic interpolation; once Armijo holds the gradient is evaluated and
+//!   the step is doubled while the weak-Wolfe curvature test
+//!   g(α)ᵀs ≥ c₂ gᵀs fails (so accepted unreduced steps have sᵀy > 0); pairs
+//!   with sᵀy ≤ 1e-10‖s‖‖y‖ are skipped. Near the solution, where decreases
+//!   fall under the rounding of J_A, Hager & Zhang's (2005) approximate Wolfe
+//!   test decides instead. Trial points cost a plain rollout; only accepted
+//!   ones a sweep with derivatives.
+//! * Multiplier update, at the end of `try_step` (and of `start`): when the
+//!   first-order measure is below the inner tolerance ω but the violation
+//!   is above `constraint_tolerance`, ν ← ν + ρc, ρ ← growth·ρ if the
+//!   violation did not fall below `shrink` times its previous value, ω ← max(
+//!   kkt_tolerance, factor·ω), and the gradient is recomputed (a backward
+//!   sweep only). L-BFGS memory is cleared when ρ changes.
+//!
+//! ρ₀ = `rho0_relative` · J(guess): a terminal error of 1 costs as much as
+//! the guess's effort (a fixed ρ₀ = 10 let the first steps discard the PD
+//! guess for u ≈ 0 and end in a poor local optimum).
+//!
+//! # Stopping
+//!
+//! `measures().kkt` is max |P(H_u)| / max(1, max |2Ru|) with H_u from the
+//! open-loop costate sweep carrying the multipliers ν + ρc (the exact
+//! ∇_uℒ of the constrained problem for those multipliers), projected at the
+//! bounds; converged when it is ≤ `kkt_tolerance` and the violation (max |c|
+//! plus bound excess) ≤ `constraint_tolerance` (1e-6 for this method).
+//!
+//! # Why the report's version diverged
+//!
+//! The report's Approach 1 ([`report_update`]) replaced u wholesale by
+//! u = −f_uᵀλ. Against the above:
+//! * its terminal costate λ_{t_f} = −(f_uᵀ)⁺u_{t_f} is made up: λ_N is the
+//!   terminal constraint's multiplier, unknown until the solve is done (here
+//!   ν + ρc, driven by the outer loop); the pseudo-inverse merely makes the
+//!   last control a fixed point and carries no information about the goal,
+//!   so nothing in the iteration pulls x_N to x_g;
+//! * H_u = 2Ru + F_uᵀλ = 0 gives u = −½R⁻¹F_uᵀλ: the factor ½ is missing, and
+//!   even the right formula is a fixed-point map, not a descent step: with no
+//!   step size (no line search) it amplifies the costate's growth along the
+//!   horizon. On seed, one iteration from the PD guess gives max|u| ≈ 1.7e3
+//!   and a rollout that overflows (the test `report_update_rule_diverges_on_seed`);
+//! * the costate sign differs between its §III.c (+λᵀf_x) and Appendix B
+//!   (−λᵀf_x; the correct one); both diverge;
+//! * its hand derivatives f_x, f_u are partly wrong (checked elsewhere); here
+//!   every derivative is forward-mode AD ([`crate::diff::step`]).
+//!
+//! # Limits
+//!
+//! Single shooting with a first-order method is slow on the unstable
+//! swing-ups: see the tests for the measured iteration counts.
 
 mod feedback;
 mod lbfgs;
@@ -18,8 +97,8 @@ use super::augmented::AugmentedLagrangian;
 use super::kkt::ACTIVE_TOL;
 use super::{Failure, Measures, Method, Trajectory};
 use crate::problem::Ocp;
-use lbfgs::Lbfgs;
 use feedback::Gains;
+use lbfgs::Lbfgs;
 use sweep::{penalty, rollout, Jacobians};
 
 pub struct Adjoint {
@@ -57,6 +136,7 @@ pub struct Adjoint {
     inner_tol: f64,
     /// Number of multiplier updates so far.
     outer: usize,
+    since_recenter: usize,
 }
 
 /// The scaled first-order measure max_i |P(g)_i| / max(1, max |2Ru|), where
@@ -91,7 +171,10 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 /// gᵀ(a − b).
 fn dot_diff(g: &[f64], a: &[f64], b: &[f64]) -> f64 {
-    g.iter().zip(a.iter().zip(b)).map(|(g, (a, b))| g * (a - b)).sum()
+    g.iter()
+        .zip(a.iter().zip(b))
+        .map(|(g, (a, b))| g * (a - b))
+        .sum()
 }
 
 impl Adjoint {
@@ -122,6 +205,7 @@ impl Adjoint {
             kkt: f64::INFINITY,
             inner_tol: settings.inner_tolerance0,
             outer: 0,
+            since_recenter: 0,
         }
     }
 
@@ -150,8 +234,7 @@ impl Adjoint {
     /// the open-loop gradient (with feedback), the measures, and a finiteness
     /// check.
     fn measure(&mut self, ocp: &Ocp) -> Result<(), Failure> {
-        if let Some(gains) = &self.gains {
-            let _ = gains;
+        if self.gains.is_some() {
             self.jac.backward(
                 ocp,
                 &mut self.al,
@@ -217,7 +300,22 @@ impl Adjoint {
             // stored pairs describe a different Hessian.
             self.lbfgs.clear();
         }
+        if self.settings.recenter_interval > 0 {
+            self.recenter(ocp);
+        }
         self.refresh(ocp)
+    }
+
+    /// Re-linearises the feedback about the current trajectory: x̄ ← x,
+    /// v ← u, K_t at the new x̄. The iterate (x, u) and J_A are unchanged,
+    /// only the variables are; the caller refreshes the gradient.
+    fn recenter(&mut self, ocp: &Ocp) {
+        if let Some(g) = &mut self.gains {
+            g.linearise_pd(ocp, self.settings.feedback_gains, &self.traj.xs);
+            self.v.copy_from_slice(&self.traj.us);
+            self.lbfgs.clear();
+            self.since_recenter = 0;
+        }
     }
 
     /// H₀ = (2R)⁻¹ on the free gradient: the exact inverse Hessian of the
@@ -249,7 +347,7 @@ impl Method for Adjoint {
             // x̄ = the guess's own open-loop rollout, so that v = u_guess
             // reproduces it exactly.
             ocp.model.rollout(&ocp.x0, &self.v, &mut self.traj.xs);
-            gains.linearise_pd(ocp, ocp.pd, &self.traj.xs);
+            gains.linearise_pd(ocp, self.settings.feedback_gains, &self.traj.xs);
         }
         self.jac.forward(
             ocp,
@@ -284,7 +382,8 @@ impl Method for Adjoint {
                 self.dir[k] = 0.0;
             }
         }
-        if !(dot(&self.dir, &self.free_grad) < 0.0) {
+        let descent = dot(&self.dir, &self.free_grad) < 0.0;
+        if !descent {
             // Rounding in the two-loop recursion can lose descent.
             self.lbfgs.clear();
             self.scaled_gradient_direction(ocp);
@@ -358,8 +457,7 @@ impl Method for Adjoint {
                     cand_alpha = alpha;
                     // Weak Wolfe: extend while the slope is still steep (the
                     // pair then has sᵀy > 0 by construction).
-                    if reduced || dec_new >= s.curvature * dec || extensions >= s.max_extensions
-                    {
+                    if reduced || dec_new >= s.curvature * dec || extensions >= s.max_extensions {
                         break;
                     }
                     extensions += 1;
@@ -417,6 +515,14 @@ impl Method for Adjoint {
         std::mem::swap(&mut self.grad, &mut self.cand_grad);
         self.fa = cand_fa;
         self.measure(ocp)?;
+        self.since_recenter += 1;
+        if self.gains.is_some()
+            && self.settings.recenter_interval > 0
+            && self.since_recenter >= self.settings.recenter_interval
+        {
+            self.recenter(ocp);
+            self.refresh(ocp)?;
+        }
         self.maybe_update_multipliers(ocp)?;
         Ok(cand_alpha)
     }

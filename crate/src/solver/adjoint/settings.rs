@@ -1,5 +1,6 @@
 //! Settings of the adjoint (costate + L-BFGS) solver.
 
+use crate::problem::PdGains;
 use crate::solver::augmented::AlSettings;
 use serde::{Deserialize, Serialize};
 
@@ -54,6 +55,14 @@ pub struct AdjointSettings {
     /// loop) under torque limits, where the box must stay a box in the
     /// variables for the projection.
     pub feedback: bool,
+    /// Re-linearise the feedback about the current trajectory (x̄ ← x,
+    /// v ← u) at every multiplier update and after this many accepted steps;
+    /// 0 keeps x̄ = the guess. Default 0: re-centring discards the L-BFGS
+    /// memory, and in our runs it did not speed up swingup2 and slowed seed.
+    pub recenter_interval: usize,
+    /// Gains of the PD law whose linearisation is the feedback K_t (in the
+    /// problem's units). Default K_p = 25, K_v = 10, the guess's own gains.
+    pub feedback_gains: PdGains,
     /// The augmented-Lagrangian outer loop: ρ₀ = 10, growth 10,
     /// ρ_max = 1e8, shrink 0.25 (see [`crate::solver::augmented`]).
     pub al: AlSettings,
@@ -75,6 +84,8 @@ impl Default for AdjointSettings {
             max_extensions: 8,
             rho0_relative: 1.0,
             feedback: true,
+            feedback_gains: PdGains::default(),
+            recenter_interval: 0,
             al: AlSettings {
                 rho0: 100.0,
                 ..AlSettings::default()

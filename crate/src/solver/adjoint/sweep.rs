@@ -18,10 +18,10 @@
 //! F_x and F_u come from forward-mode automatic differentiation of the step
 //! ([`crate::diff::step::jacobian`]), not from hand derivatives.
 
+use super::feedback::Gains;
 use crate::diff::step::jacobian;
 use crate::model::MAX_STATE;
 use crate::problem::Ocp;
-use super::feedback::Gains;
 use crate::solver::augmented::AugmentedLagrangian;
 use nalgebra::DMatrix;
 
