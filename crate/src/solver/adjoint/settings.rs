@@ -47,6 +47,8 @@ pub struct AdjointSettings {
     /// Largest number of step-length extensions per line search. Default 8.
     pub max_extensions: usize,
     /// If positive, ρ₀ = `rho0_relative` · max(1, J(guess)) replaces `al.rho0`.
+    /// Default 1: a terminal error of 1 then costs as much as the guess's
+    /// effort; a fixed ρ₀ = 10 let the first steps throw the PD guess away.
     pub rho0_relative: f64,
     /// Optimise feed-forward torques v under the linearised PD feedback
     /// (u_t = v_t + K_t(x_t − x̄_t), see [`super::feedback`]) instead of u
@@ -63,7 +65,8 @@ pub struct AdjointSettings {
     /// Gains of the PD law whose linearisation is the feedback K_t (in the
     /// problem's units). Default K_p = 25, K_v = 10, the guess's own gains.
     pub feedback_gains: PdGains,
-    /// The augmented-Lagrangian outer loop: ρ₀ = 10, growth 10,
+    /// The augmented-Lagrangian outer loop: ρ₀ = 100 (unused while
+    /// `rho0_relative` > 0), growth 10,
     /// ρ_max = 1e8, shrink 0.25 (see [`crate::solver::augmented`]).
     pub al: AlSettings,
 }

@@ -153,7 +153,9 @@ fn converges_on_seed_limited() {
 
 // Not met yet. Measured with the defaults: swingup2 goes from J = 2.39e5 (PD)
 // to J ≈ 3.26e3 with violation 8e-5 after 20000 iterations (~18 s) without
-// converging; chain5 from 5.78e6 to 4.13e6 in 1500 iterations (~4 ms each).
+// converging; chain5 from 5.78e6 to 4.13e6, then the line search stalls at
+// iteration 1889 (violation 1.1e-2; its open-loop first-order measure is
+// ~1e17, the open-loop sensitivity of the PD trajectory).
 // Run with `--ignored` to re-measure.
 #[test]
 #[ignore = "adjoint does not yet converge on swingup2 within max_iterations"]
