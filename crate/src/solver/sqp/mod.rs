@@ -1,49 +1,555 @@
-//! PLACEHOLDER — being written. Direct spacetime SQP (Witkin & Kass 1988).
-use super::{Failure, Measures, Method, Trajectory};
-use crate::problem::Ocp;
-use serde::{Deserialize, Serialize};
+//! Direct spacetime SQP (Witkin & Kass 1988, "Spacetime Constraints").
+//!
+//! All states x_1 … x_N and controls u_0 … u_{N−1} are unknowns of one
+//! nonlinear program
+//!
+//! ```text
+//!   min J(x, u)  s.t.  c_t = F(x_t, u_t) − x_{t+1} = 0   (defects, t = 0 … N−1)
+//!                      h_j(x_{t_j}) = 0                  (via-points, hard terminal)
+//!                      −u_max ≤ u_t ≤ u_max              (torque box)
+//! ```
+//!
+//! with Lagrangian ℒ = J + Σ_t λ_{t+1}ᵀ c_t + Σ_j ν_jᵀ h_j (+ bound terms).
+//! Each iteration (Nocedal & Wright 2006, ch. 18; Betts 2010, ch. 2):
+//!
+//! 1. The QP model: the Hessian of ℒ stage by stage,
+//!    H_t = diag(2Q, 2R) + Σ_i λ_{t+1,i} ∇²F_i(x_t, u_t) + Σ_{j: t_j = t} Σ_r ν_{j,r} ∇²h_{j,r},
+//!    H_N = 2wI (soft terminal) + terminal curvature, and the constraints
+//!    linearised: δx_{t+1} = F_x δx_t + F_u δu_t + c_t, C_j δx_{t_j} + h_j = 0.
+//! 2. The QP is solved in O(N) by the Riccati recursion of riccati.rs (m + 1
+//!    right-hand sides and an m × m Schur complement for the state
+//!    constraints). Convexification: if a Cholesky factor of the reduced
+//!    Q_uu fails, i.e. the Hessian is not positive definite on the null space
+//!    of the linearised dynamics, δI is added to the x and u blocks of every
+//!    H_t and the solve repeated with δ ← 10 δ (from `reg_min`); δ shrinks by
+//!    10 per iteration afterwards, and is reported as `regularization`.
+//! 3. The torque box is handled by a primal-dual active-set loop on the QP
+//!    (Hintermüller, Ito & Kunisch 2002), see [`active_set`]: components in
+//!    the working set are fixed at their bound, the reduced Riccati solved,
+//!    free components beyond a bound are added and fixed ones whose
+//!    multiplier has the wrong sign released, until the set is unchanged. It
+//!    is warm-started from the previous iteration's set, so iterates stay in
+//!    the box and the loop usually ends after one or two solves.
+//! 4. Globalisation by the ℓ1 exact penalty φ = J + μ (Σ_t ‖c_t‖₁ + Σ_j ‖h_j‖₁)
+//!    with a backtracking Armijo search on its directional derivative
+//!    Dφ = ∇Jᵀp − μ‖c‖₁ (exact because p satisfies the linearised
+//!    constraints), μ raised to max(1.1 ‖(λ, ν)‖_∞, (∇Jᵀp + ½ pᵀHp) / (½‖c‖₁))
+//!    so that p is a descent direction (N&W eq. 18.36), see [`merit`]. When
+//!    the full step is rejected a second-order correction is tried first
+//!    (the same QP with constraint values c(z) + c(z + p), N&W §18.3).
+//! 5. Multipliers λ, ν are replaced by the QP's (its costates
+//!    λ_{t+1} = ∇V_{t+1} and Schur multipliers).
+//!
+//! Stopping: the measure `kkt` = max-abs over t of ∇_u ℒ = 2R u_t + F_uᵀ λ_{t+1}
+//! (projected at active bounds) and of ∇_x ℒ = 2Q(x_t − x_g) + F_xᵀ λ_{t+1}
+//! − λ_t + C_tᵀ ν, divided by max(1, max |2Ru|), with the solver's own
+//! multipliers, and the violation (max of defects, constraint residuals and
+//! bound excess) below their tolerances. Since defects count, the trajectory
+//! is dynamically consistent at convergence.
 
-#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
-pub struct SqpSettings {
-    pub max_iterations: usize,
-}
+mod active_set;
+mod merit;
+pub mod riccati;
+mod settings;
+
+pub use merit::MeritKind;
+pub use settings::SqpSettings;
+
+use super::kkt::ACTIVE_TOL;
+use super::{Failure, Measures, Method, Trajectory};
+use crate::diff::step::{jacobian, weighted_hessian};
+use crate::model::MAX_STATE;
+use crate::problem::Ocp;
+use nalgebra::DMatrix;
+use merit::{Merit, Multipliers};
+use riccati::{ConRows, LqProblem, Riccati};
 
 pub struct Sqp {
-    traj: Trajectory,
     settings: SqpSettings,
+    traj: Trajectory,
+    trial: Trajectory,
+    lq: LqProblem,
+    ric: Riccati,
+    /// λ_{t+1} at index t (flat N · n_x), the dynamics multipliers.
+    lam: Vec<f64>,
+    /// ν, the state-constraint multipliers, in the order of `ocp.constraints`.
+    nu: Vec<f64>,
+    /// The search direction p = (δx, δu) and the QP's multipliers.
+    dx: Vec<f64>,
+    du: Vec<f64>,
+    lam_qp: Vec<f64>,
+    nu_qp: Vec<f64>,
+    /// Working set of the torque box: +1 upper, −1 lower, 0 free (N · n_u).
+    side: Vec<i8>,
+    /// Defects and constraint residuals of the trial point.
+    trial_d: Vec<f64>,
+    trial_c: Vec<f64>,
+    next: Vec<f64>,
+    chess: DMatrix<f64>,
+    cost: f64,
+    violation: f64,
+    kkt: f64,
+    delta: f64,
+    merit: Merit,
+    /// Steps taken by the second-order correction.
+    soc_steps: usize,
+    /// Directional derivative of φ along p.
+    dphi: f64,
+    /// Largest step keeping the free components in the box (1 unless the
+    /// active-set loop did not settle).
+    alpha_max: f64,
 }
+
 impl Sqp {
     pub fn new(ocp: &Ocp, settings: SqpSettings) -> Self {
+        let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
+        let mut cons = Vec::with_capacity(ocp.constraints.len());
+        let mut offset = 0;
+        for c in &ocp.constraints {
+            cons.push(ConRows {
+                step: c.step,
+                offset,
+                dim: c.dim(),
+            });
+            offset += c.dim();
+        }
+        let lq = LqProblem::new(n, nx, nu, cons);
+        let ric = Riccati::new(&lq);
+        let m = lq.m;
         Sqp {
-            traj: Trajectory::zeros(ocp.nx(), ocp.nu(), ocp.steps),
             settings,
+            traj: Trajectory::zeros(nx, nu, n),
+            trial: Trajectory::zeros(nx, nu, n),
+            lq,
+            ric,
+            lam: vec![0.0; n * nx],
+            nu: vec![0.0; m],
+            dx: vec![0.0; (n + 1) * nx],
+            du: vec![0.0; n * nu],
+            lam_qp: vec![0.0; n * nx],
+            nu_qp: vec![0.0; m],
+            side: vec![0; n * nu],
+            trial_d: vec![0.0; n * nx],
+            trial_c: vec![0.0; m],
+            next: vec![0.0; nx],
+            chess: DMatrix::zeros(nx, nx),
+            cost: 0.0,
+            violation: 0.0,
+            kkt: f64::INFINITY,
+            delta: 0.0,
+            merit: Merit::new(settings.merit),
+            soc_steps: 0,
+            dphi: 0.0,
+            alpha_max: 1.0,
+        }
+    }
+
+    /// Linearises at the current iterate: F_x, F_u, defects, cost gradient,
+    /// constraint values and Jacobians; then the measures J, violation, ‖c‖₁
+    /// and the KKT measure with the current multipliers.
+    fn linearize(&mut self, ocp: &Ocp) {
+        let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
+        let k = nx + nu;
+        let chain = &ocp.model.chain;
+        let lq = &mut self.lq;
+        let traj = &self.traj;
+        let mut viol: f64 = 0.0;
+        for t in 0..n {
+            jacobian(
+                &ocp.model,
+                traj.x(t),
+                traj.u(t),
+                &mut self.next,
+                &mut lq.a[t],
+                &mut lq.b[t],
+            );
+            let x1 = traj.x(t + 1);
+            for i in 0..nx {
+                let d = self.next[i] - x1[i];
+                lq.d[t * nx + i] = d;
+                viol = viol.max(d.abs());
+            }
+            let (x, u) = (traj.x(t), traj.u(t));
+            for i in 0..nx {
+                lq.g[t * k + i] = 2.0 * ocp.q[i] * (x[i] - ocp.goal[i]);
+            }
+            for i in 0..nu {
+                lq.g[t * k + nx + i] = 2.0 * ocp.r[i] * u[i];
+            }
+        }
+        let xn = traj.x(n);
+        for i in 0..nx {
+            lq.g_n[i] = match ocp.terminal_weight {
+                Some(w) => 2.0 * w * (xn[i] - ocp.goal[i]),
+                None => 0.0,
+            };
+        }
+        for (j, c) in ocp.constraints.iter().enumerate() {
+            let r = lq.cons[j];
+            let x = traj.x(c.step);
+            c.eval(chain, x, &mut lq.c_val[r.offset..r.offset + r.dim]);
+            c.jacobian(chain, x, &mut lq.c_jac[j]);
+            for v in &lq.c_val[r.offset..r.offset + r.dim] {
+                viol = viol.max(v.abs());
+            }
+        }
+        self.violation = viol.max(ocp.bound_violation(&traj.us));
+        self.cost = ocp.cost(&traj.xs, &traj.us);
+        self.kkt = self.stationarity(ocp);
+    }
+
+    /// max |∇ℒ| in u (projected at active bounds) and x, scaled by
+    /// max(1, max |2Ru|), at the current linearisation and multipliers.
+    fn stationarity(&self, ocp: &Ocp) -> f64 {
+        let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
+        let k = nx + nu;
+        let lq = &self.lq;
+        let mut worst: f64 = 0.0;
+        let mut scale: f64 = 1.0;
+        for t in 0..n {
+            let lam = &self.lam[t * nx..(t + 1) * nx];
+            let u = self.traj.u(t);
+            for i in 0..nu {
+                let mut g = lq.g[t * k + nx + i];
+                scale = scale.max(g.abs());
+                for c in 0..nx {
+                    g += lq.b[t][(c, i)] * lam[c];
+                }
+                let res = match &ocp.umax {
+                    Some(lim) if u[i] >= lim[i] - ACTIVE_TOL * lim[i].max(1.0) => g.max(0.0),
+                    Some(lim) if u[i] <= -lim[i] + ACTIVE_TOL * lim[i].max(1.0) => (-g).max(0.0),
+                    _ => g.abs(),
+                };
+                worst = worst.max(res);
+            }
+        }
+        let mut rx = [0.0; MAX_STATE];
+        for t in 1..=n {
+            // 2Q(x_t − x_g) + F_xᵀ λ_{t+1} − λ_t (t < N), Φ_x − λ_N (t = N).
+            for i in 0..nx {
+                let mut s = -self.lam[(t - 1) * nx + i];
+                if t < n {
+                    s += lq.g[t * k + i];
+                    for c in 0..nx {
+                        s += lq.a[t][(c, i)] * self.lam[t * nx + c];
+                    }
+                } else {
+                    s += lq.g_n[i];
+                }
+                rx[i] = s;
+            }
+            for (j, c) in lq.cons.iter().enumerate() {
+                if c.step != t {
+                    continue;
+                }
+                for r in 0..c.dim {
+                    for i in 0..nx {
+                        rx[i] += lq.c_jac[j][(r, i)] * self.nu[c.offset + r];
+                    }
+                }
+            }
+            worst = rx[..nx].iter().fold(worst, |a, b| a.max(b.abs()));
+        }
+        worst / scale
+    }
+
+    /// H_t and H_N: the Hessian of the Lagrangian at the current iterate and
+    /// multipliers (or its Gauss–Newton part diag(2Q, 2R)).
+    fn build_hessians(&mut self, ocp: &Ocp) {
+        let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
+        let chain = &ocp.model.chain;
+        let lq = &mut self.lq;
+        for t in 0..n {
+            let h = &mut lq.h[t];
+            let lam = &self.lam[t * nx..(t + 1) * nx];
+            if self.settings.exact_hessian && lam.iter().any(|&v| v != 0.0) {
+                weighted_hessian(&ocp.model, self.traj.x(t), self.traj.u(t), lam, h);
+                // Symmetric in exact arithmetic; make it so in floating point.
+                for a in 0..nx + nu {
+                    for b in 0..a {
+                        let s = 0.5 * (h[(a, b)] + h[(b, a)]);
+                        h[(a, b)] = s;
+                        h[(b, a)] = s;
+                    }
+                }
+            } else {
+                h.fill(0.0);
+            }
+            for i in 0..nx {
+                h[(i, i)] += 2.0 * ocp.q[i];
+            }
+            for i in 0..nu {
+                h[(nx + i, nx + i)] += 2.0 * ocp.r[i];
+            }
+        }
+        lq.h_n.fill(0.0);
+        if let Some(w) = ocp.terminal_weight {
+            for i in 0..nx {
+                lq.h_n[(i, i)] = 2.0 * w;
+            }
+        }
+        if !self.settings.exact_hessian {
+            return;
+        }
+        for (j, c) in ocp.constraints.iter().enumerate() {
+            let r = lq.cons[j];
+            let nu_j = &self.nu[r.offset..r.offset + r.dim];
+            if nu_j.iter().all(|&v| v == 0.0) {
+                continue;
+            }
+            c.weighted_hessian(chain, self.traj.x(c.step), nu_j, &mut self.chess);
+            let h = if c.step == n {
+                &mut lq.h_n
+            } else {
+                &mut lq.h[c.step]
+            };
+            for a in 0..nx {
+                for b in 0..nx {
+                    h[(a, b)] += self.chess[(a, b)];
+                }
+            }
+        }
+    }
+
+    /// J of `trial`, with its defects and constraint residuals written to
+    /// `trial_d`, `trial_c`.
+    fn evaluate_trial(&mut self, ocp: &Ocp) -> f64 {
+        let (nx, n) = (ocp.nx(), ocp.steps);
+        let chain = &ocp.model.chain;
+        let traj = &self.trial;
+        for t in 0..n {
+            ocp.model.step(traj.x(t), traj.u(t), &mut self.next);
+            let x1 = traj.x(t + 1);
+            for i in 0..nx {
+                self.trial_d[t * nx + i] = self.next[i] - x1[i];
+            }
+        }
+        for (j, c) in ocp.constraints.iter().enumerate() {
+            let r = self.lq.cons[j];
+            c.eval(chain, traj.x(c.step), &mut self.trial_c[r.offset..r.offset + r.dim]);
+        }
+        ocp.cost(&traj.xs, &traj.us)
+    }
+
+    /// φ at the trial point, multipliers at step `alpha`.
+    fn trial_merit(&mut self, ocp: &Ocp, alpha: f64) -> f64 {
+        let j = self.evaluate_trial(ocp);
+        let y = Multipliers {
+            lam: &self.lam,
+            nu: &self.nu,
+            lam_qp: &self.lam_qp,
+            nu_qp: &self.nu_qp,
+        };
+        self.merit.value(j, &self.trial_d, &self.trial_c, &y, alpha)
+    }
+
+    /// trial = current + α p (p = (dx, du)), kept in the box; components in
+    /// the working set land exactly on their bound at α = 1.
+    fn set_trial(&mut self, ocp: &Ocp, alpha: f64) {
+        for (o, (a, b)) in self
+            .trial
+            .xs
+            .iter_mut()
+            .zip(self.traj.xs.iter().zip(&self.dx))
+        {
+            *o = a + alpha * b;
+        }
+        for (o, (a, b)) in self
+            .trial
+            .us
+            .iter_mut()
+            .zip(self.traj.us.iter().zip(&self.du))
+        {
+            *o = a + alpha * b;
+        }
+        ocp.project_controls(&mut self.trial.us);
+        if let (Some(lim), true) = (&ocp.umax, alpha == 1.0) {
+            let nu = ocp.nu();
+            for (r, s) in self.side.iter().enumerate() {
+                if *s != 0 {
+                    self.trial.us[r] = f64::from(*s) * lim[r % nu];
+                }
+            }
         }
     }
 }
+
+fn non_finite(what: &str) -> Failure {
+    Failure::Diverged(format!("non-finite {what}"))
+}
+
 impl Method for Sqp {
     fn name(&self) -> &'static str {
         "sqp"
     }
-    fn start(&mut self, _: &Ocp, g: &Trajectory) -> Result<(), Failure> {
-        self.traj = g.clone();
+
+    fn start(&mut self, ocp: &Ocp, guess: &Trajectory) -> Result<(), Failure> {
+        let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
+        if guess.us.len() != n * nu || !guess.us.iter().all(|v| v.is_finite()) {
+            return Err(Failure::Stalled(format!(
+                "initial guess has {} finite controls, expected {}",
+                guess.us.len(),
+                n * nu
+            )));
+        }
+        self.traj.us.copy_from_slice(&guess.us);
+        ocp.project_controls(&mut self.traj.us);
+        if guess.xs.len() == (n + 1) * nx && guess.xs.iter().all(|v| v.is_finite()) {
+            self.traj.xs.copy_from_slice(&guess.xs);
+            self.traj.xs[..nx].copy_from_slice(&ocp.x0);
+        } else {
+            self.traj.rollout(ocp);
+        }
+        self.lam.fill(0.0);
+        self.nu.fill(0.0);
+        self.delta = 0.0;
+        self.merit = Merit::new(self.settings.merit);
+        self.soc_steps = 0;
+        active_set::initial_side(ocp, &self.traj.us, &mut self.side);
+        self.linearize(ocp);
+        if !(self.cost.is_finite() && self.violation.is_finite()) {
+            return Err(non_finite("initial guess (cost or defects)"));
+        }
         Ok(())
     }
-    fn compute_direction(&mut self, _: &Ocp) -> Result<(), Failure> {
-        Err(Failure::Stalled("not implemented".into()))
+
+    fn compute_direction(&mut self, ocp: &Ocp) -> Result<(), Failure> {
+        self.build_hessians(ocp);
+        if self.lq.h.iter().any(|h| !h.iter().all(|v| v.is_finite())) {
+            return Err(non_finite("Hessian of the Lagrangian"));
+        }
+        self.alpha_max = active_set::solve(
+            ocp,
+            &self.settings,
+            &self.traj.us,
+            &mut self.side,
+            &mut self.lq,
+            &mut self.ric,
+            &mut self.delta,
+        )?;
+        self.dx.copy_from_slice(&self.ric.dx);
+        self.du.copy_from_slice(&self.ric.du);
+        self.lam_qp.copy_from_slice(&self.ric.lam);
+        self.nu_qp.copy_from_slice(&self.ric.nu);
+        if !self
+            .dx
+            .iter()
+            .chain(&self.du)
+            .chain(&self.lam_qp)
+            .chain(&self.nu_qp)
+            .all(|v| v.is_finite())
+        {
+            return Err(non_finite("QP step"));
+        }
+        let y = Multipliers {
+            lam: &self.lam,
+            nu: &self.nu,
+            lam_qp: &self.lam_qp,
+            nu_qp: &self.nu_qp,
+        };
+        self.dphi = self.merit.slope(&self.lq, &self.dx, &self.du, &y, self.delta);
+        Ok(())
     }
-    fn try_step(&mut self, _: &Ocp) -> Result<f64, Failure> {
-        Ok(0.0)
+
+    fn try_step(&mut self, ocp: &Ocp) -> Result<f64, Failure> {
+        let s = self.settings;
+        let y = Multipliers {
+            lam: &self.lam,
+            nu: &self.nu,
+            lam_qp: &self.lam_qp,
+            nu_qp: &self.nu_qp,
+        };
+        let phi0 = self.merit.value(self.cost, &self.lq.d, &self.lq.c_val, &y, 0.0);
+        // Rounding of a sum of N terms; below it φ cannot tell steps apart.
+        let slack = 1e-12 * (1.0 + phi0.abs());
+        let mut alpha = self.alpha_max;
+        let mut accepted = false;
+        let mut first = true;
+        while alpha >= s.min_step {
+            self.set_trial(ocp, alpha);
+            let phi = self.trial_merit(ocp, alpha);
+            if phi.is_finite() && phi <= phi0 + s.armijo * alpha * self.dphi + slack {
+                accepted = true;
+                break;
+            }
+            if first && alpha == 1.0 && s.second_order_correction && phi.is_finite() {
+                // Second-order correction: the same QP with constraint values
+                // c(z) + c(z + p) (so that it targets c(z + p + p̂) ≈ 0).
+                for (d, e) in self.lq.d.iter_mut().zip(&self.trial_d) {
+                    *d += e;
+                }
+                for (c, e) in self.lq.c_val.iter_mut().zip(&self.trial_c) {
+                    *c += e;
+                }
+                if self.ric.solve(&self.lq, s.qp_penalty, self.delta).is_ok()
+                    && active_set::inside_box(ocp, &self.traj.us, &self.side, &self.ric.du)
+                {
+                    std::mem::swap(&mut self.dx, &mut self.ric.dx);
+                    std::mem::swap(&mut self.du, &mut self.ric.du);
+                    self.set_trial(ocp, 1.0);
+                    let phi = self.trial_merit(ocp, 1.0);
+                    if phi.is_finite() && phi <= phi0 + s.armijo * self.dphi + slack {
+                        accepted = true;
+                        self.soc_steps += 1;
+                        break;
+                    }
+                    // Back to the plain step for backtracking.
+                    std::mem::swap(&mut self.dx, &mut self.ric.dx);
+                    std::mem::swap(&mut self.du, &mut self.ric.du);
+                }
+            }
+            first = false;
+            alpha *= s.backtrack;
+        }
+        if !accepted {
+            return Err(Failure::Stalled(format!(
+                "line search on the merit function failed (slope {:.3e}, violation {:.3e})",
+                self.dphi, self.violation
+            )));
+        }
+        // Levenberg–Marquardt-like control of δ: a full step means the model
+        // is trusted, a shortened one that it is not.
+        if alpha == 1.0 {
+            self.delta = if self.delta / s.reg_growth >= s.reg_min {
+                self.delta / s.reg_growth
+            } else {
+                0.0
+            };
+        } else {
+            self.delta = (self.delta * s.reg_growth).max(s.reg_min);
+        }
+        std::mem::swap(&mut self.traj, &mut self.trial);
+        for (l, q) in self.lam.iter_mut().zip(&self.lam_qp) {
+            *l += alpha * (q - *l);
+        }
+        for (l, q) in self.nu.iter_mut().zip(&self.nu_qp) {
+            *l += alpha * (q - *l);
+        }
+        self.linearize(ocp);
+        Ok(alpha)
     }
+
     fn converged(&self, _: &Ocp) -> bool {
-        false
+        self.violation <= self.settings.terminal_tolerance && self.kkt <= self.settings.tolerance
     }
+
     fn measures(&self) -> Measures {
-        Measures::default()
+        Measures {
+            cost: self.cost,
+            violation: self.violation,
+            kkt: self.kkt,
+            regularization: self.delta,
+        }
     }
+
     fn trajectory(&self) -> &Trajectory {
         &self.traj
     }
+
     fn max_iterations(&self) -> usize {
         self.settings.max_iterations
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,716 @@
+//! The structured solve of the SQP's equality-constrained QP subproblem.
+//!
+//! The QP in the step (δx_1 … δx_N, δu_0 … δu_{N−1}), δx_0 = 0:
+//!
+//! ```text
+//!   min  Σ_t ½ [δx_t; δu_t]ᵀ H_t [δx_t; δu_t] + g_tᵀ [δx_t; δu_t] + ½ δx_Nᵀ H_N δx_N + g_Nᵀ δx_N
+//!   s.t. δx_{t+1} = A_t δx_t + B_t δu_t + d_t          (linearised dynamics, d_t = defect)
+//!        C_j δx_{t_j} + h_j = 0                         (terminal and via-points, m rows)
+//!        δu_{t,i} = ū_{t,i}  for (t, i) in the working set of the torque box
+//! ```
+//!
+//! is solved by a Riccati recursion with m + 1 right-hand sides (the classical
+//! treatment of an LQ problem with state constraints through the
+//! sensitivities of its solution to the constraint multipliers; e.g.
+//! Rao, Wright & Rawlings 1998 for the stage-wise structure, and the
+//! "multiple right-hand side" device of condensing/Schur-complement methods).
+//! For fixed multipliers ν the problem is an unconstrained LQ problem whose
+//! linear terms are affine in ν (ν_jᵀ C_j δx_{t_j} is added to the cost), so
+//! the cost-to-go is
+//!
+//! ```text
+//!   V_t(δx) = ½ δxᵀ P_t δx + δxᵀ p_t [1; ν],      p_t ∈ R^{n_x × (1+m)},
+//! ```
+//!
+//! the policy is δu_t = K_t δx_t + k_t [1; ν], and a forward pass of the m + 1
+//! columns gives δx_{t_j} affine in ν. The m rows C_j δx_{t_j} + h_j = 0 then
+//! form an m × m Schur-complement system S ν = r, solved by LU. A final
+//! forward pass with the single column [1; ν] gives the step, and the dynamics
+//! multipliers of the QP are the gradients of the cost-to-go,
+//! λ_{t+1} = P_{t+1} δx_{t+1} + p_{t+1} [1; ν]. The cost is
+//! O(N (n³ + n² m) + m³): linear in N.
+//!
+//! Two terms make the recursion robust without changing its answer or
+//! documenting a different problem:
+//! * `rho`: ½ ρ ‖C_j δx_{t_j} + h_j‖² is added to the cost. It vanishes, with
+//!   its gradient, on the feasible set, so (δx, δu, λ, ν) is unchanged; but it
+//!   gives the recursion the curvature ρ C_jᵀC_j at constraint steps, so the
+//!   policy K_t steers towards the constraint and the forward sensitivities
+//!   stay bounded. Without it (Q = 0, hard terminal) P_t ≈ 0, the forward pass
+//!   is open loop, and on unstable chains (chain5 near upright) the columns of
+//!   the sensitivity grow like e^{λ T}, so S is hopelessly ill-conditioned.
+//! * `delta`: δI added to the x and u blocks of every H_t (and H_N): the
+//!   convexification of the SQP, used only when a Cholesky factor of the
+//!   reduced Q_uu fails (the reduced Hessian is then not positive definite).
+
+use crate::model::{MAX_LINKS, MAX_STATE};
+use nalgebra::DMatrix;
+
+/// Rows of one state constraint in the stacked multiplier vector ν.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ConRows {
+    pub step: usize,
+    pub offset: usize,
+    pub dim: usize,
+}
+
+/// The data of the QP subproblem, all preallocated.
+#[derive(Clone, Debug)]
+pub struct LqProblem {
+    pub steps: usize,
+    pub nx: usize,
+    pub nu: usize,
+    /// m, total constraint rows.
+    pub m: usize,
+    /// A_t = F_x (n_x × n_x), t = 0 … N−1.
+    pub a: Vec<DMatrix<f64>>,
+    /// B_t = F_u (n_x × n_u).
+    pub b: Vec<DMatrix<f64>>,
+    /// d_t = F(x_t, u_t) − x_{t+1}, flat N · n_x.
+    pub d: Vec<f64>,
+    /// H_t, (n_x + n_u)², ordered (x, u).
+    pub h: Vec<DMatrix<f64>>,
+    /// g_t, flat N · (n_x + n_u), ordered (x, u).
+    pub g: Vec<f64>,
+    pub h_n: DMatrix<f64>,
+    pub g_n: Vec<f64>,
+    pub cons: Vec<ConRows>,
+    /// C_j (dim × n_x).
+    pub c_jac: Vec<DMatrix<f64>>,
+    /// h_j stacked, length m.
+    pub c_val: Vec<f64>,
+    /// Working set: δu_{t,i} is fixed to `fixed_val` where true (N · n_u).
+    pub fixed: Vec<bool>,
+    pub fixed_val: Vec<f64>,
+}
+
+impl LqProblem {
+    pub fn new(steps: usize, nx: usize, nu: usize, cons: Vec<ConRows>) -> Self {
+        let m = cons.iter().map(|c| c.dim).sum();
+        let k = nx + nu;
+        LqProblem {
+            steps,
+            nx,
+            nu,
+            m,
+            a: vec![DMatrix::zeros(nx, nx); steps],
+            b: vec![DMatrix::zeros(nx, nu); steps],
+            d: vec![0.0; steps * nx],
+            h: vec![DMatrix::zeros(k, k); steps],
+            g: vec![0.0; steps * k],
+            h_n: DMatrix::zeros(nx, nx),
+            g_n: vec![0.0; nx],
+            c_jac: cons.iter().map(|c| DMatrix::zeros(c.dim, nx)).collect(),
+            cons,
+            c_val: vec![0.0; m],
+            fixed: vec![false; steps * nu],
+            fixed_val: vec![0.0; steps * nu],
+        }
+    }
+}
+
+/// Why the structured solve failed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LqError {
+    /// Q_uu (restricted to the free components) is not positive definite at
+    /// this stage: the reduced Hessian is indefinite, regularise.
+    NotConvex(usize),
+    /// The Schur complement S is singular: the constraint rows are linearly
+    /// dependent after linearisation (LICQ fails) or not reachable.
+    Singular,
+}
+
+/// Workspace and solution of the Riccati solve.
+#[derive(Clone, Debug)]
+pub struct Riccati {
+    p_mat: Vec<DMatrix<f64>>,
+    p_vec: Vec<DMatrix<f64>>,
+    k_mat: Vec<DMatrix<f64>>,
+    k_vec: Vec<DMatrix<f64>>,
+    pa: DMatrix<f64>,
+    pb: DMatrix<f64>,
+    qxx: DMatrix<f64>,
+    qux: DMatrix<f64>,
+    quu: DMatrix<f64>,
+    qx: DMatrix<f64>,
+    qu: DMatrix<f64>,
+    pt: DMatrix<f64>,
+    chol: DMatrix<f64>,
+    xs: DMatrix<f64>,
+    xs_next: DMatrix<f64>,
+    us: DMatrix<f64>,
+    schur: DMatrix<f64>,
+    rhs: Vec<f64>,
+    w: Vec<f64>,
+    /// δx_0 … δx_N, flat (N+1) · n_x (δx_0 = 0).
+    pub dx: Vec<f64>,
+    /// δu_0 … δu_{N−1}, flat N · n_u.
+    pub du: Vec<f64>,
+    /// λ_1 … λ_N (entry t holds λ_{t+1}), flat N · n_x.
+    pub lam: Vec<f64>,
+    /// ν, length m.
+    pub nu: Vec<f64>,
+    /// ∂ℒ_QP/∂δu_t without the bound multipliers: H_uu δu + H_ux δx + g_u + B_tᵀ λ_{t+1}
+    /// (+ δ δu); at a fixed component its sign says whether the bound holds
+    /// the step back (≤ 0 at an upper bound, ≥ 0 at a lower one).
+    pub gu: Vec<f64>,
+}
+
+impl Riccati {
+    pub fn new(lq: &LqProblem) -> Self {
+        let (n, nx, nu, m) = (lq.steps, lq.nx, lq.nu, lq.m);
+        let w = 1 + m;
+        Riccati {
+            p_mat: vec![DMatrix::zeros(nx, nx); n + 1],
+            p_vec: vec![DMatrix::zeros(nx, w); n + 1],
+            k_mat: vec![DMatrix::zeros(nu, nx); n],
+            k_vec: vec![DMatrix::zeros(nu, w); n],
+            pa: DMatrix::zeros(nx, nx),
+            pb: DMatrix::zeros(nx, nu),
+            qxx: DMatrix::zeros(nx, nx),
+            qux: DMatrix::zeros(nu, nx),
+            quu: DMatrix::zeros(nu, nu),
+            qx: DMatrix::zeros(nx, w),
+            qu: DMatrix::zeros(nu, w),
+            pt: DMatrix::zeros(nx, w),
+            chol: DMatrix::zeros(nu, nu),
+            xs: DMatrix::zeros(nx, w),
+            xs_next: DMatrix::zeros(nx, w),
+            us: DMatrix::zeros(nu, w),
+            schur: DMatrix::zeros(m, m),
+            rhs: vec![0.0; m],
+            w: vec![0.0; w],
+            dx: vec![0.0; (n + 1) * nx],
+            du: vec![0.0; n * nu],
+            lam: vec![0.0; n * nx],
+            nu: vec![0.0; m],
+            gu: vec![0.0; n * nu],
+        }
+    }
+
+    /// Adds ρ C_jᵀC_j to `p` and ρ C_jᵀh_j, C_jᵀ (ν columns) to `pv` for the
+    /// constraints at step `t`.
+    fn add_constraints(
+        lq: &LqProblem,
+        t: usize,
+        rho: f64,
+        p: &mut DMatrix<f64>,
+        pv: &mut DMatrix<f64>,
+    ) {
+        let nx = lq.nx;
+        for (j, c) in lq.cons.iter().enumerate() {
+            if c.step != t {
+                continue;
+            }
+            let cj = &lq.c_jac[j];
+            for r in 0..c.dim {
+                let hr = lq.c_val[c.offset + r];
+                for a in 0..nx {
+                    pv[(a, 0)] += rho * cj[(r, a)] * hr;
+                    pv[(a, 1 + c.offset + r)] += cj[(r, a)];
+                    if rho != 0.0 {
+                        for b in 0..nx {
+                            p[(a, b)] += rho * cj[(r, a)] * cj[(r, b)];
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Solves the QP of `lq` with the AL term `rho` and the regularisation
+    /// `delta` (see the module doc).
+    pub fn solve(&mut self, lq: &LqProblem, rho: f64, delta: f64) -> Result<(), LqError> {
+        let (n, nx, nu, m) = (lq.steps, lq.nx, lq.nu, lq.m);
+        let k = nx + nu;
+        let w = 1 + m;
+        // Terminal cost-to-go.
+        {
+            let pn = &mut self.p_mat[n];
+            pn.copy_from(&lq.h_n);
+            for i in 0..nx {
+                pn[(i, i)] += delta;
+            }
+            let pv = &mut self.p_vec[n];
+            pv.fill(0.0);
+            for i in 0..nx {
+                pv[(i, 0)] = lq.g_n[i];
+            }
+            Self::add_constraints(lq, n, rho, pn, pv);
+        }
+        let mut free = [0usize; MAX_LINKS];
+        for t in (0..n).rev() {
+            let (a, b, h) = (&lq.a[t], &lq.b[t], &lq.h[t]);
+            let pnext = &self.p_mat[t + 1];
+            // p̃ = p_{t+1} + P_{t+1} d_t in the affine column.
+            self.pt.copy_from(&self.p_vec[t + 1]);
+            for i in 0..nx {
+                let mut s = 0.0;
+                for j in 0..nx {
+                    s += pnext[(i, j)] * lq.d[t * nx + j];
+                }
+                self.pt[(i, 0)] += s;
+            }
+            self.pa.gemm(1.0, pnext, a, 0.0);
+            self.pb.gemm(1.0, pnext, b, 0.0);
+            self.qxx.copy_from(&h.view((0, 0), (nx, nx)));
+            self.qux.copy_from(&h.view((nx, 0), (nu, nx)));
+            self.quu.copy_from(&h.view((nx, nx), (nu, nu)));
+            for i in 0..nx {
+                self.qxx[(i, i)] += delta;
+            }
+            for i in 0..nu {
+                self.quu[(i, i)] += delta;
+            }
+            self.qxx.gemm_tr(1.0, a, &self.pa, 1.0);
+            self.qux.gemm_tr(1.0, b, &self.pa, 1.0);
+            self.quu.gemm_tr(1.0, b, &self.pb, 1.0);
+            self.qx.gemm_tr(1.0, a, &self.pt, 0.0);
+            self.qu.gemm_tr(1.0, b, &self.pt, 0.0);
+            for i in 0..nx {
+                self.qx[(i, 0)] += lq.g[t * k + i];
+            }
+            for i in 0..nu {
+                self.qu[(i, 0)] += lq.g[t * k + nx + i];
+            }
+            // Policy: fixed components take their value, free ones minimise.
+            let km = &mut self.k_mat[t];
+            let kv = &mut self.k_vec[t];
+            km.fill(0.0);
+            kv.fill(0.0);
+            let mut nf = 0;
+            for i in 0..nu {
+                if lq.fixed[t * nu + i] {
+                    kv[(i, 0)] = lq.fixed_val[t * nu + i];
+                } else {
+                    free[nf] = i;
+                    nf += 1;
+                }
+            }
+            if nf > 0 {
+                for (r, &i) in free[..nf].iter().enumerate() {
+                    for (c, &j) in free[..nf].iter().enumerate() {
+                        self.chol[(r, c)] = 0.5 * (self.quu[(i, j)] + self.quu[(j, i)]);
+                    }
+                }
+                if !cholesky(&mut self.chol, nf) {
+                    return Err(LqError::NotConvex(t));
+                }
+                let mut rhs = [0.0; MAX_STATE];
+                for c in 0..nx {
+                    for (r, &i) in free[..nf].iter().enumerate() {
+                        rhs[r] = self.qux[(i, c)];
+                    }
+                    chol_solve(&self.chol, nf, &mut rhs[..nf]);
+                    for (r, &i) in free[..nf].iter().enumerate() {
+                        km[(i, c)] = -rhs[r];
+                    }
+                }
+                for c in 0..w {
+                    for (r, &i) in free[..nf].iter().enumerate() {
+                        let mut s = self.qu[(i, c)];
+                        if c == 0 {
+                            for j in 0..nu {
+                                if lq.fixed[t * nu + j] {
+                                    s += self.quu[(i, j)] * lq.fixed_val[t * nu + j];
+                                }
+                            }
+                        }
+                        rhs[r] = s;
+                    }
+                    chol_solve(&self.chol, nf, &mut rhs[..nf]);
+                    for (r, &i) in free[..nf].iter().enumerate() {
+                        kv[(i, c)] = -rhs[r];
+                    }
+                }
+            }
+            // V_t: P = Q_xx + Q_uxᵀ K, p = q_x + Q_uxᵀ k (the cross terms
+            // Kᵀ(Q_uu K + Q_ux) vanish: rows of K are zero where fixed and the
+            // bracket is zero where free).
+            self.qxx.gemm_tr(1.0, &self.qux, km, 1.0);
+            self.qx.gemm_tr(1.0, &self.qux, kv, 1.0);
+            let pm = &mut self.p_mat[t];
+            for i in 0..nx {
+                for j in 0..nx {
+                    pm[(i, j)] = 0.5 * (self.qxx[(i, j)] + self.qxx[(j, i)]);
+                }
+            }
+            self.p_vec[t].copy_from(&self.qx);
+            Self::add_constraints(lq, t, rho, &mut self.p_mat[t], &mut self.p_vec[t]);
+        }
+        // Sensitivities of the constrained states to ν: the m + 1 columns
+        // rolled forward under the policy; S ν = r collects C_j δx_{t_j} + h_j = 0.
+        if m > 0 {
+            self.xs.fill(0.0);
+            for t in 0..n {
+                self.us.copy_from(&self.k_vec[t]);
+                self.us.gemm(1.0, &self.k_mat[t], &self.xs, 1.0);
+                self.xs_next.gemm(1.0, &lq.a[t], &self.xs, 0.0);
+                self.xs_next.gemm(1.0, &lq.b[t], &self.us, 1.0);
+                for i in 0..nx {
+                    self.xs_next[(i, 0)] += lq.d[t * nx + i];
+                }
+                std::mem::swap(&mut self.xs, &mut self.xs_next);
+                for (j, c) in lq.cons.iter().enumerate() {
+                    if c.step != t + 1 {
+                        continue;
+                    }
+                    let cj = &lq.c_jac[j];
+                    for r in 0..c.dim {
+                        let row = c.offset + r;
+                        let mut s = lq.c_val[row];
+                        for a in 0..nx {
+                            s += cj[(r, a)] * self.xs[(a, 0)];
+                        }
+                        self.rhs[row] = -s;
+                        for col in 0..m {
+                            let mut v = 0.0;
+                            for a in 0..nx {
+                                v += cj[(r, a)] * self.xs[(a, 1 + col)];
+                            }
+                            self.schur[(row, col)] = v;
+                        }
+                    }
+                }
+            }
+            if !lu_solve(&mut self.schur, &mut self.rhs) {
+                return Err(LqError::Singular);
+            }
+            self.nu.copy_from_slice(&self.rhs);
+        }
+        self.w[0] = 1.0;
+        self.w[1..].copy_from_slice(&self.nu);
+        // The step, the costates and the u-gradients.
+        self.dx[..nx].fill(0.0);
+        for t in 0..n {
+            let (km, kv) = (&self.k_mat[t], &self.k_vec[t]);
+            for i in 0..nu {
+                let mut s = 0.0;
+                for c in 0..w {
+                    s += kv[(i, c)] * self.w[c];
+                }
+                for c in 0..nx {
+                    s += km[(i, c)] * self.dx[t * nx + c];
+                }
+                self.du[t * nu + i] = if lq.fixed[t * nu + i] {
+                    lq.fixed_val[t * nu + i]
+                } else {
+                    s
+                };
+            }
+            let (a, b) = (&lq.a[t], &lq.b[t]);
+            for i in 0..nx {
+                let mut s = lq.d[t * nx + i];
+                for c in 0..nx {
+                    s += a[(i, c)] * self.dx[t * nx + c];
+                }
+                for c in 0..nu {
+                    s += b[(i, c)] * self.du[t * nu + c];
+                }
+                self.dx[(t + 1) * nx + i] = s;
+            }
+        }
+        for t in 0..n {
+            let (pm, pv) = (&self.p_mat[t + 1], &self.p_vec[t + 1]);
+            for i in 0..nx {
+                let mut s = 0.0;
+                for c in 0..w {
+                    s += pv[(i, c)] * self.w[c];
+                }
+                for c in 0..nx {
+                    s += pm[(i, c)] * self.dx[(t + 1) * nx + c];
+                }
+                self.lam[t * nx + i] = s;
+            }
+        }
+        // The AL term's gradient ρ Cᵀ(C δx + h) is in P, p; it is zero at the
+        // solution up to rounding, so λ is the multiplier of the plain QP.
+        for t in 0..n {
+            let (b, h) = (&lq.b[t], &lq.h[t]);
+            for i in 0..nu {
+                let mut s = lq.g[t * k + nx + i] + delta * self.du[t * nu + i];
+                for c in 0..nx {
+                    s += h[(nx + i, c)] * self.dx[t * nx + c] + b[(c, i)] * self.lam[t * nx + c];
+                }
+                for c in 0..nu {
+                    s += h[(nx + i, nx + c)] * self.du[t * nu + c];
+                }
+                self.gu[t * nu + i] = s;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// In-place Cholesky LLᵀ of the leading n × n block (lower triangle);
+/// false if a pivot is not safely positive.
+fn cholesky(a: &mut DMatrix<f64>, n: usize) -> bool {
+    let mut scale: f64 = 0.0;
+    for i in 0..n {
+        scale = scale.max(a[(i, i)].abs());
+    }
+    let tiny = 1e-13 * scale.max(f64::MIN_POSITIVE);
+    for j in 0..n {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= a[(j, k)] * a[(j, k)];
+        }
+        if !(d > tiny) {
+            return false;
+        }
+        let l = d.sqrt();
+        a[(j, j)] = l;
+        for i in j + 1..n {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= a[(i, k)] * a[(j, k)];
+            }
+            a[(i, j)] = s / l;
+        }
+    }
+    true
+}
+
+/// Solves L Lᵀ y = b in place, L the leading n × n lower triangle of `l`.
+fn chol_solve(l: &DMatrix<f64>, n: usize, b: &mut [f64]) {
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[(i, k)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[(k, i)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+}
+
+/// Solves A y = b in place by LU with partial pivoting (A is destroyed);
+/// false if A is numerically singular.
+fn lu_solve(a: &mut DMatrix<f64>, b: &mut [f64]) -> bool {
+    let n = b.len();
+    let scale = a.amax();
+    if !(scale > 0.0 && scale.is_finite()) {
+        return n == 0;
+    }
+    for j in 0..n {
+        let mut p = j;
+        for i in j + 1..n {
+            if a[(i, j)].abs() > a[(p, j)].abs() {
+                p = i;
+            }
+        }
+        if !(a[(p, j)].abs() > 1e-14 * scale) {
+            return false;
+        }
+        if p != j {
+            a.swap_rows(p, j);
+            b.swap(p, j);
+        }
+        let piv = a[(j, j)];
+        for i in j + 1..n {
+            let f = a[(i, j)] / piv;
+            if f != 0.0 {
+                for c in j..n {
+                    a[(i, c)] -= f * a[(j, c)];
+                }
+                b[i] -= f * b[j];
+            }
+        }
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for c in i + 1..n {
+            s -= a[(i, c)] * b[c];
+        }
+        b[i] = s / a[(i, i)];
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{rngs::StdRng, Rng, SeedableRng};
+
+    fn random_lq(rng: &mut StdRng, steps: usize, nx: usize, nu: usize) -> LqProblem {
+        // A via-point of 2 rows at step 4 and the full terminal state at N.
+        let cons = vec![
+            ConRows {
+                step: 4,
+                offset: 0,
+                dim: 2,
+            },
+            ConRows {
+                step: steps,
+                offset: 2,
+                dim: nx,
+            },
+        ];
+        let mut lq = LqProblem::new(steps, nx, nu, cons);
+        let k = nx + nu;
+        for t in 0..steps {
+            for v in lq.a[t].iter_mut() {
+                *v = rng.gen_range(-0.5..0.5);
+            }
+            for i in 0..nx {
+                lq.a[t][(i, i)] += 1.0;
+            }
+            for v in lq.b[t].iter_mut() {
+                *v = rng.gen_range(-1.0..1.0);
+            }
+            // Positive definite with coupled x and u blocks.
+            let r = DMatrix::from_fn(k, k, |_, _| rng.gen_range(-1.0..1.0));
+            lq.h[t] = r.transpose() * &r / k as f64;
+            for i in 0..nu {
+                lq.h[t][(nx + i, nx + i)] += 1.0;
+            }
+        }
+        for v in lq.d.iter_mut().chain(lq.g.iter_mut()).chain(lq.g_n.iter_mut()) {
+            *v = rng.gen_range(-1.0..1.0);
+        }
+        lq.h_n = DMatrix::identity(nx, nx) * 0.5;
+        for c in lq.c_jac.iter_mut() {
+            for v in c.iter_mut() {
+                *v = rng.gen_range(-1.0..1.0);
+            }
+        }
+        for v in lq.c_val.iter_mut() {
+            *v = rng.gen_range(-1.0..1.0);
+        }
+        lq
+    }
+
+    /// The same QP as one dense KKT system over z = (u_0, x_1, u_1, …, x_N),
+    /// solved by LU: returns (z, multipliers of dynamics rows, of constraints).
+    fn dense(lq: &LqProblem, delta: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let (n, nx, nu, m) = (lq.steps, lq.nx, lq.nu, lq.m);
+        let k = nx + nu;
+        let nz = n * k;
+        // Offsets: u_t at t·k (t = 0 has no x), x_t at t·k − nx for t ≥ 1.
+        let ui = |t: usize| t * k;
+        let xi = |t: usize| t * k - nx;
+        let fixed: Vec<usize> = (0..n * nu).filter(|&r| lq.fixed[r]).collect();
+        let ne = n * nx + m + fixed.len();
+        let mut kkt = DMatrix::<f64>::zeros(nz + ne, nz + ne);
+        let mut rhs = nalgebra::DVector::<f64>::zeros(nz + ne);
+        for t in 0..n {
+            for r in 0..k {
+                for c in 0..k {
+                    let (ri, ci) = (r < nx, c < nx);
+                    if t == 0 && (ri || ci) {
+                        continue;
+                    }
+                    let row = if ri { xi(t) + r } else { ui(t) + r - nx };
+                    let col = if ci { xi(t) + c } else { ui(t) + c - nx };
+                    kkt[(row, col)] += lq.h[t][(r, c)] + if r == c { delta } else { 0.0 };
+                }
+                if t == 0 && r < nx {
+                    continue;
+                }
+                let row = if r < nx { xi(t) + r } else { ui(t) + r - nx };
+                rhs[row] -= lq.g[t * k + r];
+            }
+        }
+        for r in 0..nx {
+            for c in 0..nx {
+                kkt[(xi(n) + r, xi(n) + c)] += lq.h_n[(r, c)] + if r == c { delta } else { 0.0 };
+            }
+            rhs[xi(n) + r] -= lq.g_n[r];
+        }
+        let put = |kkt: &mut DMatrix<f64>, row: usize, col: usize, v: f64| {
+            kkt[(nz + row, col)] += v;
+            kkt[(col, nz + row)] += v;
+        };
+        for t in 0..n {
+            for i in 0..nx {
+                let row = t * nx + i;
+                if t > 0 {
+                    for c in 0..nx {
+                        put(&mut kkt, row, xi(t) + c, lq.a[t][(i, c)]);
+                    }
+                }
+                for c in 0..nu {
+                    put(&mut kkt, row, ui(t) + c, lq.b[t][(i, c)]);
+                }
+                put(&mut kkt, row, xi(t + 1) + i, -1.0);
+                rhs[nz + row] = -lq.d[t * nx + i];
+            }
+        }
+        for (j, c) in lq.cons.iter().enumerate() {
+            for r in 0..c.dim {
+                let row = n * nx + c.offset + r;
+                for a in 0..nx {
+                    put(&mut kkt, row, xi(c.step) + a, lq.c_jac[j][(r, a)]);
+                }
+                rhs[nz + row] = -lq.c_val[c.offset + r];
+            }
+        }
+        for (q, &f) in fixed.iter().enumerate() {
+            let row = n * nx + m + q;
+            put(&mut kkt, row, ui(f / nu) + f % nu, 1.0);
+            rhs[nz + row] = lq.fixed_val[f];
+        }
+        let sol = kkt.lu().solve(&rhs).expect("dense KKT is regular");
+        let z = sol.rows(0, nz).iter().copied().collect();
+        let lam = sol.rows(nz, n * nx).iter().copied().collect();
+        let nu_v = sol.rows(nz + n * nx, m).iter().copied().collect();
+        (z, lam, nu_v)
+    }
+
+    #[test]
+    fn structured_solve_matches_dense_kkt() {
+        let mut rng = StdRng::seed_from_u64(3);
+        let (steps, nx, nu) = (10, 4, 2);
+        let k = nx + nu;
+        for case in 0..6 {
+            let mut lq = random_lq(&mut rng, steps, nx, nu);
+            if case >= 3 {
+                // Some torque components fixed by the working set.
+                for r in [1, 6, 7, 13] {
+                    lq.fixed[r] = true;
+                    lq.fixed_val[r] = rng.gen_range(-1.0..1.0);
+                }
+            }
+            let delta = if case % 3 == 2 { 0.7 } else { 0.0 };
+            let (z, lam, nu_d) = dense(&lq, delta);
+            for rho in [0.0, 10.0, 1e4] {
+                let mut ric = Riccati::new(&lq);
+                ric.solve(&lq, rho, delta).unwrap();
+                let mut err: f64 = 0.0;
+                for t in 0..steps {
+                    for i in 0..nu {
+                        err = err.max((ric.du[t * nu + i] - z[t * k + i]).abs());
+                    }
+                    for i in 0..nx {
+                        err = err.max((ric.dx[(t + 1) * nx + i] - z[(t + 1) * k - nx + i]).abs());
+                        err = err.max((ric.lam[t * nx + i] - lam[t * nx + i]).abs());
+                    }
+                }
+                for (a, b) in ric.nu.iter().zip(&nu_d) {
+                    err = err.max((a - b).abs());
+                }
+                let scale = z
+                    .iter()
+                    .chain(&lam)
+                    .chain(&nu_d)
+                    .fold(1.0f64, |a, b| a.max(b.abs()));
+                assert!(
+                    err <= 1e-9 * scale,
+                    "case {case} rho {rho}: error {err} (scale {scale})"
+                );
+                // The fixed components' gradients are the bound multipliers
+                // of the dense system with the opposite sign convention.
+                for r in 0..steps * nu {
+                    if !lq.fixed[r] {
+                        assert!(ric.gu[r].abs() <= 1e-9 * scale, "free gradient {}", ric.gu[r]);
+                    }
+                }
+            }
+        }
+    }
+}

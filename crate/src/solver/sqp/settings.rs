@@ -1,0 +1,75 @@
+//! Settings of the spacetime SQP, with their defaults and why.
+
+use super::merit::MeritKind;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SqpSettings {
+    /// SQP iterations (one QP each). Default 200: with the exact Hessian the
+    /// presets take a few tens; the rest is room for hard user problems.
+    pub max_iterations: usize,
+    /// Tolerance on the first-order measure max |∇ℒ| / max(1, max |2Ru|)
+    /// (in u and x, projected at active torque limits). Default 1e-6, the
+    /// figure every solver in the crate is held to.
+    pub tolerance: f64,
+    /// Tolerance on the violation: dynamics defects, terminal and via-point
+    /// residuals, bound excess (max-abs). Default 1e-8, the terminal
+    /// tolerance of the crate.
+    pub terminal_tolerance: f64,
+    /// Use the exact Hessian of the Lagrangian (2R, 2Q, Σ λ_{t+1}ᵀ∇²F and
+    /// the via-point curvature). Default true (quadratic convergence); false
+    /// gives the Gauss–Newton SQP (2R, 2Q only: always convex, linear rate).
+    pub exact_hessian: bool,
+    /// ρ of the exact augmented term ½ ρ ‖C δx + h‖² inside the QP (it does
+    /// not change the QP's solution, only stabilises the Riccati sweep; see
+    /// riccati.rs). Default 1e4: large against R = I so that the policy
+    /// tracks the constraints, small enough to keep P_t ~ ρ far from
+    /// overflow and rounding (errors grow like ρ ε).
+    pub qp_penalty: f64,
+    /// First regularisation δ tried when a Riccati stage is not convex.
+    /// Default 1e-6: invisible at a convex point, tried before larger ones.
+    pub reg_min: f64,
+    /// Factor by which δ grows on failure and shrinks after success.
+    /// Default 10.
+    pub reg_growth: f64,
+    /// Largest δ. Default 1e10: by then the step is a tiny gradient step.
+    pub reg_max: f64,
+    /// Merit function of the line search. Default the augmented Lagrangian
+    /// (see merit.rs: the ℓ1 penalty suffers the Maratos effect badly here).
+    pub merit: MeritKind,
+    /// Armijo constant η in φ(α) ≤ φ(0) + η α Dφ. Default 1e-4 (Nocedal &
+    /// Wright, ch. 3).
+    pub armijo: f64,
+    /// Backtracking factor on α. Default 0.5.
+    pub backtrack: f64,
+    /// Smallest step length before the line search gives up. Default 1e-10.
+    pub min_step: f64,
+    /// Try a second-order correction when the full step is rejected (the
+    /// Maratos effect of the ℓ1 merit). Default true.
+    pub second_order_correction: bool,
+    /// Working-set changes of the primal-dual active-set QP loop per SQP
+    /// iteration. Default 50: it usually settles in 1–3 once warm-started.
+    pub max_qp_iterations: usize,
+}
+
+impl Default for SqpSettings {
+    fn default() -> Self {
+        SqpSettings {
+            max_iterations: 200,
+            tolerance: 1e-6,
+            terminal_tolerance: 1e-8,
+            exact_hessian: true,
+            qp_penalty: 1e4,
+            reg_min: 1e-2,
+            reg_growth: 10.0,
+            reg_max: 1e10,
+            merit: MeritKind::AugmentedLagrangian,
+            armijo: 1e-4,
+            backtrack: 0.5,
+            min_step: 1e-10,
+            second_order_correction: true,
+            max_qp_iterations: 50,
+        }
+    }
+}
