@@ -25,9 +25,9 @@
 
 use super::riccati::{LqError, LqProblem, Riccati};
 use super::SqpSettings;
+use crate::problem::Ocp;
 use crate::solver::kkt::ACTIVE_TOL;
 use crate::solver::Failure;
-use crate::problem::Ocp;
 
 /// Components of `us` at a bound (to ACTIVE_TOL) start in the working set.
 pub fn initial_side(ocp: &Ocp, us: &[f64], side: &mut [i8]) {
@@ -82,7 +82,7 @@ fn regularised_solve(
                 } else {
                     *delta * settings.reg_growth
                 };
-                if !(*delta <= settings.reg_max) {
+                if delta.is_nan() || *delta > settings.reg_max {
                     return Err(Failure::Stalled(format!(
                         "QP not convex at step {t} even with regularisation {:.1e}",
                         settings.reg_max

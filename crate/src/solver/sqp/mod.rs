@@ -21,8 +21,10 @@
 //!    constraints). Convexification: if a Cholesky factor of the reduced
 //!    Q_uu fails, i.e. the Hessian is not positive definite on the null space
 //!    of the linearised dynamics, δI is added to the x and u blocks of every
-//!    H_t and the solve repeated with δ ← 10 δ (from `reg_min`); δ shrinks by
-//!    10 per iteration afterwards, and is reported as `regularization`.
+//!    H_t and the solve repeated with δ ← 10 δ (from `reg_min`). Between
+//!    iterations δ is controlled like a Levenberg–Marquardt parameter: ÷10
+//!    (to 0 below `reg_min`) after a full step, ×10 after a shortened one.
+//!    It is reported as `regularization`.
 //! 3. The torque box is handled by a primal-dual active-set loop on the QP
 //!    (Hintermüller, Ito & Kunisch 2002), see [`active_set`]: components in
 //!    the working set are fixed at their bound, the reduced Riccati solved,
@@ -30,15 +32,23 @@
 //!    multiplier has the wrong sign released, until the set is unchanged. It
 //!    is warm-started from the previous iteration's set, so iterates stay in
 //!    the box and the loop usually ends after one or two solves.
-//! 4. Globalisation by the ℓ1 exact penalty φ = J + μ (Σ_t ‖c_t‖₁ + Σ_j ‖h_j‖₁)
-//!    with a backtracking Armijo search on its directional derivative
-//!    Dφ = ∇Jᵀp − μ‖c‖₁ (exact because p satisfies the linearised
-//!    constraints), μ raised to max(1.1 ‖(λ, ν)‖_∞, (∇Jᵀp + ½ pᵀHp) / (½‖c‖₁))
-//!    so that p is a descent direction (N&W eq. 18.36), see [`merit`]. When
-//!    the full step is rejected a second-order correction is tried first
-//!    (the same QP with constraint values c(z) + c(z + p), N&W §18.3).
-//! 5. Multipliers λ, ν are replaced by the QP's (its costates
-//!    λ_{t+1} = ∇V_{t+1} and Schur multipliers).
+//! 4. Globalisation: backtracking Armijo search on a merit function (see
+//!    [`merit`]); the default is the augmented Lagrangian
+//!    φ = J + yᵀc + ½ρ‖c‖² searched jointly in (z, y) (Schittkowski 1983),
+//!    the ℓ1 exact penalty J + μ‖c‖₁ is an option. The ℓ1 merit was tried
+//!    first and rejected most steps here: the costates are ~10⁴ (∝ 1/dt), so
+//!    μ ≥ ‖y‖_∞ makes any second-order defect outweigh the decrease of J,
+//!    even with the second-order correction (seed: 200 iterations without
+//!    converging, against 23). At each trial α the linear point z + αp is
+//!    tried first, then (if rejected) the feedback point: the QP's policy
+//!    δu = K δx + k closed around the nonlinear dynamics (`set_trial_feedback`),
+//!    which is dynamically consistent and agrees with z + αp to first order;
+//!    this is what makes far-from-solution progress possible. A trial whose
+//!    ℓ1 violation exceeds θ_max = 10⁴ max(1, θ₀) is rejected (Wächter &
+//!    Biegler 2006). If the full step fails, a second-order correction (the
+//!    same QP with constraint values c(z) + c(z + p), N&W §18.3) is tried.
+//! 5. Multipliers move with the step: y ← y + α (y⁺ − y), y⁺ the QP's
+//!    (costates λ_{t+1} = ∇V_{t+1} and Schur multipliers ν).
 //!
 //! Stopping: the measure `kkt` = max-abs over t of ∇_u ℒ = 2R u_t + F_uᵀ λ_{t+1}
 //! (projected at active bounds) and of ∇_x ℒ = 2Q(x_t − x_g) + F_xᵀ λ_{t+1}
@@ -60,8 +70,8 @@ use super::{Failure, Measures, Method, Trajectory};
 use crate::diff::step::{jacobian, weighted_hessian};
 use crate::model::MAX_STATE;
 use crate::problem::Ocp;
-use nalgebra::DMatrix;
 use merit::{Merit, Multipliers};
+use nalgebra::DMatrix;
 use riccati::{ConRows, LqProblem, Riccati};
 
 pub struct Sqp {
@@ -91,8 +101,13 @@ pub struct Sqp {
     kkt: f64,
     delta: f64,
     merit: Merit,
-    /// Steps taken by the second-order correction.
+    /// Largest ℓ1 violation a trial may have (Wächter & Biegler 2006,
+    /// θ_max = 10⁴ max(1, θ(z₀))): a safeguard against steps that trade any
+    /// amount of infeasibility for cost while the penalty is still small.
+    theta_max: f64,
+    /// Steps taken by the second-order correction and the feedback trial.
     soc_steps: usize,
+    feedback_steps: usize,
     /// Directional derivative of φ along p.
     dphi: f64,
     /// Largest step keeping the free components in the box (1 unless the
@@ -138,7 +153,9 @@ impl Sqp {
             kkt: f64::INFINITY,
             delta: 0.0,
             merit: Merit::new(settings.merit),
+            theta_max: f64::INFINITY,
             soc_steps: 0,
+            feedback_steps: 0,
             dphi: 0.0,
             alpha_max: 1.0,
         }
@@ -326,14 +343,28 @@ impl Sqp {
         }
         for (j, c) in ocp.constraints.iter().enumerate() {
             let r = self.lq.cons[j];
-            c.eval(chain, traj.x(c.step), &mut self.trial_c[r.offset..r.offset + r.dim]);
+            c.eval(
+                chain,
+                traj.x(c.step),
+                &mut self.trial_c[r.offset..r.offset + r.dim],
+            );
         }
         ocp.cost(&traj.xs, &traj.us)
     }
 
-    /// φ at the trial point, multipliers at step `alpha`.
+    /// φ at the trial point, multipliers at step `alpha`; +∞ if its ℓ1
+    /// violation exceeds θ_max.
     fn trial_merit(&mut self, ocp: &Ocp, alpha: f64) -> f64 {
         let j = self.evaluate_trial(ocp);
+        let theta: f64 = self
+            .trial_d
+            .iter()
+            .chain(&self.trial_c)
+            .map(|v| v.abs())
+            .sum();
+        if theta.is_nan() || theta > self.theta_max {
+            return f64::INFINITY;
+        }
         let y = Multipliers {
             lam: &self.lam,
             nu: &self.nu,
@@ -341,6 +372,46 @@ impl Sqp {
             nu_qp: &self.nu_qp,
         };
         self.merit.value(j, &self.trial_d, &self.trial_c, &y, alpha)
+    }
+
+    /// The feedback trial: the QP policy closed around the nonlinear
+    /// dynamics, ũ_t = u_t + α δu_t + K_t (x̃_t − x_t − α δx_t),
+    /// x̃_{t+1} = F(x̃_t, ũ_t) from x̃_0 = x_0, clamped into the box. It agrees
+    /// with the linear trial to first order in α p and has no defects.
+    fn set_trial_feedback(&mut self, ocp: &Ocp, alpha: f64) {
+        let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
+        self.trial.xs[..nx].copy_from_slice(&self.traj.xs[..nx]);
+        let mut e = [0.0; MAX_STATE];
+        for t in 0..n {
+            for i in 0..nx {
+                e[i] = self.trial.xs[t * nx + i]
+                    - self.traj.xs[t * nx + i]
+                    - alpha * self.dx[t * nx + i];
+            }
+            let k = self.ric.gain(t);
+            for i in 0..nu {
+                let mut v = self.traj.us[t * nu + i] + alpha * self.du[t * nu + i];
+                for c in 0..nx {
+                    v += k[(i, c)] * e[c];
+                }
+                self.trial.us[t * nu + i] = v;
+            }
+            ocp.project_controls(&mut self.trial.us[t * nu..(t + 1) * nu]);
+            let (done, rest) = self.trial.xs.split_at_mut((t + 1) * nx);
+            ocp.model.step(
+                &done[t * nx..],
+                &self.trial.us[t * nu..(t + 1) * nu],
+                &mut rest[..nx],
+            );
+        }
+        if let (Some(lim), true) = (&ocp.umax, alpha == 1.0) {
+            // Fixed components have zero gain rows, so they sit on their bound.
+            for (r, s) in self.side.iter().enumerate() {
+                if *s != 0 {
+                    debug_assert!((self.trial.us[r] - f64::from(*s) * lim[r % nu]).abs() < 1e-9);
+                }
+            }
+        }
     }
 
     /// trial = current + α p (p = (dx, du)), kept in the box; components in
@@ -405,8 +476,17 @@ impl Method for Sqp {
         self.delta = 0.0;
         self.merit = Merit::new(self.settings.merit);
         self.soc_steps = 0;
+        self.feedback_steps = 0;
         active_set::initial_side(ocp, &self.traj.us, &mut self.side);
         self.linearize(ocp);
+        let theta0: f64 = self
+            .lq
+            .d
+            .iter()
+            .chain(&self.lq.c_val)
+            .map(|v| v.abs())
+            .sum();
+        self.theta_max = 1e4 * theta0.max(1.0);
         if !(self.cost.is_finite() && self.violation.is_finite()) {
             return Err(non_finite("initial guess (cost or defects)"));
         }
@@ -447,7 +527,9 @@ impl Method for Sqp {
             lam_qp: &self.lam_qp,
             nu_qp: &self.nu_qp,
         };
-        self.dphi = self.merit.slope(&self.lq, &self.dx, &self.du, &y, self.delta);
+        self.dphi = self
+            .merit
+            .slope(&self.lq, &self.dx, &self.du, &y, self.delta);
         Ok(())
     }
 
@@ -459,7 +541,9 @@ impl Method for Sqp {
             lam_qp: &self.lam_qp,
             nu_qp: &self.nu_qp,
         };
-        let phi0 = self.merit.value(self.cost, &self.lq.d, &self.lq.c_val, &y, 0.0);
+        let phi0 = self
+            .merit
+            .value(self.cost, &self.lq.d, &self.lq.c_val, &y, 0.0);
         // Rounding of a sum of N terms; below it φ cannot tell steps apart.
         let slack = 1e-12 * (1.0 + phi0.abs());
         let mut alpha = self.alpha_max;
@@ -471,6 +555,15 @@ impl Method for Sqp {
             if phi.is_finite() && phi <= phi0 + s.armijo * alpha * self.dphi + slack {
                 accepted = true;
                 break;
+            }
+            if s.feedback_trial {
+                self.set_trial_feedback(ocp, alpha);
+                let phi = self.trial_merit(ocp, alpha);
+                if phi.is_finite() && phi <= phi0 + s.armijo * alpha * self.dphi + slack {
+                    accepted = true;
+                    self.feedback_steps += 1;
+                    break;
+                }
             }
             if first && alpha == 1.0 && s.second_order_correction && phi.is_finite() {
                 // Second-order correction: the same QP with constraint values

@@ -188,6 +188,11 @@ impl Riccati {
         }
     }
 
+    /// The feedback gain K_t of the last solve (zero rows where fixed).
+    pub fn gain(&self, t: usize) -> &DMatrix<f64> {
+        &self.k_mat[t]
+    }
+
     /// Adds ρ C_jᵀC_j to `p` and ρ C_jᵀh_j, C_jᵀ (ν columns) to `pv` for the
     /// constraints at step `t`.
     fn add_constraints(
@@ -455,7 +460,7 @@ fn cholesky(a: &mut DMatrix<f64>, n: usize) -> bool {
         for k in 0..j {
             d -= a[(j, k)] * a[(j, k)];
         }
-        if !(d > tiny) {
+        if d.is_nan() || d <= tiny {
             return false;
         }
         let l = d.sqrt();
@@ -504,7 +509,7 @@ fn lu_solve(a: &mut DMatrix<f64>, b: &mut [f64]) -> bool {
                 p = i;
             }
         }
-        if !(a[(p, j)].abs() > 1e-14 * scale) {
+        if a[(p, j)].is_nan() || a[(p, j)].abs() <= 1e-14 * scale {
             return false;
         }
         if p != j {
@@ -570,7 +575,11 @@ mod tests {
                 lq.h[t][(nx + i, nx + i)] += 1.0;
             }
         }
-        for v in lq.d.iter_mut().chain(lq.g.iter_mut()).chain(lq.g_n.iter_mut()) {
+        for v in
+            lq.d.iter_mut()
+                .chain(lq.g.iter_mut())
+                .chain(lq.g_n.iter_mut())
+        {
             *v = rng.gen_range(-1.0..1.0);
         }
         lq.h_n = DMatrix::identity(nx, nx) * 0.5;
@@ -678,7 +687,7 @@ mod tests {
             }
             let delta = if case % 3 == 2 { 0.7 } else { 0.0 };
             let (z, lam, nu_d) = dense(&lq, delta);
-            for rho in [0.0, 10.0, 1e4] {
+            for rho in [0.0, 10.0, 1e4, 1e6] {
                 let mut ric = Riccati::new(&lq);
                 ric.solve(&lq, rho, delta).unwrap();
                 let mut err: f64 = 0.0;
@@ -707,7 +716,11 @@ mod tests {
                 // of the dense system with the opposite sign convention.
                 for r in 0..steps * nu {
                     if !lq.fixed[r] {
-                        assert!(ric.gu[r].abs() <= 1e-9 * scale, "free gradient {}", ric.gu[r]);
+                        assert!(
+                            ric.gu[r].abs() <= 1e-9 * scale,
+                            "free gradient {}",
+                            ric.gu[r]
+                        );
                     }
                 }
             }

@@ -23,9 +23,13 @@ pub struct SqpSettings {
     pub exact_hessian: bool,
     /// ρ of the exact augmented term ½ ρ ‖C δx + h‖² inside the QP (it does
     /// not change the QP's solution, only stabilises the Riccati sweep; see
-    /// riccati.rs). Default 1e4: large against R = I so that the policy
-    /// tracks the constraints, small enough to keep P_t ~ ρ far from
-    /// overflow and rounding (errors grow like ρ ε).
+    /// riccati.rs). By Finsler's lemma, for ρ large enough the stage-wise
+    /// convexity test of the Riccati sweep becomes the test of the reduced
+    /// Hessian on the constraints' tangent space, so less regularisation is
+    /// needed (with via-points, 1e4 left δ = 1 at the solution and a linear
+    /// rate; 1e6 converges quadratically). Default 1e6: large against R = I
+    /// and the costates ~10⁴, small enough that rounding, ~ρ ε relative in
+    /// P_t, stays ~1e-10.
     pub qp_penalty: f64,
     /// First regularisation δ tried when a Riccati stage is not convex.
     /// Default 1e-6: invisible at a convex point, tried before larger ones.
@@ -48,6 +52,11 @@ pub struct SqpSettings {
     /// Try a second-order correction when the full step is rejected (the
     /// Maratos effect of the ℓ1 merit). Default true.
     pub second_order_correction: bool,
+    /// When the trial z + α p is rejected, also try the QP policy closed
+    /// around the nonlinear dynamics at the same α (mod.rs,
+    /// `set_trial_feedback`): far from a solution it keeps the iterate on the
+    /// dynamics instead of fighting the defects' curvature. Default true.
+    pub feedback_trial: bool,
     /// Working-set changes of the primal-dual active-set QP loop per SQP
     /// iteration. Default 50: it usually settles in 1–3 once warm-started.
     pub max_qp_iterations: usize,
@@ -60,7 +69,7 @@ impl Default for SqpSettings {
             tolerance: 1e-6,
             terminal_tolerance: 1e-8,
             exact_hessian: true,
-            qp_penalty: 1e4,
+            qp_penalty: 1e6,
             reg_min: 1e-2,
             reg_growth: 10.0,
             reg_max: 1e10,
@@ -69,6 +78,7 @@ impl Default for SqpSettings {
             backtrack: 0.5,
             min_step: 1e-10,
             second_order_correction: true,
+            feedback_trial: true,
             max_qp_iterations: 50,
         }
     }
