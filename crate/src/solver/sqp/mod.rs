@@ -26,14 +26,14 @@
 //!    (to 0 below `reg_min`) after a full step, ×10 after a shortened one.
 //!    It is reported as `regularization`.
 //! 3. The torque box is handled by a primal-dual active-set loop on the QP
-//!    (Hintermüller, Ito & Kunisch 2002), see [`active_set`]: components in
+//!    (Hintermüller, Ito & Kunisch 2002), see active_set.rs: components in
 //!    the working set are fixed at their bound, the reduced Riccati solved,
 //!    free components beyond a bound are added and fixed ones whose
 //!    multiplier has the wrong sign released, until the set is unchanged. It
 //!    is warm-started from the previous iteration's set, so iterates stay in
 //!    the box and the loop usually ends after one or two solves.
 //! 4. Globalisation: backtracking Armijo search on a merit function (see
-//!    [`merit`]); the default is the augmented Lagrangian
+//!    merit.rs); the default is the augmented Lagrangian
 //!    φ = J + yᵀc + ½ρ‖c‖² searched jointly in (z, y) (Schittkowski 1983),
 //!    the ℓ1 exact penalty J + μ‖c‖₁ is an option. The ℓ1 merit was tried
 //!    first and rejected most steps here: the costates are ~10⁴ (∝ 1/dt), so
