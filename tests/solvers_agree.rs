@@ -5,7 +5,7 @@
 
 use spacetime::presets::preset;
 use spacetime::problem::Ocp;
-use spacetime::solver::kkt::kkt;
+use spacetime::solver::kkt::{certificate, kkt};
 use spacetime::solver::multistart::multistart;
 use spacetime::solver::pd::pd_guess;
 use spacetime::solver::{solve, Settings, Silent, SolveResult, SolverKind, Status};
@@ -61,12 +61,40 @@ fn check_preset(task: &str) {
             r.solver
         );
         let stat_tol = if r.solver == "adjoint" { 1e-4 } else { 1e-6 };
-        assert!(
-            rep.stationarity <= stat_tol,
-            "{task}/{}: stationarity {:e}",
-            r.solver,
-            rep.stationarity
-        );
+        // The sweep-based check recovers costates by one backward pass from ν;
+        // on chain5 (400 explicit-Euler steps of an unstable 5-link chain) that
+        // pass amplifies rounding by ~1e14 and its residual is ~1 for every
+        // solver (measured: 0.98 on SQP's solution), so there the stage-wise
+        // certificate with the solver's own multipliers is the check.
+        let sweep_meaningful = task != "chain5";
+        if sweep_meaningful {
+            assert!(
+                rep.stationarity <= stat_tol,
+                "{task}/{}: stationarity {:e}",
+                r.solver,
+                rep.stationarity
+            );
+        }
+        match &r.multipliers {
+            Some(m) => {
+                let c = certificate(&ocp, &r.trajectory, m);
+                println!(
+                    "{task:<13} {:<8} certificate: u {:.2e}  x {:.2e}  violation {:.2e}",
+                    r.solver, c.u_stationarity, c.x_stationarity, c.violation
+                );
+                assert!(
+                    c.u_stationarity <= stat_tol && c.x_stationarity <= stat_tol,
+                    "{task}/{}: {c:?}",
+                    r.solver
+                );
+                assert!(c.violation <= 1e-6);
+            }
+            None => assert!(
+                sweep_meaningful,
+                "{task}/{}: no independent first-order check possible",
+                r.solver
+            ),
+        }
     }
     for i in 0..results.len() {
         for j in i + 1..results.len() {

@@ -171,6 +171,98 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
     }
 }
 
+/// Residuals of the KKT conditions with the solver's own multipliers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CertificateReport {
+    /// max |2R u_t + F_uᵀ λ_{t+1}| (sign-projected at active torque limits),
+    /// divided by max(1, max |2R u|).
+    pub u_stationarity: f64,
+    /// max |2Q(x_t − x_g) + F_xᵀ λ_{t+1} − λ_t + C_tᵀ ν_t| over 1 ≤ t < N and
+    /// |Φ_x − λ_N + C_Nᵀ ν_N|, divided by max(1, max |λ|).
+    pub x_stationarity: f64,
+    /// As in [`KktReport::violation`].
+    pub violation: f64,
+}
+
+/// Checks a solver's multipliers stage by stage.
+///
+/// [`kkt`] recovers the costates by one backward sweep from ν, which is exact
+/// in exact arithmetic but on unstable long horizons (chain5) amplifies
+/// rounding by the open-loop sensitivity, ~1e14, so that its residual says
+/// nothing there. Here every stage's equations are checked with the given
+/// multipliers directly, so nothing propagates; it is a certificate check,
+/// independent of how the solver found the multipliers.
+pub fn certificate(ocp: &Ocp, traj: &Trajectory, m: &super::Multipliers) -> CertificateReport {
+    let (nx, nu, n_steps) = (ocp.nx(), ocp.nu(), ocp.steps);
+    let chain = &ocp.model.chain;
+    let mut fx = DMatrix::zeros(nx, nx);
+    let mut fu = DMatrix::zeros(nx, nu);
+    let mut next = vec![0.0; nx];
+    let mut defect: f64 = 0.0;
+    let lam = |t: usize| DVector::from_column_slice(&m.costates[(t - 1) * nx..t * nx]);
+    let lam_scale = m.costates.iter().fold(1.0f64, |a, b| a.max(b.abs()));
+    let mut gx = vec![DVector::<f64>::zeros(nx); n_steps + 1];
+    let (mut worst_u, mut u_scale) = (0.0f64, 1.0f64);
+    for t in 0..n_steps {
+        jacobian(
+            &ocp.model,
+            traj.x(t),
+            traj.u(t),
+            &mut next,
+            &mut fx,
+            &mut fu,
+        );
+        for (a, b) in next.iter().zip(traj.x(t + 1)) {
+            defect = defect.max((a - b).abs());
+        }
+        let l1 = lam(t + 1);
+        let g = fu.transpose() * &l1;
+        for i in 0..nu {
+            let u = traj.u(t)[i];
+            let v = 2.0 * ocp.r[i] * u + g[i];
+            u_scale = u_scale.max((2.0 * ocp.r[i] * u).abs());
+            let res = match &ocp.umax {
+                Some(lim) if u >= lim[i] - ACTIVE_TOL * lim[i].max(1.0) => v.max(0.0),
+                Some(lim) if u <= -lim[i] + ACTIVE_TOL * lim[i].max(1.0) => (-v).max(0.0),
+                _ => v.abs(),
+            };
+            worst_u = worst_u.max(res);
+        }
+        if t >= 1 {
+            let mut r = fx.transpose() * &l1 - lam(t);
+            for i in 0..nx {
+                r[i] += 2.0 * ocp.q[i] * (traj.x(t)[i] - ocp.goal[i]);
+            }
+            gx[t] = r;
+        }
+    }
+    let mut r = -lam(n_steps);
+    if let Some(w) = ocp.terminal_weight {
+        for i in 0..nx {
+            r[i] += 2.0 * w * (traj.x(n_steps)[i] - ocp.goal[i]);
+        }
+    }
+    gx[n_steps] = r;
+    let mut o = 0;
+    for c in &ocp.constraints {
+        let mut j = DMatrix::zeros(c.dim(), nx);
+        c.jacobian(chain, traj.x(c.step), &mut j);
+        let nu_c = DVector::from_column_slice(&m.constraints[o..o + c.dim()]);
+        gx[c.step] += j.transpose() * nu_c;
+        o += c.dim();
+    }
+    let worst_x = gx[1..].iter().fold(0.0f64, |a, g| a.max(g.amax()));
+    let violation = ocp
+        .constraint_violation(&traj.xs)
+        .max(defect)
+        .max(ocp.bound_violation(&traj.us));
+    CertificateReport {
+        u_stationarity: worst_u / u_scale,
+        x_stationarity: worst_x / lam_scale,
+        violation,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

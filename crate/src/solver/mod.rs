@@ -207,6 +207,9 @@ pub struct SolveResult {
     pub solve_ms: f64,
     pub trajectory: Trajectory,
     pub history: Vec<IterationReport>,
+    /// The solver's multipliers at the end, when it keeps them.
+    #[serde(skip)]
+    pub multipliers: Option<Multipliers>,
 }
 
 /// Receives every iteration; returning `false` cancels the solve.
@@ -248,6 +251,17 @@ pub struct Measures {
     pub regularization: f64,
 }
 
+/// Lagrange multipliers of a solution: a certificate that
+/// [`kkt::certificate`] checks stage by stage.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Multipliers {
+    /// λ_{t+1} at row t (flat N · nx): multipliers of x_{t+1} = F(x_t, u_t)
+    /// in ℒ = J + Σ_t λ_{t+1}ᵀ (F(x_t, u_t) − x_{t+1}) + Σ_j ν_jᵀ c_j.
+    pub costates: Vec<f64>,
+    /// ν, in the order of `ocp.constraints`.
+    pub constraints: Vec<f64>,
+}
+
 /// The small interface the driver loop [`run`] needs from a solver.
 pub trait Method {
     fn name(&self) -> &'static str;
@@ -265,6 +279,10 @@ pub trait Method {
     fn trajectory(&self) -> &Trajectory;
     /// Iteration limit from the solver's settings.
     fn max_iterations(&self) -> usize;
+    /// The solver's multiplier estimates at the current iterate, if it keeps them.
+    fn multipliers(&self) -> Option<Multipliers> {
+        None
+    }
 }
 
 fn now_ms() -> f64 {
@@ -402,6 +420,7 @@ impl Driver {
             solve_ms: self.history.last().map_or(0.0, |r| r.elapsed_ms),
             trajectory: traj,
             history: self.history.clone(),
+            multipliers: self.method.multipliers(),
         }
     }
 }
