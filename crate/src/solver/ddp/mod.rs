@@ -1,33 +1,300 @@
-//! PLACEHOLDER — being written. DDP and iLQR (Tassa, Erez & Todorov 2012).
+//! Differential dynamic programming (DDP) and iLQR, after Tassa, Erez &
+//! Todorov (2012), "Synthesis and Stabilization of Complex Behaviors through
+//! Online Trajectory Optimization", with torque limits as in Tassa, Mansard &
+//! Todorov (2014), "Control-Limited Differential Dynamic Programming".
+//!
+//! # Equality constraints inside the Riccati recursion
+//!
+//! The hard terminal condition x_N = x_g and the via-points c_j(x_{t_j}) = 0
+//! are not penalised but carried through the backward pass, as in
+//! constrained LQR. Their multipliers ν (m rows in all) are appended to the
+//! state, z = [x; ν], with trivial dynamics ν_{t+1} = ν_t, and the value
+//! function of the Lagrangian
+//!
+//! ```text
+//!     ℒ = J + Σ_j ν_jᵀ c_j(x_{t_j})
+//! ```
+//!
+//! is expanded to second order in z. At a constraint's step its term adds
+//! V_x += C_jᵀν_j, V_xx += Σ_r ν_jr ∇²c_jr, V_xν_j = C_jᵀ, V_ν_j = c_j. The usual
+//! DDP step (below, with z in place of x) then yields the policy
+//! δu_t = k_t + K_t δx_t + Kν_t δν, and at t = 0, where δx_0 = 0, the
+//! multiplier step is the stationary point of the (concave in ν) model,
+//!
+//! ```text
+//!     δν = −V_νν⁻¹ V_ν        (V_νν = −Σ “Gramian” ≺ 0).
+//! ```
+//!
+//! For the linear–quadratic model this is exactly the constrained-LQR
+//! solution, so DDP keeps its quadratic convergence (iLQR its Gauss–Newton
+//! linear rate) with the constraints met to second order each step: no
+//! outer augmented-Lagrangian loop and no ρ → ∞ ill-conditioning, which is
+//! what makes ‖x_N − x_g‖ ≤ 1e-8 cheap even on chain5.
+//!
+//! # Backward pass (Tassa et al. 2012, eqs. 5 and 10–11)
+//!
+//! ```text
+//!     Q_x  = ℓ_x + F_xᵀ V'_x              Q_u  = ℓ_u + F_uᵀ V'_x
+//!     Q_xx = ℓ_xx + F_xᵀ V'_xx F_x (+ V'_x·F_xx)
+//!     Q_ux = ℓ_ux + F_uᵀ V'_xx F_x (+ V'_x·F_ux)
+//!     Q_uu = ℓ_uu + F_uᵀ V'_xx F_u (+ V'_x·F_uu)
+//!     Q_xν = F_xᵀ V'_xν   Q_uν = F_uᵀ V'_xν   Q_νν = V'_νν   Q_ν = V'_ν
+//! ```
+//!
+//! The bracketed tensor terms (Σ_i V'_x,i ∇²F_i, from `diff::step::
+//! weighted_hessian`) are full DDP; iLQR drops them. With Q̃_uu = Q_uu + μI
+//! (Levenberg–Marquardt), k = −Q̃_uu⁻¹ Q_u and K_z = −Q̃_uu⁻¹ Q_uz by Cholesky;
+//! a non-positive-definite Q̃_uu raises μ and restarts the pass. The value
+//! update uses the regularisation-consistent forms
+//!
+//! ```text
+//!     V_z  = Q_z + K_zᵀ Q_uu k + K_zᵀ Q_u + Q_uzᵀ k
+//!     V_zz = Q_zz + K_zᵀ Q_uu K_z + K_zᵀ Q_uz + Q_uzᵀ K_z   (symmetrised)
+//! ```
+//!
+//! Under torque limits k solves the box QP ½ δuᵀQ̃_uu δu + Q_uᵀδu,
+//! u + δu ∈ [−u_max, u_max] (projected Newton, [`box_qp`]), and K_z is
+//! computed on the free subspace only, zero rows for clamped components.
+//!
+//! # Forward pass and acceptance
+//!
+//! ```text
+//!     û_t = clamp(u_t + α (k_t + Kν_t δν) + K_t (x̂_t − x_t)),  x̂_{t+1} = F(x̂_t, û_t),
+//!     ν̂ = ν + α δν,    α ∈ {1, ½, ¼, …}
+//! ```
+//!
+//! A trial is accepted when the merit φ = J + ν⁺ᵀc + ½ρ‖c‖², ν⁺ = ν + δν,
+//! falls by at least c₁ of its predicted first-order decrease α·Dφ
+//! (z = actual / expected > c₁), where Dφ is evaluated exactly along the
+//! linearised closed-loop step. With ν⁺ the QP multiplier, Dφ =
+//! −dᵀ H d − ρ‖c‖² < 0 for any ρ ≥ 0 whenever the step's Hessian is positive
+//! definite; ρ is raised only if rounding or regularisation spoil that.
+//! Success shrinks μ, failure of the whole search raises it (Tassa's
+//! schedule, μ ← max(μ_min, μΔ)).
+//!
+//! The trajectory reported is the accepted closed-loop forward pass, so it
+//! satisfies the dynamics exactly as computed: no open-loop re-simulation,
+//! whose drift explicit Euler amplifies on chain5.
+//!
+//! # Stopping
+//!
+//! Converged when max-abs of the equality residuals ≤ `terminal_tolerance`
+//! and the first-order measure max_t,i |∂ℒ/∂u_t,i| (an adjoint sweep with the
+//! solver's own ν; at a torque limit only the sign-violating part counts),
+//! divided by max(1, max |2Ru|), is ≤ `tolerance`.
+
+mod backward;
+mod box_qp;
+mod forward;
+mod linalg;
+mod measure;
+mod settings;
+#[cfg(test)]
+mod tests;
+
+pub use settings::DdpSettings;
+
 use super::{Failure, Measures, Method, Trajectory};
 use crate::problem::Ocp;
+use box_qp::BoxQp;
+use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
+/// Full DDP, or iLQR (Gauss–Newton: no second derivatives of F).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Variant {
     Ddp,
     Ilqr,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
-pub struct DdpSettings {
-    pub max_iterations: usize,
-}
-
+/// DDP / iLQR solver state. Everything an iteration touches is allocated
+/// in [`Ddp::new`].
 pub struct Ddp {
-    traj: Trajectory,
     settings: DdpSettings,
     variant: Variant,
+    nx: usize,
+    nu: usize,
+    /// Constraint rows (multipliers), m.
+    m: usize,
+    /// Augmented state dimension nx + m.
+    nz: usize,
+    steps: usize,
+    /// Row offset of each of `ocp.constraints` in ν.
+    offset: Vec<usize>,
+    /// Current iterate: a closed-loop forward pass (or the rolled-out guess).
+    traj: Trajectory,
+    /// Forward-pass trial buffer, swapped with `traj` on acceptance.
+    trial: Trajectory,
+    /// ν, the multipliers of `ocp.constraints`.
+    mult: Vec<f64>,
+    /// δν from the last backward pass.
+    dmult: Vec<f64>,
+    /// ν⁺ = ν + δν, used in the merit.
+    mult_plus: Vec<f64>,
+    /// F_x, F_u at the current iterate, per step.
+    fx: Vec<DMatrix<f64>>,
+    fu: Vec<DMatrix<f64>>,
+    /// Feedforward k_t (flat N·nu), and k_t + Kν_t δν for the forward pass.
+    k: Vec<f64>,
+    ff: Vec<f64>,
+    /// K_z,t = [K_x  K_ν] (nu × nz), per step.
+    gain: Vec<DMatrix<f64>>,
+    // Backward-pass workspace.
+    vz: DVector<f64>,
+    vzz: DMatrix<f64>,
+    qz: DVector<f64>,
+    qzz: DMatrix<f64>,
+    qu: DVector<f64>,
+    quu: DMatrix<f64>,
+    quu_reg: DMatrix<f64>,
+    quz: DMatrix<f64>,
+    /// V'_{z,x} F_x (nz × nx) and V'_{z,x} F_u (nz × nu).
+    vf_x: DMatrix<f64>,
+    vf_u: DMatrix<f64>,
+    /// Quu · K_z (nu × nz).
+    quu_k: DMatrix<f64>,
+    /// Σ_i V'_x,i ∇²F_i, (nx + nu)².
+    hess: DMatrix<f64>,
+    cjac: DMatrix<f64>,
+    chess: DMatrix<f64>,
+    cval: Vec<f64>,
+    col: Vec<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    qp: BoxQp,
+    /// −V_νν at t = 0 and its factor.
+    nvv: DMatrix<f64>,
+    // Forward-pass and measure workspace.
+    dx: Vec<f64>,
+    dx_next: Vec<f64>,
+    du: Vec<f64>,
+    lam: Vec<f64>,
+    lam_next: Vec<f64>,
+    /// Predicted first-order merit change Dφ of the full step.
+    slope: f64,
+    mu: f64,
+    delta: f64,
+    rho: f64,
+    cost: f64,
+    violation: f64,
+    kkt: f64,
 }
+
 impl Ddp {
     pub fn new(ocp: &Ocp, settings: DdpSettings, variant: Variant) -> Self {
+        let (nx, nu, steps) = (ocp.nx(), ocp.nu(), ocp.steps);
+        let mut offset = Vec::with_capacity(ocp.constraints.len());
+        let mut m = 0;
+        for c in &ocp.constraints {
+            offset.push(m);
+            m += c.dim();
+        }
+        let nz = nx + m;
         Ddp {
-            traj: Trajectory::zeros(ocp.nx(), ocp.nu(), ocp.steps),
             settings,
             variant,
+            nx,
+            nu,
+            m,
+            nz,
+            steps,
+            offset,
+            traj: Trajectory::zeros(nx, nu, steps),
+            trial: Trajectory::zeros(nx, nu, steps),
+            mult: vec![0.0; m],
+            dmult: vec![0.0; m],
+            mult_plus: vec![0.0; m],
+            fx: vec![DMatrix::zeros(nx, nx); steps],
+            fu: vec![DMatrix::zeros(nx, nu); steps],
+            k: vec![0.0; steps * nu],
+            ff: vec![0.0; steps * nu],
+            gain: vec![DMatrix::zeros(nu, nz); steps],
+            vz: DVector::zeros(nz),
+            vzz: DMatrix::zeros(nz, nz),
+            qz: DVector::zeros(nz),
+            qzz: DMatrix::zeros(nz, nz),
+            qu: DVector::zeros(nu),
+            quu: DMatrix::zeros(nu, nu),
+            quu_reg: DMatrix::zeros(nu, nu),
+            quz: DMatrix::zeros(nu, nz),
+            vf_x: DMatrix::zeros(nz, nx),
+            vf_u: DMatrix::zeros(nz, nu),
+            quu_k: DMatrix::zeros(nu, nz),
+            hess: DMatrix::zeros(nx + nu, nx + nu),
+            cjac: DMatrix::zeros(nx, nx),
+            chess: DMatrix::zeros(nx, nx),
+            cval: vec![0.0; nx],
+            col: vec![0.0; nu.max(m)],
+            lo: vec![f64::NEG_INFINITY; nu],
+            hi: vec![f64::INFINITY; nu],
+            qp: BoxQp::new(nu),
+            nvv: DMatrix::zeros(m, m),
+            dx: vec![0.0; nx],
+            dx_next: vec![0.0; nx],
+            du: vec![0.0; nu],
+            lam: vec![0.0; nx],
+            lam_next: vec![0.0; nx],
+            slope: 0.0,
+            mu: settings.mu_init,
+            delta: 1.0,
+            rho: settings.penalty,
+            cost: f64::NAN,
+            violation: f64::NAN,
+            kkt: f64::NAN,
         }
     }
+
+    /// The multipliers ν of `ocp.constraints` (in their order).
+    pub fn multipliers(&self) -> &[f64] {
+        &self.mult
+    }
+
+    /// Tassa et al. (2012) μ schedule, failure branch.
+    fn increase_mu(&mut self) {
+        let f = self.settings.mu_factor;
+        self.delta = (self.delta * f).max(f);
+        self.mu = (self.mu * self.delta).max(self.settings.mu_min);
+    }
+
+    /// Success branch: μ shrinks geometrically and snaps to 0 below μ_min.
+    fn decrease_mu(&mut self) {
+        let f = self.settings.mu_factor;
+        self.delta = (self.delta / f).min(1.0 / f);
+        let next = self.mu * self.delta;
+        self.mu = if next > self.settings.mu_min { next } else { 0.0 };
+    }
+
+    /// F_x, F_u along the current iterate, then J, violation and the
+    /// first-order measure there.
+    fn evaluate(&mut self, ocp: &Ocp) -> Result<(), Failure> {
+        let (nx, nu) = (self.nx, self.nu);
+        for t in 0..self.steps {
+            let x = &self.traj.xs[t * nx..(t + 1) * nx];
+            let u = &self.traj.us[t * nu..(t + 1) * nu];
+            crate::diff::step::jacobian(
+                &ocp.model,
+                x,
+                u,
+                &mut self.dx_next,
+                &mut self.fx[t],
+                &mut self.fu[t],
+            );
+        }
+        self.cost = ocp.cost(&self.traj.xs, &self.traj.us);
+        self.violation = ocp
+            .constraint_violation(&self.traj.xs)
+            .max(ocp.bound_violation(&self.traj.us));
+        self.kkt = self.stationarity(ocp);
+        if !(self.cost.is_finite() && self.violation.is_finite() && self.kkt.is_finite()) {
+            return Err(Failure::Diverged(format!(
+                "non-finite iterate (J = {}, violation = {}, kkt = {})",
+                self.cost, self.violation, self.kkt
+            )));
+        }
+        Ok(())
+    }
 }
+
 impl Method for Ddp {
     fn name(&self) -> &'static str {
         match self.variant {
@@ -35,25 +302,88 @@ impl Method for Ddp {
             Variant::Ilqr => "ilqr",
         }
     }
-    fn start(&mut self, _: &Ocp, g: &Trajectory) -> Result<(), Failure> {
-        self.traj = g.clone();
+
+    fn start(&mut self, ocp: &Ocp, guess: &Trajectory) -> Result<(), Failure> {
+        if guess.us.len() != self.traj.us.len() {
+            return Err(Failure::Diverged(format!(
+                "guess has {} controls, expected {}",
+                guess.us.len(),
+                self.traj.us.len()
+            )));
+        }
+        self.traj.us.copy_from_slice(&guess.us);
+        ocp.project_controls(&mut self.traj.us);
+        // The iterate must satisfy the dynamics exactly: roll the guess out.
+        ocp.model.rollout(&ocp.x0, &self.traj.us, &mut self.traj.xs);
+        for v in self.mult.iter_mut() {
+            *v = 0.0;
+        }
+        for v in self.k.iter_mut() {
+            *v = 0.0;
+        }
+        self.mu = self.settings.mu_init;
+        self.delta = 1.0;
+        self.rho = self.settings.penalty;
+        self.evaluate(ocp)
+    }
+
+    fn compute_direction(&mut self, ocp: &Ocp) -> Result<(), Failure> {
+        loop {
+            match self.backward(ocp) {
+                Ok(()) => break,
+                Err(reason) => {
+                    self.increase_mu();
+                    if self.mu > self.settings.mu_max {
+                        return Err(Failure::Stalled(format!(
+                            "backward pass failed with μ = {:e}: {reason}",
+                            self.mu
+                        )));
+                    }
+                }
+            }
+        }
+        self.predict(ocp);
         Ok(())
     }
-    fn compute_direction(&mut self, _: &Ocp) -> Result<(), Failure> {
-        Err(Failure::Stalled("not implemented".into()))
+
+    fn try_step(&mut self, ocp: &Ocp) -> Result<f64, Failure> {
+        let alpha = self.line_search(ocp);
+        if alpha > 0.0 {
+            std::mem::swap(&mut self.traj, &mut self.trial);
+            for i in 0..self.m {
+                self.mult[i] += alpha * self.dmult[i];
+            }
+            self.decrease_mu();
+            self.evaluate(ocp)?;
+        } else {
+            self.increase_mu();
+            if self.mu > self.settings.mu_max {
+                return Err(Failure::Stalled(format!(
+                    "no step length down to {} decreased the merit, μ = {:e}",
+                    self.settings.min_step, self.mu
+                )));
+            }
+        }
+        Ok(alpha)
     }
-    fn try_step(&mut self, _: &Ocp) -> Result<f64, Failure> {
-        Ok(0.0)
-    }
+
     fn converged(&self, _: &Ocp) -> bool {
-        false
+        self.violation <= self.settings.terminal_tolerance && self.kkt <= self.settings.tolerance
     }
+
     fn measures(&self) -> Measures {
-        Measures::default()
+        Measures {
+            cost: self.cost,
+            violation: self.violation,
+            kkt: self.kkt,
+            regularization: self.mu,
+        }
     }
+
     fn trajectory(&self) -> &Trajectory {
         &self.traj
     }
+
     fn max_iterations(&self) -> usize {
         self.settings.max_iterations
     }

@@ -1,0 +1,186 @@
+//! The forward pass: the predicted merit slope along the linearised
+//! closed-loop step, the merit itself, and the backtracking line search.
+
+use super::Ddp;
+use crate::problem::Ocp;
+
+impl Ddp {
+    /// Σ_j [ν⁺_jᵀ c_j + ½ρ‖c_j‖²] over the constraints at step t, and (when
+    /// `dx` is given) its two slope parts ν⁺ᵀ C δx and cᵀ C δx.
+    fn constraint_terms(
+        &mut self,
+        ocp: &Ocp,
+        t: usize,
+        x: &[f64],
+        dx: Option<&[f64]>,
+    ) -> (f64, f64, f64) {
+        let nx = self.nx;
+        let chain = &ocp.model.chain;
+        let (mut value, mut s1, mut s2) = (0.0, 0.0, 0.0);
+        for (k, c) in ocp.constraints.iter().enumerate() {
+            if c.step != t {
+                continue;
+            }
+            let (o, d) = (self.offset[k], c.dim());
+            c.eval(chain, x, &mut self.cval[..d]);
+            if let Some(dx) = dx {
+                c.jacobian(chain, x, &mut self.cjac);
+                for r in 0..d {
+                    let mut cd = 0.0;
+                    for i in 0..nx {
+                        cd += self.cjac[(r, i)] * dx[i];
+                    }
+                    s1 += self.mult_plus[o + r] * cd;
+                    s2 += self.cval[r] * cd;
+                }
+            }
+            for r in 0..d {
+                let cr = self.cval[r];
+                value += self.mult_plus[o + r] * cr + 0.5 * self.rho * cr * cr;
+            }
+        }
+        (value, s1, s2)
+    }
+
+    /// Dφ, the first-order change of the merit φ = J + ν⁺ᵀc + ½ρ‖c‖² along
+    /// the linearised closed-loop full step (δx_0 = 0,
+    /// δu_t = clamp(u_t + k_t + Kν_t δν + K_t δx_t) − u_t,
+    /// δx_{t+1} = F_x δx_t + F_u δu_t). Raises ρ if needed so that
+    /// Dφ ≤ ½ρ cᵀCδx < 0 whenever the step reduces the violation to first
+    /// order (the usual SQP penalty rule, Nocedal & Wright §18.3).
+    pub(super) fn predict(&mut self, ocp: &Ocp) {
+        let (nx, nu, n_steps) = (self.nx, self.nu, self.steps);
+        for i in 0..self.m {
+            self.mult_plus[i] = self.mult[i] + self.dmult[i];
+        }
+        self.dx.fill(0.0);
+        let (mut dj, mut s1, mut s2) = (0.0, 0.0, 0.0);
+        for t in 0..=n_steps {
+            let xt = &self.traj.xs[t * nx..(t + 1) * nx];
+            let mut xbuf = [0.0; crate::model::MAX_STATE];
+            xbuf[..nx].copy_from_slice(xt);
+            let mut dxbuf = [0.0; crate::model::MAX_STATE];
+            dxbuf[..nx].copy_from_slice(&self.dx);
+            let (_, a, b) = self.constraint_terms(ocp, t, &xbuf[..nx], Some(&dxbuf[..nx]));
+            s1 += a;
+            s2 += b;
+            if t == n_steps {
+                if let Some(w) = ocp.terminal_weight {
+                    for i in 0..nx {
+                        dj += 2.0 * w * (xbuf[i] - ocp.goal[i]) * self.dx[i];
+                    }
+                }
+                break;
+            }
+            let u = &self.traj.us[t * nu..(t + 1) * nu];
+            let gain = &self.gain[t];
+            for i in 0..nu {
+                let mut s = self.ff[t * nu + i];
+                for j in 0..nx {
+                    s += gain[(i, j)] * self.dx[j];
+                }
+                let mut target = u[i] + s;
+                ocp_clamp(ocp, i, &mut target);
+                self.du[i] = target - u[i];
+                dj += 2.0 * ocp.r[i] * u[i] * self.du[i];
+            }
+            for i in 0..nx {
+                dj += 2.0 * ocp.q[i] * (xbuf[i] - ocp.goal[i]) * self.dx[i];
+            }
+            let (fx, fu) = (&self.fx[t], &self.fu[t]);
+            for i in 0..nx {
+                let mut s = 0.0;
+                for j in 0..nx {
+                    s += fx[(i, j)] * self.dx[j];
+                }
+                for j in 0..nu {
+                    s += fu[(i, j)] * self.du[j];
+                }
+                self.dx_next[i] = s;
+            }
+            std::mem::swap(&mut self.dx, &mut self.dx_next);
+        }
+        let base = dj + s1;
+        if s2 < 0.0 && base + self.rho * s2 > 0.5 * self.rho * s2 {
+            self.rho = 2.0 * base / -s2;
+        }
+        self.slope = base + self.rho * s2;
+    }
+
+    /// φ of the trial buffer (`trial = true`) or of the current iterate.
+    fn merit(&mut self, ocp: &Ocp, trial: bool) -> f64 {
+        let nx = self.nx;
+        let traj = if trial { &self.trial } else { &self.traj };
+        let mut phi = ocp.cost(&traj.xs, &traj.us);
+        let mut xbuf = [0.0; crate::model::MAX_STATE];
+        // Only steps that carry constraints are visited.
+        for k in 0..ocp.constraints.len() {
+            let t = ocp.constraints[k].step;
+            if k > 0 && ocp.constraints[k - 1].step == t {
+                continue;
+            }
+            let traj = if trial { &self.trial } else { &self.traj };
+            xbuf[..nx].copy_from_slice(&traj.xs[t * nx..(t + 1) * nx]);
+            phi += self.constraint_terms(ocp, t, &xbuf[..nx], None).0;
+        }
+        phi
+    }
+
+    /// Closed-loop rollout into `trial` with step α; false if it went
+    /// non-finite.
+    fn rollout(&mut self, ocp: &Ocp, alpha: f64) -> bool {
+        let (nx, nu) = (self.nx, self.nu);
+        self.trial.xs[..nx].copy_from_slice(&ocp.x0);
+        for t in 0..self.steps {
+            let gain = &self.gain[t];
+            let x = &self.traj.xs[t * nx..(t + 1) * nx];
+            let u = &self.traj.us[t * nu..(t + 1) * nu];
+            let (done, rest) = self.trial.xs.split_at_mut((t + 1) * nx);
+            let xh = &done[t * nx..];
+            let uh = &mut self.trial.us[t * nu..(t + 1) * nu];
+            for i in 0..nu {
+                let mut s = u[i] + alpha * self.ff[t * nu + i];
+                for j in 0..nx {
+                    s += gain[(i, j)] * (xh[j] - x[j]);
+                }
+                ocp_clamp(ocp, i, &mut s);
+                uh[i] = s;
+            }
+            let next = &mut rest[..nx];
+            ocp.model.step(xh, uh, next);
+            if !next.iter().all(|v| v.is_finite()) {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Backtracking over α ∈ {1, β, β², …} ≥ `min_step`; returns the accepted
+    /// α (its trajectory left in `trial`) or 0. Accepts when
+    /// φ(α) − φ(0) ≤ c₁ α Dφ + ε, ε = 1e−12 (1 + |φ(0)|) absorbing the
+    /// rounding of φ itself, which otherwise rejects the last, tiny steps.
+    pub(super) fn line_search(&mut self, ocp: &Ocp) -> f64 {
+        let phi0 = self.merit(ocp, false);
+        let eps = 1e-12 * (1.0 + phi0.abs());
+        if self.slope > eps {
+            return 0.0;
+        }
+        let mut alpha = 1.0;
+        while alpha >= self.settings.min_step {
+            if self.rollout(ocp, alpha) {
+                let phi = self.merit(ocp, true);
+                if phi.is_finite() && phi - phi0 <= self.settings.armijo * alpha * self.slope + eps {
+                    return alpha;
+                }
+            }
+            alpha *= self.settings.backtrack;
+        }
+        0.0
+    }
+}
+
+fn ocp_clamp(ocp: &Ocp, i: usize, v: &mut f64) {
+    if let Some(lim) = &ocp.umax {
+        *v = v.clamp(-lim[i], lim[i]);
+    }
+}
