@@ -3,7 +3,7 @@
 //! the module documentation of [`super`].
 
 use super::linalg::{cholesky, cholesky_solve};
-use super::{Ddp, Variant};
+use super::Ddp;
 use crate::diff::step::weighted_hessian;
 use crate::problem::Ocp;
 
@@ -98,7 +98,7 @@ impl Ddp {
             self.qu[i] += 2.0 * ocp.r[i] * u[i];
             self.quu[(i, i)] += 2.0 * ocp.r[i];
         }
-        if self.variant == Variant::Ddp {
+        if self.tensor {
             weighted_hessian(&ocp.model, x, u, &self.vz.as_slice()[..nx], &mut self.hess);
             for i in 0..nx {
                 for j in 0..nx {
@@ -116,14 +116,20 @@ impl Ddp {
         }
     }
 
-    /// k_t and K_z,t from Q̃_uu = Q_uu + μI: the box QP (unbounded without
-    /// torque limits, where it is a single Cholesky solve), then
-    /// K_f = −Q̃_ff⁻¹ Q_uz,f on the free rows, 0 on clamped ones.
+    /// k_t and K_z,t from Q̃_uu = Q_uu + μF_uᵀF_u and Q̃_ux = Q_ux + μF_uᵀF_x
+    /// (state regularisation): the box QP (unbounded without torque limits,
+    /// where it is a single Cholesky solve), then K_f = −Q̃_ff⁻¹ Q̃_uz,f on the
+    /// free rows, 0 on clamped ones.
     fn gains(&mut self, ocp: &Ocp, t: usize) -> Result<(), &'static str> {
-        let (nu, nz) = (self.nu, self.nz);
+        let (nx, nu, nz) = (self.nx, self.nu, self.nz);
         self.quu_reg.copy_from(&self.quu);
-        for i in 0..nu {
-            self.quu_reg[(i, i)] += self.mu;
+        self.quz_reg.copy_from(&self.quz);
+        if self.mu > 0.0 {
+            let (fx, fu) = (&self.fx[t], &self.fu[t]);
+            self.quu_reg.gemm_tr(self.mu, fu, fu, 1.0);
+            self.quz_reg
+                .view_mut((0, 0), (nu, nx))
+                .gemm_tr(self.mu, fu, fx, 1.0);
         }
         let kt = &mut self.k[t * nu..(t + 1) * nu];
         match &ocp.umax {
@@ -151,14 +157,14 @@ impl Ddp {
                 kt,
                 self.settings.box_qp_iterations,
             )
-            .map_err(|_| "Q_uu + μI is not positive definite")?;
+            .map_err(|_| "Q_uu + μF_uᵀF_u is not positive definite")?;
         kt.copy_from_slice(&self.qp.x);
         let gain = &mut self.gain[t];
         gain.fill(0.0);
         let nf = self.qp.nfree;
         for c in 0..nz {
             for a in 0..nf {
-                self.col[a] = self.quz[(self.qp.idx[a], c)];
+                self.col[a] = self.quz_reg[(self.qp.idx[a], c)];
             }
             cholesky_solve(&self.qp.chol, nf, &mut self.col[..nf]);
             for a in 0..nf {
@@ -226,6 +232,12 @@ impl Ddp {
             self.expand(ocp, t);
             self.add_constraints(ocp, t);
             self.gains(ocp, t)?;
+            self.qu_all[t * nu..(t + 1) * nu].copy_from_slice(self.qu.as_slice());
+            for i in 0..nu {
+                for a in 0..m {
+                    self.quv_all[t][(i, a)] = self.quz[(i, nx + a)];
+                }
+            }
             self.value_update(t);
             if !(self.vz.iter().all(|v| v.is_finite()) && self.vzz.iter().all(|v| v.is_finite())) {
                 return Err("non-finite value function");

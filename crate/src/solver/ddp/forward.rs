@@ -49,6 +49,22 @@ impl Ddp {
     /// Dφ ≤ ½ρ cᵀCδx < 0 whenever the step reduces the violation to first
     /// order (the usual SQP penalty rule, Nocedal & Wright §18.3).
     pub(super) fn predict(&mut self, ocp: &Ocp) {
+        if !self.newton {
+            self.dmult.fill(0.0);
+            self.ff.copy_from_slice(&self.k);
+        }
+        self.sweep(ocp);
+        if self.slope >= 0.0 && self.m > 0 && self.newton {
+            // The multiplier step does not descend (torque limits truncate
+            // it, or the model is poor): take the augmented-Lagrangian step
+            // at fixed ν instead, whose feedforward k descends φ(·; ν).
+            self.dmult.fill(0.0);
+            self.ff.copy_from_slice(&self.k);
+            self.sweep(ocp);
+        }
+    }
+
+    fn sweep(&mut self, ocp: &Ocp) {
         let (nx, nu, n_steps) = (self.nx, self.nu, self.steps);
         for i in 0..self.m {
             self.mult_plus[i] = self.mult[i] + self.dmult[i];
@@ -102,33 +118,72 @@ impl Ddp {
         }
         let base = dj + s1;
         if s2 < 0.0 && base + self.rho * s2 > 0.5 * self.rho * s2 {
-            self.rho = 2.0 * base / -s2;
+            self.rho = (2.0 * base / -s2).min(self.settings.max_penalty);
         }
         self.slope = base + self.rho * s2;
     }
 
-    /// φ of the trial buffer (`trial = true`) or of the current iterate.
-    fn merit(&mut self, ocp: &Ocp, trial: bool) -> f64 {
-        let nx = self.nx;
-        let traj = if trial { &self.trial } else { &self.traj };
-        let mut phi = ocp.cost(&traj.xs, &traj.us);
-        let mut xbuf = [0.0; crate::model::MAX_STATE];
-        // Only steps that carry constraints are visited.
-        for k in 0..ocp.constraints.len() {
-            let t = ocp.constraints[k].step;
-            if k > 0 && ocp.constraints[k - 1].step == t {
-                continue;
+    /// φ(trial) − φ(current), summed term by term so that it is exact to
+    /// the rounding of the differences themselves, not of φ ≈ 1e4: ℓ̂ − ℓ =
+    /// (û − u)ᵀR(û + u) + (x̂ − x)ᵀQ(x̂ + x − 2x_g), and likewise for the
+    /// terminal and constraint terms. Without this, the last iLQR steps
+    /// (changes of 1e−10 in J) drown in the rounding of J itself.
+    pub(super) fn merit_change(&mut self, ocp: &Ocp) -> f64 {
+        let (nx, nu) = (self.nx, self.nu);
+        let (a, b) = (&self.trial, &self.traj);
+        let mut d = 0.0;
+        for t in 0..self.steps {
+            for i in 0..nu {
+                let (p, q) = (a.us[t * nu + i], b.us[t * nu + i]);
+                d += ocp.r[i] * (p - q) * (p + q);
             }
-            let traj = if trial { &self.trial } else { &self.traj };
-            xbuf[..nx].copy_from_slice(&traj.xs[t * nx..(t + 1) * nx]);
-            phi += self.constraint_terms(ocp, t, &xbuf[..nx], None).0;
+            if ocp.has_state_cost() {
+                for i in 0..nx {
+                    let (p, q) = (a.xs[t * nx + i], b.xs[t * nx + i]);
+                    d += ocp.q[i] * (p - q) * (p + q - 2.0 * ocp.goal[i]);
+                }
+            }
         }
-        phi
+        let n = self.steps;
+        if let Some(w) = ocp.terminal_weight {
+            for i in 0..nx {
+                let (p, q) = (a.xs[n * nx + i], b.xs[n * nx + i]);
+                d += w * (p - q) * (p + q - 2.0 * ocp.goal[i]);
+            }
+        }
+        let chain = &ocp.model.chain;
+        let mut cb = [0.0; crate::model::MAX_STATE];
+        for (k, c) in ocp.constraints.iter().enumerate() {
+            let (o, m, t) = (self.offset[k], c.dim(), c.step);
+            c.eval(chain, &a.xs[t * nx..(t + 1) * nx], &mut self.cval[..m]);
+            match &c.kind {
+                // Linear: ĉ − c = x̂ − x exactly, without the offset.
+                crate::problem::ConstraintKind::State(_)
+                | crate::problem::ConstraintKind::Joints(_) => {
+                    for r in 0..m {
+                        cb[r] = a.xs[t * nx + r] - b.xs[t * nx + r];
+                    }
+                }
+                crate::problem::ConstraintKind::EndEffector(_) => {
+                    let mut cc = [0.0; 2];
+                    c.eval(chain, &b.xs[t * nx..(t + 1) * nx], &mut cc);
+                    cb[0] = self.cval[0] - cc[0];
+                    cb[1] = self.cval[1] - cc[1];
+                }
+            }
+            for r in 0..m {
+                // ĉ² − c² = (ĉ − c)(ĉ + c) = (ĉ − c)(2ĉ − (ĉ − c)).
+                let dc = cb[r];
+                let ch = self.cval[r];
+                d += self.mult_plus[o + r] * dc + 0.5 * self.rho * dc * (2.0 * ch - dc);
+            }
+        }
+        d
     }
 
     /// Closed-loop rollout into `trial` with step α; false if it went
     /// non-finite.
-    fn rollout(&mut self, ocp: &Ocp, alpha: f64) -> bool {
+    pub(super) fn rollout(&mut self, ocp: &Ocp, alpha: f64) -> bool {
         let (nx, nu) = (self.nx, self.nu);
         self.trial.xs[..nx].copy_from_slice(&ocp.x0);
         for t in 0..self.steps {
@@ -157,19 +212,18 @@ impl Ddp {
 
     /// Backtracking over α ∈ {1, β, β², …} ≥ `min_step`; returns the accepted
     /// α (its trajectory left in `trial`) or 0. Accepts when
-    /// φ(α) − φ(0) ≤ c₁ α Dφ + ε, ε = 1e−12 (1 + |φ(0)|) absorbing the
-    /// rounding of φ itself, which otherwise rejects the last, tiny steps.
+    /// φ(α) − φ(0) ≤ c₁ α Dφ + ε, with ε = 1e−15 (1 + J) absorbing what
+    /// rounding remains in the term-wise difference.
     pub(super) fn line_search(&mut self, ocp: &Ocp) -> f64 {
-        let phi0 = self.merit(ocp, false);
-        let eps = 1e-12 * (1.0 + phi0.abs());
+        let eps = 1e-15 * (1.0 + self.cost.abs());
         if self.slope > eps {
             return 0.0;
         }
         let mut alpha = 1.0;
         while alpha >= self.settings.min_step {
             if self.rollout(ocp, alpha) {
-                let phi = self.merit(ocp, true);
-                if phi.is_finite() && phi - phi0 <= self.settings.armijo * alpha * self.slope + eps {
+                let dphi = self.merit_change(ocp);
+                if dphi.is_finite() && dphi <= self.settings.armijo * alpha * self.slope + eps {
                     return alpha;
                 }
             }

@@ -42,8 +42,23 @@
 //! ```
 //!
 //! The bracketed tensor terms (Σ_i V'_x,i ∇²F_i, from `diff::step::
-//! weighted_hessian`) are full DDP; iLQR drops them. With Q̃_uu = Q_uu + μI
-//! (Levenberg–Marquardt), k = −Q̃_uu⁻¹ Q_u and K_z = −Q̃_uu⁻¹ Q_uz by Cholesky;
+//! weighted_hessian`) are full DDP; iLQR drops them. Far from a solution
+//! they describe a strongly indefinite Lagrangian (V'_x is then large and
+//! the multipliers are poor): from the PD guess on seed, full DDP needed
+//! μ up to 1e7 and crawled. So [`Variant::Ddp`] takes Gauss–Newton steps
+//! until the last step was a full one (α = 1) and the first-order measure
+//! is below `tensor_threshold`, and then the exact second-order model,
+//! which gives the quadratic final convergence; an indefinite full model
+//! falls back to Gauss–Newton for that iteration before μ is raised.
+//!
+//! Regularisation is on the state, Tassa et al. (2012) eq. 10: V'_xx + μI in
+//! place of V'_xx, i.e. Q̃_uu = Q_uu + μ F_uᵀF_u and Q̃_ux = Q_ux + μ F_uᵀF_x,
+//! a penalty on the deviation of x_{t+1} from the nominal. As μ → ∞ the
+//! gains tend to the one-step deadbeat law that holds x_{t+1} on the nominal,
+//! so feedback survives heavy regularisation; with μI on Q_uu instead they
+//! vanish, and on unstable chains (chain5 upright: open-loop sensitivity
+//! ∂x_N/∂u_0 ≈ 1e18) the forward pass is then open loop and useless.
+//! k = −Q̃_uu⁻¹ Q_u and K_z = −Q̃_uu⁻¹ Q̃_uz by Cholesky;
 //! a non-positive-definite Q̃_uu raises μ and restarts the pass. The value
 //! update uses the regularisation-consistent forms
 //!
@@ -148,6 +163,7 @@ pub struct Ddp {
     quu: DMatrix<f64>,
     quu_reg: DMatrix<f64>,
     quz: DMatrix<f64>,
+    quz_reg: DMatrix<f64>,
     /// V'_{z,x} F_x (nz × nx) and V'_{z,x} F_u (nz × nu).
     vf_x: DMatrix<f64>,
     vf_u: DMatrix<f64>,
@@ -172,6 +188,19 @@ pub struct Ddp {
     lam_next: Vec<f64>,
     /// Predicted first-order merit change Dφ of the full step.
     slope: f64,
+    /// Whether this backward pass includes the tensor terms.
+    tensor: bool,
+    /// Whether the multiplier step δν is used (else fixed-ν AL steps).
+    newton: bool,
+    /// The last accepted step length (0 after a rejection).
+    last_alpha: f64,
+    /// Whether gains, δν and slope are those of the current iterate and μ.
+    ready: bool,
+    /// Q_u,t (flat N·nu) and Q_uν,t (nu × m) of the last backward pass.
+    qu_all: Vec<f64>,
+    quv_all: Vec<DMatrix<f64>>,
+    /// The open-loop adjoint measure (see [`Ddp::open_loop_stationarity`]).
+    open_loop_kkt: f64,
     mu: f64,
     delta: f64,
     rho: f64,
@@ -217,6 +246,7 @@ impl Ddp {
             quu: DMatrix::zeros(nu, nu),
             quu_reg: DMatrix::zeros(nu, nu),
             quz: DMatrix::zeros(nu, nz),
+            quz_reg: DMatrix::zeros(nu, nz),
             vf_x: DMatrix::zeros(nz, nx),
             vf_u: DMatrix::zeros(nz, nu),
             quu_k: DMatrix::zeros(nu, nz),
@@ -235,6 +265,13 @@ impl Ddp {
             lam: vec![0.0; nx],
             lam_next: vec![0.0; nx],
             slope: 0.0,
+            tensor: false,
+            newton: false,
+            last_alpha: 0.0,
+            ready: false,
+            qu_all: vec![0.0; steps * nu],
+            quv_all: vec![DMatrix::zeros(nu, m); steps],
+            open_loop_kkt: f64::NAN,
             mu: settings.mu_init,
             delta: 1.0,
             rho: settings.penalty,
@@ -247,6 +284,12 @@ impl Ddp {
     /// The multipliers ν of `ocp.constraints` (in their order).
     pub fn multipliers(&self) -> &[f64] {
         &self.mult
+    }
+
+    /// The open-loop adjoint first-order measure at the current iterate
+    /// (meaningful where ∂x_N/∂u_t is moderate; see the module docs).
+    pub fn open_loop_stationarity(&self) -> f64 {
+        self.open_loop_kkt
     }
 
     /// Tassa et al. (2012) μ schedule, failure branch.
@@ -264,8 +307,63 @@ impl Ddp {
         self.mu = if next > self.settings.mu_min { next } else { 0.0 };
     }
 
+    /// The backward pass at the current iterate, with the regularisation
+    /// retries, then the slope of the step and the stopping measure.
+    fn prepare(&mut self, ocp: &Ocp) -> Result<(), Failure> {
+        self.newton = self.violation <= self.settings.newton_violation;
+        self.tensor = self.variant == Variant::Ddp
+            && self.last_alpha == 1.0
+            && self.kkt <= self.settings.tensor_threshold;
+        loop {
+            match self.backward(ocp) {
+                Ok(()) => break,
+                // An indefinite full-DDP model: fall back to Gauss–Newton at
+                // the same μ before regularising.
+                Err(_) if self.tensor => self.tensor = false,
+                Err(reason) => {
+                    self.increase_mu();
+                    if self.mu > self.settings.mu_max {
+                        return Err(Failure::Stalled(format!(
+                            "backward pass failed with μ = {:e}: {reason}",
+                            self.mu
+                        )));
+                    }
+                }
+            }
+        }
+        self.predict(ocp);
+        self.kkt = self.closed_loop_stationarity(ocp);
+        if !self.newton && self.m > 0 && self.kkt <= self.settings.al_tolerance {
+            // The fixed-ν subproblem is solved: first-order multiplier
+            // update (Hestenes–Powell), then the direction anew.
+            self.multiplier_update(ocp);
+            return self.prepare(ocp);
+        }
+        self.ready = true;
+        if !(self.kkt.is_finite() && self.slope.is_finite()) {
+            return Err(Failure::Diverged(format!(
+                "non-finite direction (slope {}, measure {})",
+                self.slope, self.kkt
+            )));
+        }
+        Ok(())
+    }
+
+    /// ν ← ν + ρ c(x) for every constraint row.
+    fn multiplier_update(&mut self, ocp: &Ocp) {
+        let nx = self.nx;
+        let chain = &ocp.model.chain;
+        for (k, c) in ocp.constraints.iter().enumerate() {
+            let (o, d, t) = (self.offset[k], c.dim(), c.step);
+            c.eval(chain, &self.traj.xs[t * nx..(t + 1) * nx], &mut self.cval[..d]);
+            for r in 0..d {
+                self.mult[o + r] += self.rho * self.cval[r];
+            }
+        }
+    }
+
     /// F_x, F_u along the current iterate, then J, violation and the
-    /// first-order measure there.
+    /// open-loop first-order measure there.
     fn evaluate(&mut self, ocp: &Ocp) -> Result<(), Failure> {
         let (nx, nu) = (self.nx, self.nu);
         for t in 0..self.steps {
@@ -284,11 +382,11 @@ impl Ddp {
         self.violation = ocp
             .constraint_violation(&self.traj.xs)
             .max(ocp.bound_violation(&self.traj.us));
-        self.kkt = self.stationarity(ocp);
-        if !(self.cost.is_finite() && self.violation.is_finite() && self.kkt.is_finite()) {
+        self.open_loop_kkt = self.stationarity(ocp);
+        if !(self.cost.is_finite() && self.violation.is_finite()) {
             return Err(Failure::Diverged(format!(
-                "non-finite iterate (J = {}, violation = {}, kkt = {})",
-                self.cost, self.violation, self.kkt
+                "non-finite iterate (J = {}, violation = {})",
+                self.cost, self.violation
             )));
         }
         Ok(())
@@ -324,37 +422,38 @@ impl Method for Ddp {
         self.mu = self.settings.mu_init;
         self.delta = 1.0;
         self.rho = self.settings.penalty;
-        self.evaluate(ocp)
+        self.last_alpha = 0.0;
+        self.evaluate(ocp)?;
+        self.prepare(ocp)
     }
 
     fn compute_direction(&mut self, ocp: &Ocp) -> Result<(), Failure> {
-        loop {
-            match self.backward(ocp) {
-                Ok(()) => break,
-                Err(reason) => {
-                    self.increase_mu();
-                    if self.mu > self.settings.mu_max {
-                        return Err(Failure::Stalled(format!(
-                            "backward pass failed with μ = {:e}: {reason}",
-                            self.mu
-                        )));
-                    }
-                }
-            }
+        if !self.ready {
+            self.prepare(ocp)?;
         }
-        self.predict(ocp);
         Ok(())
     }
 
     fn try_step(&mut self, ocp: &Ocp) -> Result<f64, Failure> {
+        self.ready = false;
         let alpha = self.line_search(ocp);
+        self.last_alpha = alpha;
         if alpha > 0.0 {
             std::mem::swap(&mut self.traj, &mut self.trial);
             for i in 0..self.m {
                 self.mult[i] += alpha * self.dmult[i];
             }
-            self.decrease_mu();
+            // A short step means the model was trusted too far: regularise
+            // more, as a trust region would shrink.
+            if alpha >= 0.5 {
+                self.decrease_mu();
+            } else if alpha < 0.25 {
+                self.increase_mu();
+            }
             self.evaluate(ocp)?;
+            // The next direction, computed now because its backward pass
+            // also yields the stopping measure at the new iterate.
+            self.prepare(ocp)?;
         } else {
             self.increase_mu();
             if self.mu > self.settings.mu_max {

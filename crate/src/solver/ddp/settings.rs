@@ -12,20 +12,22 @@ pub struct DdpSettings {
     pub max_iterations: usize,
     /// First-order tolerance: max |∇_u ℒ| over free components, with the
     /// solver's own multipliers, divided by max(1, max |2 R u|) (the same
-    /// scaling as `kkt::kkt`). Default 1e-9: one quadratic step past 1e-5,
-    /// and safely below the 1e-6 that the independent KKT check is held to.
+    /// scaling as `kkt::kkt`). Default 1e-8: one quadratic step past 1e-4,
+    /// near the rounding floor of the measure (≈ 1e-9 on seed), and safely
+    /// below the 1e-6 that the independent KKT check is held to.
     pub tolerance: f64,
     /// Largest accepted equality violation (terminal and via-points, max-abs).
     /// Default 1e-8, the project's terminal tolerance.
     pub terminal_tolerance: f64,
-    /// Initial Levenberg–Marquardt regularisation μ added to Q_uu. Default 0:
-    /// from the PD guess Q_uu ≈ 2R is positive definite, and μ > 0 only slows
-    /// the first steps.
+    /// Initial state regularisation μ (V'_xx + μI, Tassa et al. 2012).
+    /// Default 0: from the PD guess Q_uu ≈ 2R is positive definite, and μ > 0
+    /// only slows the first steps.
     pub mu_init: f64,
     /// μ_min of Tassa, Erez & Todorov (2012): below it μ snaps to 0, and on a
-    /// failure μ jumps to at least this. Default 1e-6 (relative to 2R = 2).
+    /// failure μ jumps to at least this. Default 1e-3: μ enters Q_uu as
+    /// μ F_uᵀF_u ≈ μ dt² M⁻², so this is ≈ 1e-7 of 2R at dt = 0.01.
     pub mu_min: f64,
-    /// μ beyond which the solve stalls. Default 1e10.
+    /// μ beyond which the solve stalls. Default 1e14 (≈ 1e10 of 2R).
     pub mu_max: f64,
     /// Δ₀, the factor of the μ schedule (μ ← μ·Δ, Δ ← Δ·Δ₀ on failure,
     /// Δ ← Δ/Δ₀ on success). Default 1.6, as in Tassa's iLQG code.
@@ -48,6 +50,23 @@ pub struct DdpSettings {
     /// (J is O(1e3–1e5) here; ρ·dt²·M⁻¹ ≪ 2R keeps Q_uu well scaled). It only
     /// grows, when needed to make the step a descent direction of the merit.
     pub penalty: f64,
+    /// Largest penalty ρ. Default 1e8: beyond, Q_uu ≈ ρ F_uᵀF_u swamps 2R.
+    pub max_penalty: f64,
+    /// The multiplier step δν of the constrained Riccati recursion is used
+    /// once the equality violation is at most this; above it (e.g. a PD
+    /// guess that saturates and misses the goal by radians) the linearised
+    /// constraint is a poor model, and steps are augmented-Lagrangian ones
+    /// at fixed ν (ALTRO style) with the update ν ← ν + ρc whenever the
+    /// fixed-ν problem is solved to `al_tolerance`. Default 1e-2.
+    pub newton_violation: f64,
+    /// First-order tolerance of the fixed-ν subproblem before ν ← ν + ρc.
+    /// Default 1e-3 (loose: the point is only to move ν while far).
+    pub al_tolerance: f64,
+    /// Full DDP adds the second-order dynamics terms only once the last step
+    /// was full (α = 1) and the first-order measure is at most this; before,
+    /// it takes Gauss–Newton (iLQR) steps. Default 1e-2 (relative
+    /// stationarity): see the module documentation for why.
+    pub tensor_threshold: f64,
     /// Iteration limit of the projected-Newton box QP (Tassa, Mansard &
     /// Todorov 2014) for torque limits. Default 100 (it needs a handful).
     pub box_qp_iterations: usize,
@@ -57,16 +76,20 @@ impl Default for DdpSettings {
     fn default() -> Self {
         DdpSettings {
             max_iterations: 300,
-            tolerance: 1e-9,
+            tolerance: 1e-8,
             terminal_tolerance: 1e-8,
             mu_init: 0.0,
-            mu_min: 1e-6,
-            mu_max: 1e10,
+            mu_min: 1e-3,
+            mu_max: 1e14,
             mu_factor: 1.6,
             armijo: 1e-4,
             backtrack: 0.5,
             min_step: 1e-4,
-            penalty: 1e3,
+            penalty: 1e5,
+            tensor_threshold: 1e-2,
+            max_penalty: 1e8,
+            newton_violation: 1e-2,
+            al_tolerance: 1e-3,
             box_qp_iterations: 100,
         }
     }

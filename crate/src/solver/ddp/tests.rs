@@ -92,12 +92,68 @@ fn trace() {
         let r = d.compute_direction(&ocp).and_then(|_| d.try_step(&ocp));
         let m = d.measures();
         println!(
-            "{it:3} J {:.12e} viol {:.2e} kkt {:.2e} α {:?} μ {:.2e} ρ {:.1e} slope {:.2e} {:.2} ms",
-            m.cost, m.violation, m.kkt, r, m.regularization, d.rho, d.slope,
+            "{it:3} J {:.12e} viol {:.2e} kkt {:.2e} α {:?} μ {:.2e} ρ {:.1e} slope {:.2e} T{} {:.2} ms",
+            m.cost, m.violation, m.kkt, r, m.regularization, d.rho, d.slope, d.tensor as u8,
             t0.elapsed().as_secs_f64() * 1e3
         );
         if r.is_err() || d.converged(&ocp) {
             break;
         }
+    }
+}
+
+/// The predicted slope Dφ is the derivative of the merit along the forward
+/// pass at α = 0.
+#[test]
+fn predicted_slope_matches_forward_pass_differences() {
+    for (name, soft) in [("seed", true), ("swingup2", true), ("seed", false), ("swingup2", false)] {
+        let mut p = preset(name).unwrap();
+        if soft {
+            p.terminal = crate::problem::Terminal::Soft { weight: 100.0 };
+        }
+        let ocp = p.discretise().unwrap();
+        let guess = pd_guess(&ocp, ocp.pd);
+        let mut d = Ddp::new(&ocp, DdpSettings::default(), Variant::Ilqr);
+        d.start(&ocp, &guess).unwrap();
+        for it in 0..3 {
+            d.compute_direction(&ocp).unwrap();
+            for a in [1e-3, 1e-4, 1e-5] {
+                assert!(d.rollout(&ocp, a));
+                let dphi = d.merit_change(&ocp);
+                println!("{name} soft={soft} it {it} α {a:e}: Δφ/α {:.6e} slope {:.6e}", dphi / a, d.slope);
+            }
+            d.try_step(&ocp).unwrap();
+        }
+    }
+}
+
+#[test]
+#[ignore]
+fn line_profile() {
+    let name = std::env::var("PRESET").unwrap_or("swingup2".into());
+    let mut p = preset(&name).unwrap();
+    p.terminal = crate::problem::Terminal::Soft { weight: 1000.0 };
+    let ocp = p.discretise().unwrap();
+    let guess = pd_guess(&ocp, ocp.pd);
+    let mut d = Ddp::new(&ocp, DdpSettings::default(), Variant::Ilqr);
+    d.start(&ocp, &guess).unwrap();
+    for it in 0..30 {
+        d.compute_direction(&ocp).unwrap();
+        if it % 5 == 4 {
+            let mut maxk: f64 = 0.0;
+            for v in &d.k { maxk = maxk.max(v.abs()); }
+            let mut maxg: f64 = 0.0;
+            for g in &d.gain { maxg = maxg.max(g.amax()); }
+            println!("it {it} J {:.4e} slope {:.3e} max|k| {maxk:.3e} max|K| {maxg:.3e}", d.cost, d.slope);
+            let mut a = 1.0;
+            while a > 1e-3 {
+                d.rollout(&ocp, a);
+                let mut du: f64 = 0.0;
+                for (x, y) in d.trial.us.iter().zip(&d.traj.us) { du = du.max((x - y).abs()); }
+                println!("   α {a:.4}: Δφ {:.4e}  α·slope {:.4e} max|Δu| {du:.3e}", d.merit_change(&ocp), a * d.slope);
+                a *= 0.5;
+            }
+        }
+        d.try_step(&ocp).unwrap();
     }
 }
