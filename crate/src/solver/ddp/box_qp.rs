@@ -234,7 +234,10 @@ mod tests {
                     }
                 })
                 .collect();
-            let hi: Vec<f64> = lo.iter().map(|l| l.max(-2.0) + rng.gen_range(0.0..2.5)).collect();
+            let hi: Vec<f64> = lo
+                .iter()
+                .map(|l| l.max(-2.0) + rng.gen_range(0.0..2.5))
+                .collect();
             let x0: Vec<f64> = (0..n).map(|_| rng.gen_range(-3.0..3.0)).collect();
             let mut qp = BoxQp::new(n);
             qp.solve(&h, &g, &lo, &hi, &x0, 100).unwrap();
@@ -259,7 +262,10 @@ mod tests {
                     assert!(d <= tol, "trial {trial} i {i}: at hi with gradient {d}");
                     active += 1;
                 }
-                assert_eq!(qp.free[i], !(x[i] <= lo[i] && d > 0.0 || x[i] >= hi[i] && d < 0.0));
+                assert_eq!(
+                    qp.free[i],
+                    !(x[i] <= lo[i] && d > 0.0 || x[i] >= hi[i] && d < 0.0)
+                );
             }
             // The kept factor is that of H on the free set.
             let nf = qp.nfree;

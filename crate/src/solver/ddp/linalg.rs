@@ -15,7 +15,8 @@ pub fn cholesky(a: &mut DMatrix<f64>, d: usize) -> bool {
         }
         // A pivot that is non-positive, or tiny against the diagonal it came
         // from, means A is indefinite or singular to working precision.
-        if !(s > 1e-14 * a[(j, j)].abs().max(f64::MIN_POSITIVE)) || !s.is_finite() {
+        let positive = s > 1e-14 * a[(j, j)].abs().max(f64::MIN_POSITIVE);
+        if !positive || !s.is_finite() {
             return false;
         }
         let l = s.sqrt();

@@ -6,30 +6,41 @@
 //! # Equality constraints inside the Riccati recursion
 //!
 //! The hard terminal condition x_N = x_g and the via-points c_j(x_{t_j}) = 0
-//! are not penalised but carried through the backward pass, as in
-//! constrained LQR. Their multipliers ν (m rows in all) are appended to the
-//! state, z = [x; ν], with trivial dynamics ν_{t+1} = ν_t, and the value
-//! function of the Lagrangian
+//! are carried through the backward pass, as in constrained LQR. Their
+//! multipliers ν (m rows in all) are appended to the state, z = [x; ν], with
+//! trivial dynamics ν_{t+1} = ν_t, and the value function of the augmented
+//! Lagrangian
 //!
 //! ```text
-//!     ℒ = J + Σ_j ν_jᵀ c_j(x_{t_j})
+//!     ℒ_ρ = J + Σ_j [ ν_jᵀ c_j(x_{t_j}) + ½ ρ ‖c_j(x_{t_j})‖² ]
 //! ```
 //!
-//! is expanded to second order in z. At a constraint's step its term adds
-//! V_x += C_jᵀν_j, V_xx += Σ_r ν_jr ∇²c_jr, V_xν_j = C_jᵀ, V_ν_j = c_j. The usual
-//! DDP step (below, with z in place of x) then yields the policy
+//! is expanded to second order in z. At a constraint's step, with w = ν + ρc,
+//! its term adds V_x += Cᵀw, V_xx += ρCᵀC + Σ_r w_r ∇²c_r, V_xν = Cᵀ, V_ν = c.
+//! The DDP step (below, with z in place of x) yields the policy
 //! δu_t = k_t + K_t δx_t + Kν_t δν, and at t = 0, where δx_0 = 0, the
 //! multiplier step is the stationary point of the (concave in ν) model,
 //!
 //! ```text
-//!     δν = −V_νν⁻¹ V_ν        (V_νν = −Σ “Gramian” ≺ 0).
+//!     δν = −V_νν⁻¹ V_ν        (V_νν ≺ 0: minus a closed-loop Gramian).
 //! ```
 //!
-//! For the linear–quadratic model this is exactly the constrained-LQR
-//! solution, so DDP keeps its quadratic convergence (iLQR its Gauss–Newton
-//! linear rate) with the constraints met to second order each step: no
-//! outer augmented-Lagrangian loop and no ρ → ∞ ill-conditioning, which is
-//! what makes ‖x_N − x_g‖ ≤ 1e-8 cheap even on chain5.
+//! For a linear–quadratic model this is exactly constrained LQR: the
+//! linearised constraints are met by the step and ν + δν is the QP
+//! multiplier, so full DDP keeps its quadratic convergence and the terminal
+//! error falls to 1e-15 without ρ → ∞. The ρ term does not move that step
+//! (½ρ‖c + Cδx‖² is constant where Cδx = −c), but (i) its curvature ρCᵀC
+//! gives the gains K_x a pull towards the constraint, without which
+//! V_xx(N) = 0 and the forward pass is nearly open loop, and (ii) it makes
+//! the fixed-ν Lagrangian convex enough in u for full DDP's stage-wise Q_uu
+//! to be positive definite (with ρ = 1e3 it was not, on seed, even at the
+//! solution).
+//!
+//! Far from feasibility (violation > `newton_violation`, e.g. the torque-
+//! limited PD guess misses the goal by radians) the linearised constraint is
+//! a poor model and δν is huge; there the iteration is ALTRO-like (Howell,
+//! Jackson & Manchester 2019): δν = 0, steps on ℒ_ρ at fixed ν, and the
+//! update ν ← ν + ρc once the fixed-ν problem is solved to `al_tolerance`.
 //!
 //! # Backward pass (Tassa et al. 2012, eqs. 5 and 10–11)
 //!
@@ -42,25 +53,23 @@
 //! ```
 //!
 //! The bracketed tensor terms (Σ_i V'_x,i ∇²F_i, from `diff::step::
-//! weighted_hessian`) are full DDP; iLQR drops them. Far from a solution
-//! they describe a strongly indefinite Lagrangian (V'_x is then large and
-//! the multipliers are poor): from the PD guess on seed, full DDP needed
-//! μ up to 1e7 and crawled. So [`Variant::Ddp`] takes Gauss–Newton steps
-//! until the last step was a full one (α = 1) and the first-order measure
-//! is below `tensor_threshold`, and then the exact second-order model,
-//! which gives the quadratic final convergence; an indefinite full model
-//! falls back to Gauss–Newton for that iteration before μ is raised.
+//! weighted_hessian`) are full DDP; iLQR drops them. Far from feasibility
+//! they describe a strongly indefinite Lagrangian with poor multipliers, so
+//! [`Variant::Ddp`] takes Gauss–Newton steps in the augmented-Lagrangian
+//! phase (`gauss_newton_far`) and the exact second-order model in the
+//! Newton phase; an indefinite full model falls back to Gauss–Newton for
+//! that iteration before μ is raised.
 //!
 //! Regularisation is on the state, Tassa et al. (2012) eq. 10: V'_xx + μI in
 //! place of V'_xx, i.e. Q̃_uu = Q_uu + μ F_uᵀF_u and Q̃_ux = Q_ux + μ F_uᵀF_x,
 //! a penalty on the deviation of x_{t+1} from the nominal. As μ → ∞ the
 //! gains tend to the one-step deadbeat law that holds x_{t+1} on the nominal,
 //! so feedback survives heavy regularisation; with μI on Q_uu instead they
-//! vanish, and on unstable chains (chain5 upright: open-loop sensitivity
-//! ∂x_N/∂u_0 ≈ 1e18) the forward pass is then open loop and useless.
-//! k = −Q̃_uu⁻¹ Q_u and K_z = −Q̃_uu⁻¹ Q̃_uz by Cholesky;
-//! a non-positive-definite Q̃_uu raises μ and restarts the pass. The value
-//! update uses the regularisation-consistent forms
+//! vanish, and on unstable chains (chain5 upright: ‖∂x_N/∂u_0‖ ≈ 1e18) the
+//! forward pass is then open loop and useless (measured: chain5 stalled).
+//! k = −Q̃_uu⁻¹ Q_u and K_z = −Q̃_uu⁻¹ Q̃_uz by Cholesky; a non-positive-definite
+//! Q̃_uu raises μ and restarts the pass. The value update uses the forms
+//! that stay exact for regularised gains,
 //!
 //! ```text
 //!     V_z  = Q_z + K_zᵀ Q_uu k + K_zᵀ Q_u + Q_uzᵀ k
@@ -81,11 +90,17 @@
 //! A trial is accepted when the merit φ = J + ν⁺ᵀc + ½ρ‖c‖², ν⁺ = ν + δν,
 //! falls by at least c₁ of its predicted first-order decrease α·Dφ
 //! (z = actual / expected > c₁), where Dφ is evaluated exactly along the
-//! linearised closed-loop step. With ν⁺ the QP multiplier, Dφ =
-//! −dᵀ H d − ρ‖c‖² < 0 for any ρ ≥ 0 whenever the step's Hessian is positive
-//! definite; ρ is raised only if rounding or regularisation spoil that.
-//! Success shrinks μ, failure of the whole search raises it (Tassa's
-//! schedule, μ ← max(μ_min, μΔ)).
+//! linearised closed-loop step and φ(α) − φ(0) is summed term by term, so
+//! that rounding of φ ≈ 1e4 does not decide the last steps. With ν⁺ the QP
+//! multiplier, Dφ = −dᵀHd − ρ‖c‖² < 0 whenever the step's Hessian is
+//! positive definite; ρ is raised (SQP penalty rule) only if that fails, and
+//! if the step still does not descend (torque limits truncate it) the
+//! fixed-ν step is taken instead. μ follows Tassa's schedule
+//! (μ ← max(μ_min, μΔ), Δ growing on failure, shrinking on success), and a
+//! step accepted only at α < ¼ also raises μ, as a trust region would
+//! shrink: on swingup2/chain5 the closed-loop forward pass of a μ = 0 step
+//! otherwise diverges (Δu ≈ 120 N·m from a feedforward of 3) and every
+//! iteration crawls at α ≈ 1/64.
 //!
 //! The trajectory reported is the accepted closed-loop forward pass, so it
 //! satisfies the dynamics exactly as computed: no open-loop re-simulation,
@@ -94,9 +109,14 @@
 //! # Stopping
 //!
 //! Converged when max-abs of the equality residuals ≤ `terminal_tolerance`
-//! and the first-order measure max_t,i |∂ℒ/∂u_t,i| (an adjoint sweep with the
-//! solver's own ν; at a torque limit only the sign-violating part counts),
-//! divided by max(1, max |2Ru|), is ≤ `tolerance`.
+//! and the closed-loop first-order measure ≤ `tolerance`: max_t,i of
+//! |Q_u,t + Q_uν,t δν| (∇_u ℒ at the multipliers ν + δν, as the Riccati
+//! sweep computes it; at a torque limit only the sign-violating part counts)
+//! divided by max(1, max |2Ru|). At a KKT point it is the adjoint gradient;
+//! the open-loop adjoint itself (F_xᵀλ, also computed:
+//! [`Ddp::open_loop_stationarity`]) multiplies rounding by ‖∂x_N/∂u‖ and is
+//! noise on chain5. The backward pass that gives the measure is the next
+//! iteration's, run at the end of `try_step`, so nothing is computed twice.
 
 mod backward;
 mod box_qp;
@@ -304,7 +324,11 @@ impl Ddp {
         let f = self.settings.mu_factor;
         self.delta = (self.delta / f).min(1.0 / f);
         let next = self.mu * self.delta;
-        self.mu = if next > self.settings.mu_min { next } else { 0.0 };
+        self.mu = if next > self.settings.mu_min {
+            next
+        } else {
+            0.0
+        };
     }
 
     /// The backward pass at the current iterate, with the regularisation
@@ -312,7 +336,7 @@ impl Ddp {
     fn prepare(&mut self, ocp: &Ocp) -> Result<(), Failure> {
         self.newton = self.violation <= self.settings.newton_violation;
         self.tensor = self.variant == Variant::Ddp
-            && self.last_alpha == 1.0
+            && (self.newton || !self.settings.gauss_newton_far)
             && self.kkt <= self.settings.tensor_threshold;
         loop {
             match self.backward(ocp) {
@@ -355,7 +379,11 @@ impl Ddp {
         let chain = &ocp.model.chain;
         for (k, c) in ocp.constraints.iter().enumerate() {
             let (o, d, t) = (self.offset[k], c.dim(), c.step);
-            c.eval(chain, &self.traj.xs[t * nx..(t + 1) * nx], &mut self.cval[..d]);
+            c.eval(
+                chain,
+                &self.traj.xs[t * nx..(t + 1) * nx],
+                &mut self.cval[..d],
+            );
             for r in 0..d {
                 self.mult[o + r] += self.rho * self.cval[r];
             }

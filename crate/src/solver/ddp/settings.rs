@@ -6,9 +6,9 @@ use serde::{Deserialize, Serialize};
 #[serde(default)]
 pub struct DdpSettings {
     /// Iteration limit (one iteration = one backward pass with its
-    /// regularisation retries plus one forward line search). Default 300:
-    /// full DDP converges quadratically in tens of iterations; iLQR
-    /// (Gauss–Newton, linear rate) may need a few hundred on chain5.
+    /// regularisation retries plus one forward line search). Default 3000:
+    /// full DDP needs 25–160 on the presets; iLQR (Gauss–Newton, linear
+    /// rate) ≈ 600 on swingup2 and ≈ 2000 on chain5.
     pub max_iterations: usize,
     /// First-order tolerance: max |∇_u ℒ| over free components, with the
     /// solver's own multipliers, divided by max(1, max |2 R u|) (the same
@@ -62,6 +62,9 @@ pub struct DdpSettings {
     /// First-order tolerance of the fixed-ν subproblem before ν ← ν + ρc.
     /// Default 1e-3 (loose: the point is only to move ν while far).
     pub al_tolerance: f64,
+    /// Whether full DDP takes Gauss–Newton steps in the augmented-Lagrangian
+    /// phase (violation above `newton_violation`).
+    pub gauss_newton_far: bool,
     /// Full DDP adds the second-order dynamics terms only once the last step
     /// was full (α = 1) and the first-order measure is at most this; before,
     /// it takes Gauss–Newton (iLQR) steps. Default 1e-2 (relative
@@ -75,7 +78,7 @@ pub struct DdpSettings {
 impl Default for DdpSettings {
     fn default() -> Self {
         DdpSettings {
-            max_iterations: 300,
+            max_iterations: 3000,
             tolerance: 1e-8,
             terminal_tolerance: 1e-8,
             mu_init: 0.0,
@@ -86,7 +89,8 @@ impl Default for DdpSettings {
             backtrack: 0.5,
             min_step: 1e-4,
             penalty: 1e5,
-            tensor_threshold: 1e-2,
+            tensor_threshold: 1e9,
+            gauss_newton_far: true,
             max_penalty: 1e8,
             newton_violation: 1e-2,
             al_tolerance: 1e-3,
