@@ -215,6 +215,8 @@ impl Ddp {
     /// gains, δν and the forward-pass feedforward k_t + Kν_t δν are set.
     pub(super) fn backward(&mut self, ocp: &Ocp) -> Result<(), &'static str> {
         let (nx, nu, m, n_steps) = (self.nx, self.nu, self.m, self.steps);
+        self.passes[0] += 1;
+        self.passes[1] += self.tensor as usize;
         // Terminal value: soft terminal cost plus the step-N constraints.
         self.qz.fill(0.0);
         self.qzz.fill(0.0);

@@ -185,6 +185,7 @@ impl Ddp {
     /// non-finite.
     pub(super) fn rollout(&mut self, ocp: &Ocp, alpha: f64) -> bool {
         let (nx, nu) = (self.nx, self.nu);
+        self.passes[2] += 1;
         self.trial.xs[..nx].copy_from_slice(&ocp.x0);
         for t in 0..self.steps {
             let gain = &self.gain[t];

@@ -57,8 +57,10 @@
 //! they describe a strongly indefinite Lagrangian with poor multipliers, so
 //! [`Variant::Ddp`] takes Gauss–Newton steps in the augmented-Lagrangian
 //! phase (`gauss_newton_far`) and the exact second-order model in the
-//! Newton phase; an indefinite full model falls back to Gauss–Newton for
-//! that iteration before μ is raised.
+//! Newton phase once the first-order measure is below `tensor_threshold`
+//! (the contraction is costly, and Gauss–Newton does as well while far);
+//! an indefinite full model falls back to Gauss–Newton for that iteration
+//! before μ is raised.
 //!
 //! Regularisation is on the state, Tassa et al. (2012) eq. 10: V'_xx + μI in
 //! place of V'_xx, i.e. Q̃_uu = Q_uu + μ F_uᵀF_u and Q̃_ux = Q_ux + μ F_uᵀF_x,
@@ -219,6 +221,9 @@ pub struct Ddp {
     /// Q_u,t (flat N·nu) and Q_uν,t (nu × m) of the last backward pass.
     qu_all: Vec<f64>,
     quv_all: Vec<DMatrix<f64>>,
+    /// Work counters: backward passes (all, and with tensor terms) and
+    /// forward-pass rollouts, for the reports and tests.
+    pub(super) passes: [usize; 3],
     /// The open-loop adjoint measure (see [`Ddp::open_loop_stationarity`]).
     open_loop_kkt: f64,
     mu: f64,
@@ -292,6 +297,7 @@ impl Ddp {
             qu_all: vec![0.0; steps * nu],
             quv_all: vec![DMatrix::zeros(nu, m); steps],
             open_loop_kkt: f64::NAN,
+            passes: [0; 3],
             mu: settings.mu_init,
             delta: 1.0,
             rho: settings.penalty,

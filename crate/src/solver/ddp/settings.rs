@@ -65,10 +65,14 @@ pub struct DdpSettings {
     /// Whether full DDP takes Gauss–Newton steps in the augmented-Lagrangian
     /// phase (violation above `newton_violation`).
     pub gauss_newton_far: bool,
-    /// Full DDP adds the second-order dynamics terms only once the last step
-    /// was full (α = 1) and the first-order measure is at most this; before,
-    /// it takes Gauss–Newton (iLQR) steps. Default 1e-2 (relative
-    /// stationarity): see the module documentation for why.
+    /// In the Newton phase full DDP adds the second-order dynamics terms
+    /// once the first-order measure is at most this; before, it takes
+    /// Gauss–Newton steps. Default 1e-2: on chain5 one tensor contraction
+    /// (`diff::step::weighted_hessian`, 15 forward-over-forward passes per
+    /// step) costs ≈ 15 Gauss–Newton backward passes, and from 1e-2 on the
+    /// exact model still gives the quadratic tail (measured, chain5: 303
+    /// iterations, 56 with tensor terms, vs 155 / 154 with no threshold and
+    /// 2.5× the time).
     pub tensor_threshold: f64,
     /// Iteration limit of the projected-Newton box QP (Tassa, Mansard &
     /// Todorov 2014) for torque limits. Default 100 (it needs a handful).
@@ -89,7 +93,7 @@ impl Default for DdpSettings {
             backtrack: 0.5,
             min_step: 1e-4,
             penalty: 1e5,
-            tensor_threshold: 1e9,
+            tensor_threshold: 1e-2,
             gauss_newton_far: true,
             max_penalty: 1e8,
             newton_violation: 1e-2,

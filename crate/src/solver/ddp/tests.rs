@@ -89,6 +89,42 @@ fn seed_limited_ilqr() {
     check("seed_limited", Variant::Ilqr, true);
 }
 
+/// Via-points (an end-effector position and a joint configuration) are
+/// carried through the Riccati recursion like the terminal condition.
+#[test]
+fn via_points_are_met() {
+    use crate::problem::{ViaPoint, ViaTarget};
+    let mut p = preset("seed").unwrap();
+    p.via_points.push(ViaPoint {
+        time: 0.7,
+        target: ViaTarget::EndEffector { x: 0.4, y: 1.5 },
+    });
+    p.via_points.push(ViaPoint {
+        time: 1.4,
+        target: ViaTarget::Joints { q: vec![2.0, -1.0] },
+    });
+    let ocp = p.discretise().unwrap();
+    let guess = pd_guess(&ocp, ocp.pd);
+    for variant in [Variant::Ddp, Variant::Ilqr] {
+        let method = Box::new(Ddp::new(&ocp, DdpSettings::default(), variant));
+        let r = run(method, &ocp, &guess, &mut Silent);
+        let rep = kkt(&ocp, &r.trajectory);
+        println!(
+            "seed + 2 via-points {variant:?}: {} J = {:.10} iters = {} violation = {:.2e} \
+             kkt::kkt = {:.2e} {:.1} ms",
+            r.status.name(),
+            r.cost,
+            r.iterations,
+            ocp.constraint_violation(&r.trajectory.xs),
+            rep.stationarity,
+            r.solve_ms
+        );
+        assert_eq!(r.status, Status::Converged);
+        assert!(ocp.constraint_violation(&r.trajectory.xs) <= 1e-8);
+        assert!(rep.stationarity <= 1e-6, "{rep:?}");
+    }
+}
+
 /// On seed, where the tensor terms matter (the terminal multiplier makes
 /// ν·∇²F large), full DDP and iLQR reach the same optimum, DDP in fewer
 /// iterations, with a quadratic tail.
@@ -115,6 +151,9 @@ fn ddp_and_ilqr_agree_and_ddp_needs_fewer_iterations() {
     );
 }
 
+/// Diagnostic: per-iteration trace. `PRESET=chain5 ILQR=1 SOFT=100 TT=1e-1
+/// MAXIT=500 cargo test --release -p spacetime --lib ddp::tests::trace --
+/// --ignored --nocapture`.
 #[test]
 #[ignore]
 fn trace() {
@@ -132,38 +171,35 @@ fn trace() {
     }
     let ocp = p.discretise().unwrap();
     let guess = pd_guess(&ocp, ocp.pd);
-    let switch: usize = std::env::var("SWITCH")
-        .map(|s| s.parse().unwrap())
-        .unwrap_or(0);
     let mut st = DdpSettings::default();
-    if std::env::var("GNFAR0").is_ok() {
-        st.gauss_newton_far = false;
-    }
     if let Ok(v) = std::env::var("TT") {
         st.tensor_threshold = v.parse().unwrap();
     }
-    let mut d = Ddp::new(&ocp, st, if switch > 0 { Variant::Ilqr } else { variant });
+    let mut d = Ddp::new(&ocp, st, variant);
     d.start(&ocp, &guess).unwrap();
     let t0 = std::time::Instant::now();
-    let max: usize = std::env::var("MAXIT")
-        .map(|s| s.parse().unwrap())
-        .unwrap_or(300);
+    let max: usize = std::env::var("MAXIT").map_or(300, |s| s.parse().unwrap());
     for it in 1..=max {
-        if it == switch {
-            d.variant = variant;
-            println!("switch to {variant:?}");
-        }
         let r = d.compute_direction(&ocp).and_then(|_| d.try_step(&ocp));
         let m = d.measures();
         println!(
-            "{it:3} J {:.12e} viol {:.2e} kkt {:.2e} α {:?} μ {:.2e} ρ {:.1e} slope {:.2e} T{} {:.2} ms",
-            m.cost, m.violation, m.kkt, r, m.regularization, d.rho, d.slope, d.tensor as u8,
+            "{it:3} J {:.12e} viol {:.2e} kkt {:.2e} α {:?} μ {:.2e} ρ {:.1e} slope {:.2e} T{} \
+             {:.2} ms",
+            m.cost,
+            m.violation,
+            m.kkt,
+            r,
+            m.regularization,
+            d.rho,
+            d.slope,
+            d.tensor as u8,
             t0.elapsed().as_secs_f64() * 1e3
         );
         if r.is_err() || d.converged(&ocp) {
             break;
         }
     }
+    println!("passes (backward, tensor, rollouts): {:?}", d.passes);
 }
 
 /// The predicted slope Dφ is the derivative of the merit along the forward
@@ -202,44 +238,32 @@ fn predicted_slope_matches_forward_pass_differences() {
 
 #[test]
 #[ignore]
-fn line_profile() {
-    let name = std::env::var("PRESET").unwrap_or("swingup2".into());
-    let mut p = preset(&name).unwrap();
-    p.terminal = crate::problem::Terminal::Soft { weight: 1000.0 };
-    let ocp = p.discretise().unwrap();
-    let guess = pd_guess(&ocp, ocp.pd);
-    let mut d = Ddp::new(&ocp, DdpSettings::default(), Variant::Ilqr);
-    d.start(&ocp, &guess).unwrap();
-    for it in 0..30 {
-        d.compute_direction(&ocp).unwrap();
-        if it % 5 == 4 {
-            let mut maxk: f64 = 0.0;
-            for v in &d.k {
-                maxk = maxk.max(v.abs());
-            }
-            let mut maxg: f64 = 0.0;
-            for g in &d.gain {
-                maxg = maxg.max(g.amax());
-            }
-            println!(
-                "it {it} J {:.4e} slope {:.3e} max|k| {maxk:.3e} max|K| {maxg:.3e}",
-                d.cost, d.slope
-            );
-            let mut a = 1.0;
-            while a > 1e-3 {
-                d.rollout(&ocp, a);
-                let mut du: f64 = 0.0;
-                for (x, y) in d.trial.us.iter().zip(&d.traj.us) {
-                    du = du.max((x - y).abs());
-                }
-                println!(
-                    "   α {a:.4}: Δφ {:.4e}  α·slope {:.4e} max|Δu| {du:.3e}",
-                    d.merit_change(&ocp),
-                    a * d.slope
-                );
-                a *= 0.5;
-            }
-        }
-        d.try_step(&ocp).unwrap();
+fn bench_derivatives() {
+    let ocp = preset("chain5").unwrap().discretise().unwrap();
+    let g = pd_guess(&ocp, ocp.pd);
+    let (nx, nu) = (ocp.nx(), ocp.nu());
+    let mut h = nalgebra::DMatrix::zeros(nx + nu, nx + nu);
+    let mut fx = nalgebra::DMatrix::zeros(nx, nx);
+    let mut fu = nalgebra::DMatrix::zeros(nx, nu);
+    let mut next = vec![0.0; nx];
+    let w = vec![1.0; nx];
+    let t0 = std::time::Instant::now();
+    for t in 0..ocp.steps {
+        crate::diff::step::weighted_hessian(&ocp.model, g.x(t), g.u(t), &w, &mut h);
     }
+    let a = t0.elapsed().as_secs_f64() * 1e3;
+    let t0 = std::time::Instant::now();
+    for t in 0..ocp.steps {
+        crate::diff::step::jacobian(&ocp.model, g.x(t), g.u(t), &mut next, &mut fx, &mut fu);
+    }
+    let b = t0.elapsed().as_secs_f64() * 1e3;
+    let mut d = Ddp::new(&ocp, DdpSettings::default(), Variant::Ilqr);
+    d.start(&ocp, &g).unwrap();
+    let t0 = std::time::Instant::now();
+    d.backward(&ocp).unwrap();
+    let c = t0.elapsed().as_secs_f64() * 1e3;
+    let t0 = std::time::Instant::now();
+    d.rollout(&ocp, 1.0);
+    let e = t0.elapsed().as_secs_f64() * 1e3;
+    println!("chain5 per sweep: weighted_hessian {a:.2} ms, jacobian {b:.2} ms, GN backward {c:.2} ms, rollout {e:.2} ms");
 }
