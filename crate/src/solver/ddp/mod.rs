@@ -340,6 +340,20 @@ impl Ddp {
     /// The backward pass at the current iterate, with the regularisation
     /// retries, then the slope of the step and the stopping measure.
     fn prepare(&mut self, ocp: &Ocp) -> Result<(), Failure> {
+        self.direction(ocp)?;
+        if !self.newton && self.m > 0 && self.kkt <= self.settings.al_tolerance {
+            // The fixed-ν subproblem is solved: first-order multiplier
+            // update (Hestenes–Powell), then the direction anew (once: the
+            // new ν changes the measure, and the next step does the rest).
+            self.multiplier_update(ocp);
+            self.direction(ocp)?;
+        }
+        self.ready = true;
+        Ok(())
+    }
+
+    /// Backward pass with regularisation retries, slope and measure.
+    fn direction(&mut self, ocp: &Ocp) -> Result<(), Failure> {
         self.newton = self.violation <= self.settings.newton_violation;
         self.tensor = self.variant == Variant::Ddp
             && (self.newton || !self.settings.gauss_newton_far)
@@ -363,13 +377,6 @@ impl Ddp {
         }
         self.predict(ocp);
         self.kkt = self.closed_loop_stationarity(ocp);
-        if !self.newton && self.m > 0 && self.kkt <= self.settings.al_tolerance {
-            // The fixed-ν subproblem is solved: first-order multiplier
-            // update (Hestenes–Powell), then the direction anew.
-            self.multiplier_update(ocp);
-            return self.prepare(ocp);
-        }
-        self.ready = true;
         if !(self.kkt.is_finite() && self.slope.is_finite()) {
             return Err(Failure::Diverged(format!(
                 "non-finite direction (slope {}, measure {})",

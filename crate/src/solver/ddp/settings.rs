@@ -7,14 +7,15 @@ use serde::{Deserialize, Serialize};
 pub struct DdpSettings {
     /// Iteration limit (one iteration = one backward pass with its
     /// regularisation retries plus one forward line search). Default 3000:
-    /// full DDP needs 25–160 on the presets; iLQR (Gauss–Newton, linear
-    /// rate) ≈ 600 on swingup2 and ≈ 2000 on chain5.
+    /// full DDP needs 26–303 on the presets; iLQR (Gauss–Newton, linear
+    /// rate) ≈ 550 on swingup2 and ≈ 2000 on chain5.
     pub max_iterations: usize,
-    /// First-order tolerance: max |∇_u ℒ| over free components, with the
-    /// solver's own multipliers, divided by max(1, max |2 R u|) (the same
-    /// scaling as `kkt::kkt`). Default 1e-8: one quadratic step past 1e-4,
-    /// near the rounding floor of the measure (≈ 1e-9 on seed), and safely
-    /// below the 1e-6 that the independent KKT check is held to.
+    /// First-order tolerance on the closed-loop measure max |Q_u + Q_uν δν|
+    /// (∇_u ℒ from the Riccati sweep, free components and sign-violating
+    /// parts at limits) divided by max(1, max |2 R u|) (the scaling of
+    /// `kkt::kkt`). Default 1e-8: one quadratic step past 1e-4, near the
+    /// rounding floor of the measure (≈ 1e-9 on seed), and well below the
+    /// 1e-6 that the independent KKT check is held to.
     pub tolerance: f64,
     /// Largest accepted equality violation (terminal and via-points, max-abs).
     /// Default 1e-8, the project's terminal tolerance.
@@ -46,9 +47,12 @@ pub struct DdpSettings {
     /// problem (½ρ‖c + Cδx‖² is constant where Cδx = −c), but its curvature
     /// ρCᵀC gives the feedback gains K_x a pull towards the constraint, so
     /// that the nonlinear forward pass stays near feasibility; without it
-    /// V_xx(N) = 0 and the forward pass is nearly open loop. Default 1e3
-    /// (J is O(1e3–1e5) here; ρ·dt²·M⁻¹ ≪ 2R keeps Q_uu well scaled). It only
-    /// grows, when needed to make the step a descent direction of the merit.
+    /// V_xx(N) = 0 and the forward pass is nearly open loop; and it makes the
+    /// fixed-ν Lagrangian convex enough in u for full DDP's stage-wise Q_uu
+    /// to be positive definite. Default 1e5: with 1e3, full DDP's Q_uu was
+    /// indefinite on seed even at the solution; ρ dt² M⁻² ≈ 10 against
+    /// 2R = 2 keeps Q_uu well scaled. It only grows, when needed to make
+    /// the step a descent direction of the merit.
     pub penalty: f64,
     /// Largest penalty ρ. Default 1e8: beyond, Q_uu ≈ ρ F_uᵀF_u swamps 2R.
     pub max_penalty: f64,
@@ -63,7 +67,9 @@ pub struct DdpSettings {
     /// Default 1e-3 (loose: the point is only to move ν while far).
     pub al_tolerance: f64,
     /// Whether full DDP takes Gauss–Newton steps in the augmented-Lagrangian
-    /// phase (violation above `newton_violation`).
+    /// phase (violation above `newton_violation`). Default true: the
+    /// multipliers are poor there and the exact model is costly and
+    /// indefinite (measured: same iterations on the presets either way).
     pub gauss_newton_far: bool,
     /// In the Newton phase full DDP adds the second-order dynamics terms
     /// once the first-order measure is at most this; before, it takes

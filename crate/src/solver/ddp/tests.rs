@@ -239,7 +239,8 @@ fn predicted_slope_matches_forward_pass_differences() {
 #[test]
 #[ignore]
 fn bench_derivatives() {
-    let ocp = preset("chain5").unwrap().discretise().unwrap();
+    let name = std::env::var("PRESET").unwrap_or("chain5".into());
+    let ocp = preset(&name).unwrap().discretise().unwrap();
     let g = pd_guess(&ocp, ocp.pd);
     let (nx, nu) = (ocp.nx(), ocp.nu());
     let mut h = nalgebra::DMatrix::zeros(nx + nu, nx + nu);
@@ -265,5 +266,12 @@ fn bench_derivatives() {
     let t0 = std::time::Instant::now();
     d.rollout(&ocp, 1.0);
     let e = t0.elapsed().as_secs_f64() * 1e3;
-    println!("chain5 per sweep: weighted_hessian {a:.2} ms, jacobian {b:.2} ms, GN backward {c:.2} ms, rollout {e:.2} ms");
+    let t0 = std::time::Instant::now();
+    d.predict(&ocp);
+    let f = t0.elapsed().as_secs_f64() * 1e3;
+    let t0 = std::time::Instant::now();
+    d.evaluate(&ocp).unwrap();
+    let g2 = t0.elapsed().as_secs_f64() * 1e3;
+    println!("predict {f:.3} ms, evaluate {g2:.3} ms");
+    println!("{name} per sweep: weighted_hessian {a:.2} ms, jacobian {b:.2} ms, GN backward {c:.2} ms, rollout {e:.2} ms");
 }
