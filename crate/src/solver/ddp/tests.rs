@@ -175,6 +175,12 @@ fn trace() {
     if let Ok(v) = std::env::var("TT") {
         st.tensor_threshold = v.parse().unwrap();
     }
+    if let Ok(v) = std::env::var("RHO") {
+        st.penalty = v.parse().unwrap();
+    }
+    if let Ok(v) = std::env::var("NV") {
+        st.newton_violation = v.parse().unwrap();
+    }
     let mut d = Ddp::new(&ocp, st, variant);
     d.start(&ocp, &guess).unwrap();
     let t0 = std::time::Instant::now();
