@@ -2,19 +2,22 @@
 //! 8.6e3 to above 1e5 depending on the start), so we solve from K perturbed
 //! initial guesses and keep the best converged answer.
 //!
-//! Start 0 is the PD guess itself. Start k ≥ 1 adds to the PD torques a
-//! smooth random perturbation Σ_{j=1..3} a_ij sin(jπ t/T + φ_ij) per joint,
-//! with amplitudes up to `amplitude` times the PD guess's largest torque, and
-//! re-simulates the states. The generator is a fixed SplitMix64 seeded by k,
-//! so start k is the same natively (where starts run in parallel with rayon)
-//! and in wasm (where they run one after another).
+//! Start 0 is the PD guess itself. Start k ≥ 1 runs the same PD law towards
+//! a random intermediate pose for the first half of the horizon and then
+//! towards the goal: q_mid = (q₀ + q_g)/2 + amplitude · π · r, with r
+//! uniform in [−1, 1] per joint. Such starts swing the arm through different
+//! homotopy classes (elbow up or down, round one side or the other), which is
+//! what separates the local optima; adding noise to the torques instead
+//! mostly produces starts far from any of them. The generator is a fixed
+//! SplitMix64 seeded by k, so start k is the same natively (where starts run
+//! in parallel with rayon) and in wasm (where they run one after another).
 
-use super::pd::pd_guess;
+use super::pd::{pd_guess, pd_tracking};
 use super::{solve, Settings, Silent, SolveResult, SolverKind, Status, Trajectory};
 use crate::problem::Ocp;
 
-/// Relative amplitude of the perturbation. Default 0.5.
-pub const DEFAULT_AMPLITUDE: f64 = 0.5;
+/// Amplitude of the intermediate pose's offset, in units of π. Default 1.
+pub const DEFAULT_AMPLITUDE: f64 = 1.0;
 
 struct SplitMix64(u64);
 impl SplitMix64 {
@@ -30,36 +33,18 @@ impl SplitMix64 {
 
 /// The k-th initial guess (k = 0: the PD guess).
 pub fn start_guess(ocp: &Ocp, k: usize, amplitude: f64) -> Trajectory {
-    let mut g = pd_guess(ocp, ocp.pd);
     if k == 0 {
-        return g;
+        return pd_guess(ocp, ocp.pd);
     }
     let mut rng = SplitMix64(k as u64);
-    let scale = amplitude * g.max_torque().max(1.0);
-    let nu = ocp.nu();
-    let coef: Vec<(f64, f64)> = (0..nu * 3)
-        .map(|_| {
-            (
-                scale * (2.0 * rng.next() - 1.0),
-                2.0 * std::f64::consts::PI * rng.next(),
-            )
-        })
-        .collect();
-    let n_steps = ocp.steps as f64;
-    for t in 0..ocp.steps {
-        let s = (t as f64 + 0.5) / n_steps;
-        for i in 0..nu {
-            let mut p = 0.0;
-            for j in 0..3 {
-                let (a, ph) = coef[i * 3 + j];
-                p += a * ((j + 1) as f64 * std::f64::consts::PI * s + ph).sin() / (j + 1) as f64;
-            }
-            g.us[t * nu + i] += p;
-        }
+    let (n, nx) = (ocp.model.n(), ocp.nx());
+    let mut mid = vec![0.0; nx];
+    for i in 0..n {
+        mid[i] = 0.5 * (ocp.x0[i] + ocp.goal[i])
+            + amplitude * std::f64::consts::PI * (2.0 * rng.next() - 1.0);
     }
-    ocp.project_controls(&mut g.us);
-    g.rollout(ocp);
-    g
+    let half = ocp.steps / 2;
+    pd_tracking(ocp, ocp.pd, |t| if t < half { &mid } else { &ocp.goal })
 }
 
 /// Every start's result, and the index of the best converged one.

@@ -18,6 +18,15 @@ use crate::problem::{Ocp, PdGains};
 
 /// Rolls the PD law out from x₀ over N steps.
 pub fn pd_guess(ocp: &Ocp, gains: PdGains) -> Trajectory {
+    pd_tracking(ocp, gains, |_| &ocp.goal)
+}
+
+/// The same law tracking a time-varying target state `target(t)` = [q_d; q̇_d].
+pub fn pd_tracking<'a>(
+    ocp: &'a Ocp,
+    gains: PdGains,
+    target: impl Fn(usize) -> &'a [f64],
+) -> Trajectory {
     let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.model.n());
     let chain = &ocp.model.chain;
     let mut traj = Trajectory::zeros(nx, nu, ocp.steps);
@@ -28,8 +37,9 @@ pub fn pd_guess(ocp: &Ocp, gains: PdGains) -> Trajectory {
             let x = traj.x(t);
             (x[..n].to_vec(), x[n..].to_vec())
         };
+        let goal = target(t);
         for i in 0..n {
-            qdd[i] = gains.kp * (ocp.goal[i] - q[i]) + gains.kv * (ocp.goal[n + i] - qd[i]);
+            qdd[i] = gains.kp * (goal[i] - q[i]) + gains.kv * (goal[n + i] - qd[i]);
         }
         let u = &mut traj.us[t * nu..(t + 1) * nu];
         inverse_dynamics(chain, &q, &qd, &qdd[..n], chain.gravity, u);

@@ -221,6 +221,10 @@ pub struct Ddp {
     /// Q_u,t (flat N·nu) and Q_uν,t (nu × m) of the last backward pass.
     qu_all: Vec<f64>,
     quv_all: Vec<DMatrix<f64>>,
+    /// V_x,t (flat (N+1)·nx) and V_xν,t (nx × m) of the last backward pass:
+    /// at a KKT point the costate is λ_t = V_x,t + V_xν,t δν.
+    vx_all: Vec<f64>,
+    vxv_all: Vec<DMatrix<f64>>,
     /// Work counters: backward passes (all, and with tensor terms) and
     /// forward-pass rollouts, for the reports and tests.
     pub(super) passes: [usize; 3],
@@ -296,6 +300,8 @@ impl Ddp {
             ready: false,
             qu_all: vec![0.0; steps * nu],
             quv_all: vec![DMatrix::zeros(nu, m); steps],
+            vx_all: vec![0.0; (steps + 1) * nx],
+            vxv_all: vec![DMatrix::zeros(nx, m); steps + 1],
             open_loop_kkt: f64::NAN,
             passes: [0; 3],
             mu: settings.mu_init,
@@ -526,5 +532,30 @@ impl Method for Ddp {
 
     fn max_iterations(&self) -> usize {
         self.settings.max_iterations
+    }
+    fn multipliers(&self) -> Option<super::Multipliers> {
+        // try_step ends with the backward pass at the current iterate, so V
+        // is expanded at the current ν and the pending step δν completes the
+        // multipliers: λ_t = V_x,t + V_xν,t δν, ν + δν (first order in δν).
+        let (nx, m) = (self.nx, self.m);
+        let mut costates = vec![0.0; self.steps * nx];
+        for t in 1..=self.steps {
+            for i in 0..nx {
+                let mut v = self.vx_all[t * nx + i];
+                for a in 0..m {
+                    v += self.vxv_all[t][(i, a)] * self.dmult[a];
+                }
+                costates[(t - 1) * nx + i] = v;
+            }
+        }
+        Some(super::Multipliers {
+            costates,
+            constraints: self
+                .mult
+                .iter()
+                .zip(&self.dmult)
+                .map(|(a, b)| a + b)
+                .collect(),
+        })
     }
 }
