@@ -2,7 +2,7 @@
 //! the value update, and at t = 0 the multiplier step δν. The maths is in
 //! the module documentation of [`super`].
 
-use super::linalg::{cholesky, cholesky_solve};
+use super::linalg::{cholesky, cholesky_solve, mul_into};
 use super::Ddp;
 use crate::diff::step::weighted_hessian;
 use crate::problem::Ocp;
@@ -58,8 +58,8 @@ impl Ddp {
         let x = &self.traj.xs[t * nx..(t + 1) * nx];
         let u = &self.traj.us[t * nu..(t + 1) * nu];
         let vzx = self.vzz.columns(0, nx);
-        self.vf_x.gemm(1.0, &vzx, fx, 0.0);
-        self.vf_u.gemm(1.0, &vzx, fu, 0.0);
+        mul_into(&mut self.vf_x, &vzx, fx);
+        mul_into(&mut self.vf_u, &vzx, fu);
         self.qzz.fill(0.0);
         self.qzz
             .view_mut((0, 0), (nx, nx))
@@ -196,7 +196,7 @@ impl Ddp {
             }
             self.vz[a] = s;
         }
-        self.quu_k.gemm(1.0, &self.quu, gain, 0.0);
+        mul_into(&mut self.quu_k, &self.quu, gain);
         self.vzz.copy_from(&self.qzz);
         self.vzz.gemm_tr(1.0, gain, &self.quu_k, 1.0);
         self.vzz.gemm_tr(2.0, gain, &self.quz, 1.0);

@@ -69,3 +69,26 @@ mod tests {
         assert!(!cholesky(&mut bad, 2));
     }
 }
+
+/// out = a · b for views of small matrices, by plain loops: nalgebra's `gemm`
+/// hands products above a size threshold to `matrixmultiply`, which
+/// allocates a packing buffer on every call.
+pub fn mul_into<SA, SB>(
+    out: &mut DMatrix<f64>,
+    a: &nalgebra::Matrix<f64, nalgebra::Dyn, nalgebra::Dyn, SA>,
+    b: &nalgebra::Matrix<f64, nalgebra::Dyn, nalgebra::Dyn, SB>,
+) where
+    SA: nalgebra::RawStorage<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    SB: nalgebra::RawStorage<f64, nalgebra::Dyn, nalgebra::Dyn>,
+{
+    let (r, inner, c) = (a.nrows(), a.ncols(), b.ncols());
+    for j in 0..c {
+        for i in 0..r {
+            let mut s = 0.0;
+            for k in 0..inner {
+                s += a[(i, k)] * b[(k, j)];
+            }
+            out[(i, j)] = s;
+        }
+    }
+}
