@@ -50,26 +50,6 @@ pub fn cholesky_solve(l: &DMatrix<f64>, d: usize, b: &mut [f64]) {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn solves_spd_and_rejects_indefinite() {
-        let a0 = DMatrix::from_row_slice(3, 3, &[4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0]);
-        let mut l = a0.clone();
-        assert!(cholesky(&mut l, 3));
-        let mut b = [1.0, -2.0, 0.5];
-        cholesky_solve(&l, 3, &mut b);
-        let r = &a0 * nalgebra::DVector::from_row_slice(&b);
-        for (ri, bi) in r.iter().zip([1.0, -2.0, 0.5]) {
-            assert!((ri - bi).abs() < 1e-14);
-        }
-        let mut bad = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
-        assert!(!cholesky(&mut bad, 2));
-    }
-}
-
 /// out = a · b for views of small matrices, by plain loops: nalgebra's `gemm`
 /// hands products above a size threshold to `matrixmultiply`, which
 /// allocates a packing buffer on every call.
@@ -90,5 +70,25 @@ pub fn mul_into<SA, SB>(
             }
             out[(i, j)] = s;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solves_spd_and_rejects_indefinite() {
+        let a0 = DMatrix::from_row_slice(3, 3, &[4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0]);
+        let mut l = a0.clone();
+        assert!(cholesky(&mut l, 3));
+        let mut b = [1.0, -2.0, 0.5];
+        cholesky_solve(&l, 3, &mut b);
+        let r = &a0 * nalgebra::DVector::from_row_slice(&b);
+        for (ri, bi) in r.iter().zip([1.0, -2.0, 0.5]) {
+            assert!((ri - bi).abs() < 1e-14);
+        }
+        let mut bad = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
+        assert!(!cholesky(&mut bad, 2));
     }
 }
