@@ -5,16 +5,31 @@
 //! * [`jacobian`] seeds all K directions at once in a `Dual<f64, K>` and reads
 //!   F_x = ∂F/∂x (2n × 2n) and F_u = ∂F/∂u (2n × n) off one evaluation;
 //! * [`weighted_hessian`] returns Σ_i w_i ∇²_zz F_i, the contraction of the
-//!   second-derivative tensor with a weight vector (in DDP, w = V'_x), from K
-//!   evaluations in `Dual<Dual<f64, 1>, K>`: pass j seeds z_j in the inner
-//!   dual, so the outer-ε_k, inner-ε part of F_i is ∂²F_i/∂z_k∂z_j.
+//!   second-derivative tensor with a weight vector (in DDP, w = V'_x).
+//!
+//! For the two Euler schemes the step is F = (linear in x) + dt·(…)·q̈, so
+//! Σ_i w_i ∇²F_i = Σ_i c_i ∇²q̈_i with c = dt·w_q̇ (explicit) or
+//! c = dt·w_q̇ + dt²·w_q (semi-implicit). Since q̈ = M(q)⁻¹(u − b(q, q̇)) is
+//! affine in u, with λ(q) = M(q)⁻¹ c (M symmetric) the scalar φ = cᵀq̈ has
+//! ∂φ/∂u = λ(q), hence ∇²_uu φ = 0, ∇²_{u q̇} φ = 0, ∇²_{u q} φ = ∂λ/∂q, and
+//! only the 2n × 2n block ∇²_xx φ needs second-order AD
+//! ([`weighted_hessian_affine_k`]: one evaluation of q̈ in
+//! [`Dual2`](super::dual2::Dual2) over the 2n state directions, plus one
+//! first-order evaluation of λ in n directions).
+//!
+//! RK4 is not affine in u and takes the general path
+//! [`weighted_hessian_nested`]: K evaluations in `Dual<Dual<f64, 1>, K>`,
+//! pass j seeding z_j in the inner dual, so that the outer-ε_k, inner-ε part
+//! of F_i is ∂²F_i/∂z_k∂z_j.
 //!
 //! K is a compile-time constant so the duals live on the stack; [`dispatch`]
 //! picks it from the run-time link count.
 
 use super::dual::Dual;
+use super::dual2::Dual2;
 use crate::model::discrete::Discrete;
-use crate::model::{MAX_LINKS, MAX_STATE};
+use crate::model::dynamics::{forward_dynamics, ldl_solve, mass_matrix};
+use crate::model::{Integrator, MAX_LINKS, MAX_STATE};
 use nalgebra::DMatrix;
 
 macro_rules! dispatch {
@@ -28,6 +43,24 @@ macro_rules! dispatch {
             6 => $f::<18>($($arg),*),
             7 => $f::<21>($($arg),*),
             8 => $f::<24>($($arg),*),
+            n => unreachable!("link count {n} passed validation"),
+        }
+    };
+}
+
+/// Link count n → (n, 2n, n(2n+1)): the const parameters of
+/// [`weighted_hessian_affine_k`].
+macro_rules! dispatch_affine {
+    ($n:expr, $f:ident ( $($arg:expr),* )) => {
+        match $n {
+            1 => $f::<1, 2, 3>($($arg),*),
+            2 => $f::<2, 4, 10>($($arg),*),
+            3 => $f::<3, 6, 21>($($arg),*),
+            4 => $f::<4, 8, 36>($($arg),*),
+            5 => $f::<5, 10, 55>($($arg),*),
+            6 => $f::<6, 12, 78>($($arg),*),
+            7 => $f::<7, 14, 105>($($arg),*),
+            8 => $f::<8, 16, 136>($($arg),*),
             n => unreachable!("link count {n} passed validation"),
         }
     };
@@ -79,7 +112,91 @@ fn jacobian_k<const K: usize>(
 /// H = Σ_i w_i ∇²F_i(x, u), a (3n × 3n) symmetric matrix ordered (x, u):
 /// its blocks are F_xx·w, F_xu·w and F_uu·w.
 pub fn weighted_hessian(d: &Discrete, x: &[f64], u: &[f64], w: &[f64], h: &mut DMatrix<f64>) {
+    match d.integrator {
+        Integrator::Euler | Integrator::SemiImplicit => {
+            dispatch_affine!(d.n(), weighted_hessian_affine_k(d, x, u, w, h))
+        }
+        Integrator::Rk4 => weighted_hessian_nested(d, x, u, w, h),
+    }
+}
+
+/// [`weighted_hessian`] by K nested-dual passes through the whole step, for
+/// any integrator; the reference the fast path is tested against.
+pub fn weighted_hessian_nested(
+    d: &Discrete,
+    x: &[f64],
+    u: &[f64],
+    w: &[f64],
+    h: &mut DMatrix<f64>,
+) {
     dispatch!(d.n(), weighted_hessian_k(d, x, u, w, h))
+}
+
+/// The Euler / semi-implicit path: N links, X = 2N state directions,
+/// P = X(X+1)/2 packed Hessian entries.
+fn weighted_hessian_affine_k<const N: usize, const X: usize, const P: usize>(
+    d: &Discrete,
+    x: &[f64],
+    u: &[f64],
+    w: &[f64],
+    h: &mut DMatrix<f64>,
+) {
+    type D2<const X: usize, const P: usize> = Dual2<X, P>;
+    let (n, nx) = (N, X);
+    let dt = d.dt;
+    let mut c = [0.0; MAX_LINKS];
+    for i in 0..n {
+        c[i] = match d.integrator {
+            Integrator::SemiImplicit => dt * w[n + i] + dt * dt * w[i],
+            _ => dt * w[n + i],
+        };
+    }
+    // ∇²_xx φ: q̈ in Dual2 over (q, q̇), u held constant.
+    let mut q = [D2::<X, P>::constant(0.0); MAX_LINKS];
+    let mut qd = [D2::<X, P>::constant(0.0); MAX_LINKS];
+    let mut tau = [D2::<X, P>::constant(0.0); MAX_LINKS];
+    for i in 0..n {
+        q[i] = D2::var(x[i], i);
+        qd[i] = D2::var(x[n + i], n + i);
+        tau[i] = D2::constant(u[i]);
+    }
+    let mut qdd = [D2::<X, P>::constant(0.0); MAX_LINKS];
+    forward_dynamics(&d.chain, &q[..n], &qd[..n], &tau[..n], &mut qdd[..n]);
+    let mut hp = [0.0; P];
+    for i in 0..n {
+        for (a, b) in hp.iter_mut().zip(qdd[i].h.iter()) {
+            *a += c[i] * *b;
+        }
+    }
+    let mut p = 0;
+    for a in 0..nx {
+        for b in a..nx {
+            h[(a, b)] = hp[p];
+            h[(b, a)] = hp[p];
+            p += 1;
+        }
+    }
+    // ∇²_{uq} φ = ∂λ/∂q with M(q) λ = c, in first-order duals over q.
+    let mut qq = [Dual::<f64, N>::constant(0.0); MAX_LINKS];
+    for i in 0..n {
+        qq[i] = Dual::var(x[i], i);
+    }
+    let mut m = [[Dual::<f64, N>::constant(0.0); MAX_LINKS]; MAX_LINKS];
+    mass_matrix(&d.chain, &qq[..n], &mut m);
+    let mut lam = [Dual::<f64, N>::constant(0.0); MAX_LINKS];
+    for i in 0..n {
+        lam[i] = Dual::constant(c[i]);
+    }
+    ldl_solve(n, &mut m, &mut lam[..n]);
+    for j in 0..n {
+        for k in 0..n {
+            h[(nx + j, k)] = lam[j].eps[k];
+            h[(k, nx + j)] = lam[j].eps[k];
+            h[(nx + j, n + k)] = 0.0;
+            h[(n + k, nx + j)] = 0.0;
+            h[(nx + j, nx + k)] = 0.0;
+        }
+    }
 }
 
 fn weighted_hessian_k<const K: usize>(
@@ -184,6 +301,39 @@ mod tests {
         let mut fu = DMatrix::zeros(nx, nu);
         jacobian(d, &z[..nx], &z[nx..], &mut next, &mut fx, &mut fu);
         (fx, fu)
+    }
+
+    /// The structured Euler / semi-implicit path equals the K-pass nested
+    /// duals through the whole step (up to rounding), for every link count.
+    #[test]
+    fn affine_path_equals_nested_duals() {
+        let mut rng = StdRng::seed_from_u64(11);
+        for integrator in [Integrator::Euler, Integrator::SemiImplicit] {
+            for n in 1..=MAX_LINKS {
+                for _ in 0..5 {
+                    let d = random_model(&mut rng, n, integrator);
+                    let (nx, k) = (d.nx(), 3 * n);
+                    let z: Vec<f64> = (0..k).map(|_| rng.gen_range(-3.0..3.0)).collect();
+                    let w: Vec<f64> = (0..nx).map(|_| rng.gen_range(-50.0..50.0)).collect();
+                    let mut fast = DMatrix::from_element(k, k, f64::NAN);
+                    let mut slow = DMatrix::zeros(k, k);
+                    weighted_hessian(&d, &z[..nx], &z[nx..], &w, &mut fast);
+                    weighted_hessian_nested(&d, &z[..nx], &z[nx..], &w, &mut slow);
+                    let scale = slow.amax();
+                    for r in 0..k {
+                        for c in 0..k {
+                            let e = (fast[(r, c)] - slow[(r, c)]).abs();
+                            assert!(
+                                e <= 1e-12 * scale,
+                                "{integrator:?} n={n} ({r},{c}): {} vs {}",
+                                fast[(r, c)],
+                                slow[(r, c)]
+                            );
+                        }
+                    }
+                }
+            }
+        }
     }
 
     #[test]
