@@ -276,10 +276,11 @@ impl Sqp {
         let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
         let chain = &ocp.model.chain;
         let lq = &mut self.lq;
+        let exact = self.settings.exact_hessian && self.kkt <= self.settings.exact_hessian_kkt;
         for t in 0..n {
             let h = &mut lq.h[t];
             let lam = &self.lam[t * nx..(t + 1) * nx];
-            if self.settings.exact_hessian && lam.iter().any(|&v| v != 0.0) {
+            if exact && lam.iter().any(|&v| v != 0.0) {
                 weighted_hessian(&ocp.model, self.traj.x(t), self.traj.u(t), lam, h);
                 // Symmetric in exact arithmetic; make it so in floating point.
                 for a in 0..nx + nu {
@@ -305,7 +306,7 @@ impl Sqp {
                 lq.h_n[(i, i)] = 2.0 * w;
             }
         }
-        if !self.settings.exact_hessian {
+        if !exact {
             return;
         }
         for (j, c) in ocp.constraints.iter().enumerate() {

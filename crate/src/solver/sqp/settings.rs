@@ -21,6 +21,10 @@ pub struct SqpSettings {
     /// the via-point curvature). Default true (quadratic convergence); false
     /// gives the Gauss–Newton SQP (2R, 2Q only: always convex, linear rate).
     pub exact_hessian: bool,
+    /// With `exact_hessian`, use it only once the first-order measure `kkt`
+    /// is at most this; above it the iteration is Gauss–Newton (like the
+    /// DDP's tensor threshold). Default +∞ (always exact).
+    pub exact_hessian_kkt: f64,
     /// ρ of the exact augmented term ½ ρ ‖C δx + h‖² inside the QP (it does
     /// not change the QP's solution, only stabilises the Riccati sweep; see
     /// riccati.rs). By Finsler's lemma, for ρ large enough the stage-wise
@@ -69,6 +73,7 @@ impl Default for SqpSettings {
             tolerance: 1e-6,
             terminal_tolerance: 1e-8,
             exact_hessian: true,
+            exact_hessian_kkt: f64::INFINITY,
             qp_penalty: 1e6,
             reg_min: 1e-2,
             reg_growth: 10.0,
