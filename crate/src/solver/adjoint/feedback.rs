@@ -35,11 +35,30 @@ use crate::diff::Dual;
 use crate::model::dynamics::inverse_dynamics;
 use crate::model::{MAX_LINKS, MAX_STATE};
 use crate::problem::{Ocp, PdGains};
+use nalgebra::DMatrix;
 
-/// Time-varying gains K_t (n × 2n, row-major per step) about x̄.
+/// Time-varying gains K_t (n × 2n, row-major per step) about x̄, and (after
+/// [`Gains::riccati`]) the inverses of the Riccati pass's control Hessians
+/// H_t, the block-diagonal preconditioner of the v-variables.
 pub struct Gains {
     pub k: Vec<f64>,
     pub xref: Vec<f64>,
+    /// H_t⁻¹ (n × n, per step), valid when `has_hinv`.
+    pub hinv: Vec<f64>,
+    pub has_hinv: bool,
+    ws: RiccatiWorkspace,
+}
+
+/// Riccati scratch, allocated once.
+struct RiccatiWorkspace {
+    p: DMatrix<f64>,
+    pa: DMatrix<f64>,
+    pb: DMatrix<f64>,
+    h: DMatrix<f64>,
+    g: DMatrix<f64>,
+    kt: DMatrix<f64>,
+    atpa: DMatrix<f64>,
+    cjac: DMatrix<f64>,
 }
 
 impl Gains {
@@ -48,6 +67,157 @@ impl Gains {
         Gains {
             k: vec![0.0; n * nu * nx],
             xref: vec![0.0; (n + 1) * nx],
+            hinv: vec![0.0; n * nu * nu],
+            has_hinv: false,
+            ws: RiccatiWorkspace {
+                p: DMatrix::zeros(nx, nx),
+                pa: DMatrix::zeros(nx, nx),
+                pb: DMatrix::zeros(nx, nu),
+                h: DMatrix::zeros(nu, nu),
+                g: DMatrix::zeros(nu, nx),
+                kt: DMatrix::zeros(nu, nx),
+                atpa: DMatrix::zeros(nx, nx),
+                cjac: DMatrix::zeros(nx, nx),
+            },
+        }
+    }
+
+    /// Adds the Gauss–Newton Hessian of the stage-`t` terms of J_A to `p`:
+    /// 2Q, ρ CᵀC of every constraint at step t, and 2wI for a soft terminal.
+    /// (The constraints' own curvature Σ(ν + ρc)_r∇²c_r is left out: it can
+    /// be indefinite, and L-BFGS picks it up.)
+    fn add_stage_hessian(&mut self, ocp: &Ocp, rho: f64, q_reg: f64, t: usize, x: &[f64]) {
+        let nx = ocp.nx();
+        let ws = &mut self.ws;
+        for i in 0..nx {
+            ws.p[(i, i)] += 2.0 * ocp.q[i] + q_reg;
+        }
+        if t == ocp.steps {
+            if let Some(w) = ocp.terminal_weight {
+                for i in 0..nx {
+                    ws.p[(i, i)] += 2.0 * w;
+                }
+            }
+        }
+        for c in ocp.constraints.iter().filter(|c| c.step == t) {
+            let m = c.dim();
+            c.jacobian(&ocp.model.chain, x, &mut ws.cjac);
+            for a in 0..nx {
+                for b in 0..nx {
+                    let mut s = 0.0;
+                    for r in 0..m {
+                        s += ws.cjac[(r, a)] * ws.cjac[(r, b)];
+                    }
+                    ws.p[(a, b)] += rho * s;
+                }
+            }
+        }
+    }
+
+    /// Time-varying LQR gains on the linearisation about the trajectory
+    /// (`xs`, with open-loop Jacobians A_t = F_x, B_t = F_u in `fx`, `fu`):
+    /// the Gauss–Newton quadratic model of J_A (stage Hessians 2R on u; 2Q,
+    /// ρCᵀC at constrained steps and `q_reg`·I on x) solved by the discrete
+    /// Riccati recursion (Kalman 1960; the backward pass of iLQR, Li &
+    /// Todorov 2004):
+    ///
+    /// ```text
+    ///     P_N = ρ C_NᵀC_N (+ 2wI) + q_reg I
+    ///     H_t = 2R + B_tᵀP_{t+1}B_t,   K_t = −H_t⁻¹ B_tᵀP_{t+1}A_t
+    ///     P_t = Q̃_t + A_tᵀP_{t+1}A_t + (B_tᵀP_{t+1}A_t)ᵀ K_t
+    /// ```
+    ///
+    /// Why these gains: under u = v + K δx the quadratic model becomes
+    /// Σ_t (δv_t − k_t)ᵀ H_t (δv_t − k_t)/2 + const (the value-function
+    /// decomposition of DDP, Jacobson & Mayne 1970): its Hessian in v is
+    /// block diagonal, diag(H_t), so H₀ = diag(H_t)⁻¹ in L-BFGS is the
+    /// Gauss–Newton step at the centre, and what is left for the quasi-Newton
+    /// pairs is the dynamics' own curvature and the drift away from the centre.
+    /// Returns false (gains unchanged) if some H_t is not positive definite
+    /// or a value is not finite.
+    #[allow(clippy::too_many_arguments)]
+    pub fn riccati(
+        &mut self,
+        ocp: &Ocp,
+        rho: f64,
+        q_reg: f64,
+        xs: &[f64],
+        fx: &[DMatrix<f64>],
+        fu: &[DMatrix<f64>],
+    ) -> bool {
+        let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
+        self.ws.p.fill(0.0);
+        self.add_stage_hessian(ocp, rho, q_reg, n, &xs[n * nx..]);
+        for t in (0..n).rev() {
+            let ws = &mut self.ws;
+            let (a, b) = (&fx[t], &fu[t]);
+            ws.p.mul_to(a, &mut ws.pa);
+            ws.p.mul_to(b, &mut ws.pb);
+            b.tr_mul_to(&ws.pb, &mut ws.h);
+            b.tr_mul_to(&ws.pa, &mut ws.g);
+            for i in 0..nu {
+                ws.h[(i, i)] += 2.0 * ocp.r[i];
+            }
+            // Symmetrise against rounding, then invert (n ≤ 8).
+            for i in 0..nu {
+                for j in 0..i {
+                    let s = 0.5 * (ws.h[(i, j)] + ws.h[(j, i)]);
+                    ws.h[(i, j)] = s;
+                    ws.h[(j, i)] = s;
+                }
+            }
+            let Some(chol) = ws.h.clone().cholesky() else {
+                return false;
+            };
+            let hinv = chol.inverse();
+            hinv.mul_to(&ws.g, &mut ws.kt);
+            ws.kt.neg_mut();
+            let kt = &mut self.k[t * nu * nx..(t + 1) * nu * nx];
+            for i in 0..nu {
+                for j in 0..nx {
+                    kt[i * nx + j] = ws.kt[(i, j)];
+                }
+            }
+            let hi = &mut self.hinv[t * nu * nu..(t + 1) * nu * nu];
+            for i in 0..nu {
+                for j in 0..nu {
+                    hi[i * nu + j] = hinv[(i, j)];
+                }
+            }
+            // P_t = Q̃_t + AᵀPA + GᵀK, symmetrised.
+            a.tr_mul_to(&ws.pa, &mut ws.atpa);
+            ws.g.tr_mul_to(&ws.kt, &mut ws.p);
+            ws.p += &ws.atpa;
+            for i in 0..nx {
+                for j in 0..i {
+                    let s = 0.5 * (ws.p[(i, j)] + ws.p[(j, i)]);
+                    ws.p[(i, j)] = s;
+                    ws.p[(j, i)] = s;
+                }
+            }
+            if t > 0 {
+                self.add_stage_hessian(ocp, rho, q_reg, t, &xs[t * nx..(t + 1) * nx]);
+            }
+        }
+        if !(self.k.iter().all(|v| v.is_finite()) && self.hinv.iter().all(|v| v.is_finite())) {
+            return false;
+        }
+        self.xref.copy_from_slice(xs);
+        self.has_hinv = true;
+        true
+    }
+
+    /// d = H₀ g with H₀ = diag(H_t⁻¹) (see [`riccati`](Self::riccati)).
+    pub fn precondition(&self, nu: usize, g: &[f64], d: &mut [f64]) {
+        for (t, (gt, dt)) in g.chunks_exact(nu).zip(d.chunks_exact_mut(nu)).enumerate() {
+            let hi = &self.hinv[t * nu * nu..(t + 1) * nu * nu];
+            for i in 0..nu {
+                let mut s = 0.0;
+                for j in 0..nu {
+                    s += hi[i * nu + j] * gt[j];
+                }
+                dt[i] = s;
+            }
         }
     }
 
@@ -58,6 +228,7 @@ impl Gains {
         let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.model.n());
         let chain = &ocp.model.chain;
         self.xref.copy_from_slice(xref);
+        self.has_hinv = false;
         for t in 0..ocp.steps {
             let x = &xref[t * nx..(t + 1) * nx];
             let mut q = [D::constant(0.0); MAX_LINKS];

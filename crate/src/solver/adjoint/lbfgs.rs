@@ -13,6 +13,8 @@ pub struct Lbfgs {
     y: Vec<f64>,
     rho: Vec<f64>,
     alpha: Vec<f64>,
+    /// Scratch for a preconditioned middle step.
+    q: Vec<f64>,
     /// Index of the oldest pair and number of pairs stored.
     head: usize,
     count: usize,
@@ -32,6 +34,7 @@ impl Lbfgs {
             y: vec![0.0; m * len],
             rho: vec![0.0; m],
             alpha: vec![0.0; m],
+            q: vec![0.0; len],
             head: 0,
             count: 0,
         }
@@ -84,6 +87,17 @@ impl Lbfgs {
     /// d = −H g by the two-loop recursion, with H₀ = γI. Without pairs, γ = 1
     /// (the caller scales the first step).
     pub fn direction(&mut self, g: &[f64], d: &mut [f64]) {
+        self.direction_with(g, d, None::<fn(&[f64], &mut [f64])>);
+    }
+
+    /// d = −H g by the two-loop recursion with the initial matrix H₀ given
+    /// by `h0` (writing H₀q into its second argument), or γI if `None`.
+    pub fn direction_with<F: FnOnce(&[f64], &mut [f64])>(
+        &mut self,
+        g: &[f64],
+        d: &mut [f64],
+        h0: Option<F>,
+    ) {
         let n = self.len;
         d[..n].copy_from_slice(&g[..n]);
         for k in (0..self.count).rev() {
@@ -96,7 +110,10 @@ impl Lbfgs {
                 d[i] -= a * y[i];
             }
         }
-        if self.count > 0 {
+        if let Some(apply) = h0 {
+            self.q.copy_from_slice(&d[..n]);
+            apply(&self.q, &mut d[..n]);
+        } else if self.count > 0 {
             let slot = (self.head + self.count - 1) % self.m;
             let y = &self.y[slot * n..(slot + 1) * n];
             let gamma = 1.0 / (self.rho[slot] * dot(y, y));

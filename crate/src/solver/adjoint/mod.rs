@@ -91,7 +91,7 @@ mod sweep;
 #[cfg(test)]
 mod tests;
 
-pub use settings::AdjointSettings;
+pub use settings::{AdjointSettings, Feedback};
 
 use super::augmented::AugmentedLagrangian;
 use super::kkt::ACTIVE_TOL;
@@ -112,7 +112,7 @@ pub struct Adjoint {
     v: Vec<f64>,
     /// ∂J_A/∂v at the current iterate.
     grad: Vec<f64>,
-    /// ∂J_A/∂u (open-loop costate); only kept apart from `grad` with feedback.
+    /// ∂J_A/∂u (open-loop costate), computed on demand only.
     grad_u: Vec<f64>,
     /// `grad` with components at active bounds zeroed.
     free_grad: Vec<f64>,
@@ -181,14 +181,14 @@ impl Adjoint {
     pub fn new(ocp: &Ocp, settings: AdjointSettings) -> Self {
         let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
         let len = nu * n;
-        let feedback = settings.feedback && ocp.umax.is_none();
+        let feedback = settings.feedback != Feedback::Open && ocp.umax.is_none();
         Adjoint {
             settings,
             gains: feedback.then(|| Gains::new(ocp)),
             traj: Trajectory::zeros(nx, nu, n),
             v: vec![0.0; len],
             grad: vec![0.0; len],
-            grad_u: vec![0.0; if feedback { len } else { 0 }],
+            grad_u: vec![0.0; len],
             free_grad: vec![0.0; len],
             dir: vec![0.0; len],
             trial: Trajectory::zeros(nx, nu, n),
@@ -230,30 +230,29 @@ impl Adjoint {
         (j + penalty(ocp, &self.al, xs), j)
     }
 
+    /// The open-loop first-order measure max |P(∂J_A/∂u)| / max(1, max |2Ru|)
+    /// at the current iterate (one extra backward sweep; diagnostics only,
+    /// see the module docs for why it is not the stopping measure).
+    pub fn open_loop_measure(&mut self, ocp: &Ocp) -> f64 {
+        self.jac.backward(
+            ocp,
+            &mut self.al,
+            None,
+            &self.traj.xs,
+            &self.traj.us,
+            &mut self.grad_u,
+        );
+        projected_measure(ocp, &self.grad_u, &self.traj.us, None)
+    }
+
     /// With the current iterate's Jacobians in `jac` and `grad` up to date:
-    /// the open-loop gradient (with feedback), the measures, and a finiteness
-    /// check.
+    /// the measures, and a finiteness check.
     fn measure(&mut self, ocp: &Ocp) -> Result<(), Failure> {
-        if self.gains.is_some() {
-            self.jac.backward(
-                ocp,
-                &mut self.al,
-                None,
-                &self.traj.xs,
-                &self.traj.us,
-                &mut self.grad_u,
-            );
-        }
         self.cost = ocp.cost(&self.traj.xs, &self.traj.us);
         self.violation = ocp
             .constraint_violation(&self.traj.xs)
             .max(ocp.bound_violation(&self.traj.us));
-        let measured = projected_measure(ocp, &self.grad, &self.traj.us, Some(&mut self.free_grad));
-        self.kkt = if self.gains.is_some() {
-            projected_measure(ocp, &self.grad_u, &self.traj.us, None)
-        } else {
-            measured
-        };
+        self.kkt = projected_measure(ocp, &self.grad, &self.traj.us, Some(&mut self.free_grad));
         if !(self.fa.is_finite() && self.kkt.is_finite() && self.violation.is_finite()) {
             return Err(Failure::Diverged(format!(
                 "non-finite objective or gradient (J_A = {}, kkt = {})",
@@ -300,7 +299,7 @@ impl Adjoint {
             // stored pairs describe a different Hessian.
             self.lbfgs.clear();
         }
-        if self.settings.recenter_interval > 0 {
+        if self.settings.feedback == Feedback::Lqr || self.settings.recenter_interval > 0 {
             self.recenter(ocp);
         }
         self.refresh(ocp)
@@ -311,17 +310,44 @@ impl Adjoint {
     /// only the variables are; the caller refreshes the gradient.
     fn recenter(&mut self, ocp: &Ocp) {
         if let Some(g) = &mut self.gains {
-            g.linearise_pd(ocp, self.settings.feedback_gains, &self.traj.xs);
+            match self.settings.feedback {
+                Feedback::Lqr => {
+                    let ok = g.riccati(
+                        ocp,
+                        self.al.rho,
+                        self.settings.lqr_state_weight,
+                        &self.traj.xs,
+                        &self.jac.fx,
+                        &self.jac.fu,
+                    );
+                    if !ok {
+                        // Open loop about x̄ = x: still an exact change of variables.
+                        g.k.fill(0.0);
+                        g.xref.copy_from_slice(&self.traj.xs);
+                        g.has_hinv = false;
+                    }
+                }
+                _ => g.linearise_pd(ocp, self.settings.feedback_gains, &self.traj.xs),
+            }
             self.v.copy_from_slice(&self.traj.us);
             self.lbfgs.clear();
             self.since_recenter = 0;
         }
     }
 
-    /// H₀ = (2R)⁻¹ on the free gradient: the exact inverse Hessian of the
-    /// effort term alone, used before any curvature pair exists.
+    /// d = −H₀ g on the free gradient, used before any curvature pair
+    /// exists: H₀ = diag(H_t)⁻¹ of the Riccati pass with LQR feedback (the
+    /// Gauss–Newton step), else (2R)⁻¹, the exact inverse Hessian of the
+    /// effort term alone.
     fn scaled_gradient_direction(&mut self, ocp: &Ocp) {
         let nu = ocp.nu();
+        if let Some(g) = self.gains.as_ref().filter(|g| g.has_hinv) {
+            g.precondition(nu, &self.free_grad, &mut self.dir);
+            for d in &mut self.dir {
+                *d = -*d;
+            }
+            return;
+        }
         for k in 0..self.dir.len() {
             self.dir[k] = -self.free_grad[k] / (2.0 * ocp.r[k % nu]);
         }
@@ -344,10 +370,9 @@ impl Method for Adjoint {
         self.v.copy_from_slice(&guess.us);
         ocp.project_controls(&mut self.v);
         if let Some(gains) = &mut self.gains {
-            // x̄ = the guess's own open-loop rollout, so that v = u_guess
-            // reproduces it exactly.
-            ocp.model.rollout(&ocp.x0, &self.v, &mut self.traj.xs);
-            gains.linearise_pd(ocp, self.settings.feedback_gains, &self.traj.xs);
+            // Start open loop (K = 0): the guess's own rollout.
+            gains.k.fill(0.0);
+            gains.has_hinv = false;
         }
         self.jac.forward(
             ocp,
@@ -365,6 +390,8 @@ impl Method for Adjoint {
                     (self.settings.rho0_relative * j.max(1.0)).min(self.settings.al.rho_max);
             }
         }
+        // x̄ = the guess's rollout, so that v = u_guess reproduces it.
+        self.recenter(ocp);
         self.inner_tol = self.settings.inner_tolerance0;
         self.outer = 0;
         self.refresh(ocp)?;
@@ -374,6 +401,13 @@ impl Method for Adjoint {
     fn compute_direction(&mut self, ocp: &Ocp) -> Result<(), Failure> {
         if self.lbfgs.pairs() == 0 {
             self.scaled_gradient_direction(ocp);
+        } else if let Some(g) = self.gains.as_ref().filter(|g| g.has_hinv) {
+            let nu = ocp.nu();
+            self.lbfgs.direction_with(
+                &self.free_grad,
+                &mut self.dir,
+                Some(|q: &[f64], d: &mut [f64]| g.precondition(nu, q, d)),
+            );
         } else {
             self.lbfgs.direction(&self.free_grad, &mut self.dir);
         }

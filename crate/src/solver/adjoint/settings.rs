@@ -4,6 +4,23 @@ use crate::problem::PdGains;
 use crate::solver::augmented::AlSettings;
 use serde::{Deserialize, Serialize};
 
+/// What the optimisation variables are (see [`super::feedback`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Feedback {
+    /// The torques u themselves (plain single shooting).
+    Open,
+    /// Feed-forward v under the PD law linearised about the guess,
+    /// u_t = v_t + K_t^PD (x_t − x̄_t), x̄ fixed unless re-centred.
+    Pd,
+    /// Feed-forward v under time-varying LQR gains of the current
+    /// linearisation, re-centred at every multiplier update and every
+    /// `recenter_interval` steps, with the Riccati pass's block-diagonal
+    /// Hessian as the L-BFGS initial matrix.
+    #[default]
+    Lqr,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct AdjointSettings {
@@ -50,19 +67,24 @@ pub struct AdjointSettings {
     /// Default 1: a terminal error of 1 then costs as much as the guess's
     /// effort; a fixed ρ₀ = 10 let the first steps throw the PD guess away.
     pub rho0_relative: f64,
-    /// Optimise feed-forward torques v under the linearised PD feedback
-    /// (u_t = v_t + K_t(x_t − x̄_t), see [`super::feedback`]) instead of u
-    /// itself. Default true: without it swingup2 and chain5 are too
-    /// ill-conditioned to make progress from the PD guess. Ignored (open
-    /// loop) under torque limits, where the box must stay a box in the
-    /// variables for the projection.
-    pub feedback: bool,
+    /// The variables: torques (`open`), feed-forward under linearised PD
+    /// (`pd`) or under LQR gains (`lqr`). Default `lqr`: open loop and PD
+    /// do not converge on swingup2 and chain5 from the PD guess (see the
+    /// module docs for the numbers). Ignored (open loop) under torque
+    /// limits, where the box must stay a box in the variables for the
+    /// projection.
+    pub feedback: Feedback,
     /// Re-linearise the feedback about the current trajectory (x̄ ← x,
-    /// v ← u) at every multiplier update and after this many accepted steps;
-    /// 0 keeps x̄ = the guess. Default 0: re-centring discards the L-BFGS
-    /// memory, and in our runs it did not speed up swingup2 and slowed seed.
+    /// v ← u, new gains, L-BFGS memory cleared) after this many accepted
+    /// steps; 0 only at multiplier updates (`lqr` always re-centres there,
+    /// `pd` only if this is positive). Default RECENTER.
     pub recenter_interval: usize,
-    /// Gains of the PD law whose linearisation is the feedback K_t (in the
+    /// State weight q of the LQR design, added as q·I to the Gauss–Newton
+    /// state Hessian (which is zero between constrained steps for the presets).
+    /// Default Q_REG: any q > 0 breaks the exact block-diagonal Hessian
+    /// in v, see [`super::feedback::Gains::riccati`].
+    pub lqr_state_weight: f64,
+    /// Gains of the PD law whose linearisation is the `pd` feedback (in the
     /// problem's units). Default K_p = 25, K_v = 10, the guess's own gains.
     pub feedback_gains: PdGains,
     /// The augmented-Lagrangian outer loop: ρ₀ = 100 (unused while
@@ -75,7 +97,7 @@ impl Default for AdjointSettings {
     fn default() -> Self {
         AdjointSettings {
             max_iterations: 20_000,
-            kkt_tolerance: 1e-6,
+            kkt_tolerance: 1e-7,
             constraint_tolerance: 1e-6,
             memory: 20,
             inner_tolerance0: 1e-2,
@@ -86,9 +108,10 @@ impl Default for AdjointSettings {
             max_backtracks: 40,
             max_extensions: 8,
             rho0_relative: 1.0,
-            feedback: true,
+            feedback: Feedback::Lqr,
             feedback_gains: PdGains::default(),
-            recenter_interval: 0,
+            recenter_interval: 10,
+            lqr_state_weight: 0.0,
             al: AlSettings {
                 rho0: 100.0,
                 ..AlSettings::default()

@@ -243,7 +243,7 @@ fn report_update_rule_diverges_on_seed() {
     }
 }
 
-/// Debugging aid: per-iteration trace (PRESET, ITERS, RHO, RC, KP, OPEN env vars).
+/// Debugging aid: per-iteration trace (PRESET, ITERS, RHO, RC, KP, FB, QREG, MEM env vars).
 #[test]
 #[ignore]
 fn trace() {
@@ -257,7 +257,22 @@ fn trace() {
     if let Ok(v) = std::env::var("RHO0") {
         set.al.rho0 = v.parse().unwrap();
     }
-    set.feedback = std::env::var("OPEN").is_err();
+    if let Ok(v) = std::env::var("FB") {
+        set.feedback = match v.as_str() {
+            "open" => Feedback::Open,
+            "pd" => Feedback::Pd,
+            _ => Feedback::Lqr,
+        };
+    }
+    if let Ok(v) = std::env::var("QREG") {
+        set.lqr_state_weight = v.parse().unwrap();
+    }
+    if let Ok(v) = std::env::var("KKT") {
+        set.kkt_tolerance = v.parse().unwrap();
+    }
+    if let Ok(v) = std::env::var("MEM") {
+        set.memory = v.parse().unwrap();
+    }
     if let Ok(v) = std::env::var("RC") {
         set.recenter_interval = v.parse().unwrap();
     }
@@ -273,7 +288,10 @@ fn trace() {
     for it in 0..iters {
         let r = m.compute_direction(&ocp).and_then(|_| m.try_step(&ocp));
         let ms = m.measures();
-        if it % 50 == 0 || r.is_err() || m.converged(&ocp) {
+        let every: usize = std::env::var("EVERY")
+            .map(|v| v.parse().unwrap())
+            .unwrap_or(50);
+        if it % every == 0 || r.is_err() || m.converged(&ocp) {
             println!(
                 "{it} J={:.8} fa={:.8} viol={:.3e} kkt={:.3e} rho={:e} outer={} inner_tol={:e} step={:?} pairs={}",
                 ms.cost, m.fa, ms.violation, ms.kkt, m.al.rho, m.outer, m.inner_tol, r, m.lbfgs.pairs()
@@ -283,4 +301,11 @@ fn trace() {
             break;
         }
     }
+    let rep = kkt(&ocp, m.trajectory());
+    println!(
+        "end: kkt::kkt stationarity = {:.3e}, open-loop measure = {:.3e}, terminal error = {:.3e}",
+        rep.stationarity,
+        m.open_loop_measure(&ocp),
+        ocp.terminal_error(&m.trajectory().xs)
+    );
 }
