@@ -141,6 +141,7 @@ impl Gains {
         ocp: &Ocp,
         rho: f64,
         q_reg: f64,
+        mu: f64,
         xs: &[f64],
         fx: &[DMatrix<f64>],
         fu: &[DMatrix<f64>],
@@ -156,7 +157,7 @@ impl Gains {
             b.tr_mul_to(&ws.pb, &mut ws.h);
             b.tr_mul_to(&ws.pa, &mut ws.g);
             for i in 0..nu {
-                ws.h[(i, i)] += 2.0 * ocp.r[i];
+                ws.h[(i, i)] += 2.0 * ocp.r[i] * (1.0 + mu);
             }
             // Symmetrise against rounding, then invert (n ≤ 8).
             for i in 0..nu {

@@ -137,6 +137,10 @@ pub struct Adjoint {
     /// Number of multiplier updates so far.
     outer: usize,
     since_recenter: usize,
+    /// Levenberg–Marquardt weight μ of the Riccati pass (H_t + 2μR).
+    mu: f64,
+    /// First trial step of the next line search.
+    alpha0: f64,
 }
 
 /// The scaled first-order measure max_i |P(g)_i| / max(1, max |2Ru|), where
@@ -206,6 +210,8 @@ impl Adjoint {
             inner_tol: settings.inner_tolerance0,
             outer: 0,
             since_recenter: 0,
+            mu: settings.lqr_regularization,
+            alpha0: 1.0,
         }
     }
 
@@ -316,6 +322,7 @@ impl Adjoint {
                         ocp,
                         self.al.rho,
                         self.settings.lqr_state_weight,
+                        self.mu,
                         &self.traj.xs,
                         &self.jac.fx,
                         &self.jac.fu,
@@ -394,6 +401,7 @@ impl Method for Adjoint {
         self.recenter(ocp);
         self.inner_tol = self.settings.inner_tolerance0;
         self.outer = 0;
+        self.alpha0 = 1.0;
         self.refresh(ocp)?;
         self.maybe_update_multipliers(ocp)
     }
@@ -428,7 +436,10 @@ impl Method for Adjoint {
     fn try_step(&mut self, ocp: &Ocp) -> Result<f64, Failure> {
         let s = self.settings;
         let f0 = self.fa;
-        let mut alpha = 1.0;
+        // Only the Gauss–Newton scale of the LQR preconditioner makes a
+        // remembered step meaningful (with H₀ = γI it hurt seed_limited).
+        let adaptive = s.adaptive_initial_step && self.gains.as_ref().is_some_and(|g| g.has_hinv);
+        let mut alpha = if adaptive { self.alpha0 } else { 1.0 };
         let mut cand_alpha = 0.0;
         let mut cand_fa = f64::INFINITY;
         let mut reduced = false;
@@ -558,6 +569,7 @@ impl Method for Adjoint {
             self.refresh(ocp)?;
         }
         self.maybe_update_multipliers(ocp)?;
+        self.alpha0 = (s.initial_step_growth * cand_alpha).clamp(s.min_initial_step, 1.0);
         Ok(cand_alpha)
     }
 

@@ -30,8 +30,13 @@ pub struct AdjointSettings {
     /// with Jacobians and one backward sweep (plus cheap plain rollouts when
     /// the line search backtracks).
     pub max_iterations: usize,
-    /// Tolerance on the first-order measure (scaled, projected ∇_u ℒ, see
-    /// [`super::Adjoint`]). Default 1e-6, the project-wide stationarity target.
+    /// Tolerance on the first-order measure (the scaled, projected gradient
+    /// in the current variables, see [`super::Adjoint`]). Default 1e-7, ten
+    /// times below the project-wide 1e-6: the measure is taken in v, and
+    /// the solver-independent one in u was up to 1.5× larger when this one
+    /// first fell below 1e-6 (seed: 9.5e-7 here, 1.46e-6 in `kkt::kkt`);
+    /// the extra decade costs 2–4 % more iterations (seed 77 → 80,
+    /// swingup2 226 → 235, chain5 1540 → 1561).
     pub kkt_tolerance: f64,
     /// Tolerance on max |c| (terminal and via-point residuals). Default 1e-6:
     /// a single-shooting method re-simulates its controls open loop, and on
@@ -59,6 +64,18 @@ pub struct AdjointSettings {
     /// exceeds f0 by at most ε|f0| is judged by its slope instead. Default
     /// 1e-10, a few hundred roundings of a sum of N terms.
     pub rounding_slack: f64,
+    /// With LQR feedback, start each line search at
+    /// clamp(growth · α_prev, `min_initial_step`, 1) (α_prev the step accepted
+    /// last) instead of at 1. Default false: far from the solution the
+    /// accepted steps on chain5 are ~1e-2 for hundreds of iterations, but
+    /// starting there did not lower the iteration counts (seed 77 → 77,
+    /// swingup2 235 → 235, chain5 1561 → 2974 iterations into another local
+    /// optimum, growth 4; open loop it made seed_limited fail to converge).
+    pub adaptive_initial_step: bool,
+    /// The growth factor above. Default 4.
+    pub initial_step_growth: f64,
+    /// Smallest first trial step. Default 1e-4.
+    pub min_initial_step: f64,
     /// Largest number of step-length reductions per line search. Default 40.
     pub max_backtracks: usize,
     /// Largest number of step-length extensions per line search. Default 8.
@@ -77,13 +94,24 @@ pub struct AdjointSettings {
     /// Re-linearise the feedback about the current trajectory (x̄ ← x,
     /// v ← u, new gains, L-BFGS memory cleared) after this many accepted
     /// steps; 0 only at multiplier updates (`lqr` always re-centres there,
-    /// `pd` only if this is positive). Default RECENTER.
+    /// `pd` only if this is positive). Default 10, measured (iterations for
+    /// seed / swingup2 / chain5, "–" = not converged in 5000–6000): 1: 62 /
+    /// 927 / –; 3: 67 / 257 / –; 5: – / – / 5041; 8: – / – / 5776;
+    /// 10: 77 / 226 / 1540; 15: – / – / 2548; 20: – / – / –; 30: 91 / 300 / –.
+    /// Chain5 ends in a different local optimum for nearly every value
+    /// (J from 2.9e4 to 5.3e5): from the PD guess (terminal error 28) the
+    /// first thousand steps are a global search.
     pub recenter_interval: usize,
     /// State weight q of the LQR design, added as q·I to the Gauss–Newton
     /// state Hessian (which is zero between constrained steps for the presets).
-    /// Default Q_REG: any q > 0 breaks the exact block-diagonal Hessian
-    /// in v, see [`super::feedback::Gains::riccati`].
+    /// Default 0: any q > 0 breaks the exact block-diagonal Hessian in v
+    /// (see [`super::feedback::Gains::riccati`]), and q = 10 slowed chain5
+    /// (2834 iterations at re-centring 10, into J = 2.0e6).
     pub lqr_state_weight: f64,
+    /// Levenberg–Marquardt weight μ: the Riccati pass uses H_t + 2μR (softer
+    /// gains, shorter Gauss–Newton steps). Default 0: μ = 1, 10, 100 made
+    /// chain5 slower (2683, > 4000, 3164 iterations).
+    pub lqr_regularization: f64,
     /// Gains of the PD law whose linearisation is the `pd` feedback (in the
     /// problem's units). Default K_p = 25, K_v = 10, the guess's own gains.
     pub feedback_gains: PdGains,
@@ -105,6 +133,9 @@ impl Default for AdjointSettings {
             armijo: 1e-4,
             curvature: 0.9,
             rounding_slack: 1e-10,
+            adaptive_initial_step: false,
+            initial_step_growth: 4.0,
+            min_initial_step: 1e-4,
             max_backtracks: 40,
             max_extensions: 8,
             rho0_relative: 1.0,
@@ -112,6 +143,7 @@ impl Default for AdjointSettings {
             feedback_gains: PdGains::default(),
             recenter_interval: 10,
             lqr_state_weight: 0.0,
+            lqr_regularization: 0.0,
             al: AlSettings {
                 rho0: 100.0,
                 ..AlSettings::default()
