@@ -35,6 +35,7 @@ use crate::diff::Dual;
 use crate::model::dynamics::inverse_dynamics;
 use crate::model::{MAX_LINKS, MAX_STATE};
 use crate::problem::{Ocp, PdGains};
+use crate::solver::kkt::ACTIVE_TOL;
 use nalgebra::DMatrix;
 
 /// Time-varying gains K_t (n × 2n, row-major per step) about x̄, and (after
@@ -46,6 +47,13 @@ pub struct Gains {
     /// H_t⁻¹ (n × n, per step), valid when `has_hinv`.
     pub hinv: Vec<f64>,
     pub has_hinv: bool,
+    /// Per (t, i): u_t,i was at a torque limit when the gains were made, so
+    /// its row of K_t is zero and u_t,i = v_t,i (the box is a box in v
+    /// there). The other components are clamped in the rollout, see
+    /// [`control`](Self::control).
+    pub active: Vec<bool>,
+    /// The torque limits (empty without).
+    umax: Vec<f64>,
     ws: RiccatiWorkspace,
 }
 
@@ -69,6 +77,8 @@ impl Gains {
             xref: vec![0.0; (n + 1) * nx],
             hinv: vec![0.0; n * nu * nu],
             has_hinv: false,
+            active: vec![false; n * nu],
+            umax: ocp.umax.clone().unwrap_or_default(),
             ws: RiccatiWorkspace {
                 p: DMatrix::zeros(nx, nx),
                 pa: DMatrix::zeros(nx, nx),
@@ -143,10 +153,17 @@ impl Gains {
         q_reg: f64,
         mu: f64,
         xs: &[f64],
+        us: &[f64],
         fx: &[DMatrix<f64>],
         fu: &[DMatrix<f64>],
     ) -> bool {
         let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
+        for (k, a) in self.active.iter_mut().enumerate() {
+            *a = !self.umax.is_empty() && {
+                let lim = self.umax[k % nu];
+                us[k].abs() >= lim - ACTIVE_TOL * lim.max(1.0)
+            };
+        }
         self.ws.p.fill(0.0);
         self.add_stage_hessian(ocp, rho, q_reg, n, &xs[n * nx..]);
         for t in (0..n).rev() {
@@ -158,6 +175,22 @@ impl Gains {
             b.tr_mul_to(&ws.pa, &mut ws.g);
             for i in 0..nu {
                 ws.h[(i, i)] += 2.0 * ocp.r[i] * (1.0 + mu);
+            }
+            // A control held at its limit is not fed back: with its row of
+            // G and its coupling in H removed, K's row is zero and the rest
+            // is the LQR of the free controls (P then sees only those).
+            for i in 0..nu {
+                if self.active[t * nu + i] {
+                    for j in 0..nx {
+                        ws.g[(i, j)] = 0.0;
+                    }
+                    for j in 0..nu {
+                        if j != i {
+                            ws.h[(i, j)] = 0.0;
+                            ws.h[(j, i)] = 0.0;
+                        }
+                    }
+                }
             }
             // Symmetrise against rounding, then invert (n ≤ 8).
             for i in 0..nu {
@@ -261,7 +294,9 @@ impl Gains {
         }
     }
 
-    /// u_t = v_t + K_t (x_t − x̄_t).
+    /// u_t = v_t + K_t (x_t − x̄_t), clamped into the torque box on the
+    /// components that are not `active` (the active ones are u = v, kept in
+    /// the box by the projection of v).
     #[inline]
     pub fn control(&self, t: usize, nx: usize, x: &[f64], v: &[f64], u: &mut [f64]) {
         let nu = v.len();
@@ -272,7 +307,39 @@ impl Gains {
             for j in 0..nx {
                 s += kt[i * nx + j] * (x[j] - xr[j]);
             }
+            if !self.umax.is_empty() && !self.active[t * nu + i] {
+                s = s.clamp(-self.umax[i], self.umax[i]);
+            }
             u[i] = s;
+        }
+    }
+
+    /// Whether u_t,i is fed back but clamped: then ∂u_t,i/∂(v, x) = 0.
+    #[inline]
+    pub fn saturated(&self, k: usize, u: f64) -> bool {
+        !self.umax.is_empty() && !self.active[k] && u.abs() >= self.umax[k % self.umax.len()]
+    }
+
+    /// Number of saturated components of `us` (see [`saturated`](Self::saturated)).
+    pub fn count_saturated(&self, us: &[f64]) -> usize {
+        us.iter()
+            .enumerate()
+            .filter(|&(k, &u)| self.saturated(k, u))
+            .count()
+    }
+
+    /// Projects the active components of `v` into the box (the others are
+    /// clamped in the rollout instead).
+    pub fn project(&self, v: &mut [f64]) {
+        if self.umax.is_empty() {
+            return;
+        }
+        let nu = self.umax.len();
+        for (k, x) in v.iter_mut().enumerate() {
+            if self.active[k] {
+                let l = self.umax[k % nu];
+                *x = x.clamp(-l, l);
+            }
         }
     }
 

@@ -139,6 +139,9 @@ pub struct Adjoint {
     since_recenter: usize,
     /// Levenberg–Marquardt weight μ of the Riccati pass (H_t + 2μR).
     mu: f64,
+    /// Fed-back torques clamped at a limit at the current iterate (their
+    /// gradient in v is zero, so the measure cannot see them; see `converged`).
+    saturated: usize,
     /// First trial step of the next line search.
     alpha0: f64,
 }
@@ -185,7 +188,11 @@ impl Adjoint {
     pub fn new(ocp: &Ocp, settings: AdjointSettings) -> Self {
         let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
         let len = nu * n;
-        let feedback = settings.feedback != Feedback::Open && ocp.umax.is_none();
+        let feedback = match settings.feedback {
+            Feedback::Open => false,
+            Feedback::Pd => ocp.umax.is_none(),
+            Feedback::Lqr => true,
+        };
         Adjoint {
             settings,
             gains: feedback.then(|| Gains::new(ocp)),
@@ -212,6 +219,7 @@ impl Adjoint {
             since_recenter: 0,
             mu: settings.lqr_regularization,
             alpha0: 1.0,
+            saturated: 0,
         }
     }
 
@@ -259,6 +267,10 @@ impl Adjoint {
             .constraint_violation(&self.traj.xs)
             .max(ocp.bound_violation(&self.traj.us));
         self.kkt = projected_measure(ocp, &self.grad, &self.traj.us, Some(&mut self.free_grad));
+        self.saturated = self
+            .gains
+            .as_ref()
+            .map_or(0, |g| g.count_saturated(&self.traj.us));
         if !(self.fa.is_finite() && self.kkt.is_finite() && self.violation.is_finite()) {
             return Err(Failure::Diverged(format!(
                 "non-finite objective or gradient (J_A = {}, kkt = {})",
@@ -324,6 +336,7 @@ impl Adjoint {
                         self.settings.lqr_state_weight,
                         self.mu,
                         &self.traj.xs,
+                        &self.traj.us,
                         &self.jac.fx,
                         &self.jac.fu,
                     );
@@ -332,6 +345,7 @@ impl Adjoint {
                         g.k.fill(0.0);
                         g.xref.copy_from_slice(&self.traj.xs);
                         g.has_hinv = false;
+                        g.active.fill(true);
                     }
                 }
                 _ => g.linearise_pd(ocp, self.settings.feedback_gains, &self.traj.xs),
@@ -450,7 +464,10 @@ impl Method for Adjoint {
             for k in 0..self.dir.len() {
                 self.trial_v[k] = self.v[k] + alpha * self.dir[k];
             }
-            ocp.project_controls(&mut self.trial_v);
+            match &self.gains {
+                Some(g) => g.project(&mut self.trial_v),
+                None => ocp.project_controls(&mut self.trial_v),
+            }
             // Change predicted along the (projected) path, gᵀ(v(α) − v).
             let dec = dot_diff(&self.grad, &self.trial_v, &self.v);
             rollout(
@@ -568,13 +585,20 @@ impl Method for Adjoint {
             self.recenter(ocp);
             self.refresh(ocp)?;
         }
+        if self.saturated > 0 && self.kkt <= self.inner_tol {
+            // Stationary up to the clamped torques: re-centre so that they
+            // become active (u = v, box in v) and their multipliers show.
+            self.recenter(ocp);
+            self.refresh(ocp)?;
+        }
         self.maybe_update_multipliers(ocp)?;
         self.alpha0 = (s.initial_step_growth * cand_alpha).clamp(s.min_initial_step, 1.0);
         Ok(cand_alpha)
     }
 
     fn converged(&self, _: &Ocp) -> bool {
-        self.kkt <= self.settings.kkt_tolerance
+        self.saturated == 0
+            && self.kkt <= self.settings.kkt_tolerance
             && self.violation <= self.settings.constraint_tolerance
     }
 

@@ -113,6 +113,10 @@ impl Jacobians {
                 for i in 0..nx {
                     s += col[i] * lam[i];
                 }
+                // A clamped torque does not move with v or x.
+                if gains.is_some_and(|g| g.saturated(t * nu + k, us[t * nu + k])) {
+                    s = 0.0;
+                }
                 grad[t * nu + k] = s;
             }
             if t == 0 {

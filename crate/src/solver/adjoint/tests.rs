@@ -212,7 +212,7 @@ fn lqr_feedback_shrinks_the_terminal_sensitivity_on_swingup2() {
     jac.forward(&ocp, None, &guess.us, &mut xs, &mut us);
     let mut lqr = Gains::new(&ocp);
     let rho = ocp.cost(&xs, &us);
-    assert!(lqr.riccati(&ocp, rho, 0.0, 0.0, &xs, &jac.fx, &jac.fu));
+    assert!(lqr.riccati(&ocp, rho, 0.0, 0.0, &xs, &us, &jac.fx, &jac.fu));
     let h = 1e-7;
     let nx = ocp.nx();
     let sens = |gains: Option<&Gains>| {
