@@ -5,19 +5,27 @@
 //!     u_t = v_t + K_t (x_t − x̄_t)
 //! ```
 //!
-//! with x̄ the PD guess's states and K_t = ∂u_PD/∂x at x̄_t the linearisation
-//! of the computed-torque PD law (report §III.b) that produced the guess.
-//! Along x̄ the linearised closed loop is δq̈ = −K_p δq − K_v δq̇ (the law
-//! cancels the dynamics to first order), so perturbations of v_s decay like
-//! e^{−ω(t−s)} instead of growing like e^{+λ(t−s)} through the unstable
-//! upright equilibrium. That matters: from the PD guess the open-loop
-//! sensitivity ∂x_N/∂u_0 on swingup2 is ~10⁷ and on chain5 beyond 10¹⁵, so
-//! the Hessian of any penalty on x_N has a condition number past 1/ε and
-//! no line search can make progress in u; in v it is moderate. For every v
+//! about a centre trajectory x̄. Two choices of K_t:
+//!
+//! * LQR ([`Gains::riccati`], the default): the time-varying Riccati gains
+//!   of the Gauss–Newton model of J_A linearised about the current
+//!   trajectory, re-made whenever the solver re-centres;
+//! * PD ([`Gains::linearise_pd`]): K_t = ∂u_PD/∂x at x̄_t, the linearisation
+//!   of the computed-torque PD law (report §III.b) that produced the guess.
+//!   Along x̄ the linearised closed loop is δq̈ = −K_p δq − K_v δq̇, which
+//!   damps perturbations but knows nothing of the terminal constraint; it
+//!   was not enough for swingup2 and chain5.
+//!
+//! Either way perturbations of v_s no longer grow like e^{+λ(t−s)} through
+//! the unstable upright equilibrium (from the PD guess the open-loop
+//! ∂x_N/∂u_0 on swingup2 is ~7e5 and on chain5 beyond 1e15). For every v
 //! there is exactly one trajectory and one u, and back, so the problem is
 //! unchanged: this is a change of variables (a nonlinear preconditioner), in
 //! the spirit of the closed-loop forward pass of DDP (Mayne 1966) and of
-//! stabilised multiple shooting.
+//! stabilised multiple shooting. Under torque limits the fed-back
+//! components are clamped in the rollout (see [`Gains::control`]), which
+//! makes the map piecewise smooth; the solver only stops where no
+//! fed-back torque is clamped, where it is a local bijection again.
 //!
 //! The costate sweep for x_{t+1} = F(x_t, v_t + K_t(x_t − x̄_t)) with running
 //! cost uᵀRu picks up the feedback through ℓ̃_x = 2K_tᵀRu_t and

@@ -15,22 +15,59 @@
 //!     ∂J_A/∂u_t = H_u = 2R u_t + F_uᵀ λ_{t+1}
 //! ```
 //!
-//! (tested against central differences of J_A). The variables are by
-//! default feed-forward torques v under the linearised PD feedback,
-//! u_t = v_t + K_t(x_t − x̄_t) ([`feedback`]): an exact change of variables
-//! whose only purpose is conditioning (from the PD guess the open-loop
-//! ∂x_N/∂u_0 is ~10⁷ on swingup2). The gradient in v is the same H_u with the
-//! closed-loop costate.
+//! (tested against central differences of J_A, also under the feedback and
+//! the torque limits).
+//!
+//! # The variables: LQR-stabilised shooting
+//!
+//! Plain single shooting in u is hopeless on the swing-ups: from the PD
+//! guess ∂x_N/∂u_0 is 7e5 on swingup2 (measured by the test
+//! `lqr_feedback_shrinks_the_terminal_sensitivity_on_swingup2`) and beyond
+//! 1e15 on chain5, so the terminal penalty's Hessian in u has a condition
+//! number near or past 1/ε. The variables are therefore feed-forward torques
+//! v under time-varying feedback about a centre trajectory x̄ ([`feedback`]):
+//!
+//! ```text
+//!     u_t = v_t + K_t (x_t − x̄_t)
+//! ```
+//!
+//! an exact change of variables (for every v one trajectory and one u, and
+//! back), whose gradient is the same H_u with the closed-loop costate
+//! λ_t = ℓ_x + F_xᵀλ_{t+1} + K_tᵀ g_t + ∂P/∂x_t. K_t are the LQR gains of
+//! the Gauss–Newton model of J_A linearised about the current trajectory
+//! (Riccati pass, [`feedback::Gains::riccati`]): under them the model's
+//! Hessian in v is block diagonal, diag(H_t) with H_t = 2R + B_tᵀP_{t+1}B_t,
+//! which is used as the L-BFGS initial matrix H₀ (so the first step after
+//! a re-centring is the Gauss–Newton / iLQR step, Li & Todorov 2004, and
+//! the pairs add the dynamics' second-order terms). With the gains,
+//! ∂x_N/∂v_0 on swingup2 is 1e-6 instead of 7e5. Every `recenter_interval`
+//! (10) accepted steps and at every multiplier update the centre moves to
+//! the current iterate (x̄ ← x, v ← u, new gains, memory cleared); J_A and
+//! the trajectory do not change there, only the coordinates. This is
+//! closed-loop ("stabilised") single shooting, the forward pass of DDP
+//! (Mayne 1966; Jacobson & Mayne 1970) used as a preconditioner of a
+//! gradient method.
+//!
+//! Torque limits: at a re-centring, a torque at its limit is not fed back
+//! (its row of K is zero, and the Riccati pass treats it as fixed), so it is
+//! u = v and the box is a box in that v; a fed-back torque that the rollout
+//! would push out of the box is clamped, with zero derivative (the sweep
+//! drops its g_t,i). Such clamped torques hide their bound multipliers, so
+//! the iterate only counts as converged when there are none; when the
+//! measure falls below the inner tolerance with some present, the centre
+//! moves, which makes them active. (`feedback = open` keeps the old
+//! projected open-loop L-BFGS, `pd` the linearised PD law of the guess.)
 //!
 //! # One iteration
 //!
 //! * `compute_direction`: the L-BFGS two-loop recursion ([`lbfgs`]; Nocedal
-//!   1980, Liu & Nocedal 1989; memory m = `memory`, H₀ = γI with
-//!   γ = sᵀy/yᵀy of the newest pair, H₀ = (2R)⁻¹ before any pair) applied to
-//!   the *projected* gradient: components at a torque limit whose descent
-//!   direction points out of the box are zeroed before and after the
-//!   recursion (the active-set projected L-BFGS of e.g. Kim, Sra & Dhillon
-//!   2010). The result is a descent direction for the free variables.
+//!   1980, Liu & Nocedal 1989; memory m = `memory`, H₀ = diag(H_t)⁻¹ with the
+//!   LQR variables, else γI with γ = sᵀy/yᵀy of the newest pair and (2R)⁻¹
+//!   before any pair) applied to the *projected* gradient: components at a
+//!   torque limit whose descent direction points out of the box are zeroed
+//!   before and after the recursion (the active-set projected L-BFGS of e.g.
+//!   Kim, Sra & Dhillon 2010). The result is a descent direction for the
+//!   free variables.
 //! * `try_step`: a line search on the projected path v(α) = P(v + αd):
 //!   Armijo on φ(α) − φ(0) ≤ c₁ gᵀ(v(α) − v), backtracking by safeguarded
 //!   quadratic interpolation; once Armijo holds the gradient is evaluated and
@@ -53,11 +90,23 @@
 //!
 //! # Stopping
 //!
-//! `measures().kkt` is max |P(H_u)| / max(1, max |2Ru|) with H_u from the
-//! open-loop costate sweep carrying the multipliers ν + ρc (the exact
-//! ∇_uℒ of the constrained problem for those multipliers), projected at the
-//! bounds; converged when it is ≤ `kkt_tolerance` and the violation (max |c|
-//! plus bound excess) ≤ `constraint_tolerance` (1e-6 for this method).
+//! `measures().kkt` is max |P(g)| / max(1, max |2Ru|), g = ∂J_A/∂v the
+//! gradient in the current variables (closed-loop costate, multipliers
+//! ν + ρc inside J_A), P zeroing the components at a torque limit that
+//! point out of the box; converged when it is ≤ `kkt_tolerance` (1e-7), no
+//! fed-back torque is clamped, and the violation (max |c| plus bound
+//! excess) ≤ `constraint_tolerance` (1e-6 for this method). Since v ↦ u is
+//! a bijection with u = v + Kδx, g = 0 is exactly stationarity in u
+//! (∂ℒ/∂u = 0 with the same multipliers), and near it the two differ by the
+//! factor ∂u/∂v. Why not the open-loop ∇_uℒ: it is g_u = (∂v/∂u)ᵀ g, and
+//! ∂v/∂u carries the open-loop sensitivity: at the converged chain5
+//! iterate (this measure 6e-8, terminal error 1.7e-7) the open-loop
+//! measure ([`Adjoint::open_loop_measure`]) is 1.8e15 and the
+//! solver-independent `kkt::kkt` reports 1.0, both pure rounding
+//! amplified by the unstable open loop; on seed, swingup2 and seed_limited
+//! the two agree (`kkt::kkt` 4e-8, 3e-8, 4e-9 at this measure's 6e-8,
+//! 3e-8, 2e-8). The tests assert `kkt::kkt` ≤ 1e-6 there and print it on
+//! chain5.
 //!
 //! # Why the report's version diverged
 //!
@@ -80,8 +129,14 @@
 //!
 //! # Limits
 //!
-//! Single shooting with a first-order method is slow on the unstable
-//! swing-ups: see the tests for the measured iteration counts.
+//! From the PD guess chain5 starts with a terminal error of 28 and J = 5.8e6;
+//! the first ~1300 iterations take steps ~1e-2 (the linearisation is far
+//! from valid over a full Gauss–Newton step), and which local optimum the
+//! solve ends in depends on the settings (J between 2.9e4 and 2.0e6 in the
+//! scans recorded on [`AdjointSettings`]). The defaults give J = 181183.68.
+//! The open-loop replay of the converged chain5 torques drifts by O(100):
+//! the solver's trajectory is its own closed-loop rollout (dynamics defect
+//! 7e-14), the replay amplifies rounding by the open-loop sensitivity.
 
 mod feedback;
 mod lbfgs;

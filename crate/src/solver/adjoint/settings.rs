@@ -25,10 +25,11 @@ pub enum Feedback {
 #[serde(default)]
 pub struct AdjointSettings {
     /// Iteration limit (one iteration = one L-BFGS direction + one line
-    /// search). Default 20000: first-order methods on the ill-conditioned
-    /// chain5 need thousands of iterations; each costs only one forward sweep
-    /// with Jacobians and one backward sweep (plus cheap plain rollouts when
-    /// the line search backtracks).
+    /// search). Default 20000: chain5 takes ~1600 iterations from the PD
+    /// guess (most of them a globalisation phase with steps ~1e-2), and
+    /// settings that land in another local optimum took up to ~6000; each
+    /// costs one forward sweep with Jacobians and one backward sweep (plus
+    /// plain rollouts when the line search backtracks).
     pub max_iterations: usize,
     /// Tolerance on the first-order measure (the scaled, projected gradient
     /// in the current variables, see [`super::Adjoint`]). Default 1e-7, ten
@@ -43,10 +44,11 @@ pub struct AdjointSettings {
     /// chain5 the rounding of that rollout alone is amplified to ~1e-8 at x_N,
     /// so 1e-8 is not a reliable target for this method.
     pub constraint_tolerance: f64,
-    /// L-BFGS memory m (pairs kept). Default 20: the augmented-Lagrangian
-    /// penalty adds a rank-2n term ρ CᵀC to the Hessian (2n = 10 on chain5), and
-    /// the memory must be able to hold at least that subspace plus some of the
-    /// dynamics' curvature.
+    /// L-BFGS memory m (pairs kept). Default 20. With `lqr` the memory is
+    /// cleared at every re-centring, so at most `recenter_interval` pairs are
+    /// ever held (the penalty's ρCᵀC is in H₀ already); open loop, the pairs
+    /// must hold the rank-2n penalty term plus some of the dynamics'
+    /// curvature (seed_limited open loop: 11211 iterations at m = 20, 9201 at 40).
     pub memory: usize,
     /// First inner tolerance ω₀ on the scaled gradient of J_A before the first
     /// multiplier update. Default 1e-2: early multiplier updates are cheap and
@@ -86,10 +88,10 @@ pub struct AdjointSettings {
     pub rho0_relative: f64,
     /// The variables: torques (`open`), feed-forward under linearised PD
     /// (`pd`) or under LQR gains (`lqr`). Default `lqr`: open loop and PD
-    /// do not converge on swingup2 and chain5 from the PD guess (see the
-    /// module docs for the numbers). Ignored (open loop) under torque
-    /// limits, where the box must stay a box in the variables for the
-    /// projection.
+    /// do not converge on swingup2 and chain5 from the PD guess, and take
+    /// 1475 and 11211 iterations on seed and seed_limited (`lqr`: 81, 133;
+    /// see the module docs). `pd` falls back to open loop under torque
+    /// limits; `lqr` handles them (see [`super::feedback::Gains::control`]).
     pub feedback: Feedback,
     /// Re-linearise the feedback about the current trajectory (x̄ ← x,
     /// v ← u, new gains, L-BFGS memory cleared) after this many accepted

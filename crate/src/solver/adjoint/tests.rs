@@ -86,6 +86,58 @@ fn costate_gradient_matches_central_differences() {
     }
 }
 
+/// The same check under torque limits with LQR gains: components at a
+/// limit at the centre are not fed back (u = v), the others are clamped in
+/// the rollout, and a clamped torque contributes nothing to ∂J_A/∂v.
+#[test]
+fn costate_gradient_with_limits_and_lqr_gains_matches_central_differences() {
+    let ocp = preset("seed_limited").unwrap().discretise().unwrap();
+    let mut al = AugmentedLagrangian::new(&ocp, AlSettings::default());
+    for (k, v) in al.nu.iter_mut().enumerate() {
+        *v = 0.4 - 0.2 * k as f64;
+    }
+    al.rho = 50.0;
+    let guess = pd_guess(&ocp, ocp.pd);
+    let mut xs = vec![0.0; guess.xs.len()];
+    let mut us = vec![0.0; guess.us.len()];
+    let mut jac = Jacobians::new(&ocp);
+    jac.forward(&ocp, None, &guess.us, &mut xs, &mut us);
+    let mut lqr = Gains::new(&ocp);
+    assert!(lqr.riccati(&ocp, al.rho, 0.0, 0.0, &xs, &us, &jac.fx, &jac.fu));
+    let active = lqr.active.iter().filter(|&&a| a).count();
+    // Push the fed-back torques around so that some of them clamp.
+    let v: Vec<f64> = guess
+        .us
+        .iter()
+        .enumerate()
+        .map(|(k, u)| u + 3.0 * (0.37 * k as f64).sin())
+        .collect();
+    jac.forward(&ocp, Some(&lqr), &v, &mut xs, &mut us);
+    let saturated = lqr.count_saturated(&us);
+    assert!(
+        active > 0 && saturated > 0,
+        "active {active}, saturated {saturated}"
+    );
+    let mut grad = vec![0.0; v.len()];
+    jac.backward(&ocp, &mut al, Some(&lqr), &xs, &us, &mut grad);
+    let scale = grad.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    let h = 1e-6;
+    let mut worst: f64 = 0.0;
+    for k in (0..v.len()).step_by(7) {
+        let mut vp = v.clone();
+        let mut vm = v.clone();
+        vp[k] += h;
+        vm[k] -= h;
+        let fd = (objective(&ocp, &al, Some(&lqr), &vp) - objective(&ocp, &al, Some(&lqr), &vm))
+            / (2.0 * h);
+        worst = worst.max((fd - grad[k]).abs() / scale.max(1.0));
+    }
+    println!(
+        "limits + LQR: {active} active, {saturated} clamped, worst relative error {worst:.1e}"
+    );
+    assert!(worst <= 1e-6, "worst relative gradient error {worst}");
+}
+
 struct Outcome {
     status: Status,
     cost: f64,
