@@ -95,7 +95,7 @@
 //! ν + ρc inside J_A), P zeroing the components at a torque limit that
 //! point out of the box; converged when it is ≤ `kkt_tolerance` (1e-7), no
 //! fed-back torque is clamped, and the violation (max |c| plus bound
-//! excess) ≤ `constraint_tolerance` (1e-6 for this method). Since v ↦ u is
+//! excess) ≤ `constraint_tolerance` (1e-8). Since v ↦ u is
 //! a bijection with u = v + Kδx, g = 0 is exactly stationarity in u
 //! (∂ℒ/∂u = 0 with the same multipliers), and near it the two differ by the
 //! factor ∂u/∂v. Why not the open-loop ∇_uℒ: it is g_u = (∂v/∂u)ᵀ g, and
@@ -134,7 +134,8 @@
 //! from valid over a full Gauss–Newton step), and which local optimum the
 //! solve ends in depends on the settings (J between 2.9e4 and 2.0e6 in the
 //! scans recorded on [`AdjointSettings`]). The defaults give J = 181183.68.
-//! The open-loop replay of the converged chain5 torques drifts by O(100):
+//! The open-loop replay of the converged chain5 torques drifts by O(100) or
+//! diverges outright (1e2 to 8e17 in our runs):
 //! the solver's trajectory is its own closed-loop rollout (dynamics defect
 //! 7e-14), the replay amplifies rounding by the open-loop sensitivity.
 

@@ -39,10 +39,13 @@ pub struct AdjointSettings {
     /// the extra decade costs 2–4 % more iterations (seed 77 → 80,
     /// swingup2 226 → 235, chain5 1540 → 1561).
     pub kkt_tolerance: f64,
-    /// Tolerance on max |c| (terminal and via-point residuals). Default 1e-6:
-    /// a single-shooting method re-simulates its controls open loop, and on
-    /// chain5 the rounding of that rollout alone is amplified to ~1e-8 at x_N,
-    /// so 1e-8 is not a reliable target for this method.
+    /// Tolerance on max |c| (terminal and via-point residuals). Default 1e-8,
+    /// the project-wide terminal target: the iterate is the closed-loop
+    /// rollout, whose terminal state is not amplified rounding (the
+    /// open-loop replay of chain5's torques is, by 1e2 to 8e17), and 1e-8 costs
+    /// 2–7 % more iterations than 1e-6 (seed 81 → 86, swingup2 236 → 250,
+    /// seed_limited 133 → 136, chain5 1562 → 1678) while making J accurate
+    /// to ~1e-9 relative instead of ~1e-6 (J ≈ J_A − νᵀc).
     pub constraint_tolerance: f64,
     /// L-BFGS memory m (pairs kept). Default 20. With `lqr` the memory is
     /// cleared at every re-centring, so at most `recenter_interval` pairs are
@@ -128,7 +131,7 @@ impl Default for AdjointSettings {
         AdjointSettings {
             max_iterations: 20_000,
             kkt_tolerance: 1e-7,
-            constraint_tolerance: 1e-6,
+            constraint_tolerance: 1e-8,
             memory: 20,
             inner_tolerance0: 1e-2,
             inner_tolerance_factor: 0.1,

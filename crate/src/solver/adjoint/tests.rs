@@ -205,7 +205,7 @@ fn solve(name: &str) -> Outcome {
 fn check(name: &str) -> Outcome {
     let o = solve(name);
     assert_eq!(o.status, Status::Converged, "{name}");
-    assert!(o.terminal <= 1e-6, "{name}: terminal error {}", o.terminal);
+    assert!(o.terminal <= 1e-8, "{name}: terminal error {}", o.terminal);
     assert!(o.own <= 1e-6, "{name}: own measure {}", o.own);
     assert!(o.cost.is_finite() && o.iterations > 0);
     o
@@ -286,36 +286,6 @@ fn lqr_feedback_shrinks_the_terminal_sensitivity_on_swingup2() {
     assert!(closed < 1e-3 * open, "open {open}, closed {closed}");
 }
 
-/// What does hold on the swing-up: a bounded run from the PD guess stays
-/// finite and lowers the effort by more than an order of magnitude while
-/// keeping the terminal error small.
-#[test]
-fn makes_progress_on_swingup2() {
-    let ocp = preset("swingup2").unwrap().discretise().unwrap();
-    let guess = pd_guess(&ocp, ocp.pd);
-    let j0 = ocp.cost(&guess.xs, &guess.us);
-    let settings = AdjointSettings {
-        max_iterations: 1500,
-        ..AdjointSettings::default()
-    };
-    let r = run(
-        Box::new(Adjoint::new(&ocp, settings)),
-        &ocp,
-        &guess,
-        &mut Silent,
-    );
-    println!(
-        "adjoint swingup2 (1500 iterations): {:?} J = {:.4} (guess {j0:.4}) violation = {:.2e} {:.1} ms",
-        r.status, r.cost, r.violation, r.solve_ms
-    );
-    assert!(matches!(
-        r.status,
-        Status::IterationLimit | Status::Converged
-    ));
-    assert!(r.cost < 0.1 * j0, "J = {}", r.cost);
-    assert!(r.violation < 0.1, "violation {}", r.violation);
-}
-
 /// The report's rule (full replacement u ← −F_uᵀλ, terminal costate from the
 /// pseudo-inverse, no step size) on `seed` from the same PD guess that the
 /// corrected method solves: within a few iterations the terminal error of the
@@ -390,6 +360,9 @@ fn trace() {
     }
     if let Ok(v) = std::env::var("MU") {
         set.lqr_regularization = v.parse().unwrap();
+    }
+    if let Ok(v) = std::env::var("CT") {
+        set.constraint_tolerance = v.parse().unwrap();
     }
     if let Ok(v) = std::env::var("KKT") {
         set.kkt_tolerance = v.parse().unwrap();
