@@ -100,12 +100,13 @@
 //! (∂ℒ/∂u = 0 with the same multipliers), and near it the two differ by the
 //! factor ∂u/∂v. Why not the open-loop ∇_uℒ: it is g_u = (∂v/∂u)ᵀ g, and
 //! ∂v/∂u carries the open-loop sensitivity: at the converged chain5
-//! iterate (this measure 6e-8, terminal error 1.7e-7) the open-loop
-//! measure ([`Adjoint::open_loop_measure`]) is 1.8e15 and the
-//! solver-independent `kkt::kkt` reports 1.0, both pure rounding
-//! amplified by the unstable open loop; on seed, swingup2 and seed_limited
-//! the two agree (`kkt::kkt` 4e-8, 3e-8, 4e-9 at this measure's 6e-8,
-//! 3e-8, 2e-8). The tests assert `kkt::kkt` ≤ 1e-6 there and print it on
+//! iterate (this measure 9.5e-8, terminal error 6.5e-10) the open-loop
+//! measure ([`Adjoint::open_loop_measure`]) is 2.6e15 and the
+//! solver-independent `kkt::kkt` reports 1.0: both are computed through
+//! the open-loop sensitivity (~1e15 along this trajectory), which double
+//! precision cannot resolve, so they say nothing either way; on seed,
+//! swingup2 and seed_limited the two agree (`kkt::kkt` 1.5e-8, 5.9e-8,
+//! 6.0e-8 at this measure's 1.6e-8, 6.0e-8, 3.1e-8). The tests assert `kkt::kkt` ≤ 1e-6 there and print it on
 //! chain5.
 //!
 //! # Why the report's version diverged

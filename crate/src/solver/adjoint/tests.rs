@@ -237,10 +237,10 @@ fn converges_on_swingup2() {
 
 /// On chain5 the solver-independent `kkt::kkt` is not a usable measure of
 /// this (or any single-shooting) trajectory: its open-loop costate sweep
-/// multiplies by the open-loop sensitivity, ~1e15–1e16 along the solution
-/// (the open-loop measure of the converged iterate was 1.8e15, and
-/// `kkt::kkt` reported 1.0, its least-squares multipliers swamped by
-/// rounding), while the gradient in the LQR-closed-loop variables is 6e-8.
+/// multiplies by the open-loop sensitivity, ~1e15 along the solution
+/// (measured at the converged iterate: open-loop measure 2.6e15,
+/// `kkt::kkt` 1.0, not resolvable in double precision), while the gradient
+/// in the LQR-closed-loop variables is 9.5e-8.
 /// So only the own measure is asserted; `kkt::kkt` is printed.
 #[test]
 fn converges_on_chain5() {
