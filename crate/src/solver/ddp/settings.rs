@@ -1,0 +1,110 @@
+//! Settings of DDP / iLQR, each with its default and the reason for it.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct DdpSettings {
+    /// Iteration limit (one iteration = one backward pass with its
+    /// regularisation retries plus one forward line search). Default 3000:
+    /// full DDP needs 26–303 on the presets; iLQR (Gauss–Newton, linear
+    /// rate) ≈ 550 on swingup2 and ≈ 2000 on chain5.
+    pub max_iterations: usize,
+    /// First-order tolerance on the closed-loop measure max |Q_u + Q_uν δν|
+    /// (∇_u ℒ from the Riccati sweep, free components and sign-violating
+    /// parts at limits) divided by max(1, max |2 R u|) (the scaling of
+    /// `kkt::kkt`). Default 1e-8: one quadratic step past 1e-4, near the
+    /// rounding floor of the measure (≈ 1e-9 on seed), and well below the
+    /// 1e-6 that the independent KKT check is held to.
+    pub tolerance: f64,
+    /// Largest accepted equality violation (terminal and via-points, max-abs).
+    /// Default 1e-8, the project's terminal tolerance.
+    pub terminal_tolerance: f64,
+    /// Initial state regularisation μ (V'_xx + μI, Tassa et al. 2012).
+    /// Default 0: from the PD guess Q_uu ≈ 2R is positive definite, and μ > 0
+    /// only slows the first steps.
+    pub mu_init: f64,
+    /// μ_min of Tassa, Erez & Todorov (2012): below it μ snaps to 0, and on a
+    /// failure μ jumps to at least this. Default 1e-3: μ enters Q_uu as
+    /// μ F_uᵀF_u ≈ μ dt² M⁻², so this is ≈ 1e-7 of 2R at dt = 0.01.
+    pub mu_min: f64,
+    /// μ beyond which the solve stalls. Default 1e14 (≈ 1e10 of 2R).
+    pub mu_max: f64,
+    /// Δ₀, the factor of the μ schedule (μ ← μ·Δ, Δ ← Δ·Δ₀ on failure,
+    /// Δ ← Δ/Δ₀ on success). Default 1.6, as in Tassa's iLQG code.
+    pub mu_factor: f64,
+    /// Armijo constant c₁ on the ratio z = actual / expected merit decrease.
+    /// Default 1e-4 (Nocedal & Wright's customary value).
+    pub armijo: f64,
+    /// Backtracking factor of the line search α ∈ {1, β, β², …}. Default 0.5.
+    pub backtrack: f64,
+    /// Smallest α tried before the step is rejected and μ raised.
+    /// Default 1e-4 (14 halvings).
+    pub min_step: f64,
+    /// Penalty ρ of the augmented Lagrangian J + νᵀc + ½ρ‖c‖², used both in
+    /// the backward pass and as the line-search merit (with ν = ν + δν).
+    /// It does not move the solution or the Newton step of the linearised
+    /// problem (½ρ‖c + Cδx‖² is constant where Cδx = −c), but its curvature
+    /// ρCᵀC gives the feedback gains K_x a pull towards the constraint, so
+    /// that the nonlinear forward pass stays near feasibility; without it
+    /// V_xx(N) = 0 and the forward pass is nearly open loop; and it makes the
+    /// fixed-ν Lagrangian convex enough in u for full DDP's stage-wise Q_uu
+    /// to be positive definite. Default 1e5: with 1e3, full DDP's Q_uu was
+    /// indefinite on seed even at the solution; ρ dt² M⁻² ≈ 10 against
+    /// 2R = 2 keeps Q_uu well scaled. It only grows, when needed to make
+    /// the step a descent direction of the merit.
+    pub penalty: f64,
+    /// Largest penalty ρ. Default 1e8: beyond, Q_uu ≈ ρ F_uᵀF_u swamps 2R.
+    pub max_penalty: f64,
+    /// The multiplier step δν of the constrained Riccati recursion is used
+    /// once the equality violation is at most this; above it (e.g. a PD
+    /// guess that saturates and misses the goal by radians) the linearised
+    /// constraint is a poor model, and steps are augmented-Lagrangian ones
+    /// at fixed ν (ALTRO style) with the update ν ← ν + ρc whenever the
+    /// fixed-ν problem is solved to `al_tolerance`. Default 1e-2.
+    pub newton_violation: f64,
+    /// First-order tolerance of the fixed-ν subproblem before ν ← ν + ρc.
+    /// Default 1e-3 (loose: the point is only to move ν while far).
+    pub al_tolerance: f64,
+    /// Whether full DDP takes Gauss–Newton steps in the augmented-Lagrangian
+    /// phase (violation above `newton_violation`). Default true: the
+    /// multipliers are poor there and the exact model is costly and
+    /// indefinite (measured: same iterations on the presets either way).
+    pub gauss_newton_far: bool,
+    /// In the Newton phase full DDP adds the second-order dynamics terms
+    /// once the first-order measure is at most this; before, it takes
+    /// Gauss–Newton steps. Default 1e-2: on chain5 one tensor contraction
+    /// (`diff::step::weighted_hessian`, 15 forward-over-forward passes per
+    /// step) costs ≈ 15 Gauss–Newton backward passes, and from 1e-2 on the
+    /// exact model still gives the quadratic tail (measured, chain5: 303
+    /// iterations, 56 with tensor terms, vs 155 / 154 with no threshold and
+    /// 2.5× the time).
+    pub tensor_threshold: f64,
+    /// Iteration limit of the projected-Newton box QP (Tassa, Mansard &
+    /// Todorov 2014) for torque limits. Default 100 (it needs a handful).
+    pub box_qp_iterations: usize,
+}
+
+impl Default for DdpSettings {
+    fn default() -> Self {
+        DdpSettings {
+            max_iterations: 3000,
+            tolerance: 1e-8,
+            terminal_tolerance: 1e-8,
+            mu_init: 0.0,
+            mu_min: 1e-3,
+            mu_max: 1e14,
+            mu_factor: 1.6,
+            armijo: 1e-4,
+            backtrack: 0.5,
+            min_step: 1e-4,
+            penalty: 1e5,
+            tensor_threshold: 1e-2,
+            gauss_newton_far: true,
+            max_penalty: 1e8,
+            newton_violation: 1e-2,
+            al_tolerance: 1e-3,
+            box_qp_iterations: 100,
+        }
+    }
+}
