@@ -84,9 +84,23 @@
 //!   kkt_tolerance, factor·ω), and the gradient is recomputed (a backward
 //!   sweep only). L-BFGS memory is cleared when ρ changes.
 //!
-//! ρ₀ = `rho0_relative` · J(guess): a terminal error of 1 costs as much as
-//! the guess's effort (a fixed ρ₀ = 10 let the first steps discard the PD
-//! guess for u ≈ 0 and end in a poor local optimum).
+//! ρ₀ = 1000 fixed. The penalty at the start decides which local optimum a
+//! swing-up ends in (iterations and J from the PD guess, at re-centring 10):
+//!
+//! ```text
+//!     ρ₀            seed           swingup2        seed_limited    chain5
+//!     100           155 / 17075.5  988 / 1909.0    225 / 11565.3   4432 / 8266.7
+//!     1000          148 / 17075.5  436 / 3388.4    212 / 11565.3   2383 / 8321.7
+//!     1e4, 1e5      –              –               –               3844 / 1.5e5, 4277 / 1.4e6
+//!     1·J(guess)    87 / 17075.5   251 / 3404.7    137 / 8642.4    1679 / 1.8e5
+//! ```
+//!
+//! (chain5 at ρ₀ = 300, 3000: J = 8797, 15457; at ρ₀ = 1000 with re-centring
+//! 8 or 12: 13642, 7147.) A large ρ₀ makes the first steps chase the
+//! terminal error alone; with ρ₀ = J(guess) (the open-loop version's rule) chain5
+//! starts at 5.8e6 and ends 20× above the ρ₀ = 1000 optimum. ρ₀ = 1000
+//! is the compromise: chain5's J in the 1e4 range over a factor 10 in ρ₀,
+//! fewer iterations than ρ₀ = 100.
 //!
 //! # Stopping
 //!
@@ -100,13 +114,15 @@
 //! (∂ℒ/∂u = 0 with the same multipliers), and near it the two differ by the
 //! factor ∂u/∂v. Why not the open-loop ∇_uℒ: it is g_u = (∂v/∂u)ᵀ g, and
 //! ∂v/∂u carries the open-loop sensitivity: at the converged chain5
-//! iterate (this measure 9.5e-8, terminal error 6.5e-10) the open-loop
-//! measure ([`Adjoint::open_loop_measure`]) is 2.6e15 and the
+//! iterate (this measure 8.0e-8, terminal error 4.0e-9) the open-loop
+//! measure ([`Adjoint::open_loop_measure`]) is 2.6e13 and the
 //! solver-independent `kkt::kkt` reports 1.0: both are computed through
-//! the open-loop sensitivity (~1e15 along this trajectory), which double
-//! precision cannot resolve, so they say nothing either way; on seed,
-//! swingup2 and seed_limited the two agree (`kkt::kkt` 1.5e-8, 5.9e-8,
-//! 6.0e-8 at this measure's 1.6e-8, 6.0e-8, 3.1e-8). The tests assert `kkt::kkt` ≤ 1e-6 there and print it on
+//! the open-loop sensitivity along this trajectory, which double precision
+//! cannot resolve, so they say nothing either way (with ρ₀ = J(guess), at
+//! the J = 1.8e5 optimum: 9.5e-8, 2.6e15, 1.0; DDP's chain5 optimum also
+//! shows `kkt::kkt` ≈ 1.0 in tests/solvers_agree.rs); on seed, swingup2 and
+//! seed_limited the two agree (`kkt::kkt` 8.1e-8, 8.4e-8, 6.5e-10 at this
+//! measure's 8.5e-8, 9.9e-8, 8.6e-8). The tests assert `kkt::kkt` ≤ 1e-6 there and print it on
 //! chain5.
 //!
 //! # Why the report's version diverged
@@ -131,10 +147,11 @@
 //! # Limits
 //!
 //! From the PD guess chain5 starts with a terminal error of 28 and J = 5.8e6;
-//! the first ~1300 iterations take steps ~1e-2 (the linearisation is far
+//! most iterations take steps ~1e-2 (the linearisation is far
 //! from valid over a full Gauss–Newton step), and which local optimum the
 //! solve ends in depends on the settings (J between 2.9e4 and 2.0e6 in the
-//! scans recorded on [`AdjointSettings`]). The defaults give J = 181183.68.
+//! scans recorded above and on [`AdjointSettings`], which were made with
+//! ρ₀ = J(guess) unless stated).
 //! The open-loop replay of the converged chain5 torques drifts by O(100) or
 //! diverges outright (1e2 to 8e17 in our runs):
 //! the solver's trajectory is its own closed-loop rollout (dynamics defect

@@ -37,14 +37,14 @@ pub struct AdjointSettings {
     /// the solver-independent one in u was up to 1.5× larger when this one
     /// first fell below 1e-6 (seed: 9.5e-7 here, 1.46e-6 in `kkt::kkt`);
     /// the extra decade costs 2–4 % more iterations (seed 77 → 80,
-    /// swingup2 226 → 235, chain5 1540 → 1561).
+    /// swingup2 226 → 235, chain5 1540 → 1561; measured with ρ₀ = J(guess)).
     pub kkt_tolerance: f64,
     /// Tolerance on max |c| (terminal and via-point residuals). Default 1e-8,
     /// the project-wide terminal target: the iterate is the closed-loop
     /// rollout, whose terminal state is not amplified rounding (the
     /// open-loop replay of chain5's torques is, by 1e2 to 8e17), and 1e-8 costs
     /// 2–7 % more iterations than 1e-6 (seed 81 → 86, swingup2 236 → 250,
-    /// seed_limited 133 → 136, chain5 1562 → 1678) while making J accurate
+    /// seed_limited 133 → 136, chain5 1562 → 1678, with ρ₀ = J(guess)) while making J accurate
     /// to ~1e-9 relative instead of ~1e-6 (J ≈ J_A − νᵀc).
     pub constraint_tolerance: f64,
     /// L-BFGS memory m (pairs kept). Default 20. With `lqr` the memory is
@@ -86,8 +86,11 @@ pub struct AdjointSettings {
     /// Largest number of step-length extensions per line search. Default 8.
     pub max_extensions: usize,
     /// If positive, ρ₀ = `rho0_relative` · max(1, J(guess)) replaces `al.rho0`.
-    /// Default 1: a terminal error of 1 then costs as much as the guess's
-    /// effort; a fixed ρ₀ = 10 let the first steps throw the PD guess away.
+    /// Default 0 (off, ρ₀ = `al.rho0`). With 1 (the open-loop version's
+    /// default) chain5 starts at ρ₀ = 5.8e6, because its PD guess costs
+    /// J = 5.8e6: the first ~1300 steps then only chase the terminal error
+    /// and end in J = 1.8e5 (1679 iterations); swingup2 3404.72 (251),
+    /// seed 17075.50 (87), seed_limited 8642.37 (137).
     pub rho0_relative: f64,
     /// The variables: torques (`open`), feed-forward under linearised PD
     /// (`pd`) or under LQR gains (`lqr`). Default `lqr`: open loop and PD
@@ -99,7 +102,7 @@ pub struct AdjointSettings {
     /// Re-linearise the feedback about the current trajectory (x̄ ← x,
     /// v ← u, new gains, L-BFGS memory cleared) after this many accepted
     /// steps; 0 only at multiplier updates (`lqr` always re-centres there,
-    /// `pd` only if this is positive). Default 10, measured (iterations for
+    /// `pd` only if this is positive). Default 10, measured with ρ₀ = J(guess) (iterations for
     /// seed / swingup2 / chain5, "–" = not converged in 5000–6000): 1: 62 /
     /// 927 / –; 3: 67 / 257 / –; 5: – / – / 5041; 8: – / – / 5776;
     /// 10: 77 / 226 / 1540; 15: – / – / 2548; 20: – / – / –; 30: 91 / 300 / –.
@@ -120,7 +123,7 @@ pub struct AdjointSettings {
     /// Gains of the PD law whose linearisation is the `pd` feedback (in the
     /// problem's units). Default K_p = 25, K_v = 10, the guess's own gains.
     pub feedback_gains: PdGains,
-    /// The augmented-Lagrangian outer loop: ρ₀ = 100 (unused while
+    /// The augmented-Lagrangian outer loop: ρ₀ = 1000 (unused while
     /// `rho0_relative` > 0), growth 10,
     /// ρ_max = 1e8, shrink 0.25 (see [`crate::solver::augmented`]).
     pub al: AlSettings,
@@ -143,14 +146,14 @@ impl Default for AdjointSettings {
             min_initial_step: 1e-4,
             max_backtracks: 40,
             max_extensions: 8,
-            rho0_relative: 1.0,
+            rho0_relative: 0.0,
             feedback: Feedback::Lqr,
             feedback_gains: PdGains::default(),
             recenter_interval: 10,
             lqr_state_weight: 0.0,
             lqr_regularization: 0.0,
             al: AlSettings {
-                rho0: 100.0,
+                rho0: 1000.0,
                 ..AlSettings::default()
             },
         }

@@ -237,10 +237,10 @@ fn converges_on_swingup2() {
 
 /// On chain5 the solver-independent `kkt::kkt` is not a usable measure of
 /// this (or any single-shooting) trajectory: its open-loop costate sweep
-/// multiplies by the open-loop sensitivity, ~1e15 along the solution
-/// (measured at the converged iterate: open-loop measure 2.6e15,
-/// `kkt::kkt` 1.0, not resolvable in double precision), while the gradient
-/// in the LQR-closed-loop variables is 9.5e-8.
+/// multiplies by the open-loop sensitivity along the solution (measured
+/// at the converged iterate: open-loop measure 2.6e13, `kkt::kkt` 1.0, not
+/// resolvable in double precision), while the gradient in the
+/// LQR-closed-loop variables is 8e-8.
 /// So only the own measure is asserted; `kkt::kkt` is printed.
 #[test]
 fn converges_on_chain5() {
