@@ -25,7 +25,7 @@ pub enum Feedback {
 #[serde(default)]
 pub struct AdjointSettings {
     /// Iteration limit (one iteration = one L-BFGS direction + one line
-    /// search). Default 20000: chain5 takes ~1600 iterations from the PD
+    /// search). Default 20000: chain5 takes ~2400 iterations from the PD
     /// guess (most of them a globalisation phase with steps ~1e-2), and
     /// settings that land in another local optimum took up to ~6000; each
     /// costs one forward sweep with Jacobians and one backward sweep (plus
@@ -95,7 +95,7 @@ pub struct AdjointSettings {
     /// The variables: torques (`open`), feed-forward under linearised PD
     /// (`pd`) or under LQR gains (`lqr`). Default `lqr`: open loop and PD
     /// do not converge on swingup2 and chain5 from the PD guess, and take
-    /// 1475 and 11211 iterations on seed and seed_limited (`lqr`: 81, 133;
+    /// 1475 and 11211 iterations on seed and seed_limited (`lqr`: 149, 213;
     /// see the module docs). `pd` falls back to open loop under torque
     /// limits; `lqr` handles them (see [`super::feedback::Gains::control`]).
     pub feedback: Feedback,
