@@ -5,19 +5,27 @@
 //!     u_t = v_t + K_t (x_t − x̄_t)
 //! ```
 //!
-//! with x̄ the PD guess's states and K_t = ∂u_PD/∂x at x̄_t the linearisation
-//! of the computed-torque PD law (report §III.b) that produced the guess.
-//! Along x̄ the linearised closed loop is δq̈ = −K_p δq − K_v δq̇ (the law
-//! cancels the dynamics to first order), so perturbations of v_s decay like
-//! e^{−ω(t−s)} instead of growing like e^{+λ(t−s)} through the unstable
-//! upright equilibrium. That matters: from the PD guess the open-loop
-//! sensitivity ∂x_N/∂u_0 on swingup2 is ~10⁷ and on chain5 beyond 10¹⁵, so
-//! the Hessian of any penalty on x_N has a condition number past 1/ε and
-//! no line search can make progress in u; in v it is moderate. For every v
+//! about a centre trajectory x̄. Two choices of K_t:
+//!
+//! * LQR ([`Gains::riccati`], the default): the time-varying Riccati gains
+//!   of the Gauss–Newton model of J_A linearised about the current
+//!   trajectory, re-made whenever the solver re-centres;
+//! * PD ([`Gains::linearise_pd`]): K_t = ∂u_PD/∂x at x̄_t, the linearisation
+//!   of the computed-torque PD law (report §III.b) that produced the guess.
+//!   Along x̄ the linearised closed loop is δq̈ = −K_p δq − K_v δq̇, which
+//!   damps perturbations but knows nothing of the terminal constraint; it
+//!   was not enough for swingup2 and chain5.
+//!
+//! Either way perturbations of v_s no longer grow like e^{+λ(t−s)} through
+//! the unstable upright equilibrium (from the PD guess the open-loop
+//! ∂x_N/∂u_0 on swingup2 is ~7e5 and on chain5 beyond 1e15). For every v
 //! there is exactly one trajectory and one u, and back, so the problem is
 //! unchanged: this is a change of variables (a nonlinear preconditioner), in
 //! the spirit of the closed-loop forward pass of DDP (Mayne 1966) and of
-//! stabilised multiple shooting.
+//! stabilised multiple shooting. Under torque limits the fed-back
+//! components are clamped in the rollout (see [`Gains::control`]), which
+//! makes the map piecewise smooth; the solver only stops where no
+//! fed-back torque is clamped, where it is a local bijection again.
 //!
 //! The costate sweep for x_{t+1} = F(x_t, v_t + K_t(x_t − x̄_t)) with running
 //! cost uᵀRu picks up the feedback through ℓ̃_x = 2K_tᵀRu_t and
@@ -35,11 +43,38 @@ use crate::diff::Dual;
 use crate::model::dynamics::inverse_dynamics;
 use crate::model::{MAX_LINKS, MAX_STATE};
 use crate::problem::{Ocp, PdGains};
+use crate::solver::kkt::ACTIVE_TOL;
+use nalgebra::DMatrix;
 
-/// Time-varying gains K_t (n × 2n, row-major per step) about x̄.
+/// Time-varying gains K_t (n × 2n, row-major per step) about x̄, and (after
+/// [`Gains::riccati`]) the inverses of the Riccati pass's control Hessians
+/// H_t, the block-diagonal preconditioner of the v-variables.
 pub struct Gains {
     pub k: Vec<f64>,
     pub xref: Vec<f64>,
+    /// H_t⁻¹ (n × n, per step), valid when `has_hinv`.
+    pub hinv: Vec<f64>,
+    pub has_hinv: bool,
+    /// Per (t, i): u_t,i was at a torque limit when the gains were made, so
+    /// its row of K_t is zero and u_t,i = v_t,i (the box is a box in v
+    /// there). The other components are clamped in the rollout, see
+    /// [`control`](Self::control).
+    pub active: Vec<bool>,
+    /// The torque limits (empty without).
+    umax: Vec<f64>,
+    ws: RiccatiWorkspace,
+}
+
+/// Riccati scratch, allocated once.
+struct RiccatiWorkspace {
+    p: DMatrix<f64>,
+    pa: DMatrix<f64>,
+    pb: DMatrix<f64>,
+    h: DMatrix<f64>,
+    g: DMatrix<f64>,
+    kt: DMatrix<f64>,
+    atpa: DMatrix<f64>,
+    cjac: DMatrix<f64>,
 }
 
 impl Gains {
@@ -48,6 +83,183 @@ impl Gains {
         Gains {
             k: vec![0.0; n * nu * nx],
             xref: vec![0.0; (n + 1) * nx],
+            hinv: vec![0.0; n * nu * nu],
+            has_hinv: false,
+            active: vec![false; n * nu],
+            umax: ocp.umax.clone().unwrap_or_default(),
+            ws: RiccatiWorkspace {
+                p: DMatrix::zeros(nx, nx),
+                pa: DMatrix::zeros(nx, nx),
+                pb: DMatrix::zeros(nx, nu),
+                h: DMatrix::zeros(nu, nu),
+                g: DMatrix::zeros(nu, nx),
+                kt: DMatrix::zeros(nu, nx),
+                atpa: DMatrix::zeros(nx, nx),
+                cjac: DMatrix::zeros(nx, nx),
+            },
+        }
+    }
+
+    /// Adds the Gauss–Newton Hessian of the stage-`t` terms of J_A to `p`:
+    /// 2Q, ρ CᵀC of every constraint at step t, and 2wI for a soft terminal.
+    /// (The constraints' own curvature Σ(ν + ρc)_r∇²c_r is left out: it can
+    /// be indefinite, and L-BFGS picks it up.)
+    fn add_stage_hessian(&mut self, ocp: &Ocp, rho: f64, q_reg: f64, t: usize, x: &[f64]) {
+        let nx = ocp.nx();
+        let ws = &mut self.ws;
+        for i in 0..nx {
+            ws.p[(i, i)] += 2.0 * ocp.q[i] + q_reg;
+        }
+        if t == ocp.steps {
+            if let Some(w) = ocp.terminal_weight {
+                for i in 0..nx {
+                    ws.p[(i, i)] += 2.0 * w;
+                }
+            }
+        }
+        for c in ocp.constraints.iter().filter(|c| c.step == t) {
+            let m = c.dim();
+            c.jacobian(&ocp.model.chain, x, &mut ws.cjac);
+            for a in 0..nx {
+                for b in 0..nx {
+                    let mut s = 0.0;
+                    for r in 0..m {
+                        s += ws.cjac[(r, a)] * ws.cjac[(r, b)];
+                    }
+                    ws.p[(a, b)] += rho * s;
+                }
+            }
+        }
+    }
+
+    /// Time-varying LQR gains on the linearisation about the trajectory
+    /// (`xs`, with open-loop Jacobians A_t = F_x, B_t = F_u in `fx`, `fu`):
+    /// the Gauss–Newton quadratic model of J_A (stage Hessians 2R on u; 2Q,
+    /// ρCᵀC at constrained steps and `q_reg`·I on x) solved by the discrete
+    /// Riccati recursion (Kalman 1960; the backward pass of iLQR, Li &
+    /// Todorov 2004):
+    ///
+    /// ```text
+    ///     P_N = ρ C_NᵀC_N (+ 2wI) + q_reg I
+    ///     H_t = 2R + B_tᵀP_{t+1}B_t,   K_t = −H_t⁻¹ B_tᵀP_{t+1}A_t
+    ///     P_t = Q̃_t + A_tᵀP_{t+1}A_t + (B_tᵀP_{t+1}A_t)ᵀ K_t
+    /// ```
+    ///
+    /// Why these gains: under u = v + K δx the quadratic model becomes
+    /// Σ_t (δv_t − k_t)ᵀ H_t (δv_t − k_t)/2 + const (the value-function
+    /// decomposition of DDP, Jacobson & Mayne 1970): its Hessian in v is
+    /// block diagonal, diag(H_t), so H₀ = diag(H_t)⁻¹ in L-BFGS is the
+    /// Gauss–Newton step at the centre, and what is left for the quasi-Newton
+    /// pairs is the dynamics' own curvature and the drift away from the centre.
+    /// Returns false (gains unchanged) if some H_t is not positive definite
+    /// or a value is not finite.
+    #[allow(clippy::too_many_arguments)]
+    pub fn riccati(
+        &mut self,
+        ocp: &Ocp,
+        rho: f64,
+        q_reg: f64,
+        mu: f64,
+        xs: &[f64],
+        us: &[f64],
+        fx: &[DMatrix<f64>],
+        fu: &[DMatrix<f64>],
+    ) -> bool {
+        let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
+        for (k, a) in self.active.iter_mut().enumerate() {
+            *a = !self.umax.is_empty() && {
+                let lim = self.umax[k % nu];
+                us[k].abs() >= lim - ACTIVE_TOL * lim.max(1.0)
+            };
+        }
+        self.ws.p.fill(0.0);
+        self.add_stage_hessian(ocp, rho, q_reg, n, &xs[n * nx..]);
+        for t in (0..n).rev() {
+            let ws = &mut self.ws;
+            let (a, b) = (&fx[t], &fu[t]);
+            ws.p.mul_to(a, &mut ws.pa);
+            ws.p.mul_to(b, &mut ws.pb);
+            b.tr_mul_to(&ws.pb, &mut ws.h);
+            b.tr_mul_to(&ws.pa, &mut ws.g);
+            for i in 0..nu {
+                ws.h[(i, i)] += 2.0 * ocp.r[i] * (1.0 + mu);
+            }
+            // A control held at its limit is not fed back: with its row of
+            // G and its coupling in H removed, K's row is zero and the rest
+            // is the LQR of the free controls (P then sees only those).
+            for i in 0..nu {
+                if self.active[t * nu + i] {
+                    for j in 0..nx {
+                        ws.g[(i, j)] = 0.0;
+                    }
+                    for j in 0..nu {
+                        if j != i {
+                            ws.h[(i, j)] = 0.0;
+                            ws.h[(j, i)] = 0.0;
+                        }
+                    }
+                }
+            }
+            // Symmetrise against rounding, then invert (n ≤ 8).
+            for i in 0..nu {
+                for j in 0..i {
+                    let s = 0.5 * (ws.h[(i, j)] + ws.h[(j, i)]);
+                    ws.h[(i, j)] = s;
+                    ws.h[(j, i)] = s;
+                }
+            }
+            let Some(chol) = ws.h.clone().cholesky() else {
+                return false;
+            };
+            let hinv = chol.inverse();
+            hinv.mul_to(&ws.g, &mut ws.kt);
+            ws.kt.neg_mut();
+            let kt = &mut self.k[t * nu * nx..(t + 1) * nu * nx];
+            for i in 0..nu {
+                for j in 0..nx {
+                    kt[i * nx + j] = ws.kt[(i, j)];
+                }
+            }
+            let hi = &mut self.hinv[t * nu * nu..(t + 1) * nu * nu];
+            for i in 0..nu {
+                for j in 0..nu {
+                    hi[i * nu + j] = hinv[(i, j)];
+                }
+            }
+            // P_t = Q̃_t + AᵀPA + GᵀK, symmetrised.
+            a.tr_mul_to(&ws.pa, &mut ws.atpa);
+            ws.g.tr_mul_to(&ws.kt, &mut ws.p);
+            ws.p += &ws.atpa;
+            for i in 0..nx {
+                for j in 0..i {
+                    let s = 0.5 * (ws.p[(i, j)] + ws.p[(j, i)]);
+                    ws.p[(i, j)] = s;
+                    ws.p[(j, i)] = s;
+                }
+            }
+            if t > 0 {
+                self.add_stage_hessian(ocp, rho, q_reg, t, &xs[t * nx..(t + 1) * nx]);
+            }
+        }
+        if !(self.k.iter().all(|v| v.is_finite()) && self.hinv.iter().all(|v| v.is_finite())) {
+            return false;
+        }
+        self.xref.copy_from_slice(xs);
+        self.has_hinv = true;
+        true
+    }
+
+    /// d = H₀ g with H₀ = diag(H_t⁻¹) (see [`riccati`](Self::riccati)).
+    pub fn precondition(&self, nu: usize, g: &[f64], d: &mut [f64]) {
+        for (t, (gt, dt)) in g.chunks_exact(nu).zip(d.chunks_exact_mut(nu)).enumerate() {
+            let hi = &self.hinv[t * nu * nu..(t + 1) * nu * nu];
+            for i in 0..nu {
+                let mut s = 0.0;
+                for j in 0..nu {
+                    s += hi[i * nu + j] * gt[j];
+                }
+                dt[i] = s;
+            }
         }
     }
 
@@ -58,6 +270,7 @@ impl Gains {
         let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.model.n());
         let chain = &ocp.model.chain;
         self.xref.copy_from_slice(xref);
+        self.has_hinv = false;
         for t in 0..ocp.steps {
             let x = &xref[t * nx..(t + 1) * nx];
             let mut q = [D::constant(0.0); MAX_LINKS];
@@ -89,7 +302,9 @@ impl Gains {
         }
     }
 
-    /// u_t = v_t + K_t (x_t − x̄_t).
+    /// u_t = v_t + K_t (x_t − x̄_t), clamped into the torque box on the
+    /// components that are not `active` (the active ones are u = v, kept in
+    /// the box by the projection of v).
     #[inline]
     pub fn control(&self, t: usize, nx: usize, x: &[f64], v: &[f64], u: &mut [f64]) {
         let nu = v.len();
@@ -100,7 +315,39 @@ impl Gains {
             for j in 0..nx {
                 s += kt[i * nx + j] * (x[j] - xr[j]);
             }
+            if !self.umax.is_empty() && !self.active[t * nu + i] {
+                s = s.clamp(-self.umax[i], self.umax[i]);
+            }
             u[i] = s;
+        }
+    }
+
+    /// Whether u_t,i is fed back but clamped: then ∂u_t,i/∂(v, x) = 0.
+    #[inline]
+    pub fn saturated(&self, k: usize, u: f64) -> bool {
+        !self.umax.is_empty() && !self.active[k] && u.abs() >= self.umax[k % self.umax.len()]
+    }
+
+    /// Number of saturated components of `us` (see [`saturated`](Self::saturated)).
+    pub fn count_saturated(&self, us: &[f64]) -> usize {
+        us.iter()
+            .enumerate()
+            .filter(|&(k, &u)| self.saturated(k, u))
+            .count()
+    }
+
+    /// Projects the active components of `v` into the box (the others are
+    /// clamped in the rollout instead).
+    pub fn project(&self, v: &mut [f64]) {
+        if self.umax.is_empty() {
+            return;
+        }
+        let nu = self.umax.len();
+        for (k, x) in v.iter_mut().enumerate() {
+            if self.active[k] {
+                let l = self.umax[k % nu];
+                *x = x.clamp(-l, l);
+            }
         }
     }
 

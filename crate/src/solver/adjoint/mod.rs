@@ -15,22 +15,59 @@
 //!     ∂J_A/∂u_t = H_u = 2R u_t + F_uᵀ λ_{t+1}
 //! ```
 //!
-//! (tested against central differences of J_A). The variables are by
-//! default feed-forward torques v under the linearised PD feedback,
-//! u_t = v_t + K_t(x_t − x̄_t) ([`feedback`]): an exact change of variables
-//! whose only purpose is conditioning (from the PD guess the open-loop
-//! ∂x_N/∂u_0 is ~10⁷ on swingup2). The gradient in v is the same H_u with the
-//! closed-loop costate.
+//! (tested against central differences of J_A, also under the feedback and
+//! the torque limits).
+//!
+//! # The variables: LQR-stabilised shooting
+//!
+//! Plain single shooting in u is hopeless on the swing-ups: from the PD
+//! guess ∂x_N/∂u_0 is 7e5 on swingup2 (measured by the test
+//! `lqr_feedback_shrinks_the_terminal_sensitivity_on_swingup2`) and beyond
+//! 1e15 on chain5, so the terminal penalty's Hessian in u has a condition
+//! number near or past 1/ε. The variables are therefore feed-forward torques
+//! v under time-varying feedback about a centre trajectory x̄ ([`feedback`]):
+//!
+//! ```text
+//!     u_t = v_t + K_t (x_t − x̄_t)
+//! ```
+//!
+//! an exact change of variables (for every v one trajectory and one u, and
+//! back), whose gradient is the same H_u with the closed-loop costate
+//! λ_t = ℓ_x + F_xᵀλ_{t+1} + K_tᵀ g_t + ∂P/∂x_t. K_t are the LQR gains of
+//! the Gauss–Newton model of J_A linearised about the current trajectory
+//! (Riccati pass, [`feedback::Gains::riccati`]): under them the model's
+//! Hessian in v is block diagonal, diag(H_t) with H_t = 2R + B_tᵀP_{t+1}B_t,
+//! which is used as the L-BFGS initial matrix H₀ (so the first step after
+//! a re-centring is the Gauss–Newton / iLQR step, Li & Todorov 2004, and
+//! the pairs add the dynamics' second-order terms). With the gains,
+//! ∂x_N/∂v_0 on swingup2 is 1e-6 instead of 7e5. Every `recenter_interval`
+//! (10) accepted steps and at every multiplier update the centre moves to
+//! the current iterate (x̄ ← x, v ← u, new gains, memory cleared); J_A and
+//! the trajectory do not change there, only the coordinates. This is
+//! closed-loop ("stabilised") single shooting, the forward pass of DDP
+//! (Mayne 1966; Jacobson & Mayne 1970) used as a preconditioner of a
+//! gradient method.
+//!
+//! Torque limits: at a re-centring, a torque at its limit is not fed back
+//! (its row of K is zero, and the Riccati pass treats it as fixed), so it is
+//! u = v and the box is a box in that v; a fed-back torque that the rollout
+//! would push out of the box is clamped, with zero derivative (the sweep
+//! drops its g_t,i). Such clamped torques hide their bound multipliers, so
+//! the iterate only counts as converged when there are none; when the
+//! measure falls below the inner tolerance with some present, the centre
+//! moves, which makes them active. (`feedback = open` keeps the old
+//! projected open-loop L-BFGS, `pd` the linearised PD law of the guess.)
 //!
 //! # One iteration
 //!
 //! * `compute_direction`: the L-BFGS two-loop recursion ([`lbfgs`]; Nocedal
-//!   1980, Liu & Nocedal 1989; memory m = `memory`, H₀ = γI with
-//!   γ = sᵀy/yᵀy of the newest pair, H₀ = (2R)⁻¹ before any pair) applied to
-//!   the *projected* gradient: components at a torque limit whose descent
-//!   direction points out of the box are zeroed before and after the
-//!   recursion (the active-set projected L-BFGS of e.g. Kim, Sra & Dhillon
-//!   2010). The result is a descent direction for the free variables.
+//!   1980, Liu & Nocedal 1989; memory m = `memory`, H₀ = diag(H_t)⁻¹ with the
+//!   LQR variables, else γI with γ = sᵀy/yᵀy of the newest pair and (2R)⁻¹
+//!   before any pair) applied to the *projected* gradient: components at a
+//!   torque limit whose descent direction points out of the box are zeroed
+//!   before and after the recursion (the active-set projected L-BFGS of e.g.
+//!   Kim, Sra & Dhillon 2010). The result is a descent direction for the
+//!   free variables.
 //! * `try_step`: a line search on the projected path v(α) = P(v + αd):
 //!   Armijo on φ(α) − φ(0) ≤ c₁ gᵀ(v(α) − v), backtracking by safeguarded
 //!   quadratic interpolation; once Armijo holds the gradient is evaluated and
@@ -47,17 +84,46 @@
 //!   kkt_tolerance, factor·ω), and the gradient is recomputed (a backward
 //!   sweep only). L-BFGS memory is cleared when ρ changes.
 //!
-//! ρ₀ = `rho0_relative` · J(guess): a terminal error of 1 costs as much as
-//! the guess's effort (a fixed ρ₀ = 10 let the first steps discard the PD
-//! guess for u ≈ 0 and end in a poor local optimum).
+//! ρ₀ = 1000 fixed. The penalty at the start decides which local optimum a
+//! swing-up ends in (iterations and J from the PD guess, at re-centring 10):
+//!
+//! ```text
+//!     ρ₀            seed           swingup2        seed_limited    chain5
+//!     100           155 / 17075.5  988 / 1909.0    225 / 11565.3   4432 / 8266.7
+//!     1000          148 / 17075.5  436 / 3388.4    212 / 11565.3   2383 / 8321.7
+//!     1e4, 1e5      –              –               –               3844 / 1.5e5, 4277 / 1.4e6
+//!     1·J(guess)    87 / 17075.5   251 / 3404.7    137 / 8642.4    1679 / 1.8e5
+//! ```
+//!
+//! (chain5 at ρ₀ = 300, 3000: J = 8797, 15457; at ρ₀ = 1000 with re-centring
+//! 8 or 12: 13642, 7147.) A large ρ₀ makes the first steps chase the
+//! terminal error alone; with ρ₀ = J(guess) (the open-loop version's rule) chain5
+//! starts at 5.8e6 and ends 20× above the ρ₀ = 1000 optimum. ρ₀ = 1000
+//! is the compromise: chain5's J in the 1e4 range over a factor 10 in ρ₀,
+//! fewer iterations than ρ₀ = 100.
 //!
 //! # Stopping
 //!
-//! `measures().kkt` is max |P(H_u)| / max(1, max |2Ru|) with H_u from the
-//! open-loop costate sweep carrying the multipliers ν + ρc (the exact
-//! ∇_uℒ of the constrained problem for those multipliers), projected at the
-//! bounds; converged when it is ≤ `kkt_tolerance` and the violation (max |c|
-//! plus bound excess) ≤ `constraint_tolerance` (1e-6 for this method).
+//! `measures().kkt` is max |P(g)| / max(1, max |2Ru|), g = ∂J_A/∂v the
+//! gradient in the current variables (closed-loop costate, multipliers
+//! ν + ρc inside J_A), P zeroing the components at a torque limit that
+//! point out of the box; converged when it is ≤ `kkt_tolerance` (1e-7), no
+//! fed-back torque is clamped, and the violation (max |c| plus bound
+//! excess) ≤ `constraint_tolerance` (1e-8). Since v ↦ u is
+//! a bijection with u = v + Kδx, g = 0 is exactly stationarity in u
+//! (∂ℒ/∂u = 0 with the same multipliers), and near it the two differ by the
+//! factor ∂u/∂v. Why not the open-loop ∇_uℒ: it is g_u = (∂v/∂u)ᵀ g, and
+//! ∂v/∂u carries the open-loop sensitivity: at the converged chain5
+//! iterate (this measure 8.0e-8, terminal error 4.0e-9) the open-loop
+//! measure ([`Adjoint::open_loop_measure`]) is 2.6e13 and the
+//! solver-independent `kkt::kkt` reports 1.0: both are computed through
+//! the open-loop sensitivity along this trajectory, which double precision
+//! cannot resolve, so they say nothing either way (with ρ₀ = J(guess), at
+//! the J = 1.8e5 optimum: 9.5e-8, 2.6e15, 1.0; DDP's chain5 optimum also
+//! shows `kkt::kkt` ≈ 1.0 in tests/solvers_agree.rs); on seed, swingup2 and
+//! seed_limited the two agree (`kkt::kkt` 8.1e-8, 8.4e-8, 6.5e-10 at this
+//! measure's 8.5e-8, 9.9e-8, 8.6e-8). The tests assert `kkt::kkt` ≤ 1e-6 there and print it on
+//! chain5.
 //!
 //! # Why the report's version diverged
 //!
@@ -80,8 +146,16 @@
 //!
 //! # Limits
 //!
-//! Single shooting with a first-order method is slow on the unstable
-//! swing-ups: see the tests for the measured iteration counts.
+//! From the PD guess chain5 starts with a terminal error of 28 and J = 5.8e6;
+//! most iterations take steps ~1e-2 (the linearisation is far
+//! from valid over a full Gauss–Newton step), and which local optimum the
+//! solve ends in depends on the settings (J between 2.9e4 and 2.0e6 in the
+//! scans recorded above and on [`AdjointSettings`], which were made with
+//! ρ₀ = J(guess) unless stated).
+//! The open-loop replay of the converged chain5 torques drifts by O(100) or
+//! diverges outright (1e2 to 8e17 in our runs):
+//! the solver's trajectory is its own closed-loop rollout (dynamics defect
+//! 7e-14), the replay amplifies rounding by the open-loop sensitivity.
 
 mod feedback;
 mod lbfgs;
@@ -91,7 +165,7 @@ mod sweep;
 #[cfg(test)]
 mod tests;
 
-pub use settings::AdjointSettings;
+pub use settings::{AdjointSettings, Feedback};
 
 use super::augmented::AugmentedLagrangian;
 use super::kkt::ACTIVE_TOL;
@@ -112,7 +186,7 @@ pub struct Adjoint {
     v: Vec<f64>,
     /// ∂J_A/∂v at the current iterate.
     grad: Vec<f64>,
-    /// ∂J_A/∂u (open-loop costate); only kept apart from `grad` with feedback.
+    /// ∂J_A/∂u (open-loop costate), computed on demand only.
     grad_u: Vec<f64>,
     /// `grad` with components at active bounds zeroed.
     free_grad: Vec<f64>,
@@ -137,6 +211,13 @@ pub struct Adjoint {
     /// Number of multiplier updates so far.
     outer: usize,
     since_recenter: usize,
+    /// Levenberg–Marquardt weight μ of the Riccati pass (H_t + 2μR).
+    mu: f64,
+    /// Fed-back torques clamped at a limit at the current iterate (their
+    /// gradient in v is zero, so the measure cannot see them; see `converged`).
+    saturated: usize,
+    /// First trial step of the next line search.
+    alpha0: f64,
 }
 
 /// The scaled first-order measure max_i |P(g)_i| / max(1, max |2Ru|), where
@@ -181,14 +262,18 @@ impl Adjoint {
     pub fn new(ocp: &Ocp, settings: AdjointSettings) -> Self {
         let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
         let len = nu * n;
-        let feedback = settings.feedback && ocp.umax.is_none();
+        let feedback = match settings.feedback {
+            Feedback::Open => false,
+            Feedback::Pd => ocp.umax.is_none(),
+            Feedback::Lqr => true,
+        };
         Adjoint {
             settings,
             gains: feedback.then(|| Gains::new(ocp)),
             traj: Trajectory::zeros(nx, nu, n),
             v: vec![0.0; len],
             grad: vec![0.0; len],
-            grad_u: vec![0.0; if feedback { len } else { 0 }],
+            grad_u: vec![0.0; len],
             free_grad: vec![0.0; len],
             dir: vec![0.0; len],
             trial: Trajectory::zeros(nx, nu, n),
@@ -206,6 +291,9 @@ impl Adjoint {
             inner_tol: settings.inner_tolerance0,
             outer: 0,
             since_recenter: 0,
+            mu: settings.lqr_regularization,
+            alpha0: 1.0,
+            saturated: 0,
         }
     }
 
@@ -230,30 +318,33 @@ impl Adjoint {
         (j + penalty(ocp, &self.al, xs), j)
     }
 
+    /// The open-loop first-order measure max |P(∂J_A/∂u)| / max(1, max |2Ru|)
+    /// at the current iterate (one extra backward sweep; diagnostics only,
+    /// see the module docs for why it is not the stopping measure).
+    pub fn open_loop_measure(&mut self, ocp: &Ocp) -> f64 {
+        self.jac.backward(
+            ocp,
+            &mut self.al,
+            None,
+            &self.traj.xs,
+            &self.traj.us,
+            &mut self.grad_u,
+        );
+        projected_measure(ocp, &self.grad_u, &self.traj.us, None)
+    }
+
     /// With the current iterate's Jacobians in `jac` and `grad` up to date:
-    /// the open-loop gradient (with feedback), the measures, and a finiteness
-    /// check.
+    /// the measures, and a finiteness check.
     fn measure(&mut self, ocp: &Ocp) -> Result<(), Failure> {
-        if self.gains.is_some() {
-            self.jac.backward(
-                ocp,
-                &mut self.al,
-                None,
-                &self.traj.xs,
-                &self.traj.us,
-                &mut self.grad_u,
-            );
-        }
         self.cost = ocp.cost(&self.traj.xs, &self.traj.us);
         self.violation = ocp
             .constraint_violation(&self.traj.xs)
             .max(ocp.bound_violation(&self.traj.us));
-        let measured = projected_measure(ocp, &self.grad, &self.traj.us, Some(&mut self.free_grad));
-        self.kkt = if self.gains.is_some() {
-            projected_measure(ocp, &self.grad_u, &self.traj.us, None)
-        } else {
-            measured
-        };
+        self.kkt = projected_measure(ocp, &self.grad, &self.traj.us, Some(&mut self.free_grad));
+        self.saturated = self
+            .gains
+            .as_ref()
+            .map_or(0, |g| g.count_saturated(&self.traj.us));
         if !(self.fa.is_finite() && self.kkt.is_finite() && self.violation.is_finite()) {
             return Err(Failure::Diverged(format!(
                 "non-finite objective or gradient (J_A = {}, kkt = {})",
@@ -300,7 +391,7 @@ impl Adjoint {
             // stored pairs describe a different Hessian.
             self.lbfgs.clear();
         }
-        if self.settings.recenter_interval > 0 {
+        if self.settings.feedback == Feedback::Lqr || self.settings.recenter_interval > 0 {
             self.recenter(ocp);
         }
         self.refresh(ocp)
@@ -311,17 +402,47 @@ impl Adjoint {
     /// only the variables are; the caller refreshes the gradient.
     fn recenter(&mut self, ocp: &Ocp) {
         if let Some(g) = &mut self.gains {
-            g.linearise_pd(ocp, self.settings.feedback_gains, &self.traj.xs);
+            match self.settings.feedback {
+                Feedback::Lqr => {
+                    let ok = g.riccati(
+                        ocp,
+                        self.al.rho,
+                        self.settings.lqr_state_weight,
+                        self.mu,
+                        &self.traj.xs,
+                        &self.traj.us,
+                        &self.jac.fx,
+                        &self.jac.fu,
+                    );
+                    if !ok {
+                        // Open loop about x̄ = x: still an exact change of variables.
+                        g.k.fill(0.0);
+                        g.xref.copy_from_slice(&self.traj.xs);
+                        g.has_hinv = false;
+                        g.active.fill(true);
+                    }
+                }
+                _ => g.linearise_pd(ocp, self.settings.feedback_gains, &self.traj.xs),
+            }
             self.v.copy_from_slice(&self.traj.us);
             self.lbfgs.clear();
             self.since_recenter = 0;
         }
     }
 
-    /// H₀ = (2R)⁻¹ on the free gradient: the exact inverse Hessian of the
-    /// effort term alone, used before any curvature pair exists.
+    /// d = −H₀ g on the free gradient, used before any curvature pair
+    /// exists: H₀ = diag(H_t)⁻¹ of the Riccati pass with LQR feedback (the
+    /// Gauss–Newton step), else (2R)⁻¹, the exact inverse Hessian of the
+    /// effort term alone.
     fn scaled_gradient_direction(&mut self, ocp: &Ocp) {
         let nu = ocp.nu();
+        if let Some(g) = self.gains.as_ref().filter(|g| g.has_hinv) {
+            g.precondition(nu, &self.free_grad, &mut self.dir);
+            for d in &mut self.dir {
+                *d = -*d;
+            }
+            return;
+        }
         for k in 0..self.dir.len() {
             self.dir[k] = -self.free_grad[k] / (2.0 * ocp.r[k % nu]);
         }
@@ -344,10 +465,9 @@ impl Method for Adjoint {
         self.v.copy_from_slice(&guess.us);
         ocp.project_controls(&mut self.v);
         if let Some(gains) = &mut self.gains {
-            // x̄ = the guess's own open-loop rollout, so that v = u_guess
-            // reproduces it exactly.
-            ocp.model.rollout(&ocp.x0, &self.v, &mut self.traj.xs);
-            gains.linearise_pd(ocp, self.settings.feedback_gains, &self.traj.xs);
+            // Start open loop (K = 0): the guess's own rollout.
+            gains.k.fill(0.0);
+            gains.has_hinv = false;
         }
         self.jac.forward(
             ocp,
@@ -365,8 +485,11 @@ impl Method for Adjoint {
                     (self.settings.rho0_relative * j.max(1.0)).min(self.settings.al.rho_max);
             }
         }
+        // x̄ = the guess's rollout, so that v = u_guess reproduces it.
+        self.recenter(ocp);
         self.inner_tol = self.settings.inner_tolerance0;
         self.outer = 0;
+        self.alpha0 = 1.0;
         self.refresh(ocp)?;
         self.maybe_update_multipliers(ocp)
     }
@@ -374,6 +497,13 @@ impl Method for Adjoint {
     fn compute_direction(&mut self, ocp: &Ocp) -> Result<(), Failure> {
         if self.lbfgs.pairs() == 0 {
             self.scaled_gradient_direction(ocp);
+        } else if let Some(g) = self.gains.as_ref().filter(|g| g.has_hinv) {
+            let nu = ocp.nu();
+            self.lbfgs.direction_with(
+                &self.free_grad,
+                &mut self.dir,
+                Some(|q: &[f64], d: &mut [f64]| g.precondition(nu, q, d)),
+            );
         } else {
             self.lbfgs.direction(&self.free_grad, &mut self.dir);
         }
@@ -394,7 +524,10 @@ impl Method for Adjoint {
     fn try_step(&mut self, ocp: &Ocp) -> Result<f64, Failure> {
         let s = self.settings;
         let f0 = self.fa;
-        let mut alpha = 1.0;
+        // Only the Gauss–Newton scale of the LQR preconditioner makes a
+        // remembered step meaningful (with H₀ = γI it hurt seed_limited).
+        let adaptive = s.adaptive_initial_step && self.gains.as_ref().is_some_and(|g| g.has_hinv);
+        let mut alpha = if adaptive { self.alpha0 } else { 1.0 };
         let mut cand_alpha = 0.0;
         let mut cand_fa = f64::INFINITY;
         let mut reduced = false;
@@ -405,7 +538,10 @@ impl Method for Adjoint {
             for k in 0..self.dir.len() {
                 self.trial_v[k] = self.v[k] + alpha * self.dir[k];
             }
-            ocp.project_controls(&mut self.trial_v);
+            match &self.gains {
+                Some(g) => g.project(&mut self.trial_v),
+                None => ocp.project_controls(&mut self.trial_v),
+            }
             // Change predicted along the (projected) path, gᵀ(v(α) − v).
             let dec = dot_diff(&self.grad, &self.trial_v, &self.v);
             rollout(
@@ -523,12 +659,20 @@ impl Method for Adjoint {
             self.recenter(ocp);
             self.refresh(ocp)?;
         }
+        if self.saturated > 0 && self.kkt <= self.inner_tol {
+            // Stationary up to the clamped torques: re-centre so that they
+            // become active (u = v, box in v) and their multipliers show.
+            self.recenter(ocp);
+            self.refresh(ocp)?;
+        }
         self.maybe_update_multipliers(ocp)?;
+        self.alpha0 = (s.initial_step_growth * cand_alpha).clamp(s.min_initial_step, 1.0);
         Ok(cand_alpha)
     }
 
     fn converged(&self, _: &Ocp) -> bool {
-        self.kkt <= self.settings.kkt_tolerance
+        self.saturated == 0
+            && self.kkt <= self.settings.kkt_tolerance
             && self.violation <= self.settings.constraint_tolerance
     }
 
