@@ -213,6 +213,17 @@ impl Ddp {
 
     /// One backward pass at the current iterate, μ and ν. On success the
     /// gains, δν and the forward-pass feedforward k_t + Kν_t δν are set.
+    /// Keeps V_x,t and V_xν,t for the multiplier estimates.
+    fn store_value(&mut self, t: usize) {
+        let (nx, m) = (self.nx, self.m);
+        self.vx_all[t * nx..(t + 1) * nx].copy_from_slice(&self.vz.as_slice()[..nx]);
+        for i in 0..nx {
+            for a in 0..m {
+                self.vxv_all[t][(i, a)] = self.vzz[(i, nx + a)];
+            }
+        }
+    }
+
     pub(super) fn backward(&mut self, ocp: &Ocp) -> Result<(), &'static str> {
         let (nx, nu, m, n_steps) = (self.nx, self.nu, self.m, self.steps);
         self.passes[0] += 1;
@@ -230,6 +241,7 @@ impl Ddp {
         self.add_constraints(ocp, n_steps);
         self.vz.copy_from(&self.qz);
         self.vzz.copy_from(&self.qzz);
+        self.store_value(n_steps);
         for t in (0..n_steps).rev() {
             self.expand(ocp, t);
             self.add_constraints(ocp, t);
@@ -241,6 +253,7 @@ impl Ddp {
                 }
             }
             self.value_update(t);
+            self.store_value(t);
             if !(self.vz.iter().all(|v| v.is_finite()) && self.vzz.iter().all(|v| v.is_finite())) {
                 return Err("non-finite value function");
             }

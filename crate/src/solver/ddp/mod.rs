@@ -218,9 +218,17 @@ pub struct Ddp {
     last_alpha: f64,
     /// Whether gains, δν and slope are those of the current iterate and μ.
     ready: bool,
+    /// Set when the line search failed at an iterate whose predicted
+    /// decrease is below the merit's rounding and whose measure is at most
+    /// `acceptable_tolerance`: optimal to attainable precision.
+    at_floor: bool,
     /// Q_u,t (flat N·nu) and Q_uν,t (nu × m) of the last backward pass.
     qu_all: Vec<f64>,
     quv_all: Vec<DMatrix<f64>>,
+    /// V_x,t (flat (N+1)·nx) and V_xν,t (nx × m) of the last backward pass:
+    /// at a KKT point the costate is λ_t = V_x,t + V_xν,t δν.
+    vx_all: Vec<f64>,
+    vxv_all: Vec<DMatrix<f64>>,
     /// Work counters: backward passes (all, and with tensor terms) and
     /// forward-pass rollouts, for the reports and tests.
     pub(super) passes: [usize; 3],
@@ -294,8 +302,11 @@ impl Ddp {
             newton: false,
             last_alpha: 0.0,
             ready: false,
+            at_floor: false,
             qu_all: vec![0.0; steps * nu],
             quv_all: vec![DMatrix::zeros(nu, m); steps],
+            vx_all: vec![0.0; (steps + 1) * nx],
+            vxv_all: vec![DMatrix::zeros(nx, m); steps + 1],
             open_loop_kkt: f64::NAN,
             passes: [0; 3],
             mu: settings.mu_init,
@@ -464,6 +475,7 @@ impl Method for Ddp {
         self.delta = 1.0;
         self.rho = self.settings.penalty;
         self.last_alpha = 0.0;
+        self.at_floor = false;
         self.evaluate(ocp)?;
         self.prepare(ocp)
     }
@@ -496,6 +508,17 @@ impl Method for Ddp {
             // also yields the stopping measure at the new iterate.
             self.prepare(ocp)?;
         } else {
+            let noise = self.settings.merit_noise * (1.0 + self.cost.abs());
+            if -self.slope <= noise
+                && self.kkt <= self.settings.acceptable_tolerance
+                && self.violation <= self.settings.terminal_tolerance
+            {
+                // Optimal to the precision the merit resolves: raising μ
+                // would only degrade δν and the measure.
+                self.at_floor = true;
+                self.ready = true;
+                return Ok(0.0);
+            }
             self.increase_mu();
             if self.mu > self.settings.mu_max {
                 return Err(Failure::Stalled(format!(
@@ -508,7 +531,8 @@ impl Method for Ddp {
     }
 
     fn converged(&self, _: &Ocp) -> bool {
-        self.violation <= self.settings.terminal_tolerance && self.kkt <= self.settings.tolerance
+        self.violation <= self.settings.terminal_tolerance
+            && (self.kkt <= self.settings.tolerance || self.at_floor)
     }
 
     fn measures(&self) -> Measures {
@@ -526,5 +550,30 @@ impl Method for Ddp {
 
     fn max_iterations(&self) -> usize {
         self.settings.max_iterations
+    }
+    fn multipliers(&self) -> Option<super::Multipliers> {
+        // try_step ends with the backward pass at the current iterate, so V
+        // is expanded at the current ν and the pending step δν completes the
+        // multipliers: λ_t = V_x,t + V_xν,t δν, ν + δν (first order in δν).
+        let (nx, m) = (self.nx, self.m);
+        let mut costates = vec![0.0; self.steps * nx];
+        for t in 1..=self.steps {
+            for i in 0..nx {
+                let mut v = self.vx_all[t * nx + i];
+                for a in 0..m {
+                    v += self.vxv_all[t][(i, a)] * self.dmult[a];
+                }
+                costates[(t - 1) * nx + i] = v;
+            }
+        }
+        Some(super::Multipliers {
+            costates,
+            constraints: self
+                .mult
+                .iter()
+                .zip(&self.dmult)
+                .map(|(a, b)| a + b)
+                .collect(),
+        })
     }
 }

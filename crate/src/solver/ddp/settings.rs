@@ -80,6 +80,27 @@ pub struct DdpSettings {
     /// iterations, 56 with tensor terms, vs 155 / 154 with no threshold and
     /// 2.5× the time).
     pub tensor_threshold: f64,
+    /// Relative rounding level of the merit φ in the closed-loop rollout.
+    /// When no step length decreases φ although the predicted decrease of
+    /// the full step is at most this times 1 + |J|, the iterate is optimal
+    /// to the precision the merit can resolve, and the solve ends (converged
+    /// if the measure is at most `acceptable_tolerance`, else μ is raised as
+    /// usual). Default 1e-12: measured on chain5 near the optimum, the
+    /// rollout at α = 1e-4 moves φ ≈ 4.2e3 by up to ≈ 1e-9 (2.5e-13
+    /// relative) even with the term-wise difference, so a predicted decrease
+    /// below ≈ 4e-9 cannot be confirmed; raising μ there (previously up to
+    /// 1e14) only spoils δν and the measure (1e-7 → 1e-2).
+    pub merit_noise: f64,
+    /// The first-order measure at which an iterate that is optimal to the
+    /// merit's rounding (see `merit_noise`) counts as converged, as Ipopt's
+    /// `acceptable_tol`. Default 1e-6, the project's KKT requirement: iLQR
+    /// on chain5 converges only linearly (Gauss–Newton drops ν·∇²F) and its
+    /// measure fluctuates 5e-7 … 5e-6 once J is constant to 1e-12 (least-
+    /// squares multipliers in place of ν + δν give the same residual, so
+    /// this is the primal iterate, not the multiplier estimate); `tolerance`
+    /// (1e-8) is out of reach there. Presets where the line search never
+    /// fails at the rounding level still stop at `tolerance`.
+    pub acceptable_tolerance: f64,
     /// Iteration limit of the projected-Newton box QP (Tassa, Mansard &
     /// Todorov 2014) for torque limits. Default 100 (it needs a handful).
     pub box_qp_iterations: usize,
@@ -105,6 +126,8 @@ impl Default for DdpSettings {
             newton_violation: 1e-2,
             al_tolerance: 1e-3,
             box_qp_iterations: 100,
+            merit_noise: 1e-12,
+            acceptable_tolerance: 1e-6,
         }
     }
 }

@@ -37,7 +37,26 @@ fn check(name: &str, variant: Variant, open_loop_ok: bool) -> crate::solver::Sol
     assert!(r.terminal_error <= 1e-8, "{name}: {}", r.terminal_error);
     assert!(ocp.constraint_violation(&r.trajectory.xs) <= 1e-8);
     assert!(ocp.bound_violation(&r.trajectory.us) <= 1e-9);
-    assert!(r.kkt <= DdpSettings::default().tolerance);
+    // `tolerance`, or `acceptable_tolerance` when the line search stopped at
+    // the merit's rounding level (iLQR on chain5; see the settings).
+    let st = DdpSettings::default();
+    assert!(
+        r.kkt <= st.tolerance.max(st.acceptable_tolerance),
+        "{name}: {}",
+        r.kkt
+    );
+    // The stage-wise certificate with the solver's own multipliers holds
+    // everywhere, chain5 included.
+    let m = r.multipliers.as_ref().expect("DDP keeps multipliers");
+    let c = crate::solver::kkt::certificate(&ocp, &r.trajectory, m);
+    println!(
+        "{name:>13} {variant:?}: certificate u {:.2e} x {:.2e}",
+        c.u_stationarity, c.x_stationarity
+    );
+    assert!(
+        c.u_stationarity <= 1e-6 && c.x_stationarity <= 1e-6,
+        "{name}: {c:?}"
+    );
     // The reported trajectory satisfies the dynamics it was computed with.
     assert!(rep.violation <= 1e-8, "{name}: {rep:?}");
     if open_loop_ok {
@@ -73,9 +92,10 @@ fn chain5_ddp() {
     check("chain5", Variant::Ddp, false);
 }
 /// iLQR converges only linearly here (Gauss–Newton drops ν·∇²F, which the
-/// hard terminal constraint makes large): ≈ 2000 iterations, ≈ 10 s.
+/// hard terminal constraint makes large): ≈ 1950 iterations, ≈ 10 s, and it
+/// ends at the merit's rounding level with the measure ≈ 4e-7
+/// (`acceptable_tolerance`), the certificate below 1e-6.
 #[test]
-#[ignore]
 fn chain5_ilqr() {
     check("chain5", Variant::Ilqr, false);
 }
@@ -186,11 +206,74 @@ fn trace() {
     let t0 = std::time::Instant::now();
     let max: usize = std::env::var("MAXIT").map_or(300, |s| s.parse().unwrap());
     for it in 1..=max {
+        if std::env::var("LS").is_ok() && d.compute_direction(&ocp).is_ok() && d.slope > -1e-8 {
+            let mut s = String::new();
+            for a in [1.0, 0.5, 0.25, 0.125, 1e-2, 1e-3, 1e-4] {
+                if d.rollout(&ocp, a) {
+                    s += &format!(" {a:e}:{:.2e}", d.merit_change(&ocp) / (a * d.slope));
+                }
+            }
+            println!("    ls slope {:.2e}: Δφ/(α slope){s}", d.slope);
+        }
         let r = d.compute_direction(&ocp).and_then(|_| d.try_step(&ocp));
         let m = d.measures();
+        let cert = if std::env::var("CERT").is_ok() {
+            let c = crate::solver::kkt::certificate(
+                &ocp,
+                d.trajectory(),
+                &Method::multipliers(&d).unwrap(),
+            );
+            format!(
+                " cert {:.1e}/{:.1e} |ν| {:.1e} |δν| {:.1e}",
+                c.u_stationarity,
+                c.x_stationarity,
+                d.mult.iter().fold(0.0f64, |a, b| a.max(b.abs())),
+                d.dmult.iter().fold(0.0f64, |a, b| a.max(b.abs()))
+            )
+        } else {
+            String::new()
+        };
+        let cert = if std::env::var("LSQ").is_ok() && r.is_ok() {
+            let (nu, m, n) = (d.nu, d.m, d.steps);
+            let mut a = nalgebra::DMatrix::zeros(n * nu, m);
+            let mut b = nalgebra::DVector::zeros(n * nu);
+            for t in 0..n {
+                for i in 0..nu {
+                    b[t * nu + i] = -d.qu_all[t * nu + i];
+                    for k in 0..m {
+                        a[(t * nu + i, k)] = d.quv_all[t][(i, k)];
+                    }
+                }
+            }
+            let sol = a.clone().svd(true, true).solve(&b, 0.0).unwrap();
+            let res = (&a * &sol - &b).amax();
+            let mut sc: f64 = 1.0;
+            for t in 0..n {
+                for i in 0..nu {
+                    sc = sc.max((2.0 * ocp.r[i] * d.traj.us[t * nu + i]).abs());
+                }
+            }
+            let saved = d.dmult.clone();
+            d.dmult.copy_from_slice(sol.as_slice());
+            let c = crate::solver::kkt::certificate(
+                &ocp,
+                d.trajectory(),
+                &Method::multipliers(&d).unwrap(),
+            );
+            d.dmult.copy_from_slice(&saved);
+            format!(
+                "{cert} LSQ {:.1e} cert {:.1e}/{:.1e} |δν_ls| {:.1e}",
+                res / sc,
+                c.u_stationarity,
+                c.x_stationarity,
+                sol.amax()
+            )
+        } else {
+            cert
+        };
         println!(
             "{it:3} J {:.12e} viol {:.2e} kkt {:.2e} α {:?} μ {:.2e} ρ {:.1e} slope {:.2e} T{} \
-             {:.2} ms",
+             {:.2} ms{cert}",
             m.cost,
             m.violation,
             m.kkt,
