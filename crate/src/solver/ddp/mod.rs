@@ -119,6 +119,18 @@
 //! [`Ddp::open_loop_stationarity`]) multiplies rounding by ‖∂x_N/∂u‖ and is
 //! noise on chain5. The backward pass that gives the measure is the next
 //! iteration's, run at the end of `try_step`, so nothing is computed twice.
+//!
+//! Second exit, as Ipopt's acceptable termination: when no step length
+//! decreases the merit although the full step's predicted decrease is below
+//! the merit's rounding (`merit_noise`·(1 + |J|)), the iterate is optimal to
+//! the precision the line search can resolve, and it counts as converged if
+//! the measure is at most `acceptable_tolerance` (1e-6). Raising μ there,
+//! as before, only spoiled δν: on chain5 iLQR went from measure 4e-7 to 8e-2
+//! and μ = 1e14. Gauss–Newton is linear there and its measure fluctuates
+//! 5e-7 … 5e-6 at constant J; multipliers fitted by least squares to
+//! min Σ‖Q_u + Q_uν δν‖ give the same residual (measured), so the floor is
+//! the primal iterate, not the multiplier step. `Method::multipliers` gives
+//! λ_t = V_x,t + V_xν,t δν and ν + δν for `kkt::certificate`.
 
 mod backward;
 mod box_qp;

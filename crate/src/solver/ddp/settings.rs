@@ -8,7 +8,7 @@ pub struct DdpSettings {
     /// Iteration limit (one iteration = one backward pass with its
     /// regularisation retries plus one forward line search). Default 3000:
     /// full DDP needs 26–303 on the presets; iLQR (Gauss–Newton, linear
-    /// rate) ≈ 550 on swingup2 and ≈ 2000 on chain5.
+    /// rate) ≈ 480 on swingup2 and ≈ 1950 on chain5.
     pub max_iterations: usize,
     /// First-order tolerance on the closed-loop measure max |Q_u + Q_uν δν|
     /// (∇_u ℒ from the Riccati sweep, free components and sign-violating
