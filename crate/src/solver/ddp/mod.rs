@@ -119,6 +119,18 @@
 //! [`Ddp::open_loop_stationarity`]) multiplies rounding by ‖∂x_N/∂u‖ and is
 //! noise on chain5. The backward pass that gives the measure is the next
 //! iteration's, run at the end of `try_step`, so nothing is computed twice.
+//!
+//! Second exit, as Ipopt's acceptable termination: when no step length
+//! decreases the merit although the full step's predicted decrease is below
+//! the merit's rounding (`merit_noise`·(1 + |J|)), the iterate is optimal to
+//! the precision the line search can resolve, and it counts as converged if
+//! the measure is at most `acceptable_tolerance` (1e-6). Raising μ there,
+//! as before, only spoiled δν: on chain5 iLQR went from measure 4e-7 to 8e-2
+//! and μ = 1e14. Gauss–Newton is linear there and its measure fluctuates
+//! 5e-7 … 5e-6 at constant J; multipliers fitted by least squares to
+//! min Σ‖Q_u + Q_uν δν‖ give the same residual (measured), so the floor is
+//! the primal iterate, not the multiplier step. `Method::multipliers` gives
+//! λ_t = V_x,t + V_xν,t δν and ν + δν for `kkt::certificate`.
 
 mod backward;
 mod box_qp;
@@ -218,6 +230,10 @@ pub struct Ddp {
     last_alpha: f64,
     /// Whether gains, δν and slope are those of the current iterate and μ.
     ready: bool,
+    /// Set when the line search failed at an iterate whose predicted
+    /// decrease is below the merit's rounding and whose measure is at most
+    /// `acceptable_tolerance`: optimal to attainable precision.
+    at_floor: bool,
     /// Q_u,t (flat N·nu) and Q_uν,t (nu × m) of the last backward pass.
     qu_all: Vec<f64>,
     quv_all: Vec<DMatrix<f64>>,
@@ -298,6 +314,7 @@ impl Ddp {
             newton: false,
             last_alpha: 0.0,
             ready: false,
+            at_floor: false,
             qu_all: vec![0.0; steps * nu],
             quv_all: vec![DMatrix::zeros(nu, m); steps],
             vx_all: vec![0.0; (steps + 1) * nx],
@@ -470,6 +487,7 @@ impl Method for Ddp {
         self.delta = 1.0;
         self.rho = self.settings.penalty;
         self.last_alpha = 0.0;
+        self.at_floor = false;
         self.evaluate(ocp)?;
         self.prepare(ocp)
     }
@@ -502,6 +520,17 @@ impl Method for Ddp {
             // also yields the stopping measure at the new iterate.
             self.prepare(ocp)?;
         } else {
+            let noise = self.settings.merit_noise * (1.0 + self.cost.abs());
+            if -self.slope <= noise
+                && self.kkt <= self.settings.acceptable_tolerance
+                && self.violation <= self.settings.terminal_tolerance
+            {
+                // Optimal to the precision the merit resolves: raising μ
+                // would only degrade δν and the measure.
+                self.at_floor = true;
+                self.ready = true;
+                return Ok(0.0);
+            }
             self.increase_mu();
             if self.mu > self.settings.mu_max {
                 return Err(Failure::Stalled(format!(
@@ -514,7 +543,8 @@ impl Method for Ddp {
     }
 
     fn converged(&self, _: &Ocp) -> bool {
-        self.violation <= self.settings.terminal_tolerance && self.kkt <= self.settings.tolerance
+        self.violation <= self.settings.terminal_tolerance
+            && (self.kkt <= self.settings.tolerance || self.at_floor)
     }
 
     fn measures(&self) -> Measures {
