@@ -280,7 +280,7 @@ pub trait Method {
     /// Iteration limit from the solver's settings.
     fn max_iterations(&self) -> usize;
     /// The solver's multiplier estimates at the current iterate, if it keeps them.
-    fn multipliers(&self) -> Option<Multipliers> {
+    fn multipliers(&self, _ocp: &Ocp) -> Option<Multipliers> {
         None
     }
 }
@@ -420,7 +420,7 @@ impl Driver {
             solve_ms: self.history.last().map_or(0.0, |r| r.elapsed_ms),
             trajectory: traj,
             history: self.history.clone(),
-            multipliers: self.method.multipliers(),
+            multipliers: self.method.multipliers(ocp),
         }
     }
 }

@@ -692,4 +692,48 @@ impl Method for Adjoint {
     fn max_iterations(&self) -> usize {
         self.settings.max_iterations
     }
+    fn multipliers(&self, ocp: &Ocp) -> Option<super::Multipliers> {
+        // A fresh forward and backward sweep at the current iterate, so the
+        // costates belong to it whatever the line search last evaluated.
+        let nx = self.traj.nx;
+        let mut jac = Jacobians::new(ocp);
+        let mut al = self.al.clone();
+        let mut traj = self.traj.clone();
+        jac.forward(
+            ocp,
+            self.gains.as_ref(),
+            &self.v,
+            &mut traj.xs,
+            &mut traj.us,
+        );
+        let mut grad = vec![0.0; self.v.len()];
+        jac.backward(
+            ocp,
+            &mut al,
+            self.gains.as_ref(),
+            &traj.xs,
+            &traj.us,
+            &mut grad,
+        );
+        // The multipliers the penalty acts with: ν + ρ c.
+        let mut constraints = Vec::with_capacity(al.nu.len());
+        let mut buf = [0.0; crate::model::MAX_STATE];
+        let mut row = 0;
+        for c in &ocp.constraints {
+            let m = c.dim();
+            c.eval(
+                &ocp.model.chain,
+                &traj.xs[c.step * nx..(c.step + 1) * nx],
+                &mut buf[..m],
+            );
+            for r in 0..m {
+                constraints.push(al.nu[row + r] + al.rho * buf[r]);
+            }
+            row += m;
+        }
+        Some(super::Multipliers {
+            costates: jac.lam_all,
+            constraints,
+        })
+    }
 }

@@ -29,6 +29,10 @@ use nalgebra::DMatrix;
 pub struct Jacobians {
     pub fx: Vec<DMatrix<f64>>,
     pub fu: Vec<DMatrix<f64>>,
+    /// λ_{t+1} at row t (flat N·nx) from the last backward sweep: in the
+    /// closed loop, where g = 0, these equal the open-loop costates, so they
+    /// serve as the multipliers of a KKT certificate.
+    pub lam_all: Vec<f64>,
     /// Scratch for the AL helper's Hessian output, which this method ignores.
     lxx: DMatrix<f64>,
 }
@@ -39,6 +43,7 @@ impl Jacobians {
         Jacobians {
             fx: vec![DMatrix::zeros(nx, nx); ocp.steps],
             fu: vec![DMatrix::zeros(nx, nu); ocp.steps],
+            lam_all: vec![0.0; ocp.steps * nx],
             lxx: DMatrix::zeros(nx, nx),
         }
     }
@@ -104,6 +109,7 @@ impl Jacobians {
         }
         let has_q = ocp.has_state_cost();
         for t in (0..n_steps).rev() {
+            self.lam_all[t * nx..(t + 1) * nx].copy_from_slice(&lam[..nx]);
             // H_u = 2R u_t + F_uᵀ λ_{t+1}; DMatrix is column-major, so column k
             // of F is contiguous and (Fᵀλ)_k = F[:, k] · λ.
             let fu = self.fu[t].as_slice();

@@ -563,7 +563,7 @@ impl Method for Ddp {
     fn max_iterations(&self) -> usize {
         self.settings.max_iterations
     }
-    fn multipliers(&self) -> Option<super::Multipliers> {
+    fn multipliers(&self, _: &Ocp) -> Option<super::Multipliers> {
         // try_step ends with the backward pass at the current iterate, so V
         // is expanded at the current ν and the pending step δν completes the
         // multipliers: λ_t = V_x,t + V_xν,t δν, ν + δν (first order in δν).

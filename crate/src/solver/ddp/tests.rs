@@ -221,7 +221,7 @@ fn trace() {
             let c = crate::solver::kkt::certificate(
                 &ocp,
                 d.trajectory(),
-                &Method::multipliers(&d).unwrap(),
+                &Method::multipliers(&d, &ocp).unwrap(),
             );
             format!(
                 " cert {:.1e}/{:.1e} |ν| {:.1e} |δν| {:.1e}",
@@ -258,7 +258,7 @@ fn trace() {
             let c = crate::solver::kkt::certificate(
                 &ocp,
                 d.trajectory(),
-                &Method::multipliers(&d).unwrap(),
+                &Method::multipliers(&d, &ocp).unwrap(),
             );
             d.dmult.copy_from_slice(&saved);
             format!(

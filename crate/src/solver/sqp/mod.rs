@@ -643,7 +643,7 @@ impl Method for Sqp {
     fn max_iterations(&self) -> usize {
         self.settings.max_iterations
     }
-    fn multipliers(&self) -> Option<super::Multipliers> {
+    fn multipliers(&self, _: &Ocp) -> Option<super::Multipliers> {
         Some(super::Multipliers {
             costates: self.lam.clone(),
             constraints: self.nu.clone(),
