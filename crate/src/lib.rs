@@ -5,7 +5,9 @@
 //! * [`model`]: the chain, its recursive dynamics and integrators;
 //! * [`diff`]: derivatives by forward-mode automatic differentiation;
 //! * [`problem`] and [`presets`]: the optimal-control problem;
-//! * [`solver`]: PD guess, DDP/iLQR, adjoint, SQP and the KKT check.
+//! * [`solver`]: PD guess, DDP/iLQR, adjoint, SQP and the KKT check;
+//! * [`online`]: model-predictive control, and (`--features rapier`)
+//!   [`world`], the chain in an independent physics engine.
 // Index loops mirror the subscripts of the maths they implement (M_ij,
 // F_x[i][k], …); iterator chains would hide that correspondence.
 #![allow(clippy::needless_range_loop)]
@@ -14,9 +16,12 @@ pub mod diff;
 pub mod error;
 pub mod export;
 pub mod model;
+pub mod online;
 pub mod presets;
 pub mod problem;
 pub mod solver;
+#[cfg(feature = "rapier")]
+pub mod world;
 
 #[cfg(target_arch = "wasm32")]
 pub mod wasm;
