@@ -1,0 +1,337 @@
+//! Receding-horizon control on top of the trajectory optimiser (Tassa, Erez &
+//! Todorov 2012, "Synthesis and Stabilization of Complex Behaviors through
+//! Online Trajectory Optimization", IROS, §III–IV).
+//!
+//! Each tick k, at the measured state x(t_k):
+//!
+//! 1. **Shift and warm-start.** The previous plan (ū, x̄, K) over steps
+//!    1 … N is shifted by one step, its last control repeated, and rolled
+//!    out from the measured state with the previous feedback policy,
+//!
+//!    ```text
+//!        u_t = ū_{t+1} + K_{t+1} (x_t − x̄_{t+1}),   x_{t+1} = F(x_t, u_t),   x_0 = x(t_k),
+//!    ```
+//!
+//!    so that a disturbance does not make the open-loop guess diverge on an
+//!    unstable chain (open loop if no gains are available).
+//! 2. **Bounded optimisation.** `start(ocp, guess)`, then at most
+//!    `iterations_per_tick` iterations of compute_direction + try_step, and
+//!    none started after `budget_ms` of wall clock.
+//! 3. **Apply the first torque plus feedback.** The plan's x̄_0 is the
+//!    measured state, so u = ū_0 + K_0 (x − x̄_0) = ū_0 when the solver moved;
+//!    when it could not (stalled, or diverged), the warm start's first
+//!    control, ū_1 + K_1 (x − x̄_1) of the old plan, is applied instead.
+//!
+//! Optionally (on by default) a torque-disturbance observer makes the
+//! controller offset-free under model error: with ẍ_model(q, q̇, v) the
+//! model's acceleration under torque v, the world is modelled as the model
+//! under v = u + d, and d is estimated from the velocity prediction error,
+//!
+//! ```text
+//!     d̂ ← d̂ + β M(q_k) (q̇_{k+1} − q̂̇_{k+1}) / dt,   q̂̇_{k+1} from F(x_k, u_k + d̂),
+//! ```
+//!
+//! the classic disturbance-model approach of offset-free MPC (Pannocchia &
+//! Rawlings 2003). The plan is made for the model torque v; the world gets
+//! u = v − d̂, clamped to the torque limits.
+
+use super::settings::MpcSettings;
+use crate::error::ProblemError;
+use crate::model::dynamics::mass_matrix;
+use crate::model::{Chain, MAX_LINKS};
+use crate::problem::{Ocp, PdGains, Problem};
+use crate::solver::pd::pd_guess;
+use crate::solver::{method, Method, Trajectory};
+use serde::{Deserialize, Serialize};
+
+/// Wall clock in ms (performance-independent: `Date.now()` in wasm).
+fn now_ms() -> f64 {
+    #[cfg(target_arch = "wasm32")]
+    {
+        js_sys::Date::now()
+    }
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        use std::sync::OnceLock;
+        use std::time::Instant;
+        static T0: OnceLock<Instant> = OnceLock::new();
+        T0.get_or_init(Instant::now).elapsed().as_secs_f64() * 1e3
+    }
+}
+
+/// What one tick did.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TickStats {
+    /// Solver iterations run this tick.
+    pub iterations: usize,
+    /// Wall-clock time of the tick (warm start, iterations, bookkeeping), ms.
+    pub elapsed_ms: f64,
+    /// J of the plan.
+    pub cost: f64,
+    /// Whether the solver's stopping criterion held at the end of the tick.
+    pub converged: bool,
+    /// The solver's failure this tick, if any (the warm start was then used).
+    pub failure: Option<String>,
+}
+
+/// The feedback gains K_t of the solver's current plan, flat N·nu·nx
+/// (row-major nu × nx per step), or `None` if the solver does not expose
+/// them.
+///
+/// The [`Method`] trait has no accessor for them yet; once it gains
+/// `fn feedback(&self) -> Option<&[f64]>`, this becomes
+/// `method.feedback().map(<[f64]>::to_vec)`. Until then the controller is
+/// open loop within the plan (u_t = ū_t in the warm start).
+fn feedback_of(_method: &dyn Method) -> Option<Vec<f64>> {
+    None
+}
+
+/// The receding-horizon controller.
+pub struct Mpc {
+    settings: MpcSettings,
+    problem: Problem,
+    ocp: Ocp,
+    method: Box<dyn Method>,
+    /// The current plan x̄, ū over the horizon.
+    plan: Trajectory,
+    /// K_t of the current plan (flat N·nu·nx), if the solver gives them.
+    gains: Option<Vec<f64>>,
+    /// Whether the next tick has no warm start worth shifting.
+    cold: bool,
+    /// Torque-disturbance estimate d̂.
+    disturbance: Vec<f64>,
+    /// Last measured state and model torque, for the observer.
+    last: Option<(Vec<f64>, Vec<f64>)>,
+    /// Torque sent to the world by the last tick.
+    u: Vec<f64>,
+    stats: TickStats,
+}
+
+impl Mpc {
+    /// A controller of `chain` (its model of the world) at state `x0`,
+    /// steering to `goal` = [q; q̇].
+    pub fn new(
+        chain: &Chain,
+        x0: &[f64],
+        goal: &[f64],
+        settings: MpcSettings,
+    ) -> Result<Self, ProblemError> {
+        let problem = Problem {
+            chain: chain.clone(),
+            start: x0.to_vec(),
+            goal: goal.to_vec(),
+            horizon: settings.horizon_steps as f64 * settings.control_dt,
+            steps: settings.horizon_steps,
+            integrator: settings.integrator,
+            control_weight: settings.control_weight.clone(),
+            state_weight: settings.state_weight.clone(),
+            terminal: settings.terminal,
+            torque_limit: settings.torque_limit.clone(),
+            via_points: vec![],
+            pd: PdGains::default(),
+        };
+        if !(settings.disturbance_gain >= 0.0 && settings.disturbance_gain <= 1.0) {
+            return Err(ProblemError::NonFinite {
+                field: "disturbance_gain (must be in [0, 1])".into(),
+                index: 0,
+                value: settings.disturbance_gain,
+            });
+        }
+        let ocp = problem.discretise()?;
+        let method = method(settings.solver, &ocp, &settings.solver_settings);
+        let n = chain.n();
+        let plan = Trajectory::zeros(ocp.nx(), ocp.nu(), ocp.steps);
+        Ok(Mpc {
+            settings,
+            problem,
+            ocp,
+            method,
+            plan,
+            gains: None,
+            cold: true,
+            disturbance: vec![0.0; n],
+            last: None,
+            u: vec![0.0; n],
+            stats: TickStats::default(),
+        })
+    }
+
+    pub fn settings(&self) -> &MpcSettings {
+        &self.settings
+    }
+
+    /// The goal x_g = [q; q̇].
+    pub fn goal(&self) -> &[f64] {
+        &self.problem.goal
+    }
+
+    /// Moves the goal; the next tick replans with the warm-up iterations.
+    pub fn set_goal(&mut self, goal: &[f64]) -> Result<(), ProblemError> {
+        let mut p = self.problem.clone();
+        p.goal = goal.to_vec();
+        p.start = self.ocp.x0.clone();
+        self.ocp = p.discretise()?;
+        self.problem = p;
+        self.cold = true;
+        Ok(())
+    }
+
+    /// The current plan (x̄_0 is the state measured at the last tick).
+    pub fn plan(&self) -> &Trajectory {
+        &self.plan
+    }
+
+    /// K_t of the current plan, flat N·nu·nx, if the solver exposes them.
+    pub fn gains(&self) -> Option<&[f64]> {
+        self.gains.as_deref()
+    }
+
+    /// The torque-disturbance estimate d̂ (zero with the observer off).
+    pub fn disturbance(&self) -> &[f64] {
+        &self.disturbance
+    }
+
+    /// The torque the last tick sent to the world.
+    pub fn torque(&self) -> &[f64] {
+        &self.u
+    }
+
+    pub fn stats(&self) -> &TickStats {
+        &self.stats
+    }
+
+    /// The problem each plan solves (its x₀ is the last measured state).
+    pub fn ocp(&self) -> &Ocp {
+        &self.ocp
+    }
+
+    /// d̂ ← d̂ + β M(q) (q̇ − q̂̇)/dt from the last tick's prediction.
+    fn observe(&mut self, x: &[f64]) {
+        let beta = self.settings.disturbance_gain;
+        let Some((x_prev, v_prev)) = self.last.take() else {
+            return;
+        };
+        if beta == 0.0 {
+            return;
+        }
+        let n = self.ocp.model.n();
+        let mut pred = vec![0.0; 2 * n];
+        self.ocp.model.step(&x_prev, &v_prev, &mut pred);
+        let mut m = [[0.0; MAX_LINKS]; MAX_LINKS];
+        mass_matrix(&self.ocp.model.chain, &x_prev[..n], &mut m);
+        let dt = self.ocp.dt();
+        for i in 0..n {
+            let mut dd = 0.0;
+            for j in 0..n {
+                dd += m[i][j] * (x[n + j] - pred[n + j]) / dt;
+            }
+            self.disturbance[i] += beta * dd;
+        }
+    }
+
+    /// The warm start: the shifted plan rolled out from `x` under the
+    /// shifted feedback policy (or the PD guess when cold).
+    fn warm_start(&self, x: &[f64]) -> Trajectory {
+        if self.cold {
+            let mut o = self.ocp.clone();
+            o.x0 = x.to_vec();
+            return pd_guess(&o, o.pd);
+        }
+        let (nx, nu, steps) = (self.ocp.nx(), self.ocp.nu(), self.ocp.steps);
+        let mut g = Trajectory::zeros(nx, nu, steps);
+        g.xs[..nx].copy_from_slice(x);
+        for t in 0..steps {
+            let s = (t + 1).min(steps - 1);
+            let mut u = self.plan.u(s).to_vec();
+            if let Some(k) = &self.gains {
+                let k = &k[s * nu * nx..(s + 1) * nu * nx];
+                let xbar = self.plan.x(s);
+                let xt = &g.xs[t * nx..(t + 1) * nx];
+                for i in 0..nu {
+                    for j in 0..nx {
+                        u[i] += k[i * nx + j] * (xt[j] - xbar[j]);
+                    }
+                }
+            }
+            self.ocp.project_controls(&mut u);
+            g.us[t * nu..(t + 1) * nu].copy_from_slice(&u);
+            let (done, rest) = g.xs.split_at_mut((t + 1) * nx);
+            self.ocp.model.step(
+                &done[t * nx..],
+                &g.us[t * nu..(t + 1) * nu],
+                &mut rest[..nx],
+            );
+        }
+        g
+    }
+
+    /// One control tick at the measured state `x`: replans and returns the
+    /// torque to hold until the next tick.
+    pub fn update(&mut self, x: &[f64]) -> &[f64] {
+        let t0 = now_ms();
+        self.observe(x);
+        self.ocp.x0.copy_from_slice(x);
+        let guess = self.warm_start(x);
+        let max_it = if self.cold {
+            self.settings.warmup_iterations.max(1)
+        } else {
+            self.settings.iterations_per_tick.max(1)
+        };
+        let mut stats = TickStats::default();
+        let mut ok = self.method.start(&self.ocp, &guess).is_ok();
+        let mut moved = false;
+        while ok && stats.iterations < max_it {
+            if stats.iterations > 0 && now_ms() - t0 > self.settings.budget_ms && !self.cold {
+                break;
+            }
+            stats.iterations += 1;
+            match self
+                .method
+                .compute_direction(&self.ocp)
+                .and_then(|_| self.method.try_step(&self.ocp))
+            {
+                Ok(alpha) => moved |= alpha > 0.0,
+                Err(f) => {
+                    stats.failure = Some(format!("{f:?}"));
+                    ok = false;
+                }
+            }
+            if ok && self.method.converged(&self.ocp) {
+                break;
+            }
+        }
+        let traj = self.method.trajectory();
+        let usable = traj.is_finite() && traj.steps() == self.ocp.steps && (moved || ok);
+        if usable {
+            self.plan = traj.clone();
+            self.gains = feedback_of(self.method.as_ref());
+            stats.converged = self.method.converged(&self.ocp);
+        } else {
+            self.plan = guess;
+            // the shifted gains still belong to the shifted plan
+            if let Some(k) = &mut self.gains {
+                let block = self.ocp.nu() * self.ocp.nx();
+                k.rotate_left(block);
+            }
+        }
+        // The plan's x̄_0 is x, so the first torque plus feedback is ū_0.
+        let v = self.plan.u(0).to_vec();
+        stats.cost = self.ocp.cost(&self.plan.xs, &self.plan.us);
+        for i in 0..v.len() {
+            self.u[i] = v[i] - self.disturbance[i];
+        }
+        self.ocp.project_controls(&mut self.u);
+        // the model torque actually realised, for the observer's prediction
+        let realised: Vec<f64> = self
+            .u
+            .iter()
+            .zip(&self.disturbance)
+            .map(|(u, d)| u + d)
+            .collect();
+        self.last = Some((x.to_vec(), realised));
+        self.cold = false;
+        stats.elapsed_ms = now_ms() - t0;
+        self.stats = stats;
+        &self.u
+    }
+}

@@ -1,0 +1,188 @@
+//! The controller and the engine world, ticked together in world time.
+
+use super::mpc::{Mpc, TickStats};
+use super::settings::MpcSettings;
+use crate::error::ProblemError;
+use crate::model::Chain;
+use crate::world::{RapierChain, WorldSettings};
+use serde::{Deserialize, Serialize};
+
+/// Settings of an [`OnlineSession`].
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct OnlineSettings {
+    pub mpc: MpcSettings,
+    pub world: WorldSettings,
+    /// Most world time one [`OnlineSession::tick`] simulates, s; the rest of
+    /// a long frame is dropped (the world slows down rather than the page
+    /// freezing to catch up). Default 0.1 s.
+    pub max_tick: f64,
+}
+
+/// A live session: the world (Rapier) and the controller (MPC).
+///
+/// The world advances in steps of its own dt; every `control_dt / dt` of
+/// them the controller reads x from the world and sets the torque held over
+/// the next control step. Time is world time only: however long a frame
+/// took on the wall clock, `tick(dt_world)` simulates `dt_world` seconds.
+///
+/// Every getter returns a flat `Vec<f64>`, so the wasm bindings can pass
+/// them to JavaScript as `Float64Array`s unchanged.
+pub struct OnlineSession {
+    world: RapierChain,
+    mpc: Mpc,
+    /// Engine steps per control tick.
+    steps_per_tick: usize,
+    /// Engine steps taken.
+    steps: u64,
+    /// World time owed by `tick` calls but not yet simulated, s.
+    owed: f64,
+    max_tick: f64,
+    ticks: u64,
+}
+
+impl OnlineSession {
+    /// A session for `chain` (the controller's model; the world starts as an
+    /// identical copy) starting at `x0` and steering to `goal`.
+    pub fn new(
+        chain: &Chain,
+        x0: &[f64],
+        goal: &[f64],
+        settings: OnlineSettings,
+    ) -> Result<Self, ProblemError> {
+        let mut settings = settings;
+        if settings.max_tick <= 0.0 {
+            settings.max_tick = 0.1;
+        }
+        let mpc = Mpc::new(chain, x0, goal, settings.mpc.clone())?;
+        let world = RapierChain::new(chain, x0, settings.world);
+        let steps_per_tick = (settings.mpc.control_dt / settings.world.dt)
+            .round()
+            .max(1.0) as usize;
+        Ok(OnlineSession {
+            world,
+            mpc,
+            steps_per_tick,
+            steps: 0,
+            owed: 0.0,
+            max_tick: settings.max_tick,
+            ticks: 0,
+        })
+    }
+
+    /// Simulates `dt_world` seconds of world time (capped at `max_tick`),
+    /// running the controller at every control instant passed. Forces set by
+    /// [`push`](Self::push) act during this call and are then cleared.
+    /// Returns the number of control ticks run.
+    pub fn tick(&mut self, dt_world: f64) -> usize {
+        self.owed += dt_world.clamp(0.0, self.max_tick);
+        let dt = self.world.dt();
+        let mut ticks = 0;
+        while self.owed >= 0.5 * dt {
+            if self.steps.is_multiple_of(self.steps_per_tick as u64) {
+                let x = self.world.state();
+                let u = self.mpc.update(&x).to_vec();
+                self.world.set_torques(&u);
+                self.ticks += 1;
+                ticks += 1;
+            }
+            self.world.step();
+            self.steps += 1;
+            self.owed -= dt;
+        }
+        self.world.clear_forces();
+        ticks
+    }
+
+    /// A force (fx, fy), N, on `link` (0-based) at its centre of mass, acting
+    /// during the next [`tick`](Self::tick) (the page calls it every frame
+    /// while the mouse drags).
+    pub fn push(&mut self, link: usize, fx: f64, fy: f64) {
+        self.world.set_force(link, [fx, fy]);
+    }
+
+    /// An instantaneous impulse (px, py), N·s, on `link` at its centre of mass.
+    pub fn impulse(&mut self, link: usize, px: f64, py: f64) {
+        self.world.apply_impulse(link, [px, py]);
+    }
+
+    /// Moves the goal x_g = [q; q̇] (length 2n).
+    pub fn set_goal(&mut self, goal: &[f64]) -> Result<(), ProblemError> {
+        self.mpc.set_goal(goal)
+    }
+
+    /// Changes a link's mass in the world only (the controller's model keeps
+    /// its own): a model error for the controller to cope with.
+    pub fn set_world_mass(&mut self, link: usize, mass: f64) {
+        self.world.set_link_mass(link, mass);
+    }
+
+    /// World time, s.
+    pub fn time(&self) -> f64 {
+        self.world.time()
+    }
+
+    /// Control ticks run so far.
+    pub fn ticks(&self) -> u64 {
+        self.ticks
+    }
+
+    /// x = [q; q̇] of the world.
+    pub fn state(&self) -> Vec<f64> {
+        self.world.state()
+    }
+
+    /// Joint positions and end effector of the world's arm, flat
+    /// [x₀, y₀, x₁, y₁, …] (2(n + 1) values).
+    pub fn joint_positions(&self) -> Vec<f64> {
+        self.world.joint_positions()
+    }
+
+    /// The goal x_g.
+    pub fn goal(&self) -> Vec<f64> {
+        self.mpc.goal().to_vec()
+    }
+
+    /// The controller's current plan x̄_0 … x̄_N, flat (N + 1)·2n.
+    pub fn plan_states(&self) -> Vec<f64> {
+        self.mpc.plan().xs.clone()
+    }
+
+    /// The torque applied now, length n.
+    pub fn torque(&self) -> Vec<f64> {
+        self.mpc.torque().to_vec()
+    }
+
+    /// The torque-disturbance estimate d̂, length n.
+    pub fn disturbance(&self) -> Vec<f64> {
+        self.mpc.disturbance().to_vec()
+    }
+
+    /// Wall-clock time of the last control tick, ms (for the page's plot of
+    /// time per tick against the frame budget).
+    pub fn last_tick_ms(&self) -> f64 {
+        self.mpc.stats().elapsed_ms
+    }
+
+    /// Everything about the last control tick.
+    pub fn last_tick(&self) -> &TickStats {
+        self.mpc.stats()
+    }
+
+    /// max-abs of x − x_g in the world now.
+    pub fn goal_error(&self) -> f64 {
+        self.state()
+            .iter()
+            .zip(self.mpc.goal())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    }
+
+    pub fn world(&self) -> &RapierChain {
+        &self.world
+    }
+
+    pub fn controller(&self) -> &Mpc {
+        &self.mpc
+    }
+}
