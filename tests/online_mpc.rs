@@ -4,6 +4,22 @@
 //! Each test prints its measured final error, max-abs of x − x_g over the
 //! last second of the run (so "holds" is checked, not just "passes
 //! through"), and asserts a tolerance set from that measurement.
+//!
+//! Measured (release, defaults: iLQR, horizon 100, 2 iterations per tick,
+//! against wt-ddp cbe2820; the first tick's 30 warm-up iterations are the
+//! "worst" tick times printed):
+//!
+//! | test | max-abs x − x_g over the last second |
+//! |---|---|
+//! | seed, 4 s | 1.5e-3 |
+//! | swingup2, 5 s | 2.7e-3 |
+//! | impulse 3 N·s on link 2 at 0.5 s, 5 s | 5.0e-4 – 5.9e-4 |
+//! | world masses +20 %, 5 s: pure MPC / goal integral / default | 3.5e-2 / 1.3e-3 / 5.2e-4 |
+//! | goal moved at 3 s, 8 s | 4.7e-3 |
+//! | chain5 (with DDP gains), 6 s | 1.0e-2 |
+//!
+//! The 1e-2 tolerances are 2–20× those; they are loose because the tick's
+//! time budget makes the iteration count depend on the machine's load.
 
 use spacetime::online::{MpcSettings, OnlineSession, OnlineSettings};
 use spacetime::presets::preset;
@@ -110,11 +126,23 @@ fn recovers_from_an_impulse_mid_motion() {
 
 #[test]
 fn reaches_the_goal_with_a_20_percent_mass_error_in_the_world() {
+    // Every link 20 % heavier in the world than in the controller's model.
+    let d = MpcSettings::default();
+    let configs = [
+        ("pure MPC (no goal integral, no observer)", 0.0, 0.0),
+        ("goal integral only", d.goal_integral_gain, 0.0),
+        (
+            "default (goal integral and observer)",
+            d.goal_integral_gain,
+            d.disturbance_gain,
+        ),
+    ];
     let mut errors = vec![];
-    for gain in [0.0, MpcSettings::default().disturbance_gain] {
+    for (name, integral, observer) in configs {
         let settings = OnlineSettings {
             mpc: MpcSettings {
-                disturbance_gain: gain,
+                goal_integral_gain: integral,
+                disturbance_gain: observer,
                 ..MpcSettings::default()
             },
             ..OnlineSettings::default()
@@ -125,10 +153,37 @@ fn reaches_the_goal_with_a_20_percent_mass_error_in_the_world() {
             s.set_world_mass(i, 1.2 * l.mass);
         }
         let r = run(&mut s, 5.0, 1.0, |_, _| {});
-        report(&format!("mass +20 %, observer gain {gain}"), &r);
+        report(&format!("mass +20 %, {name}"), &r);
         errors.push(r.final_error);
     }
-    // With the default (observer on) the offset is removed.
-    assert!(errors[1] < 1e-2, "{}", errors[1]);
-    assert!(errors[1] < errors[0], "{errors:?}");
+    // Pure receding-horizon control settles off the goal; the default does not.
+    assert!(errors[0] > 1e-2, "{errors:?}");
+    assert!(errors[2] < 1e-2, "{errors:?}");
+}
+
+#[test]
+fn follows_a_goal_moved_while_holding() {
+    let mut s = session("seed", OnlineSettings::default());
+    let new_goal = [std::f64::consts::FRAC_PI_4, 1.0, 0.0, 0.0];
+    let mut moved = false;
+    let r = run(&mut s, 8.0, 1.0, |t, s| {
+        if !moved && t >= 3.0 {
+            s.set_goal(&new_goal).unwrap();
+            moved = true;
+        }
+    });
+    report("goal moved at 3 s", &r);
+    assert_eq!(s.goal(), new_goal.to_vec());
+    assert!(r.final_error < 1e-2, "{}", r.final_error);
+}
+
+#[test]
+#[ignore = "needs the DDP feedback gains through Method::feedback: without them the \
+            open-loop warm start diverges on chain5 (measured); remove once it lands"]
+fn chain5_swings_up_and_holds() {
+    let mut s = session("chain5", OnlineSettings::default());
+    let r = run(&mut s, 6.0, 1.0, |_, _| {});
+    report("chain5", &r);
+    assert!(s.controller().gains().is_some());
+    assert!(r.final_error < 5e-2, "{}", r.final_error);
 }

@@ -22,7 +22,13 @@
 //!    when it could not (stalled, or diverged), the warm start's first
 //!    control, ū_1 + K_1 (x − x̄_1) of the old plan, is applied instead.
 //!
-//! Optionally (on by default) a torque-disturbance observer makes the
+//! Two integral actions make the loop offset-free (both on by default, both
+//! documented in [`MpcSettings`]): a *goal integral* that shifts the
+//! planner's goal until the world settles on the true one (the effort cost
+//! otherwise trades goal error for holding torque), and a torque-disturbance
+//! observer against model error.
+//!
+//! The torque-disturbance observer makes the
 //! controller offset-free under model error: with ẍ_model(q, q̇, v) the
 //! model's acceleration under torque v, the world is modelled as the model
 //! under v = u + d, and d is estimated from the velocity prediction error,
@@ -39,7 +45,7 @@ use super::settings::MpcSettings;
 use crate::error::ProblemError;
 use crate::model::dynamics::mass_matrix;
 use crate::model::{Chain, MAX_LINKS};
-use crate::problem::{Ocp, PdGains, Problem};
+use crate::problem::{ConstraintKind, Ocp, PdGains, Problem};
 use crate::solver::pd::pd_guess;
 use crate::solver::{method, Method, Trajectory};
 use serde::{Deserialize, Serialize};
@@ -80,8 +86,12 @@ pub struct TickStats {
 ///
 /// The [`Method`] trait has no accessor for them yet; once it gains
 /// `fn feedback(&self) -> Option<&[f64]>`, this becomes
-/// `method.feedback().map(<[f64]>::to_vec)`. Until then the controller is
-/// open loop within the plan (u_t = ū_t in the warm start).
+/// `method.feedback().map(<[f64]>::to_vec)`. Until then the warm start is
+/// the open-loop shifted plan (u_t = ū_{t+1}). That is enough for the
+/// 2-link presets, but not for `chain5`: there the open-loop shifted plan,
+/// rolled out from a slightly different measured state over 100 steps of
+/// an unstable chain, diverges within a second (measured; with DDP's gains
+/// the same loop swings up and holds).
 fn feedback_of(_method: &dyn Method) -> Option<Vec<f64>> {
     None
 }
@@ -98,12 +108,16 @@ pub struct Mpc {
     gains: Option<Vec<f64>>,
     /// Whether the next tick has no warm start worth shifting.
     cold: bool,
+    /// Whether the goal moved since the last tick (more iterations allowed).
+    retarget: bool,
     /// Torque-disturbance estimate d̂.
     disturbance: Vec<f64>,
     /// Last measured state and model torque, for the observer.
     last: Option<(Vec<f64>, Vec<f64>)>,
     /// Torque sent to the world by the last tick.
     u: Vec<f64>,
+    /// Goal shift o of the goal integral (positions only).
+    goal_offset: Vec<f64>,
     stats: TickStats,
 }
 
@@ -124,7 +138,19 @@ impl Mpc {
             steps: settings.horizon_steps,
             integrator: settings.integrator,
             control_weight: settings.control_weight.clone(),
-            state_weight: settings.state_weight.clone(),
+            state_weight: if settings.state_weight.is_empty() {
+                (0..2 * chain.n())
+                    .map(|i| {
+                        if i < chain.n() {
+                            settings.position_weight
+                        } else {
+                            settings.velocity_weight
+                        }
+                    })
+                    .collect()
+            } else {
+                settings.state_weight.clone()
+            },
             terminal: settings.terminal,
             torque_limit: settings.torque_limit.clone(),
             via_points: vec![],
@@ -149,9 +175,11 @@ impl Mpc {
             plan,
             gains: None,
             cold: true,
+            retarget: false,
             disturbance: vec![0.0; n],
             last: None,
             u: vec![0.0; n],
+            goal_offset: vec![0.0; n],
             stats: TickStats::default(),
         })
     }
@@ -165,14 +193,26 @@ impl Mpc {
         &self.problem.goal
     }
 
-    /// Moves the goal; the next tick replans with the warm-up iterations.
+    /// Moves the goal. The next tick still warm-starts from the shifted plan
+    /// (so dragging the goal every frame stays cheap) but may run up to
+    /// `warmup_iterations`, within the time budget.
     pub fn set_goal(&mut self, goal: &[f64]) -> Result<(), ProblemError> {
+        let moved = goal
+            .iter()
+            .zip(&self.problem.goal)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         let mut p = self.problem.clone();
         p.goal = goal.to_vec();
         p.start = self.ocp.x0.clone();
         self.ocp = p.discretise()?;
         self.problem = p;
-        self.cold = true;
+        self.retarget = true;
+        // The goal integral's shift belongs to a pose: keep it for small
+        // moves (a drag), drop it for a new target.
+        if moved > self.settings.goal_integral_radius {
+            self.goal_offset.iter_mut().for_each(|o| *o = 0.0);
+        }
         Ok(())
     }
 
@@ -220,6 +260,12 @@ impl Mpc {
         let mut m = [[0.0; MAX_LINKS]; MAX_LINKS];
         mass_matrix(&self.ocp.model.chain, &x_prev[..n], &mut m);
         let dt = self.ocp.dt();
+        let worst = (0..n)
+            .map(|i| (x[n + i] - pred[n + i]).abs())
+            .fold(0.0, f64::max);
+        if worst.is_nan() || worst > self.settings.disturbance_outlier {
+            return;
+        }
         for i in 0..n {
             let mut dd = 0.0;
             for j in 0..n {
@@ -227,6 +273,36 @@ impl Mpc {
             }
             self.disturbance[i] += beta * dd;
         }
+    }
+
+    /// The goal integral o ← o + γ (q_g − q) near the goal, and the
+    /// planner's goal q_g + o written into the problem (running cost,
+    /// soft terminal, or the hard terminal constraint).
+    fn shift_goal(&mut self, x: &[f64]) {
+        let s = &self.settings;
+        let n = self.goal_offset.len();
+        let g = &self.problem.goal;
+        let err = (0..n).map(|i| (g[i] - x[i]).abs()).fold(0.0, f64::max);
+        if s.goal_integral_gain > 0.0 && err < s.goal_integral_radius {
+            for i in 0..n {
+                let o = self.goal_offset[i] + s.goal_integral_gain * (g[i] - x[i]);
+                self.goal_offset[i] = o.clamp(-s.goal_offset_max, s.goal_offset_max);
+            }
+        }
+        for i in 0..n {
+            self.ocp.goal[i] = g[i] + self.goal_offset[i];
+        }
+        let shifted = self.ocp.goal.clone();
+        for c in &mut self.ocp.constraints {
+            if let ConstraintKind::State(v) = &mut c.kind {
+                v.copy_from_slice(&shifted);
+            }
+        }
+    }
+
+    /// The goal shift o of the goal integral (positions, length n).
+    pub fn goal_offset(&self) -> &[f64] {
+        &self.goal_offset
     }
 
     /// The warm start: the shifted plan rolled out from `x` under the
@@ -271,8 +347,14 @@ impl Mpc {
         let t0 = now_ms();
         self.observe(x);
         self.ocp.x0.copy_from_slice(x);
-        let guess = self.warm_start(x);
-        let max_it = if self.cold {
+        self.shift_goal(x);
+        let mut guess = self.warm_start(x);
+        if !guess.is_finite() {
+            // The shifted plan blew up from this state: start afresh.
+            self.cold = true;
+            guess = self.warm_start(x);
+        }
+        let max_it = if self.cold || self.retarget {
             self.settings.warmup_iterations.max(1)
         } else {
             self.settings.iterations_per_tick.max(1)
@@ -330,6 +412,7 @@ impl Mpc {
             .collect();
         self.last = Some((x.to_vec(), realised));
         self.cold = false;
+        self.retarget = false;
         stats.elapsed_ms = now_ms() - t0;
         self.stats = stats;
         &self.u

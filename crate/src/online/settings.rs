@@ -24,8 +24,9 @@ pub struct MpcSettings {
     /// it is spent (the warm start and at least one iteration always run).
     /// Default 8 ms, half a 60 Hz frame.
     pub budget_ms: f64,
-    /// Iterations allowed for the first plan and after the goal changes,
-    /// where there is no good warm start. Default 30.
+    /// Iterations allowed for the first plan (cold, from the PD guess, not
+    /// limited by the budget) and on the tick after the goal moved (within
+    /// the budget). Default 30.
     pub warmup_iterations: usize,
     /// Terminal condition of every plan. Default soft, w = 1e4: a hard
     /// x_N = x_g over a fixed 1 s horizon can be infeasible under torque
@@ -35,16 +36,55 @@ pub struct MpcSettings {
     /// diag R of the running cost uᵀRu; empty means R = I (the project's
     /// minimum effort). Default empty.
     pub control_weight: Vec<f64>,
-    /// diag Q of the running cost (x − x_g)ᵀQ(x − x_g); empty means Q = 0.
+    /// diag Q of the running cost (x − x_g)ᵀQ(x − x_g), length 2n; empty
+    /// means Q = diag(`position_weight` · 1_n, `velocity_weight` · 1_n).
     /// Default empty.
     pub state_weight: Vec<f64>,
+    /// Running weight on q − q_g when `state_weight` is empty. Default 1000.
+    ///
+    /// Receding-horizon control with the effort cost and a terminal term
+    /// only *procrastinates*: every plan postpones the motion to the end
+    /// of a horizon that never arrives (measured on `seed`: the arm parks
+    /// near the upright unstable equilibrium, 1.5 rad from the goal, with
+    /// soft and with hard terminal conditions). A running state cost, as in
+    /// Tassa, Erez & Todorov (2012), makes progress pay now.
+    pub position_weight: f64,
+    /// Running weight on q̇ − q̇_g when `state_weight` is empty. Default 10.
+    pub velocity_weight: f64,
+    /// Integral action on the goal, per tick: the plans aim at
+    /// q_g + o with o ← o + γ (q_g − q), while |q_g − q|∞ <
+    /// `goal_integral_radius`, |o_i| ≤ `goal_offset_max`.
+    ///
+    /// Why: with the effort cost uᵀRu the holding torque at a goal that is
+    /// not an equilibrium itself costs effort, so every plan trades a little
+    /// goal error for less torque and the closed loop settles off the goal
+    /// (measured on `seed`: 0.25 rad short in q₁ with position weight 100,
+    /// 0.07 rad with 1000). Shifting the
+    /// planner's goal until the *world* sits on the true goal removes that
+    /// offset without changing the cost. 0 turns it off. Default 0.015 per
+    /// tick: 0.03–0.04 made the loop ring for seconds on `seed`.
+    /// (The clean alternative, a running cost on u − u_g with u_g the
+    /// holding torque at the goal, needs a reference control in [`crate::problem::Ocp`].)
+    pub goal_integral_gain: f64,
+    /// Error radius, rad, inside which the goal integral runs (anti-windup
+    /// during large motions). Default 0.2 (0.5 wound up on the swing-up
+    /// and overshot the upright goal by 0.08 rad).
+    pub goal_integral_radius: f64,
+    /// Largest goal shift |o_i|, rad. Default 0.5.
+    pub goal_offset_max: f64,
     /// |u_i| ≤ limit_i, in the plan (box-QP DDP) and on the torque actually
     /// applied. Default none.
     pub torque_limit: Option<Vec<f64>>,
     /// The model's integrator. Default semi-implicit Euler, the same family
     /// as the engine's integrator, at the cost of one dynamics evaluation.
     pub integrator: Integrator,
-    /// The solver. Default DDP.
+    /// The solver. Default [`SolverKind::Ilqr`], the Gauss–Newton variant of
+    /// the DDP solver (same backward/forward passes, no second derivatives
+    /// of the dynamics). Measured on `chain5`, horizon 100, one tick near the
+    /// goal: full DDP ≈ 30 ms for one iteration (its tensor terms
+    /// Σ V'_x,i ∇²F_i dominate), iLQR ≈ 1.5 ms for two, with the same closed
+    /// loop. Warm-started MPC sits near the optimum where the two agree
+    /// (Tassa, Erez & Todorov 2012 also drop the second-order terms online).
     pub solver: SolverKind,
     /// The solver's own settings. Default [`Settings::default`].
     pub solver_settings: Settings,
@@ -54,6 +94,11 @@ pub struct MpcSettings {
     /// steady offset left by a model error (e.g. a wrong mass), which pure
     /// receding-horizon control does not. 0 turns it off. Default 0.1.
     pub disturbance_gain: f64,
+    /// Velocity prediction errors larger than this, rad/s in one tick, are
+    /// not fed to the observer: they are impulses (a push, a collision),
+    /// not a persistent disturbance, and the observer would otherwise keep
+    /// pushing back long after them. Default 0.5 rad/s.
+    pub disturbance_outlier: f64,
 }
 
 impl Default for MpcSettings {
@@ -67,11 +112,17 @@ impl Default for MpcSettings {
             terminal: Terminal::Soft { weight: 1e4 },
             control_weight: vec![],
             state_weight: vec![],
+            position_weight: 1000.0,
+            velocity_weight: 10.0,
+            goal_integral_gain: 0.015,
+            goal_integral_radius: 0.2,
+            goal_offset_max: 0.5,
             torque_limit: None,
             integrator: Integrator::SemiImplicit,
-            solver: SolverKind::Ddp,
+            solver: SolverKind::Ilqr,
             solver_settings: Settings::default(),
             disturbance_gain: 0.1,
+            disturbance_outlier: 0.5,
         }
     }
 }
