@@ -186,3 +186,42 @@ impl OnlineSession {
         &self.mpc
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets::preset;
+
+    /// Ticks are counted in world time: frames of any length add up to the
+    /// same number of control ticks and engine steps, and one very long
+    /// frame is capped rather than simulated in full.
+    #[test]
+    fn ticks_follow_world_time_not_frames() {
+        let p = preset("seed").unwrap();
+        let mut settings = OnlineSettings::default();
+        settings.mpc.warmup_iterations = 1;
+        settings.mpc.iterations_per_tick = 1;
+        let mut s = OnlineSession::new(&p.chain, &p.start, &p.goal, settings.clone()).unwrap();
+        let mut ticks = 0;
+        for _ in 0..30 {
+            ticks += s.tick(1.0 / 60.0);
+        }
+        // 0.5 s of world time at 100 Hz control, 1 kHz engine
+        assert!((s.time() - 0.5).abs() < 1e-9, "{}", s.time());
+        assert_eq!(ticks, 50);
+        assert_eq!(s.ticks(), 50);
+        let mut t = OnlineSession::new(&p.chain, &p.start, &p.goal, settings).unwrap();
+        // uneven frames, same total
+        for dt in [0.003, 0.1, 0.047, 0.09, 0.06, 0.1, 0.1] {
+            t.tick(dt);
+        }
+        assert!((t.time() - 0.5).abs() < 1e-9, "{}", t.time());
+        assert_eq!(t.ticks(), 50);
+        // a frame of 5 s simulates only max_tick = 0.1 s
+        t.tick(5.0);
+        assert!((t.time() - 0.6).abs() < 1e-9, "{}", t.time());
+        assert_eq!(t.state().len(), 4);
+        assert_eq!(t.joint_positions().len(), 6);
+        assert_eq!(t.plan_states().len(), 101 * 4);
+    }
+}
