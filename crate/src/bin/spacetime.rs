@@ -69,8 +69,11 @@ mod cli {
             #[arg(long)]
             settings: Option<String>,
         },
-        /// List the task presets.
-        Presets,
+        /// List the task presets (with --json: each with its full problem).
+        Presets {
+            #[arg(long)]
+            json: bool,
+        },
     }
 
     fn load(p: &ProblemArgs) -> Result<(String, Problem, Ocp), String> {
@@ -93,6 +96,16 @@ mod cli {
         Ok((name, problem, ocp))
     }
 
+    /// Terminal error when the solver's controls are re-simulated open loop
+    /// from x₀: on ill-conditioned problems (chain5, explicit Euler) rounding
+    /// is amplified along the horizon, so this can be far larger than the
+    /// error of the solver's own trajectory.
+    fn open_loop_error(ocp: &Ocp, r: &SolveResult) -> f64 {
+        let mut t = r.trajectory.clone();
+        t.rollout(ocp);
+        ocp.terminal_error(&t.xs)
+    }
+
     fn summary(task: &str, ocp: &Ocp, r: &SolveResult) -> serde_json::Value {
         json!({
             "task": task,
@@ -106,6 +119,7 @@ mod cli {
             "iterations": r.iterations,
             "cost": r.cost,
             "terminal_error": r.terminal_error,
+            "open_loop_terminal_error": open_loop_error(ocp, r),
             "violation": r.violation,
             "kkt": r.kkt,
             "max_torque": r.max_torque,
@@ -137,9 +151,20 @@ mod cli {
 
     fn run(cli: Cli) -> Result<(), String> {
         match cli.command {
-            Command::Presets => {
-                for (name, what) in PRESETS {
-                    println!("{name:<14} {what}");
+            Command::Presets { json } => {
+                if json {
+                    let v: Vec<_> = PRESETS
+                        .iter()
+                        .map(|(name, what)| {
+                            json!({"name": name, "description": what,
+                                   "problem": preset(name).expect("presets are valid")})
+                        })
+                        .collect();
+                    println!("{}", serde_json::Value::Array(v));
+                } else {
+                    for (name, what) in PRESETS {
+                        println!("{name:<14} {what}");
+                    }
                 }
             }
             Command::Simulate { p } => {
