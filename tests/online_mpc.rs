@@ -6,8 +6,8 @@
 //! through"), and asserts a tolerance set from that measurement.
 //!
 //! Measured (release, defaults: iLQR, horizon 100, 2 iterations per tick,
-//! against wt-ddp cbe2820; the first tick's 30 warm-up iterations are the
-//! "worst" tick times printed):
+//! against main's DDP at c29797d, same numbers against wt-ddp cbe2820; the
+//! first tick's 30 warm-up iterations are the "worst" tick times printed):
 //!
 //! | test | max-abs x − x_g over the last second |
 //! |---|---|

@@ -80,11 +80,12 @@ pub struct MpcSettings {
     pub integrator: Integrator,
     /// The solver. Default [`SolverKind::Ilqr`], the Gauss–Newton variant of
     /// the DDP solver (same backward/forward passes, no second derivatives
-    /// of the dynamics). Measured on `chain5`, horizon 100, one tick near the
-    /// goal: full DDP ≈ 30 ms for one iteration (its tensor terms
-    /// Σ V'_x,i ∇²F_i dominate), iLQR ≈ 1.5 ms for two, with the same closed
-    /// loop. Warm-started MPC sits near the optimum where the two agree
-    /// (Tassa, Erez & Todorov 2012 also drop the second-order terms online).
+    /// of the dynamics). Measured by `benches/online.rs` (horizon 100, with
+    /// DDP's gains through the proposed `Method::feedback`): per tick, seed
+    /// 0.48 ms iLQR vs 0.73 ms full DDP; chain5 1.9 ms vs 8.5 ms, where full
+    /// DDP's tensor terms Σ V'_x,i ∇²F_i use up the 8 ms budget in about one
+    /// iteration. The closed loop is the same: warm-started MPC sits near
+    /// the optimum, where the two steps agree.
     pub solver: SolverKind,
     /// The solver's own settings. Default [`Settings::default`].
     pub solver_settings: Settings,
