@@ -66,14 +66,15 @@ fi
 
 if want clippy; then
     step clippy
-    cargo clippy --workspace --all-targets -- -D warnings
+    # --features rapier: the online mode's world (Rapier) and its tests.
+    cargo clippy --workspace --all-targets --features spacetime/rapier -- -D warnings
     step_ok
 fi
 
 if want native; then
     step native
     # release: the solver tests are heavy
-    cargo test --workspace --release
+    cargo test --workspace --release --features spacetime/rapier
     step_ok
 fi
 

@@ -178,8 +178,6 @@ fn follows_a_goal_moved_while_holding() {
 }
 
 #[test]
-#[ignore = "needs the DDP feedback gains through Method::feedback: without them the \
-            open-loop warm start diverges on chain5 (measured); remove once it lands"]
 fn chain5_swings_up_and_holds() {
     let mut s = session("chain5", OnlineSettings::default());
     let r = run(&mut s, 6.0, 1.0, |_, _| {});

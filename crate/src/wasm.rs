@@ -22,6 +22,15 @@ pub fn start() {
     console_error_panic_hook::set_once();
 }
 
+/// Panics with `message`. Test hook only: it exists so that the page tests can
+/// prove the panic path end to end (the panic hook logs the message, the
+/// worker reports it to the page as a readable error, and the page restarts
+/// the worker). It touches no state.
+#[wasm_bindgen]
+pub fn panic_for_test(message: &str) {
+    panic!("{message}");
+}
+
 /// Crate version, so the page can show what it runs.
 #[wasm_bindgen]
 pub fn version() -> String {

@@ -338,6 +338,34 @@ describe('page', () => {
     await page.close();
   });
 
+  test('a panic in the wasm code shows as a readable error and the worker is restarted', async () => {
+    const { page, problems } = await open('');
+    const h = await finished(page);
+    assert.equal(h.status, 'converged', JSON.stringify(h.results));
+    const why = 'deliberate test panic 7f3a';
+    await page.evaluate((m) => window.__spacetime.panicForTest(m), why);
+    await page.waitForFunction(() => window.__spacetime.workerRestarts === 1, null, { timeout: 10_000 });
+    // The worker's error reaches the page, with the panic's own message.
+    const notice = page.locator('#notice');
+    assert.ok(await notice.isVisible(), 'no notice after the panic');
+    const text = await notice.innerText();
+    assert.match(text, /solver crashed \(panicked at .*wasm\.rs:\d+:\d+: deliberate test panic 7f3a\)/);
+    assert.match(text, /worker was restarted/);
+    assert.deepEqual((await page.evaluate(() => window.__spacetime.errors)).length, 1);
+    // The panic hook's text reaches the console; nothing else went wrong.
+    assert.ok(problems.length > 0, 'the panic hook logged nothing');
+    for (const p of problems) assert.match(p, /^console\.error: panicked at .*deliberate test panic 7f3a/s, `unexpected: ${p}`);
+    // The restarted worker solves: a new solve converges.
+    await page.fill('#steps', '150');
+    await page.press('#steps', 'Enter');
+    const h2 = await finished(page, h.solveId + 1);
+    assert.equal(JSON.parse(h2.problem).steps, 150);
+    assert.equal(h2.status, 'converged', JSON.stringify(h2.results));
+    assert.equal(h2.workerRestarts, 1);
+    assert.ok(problems.every((p) => p.includes(why)), `console errors after the restart: ${problems.join('\n')}`);
+    await page.close();
+  });
+
   test('embed mode shows only the canvas and a minimal control strip', async () => {
     const { page, problems } = await open('?preset=swingup2&solver=ddp&embed=1', { viewport: { width: 720, height: 520 } });
     const h = await finished(page);

@@ -34,6 +34,12 @@ interface TestHooks {
   embed: boolean;
   /** Client coordinates of a goal handle ('ee' or joint link index), for pointer tests. */
   handle: (which: 'ee' | number) => { x: number; y: number } | null;
+  /**
+   * Makes the solver worker's wasm code panic with `message`, so that tests
+   * can check the panic path: the message shows in #notice (and
+   * `errors`), and the worker is restarted (`workerRestarts`).
+   */
+  panicForTest: (message: string) => void;
 }
 
 declare global {
@@ -60,6 +66,7 @@ const hooks: TestHooks = {
   iterationsReceived: 0,
   embed: false,
   handle: () => null,
+  panicForTest: () => {},
 };
 window.__spacetime = hooks;
 
@@ -642,6 +649,10 @@ async function main(): Promise<void> {
       .handlePositions()
       .find((x) => (which === 'ee' ? x.handle.kind === 'ee' : x.handle.kind === 'joint' && x.handle.link === which));
     return h ? { x: r.left + h.at[0], y: r.top + h.at[1] } : null;
+  };
+  hooks.panicForTest = (message) => {
+    const msg: ToWorker = { type: 'panic-for-test', message };
+    worker.postMessage(msg);
   };
   hooks.ready = true;
   solve('tour');

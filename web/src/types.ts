@@ -98,7 +98,9 @@ export interface Preset {
 
 export type ToWorker =
   | { type: 'solve'; id: number; problem: string; solvers: Solver[] }
-  | { type: 'cancel'; id: number };
+  | { type: 'cancel'; id: number }
+  /** Test hook: the worker calls the wasm `panic_for_test(message)`. */
+  | { type: 'panic-for-test'; message: string };
 
 export type FromWorker =
   | { type: 'ready'; version: string }

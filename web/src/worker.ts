@@ -5,9 +5,11 @@
 // (a MessageChannel round trip), so a newer 'solve' or a 'cancel' arriving
 // mid-solve stops the old one at the next iteration. A panic in the wasm code
 // (console_error_panic_hook logs it; JS sees a RuntimeError) is posted as a
-// fatal error; the page then replaces this worker.
+// fatal error carrying the panic message; the page then replaces this worker.
+// A 'panic-for-test' message panics on purpose (the page tests' proof of
+// that path).
 
-import init, { Session, version } from '../pkg/spacetime.js';
+import init, { panic_for_test, Session, version } from '../pkg/spacetime.js';
 import type { FromWorker, Solver, ToWorker } from './types';
 
 declare const self: DedicatedWorkerGlobalScope;
@@ -36,6 +38,28 @@ function message(e: unknown): string {
   return String(e);
 }
 
+// console_error_panic_hook reports a panic through console.error as
+// "panicked at FILE:LINE:COL:\nMESSAGE\n\nStack:…", while the RuntimeError that
+// JS then sees only says "unreachable". Keep the hook's text (still logged)
+// so that the page can show what actually went wrong.
+let lastPanic: string | null = null;
+const consoleError = console.error.bind(console);
+console.error = (...args: unknown[]) => {
+  const first = args[0];
+  if (typeof first === 'string' && first.startsWith('panicked at ')) {
+    lastPanic = first.split('\n\nStack:')[0].replace(/\s*\n\s*/g, ' ').trim();
+  }
+  consoleError(...args);
+};
+
+/** The message and fatality of an exception out of the wasm code. */
+function failure(e: unknown): { message: string; fatal: boolean } {
+  if (!(e instanceof WebAssembly.RuntimeError)) return { message: message(e), fatal: false };
+  const why = lastPanic ?? message(e);
+  lastPanic = null;
+  return { message: `the solver crashed (${why})`, fatal: true };
+}
+
 type Outcome = 'ok' | 'cancelled' | 'error' | 'fatal';
 
 async function runOne(id: number, problem: string, solver: Solver): Promise<Outcome> {
@@ -43,10 +67,10 @@ async function runOne(id: number, problem: string, solver: Solver): Promise<Outc
   try {
     session = new Session(problem, solver, '');
   } catch (e) {
-    // A JsError from validation: readable, not fatal.
-    const fatal = e instanceof WebAssembly.RuntimeError;
-    post({ type: 'error', id, solver, message: message(e), fatal });
-    return fatal ? 'fatal' : 'error';
+    // A JsError from validation: readable, not fatal (a panic is fatal).
+    const f = failure(e);
+    post({ type: 'error', id, solver, ...f });
+    return f.fatal ? 'fatal' : 'error';
   }
   try {
     post({ type: 'start', id, solver, nx: session.nx(), nu: session.nu(), steps: session.steps(), dt: session.dt() });
@@ -64,9 +88,9 @@ async function runOne(id: number, problem: string, solver: Solver): Promise<Outc
     post({ type: 'done', id, solver, result: session.result() });
     return 'ok';
   } catch (e) {
-    const fatal = e instanceof WebAssembly.RuntimeError;
-    post({ type: 'error', id, solver, message: fatal ? `the solver crashed (${message(e)})` : message(e), fatal });
-    return fatal ? 'fatal' : 'error';
+    const f = failure(e);
+    post({ type: 'error', id, solver, ...f });
+    return f.fatal ? 'fatal' : 'error';
   } finally {
     try {
       session.free();
@@ -97,6 +121,13 @@ self.onmessage = (e: MessageEvent<ToWorker>) => {
     });
   } else if (m.type === 'cancel') {
     if (active === m.id) active = -1;
+  } else if (m.type === 'panic-for-test') {
+    // Ends any running solve: the panic is reported against it.
+    ready
+      .then(() => panic_for_test(m.message))
+      .catch((err) => {
+        post({ type: 'error', id: active, solver: null, ...failure(err), fatal: true });
+      });
   }
 };
 

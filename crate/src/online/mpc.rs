@@ -84,16 +84,14 @@ pub struct TickStats {
 /// (row-major nu × nx per step), or `None` if the solver does not expose
 /// them.
 ///
-/// The [`Method`] trait has no accessor for them yet; once it gains
-/// `fn feedback(&self) -> Option<&[f64]>`, this becomes
-/// `method.feedback().map(<[f64]>::to_vec)`. Until then the warm start is
-/// the open-loop shifted plan (u_t = ū_{t+1}). That is enough for the
-/// 2-link presets, but not for `chain5`: there the open-loop shifted plan,
-/// rolled out from a slightly different measured state over 100 steps of
-/// an unstable chain, diverges within a second (measured; with DDP's gains
-/// the same loop swings up and holds).
-fn feedback_of(_method: &dyn Method) -> Option<Vec<f64>> {
-    None
+/// Without them (a solver that keeps none) the warm start is the
+/// open-loop shifted plan (u_t = ū_{t+1}). That is enough for the 2-link
+/// presets, but not for `chain5`: there the open-loop shifted plan, rolled
+/// out from a slightly different measured state over 100 steps of an
+/// unstable chain, diverges within a second (measured; with DDP's gains the
+/// same loop swings up and holds).
+fn feedback_of(method: &dyn Method) -> Option<Vec<f64>> {
+    method.feedback().map(<[f64]>::to_vec)
 }
 
 /// The receding-horizon controller.

@@ -279,6 +279,12 @@ pub trait Method {
     fn trajectory(&self) -> &Trajectory;
     /// Iteration limit from the solver's settings.
     fn max_iterations(&self) -> usize;
+    /// Feedback gains K_t of the current trajectory, flat N·nu·nx (row-major
+    /// nu × nx per step), for solvers that compute them (DDP, iLQR): the
+    /// online controller applies u = ū_t + K_t (x − x̄_t).
+    fn feedback(&self) -> Option<&[f64]> {
+        None
+    }
     /// The solver's multiplier estimates at the current iterate, if it keeps them.
     fn multipliers(&self, _ocp: &Ocp) -> Option<Multipliers> {
         None

@@ -188,6 +188,8 @@ pub struct Ddp {
     ff: Vec<f64>,
     /// K_z,t = [K_x  K_ν] (nu × nz), per step.
     gain: Vec<DMatrix<f64>>,
+    /// The state part K_x of `gain`, flat (N·nu·nx), for [`Method::feedback`].
+    flat_gain: Vec<f64>,
     // Backward-pass workspace.
     vz: DVector<f64>,
     vzz: DMatrix<f64>,
@@ -283,6 +285,7 @@ impl Ddp {
             k: vec![0.0; steps * nu],
             ff: vec![0.0; steps * nu],
             gain: vec![DMatrix::zeros(nu, nz); steps],
+            flat_gain: vec![0.0; steps * nu * nx],
             vz: DVector::zeros(nz),
             vzz: DMatrix::zeros(nz, nz),
             qz: DVector::zeros(nz),
@@ -399,6 +402,13 @@ impl Ddp {
             }
         }
         self.predict(ocp);
+        for (t, g) in self.gain.iter().enumerate() {
+            for i in 0..self.nu {
+                for j in 0..self.nx {
+                    self.flat_gain[(t * self.nu + i) * self.nx + j] = g[(i, j)];
+                }
+            }
+        }
         self.kkt = self.closed_loop_stationarity(ocp);
         if !(self.kkt.is_finite() && self.slope.is_finite()) {
             return Err(Failure::Diverged(format!(
@@ -554,6 +564,10 @@ impl Method for Ddp {
             kkt: self.kkt,
             regularization: self.mu,
         }
+    }
+
+    fn feedback(&self) -> Option<&[f64]> {
+        Some(&self.flat_gain)
     }
 
     fn trajectory(&self) -> &Trajectory {
