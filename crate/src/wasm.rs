@@ -195,7 +195,8 @@ impl Session {
     /// iterations, cost, terminal_error, violation, kkt, max_torque, solve_ms};
     /// status is "running" until the solve ends.
     pub fn result(&self) -> JsValue {
-        let r = self.driver.result(&self.ocp);
+        let r = self.driver.summary(&self.ocp);
+        let solver = self.driver.method().name();
         let (status, reason) = match self.driver.status() {
             None => ("running", String::new()),
             Some(Status::Stalled(s)) => ("stalled", s.clone()),
@@ -203,7 +204,7 @@ impl Session {
             Some(s) => (s.name(), String::new()),
         };
         let v = serde_json::json!({
-            "status": status, "reason": reason, "solver": r.solver,
+            "status": status, "reason": reason, "solver": solver,
             "iterations": r.iterations, "cost": r.cost, "terminal_error": r.terminal_error,
             "violation": r.violation, "kkt": r.kkt, "max_torque": r.max_torque,
             "solve_ms": r.solve_ms,

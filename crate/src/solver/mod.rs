@@ -410,13 +410,12 @@ impl Driver {
         Some(report)
     }
 
-    /// The result so far (final once [`status`](Self::status) is set).
-    pub fn result(&self, ocp: &Ocp) -> SolveResult {
-        let traj = self.method.trajectory().clone();
+    /// The scalar figures of the current iterate, without copying the
+    /// trajectory or the history (what a caller polling every iteration needs).
+    pub fn summary(&self, ocp: &Ocp) -> Summary {
+        let traj = self.method.trajectory();
         let m = self.method.measures();
-        SolveResult {
-            solver: self.method.name().to_string(),
-            status: self.status.clone().unwrap_or(Status::IterationLimit),
+        Summary {
             iterations: self.iterations,
             cost: ocp.cost(&traj.xs, &traj.us),
             terminal_error: ocp.terminal_error(&traj.xs),
@@ -424,11 +423,40 @@ impl Driver {
             kkt: m.kkt,
             max_torque: traj.max_torque(),
             solve_ms: self.history.last().map_or(0.0, |r| r.elapsed_ms),
-            trajectory: traj,
+        }
+    }
+
+    /// The result so far (final once [`status`](Self::status) is set), with
+    /// the solver's multipliers.
+    pub fn result(&self, ocp: &Ocp) -> SolveResult {
+        let s = self.summary(ocp);
+        SolveResult {
+            solver: self.method.name().to_string(),
+            status: self.status.clone().unwrap_or(Status::IterationLimit),
+            iterations: s.iterations,
+            cost: s.cost,
+            terminal_error: s.terminal_error,
+            violation: s.violation,
+            kkt: s.kkt,
+            max_torque: s.max_torque,
+            solve_ms: s.solve_ms,
+            trajectory: self.method.trajectory().clone(),
             history: self.history.clone(),
             multipliers: self.method.multipliers(ocp),
         }
     }
+}
+
+/// Scalar figures of an iterate; see [`Driver::summary`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub iterations: usize,
+    pub cost: f64,
+    pub terminal_error: f64,
+    pub violation: f64,
+    pub kkt: f64,
+    pub max_torque: f64,
+    pub solve_ms: f64,
 }
 
 /// Runs a [`Method`] from `guess` to a [`SolveResult`].
