@@ -60,7 +60,7 @@ fn check_preset(task: &str) {
             "{task}/{}",
             r.solver
         );
-        let stat_tol = if r.solver == "adjoint" { 1e-4 } else { 1e-6 };
+        let stat_tol = 1e-6;
         // The sweep-based check recovers costates by one backward pass from ν;
         // on chain5 (400 explicit-Euler steps of an unstable 5-link chain) that
         // pass amplifies rounding by ~1e14 and its residual is ~1 for every
