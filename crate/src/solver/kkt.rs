@@ -35,11 +35,18 @@ pub struct KktReport {
 /// Relative distance to a torque limit below which a component counts as active.
 pub const ACTIVE_TOL: f64 = 1e-7;
 
-pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
+/// F_x and F_u along a trajectory, and its violation: max-abs of the
+/// equality residuals, the dynamics defects and the bound excess.
+struct Linearisation {
+    fx: Vec<DMatrix<f64>>,
+    fu: Vec<DMatrix<f64>>,
+    violation: f64,
+}
+
+fn linearise(ocp: &Ocp, traj: &Trajectory) -> Linearisation {
     let (nx, nu, n_steps) = (ocp.nx(), ocp.nu(), ocp.steps);
-    let chain = &ocp.model.chain;
-    let mut fxs = vec![DMatrix::zeros(nx, nx); n_steps];
-    let mut fus = vec![DMatrix::zeros(nx, nu); n_steps];
+    let mut fx = vec![DMatrix::zeros(nx, nx); n_steps];
+    let mut fu = vec![DMatrix::zeros(nx, nu); n_steps];
     let mut next = vec![0.0; nx];
     let mut defect: f64 = 0.0;
     for t in 0..n_steps {
@@ -48,13 +55,35 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
             traj.x(t),
             traj.u(t),
             &mut next,
-            &mut fxs[t],
-            &mut fus[t],
+            &mut fx[t],
+            &mut fu[t],
         );
         for (a, b) in next.iter().zip(traj.x(t + 1)) {
             defect = defect.max((a - b).abs());
         }
     }
+    let violation = ocp
+        .constraint_violation(&traj.xs)
+        .max(defect)
+        .max(ocp.bound_violation(&traj.us));
+    Linearisation { fx, fu, violation }
+}
+
+/// Residual of one component g = ∂ℒ/∂u_t,i: |g| where u is free, and only
+/// the part pushing into the box where u sits at a torque limit.
+fn projected_residual(ocp: &Ocp, u: f64, i: usize, g: f64) -> f64 {
+    match &ocp.umax {
+        Some(lim) if u >= lim[i] - ACTIVE_TOL * lim[i].max(1.0) => g.max(0.0),
+        Some(lim) if u <= -lim[i] + ACTIVE_TOL * lim[i].max(1.0) => (-g).max(0.0),
+        _ => g.abs(),
+    }
+}
+
+pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
+    let (nx, nu, n_steps) = (ocp.nx(), ocp.nu(), ocp.steps);
+    let chain = &ocp.model.chain;
+    let lin = linearise(ocp, traj);
+    let (fxs, fus) = (&lin.fx, &lin.fu);
     // Constraint Jacobians, and the column offset of each constraint's rows.
     let m = ocp.constraint_rows();
     let mut cjac = Vec::with_capacity(ocp.constraints.len());
@@ -111,24 +140,12 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
             lam = next_lam;
         }
     }
-    // Active torque limits: +1 upper, −1 lower, 0 free.
-    let side = |t: usize, i: usize| -> i32 {
-        match &ocp.umax {
-            None => 0,
-            Some(lim) => {
-                let u = traj.u(t)[i];
-                let tol = ACTIVE_TOL * lim[i].max(1.0);
-                if u >= lim[i] - tol {
-                    1
-                } else if u <= -lim[i] + tol {
-                    -1
-                } else {
-                    0
-                }
-            }
-        }
+    // Free components: those not at a torque limit.
+    let is_free = |t: usize, i: usize| match &ocp.umax {
+        None => true,
+        Some(lim) => traj.u(t)[i].abs() < lim[i] - ACTIVE_TOL * lim[i].max(1.0),
     };
-    let free: Vec<usize> = (0..rows).filter(|&r| side(r / nu, r % nu) == 0).collect();
+    let free: Vec<usize> = (0..rows).filter(|&r| is_free(r / nu, r % nu)).collect();
     let nu_vec = if m == 0 || free.is_empty() {
         DVector::zeros(m)
     } else {
@@ -152,21 +169,12 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
         for b in 0..m {
             v += g[(r, b + 1)] * nu_vec[b];
         }
-        let res = match side(t, i) {
-            0 => v.abs(),
-            1 => v.max(0.0),
-            _ => (-v).max(0.0),
-        };
-        worst = worst.max(res);
+        worst = worst.max(projected_residual(ocp, traj.u(t)[i], i, v));
         scale = scale.max((2.0 * ocp.r[i] * traj.u(t)[i]).abs());
     }
-    let violation = ocp
-        .constraint_violation(&traj.xs)
-        .max(defect)
-        .max(ocp.bound_violation(&traj.us));
     KktReport {
         stationarity: worst / scale,
-        violation,
+        violation: lin.violation,
         multipliers: nu_vec.iter().copied().collect(),
     }
 }
@@ -195,38 +203,20 @@ pub struct CertificateReport {
 pub fn certificate(ocp: &Ocp, traj: &Trajectory, m: &super::Multipliers) -> CertificateReport {
     let (nx, nu, n_steps) = (ocp.nx(), ocp.nu(), ocp.steps);
     let chain = &ocp.model.chain;
-    let mut fx = DMatrix::zeros(nx, nx);
-    let mut fu = DMatrix::zeros(nx, nu);
-    let mut next = vec![0.0; nx];
-    let mut defect: f64 = 0.0;
+    let lin = linearise(ocp, traj);
     let lam = |t: usize| DVector::from_column_slice(&m.costates[(t - 1) * nx..t * nx]);
     let lam_scale = m.costates.iter().fold(1.0f64, |a, b| a.max(b.abs()));
     let mut gx = vec![DVector::<f64>::zeros(nx); n_steps + 1];
     let (mut worst_u, mut u_scale) = (0.0f64, 1.0f64);
     for t in 0..n_steps {
-        jacobian(
-            &ocp.model,
-            traj.x(t),
-            traj.u(t),
-            &mut next,
-            &mut fx,
-            &mut fu,
-        );
-        for (a, b) in next.iter().zip(traj.x(t + 1)) {
-            defect = defect.max((a - b).abs());
-        }
+        let (fx, fu) = (&lin.fx[t], &lin.fu[t]);
         let l1 = lam(t + 1);
         let g = fu.transpose() * &l1;
         for i in 0..nu {
             let u = traj.u(t)[i];
             let v = 2.0 * ocp.r[i] * u + g[i];
             u_scale = u_scale.max((2.0 * ocp.r[i] * u).abs());
-            let res = match &ocp.umax {
-                Some(lim) if u >= lim[i] - ACTIVE_TOL * lim[i].max(1.0) => v.max(0.0),
-                Some(lim) if u <= -lim[i] + ACTIVE_TOL * lim[i].max(1.0) => (-v).max(0.0),
-                _ => v.abs(),
-            };
-            worst_u = worst_u.max(res);
+            worst_u = worst_u.max(projected_residual(ocp, u, i, v));
         }
         if t >= 1 {
             let mut r = fx.transpose() * &l1 - lam(t);
@@ -252,14 +242,10 @@ pub fn certificate(ocp: &Ocp, traj: &Trajectory, m: &super::Multipliers) -> Cert
         o += c.dim();
     }
     let worst_x = gx[1..].iter().fold(0.0f64, |a, g| a.max(g.amax()));
-    let violation = ocp
-        .constraint_violation(&traj.xs)
-        .max(defect)
-        .max(ocp.bound_violation(&traj.us));
     CertificateReport {
         u_stationarity: worst_u / u_scale,
         x_stationarity: worst_x / lam_scale,
-        violation,
+        violation: lin.violation,
     }
 }
 
