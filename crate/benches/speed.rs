@@ -1,14 +1,17 @@
 //! Speed benchmarks (criterion, release): dynamics and derivatives per call
 //! for n = 2, 5, 8; one iteration of each solver; a full solve of each preset
-//! by each solver. Run with `cargo bench -p spacetime --bench speed`.
+//! by each solver; and the scaling of one iteration with the horizon N and
+//! the link count n. Run with `cargo bench -p spacetime --bench speed`
+//! (`-- scaling` for the scaling tables only).
 
-use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion};
+use criterion::{black_box, criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
 use nalgebra::DMatrix;
 use spacetime::diff::step::{jacobian, weighted_hessian};
 use spacetime::model::{Chain, Discrete, Integrator};
 use spacetime::presets::preset;
 use spacetime::solver::pd::pd_guess;
 use spacetime::solver::{method, solve, Settings, Silent, SolverKind};
+use std::time::Duration;
 
 fn dynamics(c: &mut Criterion) {
     let mut g = c.benchmark_group("dynamics");
@@ -81,5 +84,59 @@ fn solves(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, dynamics, iterations, solves);
+/// The seed task with `n` links (goal: the first joint at 3π/4, the others
+/// at −π/2/(n−1), at rest) and `steps` steps of 10 ms.
+fn scaled(n: usize, steps: usize) -> spacetime::problem::Ocp {
+    let mut p = preset("seed").unwrap();
+    p.chain = Chain::uniform(n, 1.0, 1.0);
+    p.start = vec![0.0; 2 * n];
+    p.goal = vec![0.0; 2 * n];
+    p.goal[0] = 3.0 * std::f64::consts::FRAC_PI_4;
+    for i in 1..n {
+        p.goal[i] = -std::f64::consts::FRAC_PI_2 / (n - 1) as f64;
+    }
+    p.steps = steps;
+    p.horizon = 0.01 * steps as f64;
+    p.discretise().unwrap()
+}
+
+/// One iteration (the step from the PD guess: line search, derivatives and
+/// the next direction) of each solver, against N = 100 … 6400 (n = 2) and
+/// against n = 1 … 8 (N = 200). Setting up the solver at the PD guess is
+/// outside the timing (`iter_batched`), so every sample times the same
+/// first iteration.
+fn scaling(c: &mut Criterion) {
+    let mut cases: Vec<(String, spacetime::problem::Ocp)> = Vec::new();
+    for steps in [100, 200, 400, 800, 1600, 3200, 6400] {
+        cases.push((format!("N/{steps}"), scaled(2, steps)));
+    }
+    for n in 1..=8 {
+        cases.push((format!("n/{n}"), scaled(n, 200)));
+    }
+    let mut g = c.benchmark_group("scaling");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(1));
+    for (name, ocp) in &cases {
+        let guess = pd_guess(ocp, ocp.pd);
+        for kind in SolverKind::ALL {
+            g.bench_function(BenchmarkId::new(kind.name(), name), |b| {
+                b.iter_batched_ref(
+                    || {
+                        let mut m = method(kind, ocp, &Settings::default());
+                        let _ = m.start(ocp, &guess);
+                        m
+                    },
+                    |m| {
+                        let _ = m.compute_direction(ocp).and_then(|_| m.try_step(ocp));
+                    },
+                    BatchSize::PerIteration,
+                )
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, dynamics, iterations, solves, scaling);
 criterion_main!(benches);

@@ -1,5 +1,6 @@
 // Solve timings native vs wasm (Node and headless Chromium), with ratios.
 //   node tests/page/bench.mjs [repeats]      (scripts/bench.sh runs it after building)
+//   BENCH_ONLY=seed,chain5/ddp node tests/page/bench.mjs 5   (a subset: task or task/solver)
 // Native figures are the CLI's solve_ms (release build), wasm figures include
 // constructing the Session (validation and the PD guess, well under 1 ms).
 import { chromium } from "playwright-core";
@@ -21,6 +22,11 @@ for (const task of ["seed", "swingup2", "chain5", "seed_limited"]) {
 for (const solver of solvers) cases.push({ task: "seed", solver, integrator: "semi-implicit" });
 cases.push({ task: "chain5", solver: "ddp", steps: 100 });
 cases.push({ task: "chain5", solver: "ilqr", steps: 100 });
+const only = process.env.BENCH_ONLY?.split(",");
+if (only) {
+  const keep = cases.filter((c) => only.includes(c.task) || only.includes(`${c.task}/${c.solver}`));
+  cases.splice(0, cases.length, ...keep);
+}
 
 function median(v) {
   return [...v].sort((a, b) => a - b)[Math.floor(v.length / 2)];

@@ -29,20 +29,22 @@ use super::dual::Dual;
 use super::dual2::Dual2;
 use crate::model::discrete::Discrete;
 use crate::model::dynamics::{forward_dynamics, ldl_solve, mass_matrix};
-use crate::model::{Integrator, MAX_LINKS, MAX_STATE};
+use crate::model::{Integrator, MAX_LINKS};
 use nalgebra::DMatrix;
 
+/// Link count n → (K, n, 2n) with K = 3n: the directions and the exact
+/// array sizes of the duals (so no `MAX_LINKS`-sized scratch is zeroed).
 macro_rules! dispatch {
     ($n:expr, $f:ident ( $($arg:expr),* )) => {
         match $n {
-            1 => $f::<3>($($arg),*),
-            2 => $f::<6>($($arg),*),
-            3 => $f::<9>($($arg),*),
-            4 => $f::<12>($($arg),*),
-            5 => $f::<15>($($arg),*),
-            6 => $f::<18>($($arg),*),
-            7 => $f::<21>($($arg),*),
-            8 => $f::<24>($($arg),*),
+            1 => $f::<3, 1, 2>($($arg),*),
+            2 => $f::<6, 2, 4>($($arg),*),
+            3 => $f::<9, 3, 6>($($arg),*),
+            4 => $f::<12, 4, 8>($($arg),*),
+            5 => $f::<15, 5, 10>($($arg),*),
+            6 => $f::<18, 6, 12>($($arg),*),
+            7 => $f::<21, 7, 14>($($arg),*),
+            8 => $f::<24, 8, 16>($($arg),*),
             n => unreachable!("link count {n} passed validation"),
         }
     };
@@ -78,7 +80,7 @@ pub fn jacobian(
     dispatch!(d.n(), jacobian_k(d, x, u, next, fx, fu))
 }
 
-fn jacobian_k<const K: usize>(
+fn jacobian_k<const K: usize, const N: usize, const X: usize>(
     d: &Discrete,
     x: &[f64],
     u: &[f64],
@@ -88,16 +90,16 @@ fn jacobian_k<const K: usize>(
 ) {
     let (nx, nu) = (d.nx(), d.nu());
     debug_assert_eq!(nx + nu, K);
-    let mut zx = [Dual::<f64, K>::constant(0.0); MAX_STATE];
-    let mut zu = [Dual::<f64, K>::constant(0.0); MAX_LINKS];
+    let mut zx = [Dual::<f64, K>::constant(0.0); X];
+    let mut zu = [Dual::<f64, K>::constant(0.0); N];
     for i in 0..nx {
         zx[i] = Dual::var(x[i], i);
     }
     for j in 0..nu {
         zu[j] = Dual::var(u[j], nx + j);
     }
-    let mut out = [Dual::<f64, K>::constant(0.0); MAX_STATE];
-    d.step(&zx[..nx], &zu[..nu], &mut out[..nx]);
+    let mut out = [Dual::<f64, K>::constant(0.0); X];
+    d.step_in::<_, N, X>(&zx[..nx], &zu[..nu], &mut out[..nx]);
     for i in 0..nx {
         next[i] = out[i].re;
         for k in 0..nx {
@@ -152,16 +154,16 @@ fn weighted_hessian_affine_k<const N: usize, const X: usize, const P: usize>(
         };
     }
     // ∇²_xx φ: q̈ in Dual2 over (q, q̇), u held constant.
-    let mut q = [D2::<X, P>::constant(0.0); MAX_LINKS];
-    let mut qd = [D2::<X, P>::constant(0.0); MAX_LINKS];
-    let mut tau = [D2::<X, P>::constant(0.0); MAX_LINKS];
+    let mut q = [D2::<X, P>::constant(0.0); N];
+    let mut qd = [D2::<X, P>::constant(0.0); N];
+    let mut tau = [D2::<X, P>::constant(0.0); N];
     for i in 0..n {
         q[i] = D2::var(x[i], i);
         qd[i] = D2::var(x[n + i], n + i);
         tau[i] = D2::constant(u[i]);
     }
-    let mut qdd = [D2::<X, P>::constant(0.0); MAX_LINKS];
-    forward_dynamics(&d.chain, &q[..n], &qd[..n], &tau[..n], &mut qdd[..n]);
+    let mut qdd = [D2::<X, P>::constant(0.0); N];
+    forward_dynamics::<_, N>(&d.chain, &q[..n], &qd[..n], &tau[..n], &mut qdd[..n]);
     let mut hp = [0.0; P];
     for i in 0..n {
         for (a, b) in hp.iter_mut().zip(qdd[i].h.iter()) {
@@ -177,13 +179,13 @@ fn weighted_hessian_affine_k<const N: usize, const X: usize, const P: usize>(
         }
     }
     // ∇²_{uq} φ = ∂λ/∂q with M(q) λ = c, in first-order duals over q.
-    let mut qq = [Dual::<f64, N>::constant(0.0); MAX_LINKS];
+    let mut qq = [Dual::<f64, N>::constant(0.0); N];
     for i in 0..n {
         qq[i] = Dual::var(x[i], i);
     }
-    let mut m = [[Dual::<f64, N>::constant(0.0); MAX_LINKS]; MAX_LINKS];
+    let mut m = [[Dual::<f64, N>::constant(0.0); N]; N];
     mass_matrix(&d.chain, &qq[..n], &mut m);
-    let mut lam = [Dual::<f64, N>::constant(0.0); MAX_LINKS];
+    let mut lam = [Dual::<f64, N>::constant(0.0); N];
     for i in 0..n {
         lam[i] = Dual::constant(c[i]);
     }
@@ -199,7 +201,7 @@ fn weighted_hessian_affine_k<const N: usize, const X: usize, const P: usize>(
     }
 }
 
-fn weighted_hessian_k<const K: usize>(
+fn weighted_hessian_k<const K: usize, const N: usize, const X: usize>(
     d: &Discrete,
     x: &[f64],
     u: &[f64],
@@ -217,16 +219,16 @@ fn weighted_hessian_k<const K: usize>(
                 D1::constant(z(k))
             }
         };
-        let mut zx = [Dual::<D1, K>::constant(D1::constant(0.0)); MAX_STATE];
-        let mut zu = [Dual::<D1, K>::constant(D1::constant(0.0)); MAX_LINKS];
+        let mut zx = [Dual::<D1, K>::constant(D1::constant(0.0)); X];
+        let mut zu = [Dual::<D1, K>::constant(D1::constant(0.0)); N];
         for i in 0..nx {
             zx[i] = Dual::var(seed(i), i);
         }
         for i in 0..nu {
             zu[i] = Dual::var(seed(nx + i), nx + i);
         }
-        let mut out = [Dual::<D1, K>::constant(D1::constant(0.0)); MAX_STATE];
-        d.step(&zx[..nx], &zu[..nu], &mut out[..nx]);
+        let mut out = [Dual::<D1, K>::constant(D1::constant(0.0)); X];
+        d.step_in::<_, N, X>(&zx[..nx], &zu[..nu], &mut out[..nx]);
         for k in 0..K {
             let mut s = 0.0;
             for i in 0..nx {

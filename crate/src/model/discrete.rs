@@ -1,8 +1,9 @@
 //! The discrete-time model x_{t+1} = F(x_t, u_t): a chain, an integrator and
 //! a time step.
 
-use super::chain::Chain;
+use super::chain::{Chain, MAX_LINKS};
 use super::integrator::Integrator;
+use super::integrator::MAX_STATE;
 use crate::diff::Real;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -24,10 +25,22 @@ impl Discrete {
     pub fn nu(&self) -> usize {
         self.chain.n()
     }
-    /// x_{t+1} = F(x_t, u_t), generic over the scalar.
+    /// x_{t+1} = F(x_t, u_t).
     #[inline]
-    pub fn step<T: Real>(&self, x: &[T], u: &[T], out: &mut [T]) {
-        self.integrator.step(&self.chain, self.dt, x, u, out)
+    pub fn step(&self, x: &[f64], u: &[f64], out: &mut [f64]) {
+        self.step_in::<f64, MAX_LINKS, MAX_STATE>(x, u, out)
+    }
+    /// x_{t+1} = F(x_t, u_t), generic over the scalar, with scratch arrays
+    /// of `L` ≥ n links and `S` ≥ 2n states (see [`Integrator::step`]).
+    #[inline]
+    pub fn step_in<T: Real, const L: usize, const S: usize>(
+        &self,
+        x: &[T],
+        u: &[T],
+        out: &mut [T],
+    ) {
+        self.integrator
+            .step_in::<T, L, S>(&self.chain, self.dt, x, u, out)
     }
     /// x_0, x_1, …, x_N under controls u_0 … u_{N−1} (flat, row per step).
     pub fn rollout(&self, x0: &[f64], us: &[f64], xs: &mut [f64]) {

@@ -21,7 +21,6 @@
 use super::chain::{Chain, MAX_LINKS};
 use crate::diff::Real;
 
-type Arr<T> = [T; MAX_LINKS];
 type Vec2<T> = [T; 2];
 
 #[inline]
@@ -31,9 +30,9 @@ fn cross<T: Real>(a: Vec2<T>, b: Vec2<T>) -> T {
 
 /// sin and cos of the absolute link angles φ_i.
 #[inline]
-fn absolute_angles<T: Real>(q: &[T]) -> (Arr<T>, Arr<T>) {
-    let mut s = [T::zero(); MAX_LINKS];
-    let mut c = [T::zero(); MAX_LINKS];
+fn absolute_angles<T: Real, const L: usize>(q: &[T]) -> ([T; L], [T; L]) {
+    let mut s = [T::zero(); L];
+    let mut c = [T::zero(); L];
     let mut phi = T::zero();
     for i in 0..q.len() {
         phi += q[i];
@@ -51,7 +50,7 @@ fn absolute_angles<T: Real>(q: &[T]) -> (Arr<T>, Arr<T>) {
 /// of mass, a_c,i = a_o,i + α_i l_c e⊥_i − ω_i² l_c e_i; backward pass for
 /// the joint force F_i = m_i a_c,i + F_{i+1} and torque
 /// u_i = I_i α_i + u_{i+1} + l_c e_i × F_i + (l_i − l_c) e_i × F_{i+1}.
-pub fn inverse_dynamics<T: Real>(
+pub fn inverse_dynamics<T: Real, const L: usize>(
     chain: &Chain,
     q: &[T],
     qd: &[T],
@@ -60,9 +59,9 @@ pub fn inverse_dynamics<T: Real>(
     u: &mut [T],
 ) {
     let n = chain.n();
-    let (s, c) = absolute_angles(q);
-    let mut ac: [Vec2<T>; MAX_LINKS] = [[T::zero(); 2]; MAX_LINKS];
-    let mut alpha = [T::zero(); MAX_LINKS];
+    let (s, c) = absolute_angles::<T, L>(q);
+    let mut ac: [Vec2<T>; L] = [[T::zero(); 2]; L];
+    let mut alpha = [T::zero(); L];
     // Base accelerating upward at g is equivalent to gravity acting downward.
     let mut ao: Vec2<T> = [T::zero(), T::cst(gravity)];
     let mut w = T::zero();
@@ -100,7 +99,7 @@ pub fn inverse_dynamics<T: Real>(
 
 /// Joint positions o_1 … o_n and the end effector o_{n+1} (n + 1 points).
 pub fn joint_positions<T: Real>(chain: &Chain, q: &[T], out: &mut [[T; 2]]) {
-    let (s, c) = absolute_angles(q);
+    let (s, c) = absolute_angles::<T, MAX_LINKS>(q);
     let mut p = [T::zero(); 2];
     out[0] = p;
     for i in 0..chain.n() {
@@ -119,11 +118,11 @@ pub fn end_effector<T: Real>(chain: &Chain, q: &[T]) -> [T; 2] {
 
 /// Joint-space mass matrix M(q), symmetric; only the leading n×n block of
 /// `m` is written.
-pub fn mass_matrix<T: Real>(chain: &Chain, q: &[T], m: &mut [Arr<T>; MAX_LINKS]) {
+pub fn mass_matrix<T: Real, const L: usize>(chain: &Chain, q: &[T], m: &mut [[T; L]; L]) {
     let n = chain.n();
-    let (s, c) = absolute_angles(q);
-    let mut o: [Vec2<T>; MAX_LINKS] = [[T::zero(); 2]; MAX_LINKS];
-    let mut com: [Vec2<T>; MAX_LINKS] = [[T::zero(); 2]; MAX_LINKS];
+    let (s, c) = absolute_angles::<T, L>(q);
+    let mut o: [Vec2<T>; L] = [[T::zero(); 2]; L];
+    let mut com: [Vec2<T>; L] = [[T::zero(); 2]; L];
     let mut p = [T::zero(); 2];
     for i in 0..n {
         let l = &chain.links[i];
@@ -154,7 +153,7 @@ pub fn mass_matrix<T: Real>(chain: &Chain, q: &[T], m: &mut [Arr<T>; MAX_LINKS])
 
 /// Solves M x = b in place for symmetric positive definite M by LDLᵀ.
 /// `m` is overwritten by the factors.
-pub fn ldl_solve<T: Real>(n: usize, m: &mut [Arr<T>; MAX_LINKS], b: &mut [T]) {
+pub fn ldl_solve<T: Real, const L: usize>(n: usize, m: &mut [[T; L]; L], b: &mut [T]) {
     for j in 0..n {
         let mut d = m[j][j];
         for k in 0..j {
@@ -188,15 +187,21 @@ pub fn ldl_solve<T: Real>(n: usize, m: &mut [Arr<T>; MAX_LINKS], b: &mut [T]) {
 }
 
 /// Forward dynamics q̈ = M(q)⁻¹ (u − C(q, q̇) − G(q)).
-pub fn forward_dynamics<T: Real>(chain: &Chain, q: &[T], qd: &[T], u: &[T], qdd: &mut [T]) {
+pub fn forward_dynamics<T: Real, const L: usize>(
+    chain: &Chain,
+    q: &[T],
+    qd: &[T],
+    u: &[T],
+    qdd: &mut [T],
+) {
     let n = chain.n();
-    let zero = [T::zero(); MAX_LINKS];
-    let mut bias = [T::zero(); MAX_LINKS];
-    inverse_dynamics(chain, q, qd, &zero[..n], chain.gravity, &mut bias[..n]);
+    let zero = [T::zero(); L];
+    let mut bias = [T::zero(); L];
+    inverse_dynamics::<T, L>(chain, q, qd, &zero[..n], chain.gravity, &mut bias[..n]);
     for i in 0..n {
         qdd[i] = u[i] - bias[i];
     }
-    let mut m = [[T::zero(); MAX_LINKS]; MAX_LINKS];
+    let mut m = [[T::zero(); L]; L];
     mass_matrix(chain, q, &mut m);
     ldl_solve(n, &mut m, &mut qdd[..n]);
 }
@@ -212,7 +217,7 @@ pub fn energy(chain: &Chain, q: &[f64], qd: &[f64]) -> f64 {
             ke += 0.5 * qd[i] * m[i][j] * qd[j];
         }
     }
-    let (s, _) = absolute_angles(q);
+    let (s, _) = absolute_angles::<f64, MAX_LINKS>(q);
     let mut y = 0.0;
     let mut pe = 0.0;
     for i in 0..n {
@@ -263,9 +268,16 @@ mod tests {
             let mut m = [[0.0; MAX_LINKS]; MAX_LINKS];
             mass_matrix(&chain, &q, &mut m);
             let mut c = [0.0; 2];
-            inverse_dynamics(&chain, &q, &qd, &[0.0, 0.0], 0.0, &mut c);
+            inverse_dynamics::<f64, MAX_LINKS>(&chain, &q, &qd, &[0.0, 0.0], 0.0, &mut c);
             let mut g = [0.0; 2];
-            inverse_dynamics(&chain, &q, &[0.0, 0.0], &[0.0, 0.0], chain.gravity, &mut g);
+            inverse_dynamics::<f64, MAX_LINKS>(
+                &chain,
+                &q,
+                &[0.0, 0.0],
+                &[0.0, 0.0],
+                chain.gravity,
+                &mut g,
+            );
             for i in 0..2 {
                 assert!((c[i] - c_ref[i]).abs() < 1e-12, "C {c:?} {c_ref:?}");
                 assert!((g[i] - g_ref[i]).abs() < 1e-12, "G {g:?} {g_ref:?}");
@@ -276,7 +288,7 @@ mod tests {
             // M q̈ from the recursion (gravity and velocity off) equals the closed form.
             let qdd = random_vec(&mut rng, 2, 10.0);
             let mut mq = [0.0; 2];
-            inverse_dynamics(&chain, &q, &[0.0, 0.0], &qdd, 0.0, &mut mq);
+            inverse_dynamics::<f64, MAX_LINKS>(&chain, &q, &[0.0, 0.0], &qdd, 0.0, &mut mq);
             for i in 0..2 {
                 let r = m_ref[i][0] * qdd[0] + m_ref[i][1] * qdd[1];
                 assert!((mq[i] - r).abs() < 1e-12);
@@ -298,7 +310,14 @@ mod tests {
                     let mut e = vec![0.0; n];
                     e[j] = 1.0;
                     let mut col = vec![0.0; n];
-                    inverse_dynamics(&chain, &q, &vec![0.0; n], &e, 0.0, &mut col);
+                    inverse_dynamics::<f64, MAX_LINKS>(
+                        &chain,
+                        &q,
+                        &vec![0.0; n],
+                        &e,
+                        0.0,
+                        &mut col,
+                    );
                     for i in 0..n {
                         assert!((col[i] - m[i][j]).abs() < 1e-12 * (1.0 + m[i][j].abs()));
                         assert_eq!(m[i][j], m[j][i]);
@@ -325,9 +344,9 @@ mod tests {
                 let qd = random_vec(&mut rng, n, 4.0);
                 let u = random_vec(&mut rng, n, 20.0);
                 let mut qdd = vec![0.0; n];
-                forward_dynamics(&chain, &q, &qd, &u, &mut qdd);
+                forward_dynamics::<f64, MAX_LINKS>(&chain, &q, &qd, &u, &mut qdd);
                 let mut back = vec![0.0; n];
-                inverse_dynamics(&chain, &q, &qd, &qdd, chain.gravity, &mut back);
+                inverse_dynamics::<f64, MAX_LINKS>(&chain, &q, &qd, &qdd, chain.gravity, &mut back);
                 for i in 0..n {
                     assert!((back[i] - u[i]).abs() < 1e-9 * (1.0 + u[i].abs()));
                 }
@@ -343,12 +362,12 @@ mod tests {
             let q = random_vec(&mut rng, n, 6.0);
             let zero = vec![0.0; n];
             let mut g = vec![0.0; n];
-            inverse_dynamics(&chain, &q, &zero, &zero, chain.gravity, &mut g);
+            inverse_dynamics::<f64, MAX_LINKS>(&chain, &q, &zero, &zero, chain.gravity, &mut g);
             let mut qdd = vec![1.0; n];
-            forward_dynamics(&chain, &q, &zero, &g, &mut qdd);
+            forward_dynamics::<f64, MAX_LINKS>(&chain, &q, &zero, &g, &mut qdd);
             assert!(qdd.iter().all(|a| a.abs() < 1e-10), "{qdd:?}");
             // and without that torque it falls
-            forward_dynamics(&chain, &q, &zero, &zero, &mut qdd);
+            forward_dynamics::<f64, MAX_LINKS>(&chain, &q, &zero, &zero, &mut qdd);
             assert!(qdd.iter().any(|a| a.abs() > 1e-3));
         }
     }

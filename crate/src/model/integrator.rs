@@ -35,20 +35,35 @@ impl Integrator {
     }
 
     /// One step of length `dt` from `x` (length 2n) under torque `u` (length n).
-    pub fn step<T: Real>(self, chain: &Chain, dt: f64, x: &[T], u: &[T], out: &mut [T]) {
+    pub fn step(self, chain: &Chain, dt: f64, x: &[f64], u: &[f64], out: &mut [f64]) {
+        self.step_in::<f64, MAX_LINKS, MAX_STATE>(chain, dt, x, u, out)
+    }
+
+    /// [`step`](Self::step), generic over the scalar. `L` ≥ n and `S` ≥ 2n
+    /// size the scratch arrays: callers with dual numbers pass n and 2n
+    /// exactly, since zeroing `MAX_LINKS`-sized arrays of wide duals was a
+    /// sixth of a DDP solve on seed (callgrind).
+    pub fn step_in<T: Real, const L: usize, const S: usize>(
+        self,
+        chain: &Chain,
+        dt: f64,
+        x: &[T],
+        u: &[T],
+        out: &mut [T],
+    ) {
         let n = chain.n();
         let nx = 2 * n;
         match self {
             Integrator::Euler => {
-                let mut k = [T::zero(); MAX_STATE];
-                derivative(chain, x, u, &mut k[..nx]);
+                let mut k = [T::zero(); S];
+                derivative::<T, L>(chain, x, u, &mut k[..nx]);
                 for i in 0..nx {
                     out[i] = x[i] + k[i] * dt;
                 }
             }
             Integrator::SemiImplicit => {
-                let mut qdd = [T::zero(); MAX_LINKS];
-                forward_dynamics(chain, &x[..n], &x[n..nx], u, &mut qdd[..n]);
+                let mut qdd = [T::zero(); L];
+                forward_dynamics::<T, L>(chain, &x[..n], &x[n..nx], u, &mut qdd[..n]);
                 for i in 0..n {
                     let v = x[n + i] + qdd[i] * dt;
                     out[n + i] = v;
@@ -56,24 +71,24 @@ impl Integrator {
                 }
             }
             Integrator::Rk4 => {
-                let mut k1 = [T::zero(); MAX_STATE];
-                let mut k2 = [T::zero(); MAX_STATE];
-                let mut k3 = [T::zero(); MAX_STATE];
-                let mut k4 = [T::zero(); MAX_STATE];
-                let mut tmp = [T::zero(); MAX_STATE];
-                derivative(chain, x, u, &mut k1[..nx]);
+                let mut k1 = [T::zero(); S];
+                let mut k2 = [T::zero(); S];
+                let mut k3 = [T::zero(); S];
+                let mut k4 = [T::zero(); S];
+                let mut tmp = [T::zero(); S];
+                derivative::<T, L>(chain, x, u, &mut k1[..nx]);
                 for i in 0..nx {
                     tmp[i] = x[i] + k1[i] * (0.5 * dt);
                 }
-                derivative(chain, &tmp[..nx], u, &mut k2[..nx]);
+                derivative::<T, L>(chain, &tmp[..nx], u, &mut k2[..nx]);
                 for i in 0..nx {
                     tmp[i] = x[i] + k2[i] * (0.5 * dt);
                 }
-                derivative(chain, &tmp[..nx], u, &mut k3[..nx]);
+                derivative::<T, L>(chain, &tmp[..nx], u, &mut k3[..nx]);
                 for i in 0..nx {
                     tmp[i] = x[i] + k3[i] * dt;
                 }
-                derivative(chain, &tmp[..nx], u, &mut k4[..nx]);
+                derivative::<T, L>(chain, &tmp[..nx], u, &mut k4[..nx]);
                 for i in 0..nx {
                     out[i] = x[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * (dt / 6.0);
                 }
@@ -83,10 +98,10 @@ impl Integrator {
 }
 
 /// ẋ = f(x, u) = [q̇; M⁻¹ (u − C − G)].
-pub fn derivative<T: Real>(chain: &Chain, x: &[T], u: &[T], out: &mut [T]) {
+pub fn derivative<T: Real, const L: usize>(chain: &Chain, x: &[T], u: &[T], out: &mut [T]) {
     let n = chain.n();
     out[..n].copy_from_slice(&x[n..2 * n]);
-    forward_dynamics(chain, &x[..n], &x[n..2 * n], u, &mut out[n..2 * n]);
+    forward_dynamics::<T, L>(chain, &x[..n], &x[n..2 * n], u, &mut out[n..2 * n]);
 }
 
 impl FromStr for Integrator {

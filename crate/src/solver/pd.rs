@@ -42,7 +42,14 @@ pub fn pd_tracking<'a>(
             qdd[i] = gains.kp * (goal[i] - q[i]) + gains.kv * (goal[n + i] - qd[i]);
         }
         let u = &mut traj.us[t * nu..(t + 1) * nu];
-        inverse_dynamics(chain, &q, &qd, &qdd[..n], chain.gravity, u);
+        inverse_dynamics::<_, { crate::model::MAX_LINKS }>(
+            chain,
+            &q,
+            &qd,
+            &qdd[..n],
+            chain.gravity,
+            u,
+        );
         ocp.project_controls(u);
         let (done, rest) = traj.xs.split_at_mut((t + 1) * nx);
         ocp.model.step(

@@ -285,7 +285,7 @@ impl Gains {
                 qdd[i] = (D::constant(ocp.goal[i]) - q[i]) * gains.kp
                     + (D::constant(ocp.goal[n + i]) - qd[i]) * gains.kv;
             }
-            inverse_dynamics(
+            inverse_dynamics::<_, { crate::model::MAX_LINKS }>(
                 chain,
                 &q[..n],
                 &qd[..n],

@@ -2,7 +2,7 @@
 //! the value update, and at t = 0 the multiplier step δν. The maths is in
 //! the module documentation of [`super`].
 
-use super::linalg::{cholesky, cholesky_solve, mul_into};
+use super::linalg::{cholesky, cholesky_solve, gemm_nn, gemm_tn};
 use super::Ddp;
 use crate::diff::step::weighted_hessian;
 use crate::problem::Ocp;
@@ -50,86 +50,113 @@ impl Ddp {
         }
     }
 
-    /// Q_z, Q_u, Q_zz, Q_uz, Q_uu at step t from V' = (vz, vzz).
+    /// Q_z, Q_u, Q_zz, Q_zu, Q_uu at step t from V' = (vz, vzz). Only the
+    /// x rows and columns change: Q_νν = V'_νν, Q_νx = (V'_νx F_x),
+    /// Q_νu = V'_νx F_u and Q_ν = V'_ν, since ν_{t+1} = ν_t.
+    ///
+    /// Q_zu (nz × nu) is kept rather than Q_uz, and the gains as K_zᵀ, so
+    /// that every product below runs along contiguous columns of length nz
+    /// or nx; with nu = 2 the other orientation is dot products of length 2,
+    /// whose overhead was a quarter of a DDP solve on seed (callgrind).
     fn expand(&mut self, ocp: &Ocp, t: usize) {
         let (nx, nu, nz) = (self.nx, self.nu, self.nz);
-        let fx = &self.fx[t];
-        let fu = &self.fu[t];
+        let fx = self.fx[t].as_slice();
+        let fu = self.fu[t].as_slice();
         let x = &self.traj.xs[t * nx..(t + 1) * nx];
         let u = &self.traj.us[t * nu..(t + 1) * nu];
-        let vzx = self.vzz.columns(0, nx);
-        mul_into(&mut self.vf_x, &vzx, fx);
-        mul_into(&mut self.vf_u, &vzx, fu);
-        self.qzz.fill(0.0);
-        self.qzz
-            .view_mut((0, 0), (nx, nx))
-            .gemm_tr(1.0, fx, &self.vf_x.rows(0, nx), 0.0);
+        let vzz = self.vzz.as_slice();
+        let vz = self.vz.as_slice();
+        // V'_{z,x} F_x and V'_{z,x} F_u (the x columns of V'_zz are its
+        // leading nz·nx entries).
+        let vf_x = self.vf_x.as_mut_slice();
+        let vf_u = self.vf_u.as_mut_slice();
+        gemm_nn((nz, nx, nx), vzz, nz, fx, nx, vf_x, nz);
+        gemm_nn((nz, nx, nu), vzz, nz, fu, nx, vf_u, nz);
+        let qzz = self.qzz.as_mut_slice();
+        gemm_tn((nx, nx, nx), 1.0, fx, nx, vf_x, nz, 0.0, qzz, nz);
         for a in nx..nz {
             for j in 0..nx {
-                let v = self.vf_x[(a, j)];
-                self.qzz[(a, j)] = v;
-                self.qzz[(j, a)] = v;
+                let v = vf_x[j * nz + a];
+                qzz[j * nz + a] = v;
+                qzz[a * nz + j] = v;
             }
-            for b in nx..nz {
-                self.qzz[(a, b)] = self.vzz[(a, b)];
-            }
+            qzz[a * nz + nx..(a + 1) * nz].copy_from_slice(&vzz[a * nz + nx..(a + 1) * nz]);
         }
-        self.quu.gemm_tr(1.0, fu, &self.vf_u.rows(0, nx), 0.0);
-        self.quz
-            .view_mut((0, 0), (nu, nx))
-            .gemm_tr(1.0, fu, &self.vf_x.rows(0, nx), 0.0);
+        let quu = self.quu.as_mut_slice();
+        gemm_tn((nx, nu, nu), 1.0, fu, nx, vf_u, nz, 0.0, quu, nu);
+        // Q_xu = F_xᵀ (V'_xx F_u), Q_νu = V'_νx F_u.
+        let qzu = self.qzu.as_mut_slice();
+        gemm_tn((nx, nx, nu), 1.0, fx, nx, vf_u, nz, 0.0, qzu, nz);
         for i in 0..nu {
-            for a in nx..nz {
-                self.quz[(i, a)] = self.vf_u[(a, i)];
-            }
+            qzu[i * nz + nx..(i + 1) * nz].copy_from_slice(&vf_u[i * nz + nx..(i + 1) * nz]);
         }
-        let vx = self.vz.rows(0, nx);
-        self.qz.rows_mut(0, nx).gemv_tr(1.0, fx, &vx, 0.0);
-        for a in nx..nz {
-            self.qz[a] = self.vz[a];
-        }
-        self.qu.gemv_tr(1.0, fu, &vx, 0.0);
+        let qz = self.qz.as_mut_slice();
+        gemm_tn((nx, nx, 1), 1.0, fx, nx, vz, nz, 0.0, qz, nz);
+        qz[nx..nz].copy_from_slice(&vz[nx..nz]);
+        let qu = self.qu.as_mut_slice();
+        gemm_tn((nx, nu, 1), 1.0, fu, nx, vz, nz, 0.0, qu, nu);
         // ℓ = uᵀRu + (x − x_g)ᵀQ(x − x_g): diagonal, no cross term.
         for i in 0..nx {
-            self.qz[i] += 2.0 * ocp.q[i] * (x[i] - ocp.goal[i]);
-            self.qzz[(i, i)] += 2.0 * ocp.q[i];
+            qz[i] += 2.0 * ocp.q[i] * (x[i] - ocp.goal[i]);
+            qzz[i * nz + i] += 2.0 * ocp.q[i];
         }
         for i in 0..nu {
-            self.qu[i] += 2.0 * ocp.r[i] * u[i];
-            self.quu[(i, i)] += 2.0 * ocp.r[i];
+            qu[i] += 2.0 * ocp.r[i] * u[i];
+            quu[i * nu + i] += 2.0 * ocp.r[i];
         }
         if self.tensor {
-            weighted_hessian(&ocp.model, x, u, &self.vz.as_slice()[..nx], &mut self.hess);
-            for i in 0..nx {
-                for j in 0..nx {
-                    self.qzz[(i, j)] += self.hess[(i, j)];
+            weighted_hessian(&ocp.model, x, u, &vz[..nx], &mut self.hess);
+            let h = self.hess.as_slice();
+            let nh = nx + nu;
+            for j in 0..nx {
+                for i in 0..nx {
+                    qzz[j * nz + i] += h[j * nh + i];
                 }
             }
-            for i in 0..nu {
-                for j in 0..nx {
-                    self.quz[(i, j)] += self.hess[(nx + i, j)];
+            for j in 0..nu {
+                for i in 0..nx {
+                    qzu[j * nz + i] += h[(nx + j) * nh + i];
                 }
-                for j in 0..nu {
-                    self.quu[(i, j)] += self.hess[(nx + i, nx + j)];
+                for i in 0..nu {
+                    quu[j * nu + i] += h[(nx + j) * nh + nx + i];
                 }
             }
         }
     }
 
-    /// k_t and K_z,t from Q̃_uu = Q_uu + μF_uᵀF_u and Q̃_ux = Q_ux + μF_uᵀF_x
+    /// k_t and K_z,t from Q̃_uu = Q_uu + μF_uᵀF_u and Q̃_xu = Q_xu + μF_xᵀF_u
     /// (state regularisation): the box QP (unbounded without torque limits,
     /// where it is a single Cholesky solve), then K_f = −Q̃_ff⁻¹ Q̃_uz,f on the
-    /// free rows, 0 on clamped ones.
+    /// free rows, 0 on clamped ones, stored as K_zᵀ = −Q̃_zf Q̃_ff⁻¹.
     fn gains(&mut self, ocp: &Ocp, t: usize) -> Result<(), &'static str> {
         let (nx, nu, nz) = (self.nx, self.nu, self.nz);
         self.quu_reg.copy_from(&self.quu);
-        self.quz_reg.copy_from(&self.quz);
+        self.qzu_reg.copy_from(&self.qzu);
         if self.mu > 0.0 {
-            let (fx, fu) = (&self.fx[t], &self.fu[t]);
-            self.quu_reg.gemm_tr(self.mu, fu, fu, 1.0);
-            self.quz_reg
-                .view_mut((0, 0), (nu, nx))
-                .gemm_tr(self.mu, fu, fx, 1.0);
+            let (fx, fu) = (self.fx[t].as_slice(), self.fu[t].as_slice());
+            let mu = self.mu;
+            gemm_tn(
+                (nx, nu, nu),
+                mu,
+                fu,
+                nx,
+                fu,
+                nx,
+                1.0,
+                self.quu_reg.as_mut_slice(),
+                nu,
+            );
+            gemm_tn(
+                (nx, nx, nu),
+                mu,
+                fx,
+                nx,
+                fu,
+                nx,
+                1.0,
+                self.qzu_reg.as_mut_slice(),
+                nz,
+            );
         }
         let kt = &mut self.k[t * nu..(t + 1) * nu];
         match &ocp.umax {
@@ -159,16 +186,58 @@ impl Ddp {
             )
             .map_err(|_| "Q_uu + μF_uᵀF_u is not positive definite")?;
         kt.copy_from_slice(&self.qp.x);
-        let gain = &mut self.gain[t];
+        let gain = self.gain[t].as_mut_slice();
         gain.fill(0.0);
         let nf = self.qp.nfree;
-        for c in 0..nz {
-            for a in 0..nf {
-                self.col[a] = self.quz_reg[(self.qp.idx[a], c)];
+        // X = −Q̃_zf H_ff⁻¹, i.e. X L Lᵀ = −Q̃_zf with H_ff = L Lᵀ: solve
+        // Y Lᵀ = −Q̃_zf then X L = Y, column by column (each nz long).
+        let qzu = self.qzu_reg.as_slice();
+        let l = self.qp.chol.as_slice();
+        let ld = self.qp.chol.nrows();
+        for a in 0..nf {
+            let src = self.qp.idx[a];
+            for (g, q) in gain[a * nz..(a + 1) * nz]
+                .iter_mut()
+                .zip(&qzu[src * nz..(src + 1) * nz])
+            {
+                *g = -q;
             }
-            cholesky_solve(&self.qp.chol, nf, &mut self.col[..nf]);
-            for a in 0..nf {
-                gain[(self.qp.idx[a], c)] = -self.col[a];
+        }
+        for a in 0..nf {
+            // Column a of Y: (−Q̃_z,a − Σ_{b<a} Y_b L_ab) / L_aa.
+            let (done, rest) = gain.split_at_mut(a * nz);
+            let ya = &mut rest[..nz];
+            for b in 0..a {
+                let lab = l[b * ld + a];
+                for (y, yb) in ya.iter_mut().zip(&done[b * nz..(b + 1) * nz]) {
+                    *y -= lab * yb;
+                }
+            }
+            let inv = 1.0 / l[a * ld + a];
+            ya.iter_mut().for_each(|y| *y *= inv);
+        }
+        for a in (0..nf).rev() {
+            // Column a of X: (Y_a − Σ_{b>a} X_b L_ba) / L_aa.
+            let (head, tail) = gain.split_at_mut((a + 1) * nz);
+            let xa = &mut head[a * nz..];
+            for b in a + 1..nf {
+                let lba = l[a * ld + b];
+                for (x, xb) in xa.iter_mut().zip(&tail[(b - a - 1) * nz..(b - a) * nz]) {
+                    *x -= lba * xb;
+                }
+            }
+            let inv = 1.0 / l[a * ld + a];
+            xa.iter_mut().for_each(|x| *x *= inv);
+        }
+        // Scatter the free columns to their components (idx is increasing,
+        // so moving from the back never overwrites a column still needed).
+        if nf < nu {
+            for a in (0..nf).rev() {
+                let dst = self.qp.idx[a];
+                if dst != a {
+                    gain.copy_within(a * nz..(a + 1) * nz, dst * nz);
+                    gain[a * nz..(a + 1) * nz].fill(0.0);
+                }
             }
         }
         Ok(())
@@ -178,52 +247,71 @@ impl Ddp {
     /// gains, in the forms that stay exact for suboptimal gains
     /// (Tassa et al. 2012, eq. 11).
     fn value_update(&mut self, t: usize) {
-        let nu = self.nu;
+        let (nu, nz) = (self.nu, self.nz);
         let kt = &self.k[t * nu..(t + 1) * nu];
-        let gain = &self.gain[t];
-        // w = Q_uu k + Q_u, then V_z = Q_z + K_zᵀ w + Q_uzᵀ k.
+        let gain = self.gain[t].as_slice(); // K_zᵀ, nz × nu
+        let (quu, qzu) = (self.quu.as_slice(), self.qzu.as_slice());
+        // w = Q_uu k + Q_u, then V_z = Q_z + K_zᵀ w + Q_zu k.
+        let w = &mut self.col[..nu];
+        gemm_nn((nu, nu, 1), quu, nu, kt, nu, w, nu);
+        for (wi, qi) in w.iter_mut().zip(self.qu.iter()) {
+            *wi += qi;
+        }
+        let vz = self.vz.as_mut_slice();
+        vz.copy_from_slice(self.qz.as_slice());
         for i in 0..nu {
-            let mut s = self.qu[i];
-            for j in 0..nu {
-                s += self.quu[(i, j)] * kt[j];
+            let (wi, ki) = (w[i], kt[i]);
+            let (g, q) = (&gain[i * nz..(i + 1) * nz], &qzu[i * nz..(i + 1) * nz]);
+            for ((v, g), q) in vz.iter_mut().zip(g).zip(q) {
+                *v += g * wi + q * ki;
             }
-            self.col[i] = s;
         }
-        for a in 0..self.nz {
-            let mut s = self.qz[a];
-            for i in 0..nu {
-                s += gain[(i, a)] * self.col[i] + self.quz[(i, a)] * kt[i];
+        // V_zz = Q_zz + K_zᵀ Wᵀ with Wᵀ = K_zᵀ Q_uu + 2 Q_zu (nz × nu), a
+        // rank-nu update, then symmetrised: Q_zz and K_zᵀQ_uuK_z are
+        // symmetric, and the symmetric part of 2K_zᵀQ_uz is
+        // K_zᵀQ_uz + Q_uzᵀK_z (this also removes rounding asymmetry).
+        let wt = self.wt.as_mut_slice();
+        gemm_nn((nz, nu, nu), gain, nz, quu, nu, wt, nz);
+        for (a, b) in wt.iter_mut().zip(qzu) {
+            *a += 2.0 * b;
+        }
+        let vzz = self.vzz.as_mut_slice();
+        vzz.copy_from_slice(self.qzz.as_slice());
+        for i in 0..nu {
+            let gi = &gain[i * nz..(i + 1) * nz];
+            let wi = &wt[i * nz..(i + 1) * nz];
+            for (col, &wji) in vzz.chunks_exact_mut(nz).zip(wi) {
+                for (v, g) in col.iter_mut().zip(gi) {
+                    *v += g * wji;
+                }
             }
-            self.vz[a] = s;
         }
-        mul_into(&mut self.quu_k, &self.quu, gain);
-        self.vzz.copy_from(&self.qzz);
-        self.vzz.gemm_tr(1.0, gain, &self.quu_k, 1.0);
-        self.vzz.gemm_tr(2.0, gain, &self.quz, 1.0);
-        // Q_zz and K_zᵀQ_uuK_z are symmetric; symmetrising 2K_zᵀQ_uz gives
-        // K_zᵀQ_uz + Q_uzᵀK_z, and removes rounding asymmetry.
-        for a in 0..self.nz {
+        for a in 0..nz {
             for b in 0..a {
-                let s = 0.5 * (self.vzz[(a, b)] + self.vzz[(b, a)]);
-                self.vzz[(a, b)] = s;
-                self.vzz[(b, a)] = s;
+                let s = 0.5 * (vzz[b * nz + a] + vzz[a * nz + b]);
+                vzz[b * nz + a] = s;
+                vzz[a * nz + b] = s;
             }
+        }
+    }
+
+    /// Keeps V_x,t and V_xν,t for the multiplier estimates.
+    fn store_value(&mut self, t: usize) {
+        let (nx, nz) = (self.nx, self.nz);
+        self.vx_all[t * nx..(t + 1) * nx].copy_from_slice(&self.vz.as_slice()[..nx]);
+        let vzz = self.vzz.as_slice();
+        // Column a of V_xν is rows 0..nx of column nx + a of V_zz.
+        for (a, col) in self.vxv_all[t]
+            .as_mut_slice()
+            .chunks_exact_mut(nx)
+            .enumerate()
+        {
+            col.copy_from_slice(&vzz[(nx + a) * nz..(nx + a) * nz + nx]);
         }
     }
 
     /// One backward pass at the current iterate, μ and ν. On success the
     /// gains, δν and the forward-pass feedforward k_t + Kν_t δν are set.
-    /// Keeps V_x,t and V_xν,t for the multiplier estimates.
-    fn store_value(&mut self, t: usize) {
-        let (nx, m) = (self.nx, self.m);
-        self.vx_all[t * nx..(t + 1) * nx].copy_from_slice(&self.vz.as_slice()[..nx]);
-        for i in 0..nx {
-            for a in 0..m {
-                self.vxv_all[t][(i, a)] = self.vzz[(i, nx + a)];
-            }
-        }
-    }
-
     pub(super) fn backward(&mut self, ocp: &Ocp) -> Result<(), &'static str> {
         let (nx, nu, m, n_steps) = (self.nx, self.nu, self.m, self.steps);
         self.passes[0] += 1;
@@ -247,14 +335,19 @@ impl Ddp {
             self.add_constraints(ocp, t);
             self.gains(ocp, t)?;
             self.qu_all[t * nu..(t + 1) * nu].copy_from_slice(self.qu.as_slice());
+            let (nz, qzu) = (self.nz, self.qzu.as_slice());
+            let quv = self.quv_all[t].as_mut_slice();
             for i in 0..nu {
                 for a in 0..m {
-                    self.quv_all[t][(i, a)] = self.quz[(i, nx + a)];
+                    quv[a * nu + i] = qzu[i * nz + nx + a];
                 }
             }
             self.value_update(t);
             self.store_value(t);
-            if !(self.vz.iter().all(|v| v.is_finite()) && self.vzz.iter().all(|v| v.is_finite())) {
+            // One sum, not a test per entry: a NaN or ±∞ anywhere makes it
+            // non-finite (and so does overflow, which is as fatal).
+            let sum: f64 = self.vz.iter().chain(self.vzz.iter()).sum();
+            if !sum.is_finite() {
                 return Err("non-finite value function");
             }
         }
@@ -284,13 +377,13 @@ impl Ddp {
             cholesky_solve(&self.nvv, m, &mut self.dmult);
         }
         for t in 0..n_steps {
-            let gain = &self.gain[t];
+            // k_t + Kν_t δν; Kν_t is the ν columns of K_z,t.
+            let nz = self.nz;
+            let gain = self.gain[t].as_slice();
             for i in 0..nu {
-                let mut s = self.k[t * nu + i];
-                for a in 0..m {
-                    s += gain[(i, nx + a)] * self.dmult[a];
-                }
-                self.ff[t * nu + i] = s;
+                let kv = &gain[i * nz + nx..(i + 1) * nz];
+                let s: f64 = kv.iter().zip(&self.dmult).map(|(g, d)| g * d).sum();
+                self.ff[t * nu + i] = self.k[t * nu + i] + s;
             }
         }
         Ok(())

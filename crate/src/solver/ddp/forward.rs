@@ -89,12 +89,11 @@ impl Ddp {
                 break;
             }
             let u = &self.traj.us[t * nu..(t + 1) * nu];
-            let gain = &self.gain[t];
+            let (gain, nz) = (self.gain[t].as_slice(), self.nz);
             for i in 0..nu {
-                let mut s = self.ff[t * nu + i];
-                for j in 0..nx {
-                    s += gain[(i, j)] * self.dx[j];
-                }
+                let kx = &gain[i * nz..i * nz + nx];
+                let s =
+                    self.ff[t * nu + i] + kx.iter().zip(&self.dx).map(|(g, d)| g * d).sum::<f64>();
                 let mut target = u[i] + s;
                 ocp_clamp(ocp, i, &mut target);
                 self.du[i] = target - u[i];
@@ -188,16 +187,17 @@ impl Ddp {
         self.passes[2] += 1;
         self.trial.xs[..nx].copy_from_slice(&ocp.x0);
         for t in 0..self.steps {
-            let gain = &self.gain[t];
+            let (gain, nz) = (self.gain[t].as_slice(), self.nz);
             let x = &self.traj.xs[t * nx..(t + 1) * nx];
             let u = &self.traj.us[t * nu..(t + 1) * nu];
             let (done, rest) = self.trial.xs.split_at_mut((t + 1) * nx);
             let xh = &done[t * nx..];
             let uh = &mut self.trial.us[t * nu..(t + 1) * nu];
             for i in 0..nu {
+                let kx = &gain[i * nz..i * nz + nx];
                 let mut s = u[i] + alpha * self.ff[t * nu + i];
                 for j in 0..nx {
-                    s += gain[(i, j)] * (xh[j] - x[j]);
+                    s += kx[j] * (xh[j] - x[j]);
                 }
                 ocp_clamp(ocp, i, &mut s);
                 uh[i] = s;

@@ -1,32 +1,99 @@
-//! Small dense Cholesky factorisation in place on preallocated buffers, so
+//! Small dense kernels on column-major blocks of preallocated buffers, so
 //! that the backward pass never allocates (nalgebra's `Cholesky` consumes
-//! and returns matrices).
+//! and returns matrices, and its `gemm` hands larger products to
+//! `matrixmultiply`, which allocates a packing buffer on every call).
+//!
+//! Blocks are given as a slice plus a leading dimension `ld` (the distance
+//! between columns), so that a block of a `DMatrix` (column-major) is its
+//! `as_slice()` with `ld = nrows`. The loops run over contiguous columns:
+//! with the dimensions of the backward pass (2–24) indexing a `DMatrix`
+//! element by element cost more than the arithmetic (profile of seed:
+//! 55 % of a DDP solve in the backward pass before these kernels).
 
 use nalgebra::DMatrix;
+
+/// C = β C + α Aᵀ B: A is k × p (`lda`), B is k × q (`ldb`), C is p × q
+/// (`ldc`). Each entry is a dot product of two contiguous columns.
+#[allow(clippy::too_many_arguments)]
+pub fn gemm_tn(
+    (k, p, q): (usize, usize, usize),
+    alpha: f64,
+    a: &[f64],
+    lda: usize,
+    b: &[f64],
+    ldb: usize,
+    beta: f64,
+    c: &mut [f64],
+    ldc: usize,
+) {
+    for j in 0..q {
+        let bj = &b[j * ldb..j * ldb + k];
+        let cj = &mut c[j * ldc..j * ldc + p];
+        for (i, cij) in cj.iter_mut().enumerate() {
+            let ai = &a[i * lda..i * lda + k];
+            let s: f64 = ai.iter().zip(bj).map(|(x, y)| x * y).sum();
+            *cij = if beta == 0.0 {
+                alpha * s
+            } else {
+                beta * *cij + alpha * s
+            };
+        }
+    }
+}
+
+/// C = A B: A is r × k (`lda`), B is k × q (`ldb`), C is r × q (`ldc`),
+/// overwritten. Column j of C is Σ_l B[l, j] A[:, l] (contiguous axpys).
+#[allow(clippy::too_many_arguments)]
+pub fn gemm_nn(
+    (r, k, q): (usize, usize, usize),
+    a: &[f64],
+    lda: usize,
+    b: &[f64],
+    ldb: usize,
+    c: &mut [f64],
+    ldc: usize,
+) {
+    for j in 0..q {
+        let cj = &mut c[j * ldc..j * ldc + r];
+        cj.fill(0.0);
+        for l in 0..k {
+            let blj = b[j * ldb + l];
+            if blj == 0.0 {
+                continue;
+            }
+            let al = &a[l * lda..l * lda + r];
+            for (cij, ail) in cj.iter_mut().zip(al) {
+                *cij += blj * ail;
+            }
+        }
+    }
+}
 
 /// Overwrites the leading d × d block of `a` (symmetric; only the lower
 /// triangle is read) with its lower Cholesky factor L, A = L Lᵀ.
 /// Returns false if A is not (numerically) positive definite.
 pub fn cholesky(a: &mut DMatrix<f64>, d: usize) -> bool {
+    let ld = a.nrows();
+    let a = a.as_mut_slice();
     for j in 0..d {
-        let mut s = a[(j, j)];
+        let mut s = a[j * ld + j];
         for k in 0..j {
-            s -= a[(j, k)] * a[(j, k)];
+            s -= a[k * ld + j] * a[k * ld + j];
         }
         // A pivot that is non-positive, or tiny against the diagonal it came
         // from, means A is indefinite or singular to working precision.
-        let positive = s > 1e-14 * a[(j, j)].abs().max(f64::MIN_POSITIVE);
+        let positive = s > 1e-14 * a[j * ld + j].abs().max(f64::MIN_POSITIVE);
         if !positive || !s.is_finite() {
             return false;
         }
         let l = s.sqrt();
-        a[(j, j)] = l;
+        a[j * ld + j] = l;
         for i in j + 1..d {
-            let mut s = a[(i, j)];
+            let mut s = a[j * ld + i];
             for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
+                s -= a[k * ld + i] * a[k * ld + j];
             }
-            a[(i, j)] = s / l;
+            a[j * ld + i] = s / l;
         }
     }
     true
@@ -34,42 +101,22 @@ pub fn cholesky(a: &mut DMatrix<f64>, d: usize) -> bool {
 
 /// Solves (L Lᵀ) y = b in place, L from [`cholesky`] (leading d × d).
 pub fn cholesky_solve(l: &DMatrix<f64>, d: usize, b: &mut [f64]) {
+    let ld = l.nrows();
+    let l = l.as_slice();
+    // L y = b by columns (axpy on the contiguous part of column i below
+    // the diagonal), then Lᵀ x = y by dot products with the same columns.
     for i in 0..d {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[(i, k)] * b[k];
+        let yi = b[i] / l[i * ld + i];
+        b[i] = yi;
+        let col = &l[i * ld + i + 1..i * ld + d];
+        for (bk, lki) in b[i + 1..d].iter_mut().zip(col) {
+            *bk -= lki * yi;
         }
-        b[i] = s / l[(i, i)];
     }
     for i in (0..d).rev() {
-        let mut s = b[i];
-        for k in i + 1..d {
-            s -= l[(k, i)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
-}
-
-/// out = a · b for views of small matrices, by plain loops: nalgebra's `gemm`
-/// hands products above a size threshold to `matrixmultiply`, which
-/// allocates a packing buffer on every call.
-pub fn mul_into<SA, SB>(
-    out: &mut DMatrix<f64>,
-    a: &nalgebra::Matrix<f64, nalgebra::Dyn, nalgebra::Dyn, SA>,
-    b: &nalgebra::Matrix<f64, nalgebra::Dyn, nalgebra::Dyn, SB>,
-) where
-    SA: nalgebra::RawStorage<f64, nalgebra::Dyn, nalgebra::Dyn>,
-    SB: nalgebra::RawStorage<f64, nalgebra::Dyn, nalgebra::Dyn>,
-{
-    let (r, inner, c) = (a.nrows(), a.ncols(), b.ncols());
-    for j in 0..c {
-        for i in 0..r {
-            let mut s = 0.0;
-            for k in 0..inner {
-                s += a[(i, k)] * b[(k, j)];
-            }
-            out[(i, j)] = s;
-        }
+        let col = &l[i * ld + i + 1..i * ld + d];
+        let s: f64 = col.iter().zip(&b[i + 1..d]).map(|(x, y)| x * y).sum();
+        b[i] = (b[i] - s) / l[i * ld + i];
     }
 }
 
@@ -90,5 +137,50 @@ mod tests {
         }
         let mut bad = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
         assert!(!cholesky(&mut bad, 2));
+    }
+
+    #[test]
+    fn products_match_nalgebra_on_blocks() {
+        // Blocks of larger buffers, as the backward pass uses them.
+        let a = DMatrix::from_fn(7, 5, |i, j| (i as f64 + 1.0) * 0.3 - j as f64 * 0.7);
+        let b = DMatrix::from_fn(6, 4, |i, j| (i * j) as f64 * 0.1 - 0.5 + i as f64);
+        // Aᵀ B on the leading 3 rows: A[0..3, 0..5]ᵀ B[0..3, 0..4].
+        let mut c = DMatrix::from_element(6, 4, 2.0);
+        gemm_tn(
+            (3, 5, 4),
+            1.5,
+            a.as_slice(),
+            7,
+            b.as_slice(),
+            6,
+            0.5,
+            c.as_mut_slice(),
+            6,
+        );
+        let want = a.view((0, 0), (3, 5)).transpose() * b.view((0, 0), (3, 4)) * 1.5;
+        for i in 0..5 {
+            for j in 0..4 {
+                assert!((c[(i, j)] - (1.0 + want[(i, j)])).abs() < 1e-12);
+            }
+            assert_eq!(c[(5, 0)], 2.0, "rows outside the block are untouched");
+        }
+        // A[0..7, 0..4] B[0..4, 0..3].
+        let mut d = DMatrix::from_element(8, 3, 9.0);
+        gemm_nn(
+            (7, 4, 3),
+            a.as_slice(),
+            7,
+            b.as_slice(),
+            6,
+            d.as_mut_slice(),
+            8,
+        );
+        let want = a.view((0, 0), (7, 4)) * b.view((0, 0), (4, 3));
+        for i in 0..7 {
+            for j in 0..3 {
+                assert!((d[(i, j)] - want[(i, j)]).abs() < 1e-12);
+            }
+        }
+        assert_eq!(d[(7, 2)], 9.0);
     }
 }

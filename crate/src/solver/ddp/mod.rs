@@ -58,9 +58,9 @@
 //! [`Variant::Ddp`] takes Gauss–Newton steps in the augmented-Lagrangian
 //! phase (`gauss_newton_far`) and the exact second-order model in the
 //! Newton phase once the first-order measure is below `tensor_threshold`
-//! (the contraction is costly, and Gauss–Newton does as well while far);
-//! an indefinite full model falls back to Gauss–Newton for that iteration
-//! before μ is raised.
+//! (default 1, i.e. from the start: Gauss–Newton steps left chain5's
+//! convergence to rounding luck, see the setting); an indefinite full
+//! model falls back to Gauss–Newton for that iteration before μ is raised.
 //!
 //! Regularisation is on the state, Tassa et al. (2012) eq. 10: V'_xx + μI in
 //! place of V'_xx, i.e. Q̃_uu = Q_uu + μ F_uᵀF_u and Q̃_ux = Q_ux + μ F_uᵀF_x,
@@ -186,7 +186,8 @@ pub struct Ddp {
     /// Feedforward k_t (flat N·nu), and k_t + Kν_t δν for the forward pass.
     k: Vec<f64>,
     ff: Vec<f64>,
-    /// K_z,t = [K_x  K_ν] (nu × nz), per step.
+    /// K_z,t = [K_x  K_ν] per step, stored transposed (nz × nu): column i
+    /// is the gain of u_i, contiguous for the rollout's dot products.
     gain: Vec<DMatrix<f64>>,
     /// The state part K_x of `gain`, flat (N·nu·nx), for [`Method::feedback`].
     flat_gain: Vec<f64>,
@@ -198,13 +199,14 @@ pub struct Ddp {
     qu: DVector<f64>,
     quu: DMatrix<f64>,
     quu_reg: DMatrix<f64>,
-    quz: DMatrix<f64>,
-    quz_reg: DMatrix<f64>,
+    /// Q_zu (nz × nu), and with the state regularisation.
+    qzu: DMatrix<f64>,
+    qzu_reg: DMatrix<f64>,
     /// V'_{z,x} F_x (nz × nx) and V'_{z,x} F_u (nz × nu).
     vf_x: DMatrix<f64>,
     vf_u: DMatrix<f64>,
-    /// Quu · K_z (nu × nz).
-    quu_k: DMatrix<f64>,
+    /// K_zᵀ Q_uu + 2 Q_zu (nz × nu).
+    wt: DMatrix<f64>,
     /// Σ_i V'_x,i ∇²F_i, (nx + nu)².
     hess: DMatrix<f64>,
     cjac: DMatrix<f64>,
@@ -284,7 +286,7 @@ impl Ddp {
             fu: vec![DMatrix::zeros(nx, nu); steps],
             k: vec![0.0; steps * nu],
             ff: vec![0.0; steps * nu],
-            gain: vec![DMatrix::zeros(nu, nz); steps],
+            gain: vec![DMatrix::zeros(nz, nu); steps],
             flat_gain: vec![0.0; steps * nu * nx],
             vz: DVector::zeros(nz),
             vzz: DMatrix::zeros(nz, nz),
@@ -293,11 +295,11 @@ impl Ddp {
             qu: DVector::zeros(nu),
             quu: DMatrix::zeros(nu, nu),
             quu_reg: DMatrix::zeros(nu, nu),
-            quz: DMatrix::zeros(nu, nz),
-            quz_reg: DMatrix::zeros(nu, nz),
+            qzu: DMatrix::zeros(nz, nu),
+            qzu_reg: DMatrix::zeros(nz, nu),
             vf_x: DMatrix::zeros(nz, nx),
             vf_u: DMatrix::zeros(nz, nu),
-            quu_k: DMatrix::zeros(nu, nz),
+            wt: DMatrix::zeros(nz, nu),
             hess: DMatrix::zeros(nx + nu, nx + nu),
             cjac: DMatrix::zeros(nx, nx),
             chess: DMatrix::zeros(nx, nx),
@@ -402,11 +404,11 @@ impl Ddp {
             }
         }
         self.predict(ocp);
+        let (nx, nu, nz) = (self.nx, self.nu, self.nz);
         for (t, g) in self.gain.iter().enumerate() {
-            for i in 0..self.nu {
-                for j in 0..self.nx {
-                    self.flat_gain[(t * self.nu + i) * self.nx + j] = g[(i, j)];
-                }
+            for i in 0..nu {
+                self.flat_gain[(t * nu + i) * nx..(t * nu + i + 1) * nx]
+                    .copy_from_slice(&g.as_slice()[i * nz..i * nz + nx]);
             }
         }
         self.kkt = self.closed_loop_stationarity(ocp);

@@ -6,9 +6,11 @@ use serde::{Deserialize, Serialize};
 #[serde(default)]
 pub struct DdpSettings {
     /// Iteration limit (one iteration = one backward pass with its
-    /// regularisation retries plus one forward line search). Default 3000:
-    /// full DDP needs 26–303 on the presets; iLQR (Gauss–Newton, linear
-    /// rate) ≈ 480 on swingup2 and ≈ 1950 on chain5.
+    /// regularisation retries plus one forward line search). Default
+    /// 10000: full DDP needs 16–449 on the presets; iLQR (Gauss–Newton,
+    /// linear rate) ≈ 500 on swingup2 and 1446–9597 on chain5, depending
+    /// on which basin rounding-level changes of the guess send it to
+    /// (measured with K_p perturbed by 1e-12 and 1e-10 relative).
     pub max_iterations: usize,
     /// First-order tolerance on the closed-loop measure max |Q_u + Q_uν δν|
     /// (∇_u ℒ from the Riccati sweep, free components and sign-violating
@@ -73,12 +75,14 @@ pub struct DdpSettings {
     pub gauss_newton_far: bool,
     /// In the Newton phase full DDP adds the second-order dynamics terms
     /// once the first-order measure is at most this; before, it takes
-    /// Gauss–Newton steps. Default 1e-2: on chain5 one tensor contraction
-    /// (`diff::step::weighted_hessian`, 15 forward-over-forward passes per
-    /// step) costs ≈ 15 Gauss–Newton backward passes, and from 1e-2 on the
-    /// exact model still gives the quadratic tail (measured, chain5: 303
-    /// iterations, 56 with tensor terms, vs 155 / 154 with no threshold and
-    /// 2.5× the time).
+    /// Gauss–Newton steps. Default 1 (the measure is ≈ 0.5–1 at the PD
+    /// guess, so in practice from the start). It was 1e-2, to spare the
+    /// tensor contraction (on chain5 ≈ 15 Gauss–Newton backward passes per
+    /// step), but the Gauss–Newton phase then decided convergence by
+    /// rounding luck: on chain5, perturbing the PD gain K_p by 1e-12
+    /// relative gave 3000 (the limit), 325, 818, 314 and 299 iterations;
+    /// with 1 the same five starts converge in 449, 122, 232, 114 and 124,
+    /// and swingup2 takes 53 iterations instead of 165 (measured).
     pub tensor_threshold: f64,
     /// Relative rounding level of the merit φ in the closed-loop rollout.
     /// When no step length decreases φ although the predicted decrease of
@@ -109,7 +113,7 @@ pub struct DdpSettings {
 impl Default for DdpSettings {
     fn default() -> Self {
         DdpSettings {
-            max_iterations: 3000,
+            max_iterations: 10000,
             tolerance: 1e-8,
             terminal_tolerance: 1e-8,
             mu_init: 0.0,
@@ -120,7 +124,7 @@ impl Default for DdpSettings {
             backtrack: 0.5,
             min_step: 1e-4,
             penalty: 1e5,
-            tensor_threshold: 1e-2,
+            tensor_threshold: 1.0,
             gauss_newton_far: true,
             max_penalty: 1e8,
             newton_violation: 1e-2,
