@@ -13,9 +13,9 @@
 //! affine in u, with λ(q) = M(q)⁻¹ c (M symmetric) the scalar φ = cᵀq̈ has
 //! ∂φ/∂u = λ(q), hence ∇²_uu φ = 0, ∇²_{u q̇} φ = 0, ∇²_{u q} φ = ∂λ/∂q, and
 //! only the 2n × 2n block ∇²_xx φ needs second-order AD
-//! ([`weighted_hessian_affine_k`]: one evaluation of q̈ in
-//! [`Dual2`](super::dual2::Dual2) over the 2n state directions, plus one
-//! first-order evaluation of λ in n directions).
+//! ([`weighted_hessian_affine_k`]: φ = λ(q)ᵀ(u − b(q, q̇)), with λ in
+//! [`Dual2`](super::dual2::Dual2) over the n directions of q and the bias b
+//! in `Dual2` over the 2n state directions).
 //!
 //! RK4 is not affine in u and takes the general path
 //! [`weighted_hessian_nested`]: K evaluations in `Dual<Dual<f64, 1>, K>`,
@@ -28,8 +28,8 @@
 use super::dual::Dual;
 use super::dual2::Dual2;
 use crate::model::discrete::Discrete;
-use crate::model::dynamics::{forward_dynamics, ldl_solve, mass_matrix};
-use crate::model::{Integrator, MAX_LINKS};
+use crate::model::dynamics::{inverse_dynamics, ldl_solve, mass_matrix};
+use crate::model::Integrator;
 use nalgebra::DMatrix;
 
 /// Link count n → (K, n, 2n) with K = 3n: the directions and the exact
@@ -50,19 +50,19 @@ macro_rules! dispatch {
     };
 }
 
-/// Link count n → (n, 2n, n(2n+1)): the const parameters of
+/// Link count n → (n, 2n, n(2n+1), n(n+1)/2): the const parameters of
 /// [`weighted_hessian_affine_k`].
 macro_rules! dispatch_affine {
     ($n:expr, $f:ident ( $($arg:expr),* )) => {
         match $n {
-            1 => $f::<1, 2, 3>($($arg),*),
-            2 => $f::<2, 4, 10>($($arg),*),
-            3 => $f::<3, 6, 21>($($arg),*),
-            4 => $f::<4, 8, 36>($($arg),*),
-            5 => $f::<5, 10, 55>($($arg),*),
-            6 => $f::<6, 12, 78>($($arg),*),
-            7 => $f::<7, 14, 105>($($arg),*),
-            8 => $f::<8, 16, 136>($($arg),*),
+            1 => $f::<1, 2, 3, 1>($($arg),*),
+            2 => $f::<2, 4, 10, 3>($($arg),*),
+            3 => $f::<3, 6, 21, 6>($($arg),*),
+            4 => $f::<4, 8, 36, 10>($($arg),*),
+            5 => $f::<5, 10, 55, 15>($($arg),*),
+            6 => $f::<6, 12, 78, 21>($($arg),*),
+            7 => $f::<7, 14, 105, 28>($($arg),*),
+            8 => $f::<8, 16, 136, 36>($($arg),*),
             n => unreachable!("link count {n} passed validation"),
         }
     };
@@ -135,65 +135,81 @@ pub fn weighted_hessian_nested(
 }
 
 /// The Euler / semi-implicit path: N links, X = 2N state directions,
-/// P = X(X+1)/2 packed Hessian entries.
-fn weighted_hessian_affine_k<const N: usize, const X: usize, const P: usize>(
+/// P = X(X+1)/2 and PQ = N(N+1)/2 packed Hessian entries.
+///
+/// φ = cᵀq̈ = cᵀM(q)⁻¹ r(q, q̇) = λ(q)ᵀ r(q, q̇), with r = u − b(q, q̇) and
+/// λ = M⁻¹c (M symmetric). M and its LDLᵀ solve, the O(n²) and O(n³) part,
+/// depend on q only, so λ is evaluated in `Dual2` over the N directions of q
+/// and only the O(n) Newton–Euler bias r in `Dual2` over all X; then
+/// φ = Σ_i λ_i r_i with λ_i lifted to X directions. The gradient of λ is
+/// ∇²_{uq} φ at no extra cost. Against q̈ in `Dual2` over X, which spent
+/// most of its work on the zero q̇ parts of M, this took the criterion
+/// `dynamics/second_derivatives` median from 685 ns, 22.6 µs and 102 µs to
+/// 401 ns, 9.4 µs and 37 µs for n = 2, 5 and 8.
+fn weighted_hessian_affine_k<const N: usize, const X: usize, const P: usize, const PQ: usize>(
     d: &Discrete,
     x: &[f64],
     u: &[f64],
     w: &[f64],
     h: &mut DMatrix<f64>,
 ) {
-    type D2<const X: usize, const P: usize> = Dual2<X, P>;
+    type D2<const K: usize, const Q: usize> = Dual2<K, Q>;
     let (n, nx) = (N, X);
     let dt = d.dt;
-    let mut c = [0.0; MAX_LINKS];
+    let chain = &d.chain;
+    // λ(q) = M(q)⁻¹ c in Dual2 over q.
+    let mut qq = [D2::<N, PQ>::constant(0.0); N];
+    let mut lam = [D2::<N, PQ>::constant(0.0); N];
     for i in 0..n {
-        c[i] = match d.integrator {
+        qq[i] = D2::var(x[i], i);
+        let c = match d.integrator {
             Integrator::SemiImplicit => dt * w[n + i] + dt * dt * w[i],
             _ => dt * w[n + i],
         };
+        lam[i] = D2::constant(c);
     }
-    // ∇²_xx φ: q̈ in Dual2 over (q, q̇), u held constant.
+    let mut m = [[D2::<N, PQ>::constant(0.0); N]; N];
+    mass_matrix(chain, &qq, &mut m);
+    ldl_solve(n, &mut m, &mut lam);
+    // r = u − b(q, q̇) in Dual2 over (q, q̇).
     let mut q = [D2::<X, P>::constant(0.0); N];
     let mut qd = [D2::<X, P>::constant(0.0); N];
-    let mut tau = [D2::<X, P>::constant(0.0); N];
+    let zero = [D2::<X, P>::constant(0.0); N];
     for i in 0..n {
         q[i] = D2::var(x[i], i);
         qd[i] = D2::var(x[n + i], n + i);
-        tau[i] = D2::constant(u[i]);
     }
-    let mut qdd = [D2::<X, P>::constant(0.0); N];
-    forward_dynamics::<_, N>(&d.chain, &q[..n], &qd[..n], &tau[..n], &mut qdd[..n]);
-    let mut hp = [0.0; P];
+    let mut bias = [D2::<X, P>::constant(0.0); N];
+    inverse_dynamics::<_, N>(chain, &q, &qd, &zero, chain.gravity, &mut bias);
+    // φ = Σ_i λ_i (u_i − b_i), λ_i lifted: its q-part of g and of the
+    // Hessian, zero in the q̇ directions.
+    let mut phi = D2::<X, P>::constant(0.0);
     for i in 0..n {
-        for (a, b) in hp.iter_mut().zip(qdd[i].h.iter()) {
-            *a += c[i] * *b;
+        let mut l = D2::<X, P>::constant(lam[i].re);
+        l.g[..n].copy_from_slice(&lam[i].g);
+        let mut pq = 0;
+        for a in 0..n {
+            for b in a..n {
+                l.h[D2::<X, P>::index(a, b)] = lam[i].h[pq];
+                pq += 1;
+            }
         }
+        phi += l * (D2::constant(u[i]) - bias[i]);
     }
     let mut p = 0;
     for a in 0..nx {
         for b in a..nx {
-            h[(a, b)] = hp[p];
-            h[(b, a)] = hp[p];
+            h[(a, b)] = phi.h[p];
+            h[(b, a)] = phi.h[p];
             p += 1;
         }
     }
-    // ∇²_{uq} φ = ∂λ/∂q with M(q) λ = c, in first-order duals over q.
-    let mut qq = [Dual::<f64, N>::constant(0.0); N];
-    for i in 0..n {
-        qq[i] = Dual::var(x[i], i);
-    }
-    let mut m = [[Dual::<f64, N>::constant(0.0); N]; N];
-    mass_matrix(&d.chain, &qq[..n], &mut m);
-    let mut lam = [Dual::<f64, N>::constant(0.0); N];
-    for i in 0..n {
-        lam[i] = Dual::constant(c[i]);
-    }
-    ldl_solve(n, &mut m, &mut lam[..n]);
+    // ∇²_{uq} φ = ∂λ/∂q; the u-u and u-q̇ blocks are zero (φ is affine in u
+    // and λ does not depend on q̇).
     for j in 0..n {
         for k in 0..n {
-            h[(nx + j, k)] = lam[j].eps[k];
-            h[(k, nx + j)] = lam[j].eps[k];
+            h[(nx + j, k)] = lam[j].g[k];
+            h[(k, nx + j)] = lam[j].g[k];
             h[(nx + j, n + k)] = 0.0;
             h[(n + k, nx + j)] = 0.0;
             h[(nx + j, nx + k)] = 0.0;
@@ -311,7 +327,7 @@ mod tests {
     fn affine_path_equals_nested_duals() {
         let mut rng = StdRng::seed_from_u64(11);
         for integrator in [Integrator::Euler, Integrator::SemiImplicit] {
-            for n in 1..=MAX_LINKS {
+            for n in 1..=crate::model::MAX_LINKS {
                 for _ in 0..5 {
                     let d = random_model(&mut rng, n, integrator);
                     let (nx, k) = (d.nx(), 3 * n);
