@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Full check of the project: set-up, format, lint, native tests, wasm tests in
-# headless Chromium, wasm package build (into web/pkg), then the web build and
-# page tests when those exist. Stops at the first failing step (non-zero exit)
-# and always prints a summary.
+# headless Chromium, wasm package builds (web/pkg, and web/pkg-live with the
+# engine), then the web build and page tests when those exist. Stops at the
+# first failing step (non-zero exit) and always prints a summary.
 #
 #   scripts/test.sh                 all steps
 #   scripts/test.sh STEP...         only these steps (set-up always runs first)
@@ -96,6 +96,10 @@ if want wasm-build; then
     for f in spacetime.js spacetime_bg.wasm spacetime.d.ts; do
         [ -s "web/pkg/$f" ] || { echo "test.sh: web/pkg/$f missing after wasm-pack build" >&2; exit 1; }
     done
+    # The second package (solvers + engine) for live mode, into web/pkg-live.
+    live_t0=$SECONDS
+    "$ROOT/scripts/build_live.sh"
+    echo "test.sh: web/pkg-live built in $((SECONDS - live_t0)) s"
     step_ok
 fi
 

@@ -111,7 +111,7 @@ fn recovers_from_an_impulse_mid_motion() {
         if !pushed && t >= 0.5 {
             // 3 N·s sideways on the tip link at mid-motion: about 1.5 m/s
             // of sudden velocity on a 1 kg link.
-            s.impulse(1, 0.0, -3.0);
+            s.impulse(1, 0.0, -3.0).unwrap();
             pushed = true;
         }
         if pushed && t < 1.5 {
@@ -150,7 +150,7 @@ fn reaches_the_goal_with_a_20_percent_mass_error_in_the_world() {
         let mut s = session("seed", settings);
         let chain = preset("seed").unwrap().chain;
         for (i, l) in chain.links.iter().enumerate() {
-            s.set_world_mass(i, 1.2 * l.mass);
+            s.set_world_mass(i, 1.2 * l.mass).unwrap();
         }
         let r = run(&mut s, 5.0, 1.0, |_, _| {});
         report(&format!("mass +20 %, {name}"), &r);
@@ -184,4 +184,30 @@ fn chain5_swings_up_and_holds() {
     report("chain5", &r);
     assert!(s.controller().gains().is_some());
     assert!(r.final_error < 5e-2, "{}", r.final_error);
+}
+
+/// A push held for 0.8 s (the page's drag on a link): the controller fights
+/// it, the observer does not learn it as model error, and the arm returns
+/// once it ends. Measured: peak max-abs x − x_g 4.7 (mostly q̇), |d̂| ≤ 1.4e-3 (before
+/// the session told the observer about pushes, d̂ reached −75 N·m and the
+/// release flung the arm; in the page it then parked 2.4 rad off the goal).
+#[test]
+fn recovers_from_a_held_push_without_learning_it() {
+    let mut s = session("seed", OnlineSettings::default());
+    let (mut peak, mut worst_d) = (0.0f64, 0.0f64);
+    let r = run(&mut s, 7.0, 1.0, |t, s| {
+        if (2.0..2.8).contains(&t) {
+            s.push(1, 70.0, -25.0).unwrap();
+            peak = peak.max(s.goal_error());
+            worst_d = s.disturbance().iter().fold(worst_d, |m, d| m.max(d.abs()));
+        }
+    });
+    report("held push", &r);
+    println!("held push: peak error {peak:.2}, largest |d| during the push {worst_d:.2e}");
+    assert!(peak > 0.5, "the push did not move the arm ({peak})");
+    assert!(
+        worst_d < 1.0,
+        "the observer learnt the push: |d| = {worst_d}"
+    );
+    assert!(r.final_error < 1e-2, "{}", r.final_error);
 }

@@ -1,6 +1,8 @@
-// Bundles src/main.ts and src/worker.ts with esbuild into dist/, and copies
-// index.html, style.css and the wasm-pack output (pkg/spacetime_bg.wasm) next
-// to them. dist/ is a static folder: any static file server can serve it.
+// Bundles src/main.ts, src/worker.ts and src/live_worker.ts with esbuild into
+// dist/, and copies index.html, style.css and the two wasm-pack outputs
+// (pkg/spacetime_bg.wasm, the solvers; pkg-live/spacetime_live_bg.wasm, the
+// solvers plus the engine, fetched only by the engine worker) next to them.
+// dist/ is a static folder: any static file server can serve it.
 import { build } from 'esbuild';
 import { copyFile, mkdir, rm, stat } from 'node:fs/promises';
 import { dirname, join } from 'node:path';
@@ -9,19 +11,24 @@ import { fileURLToPath } from 'node:url';
 const here = dirname(fileURLToPath(import.meta.url));
 const dist = join(here, 'dist');
 const wasm = join(here, 'pkg', 'spacetime_bg.wasm');
+const liveWasm = join(here, 'pkg-live', 'spacetime_live_bg.wasm');
 
-try {
-  await stat(wasm);
-} catch {
-  console.error('web/pkg/spacetime_bg.wasm is missing: build the wasm package first:\n' +
-    '  source scripts/env.sh && wasm_env wasm-pack build crate --target web --release --out-dir ../web/pkg');
-  process.exit(1);
+for (const [file, how] of [
+  [wasm, 'wasm_env wasm-pack build crate --target web --release --out-dir ../web/pkg'],
+  [liveWasm, 'scripts/build_live.sh'],
+]) {
+  try {
+    await stat(file);
+  } catch {
+    console.error(`${file} is missing: build the wasm package first:\n  source scripts/env.sh && ${how}`);
+    process.exit(1);
+  }
 }
 
 await rm(dist, { recursive: true, force: true });
 await mkdir(dist, { recursive: true });
 await build({
-  entryPoints: { main: join(here, 'src/main.ts'), worker: join(here, 'src/worker.ts') },
+  entryPoints: { main: join(here, 'src/main.ts'), worker: join(here, 'src/worker.ts'), live_worker: join(here, 'src/live_worker.ts') },
   outdir: dist,
   bundle: true,
   format: 'esm',
@@ -33,4 +40,5 @@ await build({
 });
 for (const f of ['index.html', 'style.css']) await copyFile(join(here, f), join(dist, f));
 await copyFile(wasm, join(dist, 'spacetime_bg.wasm'));
+await copyFile(liveWasm, join(dist, 'spacetime_live_bg.wasm'));
 console.log(`built ${dist}`);

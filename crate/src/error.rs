@@ -67,6 +67,8 @@ pub enum ProblemError {
     },
     #[error("start state violates the torque-free constraint: {0}")]
     Start(String),
+    #[error("link index {index} is out of range: the chain has {n} links (indices 0..{n})")]
+    NoSuchLink { index: usize, n: usize },
     #[error("unknown {kind} '{name}' (expected one of: {expected})")]
     UnknownName {
         kind: &'static str,

@@ -6,6 +6,9 @@
 //! cancel the old solve. Trajectories cross as `Float64Array`s.
 //! A Rust panic is logged by `console_error_panic_hook` and surfaces in JS as
 //! a thrown `RuntimeError`; the page's worker reports it and is restarted.
+//!
+//! With `--features rapier`, [`online`] adds the live mode and "play in the
+//! engine" (a second package: the engine would double the page's wasm).
 
 use crate::export;
 use crate::model::kinematics;
@@ -16,6 +19,9 @@ use crate::solver::multistart::multistart;
 use crate::solver::pd::pd_guess;
 use crate::solver::{method, Driver, IterationReport, Settings, SolverKind, Status, Trajectory};
 use wasm_bindgen::prelude::*;
+
+#[cfg(feature = "rapier")]
+pub mod online;
 
 #[wasm_bindgen(start)]
 pub fn start() {
@@ -220,6 +226,17 @@ impl Session {
     /// Current controls u_0 … u_{N−1}, flat (N · nu).
     pub fn controls(&self) -> Vec<f64> {
         self.driver.method().trajectory().us.clone()
+    }
+
+    /// Feedback gains K_t of the current trajectory, flat N · nu · nx
+    /// (row-major nu × nx per step), for DDP and iLQR; empty for the
+    /// solvers that keep none (adjoint, SQP).
+    pub fn feedback_gains(&self) -> Vec<f64> {
+        self.driver
+            .method()
+            .feedback()
+            .map(<[f64]>::to_vec)
+            .unwrap_or_default()
     }
 
     pub fn nx(&self) -> usize {

@@ -366,6 +366,132 @@ describe('page', () => {
     await page.close();
   });
 
+  test('the first solve does not fetch the engine package; its size is reported', async () => {
+    const live = readFileSync(join(dist, 'spacetime_live_bg.wasm'));
+    metric(`live_wasm_bytes=${live.length}`);
+    metric(`live_wasm_gzip_bytes=${gzipSync(live, { level: 9 }).length}`);
+    const page = await context.newPage();
+    const fetched = [];
+    page.on('request', (r) => fetched.push(new URL(r.url()).pathname));
+    await page.goto(base);
+    await page.waitForFunction(() => window.__spacetime?.ready === true, null, { timeout: 30_000 });
+    await finished(page);
+    assert.ok(fetched.includes('/spacetime_bg.wasm'), `requests: ${fetched.join(' ')}`);
+    assert.ok(!fetched.some((f) => f.includes('live')), `the engine was fetched before it was needed: ${fetched.join(' ')}`);
+    assert.equal(await page.evaluate(() => window.__spacetime.engineStarted()), false);
+    await page.close();
+  });
+
+  test('live mode: the engine runs the arm to the goal, a push on a link moves it away, the controller brings it back', async () => {
+    const { page, problems } = await open('');
+    await finished(page);
+    await page.click('#live-toggle');
+    const live = () => page.evaluate(() => JSON.parse(JSON.stringify(window.__spacetime.live)));
+    await page.waitForFunction(() => window.__spacetime.live.loaded && window.__spacetime.live.statesReceived > 0, null, { timeout: 60_000 });
+    metric(`live_engine_load_ms=${(await live()).loadMs.toFixed(0)} (engine worker: fetch, compile and instantiate spacetime_live_bg.wasm)`);
+    assert.ok(await page.locator('#live-panel').isVisible());
+    assert.equal(await page.locator('.plots').isVisible(), false);
+    // From the start pose to the goal (the default problem's start is 0, 0).
+    await page.waitForFunction(() => window.__spacetime.live.goalError < 0.02, null, { timeout: 30_000 });
+    const reached = await live();
+    metric(`live_seed_reached_goal_world_s=${reached.time.toFixed(2)}`);
+    // Several seconds of holding: the world keeps running, frames keep coming.
+    await page.waitForTimeout(3000);
+    const held = await live();
+    assert.ok(held.time > reached.time + 1.5, `world time ${reached.time} -> ${held.time}`);
+    assert.ok(held.goalError < 0.02, `drifted off the goal while holding: ${held.goalError}`);
+    assert.ok(held.tickMs.length > 50, `only ${held.tickMs.length} tick times`);
+    assert.ok(held.tickMs.every((t) => Number.isFinite(t) && t >= 0));
+    const sorted = [...held.tickMs].sort((a, b) => a - b);
+    metric(`live_seed_tick_ms_median=${sorted[Math.floor(sorted.length / 2)].toFixed(3)} max=${sorted[sorted.length - 1].toFixed(3)} (page, last ${sorted.length} ticks)`);
+
+    // Push link 2: press on its centre of mass and pull 150 px to the side.
+    const c = await page.evaluate(() => window.__spacetime.liveCom(1));
+    assert.ok(c, 'no live link position');
+    await page.mouse.move(c.x, c.y);
+    await page.mouse.down();
+    for (let i = 1; i <= 5; i++) await page.mouse.move(c.x + 30 * i, c.y + 10 * i);
+    assert.equal((await live()).pushing, true, 'the press did not grab the link');
+    let worst = 0;
+    for (let i = 0; i < 8; i++) {
+      await page.waitForTimeout(100);
+      worst = Math.max(worst, (await live()).goalError);
+    }
+    await page.screenshot({ path: join(artifacts, 'live-push.png') });
+    await page.mouse.up();
+    metric(`live_push_goal_error=${worst.toFixed(3)} rad`);
+    assert.ok(worst > 0.1, `the push moved the arm only ${worst} from the goal`);
+    const released = (await live()).time;
+    await page.waitForFunction(() => window.__spacetime.live.goalError < 0.02 && !window.__spacetime.live.pushing, null, { timeout: 20_000 });
+    const back = await live();
+    metric(`live_push_recovered_world_s=${(back.time - released).toFixed(2)}`);
+    await page.screenshot({ path: join(artifacts, 'live.png') });
+
+    // Leaving live mode restores the offline page.
+    await page.click('#live-toggle');
+    assert.ok(await page.locator('.plots').isVisible());
+    assert.equal(await page.locator('#live-panel').isVisible(), false);
+    assert.deepEqual(problems, []);
+    await page.close();
+  });
+
+  test('live mode: a malformed mass shows a readable error, nothing panics, the session goes on', async () => {
+    const { page, problems } = await open('');
+    await finished(page);
+    await page.click('#live-toggle');
+    await page.waitForFunction(() => window.__spacetime.live.statesReceived > 5, null, { timeout: 60_000 });
+    const err = () => page.locator('#live-error').innerText();
+    await page.fill('#live-mass-0', 'abc');
+    await page.press('#live-mass-0', 'Enter');
+    assert.match(await err(), /world mass of link 1: "abc" is not a number/);
+    // A number the core rejects: its typed error, word for word.
+    await page.fill('#live-mass-0', '-2');
+    await page.press('#live-mass-0', 'Enter');
+    await page.waitForFunction(() => /must be finite and positive/.test(document.getElementById('live-error').textContent), null, { timeout: 5000 });
+    assert.equal(await err(), 'world mass of link 1 must be finite and positive, got -2');
+    const t0 = await page.evaluate(() => window.__spacetime.live.time);
+    await page.waitForFunction((t) => window.__spacetime.live.time > t + 0.5, t0, { timeout: 10_000 });
+    // A valid mass reaches the world only.
+    await page.fill('#live-mass-1', '1.5');
+    await page.press('#live-mass-1', 'Enter');
+    await page.waitForFunction(() => window.__spacetime.live.masses[1] === 1.5, null, { timeout: 5000 });
+    assert.equal(await err(), '');
+    assert.equal(JSON.parse(await page.evaluate(() => window.__spacetime.problem)).chain.links[1].mass, 1);
+    assert.equal(await page.evaluate(() => window.__spacetime.engineRestarts), 0);
+    assert.deepEqual(problems, []);
+    await page.close();
+  });
+
+  test('play in the engine: open loop drifts, DDP feedback reaches the goal; both terminal errors shown', async () => {
+    const { page, problems } = await open('');
+    const h = await finished(page);
+    assert.equal(h.status, 'converged');
+    assert.equal(await page.locator('#engine-play').isDisabled(), false);
+    await page.click('#engine-play');
+    await page.waitForFunction(() => ['done', 'error'].includes(window.__spacetime.engine.status), null, { timeout: 60_000 });
+    const e = await page.evaluate(() => window.__spacetime.engine);
+    assert.equal(e.status, 'done', e.message);
+    metric(`engine_play_seed_ddp open_loop_terminal_error=${e.openLoopError.toExponential(2)} feedback_terminal_error=${e.feedbackError.toExponential(2)}`);
+    assert.ok(e.openLoopError > 1, `open loop did not drift: ${e.openLoopError}`);
+    assert.ok(e.feedbackError < 0.05, `feedback missed the goal: ${e.feedbackError}`);
+    assert.ok(e.openLoopError > 10 * e.feedbackError);
+    const text = await page.locator('#engine-result').innerText();
+    assert.match(text, /open loop: terminal error \d\.\d\de[+-]\d+/);
+    assert.match(text, /with DDP's feedback gains: \d\.\d\de[+-]\d+/);
+    await page.waitForTimeout(1200);
+    await page.screenshot({ path: join(artifacts, 'engine-play.png'), fullPage: true });
+    // SQP keeps no gains: open loop only, said so.
+    await page.selectOption('#solver', 'sqp');
+    const h2 = await finished(page, h.solveId + 1);
+    assert.equal(h2.status, 'converged');
+    await page.click('#engine-play');
+    await page.waitForFunction(() => window.__spacetime.engine.status === 'done', null, { timeout: 60_000 });
+    assert.equal(await page.evaluate(() => window.__spacetime.engine.feedbackError), null);
+    assert.match(await page.locator('#engine-result').innerText(), /SQP keeps no gains/);
+    assert.deepEqual(problems, []);
+    await page.close();
+  });
+
   test('embed mode shows only the canvas and a minimal control strip', async () => {
     const { page, problems } = await open('?preset=swingup2&solver=ddp&embed=1', { viewport: { width: 720, height: 520 } });
     const h = await finished(page);

@@ -41,6 +41,17 @@ export interface Scene {
   active: Handle | null;
   /** A short message drawn on the canvas (e.g. a failed solve). */
   banner: string | null;
+  /** Draw the start ghost (default true; live mode has no start). */
+  showStart?: boolean;
+  /** Force arrows (live mode's push), world coordinates. */
+  arrows?: Arrow[];
+}
+
+export interface Arrow {
+  from: Pt;
+  to: Pt;
+  colour: string;
+  label?: string;
 }
 
 const INK = '#1e293b';
@@ -158,8 +169,10 @@ export class ArmView {
     ctx.restore();
 
     // Ghosts.
-    this.arm(s.chain, s.start, 0, { colour: START, alpha: 0.28, width: lw, com: false });
-    this.label(endEffector(s.chain, s.start), 'start', START);
+    if (s.showStart ?? true) {
+      this.arm(s.chain, s.start, 0, { colour: START, alpha: 0.28, width: lw, com: false });
+      this.label(endEffector(s.chain, s.start), 'start', START);
+    }
     this.arm(s.chain, s.goal, 0, { colour: GOAL, alpha: 0.35, width: lw, com: false });
     this.label(endEffector(s.chain, s.goal), 'goal', GOAL);
 
@@ -176,8 +189,59 @@ export class ArmView {
       this.arm(s.chain, q, 0, { colour: a.colour, alpha: 1, width: lw, com: true });
     }
 
+    for (const a of s.arrows ?? []) this.arrow(a);
     if (s.editable) this.handles(s);
     if (s.banner) this.bannerText(s.banner);
+  }
+
+  private arrow(a: Arrow): void {
+    const ctx = this.ctx;
+    const p = this.toScreen(a.from);
+    const q = this.toScreen(a.to);
+    const len = Math.hypot(q[0] - p[0], q[1] - p[1]);
+    if (len < 2) return;
+    const ux = (q[0] - p[0]) / len;
+    const uy = (q[1] - p[1]) / len;
+    const head = Math.min(14, len * 0.5);
+    ctx.save();
+    ctx.strokeStyle = a.colour;
+    ctx.fillStyle = a.colour;
+    ctx.lineWidth = 2.5;
+    ctx.lineCap = 'round';
+    ctx.beginPath();
+    ctx.moveTo(p[0], p[1]);
+    ctx.lineTo(q[0] - ux * head * 0.8, q[1] - uy * head * 0.8);
+    ctx.stroke();
+    ctx.beginPath();
+    ctx.moveTo(q[0], q[1]);
+    ctx.lineTo(q[0] - ux * head - uy * head * 0.45, q[1] - uy * head + ux * head * 0.45);
+    ctx.lineTo(q[0] - ux * head + uy * head * 0.45, q[1] - uy * head - ux * head * 0.45);
+    ctx.closePath();
+    ctx.fill();
+    ctx.restore();
+    if (a.label) this.label(a.to, a.label, a.colour);
+  }
+
+  /** The link (0-based) whose segment passes within `slack` px of a client point, for pushes. */
+  hitLink(chain: Chain, q: ArrayLike<number>, clientX: number, clientY: number, slack = 12): number | null {
+    const r = this.canvas.getBoundingClientRect();
+    const x = clientX - r.left;
+    const y = clientY - r.top;
+    const pts = jointPositions(chain, q).map((p) => this.toScreen(p));
+    let best: number | null = null;
+    let bestD = slack;
+    for (let i = 0; i + 1 < pts.length; i++) {
+      const [ax, ay] = pts[i];
+      const [bx, by] = pts[i + 1];
+      const L2 = (bx - ax) ** 2 + (by - ay) ** 2 || 1;
+      const t = Math.max(0, Math.min(1, ((x - ax) * (bx - ax) + (y - ay) * (by - ay)) / L2));
+      const d = Math.hypot(x - (ax + t * (bx - ax)), y - (ay + t * (by - ay)));
+      if (d <= bestD) {
+        best = i;
+        bestD = d;
+      }
+    }
+    return best;
   }
 
   private grid(chain: Chain): void {
@@ -409,6 +473,7 @@ export function stateAt(xs: Float64Array, nx: number, at: number): Float64Array 
   const a = Math.max(0, Math.min(count - 1, at));
   const i = Math.min(count - 2, Math.floor(a));
   const n = nx / 2;
+  if (count === 1) return xs.slice(0, n);
   const q = new Float64Array(n);
   if (i < 0) return q;
   const f = a - i;

@@ -2,10 +2,14 @@
 // kinematics and export on the page), reads the problem from the URL, starts
 // the solver worker, and connects the form, the canvas, the plots, the
 // transport controls and the keyboard. Test hooks live in window.__spacetime.
+// The engine worker (live mode, "play in the engine") starts only on first use.
 
 import init, * as wasm from '../pkg/spacetime.js';
 import { Controls } from './controls';
 import { ArmView, type Handle, type Scene, type TrailEntry } from './draw';
+import { Engine } from './engine';
+import { EnginePlay, type EngineHooks } from './engine_play';
+import { LiveMode, type LiveHooks } from './live';
 import { JOINT_COLOURS, Plot, type Series } from './plots';
 import { jointPositions, links, normalise, problemJson, reach, round, wrapAngle } from './problem';
 import { iterateAt, Player, RunSet, type Mode, type Run } from './runs';
@@ -40,6 +44,15 @@ interface TestHooks {
    * `errors`), and the worker is restarted (`workerRestarts`).
    */
   panicForTest: (message: string) => void;
+  /** Live mode's state (world time, goal error, tick times, errors). */
+  live: LiveHooks | null;
+  /** "Play in the engine": status and both terminal errors. */
+  engine: EngineHooks | null;
+  /** Whether the engine worker (and its wasm) was ever started. */
+  engineStarted: () => boolean;
+  engineRestarts: number;
+  /** Client coordinates of link `i`'s centre of mass in live mode, for pointer tests. */
+  liveCom: (link: number) => { x: number; y: number } | null;
 }
 
 declare global {
@@ -67,6 +80,11 @@ const hooks: TestHooks = {
   embed: false,
   handle: () => null,
   panicForTest: () => {},
+  live: null,
+  engine: null,
+  engineStarted: () => false,
+  engineRestarts: 0,
+  liveCom: () => null,
 };
 window.__spacetime = hooks;
 
@@ -119,6 +137,29 @@ async function main(): Promise<void> {
 
   const player = new Player();
   let runs: RunSet | null = null;
+
+  // ---- engine worker: live mode and "play in the engine" ----------------------
+  const engine = new Engine(
+    (m) => {
+      live.onMessage(m);
+      if (enginePlay.onMessage(m)) {
+        toFinal();
+        player.t = 0;
+        player.playing = true;
+      }
+      dirty = true;
+    },
+    (message) => {
+      hooks.engineRestarts = engine.restarts;
+      showNotice([`The engine failed: ${message}. Its worker will be restarted.`]);
+      live.crashed(message);
+    },
+  );
+  const live = new LiveMode(engine);
+  const enginePlay = new EnginePlay(engine, el('engine-result'));
+  hooks.live = live.hooks;
+  hooks.engine = enginePlay.hooks;
+  hooks.engineStarted = () => engine.started;
   let worker: Worker;
   let nextId = 0;
 
@@ -160,6 +201,7 @@ async function main(): Promise<void> {
     const solvers: Solver[] = state.solver === 'all' ? [...SOLVERS] : [state.solver];
     const json = problemJson(state.problem);
     runs = new RunSet(id, solvers, json);
+    enginePlay.clear();
     player.reset(mode);
     hooks.solveId = id;
     hooks.solveCount++;
@@ -190,7 +232,9 @@ async function main(): Promise<void> {
       state.problem = normalise(p);
       writeUrl();
       controls.render(state, focus);
-      solve(mode);
+      // Live mode steers the engine instead; leaving it solves what changed.
+      if (live.active) live.update(state.problem);
+      else solve(mode);
       return null;
     },
     setSolver: (s: SolverChoice) => {
@@ -198,7 +242,7 @@ async function main(): Promise<void> {
       if (s !== 'all') focus = s;
       writeUrl();
       controls.render(state, focus);
-      solve('tour');
+      if (!live.active) solve('tour');
     },
     setFocus: (s: Solver) => {
       focus = s;
@@ -223,6 +267,7 @@ async function main(): Promise<void> {
 
   // ---- status line ------------------------------------------------------------
   const statusEl = el('status');
+  const enginePlayBtn = el<HTMLButtonElement>('engine-play');
   const focusRun = (): Run | null => runs?.runs.get(focus) ?? runs?.list()[0] ?? null;
   const renderStatus = () => {
     const lines: HTMLElement[] = [];
@@ -282,6 +327,7 @@ async function main(): Promise<void> {
     hooks.cost = fr?.result?.cost ?? null;
     hooks.finished = runs?.allDone() ?? false;
     statusEl.dataset.status = hooks.status;
+    enginePlayBtn.disabled = !(fr && fr.done && !fr.error && fr.result?.status === 'converged' && fr.iterates.length > 0);
   };
 
   // ---- drawing --------------------------------------------------------------
@@ -295,6 +341,11 @@ async function main(): Promise<void> {
 
   const frame = () => {
     const p = state.problem;
+    if (live.active) {
+      view.draw(live.scene({ chain: p.chain, start: p.start, goal: p.goal, dt: 0, editable: true, hover, active: dragging }));
+      hooks.frames++;
+      return;
+    }
     const T = p.horizon;
     const dt = T / p.steps;
     const k = player.shown(runs);
@@ -314,6 +365,7 @@ async function main(): Promise<void> {
       }
     }
     const fr = focusRun();
+    if (fr && runs) arms.push(...enginePlay.arms(`${runs.id}/${fr.solver}`, player.t / fr.dt));
     if (fr?.error) banner = `${SOLVER_LABEL[fr.solver]}: ${fr.error}`;
     else if (fr?.done && fr.result && fr.result.status !== 'converged' && k >= (runs?.maxIteration() ?? 0)) {
       banner = `${SOLVER_LABEL[fr.solver]} ${fr.result.status}${fr.result.reason ? `: ${fr.result.reason}` : ''} (showing its last iterate)`;
@@ -381,6 +433,12 @@ async function main(): Promise<void> {
   const loop = (now: number) => {
     const wall = Math.min(0.1, (now - lastTime) / 1000);
     lastTime = now;
+    if (live.active) {
+      live.frame(now);
+      frame();
+      requestAnimationFrame(loop);
+      return;
+    }
     const kBefore = player.shown(runs);
     if (player.tick(wall, runs, state.problem.horizon)) dirty = true;
     if (player.shown(runs) !== kBefore) plotsDirty = true;
@@ -521,6 +579,17 @@ async function main(): Promise<void> {
     if (state.embed || (e.pointerType === 'mouse' && e.button !== 0)) return;
     canvas.focus({ preventScroll: true });
     const h = view.hit(e.clientX, e.clientY);
+    if (live.active && (!h || h.kind === 'via')) {
+      // Live: a press on a link pushes it until released.
+      const link = live.linkAt((q) => view.hitLink(state.problem.chain, q, e.clientX, e.clientY));
+      if (link !== null) {
+        live.startPush(link, view.toWorld(e.clientX, e.clientY));
+        canvas.setPointerCapture(e.pointerId);
+        canvas.classList.add('grabbing');
+      }
+      e.preventDefault();
+      return;
+    }
     press = { x: e.clientX, y: e.clientY, handle: h, moved: false };
     if (h && h.kind !== 'via') {
       dragging = h;
@@ -531,6 +600,10 @@ async function main(): Promise<void> {
     e.preventDefault();
   });
   canvas.addEventListener('pointermove', (e) => {
+    if (live.pushing) {
+      live.movePush(view.toWorld(e.clientX, e.clientY));
+      return;
+    }
     if (press && Math.hypot(e.clientX - press.x, e.clientY - press.y) > 4) press.moved = true;
     if (dragging) {
       dragTo(dragging, e.clientX, e.clientY);
@@ -546,6 +619,11 @@ async function main(): Promise<void> {
     }
   });
   const endPress = (e: PointerEvent, cancelled: boolean) => {
+    if (live.pushing) {
+      live.endPush();
+      canvas.classList.remove('grabbing');
+      return;
+    }
     const pr = press;
     press = null;
     if (dragging) {
@@ -557,7 +635,7 @@ async function main(): Promise<void> {
       dirty = true;
       return;
     }
-    if (cancelled || !pr || pr.moved || state.embed) return;
+    if (cancelled || !pr || pr.moved || state.embed || live.active) return;
     if (pr.handle?.kind === 'via') {
       const i = pr.handle.index;
       const p = normalise(state.problem);
@@ -649,6 +727,39 @@ async function main(): Promise<void> {
       .handlePositions()
       .find((x) => (which === 'ee' ? x.handle.kind === 'ee' : x.handle.kind === 'joint' && x.handle.link === which));
     return h ? { x: r.left + h.at[0], y: r.top + h.at[1] } : null;
+  };
+  const liveBtn = el<HTMLButtonElement>('live-toggle');
+  const setLive = (on: boolean) => {
+    if (on === live.active) return;
+    if (on) {
+      // The solver worker would take the other core from the controller.
+      if (runs && !runs.allDone()) {
+        const msg: ToWorker = { type: 'cancel', id: runs.id };
+        worker.postMessage(msg);
+      }
+      live.enter(normalise(state.problem));
+    } else {
+      live.exit();
+      const wanted = state.solver === 'all' ? [...SOLVERS] : [state.solver];
+      if (!runs || runs.problem !== problemJson(state.problem) || runs.solvers.join() !== wanted.join() || !runs.allDone()) solve('tour');
+    }
+    liveBtn.textContent = on ? 'Leave live mode' : 'Live mode';
+    liveBtn.setAttribute('aria-pressed', String(on));
+    dirty = true;
+    plotsDirty = true;
+  };
+  liveBtn.addEventListener('click', () => setLive(!live.active));
+  enginePlayBtn.addEventListener('click', () => {
+    const fr = focusRun();
+    if (!fr || !runs || enginePlayBtn.disabled) return;
+    enginePlay.play(fr, runs.problem, `${runs.id}/${fr.solver}`);
+  });
+  hooks.liveCom = (link) => {
+    const c = live.comOf(link);
+    if (!c) return null;
+    const r = canvas.getBoundingClientRect();
+    const s = view.toScreen(c);
+    return { x: r.left + s[0], y: r.top + s[1] };
   };
   hooks.panicForTest = (message) => {
     const msg: ToWorker = { type: 'panic-for-test', message };

@@ -29,6 +29,8 @@ export interface Run {
   result: SolveResult | null;
   done: boolean;
   error: string | null;
+  /** Feedback gains K_t of the final trajectory (DDP, iLQR), for "play in the engine". */
+  gains: Float64Array | null;
 }
 
 const MAX_STORED = 240;
@@ -62,6 +64,7 @@ export class RunSet {
           result: null,
           done: false,
           error: null,
+          gains: null,
         });
         return true;
       case 'iteration': {
@@ -83,6 +86,7 @@ export class RunSet {
         if (!r) return false;
         r.result = m.result;
         r.done = true;
+        r.gains = m.gains.length > 0 ? m.gains : null;
         return true;
       }
       case 'error': {
@@ -99,6 +103,7 @@ export class RunSet {
             result: null,
             done: true,
             error: m.message,
+            gains: null,
           };
           this.runs.set(m.solver, r);
         }

@@ -85,7 +85,8 @@ async function runOne(id: number, problem: string, solver: Solver): Promise<Outc
       post({ type: 'iteration', id, solver, report: session.report(), result: session.result(), xs, us }, [xs.buffer, us.buffer]);
       await yieldToEvents();
     }
-    post({ type: 'done', id, solver, result: session.result() });
+    const gains = session.feedback_gains();
+    post({ type: 'done', id, solver, result: session.result(), gains }, [gains.buffer]);
     return 'ok';
   } catch (e) {
     const f = failure(e);

@@ -50,11 +50,30 @@ use crate::solver::pd::pd_guess;
 use crate::solver::{method, Method, Trajectory};
 use serde::{Deserialize, Serialize};
 
-/// Wall clock in ms (performance-independent: `Date.now()` in wasm).
+/// Wall clock in ms. In wasm, `performance.now()` where the global scope has
+/// it (pages and workers): `Date.now()` counts whole milliseconds, and a
+/// tick takes about one, so the page's plot of time per tick would show
+/// only 0, 1 and 2. `Date.now()` otherwise.
 fn now_ms() -> f64 {
     #[cfg(target_arch = "wasm32")]
     {
-        js_sys::Date::now()
+        use wasm_bindgen::{JsCast, JsValue};
+        thread_local! {
+            static PERFORMANCE: Option<(js_sys::Function, JsValue)> = {
+                let get = |o: &JsValue, k: &str| js_sys::Reflect::get(o, &JsValue::from_str(k)).ok();
+                get(&js_sys::global(), "performance")
+                    .filter(JsValue::is_object)
+                    .and_then(|p| Some((get(&p, "now")?.dyn_into::<js_sys::Function>().ok()?, p)))
+            };
+        }
+        PERFORMANCE.with(|p| match p {
+            Some((now, this)) => now
+                .call0(this)
+                .ok()
+                .and_then(|v| v.as_f64())
+                .unwrap_or_else(js_sys::Date::now),
+            None => js_sys::Date::now(),
+        })
     }
     #[cfg(not(target_arch = "wasm32"))]
     {
@@ -232,6 +251,15 @@ impl Mpc {
     /// The torque the last tick sent to the world.
     pub fn torque(&self) -> &[f64] {
         &self.u
+    }
+
+    /// The next tick does not feed the torque-disturbance observer: a known
+    /// external force acted since the last tick (a push from the page), and
+    /// the observer would otherwise learn it as model error and, once the
+    /// push ends, fling the arm with the compensation it had built up
+    /// (measured: d̂ ≈ −75 N·m after 0.8 s of a 75 N push on `seed`).
+    pub fn skip_observation(&mut self) {
+        self.last = None;
     }
 
     pub fn stats(&self) -> &TickStats {

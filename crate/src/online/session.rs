@@ -2,7 +2,7 @@
 
 use super::mpc::{Mpc, TickStats};
 use super::settings::MpcSettings;
-use crate::error::ProblemError;
+use crate::error::{ModelError, ProblemError};
 use crate::model::Chain;
 use crate::world::{RapierChain, WorldSettings};
 use serde::{Deserialize, Serialize};
@@ -39,6 +39,10 @@ pub struct OnlineSession {
     owed: f64,
     max_tick: f64,
     ticks: u64,
+    /// A push or an impulse acted since the last control tick.
+    disturbed: bool,
+    /// A push is set for the current `tick` call.
+    pushing: bool,
 }
 
 impl OnlineSession {
@@ -51,8 +55,27 @@ impl OnlineSession {
         settings: OnlineSettings,
     ) -> Result<Self, ProblemError> {
         let mut settings = settings;
-        if settings.max_tick <= 0.0 {
+        if settings.max_tick == 0.0 {
             settings.max_tick = 0.1;
+        }
+        // Checked here because nothing downstream would report them: a zero
+        // or NaN engine step makes `tick` loop forever, and a NaN cap makes
+        // its clamp panic.
+        if !(settings.max_tick.is_finite() && settings.max_tick > 0.0) {
+            return Err(ProblemError::NonPositive {
+                field: "max_tick".into(),
+                value: settings.max_tick,
+            });
+        }
+        let w = settings.world.dt;
+        if !(w.is_finite() && w > 0.0 && w <= settings.mpc.control_dt) {
+            return Err(ProblemError::NonPositive {
+                field: format!(
+                    "world.dt (at most control_dt = {})",
+                    settings.mpc.control_dt
+                ),
+                value: w,
+            });
         }
         let mpc = Mpc::new(chain, x0, goal, settings.mpc.clone())?;
         let world = RapierChain::new(chain, x0, settings.world);
@@ -67,6 +90,8 @@ impl OnlineSession {
             owed: 0.0,
             max_tick: settings.max_tick,
             ticks: 0,
+            disturbed: false,
+            pushing: false,
         })
     }
 
@@ -75,11 +100,17 @@ impl OnlineSession {
     /// [`push`](Self::push) act during this call and are then cleared.
     /// Returns the number of control ticks run.
     pub fn tick(&mut self, dt_world: f64) -> usize {
+        // A NaN would stay in `owed` and stop the world for good.
+        let dt_world = if dt_world.is_finite() { dt_world } else { 0.0 };
         self.owed += dt_world.clamp(0.0, self.max_tick);
         let dt = self.world.dt();
         let mut ticks = 0;
         while self.owed >= 0.5 * dt {
             if self.steps.is_multiple_of(self.steps_per_tick as u64) {
+                if self.disturbed {
+                    self.mpc.skip_observation();
+                    self.disturbed = false;
+                }
                 let x = self.world.state();
                 let u = self.mpc.update(&x).to_vec();
                 self.world.set_torques(&u);
@@ -87,23 +118,51 @@ impl OnlineSession {
                 ticks += 1;
             }
             self.world.step();
+            self.disturbed |= self.pushing;
             self.steps += 1;
             self.owed -= dt;
         }
         self.world.clear_forces();
+        self.pushing = false;
         ticks
     }
 
     /// A force (fx, fy), N, on `link` (0-based) at its centre of mass, acting
     /// during the next [`tick`](Self::tick) (the page calls it every frame
     /// while the mouse drags).
-    pub fn push(&mut self, link: usize, fx: f64, fy: f64) {
+    pub fn push(&mut self, link: usize, fx: f64, fy: f64) -> Result<(), ProblemError> {
+        self.check_vector(link, "push force", [fx, fy])?;
         self.world.set_force(link, [fx, fy]);
+        self.pushing = true;
+        Ok(())
     }
 
     /// An instantaneous impulse (px, py), N·s, on `link` at its centre of mass.
-    pub fn impulse(&mut self, link: usize, px: f64, py: f64) {
+    pub fn impulse(&mut self, link: usize, px: f64, py: f64) -> Result<(), ProblemError> {
+        self.check_vector(link, "impulse", [px, py])?;
         self.world.apply_impulse(link, [px, py]);
+        self.disturbed = true;
+        Ok(())
+    }
+
+    fn check_link(&self, link: usize) -> Result<(), ProblemError> {
+        let n = self.world.n();
+        if link >= n {
+            return Err(ProblemError::NoSuchLink { index: link, n });
+        }
+        Ok(())
+    }
+
+    fn check_vector(&self, link: usize, field: &str, v: [f64; 2]) -> Result<(), ProblemError> {
+        self.check_link(link)?;
+        if let Some(i) = v.iter().position(|c| !c.is_finite()) {
+            return Err(ProblemError::NonFinite {
+                field: field.into(),
+                index: i,
+                value: v[i],
+            });
+        }
+        Ok(())
     }
 
     /// Moves the goal x_g = [q; q̇] (length 2n).
@@ -113,8 +172,19 @@ impl OnlineSession {
 
     /// Changes a link's mass in the world only (the controller's model keeps
     /// its own): a model error for the controller to cope with.
-    pub fn set_world_mass(&mut self, link: usize, mass: f64) {
+    pub fn set_world_mass(&mut self, link: usize, mass: f64) -> Result<(), ProblemError> {
+        self.check_link(link)?;
+        if !(mass.is_finite() && mass > 0.0) {
+            // numbered from 1, as in the chain's own validation
+            return Err(ModelError::NonPositive {
+                field: "world mass",
+                link: link + 1,
+                value: mass,
+            }
+            .into());
+        }
         self.world.set_link_mass(link, mass);
+        Ok(())
     }
 
     /// World time, s.
@@ -223,5 +293,54 @@ mod tests {
         assert_eq!(t.state().len(), 4);
         assert_eq!(t.joint_positions().len(), 6);
         assert_eq!(t.plan_states().len(), 101 * 4);
+        // a NaN frame simulates nothing and does not stop later frames
+        assert_eq!(t.tick(f64::NAN), 0);
+        t.tick(0.05);
+        assert!((t.time() - 0.65).abs() < 1e-9, "{}", t.time());
+    }
+
+    /// Bad live input is a typed error naming the value, and leaves the
+    /// world as it was.
+    #[test]
+    fn bad_live_input_is_an_error_not_a_panic() {
+        let p = preset("seed").unwrap();
+        let mut s =
+            OnlineSession::new(&p.chain, &p.start, &p.goal, OnlineSettings::default()).unwrap();
+        let before = s.world().chain().clone();
+        let e = s.set_world_mass(0, -1.0).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "world mass of link 1 must be finite and positive, got -1"
+        );
+        assert!(s.set_world_mass(0, f64::NAN).is_err());
+        let e = s.set_world_mass(2, 1.0).unwrap_err().to_string();
+        assert!(
+            e.contains("link index 2 is out of range") && e.contains("2 links"),
+            "{e}"
+        );
+        assert!(s.push(5, 1.0, 0.0).is_err());
+        let e = s.impulse(1, f64::INFINITY, 0.0).unwrap_err().to_string();
+        assert!(e.contains("impulse[0]"), "{e}");
+        assert!(s.set_goal(&[1.0, 2.0]).is_err());
+        assert_eq!(s.world().chain(), &before);
+        s.set_world_mass(1, 2.0).unwrap();
+        assert_eq!(s.world().chain().links[1].mass, 2.0);
+
+        let mut bad = OnlineSettings::default();
+        bad.world.dt = 0.0;
+        let e = OnlineSession::new(&p.chain, &p.start, &p.goal, bad)
+            .err()
+            .expect("dt = 0 accepted")
+            .to_string();
+        assert!(e.contains("world.dt"), "{e}");
+        let bad = OnlineSettings {
+            max_tick: f64::NAN,
+            ..Default::default()
+        };
+        assert!(OnlineSession::new(&p.chain, &p.start, &p.goal, bad).is_err());
+        assert!(
+            OnlineSession::new(&p.chain, &p.start[..3], &p.goal, OnlineSettings::default())
+                .is_err()
+        );
     }
 }

@@ -9,8 +9,12 @@
 //! * [`RapierChain`]: one dynamic body per link, revolute impulse joints,
 //!   torques as equal and opposite body torques;
 //! * [`play`]: the engine driven by a planned trajectory, open loop or with
-//!   the planner's feedback gains (the page's "play in the engine").
+//!   the planner's feedback gains;
+//! * [`play_plan`] ([`playback`]): both of those for a finished solve, with
+//!   their terminal errors (the page's "play in the engine").
 
+pub mod playback;
 mod rapier_chain;
 
+pub use playback::{play_plan, Playback};
 pub use rapier_chain::{play, reference_rollout, RapierChain, WorldSettings};

@@ -1,0 +1,178 @@
+//! Bindings of the online mode (`--features rapier`, built into the page's
+//! second package, `web/pkg-live`, so that the main page's wasm stays
+//! without the engine): the live session and "play in the engine".
+//! Conversion only; the checks that turn bad input into typed errors live
+//! in [`crate::online::OnlineSession`] and [`crate::world::play_plan`].
+
+use super::{err, parse_problem};
+use crate::model::Chain;
+use crate::online::{OnlineSession, OnlineSettings};
+use crate::world::{play_plan, Playback};
+use wasm_bindgen::prelude::*;
+
+fn parse_settings(json: &str) -> Result<OnlineSettings, JsError> {
+    if json.trim().is_empty() {
+        return Ok(OnlineSettings::default());
+    }
+    serde_json::from_str(json).map_err(|e| err(format!("malformed live settings JSON: {e}")))
+}
+
+/// The arm in the engine under the receding-horizon controller.
+#[wasm_bindgen]
+pub struct LiveSession {
+    inner: OnlineSession,
+}
+
+#[wasm_bindgen]
+impl LiveSession {
+    /// A session for the chain (its JSON), from `x0` steering to `goal`
+    /// (both [q; q̇]); `settings_json` ({mpc, world, max_tick}) may be "".
+    #[wasm_bindgen(constructor)]
+    pub fn new(
+        chain_json: &str,
+        x0: &[f64],
+        goal: &[f64],
+        settings_json: &str,
+    ) -> Result<LiveSession, JsError> {
+        let chain: Chain = serde_json::from_str(chain_json)
+            .map_err(|e| err(format!("malformed chain JSON: {e}")))?;
+        let inner =
+            OnlineSession::new(&chain, x0, goal, parse_settings(settings_json)?).map_err(err)?;
+        Ok(LiveSession { inner })
+    }
+
+    /// The same for a problem's chain, start and goal (its horizon, steps
+    /// and costs are the offline solve's, not the controller's).
+    pub fn from_problem(problem_json: &str, settings_json: &str) -> Result<LiveSession, JsError> {
+        let (p, _) = parse_problem(problem_json)?;
+        let inner = OnlineSession::new(&p.chain, &p.start, &p.goal, parse_settings(settings_json)?)
+            .map_err(err)?;
+        Ok(LiveSession { inner })
+    }
+
+    /// Simulates `dt_world` seconds (capped); returns the control ticks run.
+    pub fn tick(&mut self, dt_world: f64) -> Result<usize, JsError> {
+        if !dt_world.is_finite() {
+            return Err(err(format!(
+                "tick: dt_world must be finite, got {dt_world}"
+            )));
+        }
+        Ok(self.inner.tick(dt_world))
+    }
+
+    /// A force (fx, fy), N, at the centre of mass of `link` (0-based) during
+    /// the next tick.
+    pub fn push(&mut self, link: usize, fx: f64, fy: f64) -> Result<(), JsError> {
+        self.inner.push(link, fx, fy).map_err(err)
+    }
+
+    /// An impulse (px, py), N·s, at the centre of mass of `link`.
+    pub fn impulse(&mut self, link: usize, px: f64, py: f64) -> Result<(), JsError> {
+        self.inner.impulse(link, px, py).map_err(err)
+    }
+
+    pub fn set_goal(&mut self, goal: &[f64]) -> Result<(), JsError> {
+        self.inner.set_goal(goal).map_err(err)
+    }
+
+    /// A link's mass in the world only (the controller keeps its model).
+    pub fn set_world_mass(&mut self, link: usize, mass: f64) -> Result<(), JsError> {
+        self.inner.set_world_mass(link, mass).map_err(err)
+    }
+
+    /// The world's link masses (after any `set_world_mass`).
+    pub fn world_masses(&self) -> Vec<f64> {
+        self.inner
+            .world()
+            .chain()
+            .links
+            .iter()
+            .map(|l| l.mass)
+            .collect()
+    }
+
+    pub fn links(&self) -> usize {
+        self.inner.world().n()
+    }
+    /// World time, s.
+    pub fn time(&self) -> f64 {
+        self.inner.time()
+    }
+    /// Control ticks so far (a JS number: exact up to 2⁵³).
+    pub fn ticks(&self) -> f64 {
+        self.inner.ticks() as f64
+    }
+    pub fn state(&self) -> Vec<f64> {
+        self.inner.state()
+    }
+    /// [x₀, y₀, …, x_n, y_n]: the joints and the end effector.
+    pub fn joint_positions(&self) -> Vec<f64> {
+        self.inner.joint_positions()
+    }
+    pub fn goal(&self) -> Vec<f64> {
+        self.inner.goal()
+    }
+    /// The controller's plan x̄_0 … x̄_N, flat.
+    pub fn plan_states(&self) -> Vec<f64> {
+        self.inner.plan_states()
+    }
+    pub fn torque(&self) -> Vec<f64> {
+        self.inner.torque()
+    }
+    pub fn disturbance(&self) -> Vec<f64> {
+        self.inner.disturbance()
+    }
+    /// Wall-clock ms of the last control tick.
+    pub fn last_tick_ms(&self) -> f64 {
+        self.inner.last_tick_ms()
+    }
+    /// Solver iterations in the last control tick.
+    pub fn last_tick_iterations(&self) -> usize {
+        self.inner.last_tick().iterations
+    }
+    /// max-abs of x − x_g in the world.
+    pub fn goal_error(&self) -> f64 {
+        self.inner.goal_error()
+    }
+}
+
+/// The engine's motion under a finished plan, open loop and with feedback.
+#[wasm_bindgen]
+pub struct EnginePlayback {
+    inner: Playback,
+}
+
+#[wasm_bindgen]
+impl EnginePlayback {
+    /// Engine states open loop, flat (N + 1)·nx.
+    pub fn open_loop(&self) -> Vec<f64> {
+        self.inner.open_loop.clone()
+    }
+    /// Engine states with feedback (empty when no gains were given).
+    pub fn feedback(&self) -> Vec<f64> {
+        self.inner.feedback.clone().unwrap_or_default()
+    }
+    pub fn open_loop_terminal_error(&self) -> f64 {
+        self.inner.open_loop_terminal_error
+    }
+    /// NaN when no gains were given.
+    pub fn feedback_terminal_error(&self) -> f64 {
+        self.inner.feedback_terminal_error.unwrap_or(f64::NAN)
+    }
+}
+
+/// Plays a finished solve of `problem_json` (states `xs`, controls `us`, and
+/// the DDP/iLQR gains from `Session.feedback_gains()`, or an empty array
+/// for none) in the engine.
+#[wasm_bindgen]
+pub fn play_in_engine(
+    problem_json: &str,
+    xs: &[f64],
+    us: &[f64],
+    gains: &[f64],
+) -> Result<EnginePlayback, JsError> {
+    let (_, ocp) = parse_problem(problem_json)?;
+    let gains = (!gains.is_empty()).then_some(gains);
+    let inner = play_plan(&ocp, xs, us, gains).map_err(err)?;
+    Ok(EnginePlayback { inner })
+}

@@ -1,0 +1,169 @@
+// The engine worker: owns the second wasm package (web/pkg-live, the solver
+// core plus the Rapier engine), loaded only when the page first needs it, so
+// that the first solve never waits for the engine's larger wasm.
+//
+// Live mode: the page sends one 'live-frame' per animation frame with the
+// frame's world time; the worker ticks the LiveSession in control-step
+// pieces (so that every control tick's own time is measured) and answers
+// with the world's state as transferable Float64Arrays. The page keeps at most
+// one frame in flight, so a slow tick makes the world run slower instead of
+// queueing frames.
+//
+// "Play in the engine": one call to play_in_engine, answered with both
+// playbacks.
+//
+// Bad input (a bad mass, a malformed goal) comes back from Rust as a JsError
+// and is posted as 'live-error'; the session goes on. A panic (a
+// RuntimeError) is posted as 'fatal' with the panic hook's message, and the
+// page replaces this worker.
+
+import init, { LiveSession, play_in_engine } from '../pkg-live/spacetime_live.js';
+import type { FromEngine, ToEngine } from './types';
+
+declare const self: DedicatedWorkerGlobalScope;
+
+const post = (m: FromEngine, transfer: Transferable[] = []) => self.postMessage(m, transfer);
+
+/** The controller's step (MpcSettings::control_dt's default). */
+const CONTROL_DT = 0.01;
+
+const t0 = performance.now();
+const ready = init({ module_or_path: new URL('./spacetime_live_bg.wasm', import.meta.url) }).then(() => {
+  post({ type: 'ready', loadMs: performance.now() - t0 });
+});
+
+let session: LiveSession | null = null;
+let sessionId = -1;
+
+let lastPanic: string | null = null;
+const consoleError = console.error.bind(console);
+console.error = (...args: unknown[]) => {
+  const first = args[0];
+  if (typeof first === 'string' && first.startsWith('panicked at ')) {
+    lastPanic = first.split('\n\nStack:')[0].replace(/\s*\n\s*/g, ' ').trim();
+  }
+  consoleError(...args);
+};
+
+function text(e: unknown): string {
+  if (e instanceof Error) return e.message || e.name;
+  return String(e);
+}
+
+/** Posts a crash as fatal and returns true; returns false for an ordinary error. */
+function fatal(e: unknown): boolean {
+  if (!(e instanceof WebAssembly.RuntimeError)) return false;
+  const why = lastPanic ?? text(e);
+  lastPanic = null;
+  post({ type: 'fatal', message: `the engine crashed (${why})` });
+  return true;
+}
+
+function stop(): void {
+  try {
+    session?.free();
+  } catch {
+    // after a panic the instance may be unusable; the page replaces us
+  }
+  session = null;
+}
+
+function frame(id: number, dt: number, push: { link: number; fx: number; fy: number } | null): void {
+  if (!session || id !== sessionId) return;
+  const s = session;
+  const tickMs: number[] = [];
+  let left = dt;
+  // Pieces of one control step: tick() runs at most one control tick each,
+  // whose time last_tick_ms() then reports.
+  while (left > 1e-12) {
+    const piece = Math.min(left, CONTROL_DT);
+    left -= piece;
+    if (push) s.push(push.link, push.fx, push.fy);
+    if (s.tick(piece) > 0) tickMs.push(s.last_tick_ms());
+  }
+  const state = s.state();
+  const plan = s.plan_states();
+  const goal = s.goal();
+  const torque = s.torque();
+  const masses = s.world_masses();
+  const ms = Float64Array.from(tickMs);
+  post(
+    { type: 'live-state', id, time: s.time(), ticks: s.ticks(), state, plan, goal, torque, masses, goalError: s.goal_error(), tickMs: ms },
+    [state.buffer, plan.buffer, goal.buffer, torque.buffer, masses.buffer, ms.buffer],
+  );
+}
+
+async function handle(m: ToEngine): Promise<void> {
+  await ready;
+  switch (m.type) {
+    case 'live-start':
+      stop();
+      sessionId = m.id;
+      try {
+        session = LiveSession.from_problem(m.problem, '');
+      } catch (e) {
+        if (!fatal(e)) post({ type: 'live-error', id: m.id, field: 'start', link: null, message: text(e) });
+        return;
+      }
+      // Answer at once so the page draws the start state before the first tick.
+      frame(m.id, 0, null);
+      return;
+    case 'live-frame':
+      try {
+        frame(m.id, m.dt, m.push);
+      } catch (e) {
+        if (!fatal(e)) post({ type: 'live-error', id: m.id, field: 'frame', link: m.push?.link ?? null, message: text(e) });
+        // still answer, so that the page's next frame is not held up
+        if (session && m.id === sessionId) frame(m.id, 0, null);
+      }
+      return;
+    case 'live-goal':
+      if (!session || m.id !== sessionId) return;
+      try {
+        session.set_goal(Float64Array.from(m.goal));
+      } catch (e) {
+        if (!fatal(e)) post({ type: 'live-error', id: m.id, field: 'goal', link: null, message: text(e) });
+      }
+      return;
+    case 'live-mass':
+      if (!session || m.id !== sessionId) return;
+      try {
+        session.set_world_mass(m.link, m.mass);
+      } catch (e) {
+        if (!fatal(e)) post({ type: 'live-error', id: m.id, field: 'mass', link: m.link, message: text(e) });
+      }
+      return;
+    case 'live-stop':
+      if (m.id === sessionId) stop();
+      return;
+    case 'play':
+      try {
+        const p = play_in_engine(m.problem, m.xs, m.us, m.gains);
+        const openLoop = p.open_loop();
+        const feedback = p.feedback();
+        const msg: FromEngine = {
+          type: 'played',
+          id: m.id,
+          openLoop,
+          feedback,
+          openLoopError: p.open_loop_terminal_error(),
+          feedbackError: p.feedback_terminal_error(),
+        };
+        p.free();
+        post(msg, [openLoop.buffer, feedback.buffer]);
+      } catch (e) {
+        if (!fatal(e)) post({ type: 'play-error', id: m.id, message: text(e) });
+      }
+      return;
+  }
+}
+
+self.onmessage = (e: MessageEvent<ToEngine>) => {
+  handle(e.data).catch((err) => {
+    if (!fatal(err)) post({ type: 'fatal', message: `the engine worker failed: ${text(err)}` });
+  });
+};
+
+self.addEventListener('unhandledrejection', (e) => {
+  post({ type: 'fatal', message: `the engine worker failed: ${text(e.reason)}` });
+});
