@@ -45,6 +45,20 @@ fn each_solver_converges_on_seed_in_the_browser() {
 }
 
 #[wasm_bindgen_test]
+fn ddp_and_ilqr_hand_out_their_feedback_gains_the_others_none() {
+    for (solver, len) in [("ddp", 200 * 2 * 4), ("ilqr", 200 * 2 * 4), ("sqp", 0)] {
+        let mut s = Session::new(&seed_json(), solver, "").unwrap();
+        while s.step() {}
+        let k = s.feedback_gains();
+        assert_eq!(k.len(), len, "{solver}");
+        assert!(k.iter().all(|v| v.is_finite()), "{solver}");
+        if len > 0 {
+            assert!(k.iter().any(|v| *v != 0.0), "{solver}: all gains zero");
+        }
+    }
+}
+
+#[wasm_bindgen_test]
 fn bad_input_is_a_readable_error_not_a_panic() {
     assert!(validate_problem("{not json").is_err());
     let mut p = spacetime::presets::preset("seed").unwrap();
