@@ -96,6 +96,15 @@ export class EnginePlay {
     return true;
   }
 
+  /** The engine worker crashed: a pending playback will not come. */
+  failed(message: string): void {
+    if (!this.pending) return;
+    this.pending = null;
+    this.hooks.status = 'error';
+    this.hooks.message = message;
+    this.show(`Could not play in the engine: ${message}`, []);
+  }
+
   /** The engine arms to overlay on the solve `key` at step index `at`. */
   arms(key: string, at: number): ArmTrajectory[] {
     const p = this.played;

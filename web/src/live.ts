@@ -22,6 +22,8 @@ const PUSH_MAX = 80;
 /** Ticks kept for the plot. */
 const TICKS_SHOWN = 300;
 const FRAME_BUDGET_MS = 1000 / 60;
+/** Automatic restarts after engine crashes, per entry into live mode. */
+const MAX_RESTARTS = 3;
 
 const LIVE_ARM = '#0f766e';
 const PUSH = '#dc2626';
@@ -75,6 +77,7 @@ export class LiveMode {
   private state: Float64Array | null = null;
   private plan: Float64Array | null = null;
   private inFlight = false;
+  private restarts = 0;
   private owed = 0;
   private lastNow: number | null = null;
   private push: { link: number; pointer: Pt } | null = null;
@@ -101,6 +104,7 @@ export class LiveMode {
 
   enter(p: Problem): void {
     this.hooks.active = true;
+    this.restarts = 0;
     this.panel.hidden = false;
     document.body.classList.add('live');
     this.start(p);
@@ -190,12 +194,22 @@ export class LiveMode {
     }
   }
 
-  /** After a crash of the engine worker: start again on the next frame. */
+  /**
+   * After a crash of the engine worker: start again, a few times per entry
+   * into live mode (a problem that crashes the engine deterministically
+   * would otherwise restart it forever).
+   */
   crashed(message: string): void {
-    this.showError(`The engine stopped (${message}); the live session was restarted.`);
     const errors = this.hooks.errors;
-    if (this.hooks.active && this.problem) this.start(this.problem);
-    this.hooks.errors = errors;
+    if (this.hooks.active && this.problem && this.restarts < MAX_RESTARTS) {
+      this.restarts++;
+      this.start(this.problem);
+      this.hooks.errors = errors;
+      this.showError(`The engine stopped (${message}); the live session was restarted.`);
+    } else {
+      this.inFlight = true; // no more frames until live mode is entered again
+      this.showError(`The engine stopped (${message}). Leave live mode and enter it again to retry.`);
+    }
   }
 
   private showError(message: string): void {

@@ -153,6 +153,7 @@ async function main(): Promise<void> {
       hooks.engineRestarts = engine.restarts;
       showNotice([`The engine failed: ${message}. Its worker will be restarted.`]);
       live.crashed(message);
+      enginePlay.failed(message);
     },
   );
   const live = new LiveMode(engine);
