@@ -29,11 +29,14 @@ use super::dual::Dual;
 use super::dual2::Dual2;
 use crate::model::discrete::Discrete;
 use crate::model::dynamics::{inverse_dynamics, ldl_solve, mass_matrix};
-use crate::model::Integrator;
+use crate::model::{Integrator, MAX_LINKS};
 use nalgebra::DMatrix;
 
-/// Link count n → (K, n, 2n) with K = 3n: the directions and the exact
-/// array sizes of the duals (so no `MAX_LINKS`-sized scratch is zeroed).
+/// Link count n → (K, N, X): K = 3N directions and array capacities N ≥ n,
+/// X = 2N, so no `MAX_LINKS`-sized scratch is zeroed. Exact for n ≤ 5;
+/// n = 6 and 7 use the n = 8 instance (unused directions stay zero), which
+/// keeps two of the largest dual-number instances out of the page's wasm
+/// at a cost of at most (24/18) in those rarer sizes.
 macro_rules! dispatch {
     ($n:expr, $f:ident ( $($arg:expr),* )) => {
         match $n {
@@ -42,16 +45,15 @@ macro_rules! dispatch {
             3 => $f::<9, 3, 6>($($arg),*),
             4 => $f::<12, 4, 8>($($arg),*),
             5 => $f::<15, 5, 10>($($arg),*),
-            6 => $f::<18, 6, 12>($($arg),*),
-            7 => $f::<21, 7, 14>($($arg),*),
-            8 => $f::<24, 8, 16>($($arg),*),
+            6..=8 => $f::<24, 8, 16>($($arg),*),
             n => unreachable!("link count {n} passed validation"),
         }
     };
 }
 
-/// Link count n → (n, 2n, n(2n+1), n(n+1)/2): the const parameters of
-/// [`weighted_hessian_affine_k`].
+/// Link count n → (N, 2N, N(2N+1), N(N+1)/2): the const parameters of
+/// [`weighted_hessian_affine_k`], with the capacity N ≥ n binned as in
+/// [`dispatch`].
 macro_rules! dispatch_affine {
     ($n:expr, $f:ident ( $($arg:expr),* )) => {
         match $n {
@@ -60,9 +62,7 @@ macro_rules! dispatch_affine {
             3 => $f::<3, 6, 21, 6>($($arg),*),
             4 => $f::<4, 8, 36, 10>($($arg),*),
             5 => $f::<5, 10, 55, 15>($($arg),*),
-            6 => $f::<6, 12, 78, 21>($($arg),*),
-            7 => $f::<7, 14, 105, 28>($($arg),*),
-            8 => $f::<8, 16, 136, 36>($($arg),*),
+            6..=8 => $f::<8, 16, 136, 36>($($arg),*),
             n => unreachable!("link count {n} passed validation"),
         }
     };
@@ -89,7 +89,7 @@ fn jacobian_k<const K: usize, const N: usize, const X: usize>(
     fu: &mut DMatrix<f64>,
 ) {
     let (nx, nu) = (d.nx(), d.nu());
-    debug_assert_eq!(nx + nu, K);
+    debug_assert!(nx + nu <= K && nu <= N && nx <= X);
     let mut zx = [Dual::<f64, K>::constant(0.0); X];
     let mut zu = [Dual::<f64, K>::constant(0.0); N];
     for i in 0..nx {
@@ -122,8 +122,13 @@ pub fn weighted_hessian(d: &Discrete, x: &[f64], u: &[f64], w: &[f64], h: &mut D
     }
 }
 
-/// [`weighted_hessian`] by K nested-dual passes through the whole step, for
+/// [`weighted_hessian`] by 3n nested-dual passes through the whole step, for
 /// any integrator; the reference the fast path is tested against.
+///
+/// Only RK4 needs it in a solve, so it is compiled for three capacities
+/// (n ≤ 2, ≤ 5, ≤ 8; unused directions stay zero) rather than for every n:
+/// each instance inlines the whole integrator in `Dual<Dual<f64, 1>, K>`,
+/// and the eight of them were about a fifth of the page's wasm code.
 pub fn weighted_hessian_nested(
     d: &Discrete,
     x: &[f64],
@@ -131,7 +136,11 @@ pub fn weighted_hessian_nested(
     w: &[f64],
     h: &mut DMatrix<f64>,
 ) {
-    dispatch!(d.n(), weighted_hessian_k(d, x, u, w, h))
+    match d.n() {
+        0..=2 => weighted_hessian_k::<6, 2, 4>(d, x, u, w, h),
+        3..=5 => weighted_hessian_k::<15, 5, 10>(d, x, u, w, h),
+        _ => weighted_hessian_k::<24, { MAX_LINKS }, { 2 * MAX_LINKS }>(d, x, u, w, h),
+    }
 }
 
 /// The Euler / semi-implicit path: N links, X = 2N state directions,
@@ -154,7 +163,8 @@ fn weighted_hessian_affine_k<const N: usize, const X: usize, const P: usize, con
     h: &mut DMatrix<f64>,
 ) {
     type D2<const K: usize, const Q: usize> = Dual2<K, Q>;
-    let (n, nx) = (N, X);
+    let (n, nx) = (d.n(), d.nx());
+    debug_assert!(n <= N && nx <= X);
     let dt = d.dt;
     let chain = &d.chain;
     // λ(q) = M(q)⁻¹ c in Dual2 over q.
@@ -183,25 +193,24 @@ fn weighted_hessian_affine_k<const N: usize, const X: usize, const P: usize, con
     inverse_dynamics::<_, N>(chain, &q, &qd, &zero, chain.gravity, &mut bias);
     // φ = Σ_i λ_i (u_i − b_i), λ_i lifted: its q-part of g and of the
     // Hessian, zero in the q̇ directions.
+    // Directions: q_i is i, q̇_i is n + i (not N + i: with N > n the
+    // directions from 2n on are unused).
     let mut phi = D2::<X, P>::constant(0.0);
     for i in 0..n {
         let mut l = D2::<X, P>::constant(lam[i].re);
-        l.g[..n].copy_from_slice(&lam[i].g);
-        let mut pq = 0;
+        l.g[..n].copy_from_slice(&lam[i].g[..n]);
         for a in 0..n {
             for b in a..n {
-                l.h[D2::<X, P>::index(a, b)] = lam[i].h[pq];
-                pq += 1;
+                l.h[D2::<X, P>::index(a, b)] = lam[i].h[D2::<N, PQ>::index(a, b)];
             }
         }
         phi += l * (D2::constant(u[i]) - bias[i]);
     }
-    let mut p = 0;
     for a in 0..nx {
         for b in a..nx {
-            h[(a, b)] = phi.h[p];
-            h[(b, a)] = phi.h[p];
-            p += 1;
+            let v = phi.h[D2::<X, P>::index(a, b)];
+            h[(a, b)] = v;
+            h[(b, a)] = v;
         }
     }
     // ∇²_{uq} φ = ∂λ/∂q; the u-u and u-q̇ blocks are zero (φ is affine in u
@@ -226,8 +235,9 @@ fn weighted_hessian_k<const K: usize, const N: usize, const X: usize>(
 ) {
     type D1 = Dual<f64, 1>;
     let (nx, nu) = (d.nx(), d.nu());
+    debug_assert!(nx + nu <= K && nu <= N && nx <= X);
     let z = |k: usize| if k < nx { x[k] } else { u[k - nx] };
-    for j in 0..K {
+    for j in 0..nx + nu {
         let seed = |k: usize| {
             if k == j {
                 D1::var(z(k), 0)
@@ -245,7 +255,7 @@ fn weighted_hessian_k<const K: usize, const N: usize, const X: usize>(
         }
         let mut out = [Dual::<D1, K>::constant(D1::constant(0.0)); X];
         d.step_in::<_, N, X>(&zx[..nx], &zu[..nu], &mut out[..nx]);
-        for k in 0..K {
+        for k in 0..nx + nu {
             let mut s = 0.0;
             for i in 0..nx {
                 s += w[i] * out[i].eps[k].eps[0];
@@ -327,7 +337,7 @@ mod tests {
     fn affine_path_equals_nested_duals() {
         let mut rng = StdRng::seed_from_u64(11);
         for integrator in [Integrator::Euler, Integrator::SemiImplicit] {
-            for n in 1..=crate::model::MAX_LINKS {
+            for n in 1..=MAX_LINKS {
                 for _ in 0..5 {
                     let d = random_model(&mut rng, n, integrator);
                     let (nx, k) = (d.nx(), 3 * n);
@@ -358,7 +368,7 @@ mod tests {
     fn first_and_second_derivatives_match_central_differences() {
         let mut rng = StdRng::seed_from_u64(10);
         for integrator in [Integrator::Euler, Integrator::SemiImplicit, Integrator::Rk4] {
-            for n in [1, 2, 3, 5, 8] {
+            for n in 1..=MAX_LINKS {
                 for _ in 0..5 {
                     let d = random_model(&mut rng, n, integrator);
                     let (nx, nu) = (d.nx(), d.nu());
