@@ -159,32 +159,25 @@ impl Ddp {
             );
         }
         let kt = &mut self.k[t * nu..(t + 1) * nu];
-        match &ocp.umax {
+        let solved = match &ocp.umax {
             Some(lim) => {
                 let u = &self.traj.us[t * nu..(t + 1) * nu];
                 for i in 0..nu {
                     self.lo[i] = -lim[i] - u[i];
                     self.hi[i] = lim[i] - u[i];
                 }
+                self.qp.solve(
+                    &self.quu_reg,
+                    self.qu.as_slice(),
+                    &self.lo,
+                    &self.hi,
+                    kt,
+                    self.settings.box_qp_iterations,
+                )
             }
-            None => {
-                // Warm starts only matter for the active set; a cold start
-                // makes the unbounded solve exactly −Q̃_uu⁻¹ Q_u.
-                for v in kt.iter_mut() {
-                    *v = 0.0;
-                }
-            }
-        }
-        self.qp
-            .solve(
-                &self.quu_reg,
-                self.qu.as_slice(),
-                &self.lo,
-                &self.hi,
-                kt,
-                self.settings.box_qp_iterations,
-            )
-            .map_err(|_| "Q_uu + μF_uᵀF_u is not positive definite")?;
+            None => self.qp.solve_unbounded(&self.quu_reg, self.qu.as_slice()),
+        };
+        solved.map_err(|_| "Q_uu + μF_uᵀF_u is not positive definite")?;
         kt.copy_from_slice(&self.qp.x);
         let gain = self.gain[t].as_mut_slice();
         gain.fill(0.0);

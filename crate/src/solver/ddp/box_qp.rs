@@ -111,6 +111,24 @@ impl BoxQp {
         }
     }
 
+    /// The unbounded case (no torque limits): x = −H⁻¹g by one Cholesky
+    /// factorisation. [`solve`](Self::solve) from a cold start reaches the
+    /// same numbers bit for bit (one full Newton step, every component
+    /// free), after gradient, classification and line-search passes that
+    /// were 5 % of a DDP solve on seed (callgrind).
+    pub fn solve_unbounded(&mut self, h: &DMatrix<f64>, g: &[f64]) -> Result<(), NotPd> {
+        let n = self.n;
+        for i in 0..n {
+            self.free[i] = true;
+            self.idx[i] = i;
+            self.x[i] = -g[i];
+        }
+        self.nfree = n;
+        self.factor(h)?;
+        cholesky_solve(&self.chol, n, &mut self.x);
+        Ok(())
+    }
+
     /// Solves the QP from the warm start `x0` (clamped into the box first).
     /// `lo`/`hi` may hold ±∞. On success `x`, `free`, `idx`, `nfree` and
     /// `chol` describe the solution.

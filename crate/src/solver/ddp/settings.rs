@@ -66,7 +66,12 @@ pub struct DdpSettings {
     /// fixed-ν problem is solved to `al_tolerance`. Default 1e-2.
     pub newton_violation: f64,
     /// First-order tolerance of the fixed-ν subproblem before ν ← ν + ρc.
-    /// Default 1e-3 (loose: the point is only to move ν while far).
+    /// Default 1e-1 (loose: the point is only to move ν while far). With
+    /// 1e-3, seed spent 8 of its 25 iterations polishing a subproblem at
+    /// violation 4.5e-2; on seed, seed_limited and 16 random goals of each
+    /// (measured), 1e-1 reaches the same optima in 310 DDP iterations in all
+    /// instead of 531, and 1116 iLQR iterations instead of 1317, never more
+    /// on any one problem for DDP.
     pub al_tolerance: f64,
     /// Whether full DDP takes Gauss–Newton steps in the augmented-Lagrangian
     /// phase (violation above `newton_violation`). Default true: the
@@ -128,7 +133,7 @@ impl Default for DdpSettings {
             gauss_newton_far: true,
             max_penalty: 1e8,
             newton_violation: 1e-2,
-            al_tolerance: 1e-3,
+            al_tolerance: 1e-1,
             box_qp_iterations: 100,
             merit_noise: 1e-12,
             acceptable_tolerance: 1e-6,
