@@ -70,8 +70,9 @@ fn linearise(ocp: &Ocp, traj: &Trajectory) -> Linearisation {
 }
 
 /// Residual of one component g = ∂ℒ/∂u_t,i: |g| where u is free, and only
-/// the part pushing into the box where u sits at a torque limit.
-fn projected_residual(ocp: &Ocp, u: f64, i: usize, g: f64) -> f64 {
+/// the part pushing into the box where u sits at a torque limit. The one
+/// rule for every solver's first-order measure and for the checks.
+pub fn projected_residual(ocp: &Ocp, u: f64, i: usize, g: f64) -> f64 {
     match &ocp.umax {
         Some(lim) if u >= lim[i] - ACTIVE_TOL * lim[i].max(1.0) => g.max(0.0),
         Some(lim) if u <= -lim[i] + ACTIVE_TOL * lim[i].max(1.0) => (-g).max(0.0),

@@ -2,7 +2,7 @@
 
 use super::Ddp;
 use crate::problem::Ocp;
-use crate::solver::kkt::ACTIVE_TOL;
+use crate::solver::kkt::projected_residual;
 
 impl Ddp {
     /// max_t,i of the stationarity residual of ∂ℒ/∂u_t,i = 2R u_t + F_uᵀ λ_{t+1},
@@ -33,11 +33,7 @@ impl Ddp {
                 for k in 0..nx {
                     g += fu[(k, i)] * self.lam[k];
                 }
-                let res = match &ocp.umax {
-                    Some(lim) if u[i] >= lim[i] - ACTIVE_TOL * lim[i].max(1.0) => g.max(0.0),
-                    Some(lim) if u[i] <= -lim[i] + ACTIVE_TOL * lim[i].max(1.0) => (-g).max(0.0),
-                    _ => g.abs(),
-                };
+                let res = projected_residual(ocp, u[i], i, g);
                 worst = worst.max(res);
                 scale = scale.max((2.0 * ocp.r[i] * u[i]).abs());
             }
@@ -93,11 +89,7 @@ impl Ddp {
                 for a in 0..m {
                     g += self.quv_all[t][(i, a)] * self.dmult[a];
                 }
-                let res = match &ocp.umax {
-                    Some(lim) if u[i] >= lim[i] - ACTIVE_TOL * lim[i].max(1.0) => g.max(0.0),
-                    Some(lim) if u[i] <= -lim[i] + ACTIVE_TOL * lim[i].max(1.0) => (-g).max(0.0),
-                    _ => g.abs(),
-                };
+                let res = projected_residual(ocp, u[i], i, g);
                 worst = worst.max(res);
                 scale = scale.max((2.0 * ocp.r[i] * u[i]).abs());
             }

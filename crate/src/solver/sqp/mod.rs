@@ -65,7 +65,7 @@ mod settings;
 pub use merit::MeritKind;
 pub use settings::SqpSettings;
 
-use super::kkt::ACTIVE_TOL;
+use super::kkt::projected_residual;
 use super::{Failure, Measures, Method, Trajectory};
 use crate::diff::step::{jacobian, weighted_hessian};
 use crate::model::MAX_STATE;
@@ -232,11 +232,7 @@ impl Sqp {
                 for c in 0..nx {
                     g += lq.b[t][(c, i)] * lam[c];
                 }
-                let res = match &ocp.umax {
-                    Some(lim) if u[i] >= lim[i] - ACTIVE_TOL * lim[i].max(1.0) => g.max(0.0),
-                    Some(lim) if u[i] <= -lim[i] + ACTIVE_TOL * lim[i].max(1.0) => (-g).max(0.0),
-                    _ => g.abs(),
-                };
+                let res = projected_residual(ocp, u[i], i, g);
                 worst = worst.max(res);
             }
         }

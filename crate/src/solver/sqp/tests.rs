@@ -3,7 +3,7 @@ use crate::diff::step::jacobian;
 use crate::presets::preset;
 use crate::problem::{ViaPoint, ViaTarget};
 use crate::solver::kkt::kkt;
-use crate::solver::kkt::ACTIVE_TOL;
+use crate::solver::kkt::projected_residual;
 use crate::solver::pd::pd_guess;
 use crate::solver::{run, IterationReport, SolveResult, Status};
 
@@ -94,11 +94,7 @@ fn stationarity_with(ocp: &Ocp, traj: &Trajectory, nu: &[f64]) -> f64 {
             for c in 0..nx {
                 g += fu[(c, i)] * lam[c];
             }
-            let res = match &ocp.umax {
-                Some(l) if u >= l[i] - ACTIVE_TOL * l[i].max(1.0) => g.max(0.0),
-                Some(l) if u <= -l[i] + ACTIVE_TOL * l[i].max(1.0) => (-g).max(0.0),
-                _ => g.abs(),
-            };
+            let res = projected_residual(ocp, u, i, g);
             worst = worst.max(res);
         }
         let mut prev = vec![0.0; nx];
