@@ -3,12 +3,11 @@
 //   BENCH_ONLY=seed,chain5/ddp node tests/page/bench.mjs 5   (a subset: task or task/solver)
 // Native figures are the CLI's solve_ms (release build), wasm figures include
 // constructing the Session (validation and the PD guess, well under 1 ms).
-import { chromium } from "playwright-core";
 import { execFileSync } from "node:child_process";
 import fs from "node:fs";
-import http from "node:http";
 import path from "node:path";
 import { fileURLToPath } from "node:url";
+import { benchInChromium } from "./bench_chromium.mjs";
 import { benchCore } from "./bench_core.mjs";
 
 const here = path.dirname(fileURLToPath(import.meta.url));
@@ -71,35 +70,9 @@ async function inNode() {
   return benchCore(wasm, cases, repeats);
 }
 
-async function inChromium() {
-  const types = { ".html": "text/html", ".js": "text/javascript", ".mjs": "text/javascript", ".wasm": "application/wasm" };
-  const server = http.createServer((req, res) => {
-    const p = path.join(root, decodeURIComponent(new URL(req.url, "http://x").pathname));
-    if (!p.startsWith(root) || !fs.existsSync(p)) { res.writeHead(404); res.end(); return; }
-    res.writeHead(200, { "content-type": types[path.extname(p)] ?? "application/octet-stream" });
-    fs.createReadStream(p).pipe(res);
-  });
-  await new Promise((r) => server.listen(0, "127.0.0.1", r));
-  const port = server.address().port;
-  const browser = await chromium.launch({
-    executablePath: "/usr/bin/chromium",
-    args: ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-      "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run"],
-  });
-  try {
-    const page = await browser.newPage();
-    await page.goto(`http://127.0.0.1:${port}/tests/page/bench.html`);
-    await page.waitForFunction(() => window.benchReady === true, null, { timeout: 60000 });
-    return await page.evaluate(([c, r]) => window.bench(c, r), [cases, repeats]);
-  } finally {
-    await browser.close();
-    server.close();
-  }
-}
-
 const nat = cases.map(native);
 const nodeRes = await inNode();
-const chrome = await inChromium();
+const chrome = await benchInChromium(root, "tests/page/bench.html", [cases, repeats]);
 const f = (v) => v.toFixed(2).padStart(9);
 console.log(`wasm vs native, ${repeats} runs each, median ms (min–max); ${new Date().toISOString()}`);
 console.log("| case | status | iterations | native ms | node ms | chromium ms | node/native | chromium/native | chromium ms/iteration |");

@@ -5,11 +5,10 @@
 // Native figures are criterion's medians from
 // $CARGO_TARGET_DIR/criterion/online_tick_h100/<task>_tick_<solver>/new/estimates.json
 // (target/ by default); "–" where that bench has not been run.
-import { chromium } from "playwright-core";
 import fs from "node:fs";
-import http from "node:http";
 import path from "node:path";
 import { fileURLToPath } from "node:url";
+import { benchInChromium } from "./bench_chromium.mjs";
 import { benchLive } from "./bench_live_core.mjs";
 
 const here = path.dirname(fileURLToPath(import.meta.url));
@@ -32,33 +31,8 @@ async function inNode() {
   return benchLive(wasm, cases, samples);
 }
 
-async function inChromium() {
-  const types = { ".html": "text/html", ".js": "text/javascript", ".mjs": "text/javascript", ".wasm": "application/wasm" };
-  const server = http.createServer((req, res) => {
-    const p = path.join(root, decodeURIComponent(new URL(req.url, "http://x").pathname));
-    if (!p.startsWith(root) || !fs.existsSync(p)) { res.writeHead(404); res.end(); return; }
-    res.writeHead(200, { "content-type": types[path.extname(p)] ?? "application/octet-stream" });
-    fs.createReadStream(p).pipe(res);
-  });
-  await new Promise((r) => server.listen(0, "127.0.0.1", r));
-  const browser = await chromium.launch({
-    executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
-    args: ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-      "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run"],
-  });
-  try {
-    const page = await browser.newPage();
-    await page.goto(`http://127.0.0.1:${server.address().port}/tests/page/bench_live.html`);
-    await page.waitForFunction(() => window.benchReady === true, null, { timeout: 60000 });
-    return await page.evaluate(([c, n]) => window.bench(c, n), [cases, samples]);
-  } finally {
-    await browser.close();
-    server.close();
-  }
-}
-
 const nodeRes = await inNode();
-const chrome = await inChromium();
+const chrome = await benchInChromium(root, "tests/page/bench_live.html", [cases, samples]);
 const f = (s) => `${s.median.toFixed(3)} (${s.min.toFixed(3)}–${s.max.toFixed(3)})`;
 console.log(`live-mode tick, horizon 100, ${samples} ticks each after 20 warm-up ticks, median ms (min–max); ${new Date().toISOString()}`);
 console.log("| task/solver | native tick (criterion median) | node tick | chromium tick | chromium controller only | chromium/native | goal error after |");

@@ -19,6 +19,7 @@
 
 import init, { LiveSession, play_in_engine } from '../pkg-live/spacetime_live.js';
 import type { FromEngine, ToEngine } from './types';
+import { crashReason, errorText, watchPanics } from './wasm_failure';
 
 declare const self: DedicatedWorkerGlobalScope;
 
@@ -35,26 +36,12 @@ const ready = init({ module_or_path: new URL('./spacetime_live_bg.wasm', import.
 let session: LiveSession | null = null;
 let sessionId = -1;
 
-let lastPanic: string | null = null;
-const consoleError = console.error.bind(console);
-console.error = (...args: unknown[]) => {
-  const first = args[0];
-  if (typeof first === 'string' && first.startsWith('panicked at ')) {
-    lastPanic = first.split('\n\nStack:')[0].replace(/\s*\n\s*/g, ' ').trim();
-  }
-  consoleError(...args);
-};
-
-function text(e: unknown): string {
-  if (e instanceof Error) return e.message || e.name;
-  return String(e);
-}
+watchPanics();
 
 /** Posts a crash as fatal and returns true; returns false for an ordinary error. */
 function fatal(e: unknown): boolean {
-  if (!(e instanceof WebAssembly.RuntimeError)) return false;
-  const why = lastPanic ?? text(e);
-  lastPanic = null;
+  const why = crashReason(e);
+  if (why === null) return false;
   post({ type: 'fatal', message: `the engine crashed (${why})` });
   return true;
 }
@@ -102,7 +89,7 @@ async function handle(m: ToEngine): Promise<void> {
       try {
         session = LiveSession.from_problem(m.problem, '');
       } catch (e) {
-        if (!fatal(e)) post({ type: 'live-error', id: m.id, field: 'start', link: null, message: text(e) });
+        if (!fatal(e)) post({ type: 'live-error', id: m.id, field: 'start', link: null, message: errorText(e) });
         return;
       }
       // Answer at once so the page draws the start state before the first tick.
@@ -112,7 +99,7 @@ async function handle(m: ToEngine): Promise<void> {
       try {
         frame(m.id, m.dt, m.push);
       } catch (e) {
-        if (!fatal(e)) post({ type: 'live-error', id: m.id, field: 'frame', link: m.push?.link ?? null, message: text(e) });
+        if (!fatal(e)) post({ type: 'live-error', id: m.id, field: 'frame', link: m.push?.link ?? null, message: errorText(e) });
         // still answer, so that the page's next frame is not held up
         if (session && m.id === sessionId) frame(m.id, 0, null);
       }
@@ -122,7 +109,7 @@ async function handle(m: ToEngine): Promise<void> {
       try {
         session.set_goal(Float64Array.from(m.goal));
       } catch (e) {
-        if (!fatal(e)) post({ type: 'live-error', id: m.id, field: 'goal', link: null, message: text(e) });
+        if (!fatal(e)) post({ type: 'live-error', id: m.id, field: 'goal', link: null, message: errorText(e) });
       }
       return;
     case 'live-mass':
@@ -130,7 +117,7 @@ async function handle(m: ToEngine): Promise<void> {
       try {
         session.set_world_mass(m.link, m.mass);
       } catch (e) {
-        if (!fatal(e)) post({ type: 'live-error', id: m.id, field: 'mass', link: m.link, message: text(e) });
+        if (!fatal(e)) post({ type: 'live-error', id: m.id, field: 'mass', link: m.link, message: errorText(e) });
       }
       return;
     case 'live-stop':
@@ -152,7 +139,7 @@ async function handle(m: ToEngine): Promise<void> {
         p.free();
         post(msg, [openLoop.buffer, feedback.buffer]);
       } catch (e) {
-        if (!fatal(e)) post({ type: 'play-error', id: m.id, message: text(e) });
+        if (!fatal(e)) post({ type: 'play-error', id: m.id, message: errorText(e) });
       }
       return;
   }
@@ -160,10 +147,10 @@ async function handle(m: ToEngine): Promise<void> {
 
 self.onmessage = (e: MessageEvent<ToEngine>) => {
   handle(e.data).catch((err) => {
-    if (!fatal(err)) post({ type: 'fatal', message: `the engine worker failed: ${text(err)}` });
+    if (!fatal(err)) post({ type: 'fatal', message: `the engine worker failed: ${errorText(err)}` });
   });
 };
 
 self.addEventListener('unhandledrejection', (e) => {
-  post({ type: 'fatal', message: `the engine worker failed: ${text(e.reason)}` });
+  post({ type: 'fatal', message: `the engine worker failed: ${errorText(e.reason)}` });
 });

@@ -11,6 +11,7 @@
 
 import init, { panic_for_test, Session, version } from '../pkg/spacetime.js';
 import type { FromWorker, Solver, ToWorker } from './types';
+import { crashReason, errorText, watchPanics } from './wasm_failure';
 
 declare const self: DedicatedWorkerGlobalScope;
 
@@ -33,30 +34,12 @@ function yieldToEvents(): Promise<void> {
   });
 }
 
-function message(e: unknown): string {
-  if (e instanceof Error) return e.message || e.name;
-  return String(e);
-}
-
-// console_error_panic_hook reports a panic through console.error as
-// "panicked at FILE:LINE:COL:\nMESSAGE\n\nStack:…", while the RuntimeError that
-// JS then sees only says "unreachable". Keep the hook's text (still logged)
-// so that the page can show what actually went wrong.
-let lastPanic: string | null = null;
-const consoleError = console.error.bind(console);
-console.error = (...args: unknown[]) => {
-  const first = args[0];
-  if (typeof first === 'string' && first.startsWith('panicked at ')) {
-    lastPanic = first.split('\n\nStack:')[0].replace(/\s*\n\s*/g, ' ').trim();
-  }
-  consoleError(...args);
-};
+watchPanics();
 
 /** The message and fatality of an exception out of the wasm code. */
 function failure(e: unknown): { message: string; fatal: boolean } {
-  if (!(e instanceof WebAssembly.RuntimeError)) return { message: message(e), fatal: false };
-  const why = lastPanic ?? message(e);
-  lastPanic = null;
+  const why = crashReason(e);
+  if (why === null) return { message: errorText(e), fatal: false };
   return { message: `the solver crashed (${why})`, fatal: true };
 }
 
@@ -118,7 +101,7 @@ self.onmessage = (e: MessageEvent<ToWorker>) => {
   if (m.type === 'solve') {
     active = m.id;
     solve(m.id, m.problem, m.solvers).catch((err) => {
-      post({ type: 'error', id: m.id, solver: null, message: message(err), fatal: true });
+      post({ type: 'error', id: m.id, solver: null, message: errorText(err), fatal: true });
     });
   } else if (m.type === 'cancel') {
     if (active === m.id) active = -1;
@@ -133,5 +116,5 @@ self.onmessage = (e: MessageEvent<ToWorker>) => {
 };
 
 self.addEventListener('unhandledrejection', (e) => {
-  post({ type: 'error', id: active, solver: null, message: message(e.reason), fatal: true });
+  post({ type: 'error', id: active, solver: null, message: errorText(e.reason), fatal: true });
 });
