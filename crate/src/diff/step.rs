@@ -28,7 +28,10 @@
 use super::dual::Dual;
 use super::dual2::Dual2;
 use crate::model::discrete::Discrete;
-use crate::model::dynamics::{inverse_dynamics, ldl_solve, mass_matrix};
+use crate::model::dynamics::{
+    absolute_angles, composite_inertia, inverse_dynamics, ldl_factor, ldl_solve, ldl_substitute,
+    mass_matrix, newton_euler,
+};
 use crate::model::{Integrator, MAX_LINKS};
 use nalgebra::DMatrix;
 
@@ -77,9 +80,160 @@ pub fn jacobian(
     fx: &mut DMatrix<f64>,
     fu: &mut DMatrix<f64>,
 ) {
-    dispatch!(d.n(), jacobian_k(d, x, u, next, fx, fu))
+    match d.integrator {
+        Integrator::Euler | Integrator::SemiImplicit => {
+            dispatch!(d.n(), jacobian_affine_k(d, x, u, next, fx, fu))
+        }
+        Integrator::Rk4 => dispatch!(d.n(), jacobian_k(d, x, u, next, fx, fu)),
+    }
 }
 
+/// q̈ = M(q)⁻¹(u − b(q, q̇)) with the same operations as
+/// `forward_dynamics` (so F built from it matches [`Discrete::step`]
+/// bit for bit), and the LDLᵀ factors of M(q).
+fn acceleration_factored<const N: usize>(
+    d: &Discrete,
+    x: &[f64],
+    u: &[f64],
+) -> ([f64; N], [[f64; N]; N]) {
+    let (n, chain) = (d.n(), &d.chain);
+    let (s, c) = absolute_angles::<f64, N>(&x[..n]);
+    let mut qdd = [0.0; N];
+    newton_euler::<f64, N>(
+        chain,
+        &s,
+        &c,
+        &x[n..2 * n],
+        &[0.0; N][..n],
+        chain.gravity,
+        &mut qdd[..n],
+    );
+    for i in 0..n {
+        qdd[i] = u[i] - qdd[i];
+    }
+    let mut m = [[0.0; N]; N];
+    composite_inertia(chain, &s, &c, &mut m);
+    ldl_factor(n, &mut m);
+    ldl_substitute(n, &m, &mut qdd[..n]);
+    (qdd, m)
+}
+
+/// A = ∂q̈/∂x by the inverse-dynamics identity (see [`jacobian_affine_k`]):
+/// column k is −M⁻¹ ∂ID(q, q̇, q̈)/∂x_k at fixed q̈, from one dual pass of
+/// Newton–Euler over the 2n state directions. Returns A by columns,
+/// `a[k][i]` = ∂q̈_i/∂x_k; `qdd` is the acceleration at (x, u).
+fn acceleration_state_jacobian<const N: usize, const X: usize>(
+    d: &Discrete,
+    x: &[f64],
+    qdd: &[f64; N],
+    m: &[[f64; N]; N],
+) -> [[f64; N]; X] {
+    let (n, nx, chain) = (d.n(), d.nx(), &d.chain);
+    let mut zq = [Dual::<f64, X>::constant(0.0); N];
+    let mut zqd = [Dual::<f64, X>::constant(0.0); N];
+    let mut zqdd = [Dual::<f64, X>::constant(0.0); N];
+    for i in 0..n {
+        zq[i] = Dual::var(x[i], i);
+        zqd[i] = Dual::var(x[n + i], n + i);
+        zqdd[i] = Dual::constant(qdd[i]);
+    }
+    let mut tau = [Dual::<f64, X>::constant(0.0); N];
+    inverse_dynamics::<_, N>(
+        chain,
+        &zq[..n],
+        &zqd[..n],
+        &zqdd[..n],
+        chain.gravity,
+        &mut tau[..n],
+    );
+    let mut a = [[0.0; N]; X];
+    for (k, col) in a.iter_mut().enumerate().take(nx) {
+        for i in 0..n {
+            col[i] = -tau[i].eps[k];
+        }
+        ldl_substitute(n, m, &mut col[..n]);
+    }
+    a
+}
+
+/// The Euler / semi-implicit path, from the derivatives of q̈ = FD(q, q̇, u)
+/// by the inverse-dynamics identity of Carpentier & Mansard (2018),
+/// "Analytical Derivatives of Rigid Body Dynamics Algorithms", §IV:
+/// differentiating M(q) q̈ + b(q, q̇) = u at the solution gives
+///
+/// ```text
+///     ∂q̈/∂u = M⁻¹,    ∂q̈/∂(q, q̇) = −M⁻¹ ∂ID(q, q̇, q̈)/∂(q, q̇)   (q̈ held fixed)
+/// ```
+///
+/// so only the O(n) Newton–Euler pass runs in duals, over the 2n state
+/// directions, while M, its LDLᵀ factors and the 3n solves stay in f64.
+/// Seeding all 3n directions through the whole forward dynamics instead
+/// (mass matrix and LDLᵀ in duals, [`jacobian_k`], kept for RK4) was a
+/// sixth of a DDP solve on seed (callgrind). F itself is computed with
+/// the same operations as [`Discrete::step`], so `next` matches it.
+fn jacobian_affine_k<const K: usize, const N: usize, const X: usize>(
+    d: &Discrete,
+    x: &[f64],
+    u: &[f64],
+    next: &mut [f64],
+    fx: &mut DMatrix<f64>,
+    fu: &mut DMatrix<f64>,
+) {
+    let (n, nx, dt) = (d.n(), d.nx(), d.dt);
+    debug_assert!(n <= N && nx <= X);
+    let (qdd, m) = acceleration_factored::<N>(d, x, u);
+    let a = acceleration_state_jacobian::<N, X>(d, x, &qdd, &m);
+    let mut b = [[0.0; N]; N];
+    for (j, col) in b.iter_mut().enumerate().take(n) {
+        col[j] = 1.0;
+        ldl_substitute(n, &m, &mut col[..n]);
+    }
+    // Column-major slices: element indexing of a `DMatrix` (and its
+    // `fill`) cost more than the assembly's arithmetic here.
+    let (fx, fu) = (fx.as_mut_slice(), fu.as_mut_slice());
+    fx.fill(0.0);
+    fu.fill(0.0);
+    match d.integrator {
+        Integrator::SemiImplicit => {
+            // v = q̇ + dt q̈, q' = q + dt v: ∂v = [0 I] + dt [A B],
+            // ∂q' = [I 0] + dt ∂v.
+            for i in 0..n {
+                let v = x[n + i] + qdd[i] * dt;
+                next[n + i] = v;
+                next[i] = x[i] + v * dt;
+                for (k, col) in a.iter().enumerate().take(nx) {
+                    let dv = dt * col[i] + if k == n + i { 1.0 } else { 0.0 };
+                    fx[k * nx + n + i] = dv;
+                    fx[k * nx + i] = dt * dv + if k == i { 1.0 } else { 0.0 };
+                }
+                for (j, col) in b.iter().enumerate().take(n) {
+                    let dv = dt * col[i];
+                    fu[j * nx + n + i] = dv;
+                    fu[j * nx + i] = dt * dv;
+                }
+            }
+        }
+        _ => {
+            // x' = x + dt [q̇; q̈].
+            for i in 0..n {
+                next[i] = x[i] + x[n + i] * dt;
+                next[n + i] = x[n + i] + qdd[i] * dt;
+                fx[i * nx + i] = 1.0;
+                fx[(n + i) * nx + i] = dt;
+                for (k, col) in a.iter().enumerate().take(nx) {
+                    fx[k * nx + n + i] = dt * col[i];
+                }
+                fx[(n + i) * nx + n + i] += 1.0;
+                for (j, col) in b.iter().enumerate().take(n) {
+                    fu[j * nx + n + i] = dt * col[i];
+                }
+            }
+        }
+    }
+}
+
+/// [`jacobian`] for any integrator: all K = 3n directions seeded in one
+/// `Dual<f64, K>` through the whole step.
 fn jacobian_k<const K: usize, const N: usize, const X: usize>(
     d: &Discrete,
     x: &[f64],
@@ -359,6 +513,60 @@ mod tests {
                             );
                         }
                     }
+                }
+            }
+        }
+    }
+
+    /// The inverse-dynamics Jacobian equals duals seeded in all 3n
+    /// directions through the whole step (up to rounding), for every n.
+    #[test]
+    fn inverse_dynamics_jacobian_equals_full_duals() {
+        let mut rng = StdRng::seed_from_u64(12);
+        for integrator in [Integrator::Euler, Integrator::SemiImplicit] {
+            for n in 1..=MAX_LINKS {
+                for _ in 0..5 {
+                    let d = random_model(&mut rng, n, integrator);
+                    let (nx, k) = (d.nx(), 3 * n);
+                    let z: Vec<f64> = (0..k).map(|_| rng.gen_range(-3.0..3.0)).collect();
+                    let mut fast = (
+                        vec![0.0; nx],
+                        DMatrix::from_element(nx, nx, f64::NAN),
+                        DMatrix::from_element(nx, n, f64::NAN),
+                    );
+                    let mut full = (vec![0.0; nx], DMatrix::zeros(nx, nx), DMatrix::zeros(nx, n));
+                    jacobian(
+                        &d,
+                        &z[..nx],
+                        &z[nx..],
+                        &mut fast.0,
+                        &mut fast.1,
+                        &mut fast.2,
+                    );
+                    dispatch!(
+                        n,
+                        jacobian_k(
+                            &d,
+                            &z[..nx],
+                            &z[nx..],
+                            &mut full.0,
+                            &mut full.1,
+                            &mut full.2
+                        )
+                    );
+                    let scale = full.1.amax().max(full.2.amax());
+                    for (a, b) in fast
+                        .1
+                        .iter()
+                        .chain(&fast.2)
+                        .zip(full.1.iter().chain(&full.2))
+                    {
+                        assert!(
+                            (a - b).abs() <= 1e-12 * scale,
+                            "{integrator:?} n={n}: {a} vs {b}"
+                        );
+                    }
+                    assert_eq!(fast.0, step_z(&d, &z), "F itself is the plain step's");
                 }
             }
         }

@@ -26,9 +26,19 @@ impl Discrete {
         self.chain.n()
     }
     /// x_{t+1} = F(x_t, u_t).
+    ///
+    /// The scratch capacity is binned by n (2, 5, 8 links): with the
+    /// `MAX_LINKS` capacity for every chain, zeroing the 8 × 8 mass matrix
+    /// and the per-link arrays cost more than the 2-link dynamics itself
+    /// (callgrind, DDP on seed). Three instances, not eight, to keep the
+    /// page's wasm small.
     #[inline]
     pub fn step(&self, x: &[f64], u: &[f64], out: &mut [f64]) {
-        self.step_in::<f64, MAX_LINKS, MAX_STATE>(x, u, out)
+        match self.n() {
+            0..=2 => self.step_in::<f64, 2, 4>(x, u, out),
+            3..=5 => self.step_in::<f64, 5, 10>(x, u, out),
+            _ => self.step_in::<f64, MAX_LINKS, MAX_STATE>(x, u, out),
+        }
     }
     /// x_{t+1} = F(x_t, u_t), generic over the scalar, with scratch arrays
     /// of `L` ≥ n links and `S` ≥ 2n states (see [`Integrator::step`]).

@@ -30,7 +30,7 @@ fn cross<T: Real>(a: Vec2<T>, b: Vec2<T>) -> T {
 
 /// sin and cos of the absolute link angles φ_i.
 #[inline]
-fn absolute_angles<T: Real, const L: usize>(q: &[T]) -> ([T; L], [T; L]) {
+pub(crate) fn absolute_angles<T: Real, const L: usize>(q: &[T]) -> ([T; L], [T; L]) {
     let mut s = [T::zero(); L];
     let mut c = [T::zero(); L];
     let mut phi = T::zero();
@@ -58,8 +58,23 @@ pub fn inverse_dynamics<T: Real, const L: usize>(
     gravity: f64,
     u: &mut [T],
 ) {
-    let n = chain.n();
     let (s, c) = absolute_angles::<T, L>(q);
+    newton_euler::<T, L>(chain, &s, &c, qd, qdd, gravity, u);
+}
+
+/// [`inverse_dynamics`] from the sines and cosines of the absolute angles,
+/// which [`forward_dynamics`] shares with [`mass_matrix`]: computing them
+/// once halves the `sin_cos` calls of a dynamics step.
+pub(crate) fn newton_euler<T: Real, const L: usize>(
+    chain: &Chain,
+    s: &[T; L],
+    c: &[T; L],
+    qd: &[T],
+    qdd: &[T],
+    gravity: f64,
+    u: &mut [T],
+) {
+    let n = chain.n();
     let mut ac: [Vec2<T>; L] = [[T::zero(); 2]; L];
     let mut alpha = [T::zero(); L];
     // Base accelerating upward at g is equivalent to gravity acting downward.
@@ -119,8 +134,18 @@ pub fn end_effector<T: Real>(chain: &Chain, q: &[T]) -> [T; 2] {
 /// Joint-space mass matrix M(q), symmetric; only the leading n×n block of
 /// `m` is written.
 pub fn mass_matrix<T: Real, const L: usize>(chain: &Chain, q: &[T], m: &mut [[T; L]; L]) {
-    let n = chain.n();
     let (s, c) = absolute_angles::<T, L>(q);
+    composite_inertia::<T, L>(chain, &s, &c, m);
+}
+
+/// [`mass_matrix`] from the sines and cosines of the absolute angles.
+pub(crate) fn composite_inertia<T: Real, const L: usize>(
+    chain: &Chain,
+    s: &[T; L],
+    c: &[T; L],
+    m: &mut [[T; L]; L],
+) {
+    let n = chain.n();
     let mut o: [Vec2<T>; L] = [[T::zero(); 2]; L];
     let mut com: [Vec2<T>; L] = [[T::zero(); 2]; L];
     let mut p = [T::zero(); 2];
@@ -154,6 +179,14 @@ pub fn mass_matrix<T: Real, const L: usize>(chain: &Chain, q: &[T], m: &mut [[T;
 /// Solves M x = b in place for symmetric positive definite M by LDLᵀ.
 /// `m` is overwritten by the factors.
 pub fn ldl_solve<T: Real, const L: usize>(n: usize, m: &mut [[T; L]; L], b: &mut [T]) {
+    ldl_factor(n, m);
+    ldl_substitute(n, m, b);
+}
+
+/// Overwrites the leading n × n block of symmetric positive definite `m`
+/// (lower triangle read) by its LDLᵀ factors: L strictly below the
+/// diagonal, D on it.
+pub fn ldl_factor<T: Real, const L: usize>(n: usize, m: &mut [[T; L]; L]) {
     for j in 0..n {
         let mut d = m[j][j];
         for k in 0..j {
@@ -169,6 +202,10 @@ pub fn ldl_solve<T: Real, const L: usize>(n: usize, m: &mut [[T; L]; L], b: &mut
             m[i][j] = v * inv;
         }
     }
+}
+
+/// Solves (L D Lᵀ) x = b in place with the factors from [`ldl_factor`].
+pub fn ldl_substitute<T: Real, const L: usize>(n: usize, m: &[[T; L]; L], b: &mut [T]) {
     for i in 0..n {
         for k in 0..i {
             let t = m[i][k] * b[k];
@@ -195,14 +232,15 @@ pub fn forward_dynamics<T: Real, const L: usize>(
     qdd: &mut [T],
 ) {
     let n = chain.n();
+    let (s, c) = absolute_angles::<T, L>(q);
     let zero = [T::zero(); L];
     let mut bias = [T::zero(); L];
-    inverse_dynamics::<T, L>(chain, q, qd, &zero[..n], chain.gravity, &mut bias[..n]);
+    newton_euler::<T, L>(chain, &s, &c, qd, &zero[..n], chain.gravity, &mut bias[..n]);
     for i in 0..n {
         qdd[i] = u[i] - bias[i];
     }
     let mut m = [[T::zero(); L]; L];
-    mass_matrix(chain, q, &mut m);
+    composite_inertia(chain, &s, &c, &mut m);
     ldl_solve(n, &mut m, &mut qdd[..n]);
 }
 

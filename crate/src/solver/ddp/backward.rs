@@ -339,7 +339,10 @@ impl Ddp {
             self.store_value(t);
             // One sum, not a test per entry: a NaN or ±∞ anywhere makes it
             // non-finite (and so does overflow, which is as fatal).
-            let sum: f64 = self.vz.iter().chain(self.vzz.iter()).sum();
+            // (Over slices: nalgebra's element iterator cost 4 % of a DDP
+            // solve on seed here.)
+            let sum: f64 =
+                self.vz.as_slice().iter().sum::<f64>() + self.vzz.as_slice().iter().sum::<f64>();
             if !sum.is_finite() {
                 return Err("non-finite value function");
             }

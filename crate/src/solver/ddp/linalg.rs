@@ -14,6 +14,11 @@ use nalgebra::DMatrix;
 
 /// C = β C + α Aᵀ B: A is k × p (`lda`), B is k × q (`ldb`), C is p × q
 /// (`ldc`). Each entry is a dot product of two contiguous columns.
+///
+/// The dot length k is the state dimension 2n in every call of the
+/// backward pass; for 2n ≤ 10 it is a compile-time constant, so that the
+/// dot products are unrolled instead of looping a handful of times each
+/// (callgrind, DDP on seed: the loop overhead exceeded the arithmetic).
 #[allow(clippy::too_many_arguments)]
 pub fn gemm_tn(
     (k, p, q): (usize, usize, usize),
@@ -26,6 +31,37 @@ pub fn gemm_tn(
     c: &mut [f64],
     ldc: usize,
 ) {
+    let args = (alpha, a, lda, b, ldb, beta, c, ldc);
+    match k {
+        2 => gemm_tn_k::<2>(k, p, q, args),
+        4 => gemm_tn_k::<4>(k, p, q, args),
+        6 => gemm_tn_k::<6>(k, p, q, args),
+        8 => gemm_tn_k::<8>(k, p, q, args),
+        10 => gemm_tn_k::<10>(k, p, q, args),
+        _ => gemm_tn_k::<0>(k, p, q, args),
+    }
+}
+
+type TnArgs<'a> = (
+    f64,
+    &'a [f64],
+    usize,
+    &'a [f64],
+    usize,
+    f64,
+    &'a mut [f64],
+    usize,
+);
+
+/// [`gemm_tn`] with the dot length fixed to `K` (`K` = 0: k at run time).
+#[inline(always)]
+fn gemm_tn_k<const K: usize>(
+    k: usize,
+    p: usize,
+    q: usize,
+    (alpha, a, lda, b, ldb, beta, c, ldc): TnArgs,
+) {
+    let k = if K == 0 { k } else { K };
     for j in 0..q {
         let bj = &b[j * ldb..j * ldb + k];
         let cj = &mut c[j * ldc..j * ldc + p];
@@ -43,6 +79,9 @@ pub fn gemm_tn(
 
 /// C = A B: A is r × k (`lda`), B is k × q (`ldb`), C is r × q (`ldc`),
 /// overwritten. Column j of C is Σ_l B[l, j] A[:, l] (contiguous axpys).
+///
+/// The axpy length r is nz = 2n + m or nu = n; the common lengths are
+/// compile-time constants, as in [`gemm_tn`].
 #[allow(clippy::too_many_arguments)]
 pub fn gemm_nn(
     (r, k, q): (usize, usize, usize),
@@ -53,6 +92,23 @@ pub fn gemm_nn(
     c: &mut [f64],
     ldc: usize,
 ) {
+    let args = (a, lda, b, ldb, c, ldc);
+    match r {
+        2 => gemm_nn_r::<2>(r, k, q, args),
+        4 => gemm_nn_r::<4>(r, k, q, args),
+        5 => gemm_nn_r::<5>(r, k, q, args),
+        8 => gemm_nn_r::<8>(r, k, q, args),
+        20 => gemm_nn_r::<20>(r, k, q, args),
+        _ => gemm_nn_r::<0>(r, k, q, args),
+    }
+}
+
+type NnArgs<'a> = (&'a [f64], usize, &'a [f64], usize, &'a mut [f64], usize);
+
+/// [`gemm_nn`] with the axpy length fixed to `R` (`R` = 0: r at run time).
+#[inline(always)]
+fn gemm_nn_r<const R: usize>(r: usize, k: usize, q: usize, (a, lda, b, ldb, c, ldc): NnArgs) {
+    let r = if R == 0 { r } else { R };
     for j in 0..q {
         let cj = &mut c[j * ldc..j * ldc + r];
         cj.fill(0.0);
