@@ -70,11 +70,17 @@ async function inNode() {
   return benchCore(wasm, cases, repeats);
 }
 
-const nat = cases.map(native);
+// Native runs before and after the wasm runs, keeping the faster median of
+// the two passes per case: on this shared machine a noisy window slowed one
+// native pass by up to 1.6x (seed/euler/ddp 3.39 ms, later 5.51 ms), which
+// would flatter the wasm/native ratios.
+const natBefore = cases.map(native);
 const nodeRes = await inNode();
 const chrome = await benchInChromium(root, "tests/page/bench.html", [cases, repeats]);
+const natAfter = cases.map(native);
+const nat = natBefore.map((a, i) => (natAfter[i].median < a.median ? natAfter[i] : a));
 const f = (v) => v.toFixed(2).padStart(9);
-console.log(`wasm vs native, ${repeats} runs each, median ms (min–max); ${new Date().toISOString()}`);
+console.log(`wasm vs native, ${repeats} runs each, median ms (min–max; native: the faster of two passes); ${new Date().toISOString()}`);
 console.log("| case | status | iterations | native ms | node ms | chromium ms | node/native | chromium/native | chromium ms/iteration |");
 console.log("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
 cases.forEach((c, i) => {

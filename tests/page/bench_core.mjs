@@ -1,17 +1,48 @@
 // Times full solves through the wasm Session API. Shared by Node and Chromium.
 // Each case: {task, solver, integrator?, steps?}. Returns medians in ms.
+//
+// V8 runs wasm from its baseline compiler (Liftoff) first and recompiles hot
+// functions with TurboFan in the background, so timings from a cold module
+// measure the tier-up: seed/euler/ddp, the first case, took 28.9 ms median
+// of 5 in Chromium, against 4.6 ms for the next seed case once warm
+// (2026-12-13). Every solver is therefore run untimed on seed (both Euler
+// schemes) and on chain5 at N = 100 (the n = 5 code) for at least
+// `WARMUP_MS` first. The cold first answer is the page tests' metric
+// (time to the first converged seed answer after load).
+const WARMUP_MS = 3000;
+
+function problemJson(presets, c) {
+  const preset = presets.find((p) => p.name === c.task);
+  const problem = structuredClone(preset.problem);
+  if (c.integrator) problem.integrator = c.integrator;
+  if (c.steps) {
+    problem.horizon = (problem.horizon * c.steps) / problem.steps;
+    problem.steps = c.steps;
+  }
+  return JSON.stringify(problem);
+}
+
+function solveOnce(wasm, json, solver) {
+  const s = new wasm.Session(json, solver, "");
+  while (s.step()) { /* iterate to the end */ }
+  s.free();
+}
+
 export function benchCore(wasm, cases, repeats) {
   const presets = wasm.presets();
+  const warm = [];
+  for (const solver of ["ddp", "ilqr", "adjoint", "sqp"]) {
+    warm.push(problemJson(presets, { task: "seed" }), solver);
+    warm.push(problemJson(presets, { task: "seed", integrator: "semi-implicit" }), solver);
+    warm.push(problemJson(presets, { task: "chain5", steps: 100 }), solver);
+  }
+  const w0 = performance.now();
+  while (performance.now() - w0 < WARMUP_MS) {
+    for (let i = 0; i < warm.length; i += 2) solveOnce(wasm, warm[i], warm[i + 1]);
+  }
   const out = [];
   for (const c of cases) {
-    const preset = presets.find((p) => p.name === c.task);
-    const problem = structuredClone(preset.problem);
-    if (c.integrator) problem.integrator = c.integrator;
-    if (c.steps) {
-      problem.horizon = (problem.horizon * c.steps) / problem.steps;
-      problem.steps = c.steps;
-    }
-    const json = JSON.stringify(problem);
+    const json = problemJson(presets, c);
     const times = [];
     const perIter = [];
     let last = null;

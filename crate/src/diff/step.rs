@@ -84,7 +84,13 @@ pub fn jacobian(
         Integrator::Euler | Integrator::SemiImplicit => {
             dispatch!(d.n(), jacobian_affine_k(d, x, u, next, fx, fu))
         }
-        Integrator::Rk4 => dispatch!(d.n(), jacobian_k(d, x, u, next, fx, fu)),
+        // RK4 is rare in a solve: three capacities (unused directions stay
+        // zero), as for `weighted_hessian_nested`, to keep the wasm small.
+        Integrator::Rk4 => match d.n() {
+            0..=2 => jacobian_k::<6, 2, 4>(d, x, u, next, fx, fu),
+            3..=5 => jacobian_k::<15, 5, 10>(d, x, u, next, fx, fu),
+            _ => jacobian_k::<24, { MAX_LINKS }, { 2 * MAX_LINKS }>(d, x, u, next, fx, fu),
+        },
     }
 }
 

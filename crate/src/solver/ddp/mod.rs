@@ -115,9 +115,9 @@
 //! |Q_u,t + Q_uν,t δν| (∇_u ℒ at the multipliers ν + δν, as the Riccati
 //! sweep computes it; at a torque limit only the sign-violating part counts)
 //! divided by max(1, max |2Ru|). At a KKT point it is the adjoint gradient;
-//! the open-loop adjoint itself (F_xᵀλ, also computed:
-//! [`Ddp::open_loop_stationarity`]) multiplies rounding by ‖∂x_N/∂u‖ and is
-//! noise on chain5. The backward pass that gives the measure is the next
+//! the open-loop adjoint itself (F_xᵀλ; `kkt::kkt` computes it
+//! independently) multiplies rounding by ‖∂x_N/∂u‖ and is noise on chain5.
+//! (DDP computed it on every iterate too, for nothing: 5 % of a seed solve.) The backward pass that gives the measure is the next
 //! iteration's, run at the end of `try_step`, so nothing is computed twice.
 //!
 //! Second exit, as Ipopt's acceptable termination: when no step length
@@ -222,8 +222,6 @@ pub struct Ddp {
     dx: Vec<f64>,
     dx_next: Vec<f64>,
     du: Vec<f64>,
-    lam: Vec<f64>,
-    lam_next: Vec<f64>,
     /// Predicted first-order merit change Dφ of the full step.
     slope: f64,
     /// Whether this backward pass includes the tensor terms.
@@ -248,8 +246,6 @@ pub struct Ddp {
     /// Work counters: backward passes (all, and with tensor terms) and
     /// forward-pass rollouts, for the reports and tests.
     pub(super) passes: [usize; 3],
-    /// The open-loop adjoint measure (see [`Ddp::open_loop_stationarity`]).
-    open_loop_kkt: f64,
     mu: f64,
     delta: f64,
     rho: f64,
@@ -312,8 +308,6 @@ impl Ddp {
             dx: vec![0.0; nx],
             dx_next: vec![0.0; nx],
             du: vec![0.0; nu],
-            lam: vec![0.0; nx],
-            lam_next: vec![0.0; nx],
             slope: 0.0,
             tensor: false,
             newton: false,
@@ -324,7 +318,6 @@ impl Ddp {
             quv_all: vec![DMatrix::zeros(nu, m); steps],
             vx_all: vec![0.0; (steps + 1) * nx],
             vxv_all: vec![DMatrix::zeros(nx, m); steps + 1],
-            open_loop_kkt: f64::NAN,
             passes: [0; 3],
             mu: settings.mu_init,
             delta: 1.0,
@@ -340,11 +333,6 @@ impl Ddp {
         &self.mult
     }
 
-    /// The open-loop adjoint first-order measure at the current iterate
-    /// (meaningful where ∂x_N/∂u_t is moderate; see the module docs).
-    pub fn open_loop_stationarity(&self) -> f64 {
-        self.open_loop_kkt
-    }
 
     /// Tassa et al. (2012) μ schedule, failure branch.
     fn increase_mu(&mut self) {
@@ -438,8 +426,7 @@ impl Ddp {
         }
     }
 
-    /// F_x, F_u along the current iterate, then J, violation and the
-    /// open-loop first-order measure there.
+    /// F_x, F_u along the current iterate, then J and the violation there.
     fn evaluate(&mut self, ocp: &Ocp) -> Result<(), Failure> {
         let (nx, nu) = (self.nx, self.nu);
         for t in 0..self.steps {
@@ -458,7 +445,6 @@ impl Ddp {
         self.violation = ocp
             .constraint_violation(&self.traj.xs)
             .max(ocp.bound_violation(&self.traj.us));
-        self.open_loop_kkt = self.stationarity(ocp);
         if !(self.cost.is_finite() && self.violation.is_finite()) {
             return Err(Failure::Diverged(format!(
                 "non-finite iterate (J = {}, violation = {})",
