@@ -28,12 +28,16 @@ impl Ddp {
                 w[r] = self.mult[o + r] + self.rho * self.cval[r];
             }
             c.weighted_hessian(chain, x, &w[..d], &mut self.chess);
+            let (nz, coupled) = (self.nz, self.nz > nx);
+            let qzz = self.qzz.as_mut_slice();
             for i in 0..nx {
                 let mut g = 0.0;
                 for r in 0..d {
                     g += self.cjac[(r, i)] * w[r];
-                    self.qzz[(i, nx + o + r)] += self.cjac[(r, i)];
-                    self.qzz[(nx + o + r, i)] += self.cjac[(r, i)];
+                    if coupled {
+                        qzz[(nx + o + r) * nz + i] += self.cjac[(r, i)];
+                        qzz[i * nz + nx + o + r] += self.cjac[(r, i)];
+                    }
                 }
                 self.qz[i] += g;
                 for j in 0..nx {
@@ -41,11 +45,13 @@ impl Ddp {
                     for r in 0..d {
                         h += self.cjac[(r, i)] * self.cjac[(r, j)];
                     }
-                    self.qzz[(i, j)] += self.chess[(i, j)] + self.rho * h;
+                    qzz[j * nz + i] += self.chess[(i, j)] + self.rho * h;
                 }
             }
-            for r in 0..d {
-                self.qz[nx + o + r] += self.cval[r];
+            if coupled {
+                for r in 0..d {
+                    self.qz[nx + o + r] += self.cval[r];
+                }
             }
         }
     }
@@ -288,10 +294,15 @@ impl Ddp {
         }
     }
 
-    /// Keeps V_x,t and V_xν,t for the multiplier estimates.
+    /// Keeps V_x,t and V_xν,t for the multiplier estimates (V_xν only
+    /// when ν is part of the state; in the fixed-ν phase δν = 0 and it is
+    /// not used).
     fn store_value(&mut self, t: usize) {
         let (nx, nz) = (self.nx, self.nz);
         self.vx_all[t * nx..(t + 1) * nx].copy_from_slice(&self.vz.as_slice()[..nx]);
+        if nz == nx {
+            return;
+        }
         let vzz = self.vzz.as_slice();
         // Column a of V_xν is rows 0..nx of column nx + a of V_zz.
         for (a, col) in self.vxv_all[t]
@@ -305,8 +316,17 @@ impl Ddp {
 
     /// One backward pass at the current iterate, μ and ν. On success the
     /// gains, δν and the forward-pass feedforward k_t + Kν_t δν are set.
+    ///
+    /// In the fixed-ν phase (`newton` false) δν = 0, so the ν rows and
+    /// columns of z would be computed only to be multiplied by zero: the
+    /// pass then runs on z = x alone (nz = nx, all blocks packed with that
+    /// leading dimension). The x parts are the same numbers either way;
+    /// on seed, 13 of 20 backward passes are in that phase, and this took a
+    /// tenth off the solve (callgrind).
     pub(super) fn backward(&mut self, ocp: &Ocp) -> Result<(), &'static str> {
-        let (nx, nu, m, n_steps) = (self.nx, self.nu, self.m, self.steps);
+        let (nx, nu, n_steps) = (self.nx, self.nu, self.steps);
+        let m = if self.newton { self.m } else { 0 };
+        self.nz = nx + m;
         self.passes[0] += 1;
         self.passes[1] += self.tensor as usize;
         // Terminal value: soft terminal cost plus the step-N constraints.
@@ -314,9 +334,10 @@ impl Ddp {
         self.qzz.fill(0.0);
         if let Some(w) = ocp.terminal_weight {
             let xn = &self.traj.xs[n_steps * nx..];
+            let nz = self.nz;
             for i in 0..nx {
                 self.qz[i] = 2.0 * w * (xn[i] - ocp.goal[i]);
-                self.qzz[(i, i)] = 2.0 * w;
+                self.qzz.as_mut_slice()[i * nz + i] = 2.0 * w;
             }
         }
         self.add_constraints(ocp, n_steps);
@@ -350,14 +371,15 @@ impl Ddp {
         // δν = (−V_νν)⁻¹ V_ν at t = 0, where δx_0 = 0.
         if m > 0 {
             let mut ok = false;
+            let (nz, vzz) = (self.nz, self.vzz.as_slice());
             for ridge in [0.0, 1e-12] {
                 let mut diag: f64 = 0.0;
                 for a in 0..m {
-                    diag = diag.max(-self.vzz[(nx + a, nx + a)]);
+                    diag = diag.max(-vzz[(nx + a) * nz + nx + a]);
                 }
                 for a in 0..m {
                     for b in 0..m {
-                        self.nvv[(a, b)] = -self.vzz[(nx + a, nx + b)];
+                        self.nvv[(a, b)] = -vzz[(nx + b) * nz + nx + a];
                     }
                     self.nvv[(a, a)] += ridge * diag;
                 }

@@ -333,7 +333,6 @@ impl Ddp {
         &self.mult
     }
 
-
     /// Tassa et al. (2012) μ schedule, failure branch.
     fn increase_mu(&mut self) {
         let f = self.settings.mu_factor;
