@@ -75,11 +75,13 @@ impl Ddp {
             let xt = &self.traj.xs[t * nx..(t + 1) * nx];
             let mut xbuf = [0.0; crate::model::MAX_STATE];
             xbuf[..nx].copy_from_slice(xt);
-            let mut dxbuf = [0.0; crate::model::MAX_STATE];
-            dxbuf[..nx].copy_from_slice(&self.dx);
-            let (_, a, b) = self.constraint_terms(ocp, t, &xbuf[..nx], Some(&dxbuf[..nx]));
-            s1 += a;
-            s2 += b;
+            if ocp.constraints.iter().any(|c| c.step == t) {
+                let mut dxbuf = [0.0; crate::model::MAX_STATE];
+                dxbuf[..nx].copy_from_slice(&self.dx);
+                let (_, a, b) = self.constraint_terms(ocp, t, &xbuf[..nx], Some(&dxbuf[..nx]));
+                s1 += a;
+                s2 += b;
+            }
             if t == n_steps {
                 if let Some(w) = ocp.terminal_weight {
                     for i in 0..nx {
@@ -102,16 +104,20 @@ impl Ddp {
             for i in 0..nx {
                 dj += 2.0 * ocp.q[i] * (xbuf[i] - ocp.goal[i]) * self.dx[i];
             }
-            let (fx, fu) = (&self.fx[t], &self.fu[t]);
-            for i in 0..nx {
-                let mut s = 0.0;
-                for j in 0..nx {
-                    s += fx[(i, j)] * self.dx[j];
+            // δx' = F_x δx + F_u δu by contiguous columns (same summation
+            // order per entry as row by row).
+            let (fx, fu) = (self.fx[t].as_slice(), self.fu[t].as_slice());
+            let next = &mut self.dx_next;
+            next.fill(0.0);
+            for (col, d) in fx.chunks_exact(nx).zip(&self.dx) {
+                for (n, f) in next.iter_mut().zip(col) {
+                    *n += f * d;
                 }
-                for j in 0..nu {
-                    s += fu[(i, j)] * self.du[j];
+            }
+            for (col, d) in fu.chunks_exact(nx).zip(&self.du) {
+                for (n, f) in next.iter_mut().zip(col) {
+                    *n += f * d;
                 }
-                self.dx_next[i] = s;
             }
             std::mem::swap(&mut self.dx, &mut self.dx_next);
         }
