@@ -29,8 +29,8 @@ use super::dual::Dual;
 use super::dual2::Dual2;
 use crate::model::discrete::Discrete;
 use crate::model::dynamics::{
-    absolute_angles, composite_inertia, inverse_dynamics, ldl_factor, ldl_solve, ldl_substitute,
-    mass_matrix, newton_euler,
+    absolute_angles, bias_forces, composite_inertia, inverse_dynamics, ldl_factor, ldl_solve,
+    ldl_substitute, mass_matrix, newton_euler,
 };
 use crate::model::{Integrator, MAX_LINKS};
 use nalgebra::DMatrix;
@@ -110,7 +110,7 @@ fn acceleration_factored<const N: usize>(
         &s,
         &c,
         &x[n..2 * n],
-        &[0.0; N][..n],
+        None,
         chain.gravity,
         &mut qdd[..n],
     );
@@ -344,13 +344,12 @@ fn weighted_hessian_affine_k<const N: usize, const X: usize, const P: usize, con
     // r = u − b(q, q̇) in Dual2 over (q, q̇).
     let mut q = [D2::<X, P>::constant(0.0); N];
     let mut qd = [D2::<X, P>::constant(0.0); N];
-    let zero = [D2::<X, P>::constant(0.0); N];
     for i in 0..n {
         q[i] = D2::var(x[i], i);
         qd[i] = D2::var(x[n + i], n + i);
     }
     let mut bias = [D2::<X, P>::constant(0.0); N];
-    inverse_dynamics::<_, N>(chain, &q, &qd, &zero, chain.gravity, &mut bias);
+    bias_forces::<_, N>(chain, &q, &qd, chain.gravity, &mut bias);
     // φ = Σ_i λ_i (u_i − b_i), λ_i lifted: its q-part of g and of the
     // Hessian, zero in the q̇ directions.
     // Directions: q_i is i, q̇_i is n + i (not N + i: with N > n the

@@ -59,18 +59,34 @@ pub fn inverse_dynamics<T: Real, const L: usize>(
     u: &mut [T],
 ) {
     let (s, c) = absolute_angles::<T, L>(q);
-    newton_euler::<T, L>(chain, &s, &c, qd, qdd, gravity, u);
+    newton_euler::<T, L>(chain, &s, &c, qd, Some(qdd), gravity, u);
+}
+
+/// The bias forces b(q, q̇) = C(q, q̇) + g·G₁(q): [`inverse_dynamics`] at
+/// q̈ = 0, without the acceleration terms.
+pub fn bias_forces<T: Real, const L: usize>(
+    chain: &Chain,
+    q: &[T],
+    qd: &[T],
+    gravity: f64,
+    u: &mut [T],
+) {
+    let (s, c) = absolute_angles::<T, L>(q);
+    newton_euler::<T, L>(chain, &s, &c, qd, None, gravity, u);
 }
 
 /// [`inverse_dynamics`] from the sines and cosines of the absolute angles,
 /// which [`forward_dynamics`] shares with [`mass_matrix`]: computing them
-/// once halves the `sin_cos` calls of a dynamics step.
+/// once halves the `sin_cos` calls of a dynamics step. `qdd` = None means
+/// q̈ = 0, the bias forces b(q, q̇) = C + G: the acceleration terms are then
+/// skipped rather than multiplied by zero, which in second-order duals is
+/// two full products per link.
 pub(crate) fn newton_euler<T: Real, const L: usize>(
     chain: &Chain,
     s: &[T; L],
     c: &[T; L],
     qd: &[T],
-    qdd: &[T],
+    qdd: Option<&[T]>,
     gravity: f64,
     u: &mut [T],
 ) {
@@ -84,12 +100,16 @@ pub(crate) fn newton_euler<T: Real, const L: usize>(
     for i in 0..n {
         let link = &chain.links[i];
         w += qd[i];
-        a += qdd[i];
-        alpha[i] = a;
         let w2 = w * w;
         // α e⊥ − ω² e, per unit length along the link
-        let tx = -(a * s[i]) - w2 * c[i];
-        let ty = a * c[i] - w2 * s[i];
+        let (tx, ty) = match qdd {
+            Some(qdd) => {
+                a += qdd[i];
+                alpha[i] = a;
+                (-(a * s[i]) - w2 * c[i], a * c[i] - w2 * s[i])
+            }
+            None => (-(w2 * c[i]), -(w2 * s[i])),
+        };
         ac[i] = [ao[0] + tx * link.com, ao[1] + ty * link.com];
         ao = [ao[0] + tx * link.length, ao[1] + ty * link.length];
     }
@@ -102,10 +122,11 @@ pub(crate) fn newton_euler<T: Real, const L: usize>(
             ac[i][0] * link.mass + f_next[0],
             ac[i][1] * link.mass + f_next[1],
         ];
-        let ui = alpha[i] * link.inertia
-            + u_next
-            + cross(e, f) * link.com
-            + cross(e, f_next) * (link.length - link.com);
+        let spin = match qdd {
+            Some(_) => alpha[i] * link.inertia + u_next,
+            None => u_next,
+        };
+        let ui = spin + cross(e, f) * link.com + cross(e, f_next) * (link.length - link.com);
         u[i] = ui;
         u_next = ui;
         f_next = f;
@@ -233,9 +254,8 @@ pub fn forward_dynamics<T: Real, const L: usize>(
 ) {
     let n = chain.n();
     let (s, c) = absolute_angles::<T, L>(q);
-    let zero = [T::zero(); L];
     let mut bias = [T::zero(); L];
-    newton_euler::<T, L>(chain, &s, &c, qd, &zero[..n], chain.gravity, &mut bias[..n]);
+    newton_euler::<T, L>(chain, &s, &c, qd, None, chain.gravity, &mut bias[..n]);
     for i in 0..n {
         qdd[i] = u[i] - bias[i];
     }
