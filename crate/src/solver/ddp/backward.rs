@@ -64,8 +64,8 @@ impl Ddp {
     /// that every product below runs along contiguous columns of length nz
     /// or nx; with nu = 2 the other orientation is dot products of length 2,
     /// whose overhead was a quarter of a DDP solve on seed (callgrind).
-    fn expand(&mut self, ocp: &Ocp, t: usize) {
-        let (nx, nu, nz) = (self.nx, self.nu, self.nz);
+    fn expand<const NX: usize, const NU: usize, const NZ: usize>(&mut self, ocp: &Ocp, t: usize) {
+        let (nx, nu, nz) = self.dims::<NX, NU, NZ>();
         let fx = self.fx[t].as_slice();
         let fu = self.fu[t].as_slice();
         let x = &self.traj.xs[t * nx..(t + 1) * nx];
@@ -134,8 +134,12 @@ impl Ddp {
     /// (state regularisation): the box QP (unbounded without torque limits,
     /// where it is a single Cholesky solve), then K_f = −Q̃_ff⁻¹ Q̃_uz,f on the
     /// free rows, 0 on clamped ones, stored as K_zᵀ = −Q̃_zf Q̃_ff⁻¹.
-    fn gains(&mut self, ocp: &Ocp, t: usize) -> Result<(), &'static str> {
-        let (nx, nu, nz) = (self.nx, self.nu, self.nz);
+    fn gains<const NX: usize, const NU: usize, const NZ: usize>(
+        &mut self,
+        ocp: &Ocp,
+        t: usize,
+    ) -> Result<(), &'static str> {
+        let (nx, nu, nz) = self.dims::<NX, NU, NZ>();
         self.quu_reg.copy_from(&self.quu);
         self.qzu_reg.copy_from(&self.qzu);
         if self.mu > 0.0 {
@@ -245,8 +249,8 @@ impl Ddp {
     /// V_z, V_zz at step t from the Q terms and the (possibly regularised)
     /// gains, in the forms that stay exact for suboptimal gains
     /// (Tassa et al. 2012, eq. 11).
-    fn value_update(&mut self, t: usize) {
-        let (nu, nz) = (self.nu, self.nz);
+    fn value_update<const NX: usize, const NU: usize, const NZ: usize>(&mut self, t: usize) {
+        let (_, nu, nz) = self.dims::<NX, NU, NZ>();
         let kt = &self.k[t * nu..(t + 1) * nu];
         let gain = self.gain[t].as_slice(); // K_zᵀ, nz × nu
         let (quu, qzu) = (self.quu.as_slice(), self.qzu.as_slice());
@@ -297,8 +301,8 @@ impl Ddp {
     /// Keeps V_x,t and V_xν,t for the multiplier estimates (V_xν only
     /// when ν is part of the state; in the fixed-ν phase δν = 0 and it is
     /// not used).
-    fn store_value(&mut self, t: usize) {
-        let (nx, nz) = (self.nx, self.nz);
+    fn store_value<const NX: usize, const NU: usize, const NZ: usize>(&mut self, t: usize) {
+        let (nx, _, nz) = self.dims::<NX, NU, NZ>();
         self.vx_all[t * nx..(t + 1) * nx].copy_from_slice(&self.vz.as_slice()[..nx]);
         if nz == nx {
             return;
@@ -312,6 +316,55 @@ impl Ddp {
         {
             col.copy_from_slice(&vzz[(nx + a) * nz..(nx + a) * nz + nx]);
         }
+    }
+
+    /// (nx, nu, nz), compile-time constants where the const parameters are
+    /// non-zero. The backward pass is instantiated for the augmented and
+    /// the x-only state of the 2- and 5-link chains with a terminal
+    /// constraint (nz = 2nx or nx), the sizes of the presets and of the
+    /// page's default problems, and generically for everything else: with
+    /// run-time bounds, loop and bounds-check overhead in these short
+    /// loops (nz = 8) was most of the pass (callgrind, DDP on swingup2).
+    #[inline(always)]
+    fn dims<const NX: usize, const NU: usize, const NZ: usize>(&self) -> (usize, usize, usize) {
+        if NZ == 0 {
+            (self.nx, self.nu, self.nz)
+        } else {
+            debug_assert_eq!((NX, NU, NZ), (self.nx, self.nu, self.nz));
+            (NX, NU, NZ)
+        }
+    }
+
+    /// The Riccati sweep t = N−1 … 0 of [`Ddp::backward`].
+    fn sweep_back<const NX: usize, const NU: usize, const NZ: usize>(
+        &mut self,
+        ocp: &Ocp,
+    ) -> Result<(), &'static str> {
+        let (nx, nu, nz) = self.dims::<NX, NU, NZ>();
+        let m = nz - nx;
+        for t in (0..self.steps).rev() {
+            self.expand::<NX, NU, NZ>(ocp, t);
+            self.add_constraints(ocp, t);
+            self.gains::<NX, NU, NZ>(ocp, t)?;
+            self.qu_all[t * nu..(t + 1) * nu].copy_from_slice(self.qu.as_slice());
+            let qzu = self.qzu.as_slice();
+            let quv = self.quv_all[t].as_mut_slice();
+            for i in 0..nu {
+                for a in 0..m {
+                    quv[a * nu + i] = qzu[i * nz + nx + a];
+                }
+            }
+            self.value_update::<NX, NU, NZ>(t);
+            self.store_value::<NX, NU, NZ>(t);
+            // One sum, not a test per entry: a NaN or ±∞ anywhere makes it
+            // non-finite (and so does overflow, which is as fatal).
+            let sum: f64 = self.vz.as_slice()[..nz].iter().sum::<f64>()
+                + self.vzz.as_slice()[..nz * nz].iter().sum::<f64>();
+            if !sum.is_finite() {
+                return Err("non-finite value function");
+            }
+        }
+        Ok(())
     }
 
     /// One backward pass at the current iterate, μ and ν. On success the
@@ -343,30 +396,13 @@ impl Ddp {
         self.add_constraints(ocp, n_steps);
         self.vz.copy_from(&self.qz);
         self.vzz.copy_from(&self.qzz);
-        self.store_value(n_steps);
-        for t in (0..n_steps).rev() {
-            self.expand(ocp, t);
-            self.add_constraints(ocp, t);
-            self.gains(ocp, t)?;
-            self.qu_all[t * nu..(t + 1) * nu].copy_from_slice(self.qu.as_slice());
-            let (nz, qzu) = (self.nz, self.qzu.as_slice());
-            let quv = self.quv_all[t].as_mut_slice();
-            for i in 0..nu {
-                for a in 0..m {
-                    quv[a * nu + i] = qzu[i * nz + nx + a];
-                }
-            }
-            self.value_update(t);
-            self.store_value(t);
-            // One sum, not a test per entry: a NaN or ±∞ anywhere makes it
-            // non-finite (and so does overflow, which is as fatal).
-            // (Over slices: nalgebra's element iterator cost 4 % of a DDP
-            // solve on seed here.)
-            let sum: f64 =
-                self.vz.as_slice().iter().sum::<f64>() + self.vzz.as_slice().iter().sum::<f64>();
-            if !sum.is_finite() {
-                return Err("non-finite value function");
-            }
+        self.store_value::<0, 0, 0>(n_steps);
+        match (nx, nu, self.nz) {
+            (4, 2, 8) => self.sweep_back::<4, 2, 8>(ocp)?,
+            (4, 2, 4) => self.sweep_back::<4, 2, 4>(ocp)?,
+            (10, 5, 20) => self.sweep_back::<10, 5, 20>(ocp)?,
+            (10, 5, 10) => self.sweep_back::<10, 5, 10>(ocp)?,
+            _ => self.sweep_back::<0, 0, 0>(ocp)?,
         }
         // δν = (−V_νν)⁻¹ V_ν at t = 0, where δx_0 = 0.
         if m > 0 {
