@@ -6,10 +6,15 @@
 // measure the tier-up: seed/euler/ddp, the first case, took 28.9 ms median
 // of 5 in Chromium, against 4.6 ms for the next seed case once warm
 // (2026-12-13). Every solver is therefore run untimed on seed (both Euler
-// schemes) and on chain5 at N = 100 (the n = 5 code) for at least
-// `WARMUP_MS` first. The cold first answer is the page tests' metric
-// (time to the first converged seed answer after load).
+// schemes) and on chain5 at N = 100 (the n = 5 code), round after round,
+// for at least `WARMUP_MS` and until a probe solve (seed/euler/ddp) has not
+// become 2 % faster for three rounds (at most `WARMUP_MAX_MS`): a fixed
+// 3 s was not always enough in Chromium, where the recompilation runs on
+// the second of this machine's two cores (seed/euler/ddp 4.7 ms in one
+// run, 7.1 ms in the next). The cold first answer is the page tests'
+// metric (time to the first converged seed answer after load).
 const WARMUP_MS = 3000;
+const WARMUP_MAX_MS = 30000;
 
 function problemJson(presets, c) {
   const preset = presets.find((p) => p.name === c.task);
@@ -37,8 +42,20 @@ export function benchCore(wasm, cases, repeats) {
     warm.push(problemJson(presets, { task: "chain5", steps: 100 }), solver);
   }
   const w0 = performance.now();
-  while (performance.now() - w0 < WARMUP_MS) {
+  let best = Infinity;
+  let stale = 0;
+  while (performance.now() - w0 < WARMUP_MAX_MS) {
     for (let i = 0; i < warm.length; i += 2) solveOnce(wasm, warm[i], warm[i + 1]);
+    const t0 = performance.now();
+    solveOnce(wasm, warm[0], warm[1]);
+    const dt = performance.now() - t0;
+    if (dt < 0.98 * best) {
+      best = dt;
+      stale = 0;
+    } else {
+      stale += 1;
+    }
+    if (performance.now() - w0 >= WARMUP_MS && stale >= 3) break;
   }
   const out = [];
   for (const c of cases) {
