@@ -35,19 +35,19 @@ function solveOnce(wasm, json, solver) {
 
 export function benchCore(wasm, cases, repeats) {
   const presets = wasm.presets();
-  const warm = [];
+  const warm = []; // [problem JSON, solver] pairs
   for (const solver of ["ddp", "ilqr", "adjoint", "sqp"]) {
-    warm.push(problemJson(presets, { task: "seed" }), solver);
-    warm.push(problemJson(presets, { task: "seed", integrator: "semi-implicit" }), solver);
-    warm.push(problemJson(presets, { task: "chain5", steps: 100 }), solver);
+    warm.push([problemJson(presets, { task: "seed" }), solver]);
+    warm.push([problemJson(presets, { task: "seed", integrator: "semi-implicit" }), solver]);
+    warm.push([problemJson(presets, { task: "chain5", steps: 100 }), solver]);
   }
   const w0 = performance.now();
   let best = Infinity;
   let stale = 0;
   while (performance.now() - w0 < WARMUP_MAX_MS) {
-    for (let i = 0; i < warm.length; i += 2) solveOnce(wasm, warm[i], warm[i + 1]);
+    for (const [json, solver] of warm) solveOnce(wasm, json, solver);
     const t0 = performance.now();
-    solveOnce(wasm, warm[0], warm[1]);
+    solveOnce(wasm, ...warm[0]);
     const dt = performance.now() - t0;
     if (dt < 0.98 * best) {
       best = dt;

@@ -29,8 +29,8 @@ use super::dual::Dual;
 use super::dual2::Dual2;
 use crate::model::discrete::Discrete;
 use crate::model::dynamics::{
-    absolute_angles, bias_forces, composite_inertia, inverse_dynamics, ldl_factor, ldl_solve,
-    ldl_substitute, mass_matrix, newton_euler,
+    bias_forces, forward_dynamics_factored, inverse_dynamics, ldl_solve, ldl_substitute,
+    mass_matrix,
 };
 use crate::model::{Integrator, MAX_LINKS};
 use nalgebra::DMatrix;
@@ -94,33 +94,17 @@ pub fn jacobian(
     }
 }
 
-/// q̈ = M(q)⁻¹(u − b(q, q̇)) with the same operations as
-/// `forward_dynamics` (so F built from it matches [`Discrete::step`]
-/// bit for bit), and the LDLᵀ factors of M(q).
+/// q̈ at (x, u) by `forward_dynamics_factored` (the very operations of
+/// [`Discrete::step`], so F built from it matches the step bit for bit),
+/// and the LDLᵀ factors of M(q).
 fn acceleration_factored<const N: usize>(
     d: &Discrete,
     x: &[f64],
     u: &[f64],
 ) -> ([f64; N], [[f64; N]; N]) {
-    let (n, chain) = (d.n(), &d.chain);
-    let (s, c) = absolute_angles::<f64, N>(&x[..n]);
-    let mut qdd = [0.0; N];
-    newton_euler::<f64, N>(
-        chain,
-        &s,
-        &c,
-        &x[n..2 * n],
-        None,
-        chain.gravity,
-        &mut qdd[..n],
-    );
-    for i in 0..n {
-        qdd[i] = u[i] - qdd[i];
-    }
-    let mut m = [[0.0; N]; N];
-    composite_inertia(chain, &s, &c, &mut m);
-    ldl_factor(n, &mut m);
-    ldl_substitute(n, &m, &mut qdd[..n]);
+    let n = d.n();
+    let (mut qdd, mut m) = ([0.0; N], [[0.0; N]; N]);
+    forward_dynamics_factored::<f64, N>(&d.chain, &x[..n], &x[n..2 * n], u, &mut qdd[..n], &mut m);
     (qdd, m)
 }
 
@@ -177,6 +161,8 @@ fn acceleration_state_jacobian<const N: usize, const X: usize>(
 /// (mass matrix and LDLᵀ in duals, [`jacobian_k`], kept for RK4) was a
 /// sixth of a DDP solve on seed (callgrind). F itself is computed with
 /// the same operations as [`Discrete::step`], so `next` matches it.
+/// (K, the direction count of [`jacobian_k`], is unused here: the const
+/// parameters come from `dispatch!`.)
 fn jacobian_affine_k<const K: usize, const N: usize, const X: usize>(
     d: &Discrete,
     x: &[f64],
@@ -490,91 +476,64 @@ mod tests {
         (fx, fu)
     }
 
-    /// The structured Euler / semi-implicit path equals the K-pass nested
-    /// duals through the whole step (up to rounding), for every link count.
-    #[test]
-    fn affine_path_equals_nested_duals() {
-        let mut rng = StdRng::seed_from_u64(11);
+    /// Five random models for each link count 1 … 8 and each Euler scheme,
+    /// each with a random point z = (x, u) in [−3, 3]^3n.
+    fn each_affine_case(seed: u64, mut f: impl FnMut(&Discrete, &[f64], &mut StdRng)) {
+        let mut rng = StdRng::seed_from_u64(seed);
         for integrator in [Integrator::Euler, Integrator::SemiImplicit] {
             for n in 1..=MAX_LINKS {
                 for _ in 0..5 {
                     let d = random_model(&mut rng, n, integrator);
-                    let (nx, k) = (d.nx(), 3 * n);
-                    let z: Vec<f64> = (0..k).map(|_| rng.gen_range(-3.0..3.0)).collect();
-                    let w: Vec<f64> = (0..nx).map(|_| rng.gen_range(-50.0..50.0)).collect();
-                    let mut fast = DMatrix::from_element(k, k, f64::NAN);
-                    let mut slow = DMatrix::zeros(k, k);
-                    weighted_hessian(&d, &z[..nx], &z[nx..], &w, &mut fast);
-                    weighted_hessian_nested(&d, &z[..nx], &z[nx..], &w, &mut slow);
-                    let scale = slow.amax();
-                    for r in 0..k {
-                        for c in 0..k {
-                            let e = (fast[(r, c)] - slow[(r, c)]).abs();
-                            assert!(
-                                e <= 1e-12 * scale,
-                                "{integrator:?} n={n} ({r},{c}): {} vs {}",
-                                fast[(r, c)],
-                                slow[(r, c)]
-                            );
-                        }
-                    }
+                    let z: Vec<f64> = (0..3 * n).map(|_| rng.gen_range(-3.0..3.0)).collect();
+                    f(&d, &z, &mut rng);
                 }
             }
         }
+    }
+
+    /// The structured Euler / semi-implicit path equals the K-pass nested
+    /// duals through the whole step (up to rounding), for every link count.
+    #[test]
+    fn affine_path_equals_nested_duals() {
+        each_affine_case(11, |d, z, rng| {
+            let (n, nx, k) = (d.n(), d.nx(), z.len());
+            let w: Vec<f64> = (0..nx).map(|_| rng.gen_range(-50.0..50.0)).collect();
+            let mut fast = DMatrix::from_element(k, k, f64::NAN);
+            let mut slow = DMatrix::zeros(k, k);
+            weighted_hessian(d, &z[..nx], &z[nx..], &w, &mut fast);
+            weighted_hessian_nested(d, &z[..nx], &z[nx..], &w, &mut slow);
+            let scale = slow.amax();
+            for (a, b) in fast.iter().zip(slow.iter()) {
+                let e = (a - b).abs();
+                assert!(e <= 1e-12 * scale, "{:?} n={n}: {a} vs {b}", d.integrator);
+            }
+        });
     }
 
     /// The inverse-dynamics Jacobian equals duals seeded in all 3n
     /// directions through the whole step (up to rounding), for every n.
     #[test]
     fn inverse_dynamics_jacobian_equals_full_duals() {
-        let mut rng = StdRng::seed_from_u64(12);
-        for integrator in [Integrator::Euler, Integrator::SemiImplicit] {
-            for n in 1..=MAX_LINKS {
-                for _ in 0..5 {
-                    let d = random_model(&mut rng, n, integrator);
-                    let (nx, k) = (d.nx(), 3 * n);
-                    let z: Vec<f64> = (0..k).map(|_| rng.gen_range(-3.0..3.0)).collect();
-                    let mut fast = (
-                        vec![0.0; nx],
-                        DMatrix::from_element(nx, nx, f64::NAN),
-                        DMatrix::from_element(nx, n, f64::NAN),
-                    );
-                    let mut full = (vec![0.0; nx], DMatrix::zeros(nx, nx), DMatrix::zeros(nx, n));
-                    jacobian(
-                        &d,
-                        &z[..nx],
-                        &z[nx..],
-                        &mut fast.0,
-                        &mut fast.1,
-                        &mut fast.2,
-                    );
-                    dispatch!(
-                        n,
-                        jacobian_k(
-                            &d,
-                            &z[..nx],
-                            &z[nx..],
-                            &mut full.0,
-                            &mut full.1,
-                            &mut full.2
-                        )
-                    );
-                    let scale = full.1.amax().max(full.2.amax());
-                    for (a, b) in fast
-                        .1
-                        .iter()
-                        .chain(&fast.2)
-                        .zip(full.1.iter().chain(&full.2))
-                    {
-                        assert!(
-                            (a - b).abs() <= 1e-12 * scale,
-                            "{integrator:?} n={n}: {a} vs {b}"
-                        );
-                    }
-                    assert_eq!(fast.0, step_z(&d, &z), "F itself is the plain step's");
-                }
+        each_affine_case(12, |d, z, _| {
+            let (n, nx) = (d.n(), d.nx());
+            let (x, u) = z.split_at(nx);
+            let mut next = vec![0.0; nx];
+            let mut fx = DMatrix::from_element(nx, nx, f64::NAN);
+            let mut fu = DMatrix::from_element(nx, n, f64::NAN);
+            jacobian(d, x, u, &mut next, &mut fx, &mut fu);
+            let mut next_full = vec![0.0; nx];
+            let (mut fx_full, mut fu_full) = (DMatrix::zeros(nx, nx), DMatrix::zeros(nx, n));
+            dispatch!(
+                n,
+                jacobian_k(d, x, u, &mut next_full, &mut fx_full, &mut fu_full)
+            );
+            let scale = fx_full.amax().max(fu_full.amax());
+            for (a, b) in fx.iter().chain(&fu).zip(fx_full.iter().chain(&fu_full)) {
+                let e = (a - b).abs();
+                assert!(e <= 1e-12 * scale, "{:?} n={n}: {a} vs {b}", d.integrator);
             }
-        }
+            assert_eq!(next, step_z(d, z), "F itself is the plain step's");
+        });
     }
 
     #[test]

@@ -30,7 +30,7 @@ fn cross<T: Real>(a: Vec2<T>, b: Vec2<T>) -> T {
 
 /// sin and cos of the absolute link angles φ_i.
 #[inline]
-pub(crate) fn absolute_angles<T: Real, const L: usize>(q: &[T]) -> ([T; L], [T; L]) {
+fn absolute_angles<T: Real, const L: usize>(q: &[T]) -> ([T; L], [T; L]) {
     let mut s = [T::zero(); L];
     let mut c = [T::zero(); L];
     let mut phi = T::zero();
@@ -81,7 +81,7 @@ pub fn bias_forces<T: Real, const L: usize>(
 /// q̈ = 0, the bias forces b(q, q̇) = C + G: the acceleration terms are then
 /// skipped rather than multiplied by zero, which in second-order duals is
 /// two full products per link.
-pub(crate) fn newton_euler<T: Real, const L: usize>(
+fn newton_euler<T: Real, const L: usize>(
     chain: &Chain,
     s: &[T; L],
     c: &[T; L],
@@ -160,7 +160,7 @@ pub fn mass_matrix<T: Real, const L: usize>(chain: &Chain, q: &[T], m: &mut [[T;
 }
 
 /// [`mass_matrix`] from the sines and cosines of the absolute angles.
-pub(crate) fn composite_inertia<T: Real, const L: usize>(
+fn composite_inertia<T: Real, const L: usize>(
     chain: &Chain,
     s: &[T; L],
     c: &[T; L],
@@ -252,6 +252,22 @@ pub fn forward_dynamics<T: Real, const L: usize>(
     u: &[T],
     qdd: &mut [T],
 ) {
+    let mut m = [[T::zero(); L]; L];
+    forward_dynamics_factored::<T, L>(chain, q, qd, u, qdd, &mut m);
+}
+
+/// [`forward_dynamics`], leaving the LDLᵀ factors of M(q) (see
+/// [`ldl_factor`]) in `m` for further solves with M, as the derivatives
+/// need.
+#[inline(always)]
+pub fn forward_dynamics_factored<T: Real, const L: usize>(
+    chain: &Chain,
+    q: &[T],
+    qd: &[T],
+    u: &[T],
+    qdd: &mut [T],
+    m: &mut [[T; L]; L],
+) {
     let n = chain.n();
     let (s, c) = absolute_angles::<T, L>(q);
     let mut bias = [T::zero(); L];
@@ -259,9 +275,9 @@ pub fn forward_dynamics<T: Real, const L: usize>(
     for i in 0..n {
         qdd[i] = u[i] - bias[i];
     }
-    let mut m = [[T::zero(); L]; L];
-    composite_inertia(chain, &s, &c, &mut m);
-    ldl_solve(n, &mut m, &mut qdd[..n]);
+    composite_inertia(chain, &s, &c, m);
+    ldl_factor(n, m);
+    ldl_substitute(n, m, &mut qdd[..n]);
 }
 
 /// Kinetic energy ½ q̇ᵀ M q̇ plus potential energy Σ m_k g y_c,k.

@@ -116,8 +116,7 @@
 //! sweep computes it; at a torque limit only the sign-violating part counts)
 //! divided by max(1, max |2Ru|). At a KKT point it is the adjoint gradient;
 //! the open-loop adjoint itself (F_xᵀλ; `kkt::kkt` computes it
-//! independently) multiplies rounding by ‖∂x_N/∂u‖ and is noise on chain5.
-//! (DDP computed it on every iterate too, for nothing: 5 % of a seed solve.) The backward pass that gives the measure is the next
+//! independently) multiplies rounding by ‖∂x_N/∂u‖ and is noise on chain5. The backward pass that gives the measure is the next
 //! iteration's, run at the end of `try_step`, so nothing is computed twice.
 //!
 //! Second exit, as Ipopt's acceptable termination: when no step length
