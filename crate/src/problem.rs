@@ -135,7 +135,7 @@ pub struct Ocp {
     pub pd: PdGains,
 }
 
-fn check_finite(field: &str, v: &[f64]) -> Result<(), ProblemError> {
+pub(crate) fn check_finite(field: &str, v: &[f64]) -> Result<(), ProblemError> {
     for (index, &value) in v.iter().enumerate() {
         if !value.is_finite() {
             return Err(ProblemError::NonFinite {
@@ -148,7 +148,7 @@ fn check_finite(field: &str, v: &[f64]) -> Result<(), ProblemError> {
     Ok(())
 }
 
-fn check_len(field: &str, v: &[f64], expected: usize) -> Result<(), ProblemError> {
+pub(crate) fn check_len(field: &str, v: &[f64], expected: usize) -> Result<(), ProblemError> {
     if v.len() != expected {
         return Err(ProblemError::Length {
             field: field.to_string(),

@@ -4,6 +4,7 @@ use super::mpc::{Mpc, TickStats};
 use super::settings::MpcSettings;
 use crate::error::{ModelError, ProblemError};
 use crate::model::Chain;
+use crate::problem::check_finite;
 use crate::world::{RapierChain, WorldSettings};
 use serde::{Deserialize, Serialize};
 
@@ -155,14 +156,7 @@ impl OnlineSession {
 
     fn check_vector(&self, link: usize, field: &str, v: [f64; 2]) -> Result<(), ProblemError> {
         self.check_link(link)?;
-        if let Some(i) = v.iter().position(|c| !c.is_finite()) {
-            return Err(ProblemError::NonFinite {
-                field: field.into(),
-                index: i,
-                value: v[i],
-            });
-        }
-        Ok(())
+        check_finite(field, &v)
     }
 
     /// Moves the goal x_g = [q; q̇] (length 2n).

@@ -12,7 +12,7 @@
 
 use super::rapier_chain::{play, WorldSettings};
 use crate::error::ProblemError;
-use crate::problem::Ocp;
+use crate::problem::{check_len, Ocp};
 
 /// The engine's motion under a plan.
 #[derive(Clone, Debug, PartialEq)]
@@ -38,24 +38,6 @@ pub fn engine_settings(control_dt: f64) -> WorldSettings {
     }
 }
 
-fn check(field: &str, v: &[f64], expected: usize) -> Result<(), ProblemError> {
-    if v.len() != expected {
-        return Err(ProblemError::Length {
-            field: field.into(),
-            got: v.len(),
-            expected,
-        });
-    }
-    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-        return Err(ProblemError::NonFinite {
-            field: field.into(),
-            index: i,
-            value: v[i],
-        });
-    }
-    Ok(())
-}
-
 /// Plays the plan (`xs` flat (N + 1)·nx, `us` flat N·nu, optional `gains`
 /// flat N·nu·nx row-major per step, as [`crate::solver::Method::feedback`]
 /// gives them) of `ocp` in the engine from `ocp.x0`.
@@ -66,10 +48,10 @@ pub fn play_plan(
     gains: Option<&[f64]>,
 ) -> Result<Playback, ProblemError> {
     let (nx, nu, steps) = (ocp.nx(), ocp.nu(), ocp.steps);
-    check("xs", xs, (steps + 1) * nx)?;
-    check("us", us, steps * nu)?;
+    check_len("xs", xs, (steps + 1) * nx)?;
+    check_len("us", us, steps * nu)?;
     if let Some(k) = gains {
-        check("gains", k, steps * nu * nx)?;
+        check_len("gains", k, steps * nu * nx)?;
     }
     let chain = &ocp.model.chain;
     let settings = engine_settings(ocp.dt());
