@@ -14,6 +14,7 @@ pub mod adjoint;
 pub mod augmented;
 pub mod ddp;
 pub mod kkt;
+pub(crate) mod linalg;
 pub mod multistart;
 pub mod pd;
 pub mod sqp;

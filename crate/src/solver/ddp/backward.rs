@@ -2,10 +2,10 @@
 //! the value update, and at t = 0 the multiplier step δν. The maths is in
 //! the module documentation of [`super`].
 
-use super::linalg::{cholesky, cholesky_solve, gemm_nn, gemm_tn};
 use super::Ddp;
 use crate::diff::step::weighted_hessian;
 use crate::problem::Ocp;
+use crate::solver::linalg::{cholesky, cholesky_solve, gemm_nn, gemm_tn};
 
 impl Ddp {
     /// Adds the step-`t` constraint terms of the augmented Lagrangian
@@ -76,8 +76,8 @@ impl Ddp {
         // leading nz·nx entries).
         let vf_x = self.vf_x.as_mut_slice();
         let vf_u = self.vf_u.as_mut_slice();
-        gemm_nn((nz, nx, nx), vzz, nz, fx, nx, vf_x, nz);
-        gemm_nn((nz, nx, nu), vzz, nz, fu, nx, vf_u, nz);
+        gemm_nn((nz, nx, nx), 0.0, vzz, nz, fx, nx, vf_x, nz);
+        gemm_nn((nz, nx, nu), 0.0, vzz, nz, fu, nx, vf_u, nz);
         let qzz = self.qzz.as_mut_slice();
         gemm_tn((nx, nx, nx), 1.0, fx, nx, vf_x, nz, 0.0, qzz, nz);
         for a in nx..nz {
@@ -256,7 +256,7 @@ impl Ddp {
         let (quu, qzu) = (self.quu.as_slice(), self.qzu.as_slice());
         // w = Q_uu k + Q_u, then V_z = Q_z + K_zᵀ w + Q_zu k.
         let w = &mut self.col[..nu];
-        gemm_nn((nu, nu, 1), quu, nu, kt, nu, w, nu);
+        gemm_nn((nu, nu, 1), 0.0, quu, nu, kt, nu, w, nu);
         for (wi, qi) in w.iter_mut().zip(self.qu.iter()) {
             *wi += qi;
         }
@@ -274,7 +274,7 @@ impl Ddp {
         // symmetric, and the symmetric part of 2K_zᵀQ_uz is
         // K_zᵀQ_uz + Q_uzᵀK_z (this also removes rounding asymmetry).
         let wt = self.wt.as_mut_slice();
-        gemm_nn((nz, nu, nu), gain, nz, quu, nu, wt, nz);
+        gemm_nn((nz, nu, nu), 0.0, gain, nz, quu, nu, wt, nz);
         for (a, b) in wt.iter_mut().zip(qzu) {
             *a += 2.0 * b;
         }

@@ -14,7 +14,7 @@
 //! The factor of H_ff at the final free set is kept: the DDP gains are
 //! K_f = −H_ff⁻¹ Q_uz,f on free rows and 0 on clamped ones.
 
-use super::linalg::{cholesky, cholesky_solve};
+use crate::solver::linalg::{cholesky, cholesky_solve};
 use nalgebra::DMatrix;
 
 /// H is not positive definite on the free subspace.

@@ -134,7 +134,6 @@
 mod backward;
 mod box_qp;
 mod forward;
-mod linalg;
 mod measure;
 mod settings;
 #[cfg(test)]

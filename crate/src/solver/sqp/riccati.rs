@@ -44,6 +44,7 @@
 //!   reduced Q_uu fails (the reduced Hessian is then not positive definite).
 
 use crate::model::{MAX_LINKS, MAX_STATE};
+use crate::solver::linalg::{cholesky, cholesky_solve, gemm_nn, gemm_tn};
 use nalgebra::DMatrix;
 
 /// Rows of one state constraint in the stacked multiplier vector ν.
@@ -256,8 +257,27 @@ impl Riccati {
                 }
                 self.pt[(i, 0)] += s;
             }
-            self.pa.gemm(1.0, pnext, a, 0.0);
-            self.pb.gemm(1.0, pnext, b, 0.0);
+            let (pn, a_s, b_s) = (pnext.as_slice(), a.as_slice(), b.as_slice());
+            gemm_nn(
+                (nx, nx, nx),
+                0.0,
+                pn,
+                nx,
+                a_s,
+                nx,
+                self.pa.as_mut_slice(),
+                nx,
+            );
+            gemm_nn(
+                (nx, nx, nu),
+                0.0,
+                pn,
+                nx,
+                b_s,
+                nx,
+                self.pb.as_mut_slice(),
+                nx,
+            );
             self.qxx.copy_from(&h.view((0, 0), (nx, nx)));
             self.qux.copy_from(&h.view((nx, 0), (nu, nx)));
             self.quu.copy_from(&h.view((nx, nx), (nu, nu)));
@@ -267,11 +287,34 @@ impl Riccati {
             for i in 0..nu {
                 self.quu[(i, i)] += delta;
             }
-            self.qxx.gemm_tr(1.0, a, &self.pa, 1.0);
-            self.qux.gemm_tr(1.0, b, &self.pa, 1.0);
-            self.quu.gemm_tr(1.0, b, &self.pb, 1.0);
-            self.qx.gemm_tr(1.0, a, &self.pt, 0.0);
-            self.qu.gemm_tr(1.0, b, &self.pt, 0.0);
+            let (pa, pb, pt) = (self.pa.as_slice(), self.pb.as_slice(), self.pt.as_slice());
+            let (qxx, qux) = (self.qxx.as_mut_slice(), self.qux.as_mut_slice());
+            gemm_tn((nx, nx, nx), 1.0, a_s, nx, pa, nx, 1.0, qxx, nx);
+            gemm_tn((nx, nu, nx), 1.0, b_s, nx, pa, nx, 1.0, qux, nu);
+            let quu = self.quu.as_mut_slice();
+            gemm_tn((nx, nu, nu), 1.0, b_s, nx, pb, nx, 1.0, quu, nu);
+            gemm_tn(
+                (nx, nx, w),
+                1.0,
+                a_s,
+                nx,
+                pt,
+                nx,
+                0.0,
+                self.qx.as_mut_slice(),
+                nx,
+            );
+            gemm_tn(
+                (nx, nu, w),
+                1.0,
+                b_s,
+                nx,
+                pt,
+                nx,
+                0.0,
+                self.qu.as_mut_slice(),
+                nu,
+            );
             for i in 0..nx {
                 self.qx[(i, 0)] += lq.g[t * k + i];
             }
@@ -306,7 +349,7 @@ impl Riccati {
                     for (r, &i) in free[..nf].iter().enumerate() {
                         rhs[r] = self.qux[(i, c)];
                     }
-                    chol_solve(&self.chol, nf, &mut rhs[..nf]);
+                    cholesky_solve(&self.chol, nf, &mut rhs[..nf]);
                     for (r, &i) in free[..nf].iter().enumerate() {
                         km[(i, c)] = -rhs[r];
                     }
@@ -323,7 +366,7 @@ impl Riccati {
                         }
                         rhs[r] = s;
                     }
-                    chol_solve(&self.chol, nf, &mut rhs[..nf]);
+                    cholesky_solve(&self.chol, nf, &mut rhs[..nf]);
                     for (r, &i) in free[..nf].iter().enumerate() {
                         kv[(i, c)] = -rhs[r];
                     }
@@ -332,8 +375,11 @@ impl Riccati {
             // V_t: P = Q_xx + Q_uxᵀ K, p = q_x + Q_uxᵀ k (the cross terms
             // Kᵀ(Q_uu K + Q_ux) vanish: rows of K are zero where fixed and the
             // bracket is zero where free).
-            self.qxx.gemm_tr(1.0, &self.qux, km, 1.0);
-            self.qx.gemm_tr(1.0, &self.qux, kv, 1.0);
+            let qux = self.qux.as_slice();
+            let qxx = self.qxx.as_mut_slice();
+            gemm_tn((nu, nx, nx), 1.0, qux, nu, km.as_slice(), nu, 1.0, qxx, nx);
+            let qx = self.qx.as_mut_slice();
+            gemm_tn((nu, nx, w), 1.0, qux, nu, kv.as_slice(), nu, 1.0, qx, nx);
             let pm = &mut self.p_mat[t];
             for i in 0..nx {
                 for j in 0..nx {
@@ -349,9 +395,20 @@ impl Riccati {
             self.xs.fill(0.0);
             for t in 0..n {
                 self.us.copy_from(&self.k_vec[t]);
-                self.us.gemm(1.0, &self.k_mat[t], &self.xs, 1.0);
-                self.xs_next.gemm(1.0, &lq.a[t], &self.xs, 0.0);
-                self.xs_next.gemm(1.0, &lq.b[t], &self.us, 1.0);
+                let (xs, us) = (self.xs.as_slice(), self.us.as_mut_slice());
+                gemm_nn(
+                    (nu, nx, w),
+                    1.0,
+                    self.k_mat[t].as_slice(),
+                    nu,
+                    xs,
+                    nx,
+                    us,
+                    nu,
+                );
+                let (us, next) = (self.us.as_slice(), self.xs_next.as_mut_slice());
+                gemm_nn((nx, nx, w), 0.0, lq.a[t].as_slice(), nx, xs, nx, next, nx);
+                gemm_nn((nx, nu, w), 1.0, lq.b[t].as_slice(), nx, us, nu, next, nx);
                 for i in 0..nx {
                     self.xs_next[(i, 0)] += lq.d[t * nx + i];
                 }
@@ -444,53 +501,6 @@ impl Riccati {
             }
         }
         Ok(())
-    }
-}
-
-/// In-place Cholesky LLᵀ of the leading n × n block (lower triangle);
-/// false if a pivot is not safely positive.
-fn cholesky(a: &mut DMatrix<f64>, n: usize) -> bool {
-    let mut scale: f64 = 0.0;
-    for i in 0..n {
-        scale = scale.max(a[(i, i)].abs());
-    }
-    let tiny = 1e-13 * scale.max(f64::MIN_POSITIVE);
-    for j in 0..n {
-        let mut d = a[(j, j)];
-        for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
-        }
-        if d.is_nan() || d <= tiny {
-            return false;
-        }
-        let l = d.sqrt();
-        a[(j, j)] = l;
-        for i in j + 1..n {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
-            }
-            a[(i, j)] = s / l;
-        }
-    }
-    true
-}
-
-/// Solves L Lᵀ y = b in place, L the leading n × n lower triangle of `l`.
-fn chol_solve(l: &DMatrix<f64>, n: usize, b: &mut [f64]) {
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[(i, k)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[(k, i)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
     }
 }
 

@@ -36,7 +36,10 @@ pub struct SqpSettings {
     /// P_t, stays ~1e-10.
     pub qp_penalty: f64,
     /// First regularisation δ tried when a Riccati stage is not convex.
-    /// Default 1e-6: invisible at a convex point, tried before larger ones.
+    /// Default 1e-2. It is tried only at a non-convex stage, where small δ
+    /// rarely suffice: 1e-6, 1e-4 and 1e-3 give the same iterations and
+    /// optima on seed (23) and swingup2 (69), and 77 against 78 on chain5
+    /// (measured with `--settings '{"sqp":{"reg_min":…}}'`).
     pub reg_min: f64,
     /// Factor by which δ grows on failure and shrinks after success.
     /// Default 10.

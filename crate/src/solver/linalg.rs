@@ -1,7 +1,8 @@
-//! Small dense kernels on column-major blocks of preallocated buffers, so
-//! that the backward pass never allocates (nalgebra's `Cholesky` consumes
-//! and returns matrices, and its `gemm` hands larger products to
-//! `matrixmultiply`, which allocates a packing buffer on every call).
+//! Small dense kernels on column-major blocks of preallocated buffers, for
+//! the Riccati sweeps of DDP and of the SQP's QP, so that they never
+//! allocate (nalgebra's `Cholesky` consumes and returns matrices, and its
+//! `gemm` hands larger products to `matrixmultiply`, which allocates a
+//! packing buffer on every call and, in wasm, has no SIMD kernel).
 //!
 //! Blocks are given as a slice plus a leading dimension `ld` (the distance
 //! between columns), so that a block of a `DMatrix` (column-major) is its
@@ -15,10 +16,11 @@ use nalgebra::DMatrix;
 /// C = β C + α Aᵀ B: A is k × p (`lda`), B is k × q (`ldb`), C is p × q
 /// (`ldc`). Each entry is a dot product of two contiguous columns.
 ///
-/// The dot length k is the state dimension 2n in every call of the
-/// backward pass; for 2n ≤ 10 it is a compile-time constant, so that the
-/// dot products are unrolled instead of looping a handful of times each
-/// (callgrind, DDP on seed: the loop overhead exceeded the arithmetic).
+/// The dot length k is the state dimension 2n in every call of the DDP
+/// backward pass, and 2n or n in the SQP's; for the common sizes it is a
+/// compile-time constant, so that the dot products are unrolled instead of
+/// looping a handful of times each (callgrind, DDP on seed: the loop
+/// overhead exceeded the arithmetic).
 #[allow(clippy::too_many_arguments)]
 pub fn gemm_tn(
     (k, p, q): (usize, usize, usize),
@@ -35,6 +37,7 @@ pub fn gemm_tn(
     match k {
         2 => gemm_tn_k::<2>(k, p, q, args),
         4 => gemm_tn_k::<4>(k, p, q, args),
+        5 => gemm_tn_k::<5>(k, p, q, args),
         6 => gemm_tn_k::<6>(k, p, q, args),
         8 => gemm_tn_k::<8>(k, p, q, args),
         10 => gemm_tn_k::<10>(k, p, q, args),
@@ -77,14 +80,15 @@ fn gemm_tn_k<const K: usize>(
     }
 }
 
-/// C = A B: A is r × k (`lda`), B is k × q (`ldb`), C is r × q (`ldc`),
-/// overwritten. Column j of C is Σ_l B[l, j] A[:, l] (contiguous axpys).
+/// C = β C + A B: A is r × k (`lda`), B is k × q (`ldb`), C is r × q
+/// (`ldc`). Column j of C is Σ_l B[l, j] A[:, l] (contiguous axpys).
 ///
-/// The axpy length r is nz = 2n + m or nu = n; the common lengths are
-/// compile-time constants, as in [`gemm_tn`].
+/// The axpy length r is nz = 2n + m, nx = 2n or nu = n; the common
+/// lengths are compile-time constants, as in [`gemm_tn`].
 #[allow(clippy::too_many_arguments)]
 pub fn gemm_nn(
     (r, k, q): (usize, usize, usize),
+    beta: f64,
     a: &[f64],
     lda: usize,
     b: &[f64],
@@ -92,26 +96,39 @@ pub fn gemm_nn(
     c: &mut [f64],
     ldc: usize,
 ) {
-    let args = (a, lda, b, ldb, c, ldc);
+    let args = (beta, a, lda, b, ldb, c, ldc);
     match r {
         2 => gemm_nn_r::<2>(r, k, q, args),
         4 => gemm_nn_r::<4>(r, k, q, args),
         5 => gemm_nn_r::<5>(r, k, q, args),
         8 => gemm_nn_r::<8>(r, k, q, args),
+        10 => gemm_nn_r::<10>(r, k, q, args),
         20 => gemm_nn_r::<20>(r, k, q, args),
         _ => gemm_nn_r::<0>(r, k, q, args),
     }
 }
 
-type NnArgs<'a> = (&'a [f64], usize, &'a [f64], usize, &'a mut [f64], usize);
+type NnArgs<'a> = (
+    f64,
+    &'a [f64],
+    usize,
+    &'a [f64],
+    usize,
+    &'a mut [f64],
+    usize,
+);
 
 /// [`gemm_nn`] with the axpy length fixed to `R` (`R` = 0: r at run time).
 #[inline(always)]
-fn gemm_nn_r<const R: usize>(r: usize, k: usize, q: usize, (a, lda, b, ldb, c, ldc): NnArgs) {
+fn gemm_nn_r<const R: usize>(r: usize, k: usize, q: usize, (beta, a, lda, b, ldb, c, ldc): NnArgs) {
     let r = if R == 0 { r } else { R };
     for j in 0..q {
         let cj = &mut c[j * ldc..j * ldc + r];
-        cj.fill(0.0);
+        if beta == 0.0 {
+            cj.fill(0.0);
+        } else if beta != 1.0 {
+            cj.iter_mut().for_each(|v| *v *= beta);
+        }
         for l in 0..k {
             let blj = b[j * ldb + l];
             if blj == 0.0 {
@@ -224,6 +241,7 @@ mod tests {
         let mut d = DMatrix::from_element(8, 3, 9.0);
         gemm_nn(
             (7, 4, 3),
+            0.0,
             a.as_slice(),
             7,
             b.as_slice(),
@@ -235,6 +253,24 @@ mod tests {
         for i in 0..7 {
             for j in 0..3 {
                 assert!((d[(i, j)] - want[(i, j)]).abs() < 1e-12);
+            }
+        }
+        assert_eq!(d[(7, 2)], 9.0);
+        // Accumulating: D[0..7, 0..3] = ½ D + A B.
+        let before = d.clone();
+        gemm_nn(
+            (7, 4, 3),
+            0.5,
+            a.as_slice(),
+            7,
+            b.as_slice(),
+            6,
+            d.as_mut_slice(),
+            8,
+        );
+        for i in 0..7 {
+            for j in 0..3 {
+                assert!((d[(i, j)] - (0.5 * before[(i, j)] + want[(i, j)])).abs() < 1e-12);
             }
         }
         assert_eq!(d[(7, 2)], 9.0);
