@@ -6,6 +6,7 @@
 //! * [`diff`]: derivatives by forward-mode automatic differentiation;
 //! * [`problem`] and [`presets`]: the optimal-control problem;
 //! * [`solver`]: PD guess, DDP/iLQR, adjoint, SQP and the KKT check;
+//! * [`trig`]: sin and cos with one argument reduction (for wasm);
 //! * [`online`]: model-predictive control, and (`--features rapier`)
 //!   [`world`], the chain in an independent physics engine.
 // Index loops mirror the subscripts of the maths they implement (M_ij,
@@ -20,6 +21,7 @@ pub mod online;
 pub mod presets;
 pub mod problem;
 pub mod solver;
+pub mod trig;
 #[cfg(feature = "rapier")]
 pub mod world;
 

@@ -3,6 +3,9 @@
 //   BENCH_ONLY=seed,chain5/ddp node tests/page/bench.mjs 5   (a subset: task or task/solver)
 // Native figures are the CLI's solve_ms (release build), wasm figures include
 // constructing the Session (validation and the PD guess, well under 1 ms).
+// Native and wasm take different sin/cos (glibc; crate::trig in wasm), so
+// their iterates can part in the last bits, and on chain5 (the ill-
+// conditioned preset) their paths: the table gives both iteration counts.
 import { execFileSync } from "node:child_process";
 import fs from "node:fs";
 import path from "node:path";
@@ -81,10 +84,10 @@ const natAfter = cases.map(native);
 const nat = natBefore.map((a, i) => (natAfter[i].median < a.median ? natAfter[i] : a));
 const f = (v) => v.toFixed(2).padStart(9);
 console.log(`wasm vs native, ${repeats} runs each, median ms (min–max; native: the faster of two passes); ${new Date().toISOString()}`);
-console.log("| case | status | iterations | native ms | node ms | chromium ms | node/native | chromium/native | chromium ms/iteration |");
+console.log("| case | status | iterations (native / wasm) | native ms | node ms | chromium ms | node/native | chromium/native | chromium ms/iteration |");
 console.log("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
 cases.forEach((c, i) => {
   const name = `${c.task}${c.steps ? `(N=${c.steps})` : ""}/${c.integrator ?? "euler"}/${c.solver}`;
   const n = nat[i], o = nodeRes[i], b = chrome[i];
-  console.log(`| ${name} | ${b.status} | ${b.iterations} | ${f(n.median)} (${n.min.toFixed(2)}–${n.max.toFixed(2)}) | ${f(o.median)} (${o.min.toFixed(2)}–${o.max.toFixed(2)}) | ${f(b.median)} (${b.min.toFixed(2)}–${b.max.toFixed(2)}) | ${(o.median / n.median).toFixed(2)} | ${(b.median / n.median).toFixed(2)} | ${b.per_iteration.toFixed(3)} |`);
+  console.log(`| ${name} | ${b.status} | ${n.iterations} / ${b.iterations} | ${f(n.median)} (${n.min.toFixed(2)}–${n.max.toFixed(2)}) | ${f(o.median)} (${o.min.toFixed(2)}–${o.max.toFixed(2)}) | ${f(b.median)} (${b.min.toFixed(2)}–${b.max.toFixed(2)}) | ${(o.median / n.median).toFixed(2)} | ${(b.median / n.median).toFixed(2)} | ${b.per_iteration.toFixed(3)} |`);
 });

@@ -206,17 +206,17 @@ impl<const K: usize, const P: usize> Real for Dual2<K, P> {
     }
     #[inline]
     fn sin(self) -> Self {
-        let (s, c) = self.re.sin_cos();
+        let (s, c) = crate::trig::sin_cos(self.re);
         self.chain(s, c, -s)
     }
     #[inline]
     fn cos(self) -> Self {
-        let (s, c) = self.re.sin_cos();
+        let (s, c) = crate::trig::sin_cos(self.re);
         self.chain(c, -s, -c)
     }
     #[inline]
     fn sin_cos(self) -> (Self, Self) {
-        let (s, c) = self.re.sin_cos();
+        let (s, c) = crate::trig::sin_cos(self.re);
         (self.chain(s, c, -s), self.chain(c, -s, -c))
     }
 }
