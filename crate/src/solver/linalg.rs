@@ -33,6 +33,27 @@ pub fn gemm_tn(
     c: &mut [f64],
     ldc: usize,
 ) {
+    gemm_tn_inlined((k, p, q), alpha, a, lda, b, ldb, beta, c, ldc)
+}
+
+/// [`gemm_tn`] inlined into its caller: where the caller's dimensions are
+/// compile-time constants (DDP's fixed-size sweeps) the dispatch folds and
+/// the loops unroll (callgrind, DDP: seed −12 %, swingup2 −8.5 %). Inlined
+/// everywhere it added 30 KB to the page's gzipped wasm, so the generic
+/// callers keep the out-of-line [`gemm_tn`].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn gemm_tn_inlined(
+    (k, p, q): (usize, usize, usize),
+    alpha: f64,
+    a: &[f64],
+    lda: usize,
+    b: &[f64],
+    ldb: usize,
+    beta: f64,
+    c: &mut [f64],
+    ldc: usize,
+) {
     let args = (alpha, a, lda, b, ldb, beta, c, ldc);
     match k {
         2 => gemm_tn_k::<2>(k, p, q, args),
@@ -87,6 +108,23 @@ fn gemm_tn_k<const K: usize>(
 /// lengths are compile-time constants, as in [`gemm_tn`].
 #[allow(clippy::too_many_arguments)]
 pub fn gemm_nn(
+    (r, k, q): (usize, usize, usize),
+    beta: f64,
+    a: &[f64],
+    lda: usize,
+    b: &[f64],
+    ldb: usize,
+    c: &mut [f64],
+    ldc: usize,
+) {
+    gemm_nn_inlined((r, k, q), beta, a, lda, b, ldb, c, ldc)
+}
+
+/// [`gemm_nn`] inlined into its caller, for the same reason as
+/// [`gemm_tn_inlined`].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn gemm_nn_inlined(
     (r, k, q): (usize, usize, usize),
     beta: f64,
     a: &[f64],

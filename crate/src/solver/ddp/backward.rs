@@ -5,7 +5,9 @@
 use super::Ddp;
 use crate::diff::step::weighted_hessian;
 use crate::problem::Ocp;
-use crate::solver::linalg::{cholesky, cholesky_solve, gemm_nn, gemm_tn};
+use crate::solver::linalg::{
+    cholesky, cholesky_solve, gemm_nn, gemm_nn_inlined, gemm_tn, gemm_tn_inlined,
+};
 
 impl Ddp {
     /// Adds the step-`t` constraint terms of the augmented Lagrangian
@@ -76,10 +78,10 @@ impl Ddp {
         // leading nz·nx entries).
         let vf_x = self.vf_x.as_mut_slice();
         let vf_u = self.vf_u.as_mut_slice();
-        gemm_nn((nz, nx, nx), 0.0, vzz, nz, fx, nx, vf_x, nz);
-        gemm_nn((nz, nx, nu), 0.0, vzz, nz, fu, nx, vf_u, nz);
+        nn::<NX>((nz, nx, nx), 0.0, vzz, nz, fx, nx, vf_x, nz);
+        nn::<NX>((nz, nx, nu), 0.0, vzz, nz, fu, nx, vf_u, nz);
         let qzz = self.qzz.as_mut_slice();
-        gemm_tn((nx, nx, nx), 1.0, fx, nx, vf_x, nz, 0.0, qzz, nz);
+        tn::<NX>((nx, nx, nx), 1.0, fx, nx, vf_x, nz, 0.0, qzz, nz);
         for a in nx..nz {
             for j in 0..nx {
                 let v = vf_x[j * nz + a];
@@ -89,18 +91,18 @@ impl Ddp {
             qzz[a * nz + nx..(a + 1) * nz].copy_from_slice(&vzz[a * nz + nx..(a + 1) * nz]);
         }
         let quu = self.quu.as_mut_slice();
-        gemm_tn((nx, nu, nu), 1.0, fu, nx, vf_u, nz, 0.0, quu, nu);
+        tn::<NX>((nx, nu, nu), 1.0, fu, nx, vf_u, nz, 0.0, quu, nu);
         // Q_xu = F_xᵀ (V'_xx F_u), Q_νu = V'_νx F_u.
         let qzu = self.qzu.as_mut_slice();
-        gemm_tn((nx, nx, nu), 1.0, fx, nx, vf_u, nz, 0.0, qzu, nz);
+        tn::<NX>((nx, nx, nu), 1.0, fx, nx, vf_u, nz, 0.0, qzu, nz);
         for i in 0..nu {
             qzu[i * nz + nx..(i + 1) * nz].copy_from_slice(&vf_u[i * nz + nx..(i + 1) * nz]);
         }
         let qz = self.qz.as_mut_slice();
-        gemm_tn((nx, nx, 1), 1.0, fx, nx, vz, nz, 0.0, qz, nz);
+        tn::<NX>((nx, nx, 1), 1.0, fx, nx, vz, nz, 0.0, qz, nz);
         qz[nx..nz].copy_from_slice(&vz[nx..nz]);
         let qu = self.qu.as_mut_slice();
-        gemm_tn((nx, nu, 1), 1.0, fu, nx, vz, nz, 0.0, qu, nu);
+        tn::<NX>((nx, nu, 1), 1.0, fu, nx, vz, nz, 0.0, qu, nu);
         // ℓ = uᵀRu + (x − x_g)ᵀQ(x − x_g): diagonal, no cross term.
         for i in 0..nx {
             qz[i] += 2.0 * ocp.q[i] * (x[i] - ocp.goal[i]);
@@ -145,7 +147,7 @@ impl Ddp {
         if self.mu > 0.0 {
             let (fx, fu) = (self.fx[t].as_slice(), self.fu[t].as_slice());
             let mu = self.mu;
-            gemm_tn(
+            tn::<NX>(
                 (nx, nu, nu),
                 mu,
                 fu,
@@ -156,7 +158,7 @@ impl Ddp {
                 self.quu_reg.as_mut_slice(),
                 nu,
             );
-            gemm_tn(
+            tn::<NX>(
                 (nx, nx, nu),
                 mu,
                 fx,
@@ -256,7 +258,7 @@ impl Ddp {
         let (quu, qzu) = (self.quu.as_slice(), self.qzu.as_slice());
         // w = Q_uu k + Q_u, then V_z = Q_z + K_zᵀ w + Q_zu k.
         let w = &mut self.col[..nu];
-        gemm_nn((nu, nu, 1), 0.0, quu, nu, kt, nu, w, nu);
+        nn::<NX>((nu, nu, 1), 0.0, quu, nu, kt, nu, w, nu);
         for (wi, qi) in w.iter_mut().zip(self.qu.iter()) {
             *wi += qi;
         }
@@ -274,7 +276,7 @@ impl Ddp {
         // symmetric, and the symmetric part of 2K_zᵀQ_uz is
         // K_zᵀQ_uz + Q_uzᵀK_z (this also removes rounding asymmetry).
         let wt = self.wt.as_mut_slice();
-        gemm_nn((nz, nu, nu), 0.0, gain, nz, quu, nu, wt, nz);
+        nn::<NX>((nz, nu, nu), 0.0, gain, nz, quu, nu, wt, nz);
         for (a, b) in wt.iter_mut().zip(qzu) {
             *a += 2.0 * b;
         }
@@ -441,5 +443,47 @@ impl Ddp {
             }
         }
         Ok(())
+    }
+}
+
+/// [`gemm_tn`] in the fixed-size sweeps (NX > 0), where its dimensions are
+/// constants and it is inlined; out of line in the generic one (NX = 0).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn tn<const NX: usize>(
+    dims: (usize, usize, usize),
+    alpha: f64,
+    a: &[f64],
+    lda: usize,
+    b: &[f64],
+    ldb: usize,
+    beta: f64,
+    c: &mut [f64],
+    ldc: usize,
+) {
+    if NX == 0 {
+        gemm_tn(dims, alpha, a, lda, b, ldb, beta, c, ldc)
+    } else {
+        gemm_tn_inlined(dims, alpha, a, lda, b, ldb, beta, c, ldc)
+    }
+}
+
+/// [`gemm_nn`] likewise.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn nn<const NX: usize>(
+    dims: (usize, usize, usize),
+    beta: f64,
+    a: &[f64],
+    lda: usize,
+    b: &[f64],
+    ldb: usize,
+    c: &mut [f64],
+    ldc: usize,
+) {
+    if NX == 0 {
+        gemm_nn(dims, beta, a, lda, b, ldb, c, ldc)
+    } else {
+        gemm_nn_inlined(dims, beta, a, lda, b, ldb, c, ldc)
     }
 }
