@@ -3,8 +3,8 @@
 //! Every forward-dynamics call needs (sin φ_i, cos φ_i) of each absolute
 //! link angle. In wasm, `f64::sin_cos` is two separate calls into the Rust
 //! port of musl's libm, each with its own reduction by π/2 (`rem_pio2`):
-//! 12–15 % of an adjoint or iLQR solve of seed in V8 (Node's CPU profile),
-//! against 3–4 % for glibc's `sincos` natively (perf). So wasm uses
+//! 15 % of an adjoint solve of seed and 8 % of an iLQR solve in V8 (Node's
+//! CPU profile), against 3–4 % for glibc's `sincos` natively (perf). So wasm uses
 //! [`reduced_sin_cos`] below. Natively glibc stays: its FMA variant beats
 //! this code compiled for baseline x86-64 (with it, DDP solves of seed
 //! and swingup2 took 2–6 % longer in criterion), so native and wasm
