@@ -258,26 +258,9 @@ impl Riccati {
                 self.pt[(i, 0)] += s;
             }
             let (pn, a_s, b_s) = (pnext.as_slice(), a.as_slice(), b.as_slice());
-            gemm_nn(
-                (nx, nx, nx),
-                0.0,
-                pn,
-                nx,
-                a_s,
-                nx,
-                self.pa.as_mut_slice(),
-                nx,
-            );
-            gemm_nn(
-                (nx, nx, nu),
-                0.0,
-                pn,
-                nx,
-                b_s,
-                nx,
-                self.pb.as_mut_slice(),
-                nx,
-            );
+            let (pa, pb) = (self.pa.as_mut_slice(), self.pb.as_mut_slice());
+            gemm_nn((nx, nx, nx), 0.0, pn, nx, a_s, nx, pa, nx);
+            gemm_nn((nx, nx, nu), 0.0, pn, nx, b_s, nx, pb, nx);
             self.qxx.copy_from(&h.view((0, 0), (nx, nx)));
             self.qux.copy_from(&h.view((nx, 0), (nu, nx)));
             self.quu.copy_from(&h.view((nx, nx), (nu, nu)));
@@ -289,32 +272,16 @@ impl Riccati {
             }
             let (pa, pb, pt) = (self.pa.as_slice(), self.pb.as_slice(), self.pt.as_slice());
             let (qxx, qux) = (self.qxx.as_mut_slice(), self.qux.as_mut_slice());
+            let (quu, qx, qu) = (
+                self.quu.as_mut_slice(),
+                self.qx.as_mut_slice(),
+                self.qu.as_mut_slice(),
+            );
             gemm_tn((nx, nx, nx), 1.0, a_s, nx, pa, nx, 1.0, qxx, nx);
             gemm_tn((nx, nu, nx), 1.0, b_s, nx, pa, nx, 1.0, qux, nu);
-            let quu = self.quu.as_mut_slice();
             gemm_tn((nx, nu, nu), 1.0, b_s, nx, pb, nx, 1.0, quu, nu);
-            gemm_tn(
-                (nx, nx, w),
-                1.0,
-                a_s,
-                nx,
-                pt,
-                nx,
-                0.0,
-                self.qx.as_mut_slice(),
-                nx,
-            );
-            gemm_tn(
-                (nx, nu, w),
-                1.0,
-                b_s,
-                nx,
-                pt,
-                nx,
-                0.0,
-                self.qu.as_mut_slice(),
-                nu,
-            );
+            gemm_tn((nx, nx, w), 1.0, a_s, nx, pt, nx, 0.0, qx, nx);
+            gemm_tn((nx, nu, w), 1.0, b_s, nx, pt, nx, 0.0, qu, nu);
             for i in 0..nx {
                 self.qx[(i, 0)] += lq.g[t * k + i];
             }
