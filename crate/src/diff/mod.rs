@@ -2,7 +2,7 @@
 //! differentiation through the one generic implementation in [`crate::model`].
 
 pub mod dual;
-pub mod dual2;
+mod planar;
 pub mod real;
 pub mod step;
 

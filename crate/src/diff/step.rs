@@ -9,13 +9,9 @@
 //!
 //! For the two Euler schemes the step is F = (linear in x) + dt·(…)·q̈, so
 //! Σ_i w_i ∇²F_i = Σ_i c_i ∇²q̈_i with c = dt·w_q̇ (explicit) or
-//! c = dt·w_q̇ + dt²·w_q (semi-implicit). Since q̈ = M(q)⁻¹(u − b(q, q̇)) is
-//! affine in u, with λ(q) = M(q)⁻¹ c (M symmetric) the scalar φ = cᵀq̈ has
-//! ∂φ/∂u = λ(q), hence ∇²_uu φ = 0, ∇²_{u q̇} φ = 0, ∇²_{u q} φ = ∂λ/∂q, and
-//! only the 2n × 2n block ∇²_xx φ needs second-order AD
-//! ([`weighted_hessian_affine_k`]: φ = λ(q)ᵀ(u − b(q, q̇)), with λ in
-//! [`Dual2`](super::dual2::Dual2) over the n directions of q and the bias b
-//! in `Dual2` over the 2n state directions).
+//! c = dt·w_q̇ + dt²·w_q (semi-implicit), and that Hessian has a closed form
+//! from the chain's Lagrangian in absolute angles, O(n²) per call
+//! ([`super::planar`]; no automatic differentiation at all).
 //!
 //! RK4 is not affine in u and takes the general path
 //! [`weighted_hessian_nested`]: K evaluations in `Dual<Dual<f64, 1>, K>`,
@@ -26,12 +22,9 @@
 //! picks it from the run-time link count.
 
 use super::dual::Dual;
-use super::dual2::Dual2;
+use super::planar::weighted_hessian_euler;
 use crate::model::discrete::Discrete;
-use crate::model::dynamics::{
-    bias_forces, forward_dynamics_factored, inverse_dynamics, ldl_solve, ldl_substitute,
-    mass_matrix,
-};
+use crate::model::dynamics::{forward_dynamics_factored, inverse_dynamics, ldl_substitute};
 use crate::model::{Integrator, MAX_LINKS};
 use nalgebra::DMatrix;
 
@@ -49,23 +42,6 @@ macro_rules! dispatch {
             4 => $f::<12, 4, 8>($($arg),*),
             5 => $f::<15, 5, 10>($($arg),*),
             6..=8 => $f::<24, 8, 16>($($arg),*),
-            n => unreachable!("link count {n} passed validation"),
-        }
-    };
-}
-
-/// Link count n → (N, 2N, N(2N+1), N(N+1)/2): the const parameters of
-/// [`weighted_hessian_affine_k`], with the capacity N ≥ n binned as in
-/// [`dispatch`].
-macro_rules! dispatch_affine {
-    ($n:expr, $f:ident ( $($arg:expr),* )) => {
-        match $n {
-            1 => $f::<1, 2, 3, 1>($($arg),*),
-            2 => $f::<2, 4, 10, 3>($($arg),*),
-            3 => $f::<3, 6, 21, 6>($($arg),*),
-            4 => $f::<4, 8, 36, 10>($($arg),*),
-            5 => $f::<5, 10, 55, 15>($($arg),*),
-            6..=8 => $f::<8, 16, 136, 36>($($arg),*),
             n => unreachable!("link count {n} passed validation"),
         }
     };
@@ -262,14 +238,22 @@ fn jacobian_k<const K: usize, const N: usize, const X: usize>(
 pub fn weighted_hessian(d: &Discrete, x: &[f64], u: &[f64], w: &[f64], h: &mut DMatrix<f64>) {
     match d.integrator {
         Integrator::Euler | Integrator::SemiImplicit => {
-            dispatch_affine!(d.n(), weighted_hessian_affine_k(d, x, u, w, h))
+            // Array capacities binned as in `dispatch`.
+            match d.n() {
+                1 => weighted_hessian_euler::<1>(d, x, u, w, h),
+                2 => weighted_hessian_euler::<2>(d, x, u, w, h),
+                3 => weighted_hessian_euler::<3>(d, x, u, w, h),
+                4 => weighted_hessian_euler::<4>(d, x, u, w, h),
+                5 => weighted_hessian_euler::<5>(d, x, u, w, h),
+                _ => weighted_hessian_euler::<{ MAX_LINKS }>(d, x, u, w, h),
+            }
         }
         Integrator::Rk4 => weighted_hessian_nested(d, x, u, w, h),
     }
 }
 
 /// [`weighted_hessian`] by 3n nested-dual passes through the whole step, for
-/// any integrator; the reference the fast path is tested against.
+/// any integrator; the reference the closed form is tested against.
 ///
 /// Only RK4 needs it in a solve, so it is compiled for three capacities
 /// (n ≤ 2, ≤ 5, ≤ 8; unused directions stay zero) rather than for every n:
@@ -286,88 +270,6 @@ pub fn weighted_hessian_nested(
         0..=2 => weighted_hessian_k::<6, 2, 4>(d, x, u, w, h),
         3..=5 => weighted_hessian_k::<15, 5, 10>(d, x, u, w, h),
         _ => weighted_hessian_k::<24, { MAX_LINKS }, { 2 * MAX_LINKS }>(d, x, u, w, h),
-    }
-}
-
-/// The Euler / semi-implicit path: N links, X = 2N state directions,
-/// P = X(X+1)/2 and PQ = N(N+1)/2 packed Hessian entries.
-///
-/// φ = cᵀq̈ = cᵀM(q)⁻¹ r(q, q̇) = λ(q)ᵀ r(q, q̇), with r = u − b(q, q̇) and
-/// λ = M⁻¹c (M symmetric). M and its LDLᵀ solve, the O(n²) and O(n³) part,
-/// depend on q only, so λ is evaluated in `Dual2` over the N directions of q
-/// and only the O(n) Newton–Euler bias r in `Dual2` over all X; then
-/// φ = Σ_i λ_i r_i with λ_i lifted to X directions. The gradient of λ is
-/// ∇²_{uq} φ at no extra cost. Against q̈ in `Dual2` over X, which spent
-/// most of its work on the zero q̇ parts of M, this took the criterion
-/// `dynamics/second_derivatives` median from 685 ns, 22.6 µs and 102 µs to
-/// 401 ns, 9.4 µs and 37 µs for n = 2, 5 and 8.
-fn weighted_hessian_affine_k<const N: usize, const X: usize, const P: usize, const PQ: usize>(
-    d: &Discrete,
-    x: &[f64],
-    u: &[f64],
-    w: &[f64],
-    h: &mut DMatrix<f64>,
-) {
-    type D2<const K: usize, const Q: usize> = Dual2<K, Q>;
-    let (n, nx) = (d.n(), d.nx());
-    debug_assert!(n <= N && nx <= X);
-    let dt = d.dt;
-    let chain = &d.chain;
-    // λ(q) = M(q)⁻¹ c in Dual2 over q.
-    let mut qq = [D2::<N, PQ>::constant(0.0); N];
-    let mut lam = [D2::<N, PQ>::constant(0.0); N];
-    for i in 0..n {
-        qq[i] = D2::var(x[i], i);
-        let c = match d.integrator {
-            Integrator::SemiImplicit => dt * w[n + i] + dt * dt * w[i],
-            _ => dt * w[n + i],
-        };
-        lam[i] = D2::constant(c);
-    }
-    let mut m = [[D2::<N, PQ>::constant(0.0); N]; N];
-    mass_matrix(chain, &qq, &mut m);
-    ldl_solve(n, &mut m, &mut lam);
-    // r = u − b(q, q̇) in Dual2 over (q, q̇).
-    let mut q = [D2::<X, P>::constant(0.0); N];
-    let mut qd = [D2::<X, P>::constant(0.0); N];
-    for i in 0..n {
-        q[i] = D2::var(x[i], i);
-        qd[i] = D2::var(x[n + i], n + i);
-    }
-    let mut bias = [D2::<X, P>::constant(0.0); N];
-    bias_forces::<_, N>(chain, &q, &qd, chain.gravity, &mut bias);
-    // φ = Σ_i λ_i (u_i − b_i), λ_i lifted: its q-part of g and of the
-    // Hessian, zero in the q̇ directions.
-    // Directions: q_i is i, q̇_i is n + i (not N + i: with N > n the
-    // directions from 2n on are unused).
-    let mut phi = D2::<X, P>::constant(0.0);
-    for i in 0..n {
-        let mut l = D2::<X, P>::constant(lam[i].re);
-        l.g[..n].copy_from_slice(&lam[i].g[..n]);
-        for a in 0..n {
-            for b in a..n {
-                l.h[D2::<X, P>::index(a, b)] = lam[i].h[D2::<N, PQ>::index(a, b)];
-            }
-        }
-        phi += l * (D2::constant(u[i]) - bias[i]);
-    }
-    for a in 0..nx {
-        for b in a..nx {
-            let v = phi.h[D2::<X, P>::index(a, b)];
-            h[(a, b)] = v;
-            h[(b, a)] = v;
-        }
-    }
-    // ∇²_{uq} φ = ∂λ/∂q; the u-u and u-q̇ blocks are zero (φ is affine in u
-    // and λ does not depend on q̇).
-    for j in 0..n {
-        for k in 0..n {
-            h[(nx + j, k)] = lam[j].g[k];
-            h[(k, nx + j)] = lam[j].g[k];
-            h[(nx + j, n + k)] = 0.0;
-            h[(n + k, nx + j)] = 0.0;
-            h[(nx + j, nx + k)] = 0.0;
-        }
     }
 }
 
@@ -491,10 +393,10 @@ mod tests {
         }
     }
 
-    /// The structured Euler / semi-implicit path equals the K-pass nested
+    /// The closed-form Euler / semi-implicit Hessian equals the K-pass nested
     /// duals through the whole step (up to rounding), for every link count.
     #[test]
-    fn affine_path_equals_nested_duals() {
+    fn closed_form_hessian_equals_nested_duals() {
         each_affine_case(11, |d, z, rng| {
             let (n, nx, k) = (d.n(), d.nx(), z.len());
             let w: Vec<f64> = (0..nx).map(|_| rng.gen_range(-50.0..50.0)).collect();

@@ -62,19 +62,6 @@ pub fn inverse_dynamics<T: Real, const L: usize>(
     newton_euler::<T, L>(chain, &s, &c, qd, Some(qdd), gravity, u);
 }
 
-/// The bias forces b(q, q̇) = C(q, q̇) + g·G₁(q): [`inverse_dynamics`] at
-/// q̈ = 0, without the acceleration terms.
-pub fn bias_forces<T: Real, const L: usize>(
-    chain: &Chain,
-    q: &[T],
-    qd: &[T],
-    gravity: f64,
-    u: &mut [T],
-) {
-    let (s, c) = absolute_angles::<T, L>(q);
-    newton_euler::<T, L>(chain, &s, &c, qd, None, gravity, u);
-}
-
 /// [`inverse_dynamics`] from the sines and cosines of the absolute angles,
 /// which [`forward_dynamics`] shares with [`mass_matrix`]: computing them
 /// once halves the `sin_cos` calls of a dynamics step. `qdd` = None means
@@ -195,13 +182,6 @@ fn composite_inertia<T: Real, const L: usize>(
             m[j][i] = v;
         }
     }
-}
-
-/// Solves M x = b in place for symmetric positive definite M by LDLᵀ.
-/// `m` is overwritten by the factors.
-pub fn ldl_solve<T: Real, const L: usize>(n: usize, m: &mut [[T; L]; L], b: &mut [T]) {
-    ldl_factor(n, m);
-    ldl_substitute(n, m, b);
 }
 
 /// Overwrites the leading n × n block of symmetric positive definite `m`
@@ -399,8 +379,7 @@ mod tests {
                 }
                 // Positive definite: LDLᵀ pivots all positive.
                 let mut f = m;
-                let mut b = vec![1.0; n];
-                ldl_solve(n, &mut f, &mut b);
+                ldl_factor(n, &mut f);
                 for i in 0..n {
                     assert!(f[i][i] > 0.0, "pivot {i} = {}", f[i][i]);
                 }

@@ -1,0 +1,260 @@
+//! Σ_i w_i ∇²F_i for the two Euler schemes in closed form, from the planar
+//! chain's Lagrangian in absolute angles: O(n²) scalar work with a handful
+//! of n × n products, where second-order duals carry n(2n+1) Hessian
+//! entries through every operation of Newton–Euler and of the mass matrix.
+//!
+//! # The chain in absolute angles
+//!
+//! With φ = Lq (φ_j = q_1 + … + q_j, L lower-triangular ones), link j's
+//! mass m_j, length l_j, centre of mass at c_j along it, inertia I_j about
+//! it, and S_j = Σ_{k>j} m_k, the kinetic and potential energies are
+//!
+//! ```text
+//!     T = ½ Σ_jk A_jk cos(φ_j − φ_k) φ̇_j φ̇_k,    V = g Σ_j B_j sin φ_j,
+//!     A_jj = m_j c_j² + I_j + l_j² S_j,   A_jk = l_j (m_k c_k + l_k S_k) (j < k),
+//!     B_j = m_j c_j + l_j S_j,
+//! ```
+//!
+//! so Lagrange's equations give the generalised forces on the φ_j
+//!
+//! ```text
+//!     Q_j(φ, φ̇, φ̈) = Σ_k A_jk [cos(φ_j − φ_k) φ̈_k + sin(φ_j − φ_k) φ̇_k²] + g B_j cos φ_j
+//! ```
+//!
+//! and the joint torques ID(q, q̇, q̈) = LᵀQ(Lq, Lq̇, Lq̈) (virtual work:
+//! τᵀδq = Qᵀδφ). Every term couples two links only, which is what makes its
+//! derivatives cheap (the same form as the report's 2-link M, C, G).
+//!
+//! # The weighted Hessian
+//!
+//! For both Euler schemes Σ_i w_i ∇²F_i = ∇²(cᵀq̈) with c = dt·w_q̇
+//! (explicit) or c = dt·w_q̇ + dt²·w_q (semi-implicit); see `diff::step`.
+//! Differentiating ID(q, q̇, q̈(θ)) = u twice, with λ = M⁻¹c, θ = (q, q̇, u),
+//! A = ∂q̈/∂θ and G = ∂(Mλ)/∂θ at fixed λ (non-zero in q only):
+//!
+//! ```text
+//!     ∇²(cᵀq̈) = −∇²_θθ[λᵀ ID] − GᵀA − AᵀG          (λ, q̈ held fixed in ID)
+//! ```
+//!
+//! With A_x = −M⁻¹ ∂ID/∂x, A_u = M⁻¹ and W = M⁻¹G_q that is
+//!
+//! ```text
+//!     H_qq = −S_qq + Wᵀ ID_q + ID_qᵀ W     H_qq̇ = −S_qq̇ + Wᵀ ID_q̇     H_q̇q̇ = −S_q̇q̇
+//!     H_uq = −W                            H_uq̇ = H_uu = 0
+//! ```
+//!
+//! where S = λᵀID = μᵀQ, μ = Lλ, and the q-derivatives are Lᵀ(·)L of the
+//! φ-derivatives. This is the identity of Carpentier & Mansard (2018,
+//! "Analytical Derivatives of Rigid Body Dynamics Algorithms") taken to
+//! second order; the test against the nested duals of `diff::step` holds it
+//! to rounding for every link count and both schemes.
+
+use crate::model::discrete::Discrete;
+use crate::model::dynamics::{ldl_factor, ldl_substitute};
+use crate::model::Integrator;
+use nalgebra::DMatrix;
+
+/// (Lᵀ X L)_ab = Σ_{j ≥ a} Σ_{k ≥ b} X_jk, in place, by suffix sums.
+#[inline]
+fn congruence<const N: usize>(n: usize, x: &mut [[f64; N]; N]) {
+    for row in x.iter_mut().take(n) {
+        for k in (0..n.saturating_sub(1)).rev() {
+            row[k] += row[k + 1];
+        }
+    }
+    for j in (0..n.saturating_sub(1)).rev() {
+        for b in 0..n {
+            x[j][b] += x[j + 1][b];
+        }
+    }
+}
+
+/// H = Σ_i w_i ∇²F_i(x, u) for the explicit and semi-implicit Euler steps,
+/// ordered (q, q̇, u), for chains of at most N links.
+pub(super) fn weighted_hessian_euler<const N: usize>(
+    d: &Discrete,
+    x: &[f64],
+    u: &[f64],
+    w: &[f64],
+    h: &mut DMatrix<f64>,
+) {
+    let n = d.n();
+    debug_assert!(n <= N);
+    let (dt, g) = (d.dt, d.chain.gravity);
+    let links = &d.chain.links;
+    // Coefficients of T and V.
+    let mut a = [[0.0; N]; N];
+    let mut b = [0.0; N];
+    let mut beyond = 0.0;
+    for j in (0..n).rev() {
+        let l = &links[j];
+        a[j][j] = l.mass * l.com * l.com + l.inertia + l.length * l.length * beyond;
+        b[j] = l.mass * l.com + l.length * beyond;
+        beyond += l.mass;
+    }
+    for j in 0..n {
+        for k in j + 1..n {
+            a[j][k] = links[j].length * b[k];
+            a[k][j] = a[j][k];
+        }
+    }
+    // Absolute angles, rates, and the pair terms cos, sin(φ_j − φ_k).
+    let (mut s, mut c) = ([0.0; N], [0.0; N]);
+    let mut om = [0.0; N];
+    let (mut phi, mut rate) = (0.0, 0.0);
+    for j in 0..n {
+        phi += x[j];
+        rate += x[n + j];
+        (s[j], c[j]) = crate::trig::sin_cos(phi);
+        om[j] = rate;
+    }
+    let mut cc = [[1.0; N]; N];
+    let mut ss = [[0.0; N]; N];
+    for j in 0..n {
+        for k in j + 1..n {
+            cc[j][k] = c[j] * c[k] + s[j] * s[k];
+            cc[k][j] = cc[j][k];
+            ss[j][k] = s[j] * c[k] - c[j] * s[k];
+            ss[k][j] = -ss[j][k];
+        }
+    }
+    // M = Lᵀ M_φ L and the bias b = Lᵀ b_φ, then q̈ and λ by one LDLᵀ.
+    let mut m = [[0.0; N]; N];
+    let mut rhs = [0.0; N];
+    for j in 0..n {
+        let mut bias = g * b[j] * c[j];
+        for k in 0..n {
+            m[j][k] = a[j][k] * cc[j][k];
+            bias += a[j][k] * ss[j][k] * om[k] * om[k];
+        }
+        rhs[j] = bias;
+    }
+    for j in (0..n.saturating_sub(1)).rev() {
+        rhs[j] += rhs[j + 1];
+    }
+    congruence(n, &mut m);
+    ldl_factor(n, &mut m);
+    let mut qdd = [0.0; N];
+    let mut lam = [0.0; N];
+    for i in 0..n {
+        qdd[i] = u[i] - rhs[i];
+        lam[i] = match d.integrator {
+            Integrator::SemiImplicit => dt * w[n + i] + dt * dt * w[i],
+            _ => dt * w[n + i],
+        };
+    }
+    ldl_substitute(n, &m, &mut qdd[..n]);
+    ldl_substitute(n, &m, &mut lam[..n]);
+    // φ̈ = L q̈, μ = L λ.
+    let (mut acc, mut mu) = ([0.0; N], [0.0; N]);
+    let (mut sa, mut sm) = (0.0, 0.0);
+    for j in 0..n {
+        sa += qdd[j];
+        sm += lam[j];
+        acc[j] = sa;
+        mu[j] = sm;
+    }
+    // φ-derivatives: ∂Q/∂φ, ∂Q/∂φ̇ (ID's Jacobian at fixed φ̈), ∂(M_φ μ)/∂φ
+    // (G), and the Hessian of S = μᵀQ, each pair (j, k) once.
+    let mut id_p = [[0.0; N]; N];
+    let mut id_v = [[0.0; N]; N];
+    let mut gq = [[0.0; N]; N];
+    let mut s_pp = [[0.0; N]; N];
+    let mut s_pv = [[0.0; N]; N];
+    let mut s_vv = [0.0; N];
+    for j in 0..n {
+        id_p[j][j] = -g * b[j] * s[j];
+        s_pp[j][j] = -g * mu[j] * b[j] * c[j];
+    }
+    for j in 0..n {
+        for k in j + 1..n {
+            let (ajk, cjk, sjk) = (a[j][k], cc[j][k], ss[j][k]);
+            let (wj, wk) = (om[j] * om[j], om[k] * om[k]);
+            // Q_j's term in d = φ_j − φ_k, and Q_k's in −d.
+            let e_jk = ajk * (-sjk * acc[k] + cjk * wk);
+            let e_kj = ajk * (sjk * acc[j] + cjk * wj);
+            id_p[j][j] += e_jk;
+            id_p[j][k] -= e_jk;
+            id_p[k][k] += e_kj;
+            id_p[k][j] -= e_kj;
+            id_v[j][k] = 2.0 * ajk * sjk * om[k];
+            id_v[k][j] = -2.0 * ajk * sjk * om[j];
+            // G: ∂/∂φ of (M_φ μ)_j = Σ_k A_jk cos(φ_j − φ_k) μ_k, μ fixed.
+            let y_jk = ajk * sjk * mu[k];
+            let y_kj = -ajk * sjk * mu[j];
+            gq[j][j] -= y_jk;
+            gq[j][k] += y_jk;
+            gq[k][k] -= y_kj;
+            gq[k][j] += y_kj;
+            // μ_j T_jk + μ_k T_kj: second derivative in d, in (d, φ̇) and in φ̇.
+            let t_dd =
+                ajk * (-cjk * (mu[j] * acc[k] + mu[k] * acc[j]) - sjk * (mu[j] * wk - mu[k] * wj));
+            s_pp[j][j] += t_dd;
+            s_pp[k][k] += t_dd;
+            s_pp[j][k] -= t_dd;
+            s_pp[k][j] -= t_dd;
+            let t_jk = 2.0 * mu[j] * ajk * cjk * om[k];
+            let t_kj = 2.0 * mu[k] * ajk * cjk * om[j];
+            s_pv[j][k] += t_jk;
+            s_pv[k][k] -= t_jk;
+            s_pv[k][j] += t_kj;
+            s_pv[j][j] -= t_kj;
+            s_vv[k] += 2.0 * mu[j] * ajk * sjk;
+            s_vv[j] -= 2.0 * mu[k] * ajk * sjk;
+        }
+    }
+    congruence(n, &mut id_p);
+    congruence(n, &mut id_v);
+    congruence(n, &mut gq);
+    congruence(n, &mut s_pp);
+    congruence(n, &mut s_pv);
+    // W = M⁻¹ G_q, column by column.
+    let mut wm = [[0.0; N]; N];
+    let mut col = [0.0; N];
+    for k in 0..n {
+        for i in 0..n {
+            col[i] = gq[i][k];
+        }
+        ldl_substitute(n, &m, &mut col[..n]);
+        for i in 0..n {
+            wm[i][k] = col[i];
+        }
+    }
+    let nx = 2 * n;
+    let mut vv = 0.0;
+    for a_ in (0..n).rev() {
+        vv += s_vv[a_];
+        // S_q̇q̇ = Lᵀ diag(s_vv) L: entry (a, b) is the suffix sum from max(a, b).
+        for b_ in 0..=a_ {
+            h[(n + a_, n + b_)] = -vv;
+            h[(n + b_, n + a_)] = -vv;
+        }
+    }
+    // Wᵀ ID_q (n × n) for H_qq; the other blocks directly.
+    let mut wid = [[0.0; N]; N];
+    for p in 0..n {
+        for q in 0..n {
+            let (mut wq, mut wv) = (0.0, 0.0);
+            for i in 0..n {
+                wq += wm[i][p] * id_p[i][q];
+                wv += wm[i][p] * id_v[i][q];
+            }
+            wid[p][q] = wq;
+            let v = -s_pv[p][q] + wv;
+            h[(p, n + q)] = v;
+            h[(n + q, p)] = v;
+            h[(nx + p, q)] = -wm[p][q];
+            h[(q, nx + p)] = -wm[p][q];
+            h[(nx + p, n + q)] = 0.0;
+            h[(n + q, nx + p)] = 0.0;
+            h[(nx + p, nx + q)] = 0.0;
+        }
+    }
+    for p in 0..n {
+        for q in p..n {
+            let v = -s_pp[p][q] + wid[p][q] + wid[q][p];
+            h[(p, q)] = v;
+            h[(q, p)] = v;
+        }
+    }
+}
