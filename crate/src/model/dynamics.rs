@@ -66,8 +66,8 @@ pub fn inverse_dynamics<T: Real, const L: usize>(
 /// which [`forward_dynamics`] shares with [`mass_matrix`]: computing them
 /// once halves the `sin_cos` calls of a dynamics step. `qdd` = None means
 /// q̈ = 0, the bias forces b(q, q̇) = C + G: the acceleration terms are then
-/// skipped rather than multiplied by zero, which in second-order duals is
-/// two full products per link.
+/// skipped rather than multiplied by zero (in the dual numbers of RK4's
+/// derivatives, full products).
 fn newton_euler<T: Real, const L: usize>(
     chain: &Chain,
     s: &[T; L],

@@ -231,6 +231,75 @@ pub fn cholesky_solve(l: &DMatrix<f64>, d: usize, b: &mut [f64]) {
     }
 }
 
+/// [`gemm_tn`] in the fixed-size Riccati sweeps of DDP and the SQP (NX > 0),
+/// where its dimensions are constants and it is inlined; out of line in
+/// their generic instances (NX = 0).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn tn<const NX: usize>(
+    dims: (usize, usize, usize),
+    alpha: f64,
+    a: &[f64],
+    lda: usize,
+    b: &[f64],
+    ldb: usize,
+    beta: f64,
+    c: &mut [f64],
+    ldc: usize,
+) {
+    if NX == 0 {
+        gemm_tn(dims, alpha, a, lda, b, ldb, beta, c, ldc)
+    } else {
+        gemm_tn_inlined(dims, alpha, a, lda, b, ldb, beta, c, ldc)
+    }
+}
+
+/// [`gemm_nn`] likewise.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn nn<const NX: usize>(
+    dims: (usize, usize, usize),
+    beta: f64,
+    a: &[f64],
+    lda: usize,
+    b: &[f64],
+    ldb: usize,
+    c: &mut [f64],
+    ldc: usize,
+) {
+    if NX == 0 {
+        gemm_nn(dims, beta, a, lda, b, ldb, c, ldc)
+    } else {
+        gemm_nn_inlined(dims, beta, a, lda, b, ldb, c, ldc)
+    }
+}
+
+/// [`cholesky_solve`] for the `cols` contiguous columns of `x` (d × cols,
+/// column-major), in one call: the SQP's gains K = −Q_uu⁻¹Q_ux and
+/// k = −Q_uu⁻¹q_u are 2n + m + 1 such columns per step, and one call per
+/// column cost more in overhead than in arithmetic (callgrind, chain5 SQP).
+#[inline(always)]
+pub fn cholesky_solve_columns(l: &DMatrix<f64>, d: usize, x: &mut [f64], cols: usize) {
+    let ld = l.nrows();
+    let l = l.as_slice();
+    for b in x[..d * cols].chunks_exact_mut(d) {
+        for i in 0..d {
+            let yi = b[i] / l[i * ld + i];
+            b[i] = yi;
+            for k in i + 1..d {
+                b[k] -= l[i * ld + k] * yi;
+            }
+        }
+        for i in (0..d).rev() {
+            let mut s = b[i];
+            for k in i + 1..d {
+                s -= l[i * ld + k] * b[k];
+            }
+            b[i] = s / l[i * ld + i];
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -5,9 +5,7 @@
 use super::Ddp;
 use crate::diff::step::weighted_hessian;
 use crate::problem::Ocp;
-use crate::solver::linalg::{
-    cholesky, cholesky_solve, gemm_nn, gemm_nn_inlined, gemm_tn, gemm_tn_inlined,
-};
+use crate::solver::linalg::{cholesky, cholesky_solve, nn, tn};
 
 impl Ddp {
     /// Adds the step-`t` constraint terms of the augmented Lagrangian
@@ -443,47 +441,5 @@ impl Ddp {
             }
         }
         Ok(())
-    }
-}
-
-/// [`gemm_tn`] in the fixed-size sweeps (NX > 0), where its dimensions are
-/// constants and it is inlined; out of line in the generic one (NX = 0).
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn tn<const NX: usize>(
-    dims: (usize, usize, usize),
-    alpha: f64,
-    a: &[f64],
-    lda: usize,
-    b: &[f64],
-    ldb: usize,
-    beta: f64,
-    c: &mut [f64],
-    ldc: usize,
-) {
-    if NX == 0 {
-        gemm_tn(dims, alpha, a, lda, b, ldb, beta, c, ldc)
-    } else {
-        gemm_tn_inlined(dims, alpha, a, lda, b, ldb, beta, c, ldc)
-    }
-}
-
-/// [`gemm_nn`] likewise.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn nn<const NX: usize>(
-    dims: (usize, usize, usize),
-    beta: f64,
-    a: &[f64],
-    lda: usize,
-    b: &[f64],
-    ldb: usize,
-    c: &mut [f64],
-    ldc: usize,
-) {
-    if NX == 0 {
-        gemm_nn(dims, beta, a, lda, b, ldb, c, ldc)
-    } else {
-        gemm_nn_inlined(dims, beta, a, lda, b, ldb, c, ldc)
     }
 }

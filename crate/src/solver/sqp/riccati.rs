@@ -44,7 +44,7 @@
 //!   reduced Q_uu fails (the reduced Hessian is then not positive definite).
 
 use crate::model::{MAX_LINKS, MAX_STATE};
-use crate::solver::linalg::{cholesky, cholesky_solve, gemm_nn, gemm_tn};
+use crate::solver::linalg::{cholesky, cholesky_solve, cholesky_solve_columns, nn, tn};
 use nalgebra::DMatrix;
 
 /// Rows of one state constraint in the stacked multiplier vector ν.
@@ -244,164 +244,16 @@ impl Riccati {
             }
             Self::add_constraints(lq, n, rho, pn, pv);
         }
-        let mut free = [0usize; MAX_LINKS];
-        for t in (0..n).rev() {
-            let (a, b, h) = (&lq.a[t], &lq.b[t], &lq.h[t]);
-            let pnext = &self.p_mat[t + 1];
-            // p̃ = p_{t+1} + P_{t+1} d_t in the affine column.
-            self.pt.copy_from(&self.p_vec[t + 1]);
-            for i in 0..nx {
-                let mut s = 0.0;
-                for j in 0..nx {
-                    s += pnext[(i, j)] * lq.d[t * nx + j];
-                }
-                self.pt[(i, 0)] += s;
-            }
-            let (pn, a_s, b_s) = (pnext.as_slice(), a.as_slice(), b.as_slice());
-            let (pa, pb) = (self.pa.as_mut_slice(), self.pb.as_mut_slice());
-            gemm_nn((nx, nx, nx), 0.0, pn, nx, a_s, nx, pa, nx);
-            gemm_nn((nx, nx, nu), 0.0, pn, nx, b_s, nx, pb, nx);
-            self.qxx.copy_from(&h.view((0, 0), (nx, nx)));
-            self.qux.copy_from(&h.view((nx, 0), (nu, nx)));
-            self.quu.copy_from(&h.view((nx, nx), (nu, nu)));
-            for i in 0..nx {
-                self.qxx[(i, i)] += delta;
-            }
-            for i in 0..nu {
-                self.quu[(i, i)] += delta;
-            }
-            let (pa, pb, pt) = (self.pa.as_slice(), self.pb.as_slice(), self.pt.as_slice());
-            let (qxx, qux) = (self.qxx.as_mut_slice(), self.qux.as_mut_slice());
-            let (quu, qx, qu) = (
-                self.quu.as_mut_slice(),
-                self.qx.as_mut_slice(),
-                self.qu.as_mut_slice(),
-            );
-            gemm_tn((nx, nx, nx), 1.0, a_s, nx, pa, nx, 1.0, qxx, nx);
-            gemm_tn((nx, nu, nx), 1.0, b_s, nx, pa, nx, 1.0, qux, nu);
-            gemm_tn((nx, nu, nu), 1.0, b_s, nx, pb, nx, 1.0, quu, nu);
-            gemm_tn((nx, nx, w), 1.0, a_s, nx, pt, nx, 0.0, qx, nx);
-            gemm_tn((nx, nu, w), 1.0, b_s, nx, pt, nx, 0.0, qu, nu);
-            for i in 0..nx {
-                self.qx[(i, 0)] += lq.g[t * k + i];
-            }
-            for i in 0..nu {
-                self.qu[(i, 0)] += lq.g[t * k + nx + i];
-            }
-            // Policy: fixed components take their value, free ones minimise.
-            let km = &mut self.k_mat[t];
-            let kv = &mut self.k_vec[t];
-            km.fill(0.0);
-            kv.fill(0.0);
-            let mut nf = 0;
-            for i in 0..nu {
-                if lq.fixed[t * nu + i] {
-                    kv[(i, 0)] = lq.fixed_val[t * nu + i];
-                } else {
-                    free[nf] = i;
-                    nf += 1;
-                }
-            }
-            if nf > 0 {
-                for (r, &i) in free[..nf].iter().enumerate() {
-                    for (c, &j) in free[..nf].iter().enumerate() {
-                        self.chol[(r, c)] = 0.5 * (self.quu[(i, j)] + self.quu[(j, i)]);
-                    }
-                }
-                if !cholesky(&mut self.chol, nf) {
-                    return Err(LqError::NotConvex(t));
-                }
-                let mut rhs = [0.0; MAX_STATE];
-                for c in 0..nx {
-                    for (r, &i) in free[..nf].iter().enumerate() {
-                        rhs[r] = self.qux[(i, c)];
-                    }
-                    cholesky_solve(&self.chol, nf, &mut rhs[..nf]);
-                    for (r, &i) in free[..nf].iter().enumerate() {
-                        km[(i, c)] = -rhs[r];
-                    }
-                }
-                for c in 0..w {
-                    for (r, &i) in free[..nf].iter().enumerate() {
-                        let mut s = self.qu[(i, c)];
-                        if c == 0 {
-                            for j in 0..nu {
-                                if lq.fixed[t * nu + j] {
-                                    s += self.quu[(i, j)] * lq.fixed_val[t * nu + j];
-                                }
-                            }
-                        }
-                        rhs[r] = s;
-                    }
-                    cholesky_solve(&self.chol, nf, &mut rhs[..nf]);
-                    for (r, &i) in free[..nf].iter().enumerate() {
-                        kv[(i, c)] = -rhs[r];
-                    }
-                }
-            }
-            // V_t: P = Q_xx + Q_uxᵀ K, p = q_x + Q_uxᵀ k (the cross terms
-            // Kᵀ(Q_uu K + Q_ux) vanish: rows of K are zero where fixed and the
-            // bracket is zero where free).
-            let qux = self.qux.as_slice();
-            let qxx = self.qxx.as_mut_slice();
-            gemm_tn((nu, nx, nx), 1.0, qux, nu, km.as_slice(), nu, 1.0, qxx, nx);
-            let qx = self.qx.as_mut_slice();
-            gemm_tn((nu, nx, w), 1.0, qux, nu, kv.as_slice(), nu, 1.0, qx, nx);
-            let pm = &mut self.p_mat[t];
-            for i in 0..nx {
-                for j in 0..nx {
-                    pm[(i, j)] = 0.5 * (self.qxx[(i, j)] + self.qxx[(j, i)]);
-                }
-            }
-            self.p_vec[t].copy_from(&self.qx);
-            Self::add_constraints(lq, t, rho, &mut self.p_mat[t], &mut self.p_vec[t]);
+        // The sizes of the 2- and 5-link chains with a terminal constraint
+        // (the presets and the page's defaults) as compile-time constants,
+        // as in DDP's sweep; everything else generic.
+        match (nx, nu, w) {
+            (4, 2, 5) => self.sweeps::<4, 2, 5>(lq, rho, delta)?,
+            (10, 5, 11) => self.sweeps::<10, 5, 11>(lq, rho, delta)?,
+            _ => self.sweeps::<0, 0, 0>(lq, rho, delta)?,
         }
-        // Sensitivities of the constrained states to ν: the m + 1 columns
-        // rolled forward under the policy; S ν = r collects C_j δx_{t_j} + h_j = 0.
+        // ν from the Schur system the sensitivity pass assembled.
         if m > 0 {
-            self.xs.fill(0.0);
-            for t in 0..n {
-                self.us.copy_from(&self.k_vec[t]);
-                let (xs, us) = (self.xs.as_slice(), self.us.as_mut_slice());
-                gemm_nn(
-                    (nu, nx, w),
-                    1.0,
-                    self.k_mat[t].as_slice(),
-                    nu,
-                    xs,
-                    nx,
-                    us,
-                    nu,
-                );
-                let (us, next) = (self.us.as_slice(), self.xs_next.as_mut_slice());
-                gemm_nn((nx, nx, w), 0.0, lq.a[t].as_slice(), nx, xs, nx, next, nx);
-                gemm_nn((nx, nu, w), 1.0, lq.b[t].as_slice(), nx, us, nu, next, nx);
-                for i in 0..nx {
-                    self.xs_next[(i, 0)] += lq.d[t * nx + i];
-                }
-                std::mem::swap(&mut self.xs, &mut self.xs_next);
-                for (j, c) in lq.cons.iter().enumerate() {
-                    if c.step != t + 1 {
-                        continue;
-                    }
-                    let cj = &lq.c_jac[j];
-                    for r in 0..c.dim {
-                        let row = c.offset + r;
-                        let mut s = lq.c_val[row];
-                        for a in 0..nx {
-                            s += cj[(r, a)] * self.xs[(a, 0)];
-                        }
-                        self.rhs[row] = -s;
-                        for col in 0..m {
-                            let mut v = 0.0;
-                            for a in 0..nx {
-                                v += cj[(r, a)] * self.xs[(a, 1 + col)];
-                            }
-                            self.schur[(row, col)] = v;
-                        }
-                    }
-                }
-            }
             if !lu_solve(&mut self.schur, &mut self.rhs) {
                 return Err(LqError::Singular);
             }
@@ -465,6 +317,242 @@ impl Riccati {
                     s += h[(nx + i, nx + c)] * self.du[t * nu + c];
                 }
                 self.gu[t * nu + i] = s;
+            }
+        }
+        Ok(())
+    }
+
+    /// [`Self::sweep_back`], then (with state constraints) the forward pass
+    /// of the sensitivities; the same compile-time sizes.
+    fn sweeps<const NX: usize, const NU: usize, const W: usize>(
+        &mut self,
+        lq: &LqProblem,
+        rho: f64,
+        delta: f64,
+    ) -> Result<(), LqError> {
+        self.sweep_back::<NX, NU, W>(lq, rho, delta)?;
+        if lq.m > 0 {
+            self.sensitivities::<NX, NU, W>(lq);
+        }
+        Ok(())
+    }
+
+    /// Sensitivities of the constrained states to ν: the m + 1 columns
+    /// rolled forward under the policy; S ν = r collects C_j δx_{t_j} + h_j = 0.
+    fn sensitivities<const NX: usize, const NU: usize, const W: usize>(&mut self, lq: &LqProblem) {
+        let (nx, nu, w) = if NX == 0 {
+            (lq.nx, lq.nu, lq.m + 1)
+        } else {
+            (NX, NU, W)
+        };
+        let (n, m) = (lq.steps, lq.m);
+        self.xs.fill(0.0);
+        for t in 0..n {
+            self.us.copy_from(&self.k_vec[t]);
+            let (xs, us) = (self.xs.as_slice(), self.us.as_mut_slice());
+            nn::<NX>(
+                (nu, nx, w),
+                1.0,
+                self.k_mat[t].as_slice(),
+                nu,
+                xs,
+                nx,
+                us,
+                nu,
+            );
+            let (us, next) = (self.us.as_slice(), self.xs_next.as_mut_slice());
+            nn::<NX>((nx, nx, w), 0.0, lq.a[t].as_slice(), nx, xs, nx, next, nx);
+            nn::<NX>((nx, nu, w), 1.0, lq.b[t].as_slice(), nx, us, nu, next, nx);
+            for i in 0..nx {
+                self.xs_next[(i, 0)] += lq.d[t * nx + i];
+            }
+            std::mem::swap(&mut self.xs, &mut self.xs_next);
+            for (j, c) in lq.cons.iter().enumerate() {
+                if c.step != t + 1 {
+                    continue;
+                }
+                let cj = &lq.c_jac[j];
+                for r in 0..c.dim {
+                    let row = c.offset + r;
+                    let mut s = lq.c_val[row];
+                    for a in 0..nx {
+                        s += cj[(r, a)] * self.xs[(a, 0)];
+                    }
+                    self.rhs[row] = -s;
+                    for col in 0..m {
+                        let mut v = 0.0;
+                        for a in 0..nx {
+                            v += cj[(r, a)] * self.xs[(a, 1 + col)];
+                        }
+                        self.schur[(row, col)] = v;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The backward Riccati sweep t = N−1 … 0: P_t, p_t and the policy
+    /// (K_t, k_t). (NX, NU, W) = (n_x, n_u, 1 + m) as compile-time constants,
+    /// or (0, 0, 0) for sizes known at run time only.
+    fn sweep_back<const NX: usize, const NU: usize, const W: usize>(
+        &mut self,
+        lq: &LqProblem,
+        rho: f64,
+        delta: f64,
+    ) -> Result<(), LqError> {
+        let (nx, nu, w) = if NX == 0 {
+            (lq.nx, lq.nu, lq.m + 1)
+        } else {
+            debug_assert_eq!((NX, NU, W), (lq.nx, lq.nu, lq.m + 1));
+            (NX, NU, W)
+        };
+        let (n, k) = (lq.steps, nx + nu);
+        let mut free = [0usize; MAX_LINKS];
+        for t in (0..n).rev() {
+            let (a_s, b_s, h) = (lq.a[t].as_slice(), lq.b[t].as_slice(), lq.h[t].as_slice());
+            // p̃ = p_{t+1} + P_{t+1} d_t in the affine column.
+            self.pt.copy_from(&self.p_vec[t + 1]);
+            let pn = self.p_mat[t + 1].as_slice();
+            let d = &lq.d[t * nx..(t + 1) * nx];
+            nn::<NX>((nx, nx, 1), 1.0, pn, nx, d, nx, self.pt.as_mut_slice(), nx);
+            let (pa, pb) = (self.pa.as_mut_slice(), self.pb.as_mut_slice());
+            nn::<NX>((nx, nx, nx), 0.0, pn, nx, a_s, nx, pa, nx);
+            nn::<NX>((nx, nx, nu), 0.0, pn, nx, b_s, nx, pb, nx);
+            // H_t's blocks (column-major, ordered (x, u)), plus δI.
+            let (qxx, qux) = (self.qxx.as_mut_slice(), self.qux.as_mut_slice());
+            let quu = self.quu.as_mut_slice();
+            for j in 0..nx {
+                qxx[j * nx..(j + 1) * nx].copy_from_slice(&h[j * k..j * k + nx]);
+                qux[j * nu..(j + 1) * nu].copy_from_slice(&h[j * k + nx..(j + 1) * k]);
+                qxx[j * nx + j] += delta;
+            }
+            for j in 0..nu {
+                quu[j * nu..(j + 1) * nu].copy_from_slice(&h[(nx + j) * k + nx..(nx + j + 1) * k]);
+                quu[j * nu + j] += delta;
+            }
+            let (pa, pb, pt) = (self.pa.as_slice(), self.pb.as_slice(), self.pt.as_slice());
+            let (qx, qu) = (self.qx.as_mut_slice(), self.qu.as_mut_slice());
+            tn::<NX>((nx, nx, nx), 1.0, a_s, nx, pa, nx, 1.0, qxx, nx);
+            tn::<NX>((nx, nu, nx), 1.0, b_s, nx, pa, nx, 1.0, qux, nu);
+            tn::<NX>((nx, nu, nu), 1.0, b_s, nx, pb, nx, 1.0, quu, nu);
+            tn::<NX>((nx, nx, w), 1.0, a_s, nx, pt, nx, 0.0, qx, nx);
+            tn::<NX>((nx, nu, w), 1.0, b_s, nx, pt, nx, 0.0, qu, nu);
+            for i in 0..nx {
+                qx[i] += lq.g[t * k + i];
+            }
+            for i in 0..nu {
+                qu[i] += lq.g[t * k + nx + i];
+            }
+            // Policy: fixed components take their value, free ones minimise.
+            let km = &mut self.k_mat[t];
+            let kv = &mut self.k_vec[t];
+            let mut nf = 0;
+            for i in 0..nu {
+                if !lq.fixed[t * nu + i] {
+                    free[nf] = i;
+                    nf += 1;
+                }
+            }
+            if nf == nu {
+                // All free (always without torque limits): K = −Q_uu⁻¹ Q_ux and
+                // k = −Q_uu⁻¹ q_u column by column, in place and contiguous.
+                let (quu, chol) = (self.quu.as_slice(), self.chol.as_mut_slice());
+                for i in 0..nu {
+                    for j in 0..nu {
+                        chol[j * nu + i] = 0.5 * (quu[j * nu + i] + quu[i * nu + j]);
+                    }
+                }
+                if !cholesky(&mut self.chol, nu) {
+                    return Err(LqError::NotConvex(t));
+                }
+                for (dst, src) in [(&mut *km, &self.qux), (&mut *kv, &self.qu)] {
+                    let cols = src.ncols();
+                    let dst = dst.as_mut_slice();
+                    for (x, q) in dst.iter_mut().zip(src.as_slice()) {
+                        *x = -q;
+                    }
+                    cholesky_solve_columns(&self.chol, nu, dst, cols);
+                }
+            } else {
+                km.fill(0.0);
+                kv.fill(0.0);
+                for i in 0..nu {
+                    if lq.fixed[t * nu + i] {
+                        kv[(i, 0)] = lq.fixed_val[t * nu + i];
+                    }
+                }
+                if nf > 0 {
+                    self.constrained_policy(lq, t, &free[..nf], w)?;
+                }
+            }
+            // V_t: P = Q_xx + Q_uxᵀ K, p = q_x + Q_uxᵀ k (the cross terms
+            // Kᵀ(Q_uu K + Q_ux) vanish: rows of K are zero where fixed and the
+            // bracket is zero where free).
+            let (km, kv) = (self.k_mat[t].as_slice(), self.k_vec[t].as_slice());
+            let qux = self.qux.as_slice();
+            let qxx = self.qxx.as_mut_slice();
+            tn::<NX>((nu, nx, nx), 1.0, qux, nu, km, nu, 1.0, qxx, nx);
+            let qx = self.qx.as_mut_slice();
+            tn::<NX>((nu, nx, w), 1.0, qux, nu, kv, nu, 1.0, qx, nx);
+            let pm = self.p_mat[t].as_mut_slice();
+            let qxx = self.qxx.as_slice();
+            for j in 0..nx {
+                for i in 0..nx {
+                    pm[j * nx + i] = 0.5 * (qxx[j * nx + i] + qxx[i * nx + j]);
+                }
+            }
+            self.p_vec[t].copy_from(&self.qx);
+            Self::add_constraints(lq, t, rho, &mut self.p_mat[t], &mut self.p_vec[t]);
+        }
+        Ok(())
+    }
+
+    /// The policy on the free components `free` of step t when some are
+    /// fixed by the working set: K_f = −Q_ff⁻¹ Q_fx and
+    /// k_f = −Q_ff⁻¹ (q_f + Q_f,fixed ū) (K, k zero elsewhere but the fixed
+    /// values, already set).
+    fn constrained_policy(
+        &mut self,
+        lq: &LqProblem,
+        t: usize,
+        free: &[usize],
+        w: usize,
+    ) -> Result<(), LqError> {
+        let (nx, nu, nf) = (lq.nx, lq.nu, free.len());
+        let (km, kv) = (&mut self.k_mat[t], &mut self.k_vec[t]);
+        for (r, &i) in free.iter().enumerate() {
+            for (c, &j) in free.iter().enumerate() {
+                self.chol[(r, c)] = 0.5 * (self.quu[(i, j)] + self.quu[(j, i)]);
+            }
+        }
+        if !cholesky(&mut self.chol, nf) {
+            return Err(LqError::NotConvex(t));
+        }
+        let mut rhs = [0.0; MAX_STATE];
+        for c in 0..nx {
+            for (r, &i) in free.iter().enumerate() {
+                rhs[r] = self.qux[(i, c)];
+            }
+            cholesky_solve(&self.chol, nf, &mut rhs[..nf]);
+            for (r, &i) in free.iter().enumerate() {
+                km[(i, c)] = -rhs[r];
+            }
+        }
+        for c in 0..w {
+            for (r, &i) in free.iter().enumerate() {
+                let mut s = self.qu[(i, c)];
+                if c == 0 {
+                    for j in 0..nu {
+                        if lq.fixed[t * nu + j] {
+                            s += self.quu[(i, j)] * lq.fixed_val[t * nu + j];
+                        }
+                    }
+                }
+                rhs[r] = s;
+            }
+            cholesky_solve(&self.chol, nf, &mut rhs[..nf]);
+            for (r, &i) in free.iter().enumerate() {
+                kv[(i, c)] = -rhs[r];
             }
         }
         Ok(())
