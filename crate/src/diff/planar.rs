@@ -69,18 +69,28 @@ fn congruence<const N: usize>(n: usize, x: &mut [[f64; N]; N]) {
     }
 }
 
-/// H = Σ_i w_i ∇²F_i(x, u) for the explicit and semi-implicit Euler steps,
-/// ordered (q, q̇, u), for chains of at most N links.
-pub(super) fn weighted_hessian_euler<const N: usize>(
-    d: &Discrete,
-    x: &[f64],
-    u: &[f64],
-    w: &[f64],
-    h: &mut DMatrix<f64>,
-) {
+/// The chain's pair terms at x: the coefficients A, B of T and V, the sines
+/// and cosines of the absolute angles and of their differences, the
+/// absolute rates φ̇, and M(q) and the bias b(q, q̇) = C + G assembled from
+/// them. M and b are a second formulation of `model::dynamics` (tested
+/// against its composite-rigid-body M and Newton–Euler bias below).
+struct PairTerms<const N: usize> {
+    a: [[f64; N]; N],
+    b: [f64; N],
+    s: [f64; N],
+    c: [f64; N],
+    om: [f64; N],
+    cc: [[f64; N]; N],
+    ss: [[f64; N]; N],
+    /// M(q), full (both triangles).
+    m: [[f64; N]; N],
+    bias: [f64; N],
+}
+
+#[inline(always)]
+fn pair_terms<const N: usize>(d: &Discrete, x: &[f64]) -> PairTerms<N> {
     let n = d.n();
     debug_assert!(n <= N);
-    let (dt, g) = (d.dt, d.chain.gravity);
     let links = &d.chain.links;
     // Coefficients of T and V.
     let mut a = [[0.0; N]; N];
@@ -118,9 +128,10 @@ pub(super) fn weighted_hessian_euler<const N: usize>(
             ss[k][j] = -ss[j][k];
         }
     }
-    // M = Lᵀ M_φ L and the bias b = Lᵀ b_φ, then q̈ and λ by one LDLᵀ.
+    // M = Lᵀ M_φ L and the bias b = Lᵀ b_φ.
     let mut m = [[0.0; N]; N];
     let mut rhs = [0.0; N];
+    let g = d.chain.gravity;
     for j in 0..n {
         let mut bias = g * b[j] * c[j];
         for k in 0..n {
@@ -133,6 +144,43 @@ pub(super) fn weighted_hessian_euler<const N: usize>(
         rhs[j] += rhs[j + 1];
     }
     congruence(n, &mut m);
+    PairTerms {
+        a,
+        b,
+        s,
+        c,
+        om,
+        cc,
+        ss,
+        m,
+        bias: rhs,
+    }
+}
+
+/// H = Σ_i w_i ∇²F_i(x, u) for the explicit and semi-implicit Euler steps,
+/// ordered (q, q̇, u), for chains of at most N links.
+pub(super) fn weighted_hessian_euler<const N: usize>(
+    d: &Discrete,
+    x: &[f64],
+    u: &[f64],
+    w: &[f64],
+    h: &mut DMatrix<f64>,
+) {
+    let n = d.n();
+    debug_assert!(n <= N);
+    let (dt, g) = (d.dt, d.chain.gravity);
+    let PairTerms {
+        a,
+        b,
+        s,
+        c,
+        om,
+        cc,
+        ss,
+        mut m,
+        bias: rhs,
+    } = pair_terms::<N>(d, x);
+    // q̈ and λ by one LDLᵀ of M.
     ldl_factor(n, &mut m);
     let mut qdd = [0.0; N];
     let mut lam = [0.0; N];
@@ -255,6 +303,73 @@ pub(super) fn weighted_hessian_euler<const N: usize>(
             let v = -s_pp[p][q] + wid[p][q] + wid[q][p];
             h[(p, q)] = v;
             h[(q, p)] = v;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::dynamics::{inverse_dynamics, mass_matrix};
+    use crate::model::{Chain, Link, MAX_LINKS};
+    use rand::{rngs::StdRng, Rng, SeedableRng};
+
+    /// M and b from the pair terms equal the composite-rigid-body M and the
+    /// Newton–Euler bias (inverse dynamics at q̈ = 0) of `model::dynamics`,
+    /// for random chains of every length and random states.
+    #[test]
+    fn pair_terms_match_composite_inertia_and_newton_euler() {
+        let mut rng = StdRng::seed_from_u64(21);
+        for n in 1..=MAX_LINKS {
+            for _ in 0..10 {
+                let links = (0..n)
+                    .map(|_| {
+                        let length = rng.gen_range(0.3..1.2);
+                        let mass = rng.gen_range(0.5..2.0);
+                        Link {
+                            mass,
+                            length,
+                            com: rng.gen_range(0.0..1.0) * length,
+                            inertia: rng.gen_range(0.0..1.5) * mass * length * length / 12.0,
+                        }
+                    })
+                    .collect();
+                let d = Discrete {
+                    chain: Chain {
+                        links,
+                        gravity: rng.gen_range(0.0..20.0),
+                    },
+                    integrator: crate::model::Integrator::Euler,
+                    dt: 0.01,
+                };
+                let x: Vec<f64> = (0..2 * n).map(|_| rng.gen_range(-4.0..4.0)).collect();
+                let t = pair_terms::<MAX_LINKS>(&d, &x);
+                let mut m = [[0.0; MAX_LINKS]; MAX_LINKS];
+                mass_matrix(&d.chain, &x[..n], &mut m);
+                let mut bias = vec![0.0; n];
+                let zero = vec![0.0; n];
+                inverse_dynamics::<f64, MAX_LINKS>(
+                    &d.chain,
+                    &x[..n],
+                    &x[n..],
+                    &zero,
+                    d.chain.gravity,
+                    &mut bias,
+                );
+                for i in 0..n {
+                    for j in 0..n {
+                        let e = (t.m[i][j] - m[i][j]).abs();
+                        assert!(e <= 1e-12 * (1.0 + m[i][j].abs()), "n={n} M[{i}][{j}]");
+                    }
+                    let e = (t.bias[i] - bias[i]).abs();
+                    assert!(
+                        e <= 1e-12 * (1.0 + bias[i].abs()),
+                        "n={n} b[{i}]: {} vs {}",
+                        t.bias[i],
+                        bias[i]
+                    );
+                }
+            }
         }
     }
 }
