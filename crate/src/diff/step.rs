@@ -233,8 +233,8 @@ fn jacobian_k<const K: usize, const N: usize, const X: usize>(
     }
 }
 
-/// H = Σ_i w_i ∇²F_i(x, u), a (3n × 3n) symmetric matrix ordered (x, u):
-/// its blocks are F_xx·w, F_xu·w and F_uu·w.
+/// H = Σ_i w_i ∇²F_i(x, u), a (3n × 3n) matrix ordered (x, u), exactly
+/// symmetric: its blocks are F_xx·w, F_xu·w and F_uu·w.
 pub fn weighted_hessian(d: &Discrete, x: &[f64], u: &[f64], w: &[f64], h: &mut DMatrix<f64>) {
     match d.integrator {
         Integrator::Euler | Integrator::SemiImplicit => {
@@ -308,6 +308,15 @@ fn weighted_hessian_k<const K: usize, const N: usize, const X: usize>(
                 s += w[i] * out[i].eps[k].eps[0];
             }
             h[(k, j)] = s;
+        }
+    }
+    // Symmetric in exact arithmetic; exactly so in floating point, as the
+    // closed form is by construction, so that callers need not symmetrise.
+    for a in 0..nx + nu {
+        for b in 0..a {
+            let s = 0.5 * (h[(a, b)] + h[(b, a)]);
+            h[(a, b)] = s;
+            h[(b, a)] = s;
         }
     }
 }
@@ -512,7 +521,7 @@ mod tests {
                                     hz[(r, c)],
                                     fd[r]
                                 );
-                                assert!((hz[(r, c)] - hz[(c, r)]).abs() <= 1e-12 * tscale);
+                                assert_eq!(hz[(r, c)], hz[(c, r)], "H is exactly symmetric");
                             }
                         }
                     }

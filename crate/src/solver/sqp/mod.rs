@@ -278,14 +278,6 @@ impl Sqp {
             let lam = &self.lam[t * nx..(t + 1) * nx];
             if exact && lam.iter().any(|&v| v != 0.0) {
                 weighted_hessian(&ocp.model, self.traj.x(t), self.traj.u(t), lam, h);
-                // Symmetric in exact arithmetic; make it so in floating point.
-                for a in 0..nx + nu {
-                    for b in 0..a {
-                        let s = 0.5 * (h[(a, b)] + h[(b, a)]);
-                        h[(a, b)] = s;
-                        h[(b, a)] = s;
-                    }
-                }
             } else {
                 h.fill(0.0);
             }

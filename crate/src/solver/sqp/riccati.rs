@@ -228,7 +228,6 @@ impl Riccati {
     /// `delta` (see the module doc).
     pub fn solve(&mut self, lq: &LqProblem, rho: f64, delta: f64) -> Result<(), LqError> {
         let (n, nx, nu, m) = (lq.steps, lq.nx, lq.nu, lq.m);
-        let k = nx + nu;
         let w = 1 + m;
         // Terminal cost-to-go.
         {
@@ -262,64 +261,75 @@ impl Riccati {
         self.w[0] = 1.0;
         self.w[1..].copy_from_slice(&self.nu);
         // The step, the costates and the u-gradients.
+        match (nx, nu, w) {
+            (4, 2, 5) => self.recover::<4, 2, 5>(lq, delta),
+            (10, 5, 11) => self.recover::<10, 5, 11>(lq, delta),
+            _ => self.recover::<0, 0, 0>(lq, delta),
+        }
+        Ok(())
+    }
+
+    /// With ν known: the step δu_t = K_t δx_t + k_t [1; ν],
+    /// δx_{t+1} = A_t δx_t + B_t δu_t + d_t, the costates
+    /// λ_{t+1} = P_{t+1} δx_{t+1} + p_{t+1} [1; ν], and the u-gradients
+    /// g_u + δ·δu + H_ux δx + H_uu δu + B_tᵀ λ_{t+1}; the same compile-time
+    /// sizes as the sweeps.
+    fn recover<const NX: usize, const NU: usize, const W: usize>(
+        &mut self,
+        lq: &LqProblem,
+        delta: f64,
+    ) {
+        let (nx, nu, w) = if NX == 0 {
+            (lq.nx, lq.nu, lq.m + 1)
+        } else {
+            (NX, NU, W)
+        };
+        let (n, k) = (lq.steps, nx + nu);
+        let wv = &self.w[..w];
         self.dx[..nx].fill(0.0);
         for t in 0..n {
-            let (km, kv) = (&self.k_mat[t], &self.k_vec[t]);
-            for i in 0..nu {
-                let mut s = 0.0;
-                for c in 0..w {
-                    s += kv[(i, c)] * self.w[c];
+            let (km, kv) = (self.k_mat[t].as_slice(), self.k_vec[t].as_slice());
+            let (done, next) = self.dx.split_at_mut((t + 1) * nx);
+            let (dx, dx_next) = (&done[t * nx..], &mut next[..nx]);
+            let du = &mut self.du[t * nu..(t + 1) * nu];
+            nn::<NX>((nu, w, 1), 0.0, kv, nu, wv, w, du, nu);
+            nn::<NX>((nu, nx, 1), 1.0, km, nu, dx, nx, du, nu);
+            for (i, v) in du.iter_mut().enumerate() {
+                if lq.fixed[t * nu + i] {
+                    *v = lq.fixed_val[t * nu + i];
                 }
-                for c in 0..nx {
-                    s += km[(i, c)] * self.dx[t * nx + c];
-                }
-                self.du[t * nu + i] = if lq.fixed[t * nu + i] {
-                    lq.fixed_val[t * nu + i]
-                } else {
-                    s
-                };
             }
-            let (a, b) = (&lq.a[t], &lq.b[t]);
-            for i in 0..nx {
-                let mut s = lq.d[t * nx + i];
-                for c in 0..nx {
-                    s += a[(i, c)] * self.dx[t * nx + c];
-                }
-                for c in 0..nu {
-                    s += b[(i, c)] * self.du[t * nu + c];
-                }
-                self.dx[(t + 1) * nx + i] = s;
-            }
+            dx_next.copy_from_slice(&lq.d[t * nx..(t + 1) * nx]);
+            let (a, b) = (lq.a[t].as_slice(), lq.b[t].as_slice());
+            nn::<NX>((nx, nx, 1), 1.0, a, nx, dx, nx, dx_next, nx);
+            nn::<NX>((nx, nu, 1), 1.0, b, nx, du, nu, dx_next, nx);
         }
         for t in 0..n {
-            let (pm, pv) = (&self.p_mat[t + 1], &self.p_vec[t + 1]);
-            for i in 0..nx {
-                let mut s = 0.0;
-                for c in 0..w {
-                    s += pv[(i, c)] * self.w[c];
-                }
-                for c in 0..nx {
-                    s += pm[(i, c)] * self.dx[(t + 1) * nx + c];
-                }
-                self.lam[t * nx + i] = s;
-            }
+            let (pm, pv) = (self.p_mat[t + 1].as_slice(), self.p_vec[t + 1].as_slice());
+            let lam = &mut self.lam[t * nx..(t + 1) * nx];
+            nn::<NX>((nx, w, 1), 0.0, pv, nx, wv, w, lam, nx);
+            let dx_next = &self.dx[(t + 1) * nx..(t + 2) * nx];
+            nn::<NX>((nx, nx, 1), 1.0, pm, nx, dx_next, nx, lam, nx);
         }
         // The AL term's gradient ρ Cᵀ(C δx + h) is in P, p; it is zero at the
         // solution up to rounding, so λ is the multiplier of the plain QP.
         for t in 0..n {
-            let (b, h) = (&lq.b[t], &lq.h[t]);
+            let (b, h) = (lq.b[t].as_slice(), lq.h[t].as_slice());
+            let (dx, du) = (
+                &self.dx[t * nx..(t + 1) * nx],
+                &self.du[t * nu..(t + 1) * nu],
+            );
+            let lam = &self.lam[t * nx..(t + 1) * nx];
+            let gu = &mut self.gu[t * nu..(t + 1) * nu];
             for i in 0..nu {
-                let mut s = lq.g[t * k + nx + i] + delta * self.du[t * nu + i];
-                for c in 0..nx {
-                    s += h[(nx + i, c)] * self.dx[t * nx + c] + b[(c, i)] * self.lam[t * nx + c];
-                }
-                for c in 0..nu {
-                    s += h[(nx + i, nx + c)] * self.du[t * nu + c];
-                }
-                self.gu[t * nu + i] = s;
+                gu[i] = lq.g[t * k + nx + i] + delta * du[i];
             }
+            // H is k × k, column-major, ordered (x, u): H_ux starts at row nx,
+            // H_uu at column nx, both with leading dimension k.
+            nn::<NX>((nu, nx, 1), 1.0, &h[nx..], k, dx, nx, gu, nu);
+            nn::<NX>((nu, nu, 1), 1.0, &h[nx * k + nx..], k, du, nu, gu, nu);
+            tn::<NX>((nx, nu, 1), 1.0, b, nx, lam, nx, 1.0, gu, nu);
         }
-        Ok(())
     }
 
     /// [`Self::sweep_back`], then (with state constraints) the forward pass
