@@ -37,10 +37,10 @@ pub fn gemm_tn(
 }
 
 /// [`gemm_tn`] inlined into its caller: where the caller's dimensions are
-/// compile-time constants (DDP's fixed-size sweeps) the dispatch folds and
-/// the loops unroll (callgrind, DDP: seed −12 %, swingup2 −8.5 %). Inlined
-/// everywhere it added 30 KB to the page's gzipped wasm, so the generic
-/// callers keep the out-of-line [`gemm_tn`].
+/// compile-time constants (the fixed-size sweeps of DDP and the SQP) the
+/// dispatch folds and the loops unroll (callgrind, DDP: seed −12 %,
+/// swingup2 −8.5 %). Inlined everywhere it added 30 KB to the page's
+/// gzipped wasm, so the generic callers keep the out-of-line [`gemm_tn`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn gemm_tn_inlined(
