@@ -310,8 +310,9 @@ pub(super) fn weighted_hessian_euler<const N: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::diff::step::tests::random_model;
     use crate::model::dynamics::{inverse_dynamics, mass_matrix};
-    use crate::model::{Chain, Link, MAX_LINKS};
+    use crate::model::{Integrator, MAX_LINKS};
     use rand::{rngs::StdRng, Rng, SeedableRng};
 
     /// M and b from the pair terms equal the composite-rigid-body M and the
@@ -322,26 +323,8 @@ mod tests {
         let mut rng = StdRng::seed_from_u64(21);
         for n in 1..=MAX_LINKS {
             for _ in 0..10 {
-                let links = (0..n)
-                    .map(|_| {
-                        let length = rng.gen_range(0.3..1.2);
-                        let mass = rng.gen_range(0.5..2.0);
-                        Link {
-                            mass,
-                            length,
-                            com: rng.gen_range(0.0..1.0) * length,
-                            inertia: rng.gen_range(0.0..1.5) * mass * length * length / 12.0,
-                        }
-                    })
-                    .collect();
-                let d = Discrete {
-                    chain: Chain {
-                        links,
-                        gravity: rng.gen_range(0.0..20.0),
-                    },
-                    integrator: crate::model::Integrator::Euler,
-                    dt: 0.01,
-                };
+                let mut d = random_model(&mut rng, n, Integrator::Euler);
+                d.chain.gravity = rng.gen_range(0.0..20.0);
                 let x: Vec<f64> = (0..2 * n).map(|_| rng.gen_range(-4.0..4.0)).collect();
                 let t = pair_terms::<MAX_LINKS>(&d, &x);
                 let mut m = [[0.0; MAX_LINKS]; MAX_LINKS];

@@ -322,12 +322,18 @@ fn weighted_hessian_k<const K: usize, const N: usize, const X: usize>(
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::model::{Chain, Integrator, Link};
     use rand::{rngs::StdRng, Rng, SeedableRng};
 
-    fn random_model(rng: &mut StdRng, n: usize, integrator: Integrator) -> Discrete {
+    /// A chain of n links with random lengths, masses, centres of mass and
+    /// inertias (also used by `diff::planar`'s tests).
+    pub(in crate::diff) fn random_model(
+        rng: &mut StdRng,
+        n: usize,
+        integrator: Integrator,
+    ) -> Discrete {
         let links = (0..n)
             .map(|_| {
                 let length = rng.gen_range(0.3..1.2);

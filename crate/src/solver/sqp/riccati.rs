@@ -247,12 +247,25 @@ impl Riccati {
         // (the presets and the page's defaults) as compile-time constants,
         // as in DDP's sweep; everything else generic.
         match (nx, nu, w) {
-            (4, 2, 5) => self.sweeps::<4, 2, 5>(lq, rho, delta)?,
-            (10, 5, 11) => self.sweeps::<10, 5, 11>(lq, rho, delta)?,
-            _ => self.sweeps::<0, 0, 0>(lq, rho, delta)?,
+            (4, 2, 5) => self.solve_sized::<4, 2, 5>(lq, rho, delta),
+            (10, 5, 11) => self.solve_sized::<10, 5, 11>(lq, rho, delta),
+            _ => self.solve_sized::<0, 0, 0>(lq, rho, delta),
         }
-        // ν from the Schur system the sensitivity pass assembled.
-        if m > 0 {
+    }
+
+    /// [`Self::solve`] after the terminal cost-to-go, with (NX, NU, W) =
+    /// (n_x, n_u, 1 + m) fixed at compile time or (0, 0, 0): the backward
+    /// sweep, the sensitivities and ν from their Schur system (with state
+    /// constraints), then the step.
+    fn solve_sized<const NX: usize, const NU: usize, const W: usize>(
+        &mut self,
+        lq: &LqProblem,
+        rho: f64,
+        delta: f64,
+    ) -> Result<(), LqError> {
+        self.sweep_back::<NX, NU, W>(lq, rho, delta)?;
+        if lq.m > 0 {
+            self.sensitivities::<NX, NU, W>(lq);
             if !lu_solve(&mut self.schur, &mut self.rhs) {
                 return Err(LqError::Singular);
             }
@@ -260,12 +273,7 @@ impl Riccati {
         }
         self.w[0] = 1.0;
         self.w[1..].copy_from_slice(&self.nu);
-        // The step, the costates and the u-gradients.
-        match (nx, nu, w) {
-            (4, 2, 5) => self.recover::<4, 2, 5>(lq, delta),
-            (10, 5, 11) => self.recover::<10, 5, 11>(lq, delta),
-            _ => self.recover::<0, 0, 0>(lq, delta),
-        }
+        self.recover::<NX, NU, W>(lq, delta);
         Ok(())
     }
 
@@ -279,11 +287,7 @@ impl Riccati {
         lq: &LqProblem,
         delta: f64,
     ) {
-        let (nx, nu, w) = if NX == 0 {
-            (lq.nx, lq.nu, lq.m + 1)
-        } else {
-            (NX, NU, W)
-        };
+        let (nx, nu, w) = dims::<NX, NU, W>(lq);
         let (n, k) = (lq.steps, nx + nu);
         let wv = &self.w[..w];
         self.dx[..nx].fill(0.0);
@@ -332,29 +336,10 @@ impl Riccati {
         }
     }
 
-    /// [`Self::sweep_back`], then (with state constraints) the forward pass
-    /// of the sensitivities; the same compile-time sizes.
-    fn sweeps<const NX: usize, const NU: usize, const W: usize>(
-        &mut self,
-        lq: &LqProblem,
-        rho: f64,
-        delta: f64,
-    ) -> Result<(), LqError> {
-        self.sweep_back::<NX, NU, W>(lq, rho, delta)?;
-        if lq.m > 0 {
-            self.sensitivities::<NX, NU, W>(lq);
-        }
-        Ok(())
-    }
-
     /// Sensitivities of the constrained states to ν: the m + 1 columns
     /// rolled forward under the policy; S ν = r collects C_j δx_{t_j} + h_j = 0.
     fn sensitivities<const NX: usize, const NU: usize, const W: usize>(&mut self, lq: &LqProblem) {
-        let (nx, nu, w) = if NX == 0 {
-            (lq.nx, lq.nu, lq.m + 1)
-        } else {
-            (NX, NU, W)
-        };
+        let (nx, nu, w) = dims::<NX, NU, W>(lq);
         let (n, m) = (lq.steps, lq.m);
         self.xs.fill(0.0);
         for t in 0..n {
@@ -410,12 +395,7 @@ impl Riccati {
         rho: f64,
         delta: f64,
     ) -> Result<(), LqError> {
-        let (nx, nu, w) = if NX == 0 {
-            (lq.nx, lq.nu, lq.m + 1)
-        } else {
-            debug_assert_eq!((NX, NU, W), (lq.nx, lq.nu, lq.m + 1));
-            (NX, NU, W)
-        };
+        let (nx, nu, w) = dims::<NX, NU, W>(lq);
         let (n, k) = (lq.steps, nx + nu);
         let mut free = [0usize; MAX_LINKS];
         for t in (0..n).rev() {
@@ -566,6 +546,18 @@ impl Riccati {
             }
         }
         Ok(())
+    }
+}
+
+/// (n_x, n_u, 1 + m) of `lq`: the const parameters where they are non-zero
+/// (so that the kernels' dimensions fold), else the run-time sizes.
+#[inline(always)]
+fn dims<const NX: usize, const NU: usize, const W: usize>(lq: &LqProblem) -> (usize, usize, usize) {
+    if NX == 0 {
+        (lq.nx, lq.nu, lq.m + 1)
+    } else {
+        debug_assert_eq!((NX, NU, W), (lq.nx, lq.nu, lq.m + 1));
+        (NX, NU, W)
     }
 }
 
