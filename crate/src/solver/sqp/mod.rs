@@ -23,8 +23,10 @@
 //!    of the linearised dynamics, δI is added to the x and u blocks of every
 //!    H_t and the solve repeated with δ ← 10 δ (from `reg_min`). Between
 //!    iterations δ is controlled like a Levenberg–Marquardt parameter: ÷10
-//!    (to 0 below `reg_min`) after a full step, ×10 after a shortened one.
-//!    It is reported as `regularization`.
+//!    (to 0 below `reg_min`) after a full step, ×10 after a step accepted
+//!    only at α < ¼, unchanged in between (the DDP's rule for μ: a trust
+//!    region shrinks only on a poor step). It is reported as
+//!    `regularization`.
 //! 3. The torque box is handled by a primal-dual active-set loop on the QP
 //!    (Hintermüller, Ito & Kunisch 2002), see active_set.rs: components in
 //!    the working set are fixed at their bound, the reduced Riccati solved,
@@ -44,8 +46,9 @@
 //!    δu = K δx + k closed around the nonlinear dynamics (`set_trial_feedback`),
 //!    which is dynamically consistent and agrees with z + αp to first order;
 //!    this is what makes far-from-solution progress possible. A trial whose
-//!    ℓ1 violation exceeds θ_max = 10⁴ max(1, θ₀) is rejected (Wächter &
-//!    Biegler 2006). If the full step fails, a second-order correction (the
+//!    ℓ1 violation exceeds θ_max = `violation_cap` · max(1, θ₀) is rejected
+//!    (after Wächter & Biegler 2006, whose filter uses 10⁴; the setting says
+//!    why 100 here). If the full step fails, a second-order correction (the
 //!    same QP with constraint values c(z) + c(z + p), N&W §18.3) is tried.
 //! 5. Multipliers move with the step: y ← y + α (y⁺ − y), y⁺ the QP's
 //!    (costates λ_{t+1} = ∇V_{t+1} and Schur multipliers ν).
@@ -101,9 +104,10 @@ pub struct Sqp {
     kkt: f64,
     delta: f64,
     merit: Merit,
-    /// Largest ℓ1 violation a trial may have (Wächter & Biegler 2006,
-    /// θ_max = 10⁴ max(1, θ(z₀))): a safeguard against steps that trade any
-    /// amount of infeasibility for cost while the penalty is still small.
+    /// Largest ℓ1 violation a trial may have (after Wächter & Biegler 2006,
+    /// θ_max = `violation_cap` · max(1, θ(z₀))): a safeguard against steps
+    /// that trade any amount of infeasibility for cost while the penalty is
+    /// still small.
     theta_max: f64,
     /// Steps taken by the second-order correction and the feedback trial.
     soc_steps: usize,
@@ -475,7 +479,7 @@ impl Method for Sqp {
             .chain(&self.lq.c_val)
             .map(|v| v.abs())
             .sum();
-        self.theta_max = 1e4 * theta0.max(1.0);
+        self.theta_max = self.settings.violation_cap * theta0.max(1.0);
         if !(self.cost.is_finite() && self.violation.is_finite()) {
             return Err(non_finite("initial guess (cost or defects)"));
         }
@@ -590,14 +594,15 @@ impl Method for Sqp {
             )));
         }
         // Levenberg–Marquardt-like control of δ: a full step means the model
-        // is trusted, a shortened one that it is not.
+        // is trusted, one cut below ¼ that it is not; α = ½ or ¼ says too
+        // little to move δ either way.
         if alpha == 1.0 {
             self.delta = if self.delta / s.reg_growth >= s.reg_min {
                 self.delta / s.reg_growth
             } else {
                 0.0
             };
-        } else {
+        } else if alpha < 0.25 {
             self.delta = (self.delta * s.reg_growth).max(s.reg_min);
         }
         std::mem::swap(&mut self.traj, &mut self.trial);

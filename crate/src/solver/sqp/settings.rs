@@ -64,6 +64,17 @@ pub struct SqpSettings {
     /// `set_trial_feedback`): far from a solution it keeps the iterate on the
     /// dynamics instead of fighting the defects' curvature. Default true.
     pub feedback_trial: bool,
+    /// θ_max, the largest ℓ1 violation (defects, constraint residuals) a
+    /// trial may have, in units of max(1, θ₀), θ₀ that of the initial guess.
+    /// Default 100. Wächter & Biegler's filter uses 10⁴; with this merit
+    /// that let the first step (λ = 0, so Gauss–Newton) from a guess that
+    /// misses the goal jump to defects of ~300 rad/s, after which the
+    /// multipliers blew up and the QP stayed non-convex up to δ = 1e10. Of
+    /// the 96 solves from the 12 multi-start guesses of seed, swingup2,
+    /// seed_limited and chain5 with both Euler schemes (BENCHMARKS.md),
+    /// 10⁴ converged 62, 10³ 77, 300 80, 100 84, 30 83 and 10 76 (10 also
+    /// stalls seed_limited from its own PD guess).
+    pub violation_cap: f64,
     /// Working-set changes of the primal-dual active-set QP loop per SQP
     /// iteration. Default 50: it usually settles in 1–3 once warm-started.
     pub max_qp_iterations: usize,
@@ -88,6 +99,7 @@ impl Default for SqpSettings {
             second_order_correction: true,
             feedback_trial: true,
             max_qp_iterations: 50,
+            violation_cap: 100.0,
         }
     }
 }

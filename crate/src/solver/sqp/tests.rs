@@ -203,3 +203,31 @@ fn via_points_and_soft_terminal() {
     assert_eq!(res.status, Status::Converged);
     assert!(rep.stationarity <= 1e-6);
 }
+
+/// The multi-start guesses (multistart.rs) track a random pose first and
+/// miss the goal by up to radians. With Wächter & Biegler's cap θ_max =
+/// 10⁴ max(1, θ₀) the first, Gauss–Newton step from 3 of seed's 12 (and 4
+/// with the semi-implicit scheme) jumped to defects of ~300 rad/s and the
+/// solve stalled there; with the default `violation_cap` all converge.
+#[test]
+fn converges_from_every_multistart_guess() {
+    use crate::model::integrator::Integrator;
+    use crate::solver::multistart::{start_guess, DEFAULT_AMPLITUDE};
+    for name in ["seed", "swingup2"] {
+        for integrator in [Integrator::Euler, Integrator::SemiImplicit] {
+            let mut p = preset(name).unwrap();
+            p.integrator = integrator;
+            let ocp = p.discretise().unwrap();
+            for k in 0..12 {
+                let guess = start_guess(&ocp, k, DEFAULT_AMPLITUDE);
+                let res = run(
+                    Box::new(Sqp::new(&ocp, SqpSettings::default())),
+                    &ocp,
+                    &guess,
+                    &mut crate::solver::Silent,
+                );
+                check(&format!("{name} {integrator:?} start {k}"), &ocp, &res);
+            }
+        }
+    }
+}
