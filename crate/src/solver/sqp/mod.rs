@@ -48,8 +48,14 @@
 //!    this is what makes far-from-solution progress possible. A trial whose
 //!    ℓ1 violation exceeds θ_max = `violation_cap` · max(1, θ₀) is rejected
 //!    (after Wächter & Biegler 2006, whose filter uses 10⁴; the setting says
-//!    why 100 here). If the full step fails, a second-order correction (the
-//!    same QP with constraint values c(z) + c(z + p), N&W §18.3) is tried.
+//!    why 100 here). With the ℓ1 merit, if the full step fails, a
+//!    second-order correction (the same QP with constraint values
+//!    c(z) + c(z + p), N&W §18.3) is tried. The augmented Lagrangian does
+//!    not suffer the Maratos effect it cures: with that merit it was
+//!    accepted on none of the 96 multi-start solves of BENCHMARKS.md nor on
+//!    the presets, and cost a Riccati solve per rejected full step (7–12 %
+//!    of the instructions on swingup2, seed_limited and chain5), so it is
+//!    not tried there.
 //! 5. Multipliers move with the step: y ← y + α (y⁺ − y), y⁺ the QP's
 //!    (costates λ_{t+1} = ∇V_{t+1} and Schur multipliers ν).
 //!
@@ -558,7 +564,7 @@ impl Method for Sqp {
                     break;
                 }
             }
-            if first && alpha == 1.0 && s.second_order_correction && phi.is_finite() {
+            if first && alpha == 1.0 && self.merit.kind == MeritKind::L1 && phi.is_finite() {
                 // Second-order correction: the same QP with constraint values
                 // c(z) + c(z + p) (so that it targets c(z + p + p̂) ≈ 0).
                 for (d, e) in self.lq.d.iter_mut().zip(&self.trial_d) {

@@ -56,9 +56,6 @@ pub struct SqpSettings {
     pub backtrack: f64,
     /// Smallest step length before the line search gives up. Default 1e-10.
     pub min_step: f64,
-    /// Try a second-order correction when the full step is rejected (the
-    /// Maratos effect of the ℓ1 merit). Default true.
-    pub second_order_correction: bool,
     /// When the trial z + α p is rejected, also try the QP policy closed
     /// around the nonlinear dynamics at the same α (mod.rs,
     /// `set_trial_feedback`): far from a solution it keeps the iterate on the
@@ -96,7 +93,6 @@ impl Default for SqpSettings {
             armijo: 1e-4,
             backtrack: 0.5,
             min_step: 1e-10,
-            second_order_correction: true,
             feedback_trial: true,
             max_qp_iterations: 50,
             violation_cap: 100.0,
