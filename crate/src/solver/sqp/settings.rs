@@ -6,8 +6,10 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SqpSettings {
-    /// SQP iterations (one QP each). Default 200: with the exact Hessian the
-    /// presets take a few tens; the rest is room for hard user problems.
+    /// SQP iterations (one QP each). Default 1000: the presets take 13–99
+    /// from their PD guesses, but chain5 from the multi-start guesses takes
+    /// up to 409 (6 of its 24 stopped at the old limit of 200 and all
+    /// converge within 1000; BENCHMARKS.md, sixth session).
     pub max_iterations: usize,
     /// Tolerance on the first-order measure max |∇ℒ| / max(1, max |2Ru|)
     /// (in u and x, projected at active torque limits). Default 1e-6, the
@@ -80,7 +82,7 @@ pub struct SqpSettings {
 impl Default for SqpSettings {
     fn default() -> Self {
         SqpSettings {
-            max_iterations: 200,
+            max_iterations: 1000,
             tolerance: 1e-6,
             terminal_tolerance: 1e-8,
             exact_hessian: true,
