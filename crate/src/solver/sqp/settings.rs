@@ -70,9 +70,10 @@ pub struct SqpSettings {
     /// misses the goal jump to defects of ~300 rad/s, after which the
     /// multipliers blew up and the QP stayed non-convex up to δ = 1e10. Of
     /// the 96 solves from the 12 multi-start guesses of seed, swingup2,
-    /// seed_limited and chain5 with both Euler schemes (BENCHMARKS.md),
-    /// 10⁴ converged 62, 10³ 77, 300 80, 100 84, 30 83 and 10 76 (10 also
-    /// stalls seed_limited from its own PD guess).
+    /// seed_limited and chain5 with both Euler schemes (BENCHMARKS.md; at
+    /// the old limit of 200 iterations), 10⁴ converged 62, 10³ 77, 300 80,
+    /// 100 84, 30 83 and 10 76 (10 also stalls seed_limited from its own PD
+    /// guess).
     pub violation_cap: f64,
     /// Working-set changes of the primal-dual active-set QP loop per SQP
     /// iteration. Default 50: it usually settles in 1–3 once warm-started.
