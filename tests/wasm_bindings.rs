@@ -67,6 +67,9 @@ fn bad_input_is_a_readable_error_not_a_panic() {
     assert!(validate_problem(&bad).is_err());
     assert!(Session::new(&bad, "ddp", "").is_err());
     assert!(Session::new(&seed_json(), "newton", "").is_err());
+    // A backtracking factor above 1 used to make the line search loop forever.
+    assert!(Session::new(&seed_json(), "sqp", r#"{"sqp":{"backtrack":1.5}}"#).is_err());
+    assert!(Session::new(&seed_json(), "sqp", "{not json").is_err());
     let chain = serde_json::to_string(&spacetime::model::Chain::uniform(2, 1.0, 1.0)).unwrap();
     assert!(inverse_kinematics(&chain, &[0.0], 1.0, 0.0).is_err());
     let q = inverse_kinematics(&chain, &[0.1, 0.2], 1.0, 1.0).unwrap();

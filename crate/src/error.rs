@@ -76,3 +76,15 @@ pub enum ProblemError {
         expected: String,
     },
 }
+
+/// A solver setting outside the range its algorithm needs (a backtracking
+/// factor ≥ 1 would lengthen the step forever, a growth factor ≤ 1 never
+/// escape a non-convex QP): refused before the solve starts.
+#[derive(Debug, Clone, PartialEq, Error, serde::Serialize)]
+#[error("setting {field} = {value} is invalid: it must be {expected}")]
+pub struct SettingsError {
+    /// The JSON path, e.g. `sqp.backtrack`.
+    pub field: String,
+    pub value: f64,
+    pub expected: String,
+}

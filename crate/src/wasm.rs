@@ -161,6 +161,7 @@ impl Session {
             serde_json::from_str(settings_json)
                 .map_err(|e| err(format!("malformed settings JSON: {e}")))?
         };
+        settings.validate().map_err(err)?;
         let guess = pd_guess(&ocp, ocp.pd);
         let driver = Driver::new(method(kind, &ocp, &settings), &guess);
         Ok(Session {

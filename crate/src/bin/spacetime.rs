@@ -207,6 +207,7 @@ mod cli {
                         .map_err(|e| format!("malformed --settings JSON: {e}"))?,
                     None => Settings::default(),
                 };
+                settings.validate().map_err(|e| e.to_string())?;
                 let kinds: Vec<SolverKind> = if solver == "all" {
                     SolverKind::ALL.to_vec()
                 } else {

@@ -17,6 +17,7 @@ pub mod kkt;
 pub(crate) mod linalg;
 pub mod multistart;
 pub mod pd;
+pub mod settings_check;
 pub mod sqp;
 
 use crate::error::ProblemError;
@@ -77,6 +78,15 @@ pub struct Settings {
     pub ddp: ddp::DdpSettings,
     pub adjoint: adjoint::AdjointSettings,
     pub sqp: sqp::SqpSettings,
+}
+
+impl Settings {
+    /// Refuses a setting outside the range its solver needs, naming it.
+    pub fn validate(&self) -> Result<(), crate::error::SettingsError> {
+        self.ddp.validate()?;
+        self.adjoint.validate()?;
+        self.sqp.validate()
+    }
 }
 
 /// A fresh solver of kind `kind` for `ocp`.

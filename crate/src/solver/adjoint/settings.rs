@@ -1,7 +1,9 @@
 //! Settings of the adjoint (costate + L-BFGS) solver.
 
+use crate::error::SettingsError;
 use crate::problem::PdGains;
 use crate::solver::augmented::AlSettings;
+use crate::solver::settings_check::Check;
 use serde::{Deserialize, Serialize};
 
 /// What the optimisation variables are (see [`super::feedback`]).
@@ -157,5 +159,38 @@ impl Default for AdjointSettings {
                 ..AlSettings::default()
             },
         }
+    }
+}
+
+impl AdjointSettings {
+    /// Every field in the range the iteration needs (see `Check`).
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let c = Check { prefix: "adjoint" };
+        c.positive("kkt_tolerance", self.kkt_tolerance)?;
+        c.positive("constraint_tolerance", self.constraint_tolerance)?;
+        c.count("memory", self.memory)?;
+        c.positive("inner_tolerance0", self.inner_tolerance0)?;
+        c.step("inner_tolerance_factor", self.inner_tolerance_factor)?;
+        c.fraction("armijo", self.armijo)?;
+        c.fraction("curvature", self.curvature)?;
+        // Wolfe's conditions need c₁ < c₂.
+        c.at_least("curvature", self.curvature, "armijo", self.armijo)?;
+        c.non_negative("rounding_slack", self.rounding_slack)?;
+        c.growth("initial_step_growth", self.initial_step_growth)?;
+        c.step("min_initial_step", self.min_initial_step)?;
+        c.count("max_backtracks", self.max_backtracks)?;
+        c.non_negative("rho0_relative", self.rho0_relative)?;
+        c.non_negative("lqr_state_weight", self.lqr_state_weight)?;
+        c.non_negative("lqr_regularization", self.lqr_regularization)?;
+        c.non_negative("feedback_gains.kp", self.feedback_gains.kp)?;
+        c.non_negative("feedback_gains.kv", self.feedback_gains.kv)?;
+        let al = Check {
+            prefix: "adjoint.al",
+        };
+        al.positive("rho0", self.al.rho0)?;
+        al.growth("growth", self.al.growth)?;
+        al.positive("rho_max", self.al.rho_max)?;
+        al.at_least("rho_max", self.al.rho_max, "rho0", self.al.rho0)?;
+        al.fraction("shrink", self.al.shrink)
     }
 }

@@ -1,5 +1,7 @@
 //! Settings of DDP / iLQR, each with its default and the reason for it.
 
+use crate::error::SettingsError;
+use crate::solver::settings_check::Check;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -138,5 +140,31 @@ impl Default for DdpSettings {
             merit_noise: 1e-12,
             acceptable_tolerance: 1e-6,
         }
+    }
+}
+
+impl DdpSettings {
+    /// Every field in the range the iteration needs (see `Check`).
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let c = Check { prefix: "ddp" };
+        c.positive("tolerance", self.tolerance)?;
+        c.positive("terminal_tolerance", self.terminal_tolerance)?;
+        c.non_negative("mu_init", self.mu_init)?;
+        c.positive("mu_min", self.mu_min)?;
+        c.positive("mu_max", self.mu_max)?;
+        c.at_least("mu_max", self.mu_max, "mu_min", self.mu_min)?;
+        c.growth("mu_factor", self.mu_factor)?;
+        c.fraction("armijo", self.armijo)?;
+        c.fraction("backtrack", self.backtrack)?;
+        c.step("min_step", self.min_step)?;
+        c.positive("penalty", self.penalty)?;
+        c.positive("max_penalty", self.max_penalty)?;
+        c.at_least("max_penalty", self.max_penalty, "penalty", self.penalty)?;
+        c.threshold("newton_violation", self.newton_violation)?;
+        c.positive("al_tolerance", self.al_tolerance)?;
+        c.threshold("tensor_threshold", self.tensor_threshold)?;
+        c.non_negative("merit_noise", self.merit_noise)?;
+        c.positive("acceptable_tolerance", self.acceptable_tolerance)?;
+        c.count("box_qp_iterations", self.box_qp_iterations)
     }
 }

@@ -1,6 +1,8 @@
 //! Settings of the spacetime SQP, with their defaults and why.
 
 use super::merit::MeritKind;
+use crate::error::SettingsError;
+use crate::solver::settings_check::Check;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -100,5 +102,25 @@ impl Default for SqpSettings {
             max_qp_iterations: 50,
             violation_cap: 100.0,
         }
+    }
+}
+
+impl SqpSettings {
+    /// Every field in the range the iteration needs (see `Check`).
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let c = Check { prefix: "sqp" };
+        c.positive("tolerance", self.tolerance)?;
+        c.positive("terminal_tolerance", self.terminal_tolerance)?;
+        c.threshold("exact_hessian_kkt", self.exact_hessian_kkt)?;
+        c.non_negative("qp_penalty", self.qp_penalty)?;
+        c.positive("reg_min", self.reg_min)?;
+        c.growth("reg_growth", self.reg_growth)?;
+        c.positive("reg_max", self.reg_max)?;
+        c.at_least("reg_max", self.reg_max, "reg_min", self.reg_min)?;
+        c.fraction("armijo", self.armijo)?;
+        c.fraction("backtrack", self.backtrack)?;
+        c.step("min_step", self.min_step)?;
+        c.positive("violation_cap", self.violation_cap)?;
+        c.count("max_qp_iterations", self.max_qp_iterations)
     }
 }

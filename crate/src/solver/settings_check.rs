@@ -1,0 +1,121 @@
+//! Range checks of the solver settings, shared by the three settings
+//! structs' `validate` methods. Each names the JSON path of the field.
+
+use crate::error::SettingsError;
+
+/// Checks of the fields of one settings struct, `prefix` its JSON key.
+pub struct Check {
+    pub prefix: &'static str,
+}
+
+impl Check {
+    fn holds(
+        &self,
+        ok: bool,
+        field: &str,
+        value: f64,
+        expected: &str,
+    ) -> Result<(), SettingsError> {
+        if ok {
+            Ok(())
+        } else {
+            Err(SettingsError {
+                field: format!("{}.{field}", self.prefix),
+                value,
+                expected: expected.to_string(),
+            })
+        }
+    }
+    /// Finite and > 0.
+    pub fn positive(&self, field: &str, v: f64) -> Result<(), SettingsError> {
+        self.holds(v.is_finite() && v > 0.0, field, v, "finite and positive")
+    }
+    /// Finite and ≥ 0.
+    pub fn non_negative(&self, field: &str, v: f64) -> Result<(), SettingsError> {
+        self.holds(
+            v.is_finite() && v >= 0.0,
+            field,
+            v,
+            "finite and non-negative",
+        )
+    }
+    /// ≥ 0, +∞ allowed (a threshold that may be switched off).
+    pub fn threshold(&self, field: &str, v: f64) -> Result<(), SettingsError> {
+        self.holds(v >= 0.0, field, v, "non-negative (+inf allowed)")
+    }
+    /// In (0, 1): Armijo constants, backtracking and shrinking factors.
+    pub fn fraction(&self, field: &str, v: f64) -> Result<(), SettingsError> {
+        self.holds(v > 0.0 && v < 1.0, field, v, "in (0, 1)")
+    }
+    /// In (0, 1]: smallest step lengths.
+    pub fn step(&self, field: &str, v: f64) -> Result<(), SettingsError> {
+        self.holds(v > 0.0 && v <= 1.0, field, v, "in (0, 1]")
+    }
+    /// Finite and > 1: growth factors.
+    pub fn growth(&self, field: &str, v: f64) -> Result<(), SettingsError> {
+        self.holds(
+            v.is_finite() && v > 1.0,
+            field,
+            v,
+            "finite and greater than 1",
+        )
+    }
+    /// `field` = `hi` ≥ `lo_field` = `lo` (a limit against its start).
+    pub fn at_least(
+        &self,
+        field: &str,
+        hi: f64,
+        lo_field: &str,
+        lo: f64,
+    ) -> Result<(), SettingsError> {
+        let expected = format!("at least {}.{lo_field} = {lo}", self.prefix);
+        self.holds(hi >= lo, field, hi, &expected)
+    }
+    /// A count that must be at least 1.
+    pub fn count(&self, field: &str, n: usize) -> Result<(), SettingsError> {
+        self.holds(n >= 1, field, n as f64, "at least 1")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::solver::Settings;
+
+    #[test]
+    fn the_defaults_pass() {
+        Settings::default().validate().unwrap();
+    }
+
+    /// Each of these made a solve loop forever or stall at once before the
+    /// check existed (backtrack 1.5, reg_growth 0 measured: no end after
+    /// 60 s); now each is refused with its field named.
+    #[test]
+    fn out_of_range_settings_are_refused_with_their_field() {
+        type Case = (&'static str, fn(&mut Settings));
+        let cases: Vec<Case> = vec![
+            ("sqp.backtrack", |s| s.sqp.backtrack = 1.5),
+            ("sqp.reg_growth", |s| s.sqp.reg_growth = 0.0),
+            ("sqp.violation_cap", |s| s.sqp.violation_cap = -1.0),
+            ("sqp.min_step", |s| s.sqp.min_step = 0.0),
+            ("sqp.reg_max", |s| s.sqp.reg_max = 1e-3),
+            ("ddp.backtrack", |s| s.ddp.backtrack = 1.0),
+            ("ddp.mu_factor", |s| s.ddp.mu_factor = 1.0),
+            ("ddp.tolerance", |s| s.ddp.tolerance = f64::NAN),
+            ("ddp.max_penalty", |s| s.ddp.max_penalty = 1.0),
+            ("ddp.box_qp_iterations", |s| s.ddp.box_qp_iterations = 0),
+            ("adjoint.curvature", |s| s.adjoint.curvature = 1e-5),
+            ("adjoint.memory", |s| s.adjoint.memory = 0),
+            ("adjoint.al.growth", |s| s.adjoint.al.growth = 0.5),
+            ("adjoint.feedback_gains.kp", |s| {
+                s.adjoint.feedback_gains.kp = -1.0
+            }),
+        ];
+        for (field, set) in cases {
+            let mut s = Settings::default();
+            set(&mut s);
+            let e = s.validate().unwrap_err();
+            assert_eq!(e.field, field, "{e}");
+            assert!(e.to_string().contains(field));
+        }
+    }
+}
