@@ -1,9 +1,9 @@
 //! Solves each task from the first K multi-start guesses (solver/multistart.rs)
 //! with both Euler schemes and prints, per task and scheme, how many
-//! converged, their iterations and time, and each start's
-//! iterations/J (`!` marks a start that did not converge). It is how
-//! BENCHMARKS.md measures a globalisation change on more than the presets'
-//! own PD guesses.
+//! converged, their iterations and time, and each start's iterations/J (`!`
+//! marks a start that did not converge; its status goes to stderr). It is
+//! how BENCHMARKS.md measures a globalisation change on more than the
+//! presets' own PD guesses.
 //!
 //! ```text
 //! cargo run --release --example multistart_sweep -- seed,swingup2,seed_limited,chain5 12 sqp '{"sqp":{"violation_cap":1e4}}'
@@ -43,6 +43,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 iterations += r.iterations;
                 ms += r.solve_ms;
                 let mark = if ok { "" } else { "!" };
+                if !ok {
+                    eprintln!("{task} {integrator:?} start {i}: {:?}", r.status);
+                }
                 starts += &format!(" {mark}{}/{:.0}", r.iterations, r.cost);
             }
             println!(
