@@ -50,7 +50,7 @@
 //! to rounding for every link count and both schemes.
 
 use crate::model::discrete::Discrete;
-use crate::model::dynamics::{ldl_factor, ldl_substitute};
+use crate::model::dynamics::{ldl_factor, ldl_substitute_rows};
 use crate::model::Integrator;
 use nalgebra::DMatrix;
 
@@ -180,19 +180,21 @@ pub(super) fn weighted_hessian_euler<const N: usize>(
         mut m,
         bias: rhs,
     } = pair_terms::<N>(d, x);
-    // q̈ and λ by one LDLᵀ of M.
+    // q̈ and λ by one LDLᵀ of M, as the two columns of one solve.
     ldl_factor(n, &mut m);
-    let mut qdd = [0.0; N];
-    let mut lam = [0.0; N];
+    let mut ql = [[0.0; 2]; N];
     for i in 0..n {
-        qdd[i] = u[i] - rhs[i];
-        lam[i] = match d.integrator {
+        ql[i][0] = u[i] - rhs[i];
+        ql[i][1] = match d.integrator {
             Integrator::SemiImplicit => dt * w[n + i] + dt * dt * w[i],
             _ => dt * w[n + i],
         };
     }
-    ldl_substitute(n, &m, &mut qdd[..n]);
-    ldl_substitute(n, &m, &mut lam[..n]);
+    ldl_substitute_rows(n, &m, &mut ql);
+    let (mut qdd, mut lam) = ([0.0; N], [0.0; N]);
+    for i in 0..n {
+        (qdd[i], lam[i]) = (ql[i][0], ql[i][1]);
+    }
     // φ̈ = L q̈, μ = L λ.
     let (mut acc, mut mu) = ([0.0; N], [0.0; N]);
     let (mut sa, mut sm) = (0.0, 0.0);
@@ -256,18 +258,9 @@ pub(super) fn weighted_hessian_euler<const N: usize>(
     congruence(n, &mut gq);
     congruence(n, &mut s_pp);
     congruence(n, &mut s_pv);
-    // W = M⁻¹ G_q, column by column.
-    let mut wm = [[0.0; N]; N];
-    let mut col = [0.0; N];
-    for k in 0..n {
-        for i in 0..n {
-            col[i] = gq[i][k];
-        }
-        ldl_substitute(n, &m, &mut col[..n]);
-        for i in 0..n {
-            wm[i][k] = col[i];
-        }
-    }
+    // W = M⁻¹ G_q (`gq` is stored by rows, as the solve wants).
+    let mut wm = gq;
+    ldl_substitute_rows(n, &m, &mut wm);
     let nx = 2 * n;
     let mut vv = 0.0;
     for a_ in (0..n).rev() {

@@ -24,7 +24,7 @@
 use super::dual::Dual;
 use super::planar::weighted_hessian_euler;
 use crate::model::discrete::Discrete;
-use crate::model::dynamics::{forward_dynamics_factored, inverse_dynamics, ldl_substitute};
+use crate::model::dynamics::{forward_dynamics_factored, inverse_dynamics, ldl_substitute_rows};
 use crate::model::{Integrator, MAX_LINKS};
 use nalgebra::DMatrix;
 
@@ -84,16 +84,18 @@ fn acceleration_factored<const N: usize>(
     (qdd, m)
 }
 
-/// A = ∂q̈/∂x by the inverse-dynamics identity (see [`jacobian_affine_k`]):
-/// column k is −M⁻¹ ∂ID(q, q̇, q̈)/∂x_k at fixed q̈, from one dual pass of
-/// Newton–Euler over the 2n state directions. Returns A by columns,
-/// `a[k][i]` = ∂q̈_i/∂x_k; `qdd` is the acceleration at (x, u).
-fn acceleration_state_jacobian<const N: usize, const X: usize>(
+/// [A B] = ∂q̈/∂(x, u) by the inverse-dynamics identity (see
+/// [`jacobian_affine_k`]): column k < 2n is −M⁻¹ ∂ID(q, q̇, q̈)/∂x_k at fixed
+/// q̈, from one dual pass of Newton–Euler over the 2n state directions, and
+/// column 2n + j is M⁻¹ e_j. Returns them by rows, `a[i][k]` = ∂q̈_i/∂z_k
+/// (z = (x, u)), from one multi-column solve; `qdd` is the acceleration at
+/// (x, u).
+fn acceleration_jacobian<const K: usize, const N: usize, const X: usize>(
     d: &Discrete,
     x: &[f64],
     qdd: &[f64; N],
     m: &[[f64; N]; N],
-) -> [[f64; N]; X] {
+) -> [[f64; K]; N] {
     let (n, nx, chain) = (d.n(), d.nx(), &d.chain);
     let mut zq = [Dual::<f64, X>::constant(0.0); N];
     let mut zqd = [Dual::<f64, X>::constant(0.0); N];
@@ -112,13 +114,14 @@ fn acceleration_state_jacobian<const N: usize, const X: usize>(
         chain.gravity,
         &mut tau[..n],
     );
-    let mut a = [[0.0; N]; X];
-    for (k, col) in a.iter_mut().enumerate().take(nx) {
-        for i in 0..n {
-            col[i] = -tau[i].eps[k];
+    let mut a = [[0.0; K]; N];
+    for (i, row) in a.iter_mut().enumerate().take(n) {
+        for k in 0..nx {
+            row[k] = -tau[i].eps[k];
         }
-        ldl_substitute(n, m, &mut col[..n]);
+        row[nx + i] = 1.0;
     }
+    ldl_substitute_rows(n, m, &mut a);
     a
 }
 
@@ -137,8 +140,8 @@ fn acceleration_state_jacobian<const N: usize, const X: usize>(
 /// (mass matrix and LDLᵀ in duals, [`jacobian_k`], kept for RK4) was a
 /// sixth of a DDP solve on seed (callgrind). F itself is computed with
 /// the same operations as [`Discrete::step`], so `next` matches it.
-/// (K, the direction count of [`jacobian_k`], is unused here: the const
-/// parameters come from `dispatch!`.)
+/// (K = 3n, the direction count of [`jacobian_k`], is here the number of
+/// columns of [A B]: the const parameters come from `dispatch!`.)
 fn jacobian_affine_k<const K: usize, const N: usize, const X: usize>(
     d: &Discrete,
     x: &[f64],
@@ -150,12 +153,7 @@ fn jacobian_affine_k<const K: usize, const N: usize, const X: usize>(
     let (n, nx, dt) = (d.n(), d.nx(), d.dt);
     debug_assert!(n <= N && nx <= X);
     let (qdd, m) = acceleration_factored::<N>(d, x, u);
-    let a = acceleration_state_jacobian::<N, X>(d, x, &qdd, &m);
-    let mut b = [[0.0; N]; N];
-    for (j, col) in b.iter_mut().enumerate().take(n) {
-        col[j] = 1.0;
-        ldl_substitute(n, &m, &mut col[..n]);
-    }
+    let ab = acceleration_jacobian::<K, N, X>(d, x, &qdd, &m);
     // Column-major slices: element indexing of a `DMatrix` (and its
     // `fill`) cost more than the assembly's arithmetic here.
     let (fx, fu) = (fx.as_mut_slice(), fu.as_mut_slice());
@@ -169,13 +167,13 @@ fn jacobian_affine_k<const K: usize, const N: usize, const X: usize>(
                 let v = x[n + i] + qdd[i] * dt;
                 next[n + i] = v;
                 next[i] = x[i] + v * dt;
-                for (k, col) in a.iter().enumerate().take(nx) {
-                    let dv = dt * col[i] + if k == n + i { 1.0 } else { 0.0 };
+                for (k, &aik) in ab[i][..nx].iter().enumerate() {
+                    let dv = dt * aik + if k == n + i { 1.0 } else { 0.0 };
                     fx[k * nx + n + i] = dv;
                     fx[k * nx + i] = dt * dv + if k == i { 1.0 } else { 0.0 };
                 }
-                for (j, col) in b.iter().enumerate().take(n) {
-                    let dv = dt * col[i];
+                for (j, &bij) in ab[i][nx..nx + n].iter().enumerate() {
+                    let dv = dt * bij;
                     fu[j * nx + n + i] = dv;
                     fu[j * nx + i] = dt * dv;
                 }
@@ -188,12 +186,12 @@ fn jacobian_affine_k<const K: usize, const N: usize, const X: usize>(
                 next[n + i] = x[n + i] + qdd[i] * dt;
                 fx[i * nx + i] = 1.0;
                 fx[(n + i) * nx + i] = dt;
-                for (k, col) in a.iter().enumerate().take(nx) {
-                    fx[k * nx + n + i] = dt * col[i];
+                for (k, &aik) in ab[i][..nx].iter().enumerate() {
+                    fx[k * nx + n + i] = dt * aik;
                 }
                 fx[(n + i) * nx + n + i] += 1.0;
-                for (j, col) in b.iter().enumerate().take(n) {
-                    fu[j * nx + n + i] = dt * col[i];
+                for (j, &bij) in ab[i][nx..nx + n].iter().enumerate() {
+                    fu[j * nx + n + i] = dt * bij;
                 }
             }
         }

@@ -224,6 +224,47 @@ pub fn ldl_substitute<T: Real, const L: usize>(n: usize, m: &[[T; L]; L], b: &mu
     }
 }
 
+/// [`ldl_substitute`] for `C` right-hand sides at once, stored by rows
+/// (`b[i][c]` is entry i of column c), so that every operation runs across
+/// the columns and vectorises. Column by column these are the operations of
+/// [`ldl_substitute`] in the same order, so the results are the same bits;
+/// the derivatives need 3n solves with one M per step, one call each had
+/// cost a twelfth of a chain5 SQP solve (callgrind).
+pub fn ldl_substitute_rows<const L: usize, const C: usize>(
+    n: usize,
+    m: &[[f64; L]; L],
+    b: &mut [[f64; C]; L],
+) {
+    for i in 0..n {
+        let (done, rest) = b.split_at_mut(i);
+        let bi = &mut rest[0];
+        for (k, bk) in done.iter().enumerate() {
+            let mik = m[i][k];
+            for (x, &y) in bi.iter_mut().zip(bk) {
+                let t = mik * y;
+                *x -= t;
+            }
+        }
+    }
+    for i in 0..n {
+        let d = m[i][i];
+        for x in b[i].iter_mut() {
+            *x /= d;
+        }
+    }
+    for i in (0..n).rev() {
+        let (head, tail) = b.split_at_mut(i + 1);
+        let bi = &mut head[i];
+        for (j, bk) in tail[..n - i - 1].iter().enumerate() {
+            let mki = m[i + 1 + j][i];
+            for (x, &y) in bi.iter_mut().zip(bk) {
+                let t = mki * y;
+                *x -= t;
+            }
+        }
+    }
+}
+
 /// Forward dynamics q̈ = M(q)⁻¹ (u − C(q, q̇) − G(q)).
 pub fn forward_dynamics<T: Real, const L: usize>(
     chain: &Chain,
@@ -287,6 +328,40 @@ mod tests {
     use super::*;
     use crate::model::two_link;
     use rand::{rngs::StdRng, Rng, SeedableRng};
+
+    /// The multi-column solve gives, column by column, the bits of
+    /// [`ldl_substitute`] (the derivatives rely on it to leave every result
+    /// of a solve unchanged), for mass matrices of random chains.
+    #[test]
+    fn row_stored_substitute_is_bit_identical_to_the_single_column_one() {
+        let mut rng = StdRng::seed_from_u64(17);
+        for n in 1..=MAX_LINKS {
+            let chain = random_chain(&mut rng, n);
+            let q: Vec<f64> = (0..n).map(|_| rng.gen_range(-3.0..3.0)).collect();
+            let mut m = [[0.0; MAX_LINKS]; MAX_LINKS];
+            mass_matrix(&chain, &q, &mut m);
+            ldl_factor(n, &mut m);
+            let mut rows = [[0.0; 7]; MAX_LINKS];
+            for row in rows.iter_mut().take(n) {
+                for v in row.iter_mut() {
+                    *v = rng.gen_range(-5.0..5.0);
+                }
+            }
+            let before = rows;
+            ldl_substitute_rows(n, &m, &mut rows);
+            for c in 0..7 {
+                let mut col: Vec<f64> = (0..n).map(|i| before[i][c]).collect();
+                ldl_substitute(n, &m, &mut col);
+                for i in 0..n {
+                    assert_eq!(
+                        rows[i][c].to_bits(),
+                        col[i].to_bits(),
+                        "n={n} column {c} row {i}"
+                    );
+                }
+            }
+        }
+    }
 
     fn random_chain(rng: &mut StdRng, n: usize) -> Chain {
         let links = (0..n)

@@ -55,6 +55,18 @@ pub fn gemm_tn_inlined(
     ldc: usize,
 ) {
     let args = (alpha, a, lda, b, ldb, beta, c, ldc);
+    if q > 1 {
+        // The (k, p) of the fixed-size sweeps (2- and 5-link chains).
+        match (k, p) {
+            (10, 10) => return gemm_tn_kp::<10, 10>(q, args),
+            (10, 5) => return gemm_tn_kp::<10, 5>(q, args),
+            (5, 10) => return gemm_tn_kp::<5, 10>(q, args),
+            (4, 4) => return gemm_tn_kp::<4, 4>(q, args),
+            (4, 2) => return gemm_tn_kp::<4, 2>(q, args),
+            (2, 4) => return gemm_tn_kp::<2, 4>(q, args),
+            _ => {}
+        }
+    }
     match k {
         2 => gemm_tn_k::<2>(k, p, q, args),
         4 => gemm_tn_k::<4>(k, p, q, args),
@@ -76,6 +88,45 @@ type TnArgs<'a> = (
     &'a mut [f64],
     usize,
 );
+
+/// [`gemm_tn`] with k = `K` and p = `P` fixed, for q > 1: A is transposed
+/// once into registers-sized scratch so that every column of C is a sum of
+/// contiguous axpys, accumulated in a local array the compiler keeps in
+/// (vector) registers. Each entry is still Σ_k A[k, i] B[k, j] added in
+/// order k = 0, 1, … from −0.0, exactly as the dot product of
+/// [`gemm_tn_k`] (`Sum for f64` folds from −0.0), so the results are the
+/// same to the bit; only the order in which entries are computed changes.
+/// The dot products are sequential chains of dependent additions that do
+/// not vectorise; callgrind, chain5 SQP (20 iterations): see BENCHMARKS.md.
+#[inline(always)]
+fn gemm_tn_kp<const K: usize, const P: usize>(
+    q: usize,
+    (alpha, a, lda, b, ldb, beta, c, ldc): TnArgs,
+) {
+    let mut at = [[0.0; P]; K];
+    for (i, col) in a.chunks(lda).take(P).enumerate() {
+        for (k, &v) in col[..K].iter().enumerate() {
+            at[k][i] = v;
+        }
+    }
+    for j in 0..q {
+        let bj = &b[j * ldb..j * ldb + K];
+        let mut acc = [-0.0; P];
+        for (row, &bkj) in at.iter().zip(bj) {
+            for (s, &aki) in acc.iter_mut().zip(row) {
+                *s += aki * bkj;
+            }
+        }
+        let cj = &mut c[j * ldc..j * ldc + P];
+        for (cij, s) in cj.iter_mut().zip(acc) {
+            *cij = if beta == 0.0 {
+                alpha * s
+            } else {
+                beta * *cij + alpha * s
+            };
+        }
+    }
+}
 
 /// [`gemm_tn`] with the dot length fixed to `K` (`K` = 0: k at run time).
 #[inline(always)]
@@ -159,7 +210,9 @@ type NnArgs<'a> = (
 /// [`gemm_nn`] with the axpy length fixed to `R` (`R` = 0: r at run time).
 #[inline(always)]
 fn gemm_nn_r<const R: usize>(r: usize, k: usize, q: usize, (beta, a, lda, b, ldb, c, ldc): NnArgs) {
-    let r = if R == 0 { r } else { R };
+    if R > 0 {
+        return gemm_nn_fixed::<R>(k, q, (beta, a, lda, b, ldb, c, ldc));
+    }
     for j in 0..q {
         let cj = &mut c[j * ldc..j * ldc + r];
         if beta == 0.0 {
@@ -177,6 +230,35 @@ fn gemm_nn_r<const R: usize>(r: usize, k: usize, q: usize, (beta, a, lda, b, ldb
                 *cij += blj * ail;
             }
         }
+    }
+}
+
+/// [`gemm_nn_r`] with r = `R` fixed: each column of C accumulates in a local
+/// array that stays in registers instead of being loaded and stored once
+/// per term; the same operations in the same order, so the same bits.
+#[inline(always)]
+fn gemm_nn_fixed<const R: usize>(k: usize, q: usize, (beta, a, lda, b, ldb, c, ldc): NnArgs) {
+    for j in 0..q {
+        let cj = &mut c[j * ldc..j * ldc + R];
+        let mut acc = [0.0; R];
+        if beta == 1.0 {
+            acc.copy_from_slice(cj);
+        } else if beta != 0.0 {
+            for (s, &v) in acc.iter_mut().zip(cj.iter()) {
+                *s = v * beta;
+            }
+        }
+        for l in 0..k {
+            let blj = b[j * ldb + l];
+            if blj == 0.0 {
+                continue;
+            }
+            let al = &a[l * lda..l * lda + R];
+            for (s, &ail) in acc.iter_mut().zip(al) {
+                *s += blj * ail;
+            }
+        }
+        cj.copy_from_slice(&acc);
     }
 }
 
@@ -317,6 +399,65 @@ mod tests {
         }
         let mut bad = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
         assert!(!cholesky(&mut bad, 2));
+    }
+
+    /// The fixed-size kernels (transposed Aᵀ B, register-accumulated A B)
+    /// give the bits of the generic dot-product and axpy loops, for every
+    /// size they are dispatched on, on blocks of larger buffers, with and
+    /// without β and with exact zeros in B (which the axpy loop skips).
+    #[test]
+    fn fixed_size_kernels_are_bit_identical_to_the_generic_loops() {
+        use rand::{rngs::StdRng, Rng, SeedableRng};
+        let mut rng = StdRng::seed_from_u64(5);
+        let fill = |len: usize, rng: &mut StdRng| -> Vec<f64> {
+            (0..len)
+                .map(|_| {
+                    if rng.gen_bool(0.2) {
+                        0.0
+                    } else {
+                        rng.gen_range(-3.0..3.0)
+                    }
+                })
+                .collect()
+        };
+        for (k, p) in [(10, 10), (10, 5), (5, 10), (4, 4), (4, 2), (2, 4)] {
+            for q in [2, 5, 11] {
+                for (alpha, beta) in [(1.0, 0.0), (1.0, 1.0), (-0.7, 0.5)] {
+                    let (lda, ldb, ldc) = (k + 1, k + 2, p + 3);
+                    let a = fill(lda * p, &mut rng);
+                    let b = fill(ldb * q, &mut rng);
+                    let c0 = fill(ldc * q, &mut rng);
+                    let (mut fast, mut slow) = (c0.clone(), c0.clone());
+                    gemm_tn((k, p, q), alpha, &a, lda, &b, ldb, beta, &mut fast, ldc);
+                    let args = (alpha, &a[..], lda, &b[..], ldb, beta, &mut slow[..], ldc);
+                    gemm_tn_k::<0>(k, p, q, args);
+                    let same = fast
+                        .iter()
+                        .zip(&slow)
+                        .all(|(x, y)| x.to_bits() == y.to_bits());
+                    assert!(same, "tn k={k} p={p} q={q} beta={beta}");
+                }
+            }
+        }
+        for r in [2, 4, 5, 8, 10, 20] {
+            for (k, q) in [(2, 1), (5, 11), (10, 10)] {
+                for beta in [0.0, 1.0, 0.5] {
+                    let (lda, ldb, ldc) = (r + 1, k + 2, r + 3);
+                    let a = fill(lda * k, &mut rng);
+                    let b = fill(ldb * q, &mut rng);
+                    let c0 = fill(ldc * q, &mut rng);
+                    let (mut fast, mut slow) = (c0.clone(), c0.clone());
+                    gemm_nn((r, k, q), beta, &a, lda, &b, ldb, &mut fast, ldc);
+                    let args = (beta, &a[..], lda, &b[..], ldb, &mut slow[..], ldc);
+                    gemm_nn_r::<0>(r, k, q, args);
+                    let same = fast
+                        .iter()
+                        .zip(&slow)
+                        .all(|(x, y)| x.to_bits() == y.to_bits());
+                    assert!(same, "nn r={r} k={k} q={q} beta={beta}");
+                }
+            }
+        }
     }
 
     #[test]
