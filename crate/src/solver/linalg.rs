@@ -64,6 +64,8 @@ pub fn gemm_tn_inlined(
             (4, 4) => return gemm_tn_kp::<4, 4>(q, args),
             (4, 2) => return gemm_tn_kp::<4, 2>(q, args),
             (2, 4) => return gemm_tn_kp::<2, 4>(q, args),
+            (5, 5) => return gemm_tn_kp::<5, 5>(q, args),
+            (2, 2) => return gemm_tn_kp::<2, 2>(q, args),
             _ => {}
         }
     }
@@ -126,6 +128,71 @@ fn gemm_tn_kp<const K: usize, const P: usize>(
             };
         }
     }
+}
+
+/// C = β C + Aᵀ X for the explicit-Euler Jacobian A = [I dt·I; A₂₁ A₂₂]
+/// (`NX` = 2n rows and columns, column-major, `lda` = NX), X NX × q (`ldx`):
+/// the q rows of AᵀX are X_q + A₂₁ᵀX_v and the q̇ rows dt X_q + A₂₂ᵀX_v.
+/// Entry by entry that is the sum [`gemm_tn`] forms over all 2n terms, in
+/// the same order: its terms before the identity (or dt) one are exact
+/// zeros and the ones after it in the top block too, so starting from X_i
+/// (or dt X_i) and adding the bottom block's terms gives the same bits
+/// (tested). Half the multiply-adds of the full product.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn euler_tn<const NX: usize>(
+    dt: f64,
+    a: &[f64],
+    x: &[f64],
+    ldx: usize,
+    q: usize,
+    beta: f64,
+    c: &mut [f64],
+    ldc: usize,
+) {
+    let n = NX / 2;
+    // at[k][i] = A[n + k, i], the bottom block row transposed.
+    let mut at = [[0.0; NX]; NX];
+    for (i, col) in a.chunks(NX).take(NX).enumerate() {
+        for (k, &v) in col[n..].iter().enumerate() {
+            at[k][i] = v;
+        }
+    }
+    for j in 0..q {
+        let xj = &x[j * ldx..j * ldx + NX];
+        let mut acc = [0.0; NX];
+        for i in 0..n {
+            acc[i] = xj[i];
+            acc[n + i] = dt * xj[i];
+        }
+        for (row, &xk) in at[..n].iter().zip(&xj[n..]) {
+            for (s, &aki) in acc.iter_mut().zip(row) {
+                *s += aki * xk;
+            }
+        }
+        let cj = &mut c[j * ldc..j * ldc + NX];
+        for (cij, s) in cj.iter_mut().zip(acc) {
+            *cij = if beta == 0.0 { s } else { beta * *cij + s };
+        }
+    }
+}
+
+/// Whether the 2n × 2n `a` and 2n × n_u `b` (column-major) have the blocks
+/// of an explicit-Euler step exactly: A = [I dt·I; ∗], B = [0; ∗].
+pub fn is_euler(dt: f64, a: &[f64], b: &[f64], nx: usize) -> bool {
+    let n = nx / 2;
+    let top = |col: &[f64], expect: &dyn Fn(usize) -> f64| (0..n).all(|i| col[i] == expect(i));
+    a.chunks(nx).enumerate().all(|(j, col)| {
+        top(col, &|i| {
+            if j == i {
+                1.0
+            } else if j == n + i {
+                dt
+            } else {
+                0.0
+            }
+        })
+    }) && b.chunks(nx).all(|col| top(col, &|_| 0.0))
 }
 
 /// [`gemm_tn`] with the dot length fixed to `K` (`K` = 0: k at run time).

@@ -204,6 +204,7 @@ impl Sqp {
                 lq.g[t * k + nx + i] = 2.0 * ocp.r[i] * u[i];
             }
         }
+        lq.detect_euler(ocp.dt());
         let xn = traj.x(n);
         for i in 0..nx {
             lq.g_n[i] = match ocp.terminal_weight {

@@ -42,9 +42,16 @@
 //! * `delta`: δI added to the x and u blocks of every H_t (and H_N): the
 //!   convexification of the SQP, used only when a Cholesky factor of the
 //!   reduced Q_uu fails (the reduced Hessian is then not positive definite).
+//!
+//! With the explicit Euler step, A_t = [I dt·I; ∗] and B_t = [0; ∗]
+//! (`LqProblem::euler_dt`, detected from the data): the products with them
+//! then skip the known blocks, in an order that leaves every sum as the full
+//! product forms it, so the solve is the same to the last bit.
 
 use crate::model::{MAX_LINKS, MAX_STATE};
-use crate::solver::linalg::{cholesky, cholesky_solve, cholesky_solve_columns, nn, tn};
+use crate::solver::linalg::{
+    cholesky, cholesky_solve, cholesky_solve_columns, euler_tn, is_euler, nn, tn,
+};
 use nalgebra::DMatrix;
 
 /// Rows of one state constraint in the stacked multiplier vector ν.
@@ -83,6 +90,10 @@ pub struct LqProblem {
     /// Working set: δu_{t,i} is fixed to `fixed_val` where true (N · n_u).
     pub fixed: Vec<bool>,
     pub fixed_val: Vec<f64>,
+    /// Some(dt) when every A_t = [I dt·I; ∗] and B_t = [0; ∗] exactly (the
+    /// explicit Euler step, see [`LqProblem::detect_euler`]): the products
+    /// with A_t and B_t then skip the known blocks, with the same bits.
+    pub euler_dt: Option<f64>,
 }
 
 impl LqProblem {
@@ -106,7 +117,21 @@ impl LqProblem {
             c_val: vec![0.0; m],
             fixed: vec![false; steps * nu],
             fixed_val: vec![0.0; steps * nu],
+            euler_dt: None,
         }
+    }
+
+    /// Sets `euler_dt` from the data: Some(dt) if every A_t, B_t has the
+    /// explicit-Euler blocks exactly (checked entry by entry, so a change of
+    /// the Jacobian code cannot make the structured products wrong).
+    pub fn detect_euler(&mut self, dt: f64) {
+        let euler = self.nx.is_multiple_of(2)
+            && self
+                .a
+                .iter()
+                .zip(&self.b)
+                .all(|(a, b)| is_euler(dt, a.as_slice(), b.as_slice(), self.nx));
+        self.euler_dt = euler.then_some(dt);
     }
 }
 
@@ -305,8 +330,7 @@ impl Riccati {
             }
             dx_next.copy_from_slice(&lq.d[t * nx..(t + 1) * nx]);
             let (a, b) = (lq.a[t].as_slice(), lq.b[t].as_slice());
-            nn::<NX>((nx, nx, 1), 1.0, a, nx, dx, nx, dx_next, nx);
-            nn::<NX>((nx, nu, 1), 1.0, b, nx, du, nu, dx_next, nx);
+            euler_or_full_nn::<NX>(lq.euler_dt, (nx, nu, 1), 1.0, a, b, dx, du, dx_next);
         }
         for t in 0..n {
             let (pm, pv) = (self.p_mat[t + 1].as_slice(), self.p_vec[t + 1].as_slice());
@@ -332,7 +356,13 @@ impl Riccati {
             // H_uu at column nx, both with leading dimension k.
             nn::<NX>((nu, nx, 1), 1.0, &h[nx..], k, dx, nx, gu, nu);
             nn::<NX>((nu, nu, 1), 1.0, &h[nx * k + nx..], k, du, nu, gu, nu);
-            tn::<NX>((nx, nu, 1), 1.0, b, nx, lam, nx, 1.0, gu, nu);
+            match lq.euler_dt {
+                Some(_) if NX > 0 => {
+                    let n2 = nx / 2;
+                    tn::<NX>((n2, nu, 1), 1.0, &b[n2..], nx, &lam[n2..], nx, 1.0, gu, nu);
+                }
+                _ => tn::<NX>((nx, nu, 1), 1.0, b, nx, lam, nx, 1.0, gu, nu),
+            }
         }
     }
 
@@ -356,8 +386,8 @@ impl Riccati {
                 nu,
             );
             let (us, next) = (self.us.as_slice(), self.xs_next.as_mut_slice());
-            nn::<NX>((nx, nx, w), 0.0, lq.a[t].as_slice(), nx, xs, nx, next, nx);
-            nn::<NX>((nx, nu, w), 1.0, lq.b[t].as_slice(), nx, us, nu, next, nx);
+            let (a, b) = (lq.a[t].as_slice(), lq.b[t].as_slice());
+            euler_or_full_nn::<NX>(lq.euler_dt, (nx, nu, w), 0.0, a, b, xs, us, next);
             for i in 0..nx {
                 self.xs_next[(i, 0)] += lq.d[t * nx + i];
             }
@@ -422,11 +452,24 @@ impl Riccati {
             }
             let (pa, pb, pt) = (self.pa.as_slice(), self.pb.as_slice(), self.pt.as_slice());
             let (qx, qu) = (self.qx.as_mut_slice(), self.qu.as_mut_slice());
-            tn::<NX>((nx, nx, nx), 1.0, a_s, nx, pa, nx, 1.0, qxx, nx);
-            tn::<NX>((nx, nu, nx), 1.0, b_s, nx, pa, nx, 1.0, qux, nu);
-            tn::<NX>((nx, nu, nu), 1.0, b_s, nx, pb, nx, 1.0, quu, nu);
-            tn::<NX>((nx, nx, w), 1.0, a_s, nx, pt, nx, 0.0, qx, nx);
-            tn::<NX>((nx, nu, w), 1.0, b_s, nx, pt, nx, 0.0, qu, nu);
+            match lq.euler_dt {
+                Some(dt) if NX > 0 => {
+                    // Bᵀ X = B_vᵀ X_v: the products over the q̇ rows only.
+                    let (n2, bv) = (nx / 2, &b_s[nx / 2..]);
+                    euler_tn::<NX>(dt, a_s, pa, nx, nx, 1.0, qxx, nx);
+                    tn::<NX>((n2, nu, nx), 1.0, bv, nx, &pa[n2..], nx, 1.0, qux, nu);
+                    tn::<NX>((n2, nu, nu), 1.0, bv, nx, &pb[n2..], nx, 1.0, quu, nu);
+                    euler_tn::<NX>(dt, a_s, pt, nx, w, 0.0, qx, nx);
+                    tn::<NX>((n2, nu, w), 1.0, bv, nx, &pt[n2..], nx, 0.0, qu, nu);
+                }
+                _ => {
+                    tn::<NX>((nx, nx, nx), 1.0, a_s, nx, pa, nx, 1.0, qxx, nx);
+                    tn::<NX>((nx, nu, nx), 1.0, b_s, nx, pa, nx, 1.0, qux, nu);
+                    tn::<NX>((nx, nu, nu), 1.0, b_s, nx, pb, nx, 1.0, quu, nu);
+                    tn::<NX>((nx, nx, w), 1.0, a_s, nx, pt, nx, 0.0, qx, nx);
+                    tn::<NX>((nx, nu, w), 1.0, b_s, nx, pt, nx, 0.0, qu, nu);
+                }
+            }
             for i in 0..nx {
                 qx[i] += lq.g[t * k + i];
             }
@@ -546,6 +589,50 @@ impl Riccati {
             }
         }
         Ok(())
+    }
+}
+
+/// Y = β Y + A X + B U (A n_x × n_x, B n_x × n_u, X n_x × q, U n_u × q, all
+/// with leading dimension their row count). With the explicit-Euler blocks
+/// (`euler_dt`, fixed sizes only) the q rows are β Y_q + X_q + dt X_q̇, the
+/// very sum the full products form (their other terms are exact zeros, which
+/// the axpy loop of `gemm_nn` adds or skips without changing a bit), and
+/// only the q̇ rows are full products.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn euler_or_full_nn<const NX: usize>(
+    euler_dt: Option<f64>,
+    (nx, nu, q): (usize, usize, usize),
+    beta: f64,
+    a: &[f64],
+    b: &[f64],
+    x: &[f64],
+    u: &[f64],
+    y: &mut [f64],
+) {
+    match euler_dt {
+        Some(dt) if NX > 0 => {
+            let n = nx / 2;
+            for j in 0..q {
+                let (xj, yj) = (&x[j * nx..(j + 1) * nx], &mut y[j * nx..(j + 1) * nx]);
+                for i in 0..n {
+                    let mut s = if beta == 0.0 { 0.0 } else { beta * yj[i] };
+                    if xj[i] != 0.0 {
+                        s += xj[i];
+                    }
+                    if xj[n + i] != 0.0 {
+                        s += xj[n + i] * dt;
+                    }
+                    yj[i] = s;
+                }
+            }
+            nn::<NX>((n, nx, q), beta, &a[n..], nx, x, nx, &mut y[n..], nx);
+            nn::<NX>((n, nu, q), 1.0, &b[n..], nx, u, nu, &mut y[n..], nx);
+        }
+        _ => {
+            nn::<NX>((nx, nx, q), beta, a, nx, x, nx, y, nx);
+            nn::<NX>((nx, nu, q), 1.0, b, nx, u, nu, y, nx);
+        }
     }
 }
 
@@ -736,6 +823,79 @@ mod tests {
         let lam = sol.rows(nz, n * nx).iter().copied().collect();
         let nu_v = sol.rows(nz + n * nx, m).iter().copied().collect();
         (z, lam, nu_v)
+    }
+
+    /// With explicit-Euler blocks in A_t and B_t, the solve that skips them
+    /// (`euler_dt`) returns the numbers of the full products (compared with
+    /// ==, so only the sign of an exact zero could differ), at both
+    /// fixed-size instances, with and without fixed torque components and
+    /// regularisation; and `detect_euler` sees the blocks, or their absence.
+    #[test]
+    fn euler_blocks_give_the_bits_of_the_full_products() {
+        let mut rng = StdRng::seed_from_u64(8);
+        let dt = 0.01;
+        for (nx, nu) in [(4, 2), (10, 5)] {
+            let steps = 12;
+            let cons = vec![ConRows {
+                step: steps,
+                offset: 0,
+                dim: nx,
+            }];
+            for case in 0..4 {
+                let mut lq = random_lq(&mut rng, steps, nx, nu);
+                lq.cons = cons.clone();
+                lq.m = nx;
+                lq.c_jac = vec![DMatrix::identity(nx, nx)];
+                lq.c_val = (0..nx).map(|_| rng.gen_range(-1.0..1.0)).collect();
+                let n = nx / 2;
+                for t in 0..steps {
+                    for j in 0..nx {
+                        for i in 0..n {
+                            lq.a[t][(i, j)] = if i == j {
+                                1.0
+                            } else if j == n + i {
+                                dt
+                            } else {
+                                0.0
+                            };
+                        }
+                    }
+                    for j in 0..nu {
+                        for i in 0..n {
+                            lq.b[t][(i, j)] = 0.0;
+                        }
+                    }
+                }
+                if case % 2 == 1 {
+                    for r in [1, 6, 7] {
+                        lq.fixed[r] = true;
+                        lq.fixed_val[r] = rng.gen_range(-1.0..1.0);
+                    }
+                }
+                let delta = if case >= 2 { 0.7 } else { 0.0 };
+                lq.detect_euler(dt);
+                assert_eq!(lq.euler_dt, Some(dt));
+                let mut fast = Riccati::new(&lq);
+                fast.solve(&lq, 1e6, delta).unwrap();
+                let mut full_lq = lq.clone();
+                full_lq.euler_dt = None;
+                let mut full = Riccati::new(&full_lq);
+                full.solve(&full_lq, 1e6, delta).unwrap();
+                for (name, x, y) in [
+                    ("dx", &fast.dx, &full.dx),
+                    ("du", &fast.du, &full.du),
+                    ("lam", &fast.lam, &full.lam),
+                    ("nu", &fast.nu, &full.nu),
+                    ("gu", &fast.gu, &full.gu),
+                ] {
+                    let same = x.iter().zip(y.iter()).all(|(a, b)| a == b);
+                    assert!(same, "nx {nx} case {case}: {name} differs");
+                }
+                lq.a[3][(0, 1)] = 1e-17;
+                lq.detect_euler(dt);
+                assert_eq!(lq.euler_dt, None);
+            }
+        }
     }
 
     #[test]
