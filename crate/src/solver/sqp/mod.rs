@@ -329,16 +329,23 @@ impl Sqp {
     }
 
     /// J of `trial`, with its defects and constraint residuals written to
-    /// `trial_d`, `trial_c`.
-    fn evaluate_trial(&mut self, ocp: &Ocp) -> f64 {
+    /// `trial_d`, `trial_c`. A `rolled_out` trial (the feedback one) was
+    /// made by the step itself, x_{t+1} = F(x_t, u_t) with the very
+    /// operations used here, so its defects are exactly zero and the second
+    /// rollout is skipped (a non-finite rollout still gives a non-finite J).
+    fn evaluate_trial(&mut self, ocp: &Ocp, rolled_out: bool) -> f64 {
         let (nx, n) = (ocp.nx(), ocp.steps);
         let chain = &ocp.model.chain;
         let traj = &self.trial;
-        for t in 0..n {
-            ocp.model.step(traj.x(t), traj.u(t), &mut self.next);
-            let x1 = traj.x(t + 1);
-            for i in 0..nx {
-                self.trial_d[t * nx + i] = self.next[i] - x1[i];
+        if rolled_out {
+            self.trial_d.fill(0.0);
+        } else {
+            for t in 0..n {
+                ocp.model.step(traj.x(t), traj.u(t), &mut self.next);
+                let x1 = traj.x(t + 1);
+                for i in 0..nx {
+                    self.trial_d[t * nx + i] = self.next[i] - x1[i];
+                }
             }
         }
         for (j, c) in ocp.constraints.iter().enumerate() {
@@ -353,9 +360,9 @@ impl Sqp {
     }
 
     /// φ at the trial point, multipliers at step `alpha`; +∞ if its ℓ1
-    /// violation exceeds θ_max.
-    fn trial_merit(&mut self, ocp: &Ocp, alpha: f64) -> f64 {
-        let j = self.evaluate_trial(ocp);
+    /// violation exceeds θ_max. `rolled_out`: see [`Self::evaluate_trial`].
+    fn trial_merit(&mut self, ocp: &Ocp, alpha: f64, rolled_out: bool) -> f64 {
+        let j = self.evaluate_trial(ocp, rolled_out);
         let theta: f64 = self
             .trial_d
             .iter()
@@ -558,14 +565,14 @@ impl Method for Sqp {
         let mut first = true;
         while alpha >= s.min_step {
             self.set_trial(ocp, alpha);
-            let phi = self.trial_merit(ocp, alpha);
+            let phi = self.trial_merit(ocp, alpha, false);
             if phi.is_finite() && phi <= phi0 + s.armijo * alpha * self.dphi + slack {
                 accepted = true;
                 break;
             }
             if s.feedback_trial {
                 self.set_trial_feedback(ocp, alpha);
-                let phi = self.trial_merit(ocp, alpha);
+                let phi = self.trial_merit(ocp, alpha, true);
                 if phi.is_finite() && phi <= phi0 + s.armijo * alpha * self.dphi + slack {
                     accepted = true;
                     self.feedback_steps += 1;
@@ -587,7 +594,7 @@ impl Method for Sqp {
                     std::mem::swap(&mut self.dx, &mut self.ric.dx);
                     std::mem::swap(&mut self.du, &mut self.ric.du);
                     self.set_trial(ocp, 1.0);
-                    let phi = self.trial_merit(ocp, 1.0);
+                    let phi = self.trial_merit(ocp, 1.0, false);
                     if phi.is_finite() && phi <= phi0 + s.armijo * self.dphi + slack {
                         accepted = true;
                         self.soc_steps += 1;
