@@ -406,6 +406,19 @@ pub(super) mod tests {
         }
     }
 
+    /// The explicit-Euler Jacobian has the blocks A = [I dt·I; ∗],
+    /// B = [0; ∗] exactly, for every link count: the SQP's QP relies on it
+    /// (`LqProblem::euler_dt`) to skip them. The semi-implicit one has not.
+    #[test]
+    fn euler_jacobian_has_the_exact_blocks_the_sqp_skips() {
+        each_affine_case(12, |d, z, _| {
+            let (fx, fu) = jacobian_z(d, z);
+            let blocks =
+                crate::solver::linalg::is_euler(d.dt, fx.as_slice(), fu.as_slice(), d.nx());
+            assert_eq!(blocks, d.integrator == Integrator::Euler, "n={}", d.n());
+        });
+    }
+
     /// The closed-form Euler / semi-implicit Hessian equals the K-pass nested
     /// duals through the whole step (up to rounding), for every link count.
     #[test]

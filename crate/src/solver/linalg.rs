@@ -181,18 +181,22 @@ pub fn euler_tn<const NX: usize>(
 /// of an explicit-Euler step exactly: A = [I dt·I; ∗], B = [0; ∗].
 pub fn is_euler(dt: f64, a: &[f64], b: &[f64], nx: usize) -> bool {
     let n = nx / 2;
-    let top = |col: &[f64], expect: &dyn Fn(usize) -> f64| (0..n).all(|i| col[i] == expect(i));
-    a.chunks(nx).enumerate().all(|(j, col)| {
-        top(col, &|i| {
-            if j == i {
+    for (j, col) in a.chunks_exact(nx).enumerate() {
+        for (i, &v) in col[..n].iter().enumerate() {
+            let expect = if j == i {
                 1.0
             } else if j == n + i {
                 dt
             } else {
                 0.0
+            };
+            if v != expect {
+                return false;
             }
-        })
-    }) && b.chunks(nx).all(|col| top(col, &|_| 0.0))
+        }
+    }
+    b.chunks_exact(nx)
+        .all(|col| col[..n].iter().all(|&v| v == 0.0))
 }
 
 /// [`gemm_tn`] with the dot length fixed to `K` (`K` = 0: k at run time).

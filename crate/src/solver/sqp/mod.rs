@@ -77,7 +77,7 @@ pub use settings::SqpSettings;
 use super::kkt::projected_residual;
 use super::{Failure, Measures, Method, Trajectory};
 use crate::diff::step::{jacobian, weighted_hessian};
-use crate::model::MAX_STATE;
+use crate::model::{Integrator, MAX_STATE};
 use crate::problem::Ocp;
 use merit::{Merit, Multipliers};
 use nalgebra::DMatrix;
@@ -204,7 +204,10 @@ impl Sqp {
                 lq.g[t * k + nx + i] = 2.0 * ocp.r[i] * u[i];
             }
         }
-        lq.detect_euler(ocp.dt());
+        // The Euler Jacobian has the blocks by construction (tested in
+        // diff::step); checking 400 stages each iteration cost 1.8 %.
+        lq.euler_dt = (ocp.model.integrator == Integrator::Euler).then_some(ocp.dt());
+        debug_assert!(lq.euler_dt.is_none_or(|dt| lq.has_euler_blocks(dt)));
         let xn = traj.x(n);
         for i in 0..nx {
             lq.g_n[i] = match ocp.terminal_weight {

@@ -44,7 +44,7 @@
 //!   reduced Q_uu fails (the reduced Hessian is then not positive definite).
 //!
 //! With the explicit Euler step, A_t = [I dt·I; ∗] and B_t = [0; ∗]
-//! (`LqProblem::euler_dt`, detected from the data): the products with them
+//! (`LqProblem::euler_dt`): the products with them
 //! then skip the known blocks, in an order that leaves every sum as the full
 //! product forms it, so the solve is the same to the last bit.
 
@@ -91,8 +91,9 @@ pub struct LqProblem {
     pub fixed: Vec<bool>,
     pub fixed_val: Vec<f64>,
     /// Some(dt) when every A_t = [I dt·I; ∗] and B_t = [0; ∗] exactly (the
-    /// explicit Euler step, see [`LqProblem::detect_euler`]): the products
-    /// with A_t and B_t then skip the known blocks, with the same bits.
+    /// explicit Euler step: its Jacobian has them by construction, tested in
+    /// diff::step; see [`LqProblem::has_euler_blocks`]): the products with
+    /// A_t and B_t then skip the known blocks, with the same bits.
     pub euler_dt: Option<f64>,
 }
 
@@ -121,17 +122,15 @@ impl LqProblem {
         }
     }
 
-    /// Sets `euler_dt` from the data: Some(dt) if every A_t, B_t has the
-    /// explicit-Euler blocks exactly (checked entry by entry, so a change of
-    /// the Jacobian code cannot make the structured products wrong).
-    pub fn detect_euler(&mut self, dt: f64) {
-        let euler = self.nx.is_multiple_of(2)
+    /// Whether every A_t, B_t has the explicit-Euler blocks exactly (entry
+    /// by entry): what `euler_dt` asserts.
+    pub fn has_euler_blocks(&self, dt: f64) -> bool {
+        self.nx.is_multiple_of(2)
             && self
                 .a
                 .iter()
                 .zip(&self.b)
-                .all(|(a, b)| is_euler(dt, a.as_slice(), b.as_slice(), self.nx));
-        self.euler_dt = euler.then_some(dt);
+                .all(|(a, b)| is_euler(dt, a.as_slice(), b.as_slice(), self.nx))
     }
 }
 
@@ -888,7 +887,8 @@ mod tests {
     /// (`euler_dt`) returns the numbers of the full products (compared with
     /// ==, so only the sign of an exact zero could differ), at both
     /// fixed-size instances, with and without fixed torque components and
-    /// regularisation; and `detect_euler` sees the blocks, or their absence.
+    /// regularisation; and `has_euler_blocks` sees the blocks, or their
+    /// absence.
     #[test]
     fn euler_blocks_give_the_bits_of_the_full_products() {
         let mut rng = StdRng::seed_from_u64(8);
@@ -932,8 +932,8 @@ mod tests {
                     }
                 }
                 let delta = if case >= 2 { 0.7 } else { 0.0 };
-                lq.detect_euler(dt);
-                assert_eq!(lq.euler_dt, Some(dt));
+                assert!(lq.has_euler_blocks(dt));
+                lq.euler_dt = Some(dt);
                 let mut fast = Riccati::new(&lq);
                 fast.solve(&lq, 1e6, delta).unwrap();
                 let mut full_lq = lq.clone();
@@ -951,8 +951,7 @@ mod tests {
                     assert!(same, "nx {nx} case {case}: {name} differs");
                 }
                 lq.a[3][(0, 1)] = 1e-17;
-                lq.detect_euler(dt);
-                assert_eq!(lq.euler_dt, None);
+                assert!(!lq.has_euler_blocks(dt));
             }
         }
     }
