@@ -56,15 +56,20 @@ pub fn gemm_tn_inlined(
 ) {
     let args = (alpha, a, lda, b, ldb, beta, c, ldc);
     if q > 1 {
-        // The (k, p) of the fixed-size sweeps (2- and 5-link chains).
+        // The (k, p) of the fixed-size sweeps (2- and 5-link chains). The
+        // 5-link kernels are out of line: inlined at each of the sweeps'
+        // call sites they added 20 KB to the page's gzipped wasm, and a call
+        // is noise against their 125–500 multiply-adds per column (callgrind,
+        // chain5 SQP: +1 %); the 2-link ones stay inlined (seed DDP: +5 %
+        // out of line).
         match (k, p) {
-            (10, 10) => return gemm_tn_kp::<10, 10>(q, args),
-            (10, 5) => return gemm_tn_kp::<10, 5>(q, args),
-            (5, 10) => return gemm_tn_kp::<5, 10>(q, args),
+            (10, 10) => return gemm_tn_kp_outlined::<10, 10>(q, args),
+            (10, 5) => return gemm_tn_kp_outlined::<10, 5>(q, args),
+            (5, 10) => return gemm_tn_kp_outlined::<5, 10>(q, args),
+            (5, 5) => return gemm_tn_kp_outlined::<5, 5>(q, args),
             (4, 4) => return gemm_tn_kp::<4, 4>(q, args),
             (4, 2) => return gemm_tn_kp::<4, 2>(q, args),
             (2, 4) => return gemm_tn_kp::<2, 4>(q, args),
-            (5, 5) => return gemm_tn_kp::<5, 5>(q, args),
             (2, 2) => return gemm_tn_kp::<2, 2>(q, args),
             _ => {}
         }
@@ -90,6 +95,12 @@ type TnArgs<'a> = (
     &'a mut [f64],
     usize,
 );
+
+/// [`gemm_tn_kp`], not inlined (see [`gemm_tn_inlined`]).
+#[inline(never)]
+fn gemm_tn_kp_outlined<const K: usize, const P: usize>(q: usize, args: TnArgs) {
+    gemm_tn_kp::<K, P>(q, args)
+}
 
 /// [`gemm_tn`] with k = `K` and p = `P` fixed, for q > 1: A is transposed
 /// once into registers-sized scratch so that every column of C is a sum of
