@@ -117,9 +117,10 @@ fn gemm_tn_kp<const K: usize, const P: usize>(
     (alpha, a, lda, b, ldb, beta, c, ldc): TnArgs,
 ) {
     let mut at = [[0.0; P]; K];
-    for (i, col) in a.chunks(lda).take(P).enumerate() {
-        for (k, &v) in col[..K].iter().enumerate() {
-            at[k][i] = v;
+    for i in 0..P {
+        let col = &a[i * lda..i * lda + K];
+        for (row, &v) in at.iter_mut().zip(col) {
+            row[i] = v;
         }
     }
     for j in 0..q {
@@ -164,9 +165,10 @@ pub fn euler_tn<const NX: usize>(
     let n = NX / 2;
     // at[k][i] = A[n + k, i], the bottom block row transposed.
     let mut at = [[0.0; NX]; NX];
-    for (i, col) in a.chunks(NX).take(NX).enumerate() {
-        for (k, &v) in col[n..].iter().enumerate() {
-            at[k][i] = v;
+    for i in 0..NX {
+        let col = &a[i * NX + n..(i + 1) * NX];
+        for (row, &v) in at.iter_mut().zip(col) {
+            row[i] = v;
         }
     }
     for j in 0..q {
@@ -317,7 +319,11 @@ fn gemm_nn_r<const R: usize>(r: usize, k: usize, q: usize, (beta, a, lda, b, ldb
 
 /// [`gemm_nn_r`] with r = `R` fixed: each column of C accumulates in a local
 /// array that stays in registers instead of being loaded and stored once
-/// per term; the same operations in the same order, so the same bits.
+/// per term. The generic loop skips the zero entries of B; here every term
+/// is added, in the same order: for finite A a zero entry adds an exact
+/// ±0, so the sums are the same (an exact zero's sign aside), and the
+/// branch had cost more than the products it skipped (callgrind, chain5
+/// SQP, 20 iterations: 535.1 M -> 520.5 M).
 #[inline(always)]
 fn gemm_nn_fixed<const R: usize>(k: usize, q: usize, (beta, a, lda, b, ldb, c, ldc): NnArgs) {
     for j in 0..q {
@@ -330,11 +336,7 @@ fn gemm_nn_fixed<const R: usize>(k: usize, q: usize, (beta, a, lda, b, ldb, c, l
                 *s = v * beta;
             }
         }
-        for l in 0..k {
-            let blj = b[j * ldb + l];
-            if blj == 0.0 {
-                continue;
-            }
+        for (l, &blj) in b[j * ldb..j * ldb + k].iter().enumerate() {
             let al = &a[l * lda..l * lda + R];
             for (s, &ail) in acc.iter_mut().zip(al) {
                 *s += blj * ail;
