@@ -155,14 +155,12 @@ pub struct Riccati {
     pa: DMatrix<f64>,
     pb: DMatrix<f64>,
     qxx: DMatrix<f64>,
-    /// Per step: Q_ux, Q_uu and the Cholesky factor of Q_uu's free block,
-    /// from the matrix pass for the column pass.
-    qux: Vec<DMatrix<f64>>,
-    quu: Vec<DMatrix<f64>>,
+    qux: DMatrix<f64>,
+    quu: DMatrix<f64>,
     qx: DMatrix<f64>,
     qu: DMatrix<f64>,
     pt: DMatrix<f64>,
-    chol: Vec<DMatrix<f64>>,
+    chol: DMatrix<f64>,
     xs: DMatrix<f64>,
     xs_next: DMatrix<f64>,
     us: DMatrix<f64>,
@@ -195,12 +193,12 @@ impl Riccati {
             pa: DMatrix::zeros(nx, nx),
             pb: DMatrix::zeros(nx, nu),
             qxx: DMatrix::zeros(nx, nx),
-            qux: vec![DMatrix::zeros(nu, nx); n],
-            quu: vec![DMatrix::zeros(nu, nu); n],
+            qux: DMatrix::zeros(nu, nx),
+            quu: DMatrix::zeros(nu, nu),
             qx: DMatrix::zeros(nx, w),
             qu: DMatrix::zeros(nu, w),
             pt: DMatrix::zeros(nx, w),
-            chol: vec![DMatrix::zeros(nu, nu); n],
+            chol: DMatrix::zeros(nu, nu),
             xs: DMatrix::zeros(nx, w),
             xs_next: DMatrix::zeros(nx, w),
             us: DMatrix::zeros(nu, w),
@@ -220,6 +218,36 @@ impl Riccati {
         &self.k_mat[t]
     }
 
+    /// Adds ρ C_jᵀC_j to `p` and ρ C_jᵀh_j, C_jᵀ (ν columns) to `pv` for the
+    /// constraints at step `t`.
+    fn add_constraints(
+        lq: &LqProblem,
+        t: usize,
+        rho: f64,
+        p: &mut DMatrix<f64>,
+        pv: &mut DMatrix<f64>,
+    ) {
+        let nx = lq.nx;
+        for (j, c) in lq.cons.iter().enumerate() {
+            if c.step != t {
+                continue;
+            }
+            let cj = &lq.c_jac[j];
+            for r in 0..c.dim {
+                let hr = lq.c_val[c.offset + r];
+                for a in 0..nx {
+                    pv[(a, 0)] += rho * cj[(r, a)] * hr;
+                    pv[(a, 1 + c.offset + r)] += cj[(r, a)];
+                    if rho != 0.0 {
+                        for b in 0..nx {
+                            p[(a, b)] += rho * cj[(r, a)] * cj[(r, b)];
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// Solves the QP of `lq` with the AL term `rho` and the regularisation
     /// `delta` (see the module doc).
     pub fn solve(&mut self, lq: &LqProblem, rho: f64, delta: f64) -> Result<(), LqError> {
@@ -237,8 +265,7 @@ impl Riccati {
             for i in 0..nx {
                 pv[(i, 0)] = lq.g_n[i];
             }
-            add_constraint_curvature(lq, n, rho, pn);
-            add_constraint_columns(lq, n, rho, pv);
+            Self::add_constraints(lq, n, rho, pn, pv);
         }
         // The sizes of the 2- and 5-link chains with a terminal constraint
         // (the presets and the page's defaults) as compile-time constants,
@@ -391,44 +418,28 @@ impl Riccati {
     /// The backward Riccati sweep t = N−1 … 0: P_t, p_t and the policy
     /// (K_t, k_t). (NX, NU, W) = (n_x, n_u, 1 + m) as compile-time constants,
     /// or (0, 0, 0) for sizes known at run time only.
-    ///
-    /// It runs as two passes: the matrices (P_t, K_t, and the convexity test
-    /// of Q_uu) first, then the m + 1 columns (p_t, k_t). The columns do not
-    /// enter the test, so a sweep that fails at a non-convex stage and is
-    /// repeated with a larger δ (a third of the sweeps on chain5) stops
-    /// before any of them is computed; a successful sweep does the same
-    /// operations as one fused pass, in the same order for every entry.
     fn sweep_back<const NX: usize, const NU: usize, const W: usize>(
         &mut self,
         lq: &LqProblem,
         rho: f64,
         delta: f64,
     ) -> Result<(), LqError> {
-        self.sweep_matrices::<NX, NU, W>(lq, rho, delta)?;
-        self.sweep_columns::<NX, NU, W>(lq, rho);
-        Ok(())
-    }
-
-    /// P_t = sym(Q_xx + Q_uxᵀK_t) and K_t, keeping each stage's Q_ux, Q_uu
-    /// and the Cholesky factor of its free block for [`Self::sweep_columns`].
-    fn sweep_matrices<const NX: usize, const NU: usize, const W: usize>(
-        &mut self,
-        lq: &LqProblem,
-        rho: f64,
-        delta: f64,
-    ) -> Result<(), LqError> {
-        let (nx, nu, _) = dims::<NX, NU, W>(lq);
+        let (nx, nu, w) = dims::<NX, NU, W>(lq);
         let (n, k) = (lq.steps, nx + nu);
         let mut free = [0usize; MAX_LINKS];
         for t in (0..n).rev() {
             let (a_s, b_s, h) = (lq.a[t].as_slice(), lq.b[t].as_slice(), lq.h[t].as_slice());
+            // p̃ = p_{t+1} + P_{t+1} d_t in the affine column.
+            self.pt.copy_from(&self.p_vec[t + 1]);
             let pn = self.p_mat[t + 1].as_slice();
+            let d = &lq.d[t * nx..(t + 1) * nx];
+            nn::<NX>((nx, nx, 1), 1.0, pn, nx, d, nx, self.pt.as_mut_slice(), nx);
             let (pa, pb) = (self.pa.as_mut_slice(), self.pb.as_mut_slice());
             nn::<NX>((nx, nx, nx), 0.0, pn, nx, a_s, nx, pa, nx);
             nn::<NX>((nx, nx, nu), 0.0, pn, nx, b_s, nx, pb, nx);
             // H_t's blocks (column-major, ordered (x, u)), plus δI.
-            let (qxx, qux) = (self.qxx.as_mut_slice(), self.qux[t].as_mut_slice());
-            let quu = self.quu[t].as_mut_slice();
+            let (qxx, qux) = (self.qxx.as_mut_slice(), self.qux.as_mut_slice());
+            let quu = self.quu.as_mut_slice();
             for j in 0..nx {
                 qxx[j * nx..(j + 1) * nx].copy_from_slice(&h[j * k..j * k + nx]);
                 qux[j * nu..(j + 1) * nu].copy_from_slice(&h[j * k + nx..(j + 1) * k]);
@@ -438,7 +449,8 @@ impl Riccati {
                 quu[j * nu..(j + 1) * nu].copy_from_slice(&h[(nx + j) * k + nx..(nx + j + 1) * k]);
                 quu[j * nu + j] += delta;
             }
-            let (pa, pb) = (self.pa.as_slice(), self.pb.as_slice());
+            let (pa, pb, pt) = (self.pa.as_slice(), self.pb.as_slice(), self.pt.as_slice());
+            let (qx, qu) = (self.qx.as_mut_slice(), self.qu.as_mut_slice());
             match lq.euler_dt {
                 Some(dt) if NX > 0 => {
                     // Bᵀ X = B_vᵀ X_v: the products over the q̇ rows only.
@@ -446,106 +458,13 @@ impl Riccati {
                     euler_tn::<NX>(dt, a_s, pa, nx, nx, 1.0, qxx, nx);
                     tn::<NX>((n2, nu, nx), 1.0, bv, nx, &pa[n2..], nx, 1.0, qux, nu);
                     tn::<NX>((n2, nu, nu), 1.0, bv, nx, &pb[n2..], nx, 1.0, quu, nu);
+                    euler_tn::<NX>(dt, a_s, pt, nx, w, 0.0, qx, nx);
+                    tn::<NX>((n2, nu, w), 1.0, bv, nx, &pt[n2..], nx, 0.0, qu, nu);
                 }
                 _ => {
                     tn::<NX>((nx, nx, nx), 1.0, a_s, nx, pa, nx, 1.0, qxx, nx);
                     tn::<NX>((nx, nu, nx), 1.0, b_s, nx, pa, nx, 1.0, qux, nu);
                     tn::<NX>((nx, nu, nu), 1.0, b_s, nx, pb, nx, 1.0, quu, nu);
-                }
-            }
-            // Policy: fixed components have zero gain rows, free ones
-            // minimise.
-            let km = &mut self.k_mat[t];
-            let nf = free_components(lq, t, &mut free);
-            let chol = &mut self.chol[t];
-            let quu = &self.quu[t];
-            if nf == nu {
-                // All free (always without torque limits): K = −Q_uu⁻¹ Q_ux,
-                // column by column, in place and contiguous.
-                let (q, c) = (quu.as_slice(), chol.as_mut_slice());
-                for i in 0..nu {
-                    for j in 0..nu {
-                        c[j * nu + i] = 0.5 * (q[j * nu + i] + q[i * nu + j]);
-                    }
-                }
-                if !cholesky(chol, nu) {
-                    return Err(LqError::NotConvex(t));
-                }
-                let dst = km.as_mut_slice();
-                for (x, q) in dst.iter_mut().zip(self.qux[t].as_slice()) {
-                    *x = -q;
-                }
-                cholesky_solve_columns(chol, nu, dst, nx);
-            } else {
-                km.fill(0.0);
-                if nf > 0 {
-                    let free = &free[..nf];
-                    for (r, &i) in free.iter().enumerate() {
-                        for (c, &j) in free.iter().enumerate() {
-                            chol[(r, c)] = 0.5 * (quu[(i, j)] + quu[(j, i)]);
-                        }
-                    }
-                    if !cholesky(chol, nf) {
-                        return Err(LqError::NotConvex(t));
-                    }
-                    let mut rhs = [0.0; MAX_STATE];
-                    for c in 0..nx {
-                        for (r, &i) in free.iter().enumerate() {
-                            rhs[r] = self.qux[t][(i, c)];
-                        }
-                        cholesky_solve(chol, nf, &mut rhs[..nf]);
-                        for (r, &i) in free.iter().enumerate() {
-                            km[(i, c)] = -rhs[r];
-                        }
-                    }
-                }
-            }
-            // P = Q_xx + Q_uxᵀ K (the cross terms Kᵀ(Q_uu K + Q_ux) vanish:
-            // rows of K are zero where fixed and the bracket is zero where
-            // free).
-            let (km, qux) = (self.k_mat[t].as_slice(), self.qux[t].as_slice());
-            let qxx = self.qxx.as_mut_slice();
-            tn::<NX>((nu, nx, nx), 1.0, qux, nu, km, nu, 1.0, qxx, nx);
-            let pm = self.p_mat[t].as_mut_slice();
-            let qxx = self.qxx.as_slice();
-            for j in 0..nx {
-                for i in 0..nx {
-                    pm[j * nx + i] = 0.5 * (qxx[j * nx + i] + qxx[i * nx + j]);
-                }
-            }
-            add_constraint_curvature(lq, t, rho, &mut self.p_mat[t]);
-        }
-        Ok(())
-    }
-
-    /// p_t = q_x + Q_uxᵀ k_t and k_t (the m + 1 columns), after
-    /// [`Self::sweep_matrices`]: q_x = A_tᵀ p̃ + g_x, q_u = B_tᵀ p̃ + g_u with
-    /// p̃ = p_{t+1} + P_{t+1} d_t, k_f = −Q_ff⁻¹ (q_f + Q_f,fixed ū) on the
-    /// free components and the fixed values elsewhere.
-    fn sweep_columns<const NX: usize, const NU: usize, const W: usize>(
-        &mut self,
-        lq: &LqProblem,
-        rho: f64,
-    ) {
-        let (nx, nu, w) = dims::<NX, NU, W>(lq);
-        let (n, k) = (lq.steps, nx + nu);
-        let mut free = [0usize; MAX_LINKS];
-        for t in (0..n).rev() {
-            let (a_s, b_s) = (lq.a[t].as_slice(), lq.b[t].as_slice());
-            // p̃ = p_{t+1} + P_{t+1} d_t in the affine column.
-            self.pt.copy_from(&self.p_vec[t + 1]);
-            let pn = self.p_mat[t + 1].as_slice();
-            let d = &lq.d[t * nx..(t + 1) * nx];
-            nn::<NX>((nx, nx, 1), 1.0, pn, nx, d, nx, self.pt.as_mut_slice(), nx);
-            let pt = self.pt.as_slice();
-            let (qx, qu) = (self.qx.as_mut_slice(), self.qu.as_mut_slice());
-            match lq.euler_dt {
-                Some(dt) if NX > 0 => {
-                    let (n2, bv) = (nx / 2, &b_s[nx / 2..]);
-                    euler_tn::<NX>(dt, a_s, pt, nx, w, 0.0, qx, nx);
-                    tn::<NX>((n2, nu, w), 1.0, bv, nx, &pt[n2..], nx, 0.0, qu, nu);
-                }
-                _ => {
                     tn::<NX>((nx, nx, w), 1.0, a_s, nx, pt, nx, 0.0, qx, nx);
                     tn::<NX>((nx, nu, w), 1.0, b_s, nx, pt, nx, 0.0, qu, nu);
                 }
@@ -556,97 +475,119 @@ impl Riccati {
             for i in 0..nu {
                 qu[i] += lq.g[t * k + nx + i];
             }
-            let nf = free_components(lq, t, &mut free);
-            let (kv, chol, quu) = (&mut self.k_vec[t], &self.chol[t], &self.quu[t]);
-            if nf == nu {
-                let dst = kv.as_mut_slice();
-                for (x, q) in dst.iter_mut().zip(self.qu.as_slice()) {
-                    *x = -q;
+            // Policy: fixed components take their value, free ones minimise.
+            let km = &mut self.k_mat[t];
+            let kv = &mut self.k_vec[t];
+            let mut nf = 0;
+            for i in 0..nu {
+                if !lq.fixed[t * nu + i] {
+                    free[nf] = i;
+                    nf += 1;
                 }
-                cholesky_solve_columns(chol, nu, dst, w);
+            }
+            if nf == nu {
+                // All free (always without torque limits): K = −Q_uu⁻¹ Q_ux and
+                // k = −Q_uu⁻¹ q_u column by column, in place and contiguous.
+                let (quu, chol) = (self.quu.as_slice(), self.chol.as_mut_slice());
+                for i in 0..nu {
+                    for j in 0..nu {
+                        chol[j * nu + i] = 0.5 * (quu[j * nu + i] + quu[i * nu + j]);
+                    }
+                }
+                if !cholesky(&mut self.chol, nu) {
+                    return Err(LqError::NotConvex(t));
+                }
+                for (dst, src) in [(&mut *km, &self.qux), (&mut *kv, &self.qu)] {
+                    let cols = src.ncols();
+                    let dst = dst.as_mut_slice();
+                    for (x, q) in dst.iter_mut().zip(src.as_slice()) {
+                        *x = -q;
+                    }
+                    cholesky_solve_columns(&self.chol, nu, dst, cols);
+                }
             } else {
+                km.fill(0.0);
                 kv.fill(0.0);
                 for i in 0..nu {
                     if lq.fixed[t * nu + i] {
                         kv[(i, 0)] = lq.fixed_val[t * nu + i];
                     }
                 }
-                let free = &free[..nf];
-                let mut rhs = [0.0; MAX_STATE];
-                for c in 0..if nf > 0 { w } else { 0 } {
-                    for (r, &i) in free.iter().enumerate() {
-                        let mut s = self.qu[(i, c)];
-                        if c == 0 {
-                            for j in 0..nu {
-                                if lq.fixed[t * nu + j] {
-                                    s += quu[(i, j)] * lq.fixed_val[t * nu + j];
-                                }
-                            }
-                        }
-                        rhs[r] = s;
-                    }
-                    cholesky_solve(chol, nf, &mut rhs[..nf]);
-                    for (r, &i) in free.iter().enumerate() {
-                        kv[(i, c)] = -rhs[r];
-                    }
+                if nf > 0 {
+                    self.constrained_policy(lq, t, &free[..nf], w)?;
                 }
             }
-            let (kv, qux) = (self.k_vec[t].as_slice(), self.qux[t].as_slice());
+            // V_t: P = Q_xx + Q_uxᵀ K, p = q_x + Q_uxᵀ k (the cross terms
+            // Kᵀ(Q_uu K + Q_ux) vanish: rows of K are zero where fixed and the
+            // bracket is zero where free).
+            let (km, kv) = (self.k_mat[t].as_slice(), self.k_vec[t].as_slice());
+            let qux = self.qux.as_slice();
+            let qxx = self.qxx.as_mut_slice();
+            tn::<NX>((nu, nx, nx), 1.0, qux, nu, km, nu, 1.0, qxx, nx);
             let qx = self.qx.as_mut_slice();
             tn::<NX>((nu, nx, w), 1.0, qux, nu, kv, nu, 1.0, qx, nx);
-            self.p_vec[t].copy_from(&self.qx);
-            add_constraint_columns(lq, t, rho, &mut self.p_vec[t]);
-        }
-    }
-}
-
-/// The free components of step t's controls into `free`; returns their count.
-fn free_components(lq: &LqProblem, t: usize, free: &mut [usize; MAX_LINKS]) -> usize {
-    let mut nf = 0;
-    for i in 0..lq.nu {
-        if !lq.fixed[t * lq.nu + i] {
-            free[nf] = i;
-            nf += 1;
-        }
-    }
-    nf
-}
-
-/// Adds ρ C_jᵀC_j to `p` for the constraints at step `t`.
-fn add_constraint_curvature(lq: &LqProblem, t: usize, rho: f64, p: &mut DMatrix<f64>) {
-    if rho == 0.0 {
-        return;
-    }
-    for (j, c) in lq.cons.iter().enumerate() {
-        if c.step != t {
-            continue;
-        }
-        let cj = &lq.c_jac[j];
-        for r in 0..c.dim {
-            for a in 0..lq.nx {
-                for b in 0..lq.nx {
-                    p[(a, b)] += rho * cj[(r, a)] * cj[(r, b)];
+            let pm = self.p_mat[t].as_mut_slice();
+            let qxx = self.qxx.as_slice();
+            for j in 0..nx {
+                for i in 0..nx {
+                    pm[j * nx + i] = 0.5 * (qxx[j * nx + i] + qxx[i * nx + j]);
                 }
             }
+            self.p_vec[t].copy_from(&self.qx);
+            Self::add_constraints(lq, t, rho, &mut self.p_mat[t], &mut self.p_vec[t]);
         }
+        Ok(())
     }
-}
 
-/// Adds ρ C_jᵀh_j and C_jᵀ (the ν columns) to `pv` for the constraints at
-/// step `t`.
-fn add_constraint_columns(lq: &LqProblem, t: usize, rho: f64, pv: &mut DMatrix<f64>) {
-    for (j, c) in lq.cons.iter().enumerate() {
-        if c.step != t {
-            continue;
-        }
-        let cj = &lq.c_jac[j];
-        for r in 0..c.dim {
-            let hr = lq.c_val[c.offset + r];
-            for a in 0..lq.nx {
-                pv[(a, 0)] += rho * cj[(r, a)] * hr;
-                pv[(a, 1 + c.offset + r)] += cj[(r, a)];
+    /// The policy on the free components `free` of step t when some are
+    /// fixed by the working set: K_f = −Q_ff⁻¹ Q_fx and
+    /// k_f = −Q_ff⁻¹ (q_f + Q_f,fixed ū) (K, k zero elsewhere but the fixed
+    /// values, already set).
+    fn constrained_policy(
+        &mut self,
+        lq: &LqProblem,
+        t: usize,
+        free: &[usize],
+        w: usize,
+    ) -> Result<(), LqError> {
+        let (nx, nu, nf) = (lq.nx, lq.nu, free.len());
+        let (km, kv) = (&mut self.k_mat[t], &mut self.k_vec[t]);
+        for (r, &i) in free.iter().enumerate() {
+            for (c, &j) in free.iter().enumerate() {
+                self.chol[(r, c)] = 0.5 * (self.quu[(i, j)] + self.quu[(j, i)]);
             }
         }
+        if !cholesky(&mut self.chol, nf) {
+            return Err(LqError::NotConvex(t));
+        }
+        let mut rhs = [0.0; MAX_STATE];
+        for c in 0..nx {
+            for (r, &i) in free.iter().enumerate() {
+                rhs[r] = self.qux[(i, c)];
+            }
+            cholesky_solve(&self.chol, nf, &mut rhs[..nf]);
+            for (r, &i) in free.iter().enumerate() {
+                km[(i, c)] = -rhs[r];
+            }
+        }
+        for c in 0..w {
+            for (r, &i) in free.iter().enumerate() {
+                let mut s = self.qu[(i, c)];
+                if c == 0 {
+                    for j in 0..nu {
+                        if lq.fixed[t * nu + j] {
+                            s += self.quu[(i, j)] * lq.fixed_val[t * nu + j];
+                        }
+                    }
+                }
+                rhs[r] = s;
+            }
+            cholesky_solve(&self.chol, nf, &mut rhs[..nf]);
+            for (r, &i) in free.iter().enumerate() {
+                kv[(i, c)] = -rhs[r];
+            }
+        }
+        Ok(())
     }
 }
 
