@@ -191,16 +191,12 @@ pub(super) fn weighted_hessian_euler<const N: usize>(
         };
     }
     ldl_substitute_rows(n, &m, &mut ql);
-    let (mut qdd, mut lam) = ([0.0; N], [0.0; N]);
-    for i in 0..n {
-        (qdd[i], lam[i]) = (ql[i][0], ql[i][1]);
-    }
     // φ̈ = L q̈, μ = L λ.
     let (mut acc, mut mu) = ([0.0; N], [0.0; N]);
     let (mut sa, mut sm) = (0.0, 0.0);
     for j in 0..n {
-        sa += qdd[j];
-        sm += lam[j];
+        sa += ql[j][0];
+        sm += ql[j][1];
         acc[j] = sa;
         mu[j] = sm;
     }

@@ -485,6 +485,10 @@ mod tests {
         assert!(!cholesky(&mut bad, 2));
     }
 
+    fn same_bits(a: &[f64], b: &[f64]) -> bool {
+        a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+    }
+
     /// The fixed-size kernels (transposed Aᵀ B, register-accumulated A B)
     /// give the bits of the generic dot-product and axpy loops, for every
     /// size they are dispatched on, on blocks of larger buffers, with and
@@ -515,11 +519,7 @@ mod tests {
                     gemm_tn((k, p, q), alpha, &a, lda, &b, ldb, beta, &mut fast, ldc);
                     let args = (alpha, &a[..], lda, &b[..], ldb, beta, &mut slow[..], ldc);
                     gemm_tn_k::<0>(k, p, q, args);
-                    let same = fast
-                        .iter()
-                        .zip(&slow)
-                        .all(|(x, y)| x.to_bits() == y.to_bits());
-                    assert!(same, "tn k={k} p={p} q={q} beta={beta}");
+                    assert!(same_bits(&fast, &slow), "tn k={k} p={p} q={q} beta={beta}");
                 }
             }
         }
@@ -534,11 +534,7 @@ mod tests {
                     gemm_nn((r, k, q), beta, &a, lda, &b, ldb, &mut fast, ldc);
                     let args = (beta, &a[..], lda, &b[..], ldb, &mut slow[..], ldc);
                     gemm_nn_r::<0>(r, k, q, args);
-                    let same = fast
-                        .iter()
-                        .zip(&slow)
-                        .all(|(x, y)| x.to_bits() == y.to_bits());
-                    assert!(same, "nn r={r} k={k} q={q} beta={beta}");
+                    assert!(same_bits(&fast, &slow), "nn r={r} k={k} q={q} beta={beta}");
                 }
             }
         }

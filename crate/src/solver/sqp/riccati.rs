@@ -355,13 +355,18 @@ impl Riccati {
             // H_uu at column nx, both with leading dimension k.
             nn::<NX>((nu, nx, 1), 1.0, &h[nx..], k, dx, nx, gu, nu);
             nn::<NX>((nu, nu, 1), 1.0, &h[nx * k + nx..], k, du, nu, gu, nu);
-            match lq.euler_dt {
-                Some(_) if NX > 0 => {
-                    let n2 = nx / 2;
-                    tn::<NX>((n2, nu, 1), 1.0, &b[n2..], nx, &lam[n2..], nx, 1.0, gu, nu);
-                }
-                _ => tn::<NX>((nx, nu, 1), 1.0, b, nx, lam, nx, 1.0, gu, nu),
-            }
+            let r0 = b_rows::<NX>(lq);
+            tn::<NX>(
+                (nx - r0, nu, 1),
+                1.0,
+                &b[r0..],
+                nx,
+                &lam[r0..],
+                nx,
+                1.0,
+                gu,
+                nu,
+            );
         }
     }
 
@@ -451,24 +456,14 @@ impl Riccati {
             }
             let (pa, pb, pt) = (self.pa.as_slice(), self.pb.as_slice(), self.pt.as_slice());
             let (qx, qu) = (self.qx.as_mut_slice(), self.qu.as_mut_slice());
-            match lq.euler_dt {
-                Some(dt) if NX > 0 => {
-                    // Bᵀ X = B_vᵀ X_v: the products over the q̇ rows only.
-                    let (n2, bv) = (nx / 2, &b_s[nx / 2..]);
-                    euler_tn::<NX>(dt, a_s, pa, nx, nx, 1.0, qxx, nx);
-                    tn::<NX>((n2, nu, nx), 1.0, bv, nx, &pa[n2..], nx, 1.0, qux, nu);
-                    tn::<NX>((n2, nu, nu), 1.0, bv, nx, &pb[n2..], nx, 1.0, quu, nu);
-                    euler_tn::<NX>(dt, a_s, pt, nx, w, 0.0, qx, nx);
-                    tn::<NX>((n2, nu, w), 1.0, bv, nx, &pt[n2..], nx, 0.0, qu, nu);
-                }
-                _ => {
-                    tn::<NX>((nx, nx, nx), 1.0, a_s, nx, pa, nx, 1.0, qxx, nx);
-                    tn::<NX>((nx, nu, nx), 1.0, b_s, nx, pa, nx, 1.0, qux, nu);
-                    tn::<NX>((nx, nu, nu), 1.0, b_s, nx, pb, nx, 1.0, quu, nu);
-                    tn::<NX>((nx, nx, w), 1.0, a_s, nx, pt, nx, 0.0, qx, nx);
-                    tn::<NX>((nx, nu, w), 1.0, b_s, nx, pt, nx, 0.0, qu, nu);
-                }
-            }
+            // Bᵀ X over the rows of B that can be non-zero.
+            let r0 = b_rows::<NX>(lq);
+            let (kb, bv) = (nx - r0, &b_s[r0..]);
+            at_x::<NX>(lq, a_s, pa, nx, 1.0, qxx);
+            tn::<NX>((kb, nu, nx), 1.0, bv, nx, &pa[r0..], nx, 1.0, qux, nu);
+            tn::<NX>((kb, nu, nu), 1.0, bv, nx, &pb[r0..], nx, 1.0, quu, nu);
+            at_x::<NX>(lq, a_s, pt, w, 0.0, qx);
+            tn::<NX>((kb, nu, w), 1.0, bv, nx, &pt[r0..], nx, 0.0, qu, nu);
             for i in 0..nx {
                 qx[i] += lq.g[t * k + i];
             }
@@ -591,11 +586,34 @@ impl Riccati {
     }
 }
 
+/// The first row of B_t that can be non-zero: n_x / 2 with the
+/// explicit-Euler blocks (B = [0; ∗]; fixed sizes only), else 0. Bᵀ X over
+/// rows r0.. is the sum the full product forms, less its exact zeros.
+#[inline(always)]
+fn b_rows<const NX: usize>(lq: &LqProblem) -> usize {
+    match lq.euler_dt {
+        Some(_) if NX > 0 => lq.nx / 2,
+        _ => 0,
+    }
+}
+
+/// C = β C + A_tᵀ X (X n_x × q, C n_x × q, leading dimensions n_x):
+/// [`euler_tn`] with the explicit-Euler blocks (fixed sizes only), else the
+/// full product.
+#[inline(always)]
+fn at_x<const NX: usize>(lq: &LqProblem, a: &[f64], x: &[f64], q: usize, beta: f64, c: &mut [f64]) {
+    let nx = lq.nx;
+    match lq.euler_dt {
+        Some(dt) if NX > 0 => euler_tn::<NX>(dt, a, x, nx, q, beta, c, nx),
+        _ => tn::<NX>((nx, nx, q), 1.0, a, nx, x, nx, beta, c, nx),
+    }
+}
+
 /// Y = β Y + A X + B U (A n_x × n_x, B n_x × n_u, X n_x × q, U n_u × q, all
 /// with leading dimension their row count). With the explicit-Euler blocks
 /// (`euler_dt`, fixed sizes only) the q rows are β Y_q + X_q + dt X_q̇, the
 /// very sum the full products form (their other terms are exact zeros, which
-/// the axpy loop of `gemm_nn` adds or skips without changing a bit), and
+/// the fixed-size axpy loop of `gemm_nn` adds without changing a value), and
 /// only the q̇ rows are full products.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
@@ -615,14 +633,8 @@ fn euler_or_full_nn<const NX: usize>(
             for j in 0..q {
                 let (xj, yj) = (&x[j * nx..(j + 1) * nx], &mut y[j * nx..(j + 1) * nx]);
                 for i in 0..n {
-                    let mut s = if beta == 0.0 { 0.0 } else { beta * yj[i] };
-                    if xj[i] != 0.0 {
-                        s += xj[i];
-                    }
-                    if xj[n + i] != 0.0 {
-                        s += xj[n + i] * dt;
-                    }
-                    yj[i] = s;
+                    let s = if beta == 0.0 { 0.0 } else { beta * yj[i] };
+                    yj[i] = s + xj[i] + xj[n + i] * dt;
                 }
             }
             nn::<NX>((n, nx, q), beta, &a[n..], nx, x, nx, &mut y[n..], nx);
