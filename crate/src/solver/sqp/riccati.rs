@@ -355,18 +355,7 @@ impl Riccati {
             // H_uu at column nx, both with leading dimension k.
             nn::<NX>((nu, nx, 1), 1.0, &h[nx..], k, dx, nx, gu, nu);
             nn::<NX>((nu, nu, 1), 1.0, &h[nx * k + nx..], k, du, nu, gu, nu);
-            let r0 = b_rows::<NX>(lq);
-            tn::<NX>(
-                (nx - r0, nu, 1),
-                1.0,
-                &b[r0..],
-                nx,
-                &lam[r0..],
-                nx,
-                1.0,
-                gu,
-                nu,
-            );
+            bt_x::<NX>(lq.euler_dt, (nx, nu, 1), b, lam, 1.0, gu, nu);
         }
     }
 
@@ -456,14 +445,12 @@ impl Riccati {
             }
             let (pa, pb, pt) = (self.pa.as_slice(), self.pb.as_slice(), self.pt.as_slice());
             let (qx, qu) = (self.qx.as_mut_slice(), self.qu.as_mut_slice());
-            // Bᵀ X over the rows of B that can be non-zero.
-            let r0 = b_rows::<NX>(lq);
-            let (kb, bv) = (nx - r0, &b_s[r0..]);
-            at_x::<NX>(lq, a_s, pa, nx, 1.0, qxx);
-            tn::<NX>((kb, nu, nx), 1.0, bv, nx, &pa[r0..], nx, 1.0, qux, nu);
-            tn::<NX>((kb, nu, nu), 1.0, bv, nx, &pb[r0..], nx, 1.0, quu, nu);
-            at_x::<NX>(lq, a_s, pt, w, 0.0, qx);
-            tn::<NX>((kb, nu, w), 1.0, bv, nx, &pt[r0..], nx, 0.0, qu, nu);
+            let euler = lq.euler_dt;
+            at_x::<NX>(euler, nx, a_s, pa, nx, 1.0, qxx);
+            bt_x::<NX>(euler, (nx, nu, nx), b_s, pa, 1.0, qux, nu);
+            bt_x::<NX>(euler, (nx, nu, nu), b_s, pb, 1.0, quu, nu);
+            at_x::<NX>(euler, nx, a_s, pt, w, 0.0, qx);
+            bt_x::<NX>(euler, (nx, nu, w), b_s, pt, 0.0, qu, nu);
             for i in 0..nx {
                 qx[i] += lq.g[t * k + i];
             }
@@ -586,24 +573,46 @@ impl Riccati {
     }
 }
 
-/// The first row of B_t that can be non-zero: n_x / 2 with the
-/// explicit-Euler blocks (B = [0; ∗]; fixed sizes only), else 0. Bᵀ X over
-/// rows r0.. is the sum the full product forms, less its exact zeros.
+/// C = β C + B_tᵀ X (B n_x × n_u, X n_x × q, both with leading dimension
+/// n_x; C n_u × q, `ldc`). With the explicit-Euler blocks (B = [0; ∗],
+/// fixed sizes only) the product runs over the q̇ rows only: the sum the
+/// full product forms, less its exact zeros. `(nx, nu, q)` come from the
+/// caller's compile-time sizes, so the kernels' dimensions fold.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn b_rows<const NX: usize>(lq: &LqProblem) -> usize {
-    match lq.euler_dt {
-        Some(_) if NX > 0 => lq.nx / 2,
-        _ => 0,
+fn bt_x<const NX: usize>(
+    euler_dt: Option<f64>,
+    (nx, nu, q): (usize, usize, usize),
+    b: &[f64],
+    x: &[f64],
+    beta: f64,
+    c: &mut [f64],
+    ldc: usize,
+) {
+    match euler_dt {
+        Some(_) if NX > 0 => {
+            let n = nx / 2;
+            tn::<NX>((n, nu, q), 1.0, &b[n..], nx, &x[n..], nx, beta, c, ldc);
+        }
+        _ => tn::<NX>((nx, nu, q), 1.0, b, nx, x, nx, beta, c, ldc),
     }
 }
 
-/// C = β C + A_tᵀ X (X n_x × q, C n_x × q, leading dimensions n_x):
-/// [`euler_tn`] with the explicit-Euler blocks (fixed sizes only), else the
-/// full product.
+/// C = β C + A_tᵀ X (X and C n_x × q, leading dimension n_x): [`euler_tn`]
+/// with the explicit-Euler blocks (fixed sizes only), else the full
+/// product; `nx` from the caller's compile-time sizes, as in [`bt_x`].
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn at_x<const NX: usize>(lq: &LqProblem, a: &[f64], x: &[f64], q: usize, beta: f64, c: &mut [f64]) {
-    let nx = lq.nx;
-    match lq.euler_dt {
+fn at_x<const NX: usize>(
+    euler_dt: Option<f64>,
+    nx: usize,
+    a: &[f64],
+    x: &[f64],
+    q: usize,
+    beta: f64,
+    c: &mut [f64],
+) {
+    match euler_dt {
         Some(dt) if NX > 0 => euler_tn::<NX>(dt, a, x, nx, q, beta, c, nx),
         _ => tn::<NX>((nx, nx, q), 1.0, a, nx, x, nx, beta, c, nx),
     }
