@@ -71,6 +71,11 @@ impl Check {
         let expected = format!("at least {}.{lo_field} = {lo}", self.prefix);
         self.holds(hi >= lo, field, hi, &expected)
     }
+    /// A count from 0 to `max` (a memory length; `max` keeps it from
+    /// allocating without bound).
+    pub fn at_most(&self, field: &str, n: usize, max: usize) -> Result<(), SettingsError> {
+        self.holds(n <= max, field, n as f64, &format!("at most {max}"))
+    }
     /// A count that must be at least 1.
     pub fn count(&self, field: &str, n: usize) -> Result<(), SettingsError> {
         self.holds(n >= 1, field, n as f64, "at least 1")
@@ -96,6 +101,12 @@ mod tests {
             ("sqp.backtrack", |s| s.sqp.backtrack = 1.5),
             ("sqp.reg_growth", |s| s.sqp.reg_growth = 0.0),
             ("sqp.violation_cap", |s| s.sqp.violation_cap = -1.0),
+            ("sqp.nonmonotone_memory", |s| {
+                s.sqp.nonmonotone_memory = 1 << 20
+            }),
+            ("sqp.nonmonotone_slack", |s| {
+                s.sqp.nonmonotone_slack = f64::NAN
+            }),
             ("sqp.min_step", |s| s.sqp.min_step = 0.0),
             ("sqp.reg_max", |s| s.sqp.reg_max = 1e-3),
             ("ddp.backtrack", |s| s.ddp.backtrack = 1.0),

@@ -37,7 +37,10 @@
 //! 4. Globalisation: backtracking Armijo search on a merit function (see
 //!    merit.rs); the default is the augmented Lagrangian
 //!    φ = J + yᵀc + ½ρ‖c‖² searched jointly in (z, y) (Schittkowski 1983),
-//!    the ℓ1 exact penalty J + μ‖c‖₁ is an option. The ℓ1 merit was tried
+//!    the ℓ1 exact penalty J + μ‖c‖₁ is an option. The test is nonmonotone
+//!    (Grippo, Lampariello & Lucidi 1986): φ(α) is compared with the largest
+//!    φ of the last few iterates, bounded by a fraction of J, instead of
+//!    φ(0). The ℓ1 merit was tried
 //!    first and rejected most steps here: the costates are ~10⁴ (∝ 1/dt), so
 //!    μ ≥ ‖y‖_∞ makes any second-order defect outweigh the decrease of J,
 //!    even with the second-order correction (seed: 200 iterations without
@@ -123,6 +126,9 @@ pub struct Sqp {
     /// Largest step keeping the free components in the box (1 unless the
     /// active-set loop did not settle).
     alpha_max: f64,
+    /// φ of the last `nonmonotone_memory` iterates, a ring (allocated once).
+    merit_history: Vec<f64>,
+    history_next: usize,
 }
 
 impl Sqp {
@@ -168,6 +174,8 @@ impl Sqp {
             feedback_steps: 0,
             dphi: 0.0,
             alpha_max: 1.0,
+            merit_history: Vec::with_capacity(settings.nonmonotone_memory),
+            history_next: 0,
         }
     }
 
@@ -424,6 +432,29 @@ impl Sqp {
         }
     }
 
+    /// How much φ(α) may exceed φ(0) + η α Dφ: the nonmonotone reference
+    /// max(φ of the current and the remembered iterates) − φ(0), at most
+    /// `nonmonotone_slack` · J (settings.rs says why both).
+    fn nonmonotone_allowance(&self, phi0: f64) -> f64 {
+        let reference = self.merit_history.iter().fold(phi0, |a, &b| a.max(b));
+        (reference - phi0).min(self.settings.nonmonotone_slack * self.cost.abs())
+    }
+
+    /// Puts φ of the iterate being left into the ring of the last
+    /// `nonmonotone_memory`.
+    fn remember_merit(&mut self, phi: f64) {
+        let memory = self.settings.nonmonotone_memory;
+        if memory == 0 {
+            return;
+        }
+        if self.merit_history.len() < memory {
+            self.merit_history.push(phi);
+        } else {
+            self.merit_history[self.history_next] = phi;
+        }
+        self.history_next = (self.history_next + 1) % memory;
+    }
+
     /// trial = current + α p (p = (dx, du)), kept in the box; components in
     /// the working set land exactly on their bound at α = 1.
     fn set_trial(&mut self, ocp: &Ocp, alpha: f64) {
@@ -487,6 +518,8 @@ impl Method for Sqp {
         self.merit = Merit::new(self.settings.merit);
         self.soc_steps = 0;
         self.feedback_steps = 0;
+        self.merit_history.clear();
+        self.history_next = 0;
         active_set::initial_side(ocp, &self.traj.us, &mut self.side);
         self.linearize(ocp);
         let theta0: f64 = self
@@ -562,7 +595,8 @@ impl Method for Sqp {
             .merit
             .value(self.cost, &self.lq.d, &self.lq.c_val, &y, 0.0);
         // Rounding of a sum of N terms; below it φ cannot tell steps apart.
-        let slack = 1e-12 * (1.0 + phi0.abs());
+        let rounding = 1e-12 * (1.0 + phi0.abs());
+        let slack = rounding + self.nonmonotone_allowance(phi0);
         let mut alpha = self.alpha_max;
         let mut accepted = false;
         let mut first = true;
@@ -598,7 +632,7 @@ impl Method for Sqp {
                     std::mem::swap(&mut self.du, &mut self.ric.du);
                     self.set_trial(ocp, 1.0);
                     let phi = self.trial_merit(ocp, 1.0, false);
-                    if phi.is_finite() && phi <= phi0 + s.armijo * self.dphi + slack {
+                    if phi.is_finite() && phi <= phi0 + s.armijo * self.dphi + rounding {
                         accepted = true;
                         self.soc_steps += 1;
                         break;
@@ -629,6 +663,7 @@ impl Method for Sqp {
         } else if alpha < 0.25 {
             self.delta = (self.delta * s.reg_growth).max(s.reg_min);
         }
+        self.remember_merit(phi0);
         std::mem::swap(&mut self.traj, &mut self.trial);
         for (l, q) in self.lam.iter_mut().zip(&self.lam_qp) {
             *l += alpha * (q - *l);

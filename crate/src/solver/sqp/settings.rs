@@ -8,10 +8,11 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SqpSettings {
-    /// SQP iterations (one QP each). Default 1000: the presets take 13–99
-    /// from their PD guesses, but chain5 from the multi-start guesses takes
-    /// up to 409 (6 of its 24 stopped at the old limit of 200 and all
-    /// converge within 1000; BENCHMARKS.md, sixth session).
+    /// SQP iterations (one QP each). Default 1000: the presets take 14–108
+    /// from their PD guesses, but chain5 from the 24 multi-start guesses up
+    /// to 245 (explicit Euler) and 524 (semi-implicit), and with the
+    /// monotone search up to 409 and 742 (BENCHMARKS.md, eighth session;
+    /// 6 of the 24 once stopped at an old limit of 200).
     pub max_iterations: usize,
     /// Tolerance on the first-order measure max |∇ℒ| / max(1, max |2Ru|)
     /// (in u and x, projected at active torque limits). Default 1e-6, the
@@ -77,6 +78,28 @@ pub struct SqpSettings {
     /// 100 84, 30 83 and 10 76 (10 also stalls seed_limited from its own PD
     /// guess).
     pub violation_cap: f64,
+    /// Nonmonotone line search (Grippo, Lampariello & Lucidi 1986; in SQP,
+    /// Panier & Tits 1991): the Armijo test compares φ(α) with the largest
+    /// merit value of the current and the last `nonmonotone_memory` iterates
+    /// (each φ as evaluated when it was the current one) instead of φ(0),
+    /// so a full step whose second-order defects raise φ a little is taken
+    /// rather than cut back, and the next QP removes those defects. 0 gives
+    /// the monotone search. Default 8. From the 24 multi-start guesses of
+    /// seed, swingup2, seed_limited and chain5 with both Euler schemes
+    /// (`examples/multistart_sweep.rs`; BENCHMARKS.md, eighth session) the
+    /// iterations fell from 13,897 to 11,396 in all, chain5's from 4028 to
+    /// 3100 (explicit Euler) and 4555 to 3578 (semi-implicit), and one more
+    /// seed_limited start converged. On 12 starts of the last three tasks,
+    /// memories 2, 4 and 16 with a slack of 0.01 took 6472, 6403 and 6022
+    /// iterations, 8 with 0.05 5844, the monotone search 7099.
+    pub nonmonotone_memory: usize,
+    /// How far above φ(0) the nonmonotone reference may be, in units of J
+    /// at the current iterate. Default 0.05. Unbounded (memory 4), a step of
+    /// swingup2's from its PD guess, where φ was nearly flat because the
+    /// multipliers move with the step, took J from 2.6e4 to 2.2e5 and the
+    /// solve to a local optimum of J = 1.3e4 instead of 3.4e3; 0.01 and 0.05
+    /// both keep it.
+    pub nonmonotone_slack: f64,
     /// Working-set changes of the primal-dual active-set QP loop per SQP
     /// iteration. Default 50: it usually settles in 1–3 once warm-started.
     pub max_qp_iterations: usize,
@@ -101,6 +124,8 @@ impl Default for SqpSettings {
             feedback_trial: true,
             max_qp_iterations: 50,
             violation_cap: 100.0,
+            nonmonotone_memory: 8,
+            nonmonotone_slack: 0.05,
         }
     }
 }
@@ -121,6 +146,8 @@ impl SqpSettings {
         c.fraction("backtrack", self.backtrack)?;
         c.step("min_step", self.min_step)?;
         c.positive("violation_cap", self.violation_cap)?;
+        c.at_most("nonmonotone_memory", self.nonmonotone_memory, 1000)?;
+        c.non_negative("nonmonotone_slack", self.nonmonotone_slack)?;
         c.count("max_qp_iterations", self.max_qp_iterations)
     }
 }

@@ -231,3 +231,65 @@ fn converges_from_every_multistart_guess() {
         }
     }
 }
+
+/// The monotone search (memory 0) stays available and still converges to
+/// KKT points; its optima on seed and swingup2 are those of the default.
+#[test]
+fn monotone_search_converges_to_the_same_optima() {
+    for name in ["seed", "swingup2"] {
+        let ocp = preset(name).unwrap().discretise().unwrap();
+        let monotone = SqpSettings {
+            nonmonotone_memory: 0,
+            ..SqpSettings::default()
+        };
+        let a = solve(&ocp, monotone, false);
+        check(&format!("{name} monotone"), &ocp, &a);
+        let b = solve(&ocp, SqpSettings::default(), false);
+        check(name, &ocp, &b);
+        assert!(
+            (a.cost - b.cost).abs() <= 1e-8 * a.cost,
+            "{name}: {} against {}",
+            a.cost,
+            b.cost
+        );
+    }
+}
+
+/// The reference is the largest remembered φ, never below φ(0), capped at
+/// slack · J, and the ring keeps exactly the last `nonmonotone_memory`.
+#[test]
+fn nonmonotone_reference_is_the_largest_of_the_last_merits_capped_by_the_slack() {
+    let ocp = preset("seed").unwrap().discretise().unwrap();
+    let settings = SqpSettings {
+        nonmonotone_memory: 3,
+        nonmonotone_slack: 0.1,
+        ..SqpSettings::default()
+    };
+    let mut m = Sqp::new(&ocp, settings);
+    m.cost = 100.0;
+    assert_eq!(m.nonmonotone_allowance(50.0), 0.0);
+    for phi in [60.0, 52.0, 51.0] {
+        m.remember_merit(phi);
+    }
+    assert_eq!(m.nonmonotone_allowance(50.0), 10.0); // 60 − 50, at the cap
+    m.remember_merit(40.0); // pushes 60 out: the ring holds 52, 51, 40
+    assert_eq!(m.merit_history.len(), 3);
+    assert_eq!(m.nonmonotone_allowance(50.0), 2.0);
+    assert_eq!(m.nonmonotone_allowance(55.0), 0.0);
+    let capacity = m.merit_history.capacity();
+    for k in 0..10 {
+        m.remember_merit(f64::from(k));
+    }
+    assert_eq!(m.merit_history.capacity(), capacity, "the ring reallocated");
+    assert_eq!(m.nonmonotone_allowance(5.0), 4.0); // holds 7, 8, 9
+    let mut off = Sqp::new(
+        &ocp,
+        SqpSettings {
+            nonmonotone_memory: 0,
+            ..settings
+        },
+    );
+    off.cost = 100.0;
+    off.remember_merit(1e9);
+    assert_eq!(off.nonmonotone_allowance(0.0), 0.0);
+}
