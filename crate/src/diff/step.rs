@@ -407,15 +407,18 @@ pub(super) mod tests {
     }
 
     /// The explicit-Euler Jacobian has the blocks A = [I dt·I; ∗],
-    /// B = [0; ∗] exactly, for every link count: the SQP's QP relies on it
-    /// (`LqProblem::euler_dt`) to skip them. The semi-implicit one has not.
+    /// B = [0; ∗] exactly and the semi-implicit one A_q = [I 0] + dt·A_v,
+    /// B_q = dt·B_v, for every link count, and neither has the other's: the
+    /// SQP's QP relies on it (`riccati::Blocks`) to skip or fold them.
     #[test]
-    fn euler_jacobian_has_the_exact_blocks_the_sqp_skips() {
+    fn euler_jacobians_have_the_exact_blocks_the_sqp_uses() {
+        use crate::solver::linalg::{is_euler, is_semi_implicit};
         each_affine_case(12, |d, z, _| {
             let (fx, fu) = jacobian_z(d, z);
-            let blocks =
-                crate::solver::linalg::is_euler(d.dt, fx.as_slice(), fu.as_slice(), d.nx());
-            assert_eq!(blocks, d.integrator == Integrator::Euler, "n={}", d.n());
+            let (a, b) = (fx.as_slice(), fu.as_slice());
+            let euler = d.integrator == Integrator::Euler;
+            assert_eq!(is_euler(d.dt, a, b, d.nx()), euler, "n={}", d.n());
+            assert_eq!(is_semi_implicit(d.dt, a, b, d.nx()), !euler, "n={}", d.n());
         });
     }
 

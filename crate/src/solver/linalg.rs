@@ -190,6 +190,70 @@ pub fn euler_tn<const NX: usize>(
     }
 }
 
+/// C = β C + Mᵀ X for an `NX` × `P` matrix M = [M_q; M_v] (column-major,
+/// leading dimension NX) of the semi-implicit Euler step, whose top rows are
+/// M_q = E + dt·M_v: A = F_x has E = [I 0] (`identity`, P = NX) and B = F_u
+/// has E = 0 (P = n_u). Then Mᵀ X = Eᵀ X_q + M_vᵀ (X_v + dt X_q): n terms
+/// per entry instead of 2n. X is NX × q (`ldx`), C P × q (`ldc`). The sums
+/// are not those of the full product (M_q entered it already rounded), so
+/// the result agrees with it to rounding, not to the bit (tested).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn semi_tn<const NX: usize, const P: usize>(
+    dt: f64,
+    m: &[f64],
+    identity: bool,
+    x: &[f64],
+    ldx: usize,
+    q: usize,
+    beta: f64,
+    c: &mut [f64],
+    ldc: usize,
+) {
+    let n = NX / 2;
+    // mt[k][i] = M[n + k, i], the bottom block row transposed.
+    let mut mt = [[0.0; P]; NX];
+    for i in 0..P {
+        let col = &m[i * NX + n..(i + 1) * NX];
+        for (row, &v) in mt.iter_mut().zip(col) {
+            row[i] = v;
+        }
+    }
+    for j in 0..q {
+        let xj = &x[j * ldx..j * ldx + NX];
+        let mut acc = [0.0; P];
+        if identity {
+            acc[..n].copy_from_slice(&xj[..n]);
+        }
+        for (k, row) in mt[..n].iter().enumerate() {
+            let yk = xj[n + k] + dt * xj[k];
+            for (s, &mki) in acc.iter_mut().zip(row) {
+                *s += mki * yk;
+            }
+        }
+        let cj = &mut c[j * ldc..j * ldc + P];
+        for (cij, s) in cj.iter_mut().zip(acc) {
+            *cij = if beta == 0.0 { s } else { beta * *cij + s };
+        }
+    }
+}
+
+/// Whether `a` (2n × 2n) and `b` (2n × n_u) have the top rows of a
+/// semi-implicit Euler step exactly as diff::step computes them:
+/// A_q = [I 0] + dt·A_v and B_q = dt·B_v entry by entry, in floating point.
+pub fn is_semi_implicit(dt: f64, a: &[f64], b: &[f64], nx: usize) -> bool {
+    let n = nx / 2;
+    let rows = |m: &[f64], identity: bool| {
+        m.chunks_exact(nx).enumerate().all(|(j, col)| {
+            (0..n).all(|i| {
+                let e = if identity && i == j { 1.0 } else { 0.0 };
+                col[i] == dt * col[n + i] + e
+            })
+        })
+    };
+    rows(a, true) && rows(b, false)
+}
+
 /// Whether the 2n × 2n `a` and 2n × n_u `b` (column-major) have the blocks
 /// of an explicit-Euler step exactly: A = [I dt·I; ∗], B = [0; ∗].
 pub fn is_euler(dt: f64, a: &[f64], b: &[f64], nx: usize) -> bool {

@@ -84,7 +84,7 @@ use crate::model::{Integrator, MAX_STATE};
 use crate::problem::Ocp;
 use merit::{Merit, Multipliers};
 use nalgebra::DMatrix;
-use riccati::{ConRows, LqProblem, Riccati};
+use riccati::{Blocks, ConRows, LqProblem, Riccati};
 
 pub struct Sqp {
     settings: SqpSettings,
@@ -212,10 +212,14 @@ impl Sqp {
                 lq.g[t * k + nx + i] = 2.0 * ocp.r[i] * u[i];
             }
         }
-        // The Euler Jacobian has the blocks by construction (tested in
+        // The Euler Jacobians have the blocks by construction (tested in
         // diff::step); checking 400 stages each iteration cost 1.8 %.
-        lq.euler_dt = (ocp.model.integrator == Integrator::Euler).then_some(ocp.dt());
-        debug_assert!(lq.euler_dt.is_none_or(|dt| lq.has_euler_blocks(dt)));
+        lq.blocks = match ocp.model.integrator {
+            Integrator::Euler => Blocks::Euler(ocp.dt()),
+            Integrator::SemiImplicit => Blocks::SemiImplicit(ocp.dt()),
+            Integrator::Rk4 => Blocks::Full,
+        };
+        debug_assert!(lq.has_blocks(lq.blocks));
         let xn = traj.x(n);
         for i in 0..nx {
             lq.g_n[i] = match ocp.terminal_weight {

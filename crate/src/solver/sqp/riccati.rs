@@ -43,16 +43,37 @@
 //!   convexification of the SQP, used only when a Cholesky factor of the
 //!   reduced Q_uu fails (the reduced Hessian is then not positive definite).
 //!
-//! With the explicit Euler step, A_t = [I dt·I; ∗] and B_t = [0; ∗]
-//! (`LqProblem::euler_dt`): the products with them
-//! then skip the known blocks, in an order that leaves every sum as the full
-//! product forms it, so the solve is the same to the last bit.
+//! Both Euler steps fix the q rows of A_t and B_t (`Blocks`): with the
+//! explicit one, A_t = [I dt·I; ∗] and B_t = [0; ∗], and the products skip
+//! the known blocks in an order that leaves every sum as the full product
+//! forms it, so the solve is the same to the last bit; with the
+//! semi-implicit one the q rows are [I 0] + dt·(q̇ rows) and dt·(q̇ rows),
+//! and the products fold them in, the same to rounding. Either way the
+//! products with A_t and B_t cost half the multiply-adds.
 
 use crate::model::{MAX_LINKS, MAX_STATE};
 use crate::solver::linalg::{
-    cholesky, cholesky_solve, cholesky_solve_columns, euler_tn, is_euler, nn, tn,
+    cholesky, cholesky_solve, cholesky_solve_columns, euler_tn, is_euler, is_semi_implicit, nn,
+    semi_tn, tn,
 };
 use nalgebra::DMatrix;
+
+/// What the integrator guarantees about the top n rows of A_t = F_x and
+/// B_t = F_u (the q rows; the bottom ones are the q̇ rows), so that the
+/// products with them can skip or fold those rows.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Blocks {
+    /// Nothing assumed (RK4, or sizes known only at run time).
+    Full,
+    /// Explicit Euler: A_q = [I dt·I] and B_q = 0 exactly. The products
+    /// skip them and keep the bits of the full products.
+    Euler(f64),
+    /// Semi-implicit Euler (q' = q + dt q̇'): A_q = [I 0] + dt·A_v and
+    /// B_q = dt·B_v, as diff::step computes them. The products fold them,
+    /// A_tᵀX = [X_q; 0] + A_vᵀ(X_v + dt X_q), agreeing with the full
+    /// products to rounding.
+    SemiImplicit(f64),
+}
 
 /// Rows of one state constraint in the stacked multiplier vector ν.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -90,11 +111,10 @@ pub struct LqProblem {
     /// Working set: δu_{t,i} is fixed to `fixed_val` where true (N · n_u).
     pub fixed: Vec<bool>,
     pub fixed_val: Vec<f64>,
-    /// Some(dt) when every A_t = [I dt·I; ∗] and B_t = [0; ∗] exactly (the
-    /// explicit Euler step: its Jacobian has them by construction, tested in
-    /// diff::step; see [`LqProblem::has_euler_blocks`]): the products with
-    /// A_t and B_t then skip the known blocks, with the same bits.
-    pub euler_dt: Option<f64>,
+    /// The structure every A_t, B_t has (the Jacobians of both Euler steps
+    /// have theirs by construction, tested in diff::step; see
+    /// [`LqProblem::has_blocks`]).
+    pub blocks: Blocks,
 }
 
 impl LqProblem {
@@ -118,19 +138,26 @@ impl LqProblem {
             c_val: vec![0.0; m],
             fixed: vec![false; steps * nu],
             fixed_val: vec![0.0; steps * nu],
-            euler_dt: None,
+            blocks: Blocks::Full,
         }
     }
 
-    /// Whether every A_t, B_t has the explicit-Euler blocks exactly (entry
-    /// by entry): what `euler_dt` asserts.
-    pub fn has_euler_blocks(&self, dt: f64) -> bool {
-        self.nx.is_multiple_of(2)
-            && self
-                .a
-                .iter()
-                .zip(&self.b)
-                .all(|(a, b)| is_euler(dt, a.as_slice(), b.as_slice(), self.nx))
+    /// Whether every A_t, B_t has the blocks `blocks` asserts, entry by
+    /// entry.
+    pub fn has_blocks(&self, blocks: Blocks) -> bool {
+        let each = |f: &dyn Fn(&[f64], &[f64]) -> bool| {
+            self.nx.is_multiple_of(2)
+                && self
+                    .a
+                    .iter()
+                    .zip(&self.b)
+                    .all(|(a, b)| f(a.as_slice(), b.as_slice()))
+        };
+        match blocks {
+            Blocks::Full => true,
+            Blocks::Euler(dt) => each(&|a, b| is_euler(dt, a, b, self.nx)),
+            Blocks::SemiImplicit(dt) => each(&|a, b| is_semi_implicit(dt, a, b, self.nx)),
+        }
     }
 }
 
@@ -329,7 +356,7 @@ impl Riccati {
             }
             dx_next.copy_from_slice(&lq.d[t * nx..(t + 1) * nx]);
             let (a, b) = (lq.a[t].as_slice(), lq.b[t].as_slice());
-            euler_or_full_nn::<NX>(lq.euler_dt, (nx, nu, 1), 1.0, a, b, dx, du, dx_next);
+            ax_bu::<NX, NU>(lq.blocks, (nx, nu, 1), 1.0, a, b, dx, du, dx_next);
         }
         for t in 0..n {
             let (pm, pv) = (self.p_mat[t + 1].as_slice(), self.p_vec[t + 1].as_slice());
@@ -355,7 +382,7 @@ impl Riccati {
             // H_uu at column nx, both with leading dimension k.
             nn::<NX>((nu, nx, 1), 1.0, &h[nx..], k, dx, nx, gu, nu);
             nn::<NX>((nu, nu, 1), 1.0, &h[nx * k + nx..], k, du, nu, gu, nu);
-            bt_x::<NX>(lq.euler_dt, (nx, nu, 1), b, lam, 1.0, gu, nu);
+            bt_x::<NX, NU>(lq.blocks, (nx, nu, 1), b, lam, 1.0, gu, nu);
         }
     }
 
@@ -380,7 +407,7 @@ impl Riccati {
             );
             let (us, next) = (self.us.as_slice(), self.xs_next.as_mut_slice());
             let (a, b) = (lq.a[t].as_slice(), lq.b[t].as_slice());
-            euler_or_full_nn::<NX>(lq.euler_dt, (nx, nu, w), 0.0, a, b, xs, us, next);
+            ax_bu::<NX, NU>(lq.blocks, (nx, nu, w), 0.0, a, b, xs, us, next);
             for i in 0..nx {
                 self.xs_next[(i, 0)] += lq.d[t * nx + i];
             }
@@ -429,8 +456,7 @@ impl Riccati {
             let d = &lq.d[t * nx..(t + 1) * nx];
             nn::<NX>((nx, nx, 1), 1.0, pn, nx, d, nx, self.pt.as_mut_slice(), nx);
             let (pa, pb) = (self.pa.as_mut_slice(), self.pb.as_mut_slice());
-            nn::<NX>((nx, nx, nx), 0.0, pn, nx, a_s, nx, pa, nx);
-            nn::<NX>((nx, nx, nu), 0.0, pn, nx, b_s, nx, pb, nx);
+            p_ab::<NX, NU>(lq.blocks, (nx, nu), pn, a_s, b_s, pa, pb);
             // H_t's blocks (column-major, ordered (x, u)), plus δI.
             let (qxx, qux) = (self.qxx.as_mut_slice(), self.qux.as_mut_slice());
             let quu = self.quu.as_mut_slice();
@@ -445,12 +471,12 @@ impl Riccati {
             }
             let (pa, pb, pt) = (self.pa.as_slice(), self.pb.as_slice(), self.pt.as_slice());
             let (qx, qu) = (self.qx.as_mut_slice(), self.qu.as_mut_slice());
-            let euler = lq.euler_dt;
-            at_x::<NX>(euler, nx, a_s, pa, nx, 1.0, qxx);
-            bt_x::<NX>(euler, (nx, nu, nx), b_s, pa, 1.0, qux, nu);
-            bt_x::<NX>(euler, (nx, nu, nu), b_s, pb, 1.0, quu, nu);
-            at_x::<NX>(euler, nx, a_s, pt, w, 0.0, qx);
-            bt_x::<NX>(euler, (nx, nu, w), b_s, pt, 0.0, qu, nu);
+            let blocks = lq.blocks;
+            at_x::<NX>(blocks, nx, a_s, pa, nx, 1.0, qxx);
+            bt_x::<NX, NU>(blocks, (nx, nu, nx), b_s, pa, 1.0, qux, nu);
+            bt_x::<NX, NU>(blocks, (nx, nu, nu), b_s, pb, 1.0, quu, nu);
+            at_x::<NX>(blocks, nx, a_s, pt, w, 0.0, qx);
+            bt_x::<NX, NU>(blocks, (nx, nu, w), b_s, pt, 0.0, qu, nu);
             for i in 0..nx {
                 qx[i] += lq.g[t * k + i];
             }
@@ -576,12 +602,13 @@ impl Riccati {
 /// C = β C + B_tᵀ X (B n_x × n_u, X n_x × q, both with leading dimension
 /// n_x; C n_u × q, `ldc`). With the explicit-Euler blocks (B = [0; ∗],
 /// fixed sizes only) the product runs over the q̇ rows only: the sum the
-/// full product forms, less its exact zeros. `(nx, nu, q)` come from the
-/// caller's compile-time sizes, so the kernels' dimensions fold.
+/// full product forms, less its exact zeros; with the semi-implicit ones
+/// it is B_vᵀ(X_v + dt X_q). `(nx, nu, q)` come from the caller's
+/// compile-time sizes, so the kernels' dimensions fold.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn bt_x<const NX: usize>(
-    euler_dt: Option<f64>,
+fn bt_x<const NX: usize, const NU: usize>(
+    blocks: Blocks,
     (nx, nu, q): (usize, usize, usize),
     b: &[f64],
     x: &[f64],
@@ -589,22 +616,25 @@ fn bt_x<const NX: usize>(
     c: &mut [f64],
     ldc: usize,
 ) {
-    match euler_dt {
-        Some(_) if NX > 0 => {
+    match blocks {
+        Blocks::Euler(_) if NX > 0 => {
             let n = nx / 2;
             tn::<NX>((n, nu, q), 1.0, &b[n..], nx, &x[n..], nx, beta, c, ldc);
+        }
+        Blocks::SemiImplicit(dt) if NX > 0 => {
+            semi_tn::<NX, NU>(dt, b, false, x, nx, q, beta, c, ldc);
         }
         _ => tn::<NX>((nx, nu, q), 1.0, b, nx, x, nx, beta, c, ldc),
     }
 }
 
 /// C = β C + A_tᵀ X (X and C n_x × q, leading dimension n_x): [`euler_tn`]
-/// with the explicit-Euler blocks (fixed sizes only), else the full
-/// product; `nx` from the caller's compile-time sizes, as in [`bt_x`].
+/// or [`semi_tn`] with the integrator's blocks (fixed sizes only), else the
+/// full product; `nx` from the caller's compile-time sizes, as in [`bt_x`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn at_x<const NX: usize>(
-    euler_dt: Option<f64>,
+    blocks: Blocks,
     nx: usize,
     a: &[f64],
     x: &[f64],
@@ -612,22 +642,76 @@ fn at_x<const NX: usize>(
     beta: f64,
     c: &mut [f64],
 ) {
-    match euler_dt {
-        Some(dt) if NX > 0 => euler_tn::<NX>(dt, a, x, nx, q, beta, c, nx),
+    match blocks {
+        Blocks::Euler(dt) if NX > 0 => euler_tn::<NX>(dt, a, x, nx, q, beta, c, nx),
+        Blocks::SemiImplicit(dt) if NX > 0 => {
+            semi_tn::<NX, NX>(dt, a, true, x, nx, q, beta, c, nx);
+        }
         _ => tn::<NX>((nx, nx, q), 1.0, a, nx, x, nx, beta, c, nx),
+    }
+}
+
+/// PA = P A_t and PB = P B_t (P n_x × n_x, all column-major with leading
+/// dimension n_x), P_q and P_v being P's first and last n columns.
+/// * Explicit Euler: PA = [P_q  dt·P_q] + P_v A_v and PB = P_v B_v. The
+///   fixed-size loop of `gemm_nn` adds Σ_l P[:, l] A[l, j] in the order
+///   l = 0, 1, … onto its start value, and the top block's terms are exact
+///   zeros and one exact P[:, j] (or dt·P[:, j − n]); starting from that
+///   value and adding the bottom terms is the same sum, bit for bit.
+/// * Semi-implicit: PA = [P_q  0] + W A_v and PB = W B_v with
+///   W = P_v + dt P_q (to rounding).
+///
+/// Either way half the multiply-adds of the full products.
+#[inline(always)]
+fn p_ab<const NX: usize, const NU: usize>(
+    blocks: Blocks,
+    (nx, nu): (usize, usize),
+    p: &[f64],
+    a: &[f64],
+    b: &[f64],
+    pa: &mut [f64],
+    pb: &mut [f64],
+) {
+    let n = nx / 2;
+    match blocks {
+        Blocks::Euler(dt) if NX > 0 => {
+            let (left, right) = pa.split_at_mut(n * nx);
+            left.copy_from_slice(&p[..n * nx]);
+            for (o, &v) in right.iter_mut().zip(&p[..n * nx]) {
+                *o = dt * v;
+            }
+            nn::<NX>((nx, n, nx), 1.0, &p[n * nx..], nx, &a[n..], nx, pa, nx);
+            nn::<NX>((nx, n, nu), 0.0, &p[n * nx..], nx, &b[n..], nx, pb, nx);
+        }
+        Blocks::SemiImplicit(dt) if NX > 0 => {
+            let mut w = [0.0; MAX_STATE * MAX_LINKS];
+            for (i, wi) in w[..n * nx].iter_mut().enumerate() {
+                *wi = p[n * nx + i] + dt * p[i];
+            }
+            let (left, right) = pa.split_at_mut(n * nx);
+            left.copy_from_slice(&p[..n * nx]);
+            right.fill(0.0);
+            nn::<NX>((nx, n, nx), 1.0, &w[..n * nx], nx, &a[n..], nx, pa, nx);
+            nn::<NX>((nx, n, nu), 0.0, &w[..n * nx], nx, &b[n..], nx, pb, nx);
+        }
+        _ => {
+            nn::<NX>((nx, nx, nx), 0.0, p, nx, a, nx, pa, nx);
+            nn::<NX>((nx, nx, nu), 0.0, p, nx, b, nx, pb, nx);
+        }
     }
 }
 
 /// Y = β Y + A X + B U (A n_x × n_x, B n_x × n_u, X n_x × q, U n_u × q, all
 /// with leading dimension their row count). With the explicit-Euler blocks
-/// (`euler_dt`, fixed sizes only) the q rows are β Y_q + X_q + dt X_q̇, the
-/// very sum the full products form (their other terms are exact zeros, which
-/// the fixed-size axpy loop of `gemm_nn` adds without changing a value), and
-/// only the q̇ rows are full products.
+/// (fixed sizes only) the q rows are β Y_q + X_q + dt X_q̇, the very sum
+/// the full products form (their other terms are exact zeros, which the
+/// fixed-size axpy loop of `gemm_nn` adds without changing a value), and
+/// only the q̇ rows are full products. With the semi-implicit ones the q̇
+/// rows gain Z = A_v X + B_v U and the q rows X_q + dt Z.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn euler_or_full_nn<const NX: usize>(
-    euler_dt: Option<f64>,
+fn ax_bu<const NX: usize, const NU: usize>(
+    blocks: Blocks,
     (nx, nu, q): (usize, usize, usize),
     beta: f64,
     a: &[f64],
@@ -636,9 +720,9 @@ fn euler_or_full_nn<const NX: usize>(
     u: &[f64],
     y: &mut [f64],
 ) {
-    match euler_dt {
-        Some(dt) if NX > 0 => {
-            let n = nx / 2;
+    let n = nx / 2;
+    match blocks {
+        Blocks::Euler(dt) if NX > 0 => {
             for j in 0..q {
                 let (xj, yj) = (&x[j * nx..(j + 1) * nx], &mut y[j * nx..(j + 1) * nx]);
                 for i in 0..n {
@@ -648,6 +732,32 @@ fn euler_or_full_nn<const NX: usize>(
             }
             nn::<NX>((n, nx, q), beta, &a[n..], nx, x, nx, &mut y[n..], nx);
             nn::<NX>((n, nu, q), 1.0, &b[n..], nx, u, nu, &mut y[n..], nx);
+        }
+        Blocks::SemiImplicit(dt) if NX > 0 => {
+            for j in 0..q {
+                let (xj, uj) = (&x[j * nx..(j + 1) * nx], &u[j * nu..(j + 1) * nu]);
+                let mut z = [0.0; MAX_LINKS];
+                for (k, &xk) in xj.iter().enumerate() {
+                    for (zi, &aik) in z[..n].iter_mut().zip(&a[k * nx + n..(k + 1) * nx]) {
+                        *zi += aik * xk;
+                    }
+                }
+                for (k, &uk) in uj.iter().enumerate() {
+                    for (zi, &bik) in z[..n].iter_mut().zip(&b[k * nx + n..(k + 1) * nx]) {
+                        *zi += bik * uk;
+                    }
+                }
+                let yj = &mut y[j * nx..(j + 1) * nx];
+                for i in 0..n {
+                    let (top, bottom) = if beta == 0.0 {
+                        (0.0, 0.0)
+                    } else {
+                        (beta * yj[i], beta * yj[n + i])
+                    };
+                    yj[i] = top + xj[i] + dt * z[i];
+                    yj[n + i] = bottom + z[i];
+                }
+            }
         }
         _ => {
             nn::<NX>((nx, nx, q), beta, a, nx, x, nx, y, nx);
@@ -846,11 +956,10 @@ mod tests {
     }
 
     /// With explicit-Euler blocks in A_t and B_t, the solve that skips them
-    /// (`euler_dt`) returns the numbers of the full products (compared with
-    /// ==, so only the sign of an exact zero could differ), at both
+    /// (`Blocks::Euler`) returns the numbers of the full products (compared
+    /// with ==, so only the sign of an exact zero could differ), at both
     /// fixed-size instances, with and without fixed torque components and
-    /// regularisation; and `has_euler_blocks` sees the blocks, or their
-    /// absence.
+    /// regularisation; and `has_blocks` sees the blocks, or their absence.
     #[test]
     fn euler_blocks_give_the_bits_of_the_full_products() {
         let mut rng = StdRng::seed_from_u64(8);
@@ -894,12 +1003,12 @@ mod tests {
                     }
                 }
                 let delta = if case >= 2 { 0.7 } else { 0.0 };
-                assert!(lq.has_euler_blocks(dt));
-                lq.euler_dt = Some(dt);
+                assert!(lq.has_blocks(Blocks::Euler(dt)));
+                lq.blocks = Blocks::Euler(dt);
                 let mut fast = Riccati::new(&lq);
                 fast.solve(&lq, 1e6, delta).unwrap();
                 let mut full_lq = lq.clone();
-                full_lq.euler_dt = None;
+                full_lq.blocks = Blocks::Full;
                 let mut full = Riccati::new(&full_lq);
                 full.solve(&full_lq, 1e6, delta).unwrap();
                 for (name, x, y) in [
@@ -913,7 +1022,92 @@ mod tests {
                     assert!(same, "nx {nx} case {case}: {name} differs");
                 }
                 lq.a[3][(0, 1)] = 1e-17;
-                assert!(!lq.has_euler_blocks(dt));
+                assert!(!lq.has_blocks(Blocks::Euler(dt)));
+            }
+        }
+    }
+
+    /// With semi-implicit blocks (q rows = [I 0] + dt·(q̇ rows) and
+    /// dt·(q̇ rows), formed in floating point as diff::step forms them), the
+    /// folded products give the solution of the full ones to rounding, at
+    /// both fixed-size instances, with and without fixed torque components
+    /// and regularisation; `has_blocks` tells the two structures apart.
+    #[test]
+    fn semi_implicit_blocks_give_the_full_products_to_rounding() {
+        let mut rng = StdRng::seed_from_u64(9);
+        let dt = 0.01;
+        for (nx, nu) in [(4, 2), (10, 5)] {
+            let steps = 12;
+            for case in 0..4 {
+                // The terminal constraint only, so that (n_x, n_u, 1 + m)
+                // is one of the fixed-size instances.
+                let mut lq = random_lq(&mut rng, steps, nx, nu);
+                lq.cons = vec![ConRows {
+                    step: steps,
+                    offset: 0,
+                    dim: nx,
+                }];
+                lq.m = nx;
+                lq.c_jac = vec![DMatrix::identity(nx, nx)];
+                lq.c_val = (0..nx).map(|_| rng.gen_range(-1.0..1.0)).collect();
+                let n = nx / 2;
+                for t in 0..steps {
+                    for j in 0..nx {
+                        for i in 0..n {
+                            let e = if i == j { 1.0 } else { 0.0 };
+                            lq.a[t][(i, j)] = dt * lq.a[t][(n + i, j)] + e;
+                        }
+                    }
+                    for j in 0..nu {
+                        for i in 0..n {
+                            lq.b[t][(i, j)] = dt * lq.b[t][(n + i, j)];
+                        }
+                    }
+                }
+                if case % 2 == 1 {
+                    for r in [1, 6, 7] {
+                        lq.fixed[r] = true;
+                        lq.fixed_val[r] = rng.gen_range(-1.0..1.0);
+                    }
+                }
+                let delta = if case >= 2 { 0.7 } else { 0.0 };
+                let blocks = Blocks::SemiImplicit(dt);
+                assert!(lq.has_blocks(blocks));
+                assert!(!lq.has_blocks(Blocks::Euler(dt)));
+                lq.blocks = blocks;
+                let mut fast = Riccati::new(&lq);
+                fast.solve(&lq, 1e6, delta).unwrap();
+                let mut full_lq = lq.clone();
+                full_lq.blocks = Blocks::Full;
+                let mut full = Riccati::new(&full_lq);
+                full.solve(&full_lq, 1e6, delta).unwrap();
+                for (name, x, y) in [
+                    ("dx", &fast.dx, &full.dx),
+                    ("du", &fast.du, &full.du),
+                    ("lam", &fast.lam, &full.lam),
+                    ("nu", &fast.nu, &full.nu),
+                    ("gu", &fast.gu, &full.gu),
+                ] {
+                    // g_u is ≈ 0 at free components, a cancellation of
+                    // terms as large as Bᵀλ: its rounding is relative to λ.
+                    let of = if name == "gu" { &full.lam } else { y };
+                    let scale = of.iter().fold(1.0f64, |a, b| a.max(b.abs()));
+                    let err = x
+                        .iter()
+                        .zip(y.iter())
+                        .fold(0.0f64, |a, (p, q)| a.max((p - q).abs()));
+                    println!("nx {nx} case {case} {name}: {err:.1e} of {scale:.1e}");
+                    assert!(
+                        err <= 1e-9 * scale,
+                        "nx {nx} case {case}: {name} off by {err:e} (scale {scale:e})"
+                    );
+                    assert!(
+                        x != y || name == "gu",
+                        "{name}: expected rounding differences"
+                    );
+                }
+                lq.b[3][(0, 1)] += 1e-15;
+                assert!(!lq.has_blocks(blocks));
             }
         }
     }
