@@ -8,10 +8,10 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SqpSettings {
-    /// SQP iterations (one QP each). Default 1000: the presets take 14–108
+    /// SQP iterations (one QP each). Default 1000: the presets take 14–83
     /// from their PD guesses, but chain5 from the 24 multi-start guesses up
-    /// to 245 (explicit Euler) and 524 (semi-implicit), and with the
-    /// monotone search up to 409 and 742 (BENCHMARKS.md, eighth session;
+    /// to 278 (explicit Euler) and 530 (semi-implicit), and with the
+    /// monotone search up to 409 and 741 (BENCHMARKS.md, eighth session;
     /// 6 of the 24 once stopped at an old limit of 200).
     pub max_iterations: usize,
     /// Tolerance on the first-order measure max |∇ℒ| / max(1, max |2Ru|)
@@ -87,18 +87,19 @@ pub struct SqpSettings {
     /// the monotone search. Default 8. From the 24 multi-start guesses of
     /// seed, swingup2, seed_limited and chain5 with both Euler schemes
     /// (`examples/multistart_sweep.rs`; BENCHMARKS.md, eighth session) the
-    /// iterations fell from 13,897 to 11,396 in all, chain5's from 4028 to
-    /// 3100 (explicit Euler) and 4555 to 3578 (semi-implicit), and one more
-    /// seed_limited start converged. On 12 starts of the last three tasks,
-    /// memories 2, 4 and 16 with a slack of 0.01 took 6472, 6403 and 6022
-    /// iterations, 8 with 0.05 5844, the monotone search 7099.
+    /// iterations fell from 13,905 to 11,108 in all, chain5's from 4028 to
+    /// 2973 (explicit Euler; median 143 to 102) and from 4568 to 3458
+    /// (semi-implicit), and one more seed_limited start converged.
     pub nonmonotone_memory: usize,
     /// How far above φ(0) the nonmonotone reference may be, in units of J
-    /// at the current iterate. Default 0.05. Unbounded (memory 4), a step of
+    /// at the current iterate. Default 0.1. Unbounded (memory 4), a step of
     /// swingup2's from its PD guess, where φ was nearly flat because the
     /// multipliers move with the step, took J from 2.6e4 to 2.2e5 and the
-    /// solve to a local optimum of J = 1.3e4 instead of 3.4e3; 0.01 and 0.05
-    /// both keep it.
+    /// solve to a local optimum of J = 1.3e4 instead of 3404.7. On 12 starts
+    /// of chain5, swingup2 and seed_limited (both schemes; 7099 iterations
+    /// monotone) memory 8 took 6178, 5844, 5607, 5658 and 5547 iterations
+    /// with the bound 0.01, 0.05, 0.1, 0.2 and 0.5, memory 16 6022 with 0.01
+    /// and 5616 with 0.05: a plateau from 0.1, which keeps swingup2's optimum.
     pub nonmonotone_slack: f64,
     /// Working-set changes of the primal-dual active-set QP loop per SQP
     /// iteration. Default 50: it usually settles in 1–3 once warm-started.
@@ -125,7 +126,7 @@ impl Default for SqpSettings {
             max_qp_iterations: 50,
             violation_cap: 100.0,
             nonmonotone_memory: 8,
-            nonmonotone_slack: 0.05,
+            nonmonotone_slack: 0.1,
         }
     }
 }
