@@ -184,7 +184,6 @@ pub struct Riccati {
     qxx: DMatrix<f64>,
     qux: DMatrix<f64>,
     quu: DMatrix<f64>,
-    qx: DMatrix<f64>,
     qu: DMatrix<f64>,
     pt: DMatrix<f64>,
     chol: DMatrix<f64>,
@@ -222,7 +221,6 @@ impl Riccati {
             qxx: DMatrix::zeros(nx, nx),
             qux: DMatrix::zeros(nu, nx),
             quu: DMatrix::zeros(nu, nu),
-            qx: DMatrix::zeros(nx, w),
             qu: DMatrix::zeros(nu, w),
             pt: DMatrix::zeros(nx, w),
             chol: DMatrix::zeros(nu, nu),
@@ -470,7 +468,8 @@ impl Riccati {
                 quu[j * nu + j] += delta;
             }
             let (pa, pb, pt) = (self.pa.as_slice(), self.pb.as_slice(), self.pt.as_slice());
-            let (qx, qu) = (self.qx.as_mut_slice(), self.qu.as_mut_slice());
+            // q_x is built in place in p_t, which it becomes.
+            let (qx, qu) = (self.p_vec[t].as_mut_slice(), self.qu.as_mut_slice());
             let blocks = lq.blocks;
             at_x::<NX>(blocks, nx, a_s, pa, nx, 1.0, qxx);
             bt_x::<NX, NU>(blocks, (nx, nu, nx), b_s, pa, 1.0, qux, nu);
@@ -532,16 +531,19 @@ impl Riccati {
             let qux = self.qux.as_slice();
             let qxx = self.qxx.as_mut_slice();
             tn::<NX>((nu, nx, nx), 1.0, qux, nu, km, nu, 1.0, qxx, nx);
-            let qx = self.qx.as_mut_slice();
+            let qx = self.p_vec[t].as_mut_slice();
             tn::<NX>((nu, nx, w), 1.0, qux, nu, kv, nu, 1.0, qx, nx);
+            // P = ½ (Q_xx + Q_xxᵀ), one triangle computed and mirrored
+            // (a + b = b + a exactly, so the same bits as both halves).
             let pm = self.p_mat[t].as_mut_slice();
             let qxx = self.qxx.as_slice();
             for j in 0..nx {
-                for i in 0..nx {
-                    pm[j * nx + i] = 0.5 * (qxx[j * nx + i] + qxx[i * nx + j]);
+                for i in j..nx {
+                    let v = 0.5 * (qxx[j * nx + i] + qxx[i * nx + j]);
+                    pm[j * nx + i] = v;
+                    pm[i * nx + j] = v;
                 }
             }
-            self.p_vec[t].copy_from(&self.qx);
             Self::add_constraints(lq, t, rho, &mut self.p_mat[t], &mut self.p_vec[t]);
         }
         Ok(())
