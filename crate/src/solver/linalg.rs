@@ -254,6 +254,26 @@ pub fn is_semi_implicit(dt: f64, a: &[f64], b: &[f64], nx: usize) -> bool {
     rows(a, true) && rows(b, false)
 }
 
+/// Whether every entry of `v` is finite, branch-free: v·0 is +0 or −0 for a
+/// finite v and NaN for ±∞ or NaN, so the sum stays zero exactly unless some
+/// entry is not finite (and cannot overflow, unlike a sum of the values).
+/// Four independent lanes let it vectorise; `iter().all(is_finite)` is a
+/// compare and branch per entry (3 % of a chain5 SQP solve on the Hessians).
+pub fn all_finite(v: &[f64]) -> bool {
+    let mut acc = [0.0f64; 4];
+    let chunks = v.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (a, &x) in acc.iter_mut().zip(c) {
+            *a += x * 0.0;
+        }
+    }
+    for &x in rest {
+        acc[0] += x * 0.0;
+    }
+    (acc[0] + acc[1] + acc[2] + acc[3]) == 0.0
+}
+
 /// Whether the 2n × 2n `a` and 2n × n_u `b` (column-major) have the blocks
 /// of an explicit-Euler step exactly: A = [I dt·I; ∗], B = [0; ∗].
 pub fn is_euler(dt: f64, a: &[f64], b: &[f64], nx: usize) -> bool {
@@ -532,6 +552,22 @@ pub fn cholesky_solve_columns(l: &DMatrix<f64>, d: usize, x: &mut [f64], cols: u
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn all_finite_sees_every_non_finite_entry() {
+        for len in [0usize, 1, 3, 4, 5, 9, 225] {
+            let v: Vec<f64> = (0..len).map(|i| (i as f64 - 3.0) * 1e300).collect();
+            assert!(all_finite(&v), "len {len}");
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                for at in 0..len {
+                    let mut w = v.clone();
+                    w[at] = bad;
+                    assert!(!all_finite(&w), "len {len}, {bad} at {at}");
+                }
+            }
+        }
+        assert!(all_finite(&[f64::MAX, f64::MAX, -0.0, f64::MIN_POSITIVE]));
+    }
+
     use super::*;
 
     #[test]

@@ -144,22 +144,26 @@ fn model_terms(lq: &LqProblem, dx: &[f64], du: &[f64], delta: f64) -> (f64, f64)
     for t in 0..n {
         z[..nx].copy_from_slice(&dx[t * nx..(t + 1) * nx]);
         z[nx..k].copy_from_slice(&du[t * nu..(t + 1) * nu]);
-        let h = &lq.h[t];
+        // Row a of H_t read as its column a (contiguous; H_t is symmetric,
+        // and Σ_ab z_a H_ab z_b is the same sum either way): nalgebra's
+        // checked, strided (a, b) indexing cost more than the arithmetic.
+        let h = lq.h[t].as_slice();
         for a in 0..k {
             grad += lq.g[t * k + a] * z[a];
             let mut s = delta * z[a];
-            for b in 0..k {
-                s += h[(a, b)] * z[b];
+            for (hab, zb) in h[a * k..(a + 1) * k].iter().zip(&z[..k]) {
+                s += hab * zb;
             }
             curv += z[a] * s;
         }
     }
     let xn = &dx[n * nx..];
+    let h_n = lq.h_n.as_slice();
     for a in 0..nx {
         grad += lq.g_n[a] * xn[a];
         let mut s = delta * xn[a];
         for b in 0..nx {
-            s += lq.h_n[(a, b)] * xn[b];
+            s += h_n[a + b * nx] * xn[b];
         }
         curv += xn[a] * s;
     }

@@ -78,6 +78,7 @@ pub use merit::MeritKind;
 pub use settings::SqpSettings;
 
 use super::kkt::projected_residual;
+use super::linalg::all_finite;
 use super::{Failure, Measures, Method, Trajectory};
 use crate::diff::step::{jacobian, weighted_hessian};
 use crate::model::{Integrator, MAX_STATE};
@@ -249,14 +250,17 @@ impl Sqp {
         let lq = &self.lq;
         let mut worst: f64 = 0.0;
         let mut scale: f64 = 1.0;
+        // Column slices of the column-major B_t, A_t: nalgebra's checked
+        // (row, column) indexing cost more than the arithmetic here.
         for t in 0..n {
             let lam = &self.lam[t * nx..(t + 1) * nx];
             let u = self.traj.u(t);
+            let b = lq.b[t].as_slice();
             for i in 0..nu {
                 let mut g = lq.g[t * k + nx + i];
                 scale = scale.max(g.abs());
-                for c in 0..nx {
-                    g += lq.b[t][(c, i)] * lam[c];
+                for (bci, l) in b[i * nx..(i + 1) * nx].iter().zip(lam) {
+                    g += bci * l;
                 }
                 let res = projected_residual(ocp, u[i], i, g);
                 worst = worst.max(res);
@@ -269,8 +273,9 @@ impl Sqp {
                 let mut s = -self.lam[(t - 1) * nx + i];
                 if t < n {
                     s += lq.g[t * k + i];
-                    for c in 0..nx {
-                        s += lq.a[t][(c, i)] * self.lam[t * nx + c];
+                    let a = &lq.a[t].as_slice()[i * nx..(i + 1) * nx];
+                    for (aci, l) in a.iter().zip(&self.lam[t * nx..(t + 1) * nx]) {
+                        s += aci * l;
                     }
                 } else {
                     s += lq.g_n[i];
@@ -544,12 +549,7 @@ impl Method for Sqp {
         self.build_hessians(ocp);
         // Over the slices: nalgebra's element iterator cost 3.5 % of a
         // chain5 solve here (callgrind).
-        if !self
-            .lq
-            .h
-            .iter()
-            .all(|h| h.as_slice().iter().all(|v| v.is_finite()))
-        {
+        if !self.lq.h.iter().all(|h| all_finite(h.as_slice())) {
             return Err(non_finite("Hessian of the Lagrangian"));
         }
         self.alpha_max = active_set::solve(
@@ -565,13 +565,9 @@ impl Method for Sqp {
         self.du.copy_from_slice(&self.ric.du);
         self.lam_qp.copy_from_slice(&self.ric.lam);
         self.nu_qp.copy_from_slice(&self.ric.nu);
-        if !self
-            .dx
+        if ![&self.dx, &self.du, &self.lam_qp, &self.nu_qp]
             .iter()
-            .chain(&self.du)
-            .chain(&self.lam_qp)
-            .chain(&self.nu_qp)
-            .all(|v| v.is_finite())
+            .all(|v| all_finite(v))
         {
             return Err(non_finite("QP step"));
         }
