@@ -5,12 +5,9 @@
 # web/pkg, stays without the engine (issue 5's size target); the page fetches
 # this one only when the engine is first used.
 #
-# Built with wasm-pack's `--profiling` profile, which is cargo's release
-# build with its own wasm-opt flags (crate/Cargo.toml,
-# [package.metadata.wasm-pack.profile.profiling]): wasm-opt's default -O took
-# about 8.5 minutes on this 3.7 MB module (npm binaryen on one free core),
-# -O1 about 16 s for a 3 % larger file. The main package keeps the release
-# profile's defaults.
+# Built like the page's package (wasm-pack --release, wasm-opt -O1: see
+# crate/Cargo.toml, [package.metadata.wasm-pack.profile.release]; wasm-opt's
+# default -O took about 8.5 minutes on this 3.7 MB module).
 #
 # Expects scripts/env.sh to have been sourced (wasm_env).
 set -euo pipefail
@@ -20,7 +17,7 @@ if ! declare -F wasm_env >/dev/null; then
     # shellcheck source=scripts/env.sh
     source "$ROOT/scripts/env.sh"
 fi
-wasm_env wasm-pack build crate --target web --profiling --out-dir ../web/pkg-live \
+wasm_env wasm-pack build crate --target web --release --out-dir ../web/pkg-live \
     --out-name spacetime_live -- --features rapier
 for f in spacetime_live.js spacetime_live_bg.wasm spacetime_live.d.ts; do
     [ -s "web/pkg-live/$f" ] || { echo "build_live.sh: web/pkg-live/$f missing after wasm-pack build" >&2; exit 1; }
