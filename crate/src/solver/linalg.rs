@@ -163,14 +163,7 @@ pub fn euler_tn<const NX: usize>(
     ldc: usize,
 ) {
     let n = NX / 2;
-    // at[k][i] = A[n + k, i], the bottom block row transposed.
-    let mut at = [[0.0; NX]; NX];
-    for i in 0..NX {
-        let col = &a[i * NX + n..(i + 1) * NX];
-        for (row, &v) in at.iter_mut().zip(col) {
-            row[i] = v;
-        }
-    }
+    let at = bottom_rows_transposed::<NX, NX>(a);
     for j in 0..q {
         let xj = &x[j * ldx..j * ldx + NX];
         let mut acc = [0.0; NX];
@@ -183,10 +176,30 @@ pub fn euler_tn<const NX: usize>(
                 *s += aki * xk;
             }
         }
-        let cj = &mut c[j * ldc..j * ldc + NX];
-        for (cij, s) in cj.iter_mut().zip(acc) {
-            *cij = if beta == 0.0 { s } else { beta * *cij + s };
+        store_column(&mut c[j * ldc..j * ldc + NX], acc, beta);
+    }
+}
+
+/// mt[k][i] = M[n + k, i] for k < n = `NX`/2: the bottom n rows of the
+/// `NX` × `P` column-major M, transposed (rows k ≥ n stay zero, unused).
+#[inline(always)]
+fn bottom_rows_transposed<const NX: usize, const P: usize>(m: &[f64]) -> [[f64; P]; NX] {
+    let n = NX / 2;
+    let mut mt = [[0.0; P]; NX];
+    for i in 0..P {
+        let col = &m[i * NX + n..(i + 1) * NX];
+        for (row, &v) in mt.iter_mut().zip(col) {
+            row[i] = v;
         }
+    }
+    mt
+}
+
+/// c = β c + acc (β = 0 overwrites, so c may hold anything).
+#[inline(always)]
+fn store_column<const P: usize>(c: &mut [f64], acc: [f64; P], beta: f64) {
+    for (cij, s) in c.iter_mut().zip(acc) {
+        *cij = if beta == 0.0 { s } else { beta * *cij + s };
     }
 }
 
@@ -211,14 +224,7 @@ pub fn semi_tn<const NX: usize, const P: usize>(
     ldc: usize,
 ) {
     let n = NX / 2;
-    // mt[k][i] = M[n + k, i], the bottom block row transposed.
-    let mut mt = [[0.0; P]; NX];
-    for i in 0..P {
-        let col = &m[i * NX + n..(i + 1) * NX];
-        for (row, &v) in mt.iter_mut().zip(col) {
-            row[i] = v;
-        }
-    }
+    let mt = bottom_rows_transposed::<NX, P>(m);
     for j in 0..q {
         let xj = &x[j * ldx..j * ldx + NX];
         let mut acc = [0.0; P];
@@ -231,10 +237,7 @@ pub fn semi_tn<const NX: usize, const P: usize>(
                 *s += mki * yk;
             }
         }
-        let cj = &mut c[j * ldc..j * ldc + P];
-        for (cij, s) in cj.iter_mut().zip(acc) {
-            *cij = if beta == 0.0 { s } else { beta * *cij + s };
-        }
+        store_column(&mut c[j * ldc..j * ldc + P], acc, beta);
     }
 }
 

@@ -145,7 +145,12 @@ impl Sqp {
             });
             offset += c.dim();
         }
-        let lq = LqProblem::new(n, nx, nu, cons);
+        let mut lq = LqProblem::new(n, nx, nu, cons);
+        lq.blocks = match ocp.model.integrator {
+            Integrator::Euler => Blocks::Euler(ocp.dt()),
+            Integrator::SemiImplicit => Blocks::SemiImplicit(ocp.dt()),
+            Integrator::Rk4 => Blocks::Full,
+        };
         let ric = Riccati::new(&lq);
         let m = lq.m;
         Sqp {
@@ -213,13 +218,9 @@ impl Sqp {
                 lq.g[t * k + nx + i] = 2.0 * ocp.r[i] * u[i];
             }
         }
-        // The Euler Jacobians have the blocks by construction (tested in
-        // diff::step); checking 400 stages each iteration cost 1.8 %.
-        lq.blocks = match ocp.model.integrator {
-            Integrator::Euler => Blocks::Euler(ocp.dt()),
-            Integrator::SemiImplicit => Blocks::SemiImplicit(ocp.dt()),
-            Integrator::Rk4 => Blocks::Full,
-        };
+        // The Euler Jacobians have the blocks set in `new` by construction
+        // (tested in diff::step); checking 400 stages each iteration cost
+        // 1.8 %.
         debug_assert!(lq.has_blocks(lq.blocks));
         let xn = traj.x(n);
         for i in 0..nx {

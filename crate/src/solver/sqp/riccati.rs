@@ -957,92 +957,21 @@ mod tests {
         (z, lam, nu_v)
     }
 
-    /// With explicit-Euler blocks in A_t and B_t, the solve that skips them
-    /// (`Blocks::Euler`) returns the numbers of the full products (compared
-    /// with ==, so only the sign of an exact zero could differ), at both
-    /// fixed-size instances, with and without fixed torque components and
-    /// regularisation; and `has_blocks` sees the blocks, or their absence.
-    #[test]
-    fn euler_blocks_give_the_bits_of_the_full_products() {
-        let mut rng = StdRng::seed_from_u64(8);
-        let dt = 0.01;
-        for (nx, nu) in [(4, 2), (10, 5)] {
-            let steps = 12;
-            let cons = vec![ConRows {
-                step: steps,
-                offset: 0,
-                dim: nx,
-            }];
-            for case in 0..4 {
-                let mut lq = random_lq(&mut rng, steps, nx, nu);
-                lq.cons = cons.clone();
-                lq.m = nx;
-                lq.c_jac = vec![DMatrix::identity(nx, nx)];
-                lq.c_val = (0..nx).map(|_| rng.gen_range(-1.0..1.0)).collect();
-                let n = nx / 2;
-                for t in 0..steps {
-                    for j in 0..nx {
-                        for i in 0..n {
-                            lq.a[t][(i, j)] = if i == j {
-                                1.0
-                            } else if j == n + i {
-                                dt
-                            } else {
-                                0.0
-                            };
-                        }
-                    }
-                    for j in 0..nu {
-                        for i in 0..n {
-                            lq.b[t][(i, j)] = 0.0;
-                        }
-                    }
-                }
-                if case % 2 == 1 {
-                    for r in [1, 6, 7] {
-                        lq.fixed[r] = true;
-                        lq.fixed_val[r] = rng.gen_range(-1.0..1.0);
-                    }
-                }
-                let delta = if case >= 2 { 0.7 } else { 0.0 };
-                assert!(lq.has_blocks(Blocks::Euler(dt)));
-                lq.blocks = Blocks::Euler(dt);
-                let mut fast = Riccati::new(&lq);
-                fast.solve(&lq, 1e6, delta).unwrap();
-                let mut full_lq = lq.clone();
-                full_lq.blocks = Blocks::Full;
-                let mut full = Riccati::new(&full_lq);
-                full.solve(&full_lq, 1e6, delta).unwrap();
-                for (name, x, y) in [
-                    ("dx", &fast.dx, &full.dx),
-                    ("du", &fast.du, &full.du),
-                    ("lam", &fast.lam, &full.lam),
-                    ("nu", &fast.nu, &full.nu),
-                    ("gu", &fast.gu, &full.gu),
-                ] {
-                    let same = x.iter().zip(y.iter()).all(|(a, b)| a == b);
-                    assert!(same, "nx {nx} case {case}: {name} differs");
-                }
-                lq.a[3][(0, 1)] = 1e-17;
-                assert!(!lq.has_blocks(Blocks::Euler(dt)));
-            }
-        }
-    }
-
-    /// With semi-implicit blocks (q rows = [I 0] + dt·(q̇ rows) and
-    /// dt·(q̇ rows), formed in floating point as diff::step forms them), the
-    /// folded products give the solution of the full ones to rounding, at
-    /// both fixed-size instances, with and without fixed torque components
-    /// and regularisation; `has_blocks` tells the two structures apart.
-    #[test]
-    fn semi_implicit_blocks_give_the_full_products_to_rounding() {
-        let mut rng = StdRng::seed_from_u64(9);
-        let dt = 0.01;
+    /// Random LQ problems with the terminal constraint only (so that
+    /// (n_x, n_u, 1 + m) is one of the fixed-size instances), their q rows
+    /// written by `shape(lq, t)`, each with and without fixed torque
+    /// components and regularisation: `check(label, lq, fast, full)` gets
+    /// the solve with `blocks` and the one with the full products.
+    fn structured_cases(
+        seed: u64,
+        blocks: Blocks,
+        shape: impl Fn(&mut LqProblem, usize),
+        mut check: impl FnMut(&str, &mut LqProblem, &Riccati, &Riccati),
+    ) {
+        let mut rng = StdRng::seed_from_u64(seed);
         for (nx, nu) in [(4, 2), (10, 5)] {
             let steps = 12;
             for case in 0..4 {
-                // The terminal constraint only, so that (n_x, n_u, 1 + m)
-                // is one of the fixed-size instances.
                 let mut lq = random_lq(&mut rng, steps, nx, nu);
                 lq.cons = vec![ConRows {
                     step: steps,
@@ -1052,19 +981,8 @@ mod tests {
                 lq.m = nx;
                 lq.c_jac = vec![DMatrix::identity(nx, nx)];
                 lq.c_val = (0..nx).map(|_| rng.gen_range(-1.0..1.0)).collect();
-                let n = nx / 2;
                 for t in 0..steps {
-                    for j in 0..nx {
-                        for i in 0..n {
-                            let e = if i == j { 1.0 } else { 0.0 };
-                            lq.a[t][(i, j)] = dt * lq.a[t][(n + i, j)] + e;
-                        }
-                    }
-                    for j in 0..nu {
-                        for i in 0..n {
-                            lq.b[t][(i, j)] = dt * lq.b[t][(n + i, j)];
-                        }
-                    }
+                    shape(&mut lq, t);
                 }
                 if case % 2 == 1 {
                     for r in [1, 6, 7] {
@@ -1073,9 +991,6 @@ mod tests {
                     }
                 }
                 let delta = if case >= 2 { 0.7 } else { 0.0 };
-                let blocks = Blocks::SemiImplicit(dt);
-                assert!(lq.has_blocks(blocks));
-                assert!(!lq.has_blocks(Blocks::Euler(dt)));
                 lq.blocks = blocks;
                 let mut fast = Riccati::new(&lq);
                 fast.solve(&lq, 1e6, delta).unwrap();
@@ -1083,35 +998,112 @@ mod tests {
                 full_lq.blocks = Blocks::Full;
                 let mut full = Riccati::new(&full_lq);
                 full.solve(&full_lq, 1e6, delta).unwrap();
-                for (name, x, y) in [
-                    ("dx", &fast.dx, &full.dx),
-                    ("du", &fast.du, &full.du),
-                    ("lam", &fast.lam, &full.lam),
-                    ("nu", &fast.nu, &full.nu),
-                    ("gu", &fast.gu, &full.gu),
-                ] {
-                    // g_u is ≈ 0 at free components, a cancellation of
-                    // terms as large as Bᵀλ: its rounding is relative to λ.
-                    let of = if name == "gu" { &full.lam } else { y };
-                    let scale = of.iter().fold(1.0f64, |a, b| a.max(b.abs()));
-                    let err = x
-                        .iter()
-                        .zip(y.iter())
-                        .fold(0.0f64, |a, (p, q)| a.max((p - q).abs()));
-                    println!("nx {nx} case {case} {name}: {err:.1e} of {scale:.1e}");
-                    assert!(
-                        err <= 1e-9 * scale,
-                        "nx {nx} case {case}: {name} off by {err:e} (scale {scale:e})"
-                    );
-                    assert!(
-                        x != y || name == "gu",
-                        "{name}: expected rounding differences"
-                    );
-                }
-                lq.b[3][(0, 1)] += 1e-15;
-                assert!(!lq.has_blocks(blocks));
+                check(&format!("nx {nx} case {case}"), &mut lq, &fast, &full);
             }
         }
+    }
+
+    /// The solutions a check compares: (name, fast, full).
+    fn solutions<'a>(
+        fast: &'a Riccati,
+        full: &'a Riccati,
+    ) -> [(&'static str, &'a [f64], &'a [f64]); 5] {
+        [
+            ("dx", &fast.dx, &full.dx),
+            ("du", &fast.du, &full.du),
+            ("lam", &fast.lam, &full.lam),
+            ("nu", &fast.nu, &full.nu),
+            ("gu", &fast.gu, &full.gu),
+        ]
+    }
+
+    /// With explicit-Euler blocks in A_t and B_t, the solve that skips them
+    /// (`Blocks::Euler`) returns the numbers of the full products (compared
+    /// with ==, so only the sign of an exact zero could differ), at both
+    /// fixed-size instances, with and without fixed torque components and
+    /// regularisation; and `has_blocks` sees the blocks, or their absence.
+    #[test]
+    fn euler_blocks_give_the_bits_of_the_full_products() {
+        let dt = 0.01;
+        let shape = |lq: &mut LqProblem, t: usize| {
+            let (nx, nu) = (lq.nx, lq.nu);
+            let n = nx / 2;
+            for j in 0..nx {
+                for i in 0..n {
+                    lq.a[t][(i, j)] = if i == j {
+                        1.0
+                    } else if j == n + i {
+                        dt
+                    } else {
+                        0.0
+                    };
+                }
+            }
+            for j in 0..nu {
+                for i in 0..n {
+                    lq.b[t][(i, j)] = 0.0;
+                }
+            }
+        };
+        structured_cases(8, Blocks::Euler(dt), shape, |label, lq, fast, full| {
+            assert!(lq.has_blocks(Blocks::Euler(dt)), "{label}");
+            for (name, x, y) in solutions(fast, full) {
+                assert!(x == y, "{label}: {name} differs");
+            }
+            lq.a[3][(0, 1)] = 1e-17;
+            assert!(!lq.has_blocks(Blocks::Euler(dt)), "{label}");
+        });
+    }
+
+    /// With semi-implicit blocks (q rows = [I 0] + dt·(q̇ rows) and
+    /// dt·(q̇ rows), formed in floating point as diff::step forms them), the
+    /// folded products give the solution of the full ones to rounding, at
+    /// both fixed-size instances, with and without fixed torque components
+    /// and regularisation; `has_blocks` tells the two structures apart.
+    #[test]
+    fn semi_implicit_blocks_give_the_full_products_to_rounding() {
+        let dt = 0.01;
+        let blocks = Blocks::SemiImplicit(dt);
+        let shape = |lq: &mut LqProblem, t: usize| {
+            let (nx, nu) = (lq.nx, lq.nu);
+            let n = nx / 2;
+            for j in 0..nx {
+                for i in 0..n {
+                    let e = if i == j { 1.0 } else { 0.0 };
+                    lq.a[t][(i, j)] = dt * lq.a[t][(n + i, j)] + e;
+                }
+            }
+            for j in 0..nu {
+                for i in 0..n {
+                    lq.b[t][(i, j)] = dt * lq.b[t][(n + i, j)];
+                }
+            }
+        };
+        structured_cases(9, blocks, shape, |label, lq, fast, full| {
+            assert!(lq.has_blocks(blocks), "{label}");
+            assert!(!lq.has_blocks(Blocks::Euler(dt)), "{label}");
+            for (name, x, y) in solutions(fast, full) {
+                // g_u is ≈ 0 at free components, a cancellation of
+                // terms as large as Bᵀλ: its rounding is relative to λ.
+                let of: &[f64] = if name == "gu" { &full.lam } else { y };
+                let scale = of.iter().fold(1.0f64, |a, b| a.max(b.abs()));
+                let err = x
+                    .iter()
+                    .zip(y)
+                    .fold(0.0f64, |a, (p, q)| a.max((p - q).abs()));
+                println!("{label} {name}: {err:.1e} of {scale:.1e}");
+                assert!(
+                    err <= 1e-9 * scale,
+                    "{label}: {name} off by {err:e} (scale {scale:e})"
+                );
+                assert!(
+                    x != y || name == "gu",
+                    "{label} {name}: expected rounding differences"
+                );
+            }
+            lq.b[3][(0, 1)] += 1e-15;
+            assert!(!lq.has_blocks(blocks), "{label}");
+        });
     }
 
     #[test]
