@@ -151,6 +151,7 @@ impl Sqp {
             Integrator::SemiImplicit => Blocks::SemiImplicit(ocp.dt()),
             Integrator::Rk4 => Blocks::Full,
         };
+        lq.exact_constraints = settings.exact_qp_constraints;
         let ric = Riccati::new(&lq);
         let m = lq.m;
         Sqp {
@@ -548,6 +549,7 @@ impl Method for Sqp {
 
     fn compute_direction(&mut self, ocp: &Ocp) -> Result<(), Failure> {
         self.build_hessians(ocp);
+        self.lq.nu_ref.copy_from_slice(&self.nu);
         // Over the slices: nalgebra's element iterator cost 3.5 % of a
         // chain5 solve here (callgrind).
         if !self.lq.h.iter().all(|h| all_finite(h.as_slice())) {

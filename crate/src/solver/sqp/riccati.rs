@@ -30,6 +30,21 @@
 //! λ_{t+1} = P_{t+1} δx_{t+1} + p_{t+1} [1; ν]. The cost is
 //! O(N (n³ + n² m) + m³): linear in N.
 //!
+//! Without `exact_constraints` (the SQP's default) the m columns are not
+//! carried at all: ν is fixed at the SQP's current multipliers ν_ref, the
+//! constraint enters only through the augmented term
+//! ν_refᵀ(C_j δx_{t_j} + h_j) + ½ ρ ‖C_j δx_{t_j} + h_j‖², and the QP's
+//! multiplier is ν = ν_ref + ρ (C_j δx_{t_j} + h_j), the method of
+//! multipliers with one inner solve per SQP iteration (Hestenes 1969,
+//! Powell 1969; the DDP's treatment of the same constraints). The step then
+//! misses the linearised constraint by (ν − ν_ref)/ρ, which vanishes as the
+//! multipliers converge, so with ρ large against the constraints'
+//! reachability the SQP keeps its fast local rate (BENCHMARKS.md, ninth
+//! session: with ρ = 1e6 chain5's last iterations fell linearly at 0.66 per
+//! iteration, with 1e8 they are quadratic again). One column instead of
+//! m + 1, and no forward pass of the sensitivities: chain5's iteration
+//! −17 % in instructions.
+//!
 //! Two terms make the recursion robust without changing its answer or
 //! documenting a different problem:
 //! * `rho`: ½ ρ ‖C_j δx_{t_j} + h_j‖² is added to the cost. It vanishes, with
@@ -115,6 +130,14 @@ pub struct LqProblem {
     /// have theirs by construction, tested in diff::step; see
     /// [`LqProblem::has_blocks`]).
     pub blocks: Blocks,
+    /// Meet the state constraints exactly, through the m multiplier columns
+    /// and their Schur complement (true, the default here), or only through
+    /// the augmented term at the multipliers `nu_ref` (false; see the module
+    /// doc).
+    pub exact_constraints: bool,
+    /// ν of the augmented term when `exact_constraints` is false: the SQP's
+    /// current multipliers.
+    pub nu_ref: Vec<f64>,
 }
 
 impl LqProblem {
@@ -139,6 +162,8 @@ impl LqProblem {
             fixed: vec![false; steps * nu],
             fixed_val: vec![0.0; steps * nu],
             blocks: Blocks::Full,
+            exact_constraints: true,
+            nu_ref: vec![0.0; m],
         }
     }
 
@@ -261,8 +286,12 @@ impl Riccati {
             for r in 0..c.dim {
                 let hr = lq.c_val[c.offset + r];
                 for a in 0..nx {
-                    pv[(a, 0)] += rho * cj[(r, a)] * hr;
-                    pv[(a, 1 + c.offset + r)] += cj[(r, a)];
+                    if !lq.exact_constraints {
+                        pv[(a, 0)] += cj[(r, a)] * (rho * hr + lq.nu_ref[c.offset + r]);
+                    } else {
+                        pv[(a, 0)] += rho * cj[(r, a)] * hr;
+                        pv[(a, 1 + c.offset + r)] += cj[(r, a)];
+                    }
                     if rho != 0.0 {
                         for b in 0..nx {
                             p[(a, b)] += rho * cj[(r, a)] * cj[(r, b)];
@@ -295,9 +324,12 @@ impl Riccati {
         // The sizes of the 2- and 5-link chains with a terminal constraint
         // (the presets and the page's defaults) as compile-time constants,
         // as in DDP's sweep; everything else generic.
+        let w = if lq.exact_constraints { w } else { 1 };
         match (nx, nu, w) {
             (4, 2, 5) => self.solve_sized::<4, 2, 5>(lq, rho, delta),
             (10, 5, 11) => self.solve_sized::<10, 5, 11>(lq, rho, delta),
+            (4, 2, 1) => self.solve_sized::<4, 2, 1>(lq, rho, delta),
+            (10, 5, 1) => self.solve_sized::<10, 5, 1>(lq, rho, delta),
             _ => self.solve_sized::<0, 0, 0>(lq, rho, delta),
         }
     }
@@ -313,6 +345,24 @@ impl Riccati {
         delta: f64,
     ) -> Result<(), LqError> {
         self.sweep_back::<NX, NU, W>(lq, rho, delta)?;
+        if lq.m > 0 && !lq.exact_constraints {
+            // ν = ν_ref + ρ (C δx + h): the multiplier the augmented term
+            // stands for at the step (its gradient is Cᵀν).
+            self.w[0] = 1.0;
+            self.recover::<NX, NU, W>(lq, delta);
+            for (j, c) in lq.cons.iter().enumerate() {
+                let cj = &lq.c_jac[j];
+                for r in 0..c.dim {
+                    let row = c.offset + r;
+                    let mut s = lq.c_val[row];
+                    for a in 0..lq.nx {
+                        s += cj[(r, a)] * self.dx[c.step * lq.nx + a];
+                    }
+                    self.nu[row] = lq.nu_ref[row] + rho * s;
+                }
+            }
+            return Ok(());
+        }
         if lq.m > 0 {
             self.sensitivities::<NX, NU, W>(lq);
             if !lu_solve(&mut self.schur, &mut self.rhs) {
@@ -773,9 +823,20 @@ fn ax_bu<const NX: usize, const NU: usize>(
 #[inline(always)]
 fn dims<const NX: usize, const NU: usize, const W: usize>(lq: &LqProblem) -> (usize, usize, usize) {
     if NX == 0 {
-        (lq.nx, lq.nu, lq.m + 1)
+        (
+            lq.nx,
+            lq.nu,
+            if lq.exact_constraints { lq.m + 1 } else { 1 },
+        )
     } else {
-        debug_assert_eq!((NX, NU, W), (lq.nx, lq.nu, lq.m + 1));
+        debug_assert_eq!(
+            (NX, NU, W),
+            (
+                lq.nx,
+                lq.nu,
+                if lq.exact_constraints { lq.m + 1 } else { 1 }
+            )
+        );
         (NX, NU, W)
     }
 }
@@ -1104,6 +1165,87 @@ mod tests {
             lq.b[3][(0, 1)] += 1e-15;
             assert!(!lq.has_blocks(blocks), "{label}");
         });
+    }
+
+    /// Without `exact_constraints` the solve is that of the QP whose
+    /// constraint rows are replaced by the augmented term at ν_ref: checked
+    /// against the dense KKT system of that penalised QP (its Hessian and
+    /// gradient written out, no constraint rows), with the multiplier
+    /// ν_ref + ρ (C δx + h). A ρ small enough that the step visibly misses
+    /// the constraints makes sure the two modes are told apart.
+    #[test]
+    fn penalty_solve_matches_the_dense_penalised_qp() {
+        let mut rng = StdRng::seed_from_u64(8);
+        let (steps, nx, nu, rho) = (10, 4, 2, 30.0);
+        for delta in [0.0, 0.3] {
+            let mut lq = random_lq(&mut rng, steps, nx, nu);
+            lq.exact_constraints = false;
+            lq.nu_ref = (0..lq.m).map(|_| rng.gen_range(-2.0..2.0)).collect();
+            let mut ric = Riccati::new(&lq);
+            ric.solve(&lq, rho, delta).unwrap();
+            // The penalised QP written out.
+            let mut pen = lq.clone();
+            pen.cons.clear();
+            pen.c_jac.clear();
+            pen.c_val.clear();
+            pen.m = 0;
+            let k = nx + nu;
+            for (j, c) in lq.cons.iter().enumerate() {
+                let cj = &lq.c_jac[j];
+                for r in 0..c.dim {
+                    let w = lq.nu_ref[c.offset + r] + rho * lq.c_val[c.offset + r];
+                    for a in 0..nx {
+                        let g = cj[(r, a)] * w;
+                        if c.step == steps {
+                            pen.g_n[a] += g;
+                        } else {
+                            pen.g[c.step * k + a] += g;
+                        }
+                        for b in 0..nx {
+                            let h = rho * cj[(r, a)] * cj[(r, b)];
+                            if c.step == steps {
+                                pen.h_n[(a, b)] += h;
+                            } else {
+                                pen.h[c.step][(a, b)] += h;
+                            }
+                        }
+                    }
+                }
+            }
+            let (z, lam_d, _) = dense(&pen, delta);
+            let ui = |t: usize| t * k;
+            let xi = |t: usize| t * k - nx;
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + b.abs());
+            for t in 0..steps {
+                for i in 0..nu {
+                    assert!(close(ric.du[t * nu + i], z[ui(t) + i]), "du t={t}");
+                }
+                for i in 0..nx {
+                    assert!(
+                        close(ric.dx[(t + 1) * nx + i], z[xi(t + 1) + i]),
+                        "dx t={t}"
+                    );
+                    // The dense system's dynamics rows are A δx + B δu − δx' = −d.
+                    assert!(close(ric.lam[t * nx + i], lam_d[t * nx + i]), "λ t={t}");
+                }
+            }
+            let mut missed: f64 = 0.0;
+            for (j, c) in lq.cons.iter().enumerate() {
+                for r in 0..c.dim {
+                    let mut res = lq.c_val[c.offset + r];
+                    for a in 0..nx {
+                        res += lq.c_jac[j][(r, a)] * ric.dx[c.step * nx + a];
+                    }
+                    let want = lq.nu_ref[c.offset + r] + rho * res;
+                    assert!(close(ric.nu[c.offset + r], want), "ν row {r}");
+                    missed = missed.max(res.abs());
+                }
+            }
+            assert!(
+                missed > 1e-6,
+                "the penalised step met the constraints: {missed}"
+            );
+        }
     }
 
     #[test]

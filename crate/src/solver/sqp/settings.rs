@@ -30,16 +30,31 @@ pub struct SqpSettings {
     /// is at most this; above it the iteration is Gauss–Newton (like the
     /// DDP's tensor threshold). Default +∞ (always exact).
     pub exact_hessian_kkt: f64,
-    /// ρ of the exact augmented term ½ ρ ‖C δx + h‖² inside the QP (it does
-    /// not change the QP's solution, only stabilises the Riccati sweep; see
-    /// riccati.rs). By Finsler's lemma, for ρ large enough the stage-wise
-    /// convexity test of the Riccati sweep becomes the test of the reduced
-    /// Hessian on the constraints' tangent space, so less regularisation is
-    /// needed (with via-points, 1e4 left δ = 1 at the solution and a linear
-    /// rate; 1e6 converges quadratically). Default 1e6: large against R = I
-    /// and the costates ~10⁴, small enough that rounding, ~ρ ε relative in
-    /// P_t, stays ~1e-10.
+    /// ρ of the augmented term ½ ρ ‖C δx + h‖² inside the QP (riccati.rs).
+    /// With `exact_qp_constraints` it does not change the QP's solution,
+    /// only stabilises the sweep: by Finsler's lemma, for ρ large enough the
+    /// stage-wise convexity test becomes the test of the reduced Hessian on
+    /// the constraints' tangent space (with via-points, 1e4 left δ = 1 at
+    /// the solution and a linear rate; 1e6 converges quadratically).
+    /// Without it, the step misses the linearised constraints by Δν/ρ, and
+    /// ρ sets the local rate: on chain5 1e6 gave a linear tail (violation
+    /// ×0.66 per iteration, 95 iterations), 1e7 88, 1e8 86 with a quadratic
+    /// tail, 1e9 84; over the 96 multi-start solves (BENCHMARKS.md, ninth
+    /// session) 1e6 converged 82 in 7386 iterations, 1e8 92 in 5529, 1e9 93
+    /// in 6182 (exact: 92 in 6057). Default 1e8; rounding, ~ρ ε relative in
+    /// P_t, stays ~1e-8, below the 1e-6 tolerance.
     pub qp_penalty: f64,
+    /// Meet the linearised state constraints (terminal, via-points) exactly
+    /// in every QP, by m multiplier columns in the Riccati sweep and their
+    /// m × m Schur complement; false: only through the augmented term at the
+    /// current multipliers (the method of multipliers, one inner solve per
+    /// iteration; riccati.rs). Default false: one column instead of m + 1.
+    /// callgrind, whole solves from the presets' PD guesses, exact (ρ = 1e6)
+    /// → default: chain5 1940 → 1680 M instructions (explicit Euler, 83 → 86
+    /// iterations) and 1379 → 1189 M (semi-implicit), seed 29.0 → 25.8 M,
+    /// swingup2 205 → 190 M, seed_limited 117 → 85 M; seed semi-implicit
+    /// 41.6 → 43.1 M and seed_limited semi-implicit 60.2 → 70.7 M.
+    pub exact_qp_constraints: bool,
     /// First regularisation δ tried when a Riccati stage is not convex.
     /// Default 1e-2. It is tried only at a non-convex stage, where small δ
     /// rarely suffice: 1e-6, 1e-4 and 1e-3 give the same iterations and
@@ -114,7 +129,8 @@ impl Default for SqpSettings {
             terminal_tolerance: 1e-8,
             exact_hessian: true,
             exact_hessian_kkt: f64::INFINITY,
-            qp_penalty: 1e6,
+            qp_penalty: 1e8,
+            exact_qp_constraints: false,
             reg_min: 1e-2,
             reg_growth: 10.0,
             reg_max: 1e10,
@@ -138,7 +154,12 @@ impl SqpSettings {
         c.positive("tolerance", self.tolerance)?;
         c.positive("terminal_tolerance", self.terminal_tolerance)?;
         c.threshold("exact_hessian_kkt", self.exact_hessian_kkt)?;
-        c.non_negative("qp_penalty", self.qp_penalty)?;
+        if self.exact_qp_constraints {
+            c.non_negative("qp_penalty", self.qp_penalty)?;
+        } else {
+            // Without the exact columns the penalty is what meets them.
+            c.positive("qp_penalty", self.qp_penalty)?;
+        }
         c.positive("reg_min", self.reg_min)?;
         c.growth("reg_growth", self.reg_growth)?;
         c.positive("reg_max", self.reg_max)?;
