@@ -157,14 +157,20 @@ fn pair_terms<const N: usize>(d: &Discrete, x: &[f64]) -> PairTerms<N> {
     }
 }
 
+/// Where [`weighted_hessian_euler`] also writes F(x, u), F_x and F_u.
+pub(super) type JacobianOut<'a> = (&'a mut [f64], &'a mut DMatrix<f64>, &'a mut DMatrix<f64>);
+
 /// H = Σ_i w_i ∇²F_i(x, u) for the explicit and semi-implicit Euler steps,
-/// ordered (q, q̇, u), for chains of at most N links.
-pub(super) fn weighted_hessian_euler<const N: usize>(
+/// ordered (q, q̇, u), for chains of at most N links; with `jac`, also F,
+/// F_x and F_u (K = 3N columns of ∂q̈/∂(x, u)): A_x = −M⁻¹ ∂ID/∂x and
+/// A_u = M⁻¹ from the same ∂ID/∂x and factors of M.
+pub(super) fn weighted_hessian_euler<const N: usize, const K: usize>(
     d: &Discrete,
     x: &[f64],
     u: &[f64],
     w: &[f64],
     h: &mut DMatrix<f64>,
+    jac: Option<JacobianOut>,
 ) {
     let n = d.n();
     debug_assert!(n <= N);
@@ -251,6 +257,20 @@ pub(super) fn weighted_hessian_euler<const N: usize>(
     }
     congruence(n, &mut id_p);
     congruence(n, &mut id_v);
+    if let Some((next, fx, fu)) = jac {
+        let mut ab = [[0.0; K]; N];
+        let mut qdd = [0.0; N];
+        for i in 0..n {
+            for k in 0..n {
+                ab[i][k] = -id_p[i][k];
+                ab[i][n + k] = -id_v[i][k];
+            }
+            ab[i][2 * n + i] = 1.0;
+            qdd[i] = ql[i][0];
+        }
+        ldl_substitute_rows(n, &m, &mut ab);
+        super::step::assemble_affine(d, x, &qdd, &ab, next, fx, fu);
+    }
     congruence(n, &mut gq);
     congruence(n, &mut s_pp);
     congruence(n, &mut s_pv);

@@ -150,10 +150,24 @@ fn jacobian_affine_k<const K: usize, const N: usize, const X: usize>(
     fx: &mut DMatrix<f64>,
     fu: &mut DMatrix<f64>,
 ) {
-    let (n, nx, dt) = (d.n(), d.nx(), d.dt);
-    debug_assert!(n <= N && nx <= X);
+    debug_assert!(d.n() <= N && d.nx() <= X);
     let (qdd, m) = acceleration_factored::<N>(d, x, u);
     let ab = acceleration_jacobian::<K, N, X>(d, x, &qdd, &m);
+    assemble_affine(d, x, &qdd, &ab, next, fx, fu);
+}
+
+/// F, F_x and F_u of an Euler scheme from q̈ and [A B] = ∂q̈/∂(x, u) by rows
+/// (`ab[i][k]`, k over (x, u)) at (x, u).
+pub(super) fn assemble_affine<const K: usize, const N: usize>(
+    d: &Discrete,
+    x: &[f64],
+    qdd: &[f64; N],
+    ab: &[[f64; K]; N],
+    next: &mut [f64],
+    fx: &mut DMatrix<f64>,
+    fu: &mut DMatrix<f64>,
+) {
+    let (n, nx, dt) = (d.n(), d.nx(), d.dt);
     // Column-major slices: element indexing of a `DMatrix` (and its
     // `fill`) cost more than the assembly's arithmetic here.
     let (fx, fu) = (fx.as_mut_slice(), fu.as_mut_slice());
@@ -235,18 +249,58 @@ fn jacobian_k<const K: usize, const N: usize, const X: usize>(
 /// symmetric: its blocks are F_xx·w, F_xu·w and F_uu·w.
 pub fn weighted_hessian(d: &Discrete, x: &[f64], u: &[f64], w: &[f64], h: &mut DMatrix<f64>) {
     match d.integrator {
-        Integrator::Euler | Integrator::SemiImplicit => {
-            // Array capacities binned as in `dispatch`.
-            match d.n() {
-                1 => weighted_hessian_euler::<1>(d, x, u, w, h),
-                2 => weighted_hessian_euler::<2>(d, x, u, w, h),
-                3 => weighted_hessian_euler::<3>(d, x, u, w, h),
-                4 => weighted_hessian_euler::<4>(d, x, u, w, h),
-                5 => weighted_hessian_euler::<5>(d, x, u, w, h),
-                _ => weighted_hessian_euler::<{ MAX_LINKS }>(d, x, u, w, h),
-            }
-        }
+        Integrator::Euler | Integrator::SemiImplicit => euler_pair(d, x, u, w, h, None),
         Integrator::Rk4 => weighted_hessian_nested(d, x, u, w, h),
+    }
+}
+
+/// [`jacobian`] and [`weighted_hessian`] at one (x, u). For the two Euler
+/// schemes both come from one evaluation of the pair terms
+/// ([`super::planar`]): the Hessian needs ∂ID/∂(q, q̇) and M's factors
+/// anyway, so F_x, F_u cost one more solve with M, not a pass of
+/// Newton–Euler in duals and a second forward dynamics (callgrind, chain5
+/// SQP: the Jacobians were a fifth of the solve). They agree with
+/// [`jacobian`]'s to rounding, not to the bit (tested), and `next` is F
+/// from the closed form's q̈, equally to rounding. RK4 calls the two.
+#[allow(clippy::too_many_arguments)]
+pub fn jacobian_and_weighted_hessian(
+    d: &Discrete,
+    x: &[f64],
+    u: &[f64],
+    w: &[f64],
+    next: &mut [f64],
+    fx: &mut DMatrix<f64>,
+    fu: &mut DMatrix<f64>,
+    h: &mut DMatrix<f64>,
+) {
+    match d.integrator {
+        Integrator::Euler | Integrator::SemiImplicit => {
+            euler_pair(d, x, u, w, h, Some((next, fx, fu)));
+        }
+        Integrator::Rk4 => {
+            jacobian(d, x, u, next, fx, fu);
+            weighted_hessian_nested(d, x, u, w, h);
+        }
+    }
+}
+
+/// The pair-term Hessian (and, if asked, Jacobian) with the array
+/// capacities binned as in `dispatch`.
+fn euler_pair(
+    d: &Discrete,
+    x: &[f64],
+    u: &[f64],
+    w: &[f64],
+    h: &mut DMatrix<f64>,
+    jac: Option<super::planar::JacobianOut>,
+) {
+    match d.n() {
+        1 => weighted_hessian_euler::<1, 3>(d, x, u, w, h, jac),
+        2 => weighted_hessian_euler::<2, 6>(d, x, u, w, h, jac),
+        3 => weighted_hessian_euler::<3, 9>(d, x, u, w, h, jac),
+        4 => weighted_hessian_euler::<4, 12>(d, x, u, w, h, jac),
+        5 => weighted_hessian_euler::<5, 15>(d, x, u, w, h, jac),
+        _ => weighted_hessian_euler::<{ MAX_LINKS }, { 3 * MAX_LINKS }>(d, x, u, w, h, jac),
     }
 }
 
@@ -404,6 +458,37 @@ pub(super) mod tests {
                 }
             }
         }
+    }
+
+    /// The pair-term Jacobian agrees with the inverse-dynamics one to
+    /// rounding (1e-12 of the largest entry of its block), F with the step
+    /// to rounding, and the Hessian that comes with it is [`weighted_hessian`]'s
+    /// to the bit, for every link count and both Euler schemes.
+    #[test]
+    fn pair_term_jacobian_matches_the_dual_one() {
+        each_affine_case(41, |d, z, rng| {
+            let (nx, nu) = (d.nx(), d.nu());
+            let (x, u) = (&z[..nx], &z[nx..]);
+            let w: Vec<f64> = (0..nx).map(|_| rng.gen_range(-50.0..50.0)).collect();
+            let (fx, fu) = jacobian_z(d, z);
+            let mut h = DMatrix::zeros(nx + nu, nx + nu);
+            weighted_hessian(d, x, u, &w, &mut h);
+            let mut next = vec![0.0; nx];
+            let (mut px, mut pu) = (DMatrix::zeros(nx, nx), DMatrix::zeros(nx, nu));
+            let mut ph = DMatrix::zeros(nx + nu, nx + nu);
+            jacobian_and_weighted_hessian(d, x, u, &w, &mut next, &mut px, &mut pu, &mut ph);
+            assert_eq!(ph, h, "Hessian, n = {}", d.n());
+            let near = |a: &DMatrix<f64>, b: &DMatrix<f64>| {
+                let scale = b.amax().max(1.0);
+                (a - b).amax() <= 1e-12 * scale
+            };
+            assert!(near(&px, &fx), "F_x, n = {}: {}", d.n(), (&px - &fx).amax());
+            assert!(near(&pu, &fu), "F_u, n = {}: {}", d.n(), (&pu - &fu).amax());
+            let f = step_z(d, z);
+            for (a, b) in next.iter().zip(&f) {
+                assert!((a - b).abs() <= 1e-13 * (1.0 + b.abs()), "F, n = {}", d.n());
+            }
+        });
     }
 
     /// The explicit-Euler Jacobian has the blocks A = [I dt·I; ∗],

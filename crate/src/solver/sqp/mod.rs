@@ -80,7 +80,7 @@ pub use settings::SqpSettings;
 use super::kkt::projected_residual;
 use super::linalg::all_finite;
 use super::{Failure, Measures, Method, Trajectory};
-use crate::diff::step::{jacobian, weighted_hessian};
+use crate::diff::step::{jacobian, jacobian_and_weighted_hessian, weighted_hessian};
 use crate::model::{Integrator, MAX_STATE};
 use crate::problem::Ocp;
 use merit::{Merit, Multipliers};
@@ -130,6 +130,9 @@ pub struct Sqp {
     /// φ of the last `nonmonotone_memory` iterates, a ring (allocated once).
     merit_history: Vec<f64>,
     history_next: usize,
+    /// `lq.h` already holds Σ λ_{t+1}ᵀ∇²F (0 where λ_{t+1} = 0) from
+    /// `linearize`, which computed it with the Jacobians.
+    hessians_ready: bool,
 }
 
 impl Sqp {
@@ -183,6 +186,7 @@ impl Sqp {
             alpha_max: 1.0,
             merit_history: Vec::with_capacity(settings.nonmonotone_memory),
             history_next: 0,
+            hessians_ready: false,
         }
     }
 
@@ -196,15 +200,37 @@ impl Sqp {
         let lq = &mut self.lq;
         let traj = &self.traj;
         let mut viol: f64 = 0.0;
+        // With the exact Hessian at every iterate (the default), H_t's
+        // curvature Σ λ_{t+1}ᵀ∇²F comes with the Jacobian from one
+        // evaluation (diff::step::jacobian_and_weighted_hessian): the
+        // multipliers were updated with the step.
+        let with_hessians = self.settings.exact_hessian
+            && self.settings.exact_hessian_kkt == f64::INFINITY
+            && self.lam.iter().any(|&v| v != 0.0);
         for t in 0..n {
-            jacobian(
-                &ocp.model,
-                traj.x(t),
-                traj.u(t),
-                &mut self.next,
-                &mut lq.a[t],
-                &mut lq.b[t],
-            );
+            let lam = &self.lam[t * nx..(t + 1) * nx];
+            if with_hessians && lam.iter().any(|&v| v != 0.0) {
+                jacobian_and_weighted_hessian(
+                    &ocp.model,
+                    traj.x(t),
+                    traj.u(t),
+                    lam,
+                    &mut self.next,
+                    &mut lq.a[t],
+                    &mut lq.b[t],
+                    &mut lq.h[t],
+                );
+            } else {
+                jacobian(
+                    &ocp.model,
+                    traj.x(t),
+                    traj.u(t),
+                    &mut self.next,
+                    &mut lq.a[t],
+                    &mut lq.b[t],
+                );
+                lq.h[t].fill(0.0);
+            }
             let x1 = traj.x(t + 1);
             for i in 0..nx {
                 let d = self.next[i] - x1[i];
@@ -239,6 +265,7 @@ impl Sqp {
                 viol = viol.max(v.abs());
             }
         }
+        self.hessians_ready = with_hessians;
         self.violation = viol.max(ocp.bound_violation(&traj.us));
         self.cost = ocp.cost(&traj.xs, &traj.us);
         self.kkt = self.stationarity(ocp);
@@ -306,10 +333,13 @@ impl Sqp {
         let chain = &ocp.model.chain;
         let lq = &mut self.lq;
         let exact = self.settings.exact_hessian && self.kkt <= self.settings.exact_hessian_kkt;
+        let ready = std::mem::take(&mut self.hessians_ready);
         for t in 0..n {
             let h = &mut lq.h[t];
             let lam = &self.lam[t * nx..(t + 1) * nx];
-            if exact && lam.iter().any(|&v| v != 0.0) {
+            if ready {
+                // Σ λᵀ∇²F from `linearize`.
+            } else if exact && lam.iter().any(|&v| v != 0.0) {
                 weighted_hessian(&ocp.model, self.traj.x(t), self.traj.u(t), lam, h);
             } else {
                 h.fill(0.0);
