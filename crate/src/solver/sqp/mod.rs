@@ -16,9 +16,14 @@
 //!    H_t = diag(2Q, 2R) + Σ_i λ_{t+1,i} ∇²F_i(x_t, u_t) + Σ_{j: t_j = t} Σ_r ν_{j,r} ∇²h_{j,r},
 //!    H_N = 2wI (soft terminal) + terminal curvature, and the constraints
 //!    linearised: δx_{t+1} = F_x δx_t + F_u δu_t + c_t, C_j δx_{t_j} + h_j = 0.
-//! 2. The QP is solved in O(N) by the Riccati recursion of riccati.rs (m + 1
-//!    right-hand sides and an m × m Schur complement for the state
-//!    constraints). Convexification: if a Cholesky factor of the reduced
+//! 2. The QP is solved in O(N) by the Riccati recursion of riccati.rs. By
+//!    default the state constraints enter it through the augmented term
+//!    ν_refᵀ(Cδx + h) + ½ρ‖Cδx + h‖² at the current multipliers, the QP's
+//!    multiplier being ν_ref + ρ(Cδx + h) (the method of multipliers, one
+//!    inner solve per iteration); `exact_qp_constraints` meets them exactly
+//!    with m + 1 right-hand sides and an m × m Schur complement. The
+//!    Jacobians and the curvature Σ λᵀ∇²F come from one evaluation per stage
+//!    (`diff::step::jacobian_and_weighted_hessian`). Convexification: if a Cholesky factor of the reduced
 //!    Q_uu fails, i.e. the Hessian is not positive definite on the null space
 //!    of the linearised dynamics, δI is added to the x and u blocks of every
 //!    H_t and the solve repeated with δ ← 10 δ (from `reg_min`). Between
