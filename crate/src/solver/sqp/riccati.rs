@@ -321,13 +321,13 @@ impl Riccati {
             }
             Self::add_constraints(lq, n, rho, pn, pv);
         }
-        // The sizes of the 2- and 5-link chains with a terminal constraint
-        // (the presets and the page's defaults) as compile-time constants,
-        // as in DDP's sweep; everything else generic.
+        // The sizes of the 2- and 5-link chains in the default multiplier
+        // mode (the presets and the page's defaults) as compile-time
+        // constants, as in DDP's sweep; everything else generic, the exact
+        // mode's (1 + m)-column sweep included: its fixed-size instances were
+        // 22 KB of the page's gzipped wasm.
         let w = if lq.exact_constraints { w } else { 1 };
         match (nx, nu, w) {
-            (4, 2, 5) => self.solve_sized::<4, 2, 5>(lq, rho, delta),
-            (10, 5, 11) => self.solve_sized::<10, 5, 11>(lq, rho, delta),
             (4, 2, 1) => self.solve_sized::<4, 2, 1>(lq, rho, delta),
             (10, 5, 1) => self.solve_sized::<10, 5, 1>(lq, rho, delta),
             _ => self.solve_sized::<0, 0, 0>(lq, rho, delta),
@@ -1018,8 +1018,9 @@ mod tests {
         (z, lam, nu_v)
     }
 
-    /// Random LQ problems with the terminal constraint only (so that
-    /// (n_x, n_u, 1 + m) is one of the fixed-size instances), their q rows
+    /// Random LQ problems with the terminal constraint only, in the default
+    /// multiplier mode (so that (n_x, n_u, 1) is one of the fixed-size
+    /// instances, where `blocks` are used), their q rows
     /// written by `shape(lq, t)`, each with and without fixed torque
     /// components and regularisation: `check(label, lq, fast, full)` gets
     /// the solve with `blocks` and the one with the full products.
@@ -1042,6 +1043,8 @@ mod tests {
                 lq.m = nx;
                 lq.c_jac = vec![DMatrix::identity(nx, nx)];
                 lq.c_val = (0..nx).map(|_| rng.gen_range(-1.0..1.0)).collect();
+                lq.exact_constraints = false;
+                lq.nu_ref = (0..nx).map(|_| rng.gen_range(-1.0..1.0)).collect();
                 for t in 0..steps {
                     shape(&mut lq, t);
                 }
