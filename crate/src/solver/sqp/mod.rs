@@ -209,9 +209,8 @@ impl Sqp {
         // curvature Σ λ_{t+1}ᵀ∇²F comes with the Jacobian from one
         // evaluation (diff::step::jacobian_and_weighted_hessian): the
         // multipliers were updated with the step.
-        let with_hessians = self.settings.exact_hessian
-            && self.settings.exact_hessian_kkt == f64::INFINITY
-            && self.lam.iter().any(|&v| v != 0.0);
+        let with_hessians =
+            self.settings.exact_hessian && self.settings.exact_hessian_kkt == f64::INFINITY;
         for t in 0..n {
             let lam = &self.lam[t * nx..(t + 1) * nx];
             if with_hessians && lam.iter().any(|&v| v != 0.0) {
@@ -234,7 +233,9 @@ impl Sqp {
                     &mut lq.a[t],
                     &mut lq.b[t],
                 );
-                lq.h[t].fill(0.0);
+                if with_hessians {
+                    lq.h[t].fill(0.0);
+                }
             }
             let x1 = traj.x(t + 1);
             for i in 0..nx {

@@ -167,6 +167,16 @@ impl LqProblem {
         }
     }
 
+    /// Right-hand sides the sweep carries: the affine one, plus the m
+    /// multiplier columns when the constraints are met exactly.
+    pub fn columns(&self) -> usize {
+        if self.exact_constraints {
+            1 + self.m
+        } else {
+            1
+        }
+    }
+
     /// Whether every A_t, B_t has the blocks `blocks` asserts, entry by
     /// entry.
     pub fn has_blocks(&self, blocks: Blocks) -> bool {
@@ -286,11 +296,11 @@ impl Riccati {
             for r in 0..c.dim {
                 let hr = lq.c_val[c.offset + r];
                 for a in 0..nx {
-                    if !lq.exact_constraints {
-                        pv[(a, 0)] += cj[(r, a)] * (rho * hr + lq.nu_ref[c.offset + r]);
-                    } else {
+                    if lq.exact_constraints {
                         pv[(a, 0)] += rho * cj[(r, a)] * hr;
                         pv[(a, 1 + c.offset + r)] += cj[(r, a)];
+                    } else {
+                        pv[(a, 0)] += cj[(r, a)] * (rho * hr + lq.nu_ref[c.offset + r]);
                     }
                     if rho != 0.0 {
                         for b in 0..nx {
@@ -305,8 +315,7 @@ impl Riccati {
     /// Solves the QP of `lq` with the AL term `rho` and the regularisation
     /// `delta` (see the module doc).
     pub fn solve(&mut self, lq: &LqProblem, rho: f64, delta: f64) -> Result<(), LqError> {
-        let (n, nx, nu, m) = (lq.steps, lq.nx, lq.nu, lq.m);
-        let w = 1 + m;
+        let (n, nx, nu) = (lq.steps, lq.nx, lq.nu);
         // Terminal cost-to-go.
         {
             let pn = &mut self.p_mat[n];
@@ -326,8 +335,7 @@ impl Riccati {
         // constants, as in DDP's sweep; everything else generic, the exact
         // mode's (1 + m)-column sweep included: its fixed-size instances were
         // 22 KB of the page's gzipped wasm.
-        let w = if lq.exact_constraints { w } else { 1 };
-        match (nx, nu, w) {
+        match (nx, nu, lq.columns()) {
             (4, 2, 1) => self.solve_sized::<4, 2, 1>(lq, rho, delta),
             (10, 5, 1) => self.solve_sized::<10, 5, 1>(lq, rho, delta),
             _ => self.solve_sized::<0, 0, 0>(lq, rho, delta),
@@ -345,11 +353,20 @@ impl Riccati {
         delta: f64,
     ) -> Result<(), LqError> {
         self.sweep_back::<NX, NU, W>(lq, rho, delta)?;
-        if lq.m > 0 && !lq.exact_constraints {
+        if lq.m > 0 && lq.exact_constraints {
+            self.sensitivities::<NX, NU, W>(lq);
+            if !lu_solve(&mut self.schur, &mut self.rhs) {
+                return Err(LqError::Singular);
+            }
+            self.nu.copy_from_slice(&self.rhs);
+        }
+        // Without the exact columns the recovery reads only w[0].
+        self.w[0] = 1.0;
+        self.w[1..].copy_from_slice(&self.nu);
+        self.recover::<NX, NU, W>(lq, delta);
+        if !lq.exact_constraints {
             // ν = ν_ref + ρ (C δx + h): the multiplier the augmented term
             // stands for at the step (its gradient is Cᵀν).
-            self.w[0] = 1.0;
-            self.recover::<NX, NU, W>(lq, delta);
             for (j, c) in lq.cons.iter().enumerate() {
                 let cj = &lq.c_jac[j];
                 for r in 0..c.dim {
@@ -361,18 +378,7 @@ impl Riccati {
                     self.nu[row] = lq.nu_ref[row] + rho * s;
                 }
             }
-            return Ok(());
         }
-        if lq.m > 0 {
-            self.sensitivities::<NX, NU, W>(lq);
-            if !lu_solve(&mut self.schur, &mut self.rhs) {
-                return Err(LqError::Singular);
-            }
-            self.nu.copy_from_slice(&self.rhs);
-        }
-        self.w[0] = 1.0;
-        self.w[1..].copy_from_slice(&self.nu);
-        self.recover::<NX, NU, W>(lq, delta);
         Ok(())
     }
 
@@ -823,20 +829,9 @@ fn ax_bu<const NX: usize, const NU: usize>(
 #[inline(always)]
 fn dims<const NX: usize, const NU: usize, const W: usize>(lq: &LqProblem) -> (usize, usize, usize) {
     if NX == 0 {
-        (
-            lq.nx,
-            lq.nu,
-            if lq.exact_constraints { lq.m + 1 } else { 1 },
-        )
+        (lq.nx, lq.nu, lq.columns())
     } else {
-        debug_assert_eq!(
-            (NX, NU, W),
-            (
-                lq.nx,
-                lq.nu,
-                if lq.exact_constraints { lq.m + 1 } else { 1 }
-            )
-        );
+        debug_assert_eq!((NX, NU, W), (lq.nx, lq.nu, lq.columns()));
         (NX, NU, W)
     }
 }
