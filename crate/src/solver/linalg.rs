@@ -132,6 +132,14 @@ fn gemm_tn_kp<const K: usize, const P: usize>(
             }
         }
         let cj = &mut c[j * ldc..j * ldc + P];
+        if alpha == 1.0 && beta == 1.0 {
+            // The sweeps' accumulations: 1·x is x exactly, so the same bits
+            // without the two products per entry.
+            for (cij, s) in cj.iter_mut().zip(acc) {
+                *cij += s;
+            }
+            continue;
+        }
         for (cij, s) in cj.iter_mut().zip(acc) {
             *cij = if beta == 0.0 {
                 alpha * s
@@ -438,7 +446,17 @@ fn gemm_nn_fixed<const R: usize>(k: usize, q: usize, (beta, a, lda, b, ldb, c, l
 /// Returns false if A is not (numerically) positive definite.
 pub fn cholesky(a: &mut DMatrix<f64>, d: usize) -> bool {
     let ld = a.nrows();
-    let a = a.as_mut_slice();
+    cholesky_sized::<0>(a.as_mut_slice(), ld, d)
+}
+
+/// [`cholesky`] on a column-major slice with leading dimension `ld`. With
+/// `D` > 0 (the SQP's fixed-size sweeps, where d = ld = `D`) the loops have
+/// constant bounds and unroll: out of line and generic, a 5 × 5 factor cost
+/// 519 instructions (callgrind, chain5 SQP). The operations and their order
+/// are the same for every `D`, so are the bits.
+#[inline(always)]
+pub fn cholesky_sized<const D: usize>(a: &mut [f64], ld: usize, d: usize) -> bool {
+    let (ld, d) = if D > 0 { (D, D) } else { (ld, d) };
     for j in 0..d {
         let mut s = a[j * ld + j];
         for k in 0..j {
@@ -531,10 +549,17 @@ pub fn nn<const NX: usize>(
 /// column-major), in one call: the SQP's gains K = −Q_uu⁻¹Q_ux and
 /// k = −Q_uu⁻¹q_u are 2n + m + 1 such columns per step, and one call per
 /// column cost more in overhead than in arithmetic (callgrind, chain5 SQP).
+/// `L` is the leading d × d block of the column-major `l` (leading
+/// dimension `ld`); `D` > 0 fixes d = ld = `D` as in [`cholesky_sized`].
 #[inline(always)]
-pub fn cholesky_solve_columns(l: &DMatrix<f64>, d: usize, x: &mut [f64], cols: usize) {
-    let ld = l.nrows();
-    let l = l.as_slice();
+pub fn cholesky_solve_columns<const D: usize>(
+    l: &[f64],
+    ld: usize,
+    d: usize,
+    x: &mut [f64],
+    cols: usize,
+) {
+    let (ld, d) = if D > 0 { (D, D) } else { (ld, d) };
     for b in x[..d * cols].chunks_exact_mut(d) {
         for i in 0..d {
             let yi = b[i] / l[i * ld + i];

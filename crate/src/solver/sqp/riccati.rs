@@ -68,8 +68,8 @@
 
 use crate::model::{MAX_LINKS, MAX_STATE};
 use crate::solver::linalg::{
-    cholesky, cholesky_solve, cholesky_solve_columns, euler_tn, is_euler, is_semi_implicit, nn,
-    semi_tn, tn,
+    cholesky, cholesky_sized, cholesky_solve, cholesky_solve_columns, euler_tn, is_euler,
+    is_semi_implicit, nn, semi_tn, tn,
 };
 use nalgebra::DMatrix;
 
@@ -552,21 +552,24 @@ impl Riccati {
                 // All free (always without torque limits): K = −Q_uu⁻¹ Q_ux and
                 // k = −Q_uu⁻¹ q_u column by column, in place and contiguous.
                 let (quu, chol) = (self.quu.as_slice(), self.chol.as_mut_slice());
-                for i in 0..nu {
-                    for j in 0..nu {
+                // The lower triangle (i ≥ j) only: the factor and the solves
+                // read no other entry.
+                for j in 0..nu {
+                    for i in j..nu {
                         chol[j * nu + i] = 0.5 * (quu[j * nu + i] + quu[i * nu + j]);
                     }
                 }
-                if !cholesky(&mut self.chol, nu) {
+                if !cholesky_sized::<NU>(chol, nu, nu) {
                     return Err(LqError::NotConvex(t));
                 }
+                let chol = self.chol.as_slice();
                 for (dst, src) in [(&mut *km, &self.qux), (&mut *kv, &self.qu)] {
                     let cols = src.ncols();
                     let dst = dst.as_mut_slice();
                     for (x, q) in dst.iter_mut().zip(src.as_slice()) {
                         *x = -q;
                     }
-                    cholesky_solve_columns(&self.chol, nu, dst, cols);
+                    cholesky_solve_columns::<NU>(chol, nu, nu, dst, cols);
                 }
             } else {
                 km.fill(0.0);
