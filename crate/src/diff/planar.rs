@@ -157,6 +157,27 @@ fn pair_terms<const N: usize>(d: &Discrete, x: &[f64]) -> PairTerms<N> {
     }
 }
 
+/// q̈ = M⁻¹(u − b) at (x, u) from the pair terms and one LDLᵀ of M: the
+/// q̈ that [`weighted_hessian_euler`] forms for its F and F_x, F_u, by the
+/// same operations (a one-column solve does per column what the two-column
+/// one does), so the same bits.
+pub(super) fn acceleration<const N: usize>(d: &Discrete, x: &[f64], u: &[f64]) -> [f64; N] {
+    let n = d.n();
+    debug_assert!(n <= N);
+    let PairTerms { mut m, bias, .. } = pair_terms::<N>(d, x);
+    ldl_factor(n, &mut m);
+    let mut rhs = [[0.0; 1]; N];
+    for i in 0..n {
+        rhs[i][0] = u[i] - bias[i];
+    }
+    ldl_substitute_rows(n, &m, &mut rhs);
+    let mut qdd = [0.0; N];
+    for i in 0..n {
+        qdd[i] = rhs[i][0];
+    }
+    qdd
+}
+
 /// Where [`weighted_hessian_euler`] also writes F(x, u), F_x and F_u.
 pub(super) type JacobianOut<'a> = (&'a mut [f64], &'a mut DMatrix<f64>, &'a mut DMatrix<f64>);
 

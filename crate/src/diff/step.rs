@@ -284,6 +284,54 @@ pub fn jacobian_and_weighted_hessian(
     }
 }
 
+/// F(x, u) with q̈ from the pair terms ([`super::planar`]) for the two Euler
+/// schemes; RK4 takes [`Discrete::step`]. It is the F of
+/// [`jacobian_and_weighted_hessian`] to the bit, and [`Discrete::step`]'s
+/// to rounding (M and the bias by Lagrange's equations in absolute angles
+/// instead of composite inertia and Newton–Euler; tested). An SQP that
+/// linearises with the former evaluates its trial points with this, so
+/// that both see one F, and at about half the cost of the step (callgrind,
+/// chain5 SQP: see BENCHMARKS.md).
+pub fn step_pair(d: &Discrete, x: &[f64], u: &[f64], next: &mut [f64]) {
+    if d.integrator == Integrator::Rk4 {
+        return d.step(x, u, next);
+    }
+    match d.n() {
+        1 => advance(d, x, &super::planar::acceleration::<1>(d, x, u), next),
+        2 => advance(d, x, &super::planar::acceleration::<2>(d, x, u), next),
+        3 => advance(d, x, &super::planar::acceleration::<3>(d, x, u), next),
+        4 => advance(d, x, &super::planar::acceleration::<4>(d, x, u), next),
+        5 => advance(d, x, &super::planar::acceleration::<5>(d, x, u), next),
+        _ => advance(
+            d,
+            x,
+            &super::planar::acceleration::<{ MAX_LINKS }>(d, x, u),
+            next,
+        ),
+    }
+}
+
+/// An Euler scheme's F from q̈, as [`assemble_affine`] forms it.
+#[inline(always)]
+fn advance<const N: usize>(d: &Discrete, x: &[f64], qdd: &[f64; N], next: &mut [f64]) {
+    let (n, dt) = (d.n(), d.dt);
+    match d.integrator {
+        Integrator::SemiImplicit => {
+            for i in 0..n {
+                let v = x[n + i] + qdd[i] * dt;
+                next[n + i] = v;
+                next[i] = x[i] + v * dt;
+            }
+        }
+        _ => {
+            for i in 0..n {
+                next[i] = x[i] + x[n + i] * dt;
+                next[n + i] = x[n + i] + qdd[i] * dt;
+            }
+        }
+    }
+}
+
 /// The pair-term Hessian (and, if asked, Jacobian) with the array
 /// capacities binned as in `dispatch`.
 fn euler_pair(
@@ -488,6 +536,38 @@ pub(super) mod tests {
             for (a, b) in next.iter().zip(&f) {
                 assert!((a - b).abs() <= 1e-13 * (1.0 + b.abs()), "F, n = {}", d.n());
             }
+        });
+    }
+
+    /// `step_pair` is the F of `jacobian_and_weighted_hessian` to the bit
+    /// (the SQP relies on it: a feedback trial rolled out with it has
+    /// exactly the defects its next linearisation computes) and
+    /// `Discrete::step`'s to rounding, for every link count, both schemes;
+    /// with RK4 it is `Discrete::step`.
+    #[test]
+    fn pair_step_is_the_pair_jacobians_f() {
+        each_affine_case(43, |d, z, rng| {
+            let (nx, nu) = (d.nx(), d.nu());
+            let (x, u) = (&z[..nx], &z[nx..]);
+            let w: Vec<f64> = (0..nx).map(|_| rng.gen_range(-50.0..50.0)).collect();
+            let mut next = vec![0.0; nx];
+            let (mut px, mut pu) = (DMatrix::zeros(nx, nx), DMatrix::zeros(nx, nu));
+            let mut ph = DMatrix::zeros(nx + nu, nx + nu);
+            jacobian_and_weighted_hessian(d, x, u, &w, &mut next, &mut px, &mut pu, &mut ph);
+            let mut pair = vec![f64::NAN; nx];
+            step_pair(d, x, u, &mut pair);
+            let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&pair), bits(&next), "n = {}", d.n());
+            let f = step_z(d, z);
+            for (a, b) in pair.iter().zip(&f) {
+                assert!((a - b).abs() <= 1e-13 * (1.0 + b.abs()), "F, n = {}", d.n());
+            }
+            let mut rk4 = d.clone();
+            rk4.integrator = Integrator::Rk4;
+            let (mut a, mut b) = (vec![0.0; nx], vec![1.0; nx]);
+            step_pair(&rk4, x, u, &mut a);
+            rk4.step(x, u, &mut b);
+            assert_eq!(bits(&a), bits(&b), "RK4, n = {}", d.n());
         });
     }
 

@@ -23,9 +23,12 @@
 //!    inner solve per iteration); `exact_qp_constraints` meets them exactly
 //!    with m + 1 right-hand sides and an m × m Schur complement. The
 //!    Jacobians and the curvature Σ λᵀ∇²F come from one evaluation per stage
-//!    (`diff::step::jacobian_and_weighted_hessian`). Convexification: if a Cholesky factor of the reduced
-//!    Q_uu fails, i.e. the Hessian is not positive definite on the null space
-//!    of the linearised dynamics, δI is added to the x and u blocks of every
+//!    (`diff::step::jacobian_and_weighted_hessian`), and the line search
+//!    evaluates F at its trial points from the same pair terms
+//!    (`diff::step::step_pair`), so that both see one F (the model's
+//!    `Discrete::step` is the same F to rounding). Convexification: if a
+//!    Cholesky factor of the reduced Q_uu fails, i.e. the Hessian is not
+//!    positive definite on the null space of the linearised dynamics, δI is added to the x and u blocks of every
 //!    H_t and the solve repeated with δ ← 10 δ (from `reg_min`). Between
 //!    iterations δ is controlled like a Levenberg–Marquardt parameter: ÷10
 //!    (to 0 below `reg_min`) after a full step, ×10 after a step accepted
@@ -85,7 +88,7 @@ pub use settings::SqpSettings;
 use super::kkt::projected_residual;
 use super::linalg::all_finite;
 use super::{Failure, Measures, Method, Trajectory};
-use crate::diff::step::{jacobian, jacobian_and_weighted_hessian, weighted_hessian};
+use crate::diff::step::{jacobian, jacobian_and_weighted_hessian, step_pair, weighted_hessian};
 use crate::model::{Integrator, MAX_STATE};
 use crate::problem::Ocp;
 use merit::{Merit, Multipliers};
@@ -399,7 +402,7 @@ impl Sqp {
             self.trial_d.fill(0.0);
         } else {
             for t in 0..n {
-                ocp.model.step(traj.x(t), traj.u(t), &mut self.next);
+                step_pair(&ocp.model, traj.x(t), traj.u(t), &mut self.next);
                 let x1 = traj.x(t + 1);
                 for i in 0..nx {
                     self.trial_d[t * nx + i] = self.next[i] - x1[i];
@@ -463,7 +466,8 @@ impl Sqp {
             }
             ocp.project_controls(&mut self.trial.us[t * nu..(t + 1) * nu]);
             let (done, rest) = self.trial.xs.split_at_mut((t + 1) * nx);
-            ocp.model.step(
+            step_pair(
+                &ocp.model,
                 &done[t * nx..],
                 &self.trial.us[t * nu..(t + 1) * nu],
                 &mut rest[..nx],
