@@ -173,14 +173,12 @@ pub(super) fn assemble_affine<const K: usize, const N: usize>(
     let (fx, fu) = (fx.as_mut_slice(), fu.as_mut_slice());
     fx.fill(0.0);
     fu.fill(0.0);
+    advance(d, x, qdd, next);
     match d.integrator {
         Integrator::SemiImplicit => {
             // v = q̇ + dt q̈, q' = q + dt v: ∂v = [0 I] + dt [A B],
             // ∂q' = [I 0] + dt ∂v.
             for i in 0..n {
-                let v = x[n + i] + qdd[i] * dt;
-                next[n + i] = v;
-                next[i] = x[i] + v * dt;
                 for (k, &aik) in ab[i][..nx].iter().enumerate() {
                     let dv = dt * aik + if k == n + i { 1.0 } else { 0.0 };
                     fx[k * nx + n + i] = dv;
@@ -196,8 +194,6 @@ pub(super) fn assemble_affine<const K: usize, const N: usize>(
         _ => {
             // x' = x + dt [q̇; q̈].
             for i in 0..n {
-                next[i] = x[i] + x[n + i] * dt;
-                next[n + i] = x[n + i] + qdd[i] * dt;
                 fx[i * nx + i] = 1.0;
                 fx[(n + i) * nx + i] = dt;
                 for (k, &aik) in ab[i][..nx].iter().enumerate() {
@@ -311,7 +307,9 @@ pub fn step_pair(d: &Discrete, x: &[f64], u: &[f64], next: &mut [f64]) {
     }
 }
 
-/// An Euler scheme's F from q̈, as [`assemble_affine`] forms it.
+/// An Euler scheme's F from q̈: explicit x' = x + dt [q̇; q̈], semi-implicit
+/// v = q̇ + dt q̈, q' = q + dt v (the F of [`assemble_affine`] and of
+/// [`step_pair`]).
 #[inline(always)]
 fn advance<const N: usize>(d: &Discrete, x: &[f64], qdd: &[f64; N], next: &mut [f64]) {
     let (n, dt) = (d.n(), d.dt);

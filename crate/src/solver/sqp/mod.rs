@@ -28,8 +28,9 @@
 //!    (`diff::step::step_pair`), so that both see one F (the model's
 //!    `Discrete::step` is the same F to rounding). Convexification: if a
 //!    Cholesky factor of the reduced Q_uu fails, i.e. the Hessian is not
-//!    positive definite on the null space of the linearised dynamics, δI is added to the x and u blocks of every
-//!    H_t and the solve repeated with δ ← 10 δ (from `reg_min`). Between
+//!    positive definite on the null space of the linearised dynamics, δI is
+//!    added to the x and u blocks of every H_t and the solve repeated with
+//!    δ ← 10 δ (from `reg_min`). Between
 //!    iterations δ is controlled like a Levenberg–Marquardt parameter: ÷10
 //!    (to 0 below `reg_min`) after a full step, ×10 after a step accepted
 //!    only at α < ¼, unchanged in between (the DDP's rule for μ: a trust
