@@ -50,7 +50,7 @@
 //! to rounding for every link count and both schemes.
 
 use crate::model::discrete::Discrete;
-use crate::model::dynamics::{ldl_factor, ldl_substitute_rows};
+use crate::model::dynamics::{ldl_factor, ldl_substitute_rows, ldl_substitute_rows_reciprocal};
 use crate::model::Integrator;
 use nalgebra::DMatrix;
 
@@ -289,7 +289,7 @@ pub(super) fn weighted_hessian_euler<const N: usize, const K: usize>(
             ab[i][2 * n + i] = 1.0;
             qdd[i] = ql[i][0];
         }
-        ldl_substitute_rows(n, &m, &mut ab);
+        ldl_substitute_rows_reciprocal(n, &m, &mut ab);
         super::step::assemble_affine(d, x, &qdd, &ab, next, fx, fu);
     }
     congruence(n, &mut gq);

@@ -235,6 +235,32 @@ pub fn ldl_substitute_rows<const L: usize, const C: usize>(
     m: &[[f64; L]; L],
     b: &mut [[f64; C]; L],
 ) {
+    substitute_rows::<L, C, false>(n, m, b);
+}
+
+/// [`ldl_substitute_rows`] with the diagonal applied as one reciprocal per
+/// row, a multiply per entry instead of a division: the same results to
+/// rounding, not to the bit (tested). For the SQP's 3n-column Jacobian
+/// solve (15 divisions per row on chain5); the solves whose bits other
+/// results rest on keep dividing: q̈ (the SQP's trial steps must give the
+/// linearisation's F to the bit) and the DDP's, iLQR's and adjoint's
+/// Jacobians and Hessians, whose chain5 paths a rounding-level change
+/// re-rolls (with this variant everywhere chain5's iLQR stopped at its
+/// 10,000-iteration limit).
+pub fn ldl_substitute_rows_reciprocal<const L: usize, const C: usize>(
+    n: usize,
+    m: &[[f64; L]; L],
+    b: &mut [[f64; C]; L],
+) {
+    substitute_rows::<L, C, true>(n, m, b);
+}
+
+#[inline(always)]
+fn substitute_rows<const L: usize, const C: usize, const RECIPROCAL: bool>(
+    n: usize,
+    m: &[[f64; L]; L],
+    b: &mut [[f64; C]; L],
+) {
     for i in 0..n {
         let (done, rest) = b.split_at_mut(i);
         let bi = &mut rest[0];
@@ -248,8 +274,15 @@ pub fn ldl_substitute_rows<const L: usize, const C: usize>(
     }
     for i in 0..n {
         let d = m[i][i];
-        for x in b[i].iter_mut() {
-            *x /= d;
+        if RECIPROCAL {
+            let inv = 1.0 / d;
+            for x in b[i].iter_mut() {
+                *x *= inv;
+            }
+        } else {
+            for x in b[i].iter_mut() {
+                *x /= d;
+            }
         }
     }
     for i in (0..n).rev() {
@@ -331,7 +364,8 @@ mod tests {
 
     /// The multi-column solve gives, column by column, the bits of
     /// [`ldl_substitute`] (the derivatives rely on it to leave every result
-    /// of a solve unchanged), for mass matrices of random chains.
+    /// of a solve unchanged), and its reciprocal variant the same to
+    /// rounding, for mass matrices of random chains.
     #[test]
     fn row_stored_substitute_is_bit_identical_to_the_single_column_one() {
         let mut rng = StdRng::seed_from_u64(17);
@@ -349,14 +383,22 @@ mod tests {
             }
             let before = rows;
             ldl_substitute_rows(n, &m, &mut rows);
+            let mut recip = before;
+            ldl_substitute_rows_reciprocal(n, &m, &mut recip);
             for c in 0..7 {
                 let mut col: Vec<f64> = (0..n).map(|i| before[i][c]).collect();
                 ldl_substitute(n, &m, &mut col);
+                let scale = col.iter().fold(0.0f64, |a, v| a.max(v.abs()));
                 for i in 0..n {
                     assert_eq!(
                         rows[i][c].to_bits(),
                         col[i].to_bits(),
                         "n={n} column {c} row {i}"
+                    );
+                    let e = (recip[i][c] - col[i]).abs();
+                    assert!(
+                        e <= 1e-13 * scale,
+                        "n={n} column {c} row {i}: {e:e} of {scale:e}"
                     );
                 }
             }

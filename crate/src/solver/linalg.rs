@@ -551,6 +551,12 @@ pub fn nn<const NX: usize>(
 /// column cost more in overhead than in arithmetic (callgrind, chain5 SQP).
 /// `L` is the leading d × d block of the column-major `l` (leading
 /// dimension `ld`); `D` > 0 fixes d = ld = `D` as in [`cholesky_sized`].
+/// The pivots are inverted once and multiplied: two divisions per pivot
+/// and column (110 per step on chain5) are slow in time though few in
+/// instructions; with the same change to the SQP Jacobian's M⁻¹ solve
+/// (`ldl_substitute_rows_reciprocal`) chain5's SQP iteration took 2–5 %
+/// less time (BENCHMARKS.md, eleventh session). So it agrees with
+/// [`cholesky_solve`] to rounding, not to the bit (tested).
 #[inline(always)]
 pub fn cholesky_solve_columns<const D: usize>(
     l: &[f64],
@@ -560,9 +566,14 @@ pub fn cholesky_solve_columns<const D: usize>(
     cols: usize,
 ) {
     let (ld, d) = if D > 0 { (D, D) } else { (ld, d) };
+    // One division per pivot instead of two per pivot and column.
+    let mut inv = [0.0; crate::model::MAX_LINKS];
+    for (i, v) in inv[..d].iter_mut().enumerate() {
+        *v = 1.0 / l[i * ld + i];
+    }
     for b in x[..d * cols].chunks_exact_mut(d) {
         for i in 0..d {
-            let yi = b[i] / l[i * ld + i];
+            let yi = b[i] * inv[i];
             b[i] = yi;
             for k in i + 1..d {
                 b[k] -= l[i * ld + k] * yi;
@@ -573,7 +584,7 @@ pub fn cholesky_solve_columns<const D: usize>(
             for k in i + 1..d {
                 s -= l[i * ld + k] * b[k];
             }
-            b[i] = s / l[i * ld + i];
+            b[i] = s * inv[i];
         }
     }
 }
@@ -611,6 +622,42 @@ mod tests {
         }
         let mut bad = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
         assert!(!cholesky(&mut bad, 2));
+    }
+
+    /// The many-column solve, fixed-size and generic, solves A X = B: each
+    /// column's residual is at rounding level, and it agrees with the
+    /// one-column [`cholesky_solve`] to rounding (it multiplies by the
+    /// pivots' reciprocals where that divides).
+    #[test]
+    fn many_column_solve_solves_and_matches_the_one_column_one() {
+        use rand::{rngs::StdRng, Rng, SeedableRng};
+        let mut rng = StdRng::seed_from_u64(5);
+        for _ in 0..20 {
+            let g = DMatrix::from_fn(5, 5, |_, _| rng.gen_range(-1.0..1.0));
+            let a = &g * g.transpose() + DMatrix::identity(5, 5) * 0.1;
+            let mut l = a.clone();
+            assert!(cholesky(&mut l, 5));
+            let b = DMatrix::from_fn(5, 11, |_, _| rng.gen_range(-3.0..3.0));
+            for fixed in [true, false] {
+                let mut x = b.clone();
+                if fixed {
+                    cholesky_solve_columns::<5>(l.as_slice(), 5, 5, x.as_mut_slice(), 11);
+                } else {
+                    cholesky_solve_columns::<0>(l.as_slice(), 5, 5, x.as_mut_slice(), 11);
+                }
+                let r = &a * &x - &b;
+                let cond = a.norm() * a.clone().try_inverse().unwrap().norm();
+                assert!(r.amax() <= 1e-13 * cond * b.amax(), "residual {}", r.amax());
+                for c in 0..11 {
+                    let mut y: Vec<f64> = b.column(c).iter().copied().collect();
+                    cholesky_solve(&l, 5, &mut y);
+                    let scale = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    for (i, yi) in y.iter().enumerate() {
+                        assert!((x[(i, c)] - yi).abs() <= 1e-14 * cond * scale);
+                    }
+                }
+            }
+        }
     }
 
     fn same_bits(a: &[f64], b: &[f64]) -> bool {
