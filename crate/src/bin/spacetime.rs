@@ -8,6 +8,22 @@
 
 #[cfg(not(target_arch = "wasm32"))]
 mod cli {
+    /// `println!` that ends the process quietly (status 0, as ripgrep does)
+    /// once stdout is closed, e.g. by `spacetime solve … | head`, where
+    /// `println!` panics; any other write error is reported and fails.
+    macro_rules! out {
+        ($($arg:tt)*) => {{
+            use std::io::Write as _;
+            if let Err(e) = writeln!(std::io::stdout().lock(), $($arg)*) {
+                if e.kind() == std::io::ErrorKind::BrokenPipe {
+                    std::process::exit(0);
+                }
+                eprintln!("error: cannot write to stdout: {e}");
+                std::process::exit(1);
+            }
+        }};
+    }
+
     use clap::{Parser, Subcommand};
     use serde_json::json;
     use spacetime::export;
@@ -129,9 +145,15 @@ mod cli {
     }
 
     fn print_row(r: &IterationReport) {
-        println!(
+        out!(
             "{:>5} {:>14.6e} {:>11.3e} {:>11.3e} {:>8.4} {:>10.2e} {:>10.2}",
-            r.iteration, r.cost, r.violation, r.kkt, r.step, r.regularization, r.elapsed_ms
+            r.iteration,
+            r.cost,
+            r.violation,
+            r.kkt,
+            r.step,
+            r.regularization,
+            r.elapsed_ms
         );
     }
 
@@ -160,10 +182,10 @@ mod cli {
                                    "problem": preset(name).expect("presets are valid")})
                         })
                         .collect();
-                    println!("{}", serde_json::Value::Array(v));
+                    out!("{}", serde_json::Value::Array(v));
                 } else {
                     for (name, what) in PRESETS {
-                        println!("{name:<14} {what}");
+                        out!("{name:<14} {what}");
                     }
                 }
             }
@@ -173,14 +195,14 @@ mod cli {
                 let cost = ocp.cost(&g.xs, &g.us);
                 let err = ocp.terminal_error(&g.xs);
                 if p.json {
-                    println!(
+                    out!(
                         "{}",
                         json!({"task": task, "integrator": ocp.model.integrator.name(),
                            "cost": cost, "terminal_error": err, "max_torque": g.max_torque(),
                            "steps": ocp.steps, "dt": ocp.dt()})
                     );
                 } else {
-                    println!(
+                    out!(
                         "task {task}: PD guess (K_p = {}, K_v = {}), {} steps of {} s, {}",
                         ocp.pd.kp,
                         ocp.pd.kv,
@@ -188,7 +210,7 @@ mod cli {
                         ocp.dt(),
                         ocp.model.integrator.name()
                     );
-                    println!(
+                    out!(
                         "J = {cost:.6e}   terminal error = {err:.3e}   max |u| = {:.3}",
                         g.max_torque()
                     );
@@ -221,7 +243,7 @@ mod cli {
                         let ms = multistart(&ocp, kind, &settings, k);
                         if !p.json {
                             for (i, r) in ms.results.iter().enumerate() {
-                                println!("start {i:>3}: {:<16} J = {:.6e}  iterations {}  terminal error {:.2e}", r.status.name(), r.cost, r.iterations, r.terminal_error);
+                                out!("start {i:>3}: {:<16} J = {:.6e}  iterations {}  terminal error {:.2e}", r.status.name(), r.cost, r.iterations, r.terminal_error);
                             }
                         }
                         let best = ms.best.unwrap_or(0);
@@ -232,10 +254,16 @@ mod cli {
                     } else {
                         let guess = pd_guess(&ocp, ocp.pd);
                         if !p.json {
-                            println!("{kind:?} on {task}");
-                            println!(
+                            out!("{kind:?} on {task}");
+                            out!(
                                 "{:>5} {:>14} {:>11} {:>11} {:>8} {:>10} {:>10}",
-                                "iter", "J", "violation", "kkt", "step", "reg", "ms"
+                                "iter",
+                                "J",
+                                "violation",
+                                "kkt",
+                                "step",
+                                "reg",
+                                "ms"
                             );
                         }
                         let json_mode = p.json;
@@ -249,14 +277,14 @@ mod cli {
                     };
                     let s = summary(&task, &ocp, &result);
                     if p.json {
-                        println!("{s}");
+                        out!("{s}");
                     } else {
-                        println!("{}: {}  J = {:.9e}  terminal error = {:.3e}  max |u| = {:.4}  {} iterations in {:.2} ms",
+                        out!("{}: {}  J = {:.9e}  terminal error = {:.3e}  max |u| = {:.4}  {} iterations in {:.2} ms",
                         result.solver, result.status.name(), result.cost, result.terminal_error, result.max_torque, result.iterations, result.solve_ms);
                         if let spacetime::solver::Status::Stalled(why)
                         | spacetime::solver::Status::Diverged(why) = &result.status
                         {
-                            println!("reason: {why}");
+                            out!("reason: {why}");
                         }
                     }
                     if let Some(path) = &out {

@@ -1,0 +1,98 @@
+//! The command-line tool as a user runs it: its `--json` line, its errors on
+//! bad input (a message and status 1, never a panic), and a closed stdout
+//! (`spacetime solve … | head`), after which it stops quietly.
+#![cfg(not(target_arch = "wasm32"))]
+
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Output, Stdio};
+
+fn spacetime(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_spacetime"))
+        .args(args)
+        .output()
+        .expect("the spacetime binary runs")
+}
+
+fn no_panic(o: &Output) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked"), "stderr: {err}");
+}
+
+#[test]
+fn json_line_has_the_result_and_its_timing() {
+    let o = spacetime(&["solve", "--task", "seed", "--solver", "sqp", "--json"]);
+    assert!(o.status.success(), "{o:?}");
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    assert_eq!(v["status"], "converged");
+    assert!(v["terminal_error"].as_f64().unwrap() <= 1e-8);
+    assert!((v["cost"].as_f64().unwrap() - 17075.4983852).abs() < 1e-6);
+    let (ms, per_s) = (
+        v["solve_ms"].as_f64().unwrap(),
+        v["iterations_per_s"].as_f64().unwrap(),
+    );
+    let its = v["iterations"].as_f64().unwrap();
+    assert!(ms > 0.0 && (per_s - its / (ms * 1e-3)).abs() <= 1e-9 * per_s);
+}
+
+#[test]
+fn bad_input_is_a_message_and_status_1() {
+    let bad = std::env::temp_dir().join(format!("spacetime-cli-{}.json", std::process::id()));
+    std::fs::write(&bad, "{\"chain\": ").unwrap();
+    let bad = bad.to_str().unwrap();
+    let cases: [(&[&str], &str); 7] = [
+        (&["solve", "--task", "nope"], "unknown task"),
+        (
+            &["solve", "--task", "seed", "--solver", "newton"],
+            "unknown solver",
+        ),
+        (&["solve", "--problem", bad], "JSON"),
+        (
+            &["solve", "--problem", "/nonexistent/p.json"],
+            "cannot read",
+        ),
+        (
+            &["solve", "--settings", "{\"sqp\":{\"tolerance\":-1}}"],
+            "tolerance",
+        ),
+        (
+            &["solve", "--task", "seed", "--out", "/tmp/x.txt"],
+            ".csv or .json",
+        ),
+        (
+            &["simulate", "--task", "seed", "--integrator", "leapfrog"],
+            "integrator",
+        ),
+    ];
+    for (args, what) in cases {
+        let o = spacetime(args);
+        no_panic(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {o:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("error") && err.contains(what),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+/// The reader takes the header and closes the pipe while chain5 is being
+/// solved (about 90 more rows to come): the tool must end at once, with
+/// status 0 and no panic, instead of dying on the next row.
+#[test]
+fn closed_stdout_ends_the_tool_quietly() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_spacetime"))
+        .args(["solve", "--task", "chain5", "--solver", "sqp"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    assert!(first.starts_with("Sqp on chain5"), "{first}");
+    // The reader is dropped here: the pipe is closed.
+    let o = child.wait_with_output().expect("wait");
+    no_panic(&o);
+    assert_eq!(o.status.code(), Some(0), "{o:?}");
+}
