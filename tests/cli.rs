@@ -39,7 +39,7 @@ fn bad_input_is_a_message_and_status_1() {
     let bad = std::env::temp_dir().join(format!("spacetime-cli-{}.json", std::process::id()));
     std::fs::write(&bad, "{\"chain\": ").unwrap();
     let bad = bad.to_str().unwrap();
-    let cases: [(&[&str], &str); 7] = [
+    let cases: [(&[&str], &str); 9] = [
         (&["solve", "--task", "nope"], "unknown task"),
         (
             &["solve", "--task", "seed", "--solver", "newton"],
@@ -57,6 +57,14 @@ fn bad_input_is_a_message_and_status_1() {
         (
             &["solve", "--task", "seed", "--out", "/tmp/x.txt"],
             ".csv or .json",
+        ),
+        (
+            &["solve", "--task", "seed", "--multistart", "100000000"],
+            "outside 1..=64",
+        ),
+        (
+            &["solve", "--task", "seed", "--multistart", "0"],
+            "outside 1..=64",
         ),
         (
             &["simulate", "--task", "seed", "--integrator", "leapfrog"],

@@ -145,7 +145,7 @@ fn multistart_beats_the_pd_started_optimum_on_seed() {
     let ocp = preset("seed").unwrap().discretise().unwrap();
     let base = run(&ocp, SolverKind::Ddp);
     assert_eq!(base.status, Status::Converged);
-    let ms = multistart(&ocp, SolverKind::Ddp, &Settings::default(), 12);
+    let ms = multistart(&ocp, SolverKind::Ddp, &Settings::default(), 12).unwrap();
     let best = ms.best.expect("some start converged");
     let r = &ms.results[best];
     for (i, s) in ms.results.iter().enumerate() {

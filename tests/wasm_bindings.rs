@@ -1,6 +1,8 @@
 //! wasm-bindgen tests of the bindings, run in headless Chromium.
 #![cfg(target_arch = "wasm32")]
-use spacetime::wasm::{inverse_kinematics, presets, validate_problem, version, Session};
+use spacetime::wasm::{
+    inverse_kinematics, presets, solve_multistart, validate_problem, version, Session,
+};
 use wasm_bindgen::JsValue;
 use wasm_bindgen_test::*;
 wasm_bindgen_test_configure!(run_in_browser);
@@ -70,6 +72,10 @@ fn bad_input_is_a_readable_error_not_a_panic() {
     // A backtracking factor above 1 used to make the line search loop forever.
     assert!(Session::new(&seed_json(), "sqp", r#"{"sqp":{"backtrack":1.5}}"#).is_err());
     assert!(Session::new(&seed_json(), "sqp", "{not json").is_err());
+    // A start count of 0 or in the millions is an error, not an empty or
+    // hours-long solve.
+    assert!(solve_multistart(&seed_json(), "ddp", 0).is_err());
+    assert!(solve_multistart(&seed_json(), "ddp", 1_000_000).is_err());
     let chain = serde_json::to_string(&spacetime::model::Chain::uniform(2, 1.0, 1.0)).unwrap();
     assert!(inverse_kinematics(&chain, &[0.0], 1.0, 0.0).is_err());
     let q = inverse_kinematics(&chain, &[0.1, 0.2], 1.0, 1.0).unwrap();

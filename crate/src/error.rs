@@ -48,6 +48,8 @@ pub enum ProblemError {
     NonPositive { field: String, value: f64 },
     #[error("steps N = {0} is outside 1..={max}", max = crate::problem::MAX_STEPS)]
     Steps(usize),
+    #[error("multistart count {0} is outside 1..={max}", max = crate::solver::multistart::MAX_STARTS)]
+    Starts(usize),
     #[error("time step T/N = {0} s is outside (0, 0.1]")]
     TimeStep(f64),
     #[error("via-point {index} is at step {step}, outside 1..{steps}")]

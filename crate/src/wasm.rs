@@ -261,10 +261,7 @@ impl Session {
 pub fn solve_multistart(problem_json: &str, solver: &str, k: usize) -> Result<JsValue, JsError> {
     let (_, ocp) = parse_problem(problem_json)?;
     let kind: SolverKind = solver.parse().map_err(err)?;
-    if k == 0 || k > 64 {
-        return Err(err(format!("multistart count {k} is outside 1..=64")));
-    }
-    let ms = multistart(&ocp, kind, &Settings::default(), k);
+    let ms = multistart(&ocp, kind, &Settings::default(), k).map_err(err)?;
     let starts: Vec<_> = ms
         .results
         .iter()

@@ -240,7 +240,7 @@ mod cli {
                 let mut last = None;
                 for kind in kinds {
                     let result = if let Some(k) = starts {
-                        let ms = multistart(&ocp, kind, &settings, k);
+                        let ms = multistart(&ocp, kind, &settings, k).map_err(|e| e.to_string())?;
                         if !p.json {
                             for (i, r) in ms.results.iter().enumerate() {
                                 out!("start {i:>3}: {:<16} J = {:.6e}  iterations {}  terminal error {:.2e}", r.status.name(), r.cost, r.iterations, r.terminal_error);

@@ -14,6 +14,7 @@
 
 use super::pd::{pd_guess, pd_tracking};
 use super::{solve, Settings, Silent, SolveResult, SolverKind, Status, Trajectory};
+use crate::error::ProblemError;
 use crate::problem::Ocp;
 
 /// Amplitude of the intermediate pose's offset, in units of π. Default 1.
@@ -53,8 +54,22 @@ pub struct MultiStart {
     pub best: Option<usize>,
 }
 
-/// Solves from starts 0..k and picks the lowest J among converged results.
-pub fn multistart(ocp: &Ocp, kind: SolverKind, settings: &Settings, k: usize) -> MultiStart {
+/// Most starts one multi-start solve takes: each is a whole solve (chain5
+/// SQP ~0.2 s), so 64 is already a minute on two cores; a count beyond it is
+/// an input error rather than an hours-long run.
+pub const MAX_STARTS: usize = 64;
+
+/// Solves from starts 0..k and picks the lowest J among converged results;
+/// k outside 1..=[`MAX_STARTS`] is an error.
+pub fn multistart(
+    ocp: &Ocp,
+    kind: SolverKind,
+    settings: &Settings,
+    k: usize,
+) -> Result<MultiStart, ProblemError> {
+    if k == 0 || k > MAX_STARTS {
+        return Err(ProblemError::Starts(k));
+    }
     let one = |i: usize| {
         let g = start_guess(ocp, i, DEFAULT_AMPLITUDE);
         solve(kind, ocp, &g, settings, &mut Silent)
@@ -62,15 +77,15 @@ pub fn multistart(ocp: &Ocp, kind: SolverKind, settings: &Settings, k: usize) ->
     #[cfg(not(target_arch = "wasm32"))]
     let results: Vec<SolveResult> = {
         use rayon::prelude::*;
-        (0..k.max(1)).into_par_iter().map(one).collect()
+        (0..k).into_par_iter().map(one).collect()
     };
     #[cfg(target_arch = "wasm32")]
-    let results: Vec<SolveResult> = (0..k.max(1)).map(one).collect();
+    let results: Vec<SolveResult> = (0..k).map(one).collect();
     let best = results
         .iter()
         .enumerate()
         .filter(|(_, r)| r.status == Status::Converged)
         .min_by(|a, b| a.1.cost.total_cmp(&b.1.cost))
         .map(|(i, _)| i);
-    MultiStart { results, best }
+    Ok(MultiStart { results, best })
 }
