@@ -6,16 +6,23 @@
 // Native and wasm take different sin/cos (glibc; crate::trig in wasm), so
 // their iterates can part in the last bits, and on chain5 (the ill-
 // conditioned preset) their paths: the table gives both iteration counts.
+//
+// The three are alternated run by run (native, Node, Chromium, the order
+// rotating each round), and the ratio columns are medians of the ratios
+// within a round: this shared machine's speed moves by up to 2.3x within
+// minutes (BENCHMARKS.md, eleventh session), and passes of one kind after
+// another had given ratios from 0.8 to 2.2 for code that had not changed.
 import { execFileSync } from "node:child_process";
 import fs from "node:fs";
 import path from "node:path";
 import { fileURLToPath } from "node:url";
-import { benchInChromium } from "./bench_chromium.mjs";
-import { benchCore } from "./bench_core.mjs";
+import { openInChromium } from "./bench_chromium.mjs";
+import { timeCase, warmUp } from "./bench_core.mjs";
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const root = path.resolve(here, "../..");
 const repeats = Number(process.argv[2] ?? 5);
+if (!(Number.isInteger(repeats) && repeats >= 1)) throw new Error(`repeats must be a positive integer, got ${process.argv[2]}`);
 const solvers = ["ddp", "ilqr", "adjoint", "sqp"];
 const cases = [];
 for (const task of ["seed", "swingup2", "chain5", "seed_limited"]) {
@@ -34,60 +41,77 @@ function median(v) {
   return [...v].sort((a, b) => a - b)[Math.floor(v.length / 2)];
 }
 
-function native(c) {
-  const cli = path.join(root, "target/release/spacetime");
+const cli = path.join(root, "target/release/spacetime");
+
+// The CLI's arguments for case c (and the problem file to delete after).
+function nativeArgs(c) {
   const args = ["solve", "--task", c.task, "--solver", c.solver, "--json"];
   if (c.integrator) args.push("--integrator", c.integrator);
-  let file = null;
-  if (c.steps) {
-    // a custom problem: the preset with fewer steps at the same dt
-    const p = JSON.parse(execFileSync(cli, ["presets", "--json"]).toString())
-      .find((x) => x.name === c.task).problem;
-    p.horizon = (p.horizon * c.steps) / p.steps;
-    p.steps = c.steps;
-    file = path.join(here, `.bench-${c.task}-${c.steps}.json`);
-    fs.writeFileSync(file, JSON.stringify(p));
-    args.splice(1, 2, "--problem", file);
+  if (!c.steps) return { args, file: null };
+  // a custom problem: the preset with fewer steps at the same dt
+  const p = JSON.parse(execFileSync(cli, ["presets", "--json"]).toString())
+    .find((x) => x.name === c.task).problem;
+  p.horizon = (p.horizon * c.steps) / p.steps;
+  p.steps = c.steps;
+  const file = path.join(here, `.bench-${c.task}-${c.steps}.json`);
+  fs.writeFileSync(file, JSON.stringify(p));
+  args.splice(1, 2, "--problem", file);
+  return { args, file };
+}
+
+function nativeOnce(args) {
+  let out;
+  try {
+    out = execFileSync(cli, args).toString();
+  } catch (e) {
+    out = e.stdout.toString();
   }
-  const times = [];
-  const perIter = [];
-  let last;
-  for (let r = 0; r < repeats; r++) {
-    let out;
-    try {
-      out = execFileSync(cli, args).toString();
-    } catch (e) {
-      out = e.stdout.toString();
+  const r = JSON.parse(out.trim().split("\n").pop());
+  return { ms: r.solve_ms, per_iteration: r.solve_ms / Math.max(1, r.iterations), status: r.status, iterations: r.iterations, cost: r.cost };
+}
+
+const wasm = await import(path.join(root, "web/pkg/spacetime.js"));
+wasm.initSync({ module: fs.readFileSync(path.join(root, "web/pkg/spacetime_bg.wasm")) });
+const chrome = await openInChromium(root, "tests/page/bench.html");
+const rows = [];
+try {
+  warmUp(wasm);
+  await chrome.page.evaluate(() => window.warmUp());
+  for (const c of cases) {
+    const { args, file } = nativeArgs(c);
+    const kinds = {
+      native: async () => nativeOnce(args),
+      node: async () => timeCase(wasm, c),
+      chromium: () => chrome.page.evaluate((x) => window.timeCase(x), c),
+    };
+    const names = Object.keys(kinds);
+    const runs = { native: [], node: [], chromium: [] };
+    for (let r = 0; r < repeats; r++) {
+      for (let j = 0; j < names.length; j++) {
+        const k = names[(r + j) % names.length];
+        runs[k].push(await kinds[k]());
+      }
     }
-    last = JSON.parse(out.trim().split("\n").pop());
-    times.push(last.solve_ms);
-    perIter.push(last.solve_ms / Math.max(1, last.iterations));
+    if (file) fs.unlinkSync(file);
+    rows.push({ c, runs });
   }
-  if (file) fs.unlinkSync(file);
-  return { median: median(times), min: Math.min(...times), max: Math.max(...times), per_iteration: median(perIter), status: last.status, iterations: last.iterations, cost: last.cost };
+} finally {
+  await chrome.close();
 }
 
-async function inNode() {
-  const wasm = await import(path.join(root, "web/pkg/spacetime.js"));
-  wasm.initSync({ module: fs.readFileSync(path.join(root, "web/pkg/spacetime_bg.wasm")) });
-  return benchCore(wasm, cases, repeats);
-}
-
-// Native runs before and after the wasm runs, keeping the faster median of
-// the two passes per case: on this shared machine a noisy window slowed one
-// native pass by up to 1.6x (seed/euler/ddp 3.39 ms, later 5.51 ms), which
-// would flatter the wasm/native ratios.
-const natBefore = cases.map(native);
-const nodeRes = await inNode();
-const chrome = await benchInChromium(root, "tests/page/bench.html", [cases, repeats]);
-const natAfter = cases.map(native);
-const nat = natBefore.map((a, i) => (natAfter[i].median < a.median ? natAfter[i] : a));
 const f = (v) => v.toFixed(2).padStart(9);
-console.log(`wasm vs native, ${repeats} runs each, median ms (min–max; native: the faster of two passes); ${new Date().toISOString()}`);
+const cell = (rs) => {
+  const ms = rs.map((x) => x.ms);
+  return `${f(median(ms))} (${Math.min(...ms).toFixed(2)}–${Math.max(...ms).toFixed(2)})`;
+};
+const paired = (rs, base) => median(rs.map((x, i) => x.ms / base[i].ms)).toFixed(2);
+console.log(`wasm vs native, ${repeats} rounds (native, Node, Chromium alternated), median ms (min–max); ratios: median over the rounds of the ratio within a round; ${new Date().toISOString()}`);
 console.log("| case | status | iterations (native / wasm) | native ms | node ms | chromium ms | node/native | chromium/native | chromium ms/iteration |");
 console.log("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
-cases.forEach((c, i) => {
+for (const { c, runs } of rows) {
   const name = `${c.task}${c.steps ? `(N=${c.steps})` : ""}/${c.integrator ?? "euler"}/${c.solver}`;
-  const n = nat[i], o = nodeRes[i], b = chrome[i];
-  console.log(`| ${name} | ${b.status} | ${n.iterations} / ${b.iterations} | ${f(n.median)} (${n.min.toFixed(2)}–${n.max.toFixed(2)}) | ${f(o.median)} (${o.min.toFixed(2)}–${o.max.toFixed(2)}) | ${f(b.median)} (${b.min.toFixed(2)}–${b.max.toFixed(2)}) | ${(o.median / n.median).toFixed(2)} | ${(b.median / n.median).toFixed(2)} | ${b.per_iteration.toFixed(3)} |`);
-});
+  const n = runs.native, b = runs.chromium;
+  const last = b[b.length - 1];
+  const perIter = median(b.map((x) => x.per_iteration));
+  console.log(`| ${name} | ${last.status} | ${n[n.length - 1].iterations} / ${last.iterations} | ${cell(n)} | ${cell(runs.node)} | ${cell(b)} | ${paired(runs.node, n)} | ${paired(b, n)} | ${perIter.toFixed(3)} |`);
+}

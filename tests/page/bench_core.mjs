@@ -1,22 +1,22 @@
 // Times full solves through the wasm Session API. Shared by Node and Chromium.
-// Each case: {task, solver, integrator?, steps?}. Returns medians in ms.
+// A case is {task, solver, integrator?, steps?}.
 //
 // V8 runs wasm from its baseline compiler (Liftoff) first and recompiles hot
 // functions with TurboFan in the background, so timings from a cold module
 // measure the tier-up: seed/euler/ddp, the first case, took 28.9 ms median
 // of 5 in Chromium, against 4.6 ms for the next seed case once warm
-// (2026-12-13). Every solver is therefore run untimed on seed (both Euler
-// schemes) and on chain5 at N = 100 (the n = 5 code), round after round,
-// for at least `WARMUP_MS` and until a probe solve (seed/euler/ddp) has not
-// become 2 % faster for three rounds (at most `WARMUP_MAX_MS`): a fixed
-// 3 s was not always enough in Chromium, where the recompilation runs on
-// the second of this machine's two cores (seed/euler/ddp 4.7 ms in one
+// (2026-12-13). `warmUp` therefore runs every solver untimed on seed (both
+// Euler schemes) and on chain5 at N = 100 (the n = 5 code), round after
+// round, for at least `WARMUP_MS` and until a probe solve (seed/euler/ddp)
+// has not become 2 % faster for three rounds (at most `WARMUP_MAX_MS`): a
+// fixed 3 s was not always enough in Chromium, where the recompilation runs
+// on the second of this machine's two cores (seed/euler/ddp 4.7 ms in one
 // run, 7.1 ms in the next). The cold first answer is the page tests'
 // metric (time to the first converged seed answer after load).
 const WARMUP_MS = 3000;
 const WARMUP_MAX_MS = 30000;
 
-function problemJson(presets, c) {
+export function problemJson(presets, c) {
   const preset = presets.find((p) => p.name === c.task);
   const problem = structuredClone(preset.problem);
   if (c.integrator) problem.integrator = c.integrator;
@@ -33,7 +33,7 @@ function solveOnce(wasm, json, solver) {
   s.free();
 }
 
-export function benchCore(wasm, cases, repeats) {
+export function warmUp(wasm) {
   const presets = wasm.presets();
   const warm = []; // [problem JSON, solver] pairs
   for (const solver of ["ddp", "ilqr", "adjoint", "sqp"]) {
@@ -57,35 +57,26 @@ export function benchCore(wasm, cases, repeats) {
     }
     if (performance.now() - w0 >= WARMUP_MS && stale >= 3) break;
   }
-  const out = [];
-  for (const c of cases) {
-    const json = problemJson(presets, c);
-    const times = [];
-    const perIter = [];
-    let last = null;
-    for (let r = 0; r < repeats; r++) {
-      const t0 = performance.now();
-      const s = new wasm.Session(json, c.solver, "");
-      s.step(); // iteration 0: the PD guess
-      const t1 = performance.now();
-      while (s.step()) { /* iterate to the end */ }
-      const t2 = performance.now();
-      last = s.result();
-      s.free();
-      times.push(t2 - t0);
-      perIter.push((t2 - t1) / Math.max(1, last.iterations));
-    }
-    const med = (v) => [...v].sort((a, b) => a - b)[Math.floor(v.length / 2)];
-    out.push({
-      ...c,
-      median: med(times),
-      min: Math.min(...times),
-      max: Math.max(...times),
-      per_iteration: med(perIter),
-      status: last.status,
-      cost: last.cost,
-      iterations: last.iterations,
-    });
-  }
-  return out;
+  return performance.now() - w0;
+}
+
+/// One timed solve of case `c`: ms includes constructing the Session
+/// (validation and the PD guess); per_iteration excludes both.
+export function timeCase(wasm, c) {
+  const json = problemJson(wasm.presets(), c);
+  const t0 = performance.now();
+  const s = new wasm.Session(json, c.solver, "");
+  s.step(); // iteration 0: the PD guess
+  const t1 = performance.now();
+  while (s.step()) { /* iterate to the end */ }
+  const t2 = performance.now();
+  const r = s.result();
+  s.free();
+  return {
+    ms: t2 - t0,
+    per_iteration: (t2 - t1) / Math.max(1, r.iterations),
+    status: r.status,
+    cost: r.cost,
+    iterations: r.iterations,
+  };
 }
