@@ -38,6 +38,7 @@ fn json_line_has_the_result_and_its_timing() {
 fn bad_input_is_a_message_and_status_1() {
     let bad = std::env::temp_dir().join(format!("spacetime-cli-{}.json", std::process::id()));
     std::fs::write(&bad, "{\"chain\": ").unwrap();
+    let bad_path = bad.clone();
     let bad = bad.to_str().unwrap();
     let cases: [(&[&str], &str); 9] = [
         (&["solve", "--task", "nope"], "unknown task"),
@@ -81,6 +82,7 @@ fn bad_input_is_a_message_and_status_1() {
             "{args:?}: {err}"
         );
     }
+    std::fs::remove_file(bad_path).unwrap();
 }
 
 /// The reader takes the header and closes the pipe while chain5 is being

@@ -16,7 +16,7 @@
 const WARMUP_MS = 3000;
 const WARMUP_MAX_MS = 30000;
 
-export function problemJson(presets, c) {
+function problemJson(presets, c) {
   const preset = presets.find((p) => p.name === c.task);
   const problem = structuredClone(preset.problem);
   if (c.integrator) problem.integrator = c.integrator;
@@ -57,11 +57,10 @@ export function warmUp(wasm) {
     }
     if (performance.now() - w0 >= WARMUP_MS && stale >= 3) break;
   }
-  return performance.now() - w0;
 }
 
-/// One timed solve of case `c`: ms includes constructing the Session
-/// (validation and the PD guess); per_iteration excludes both.
+// One timed solve of case `c`: ms includes constructing the Session
+// (validation and the PD guess); per_iteration excludes both.
 export function timeCase(wasm, c) {
   const json = problemJson(wasm.presets(), c);
   const t0 = performance.now();
