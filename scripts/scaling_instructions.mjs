@@ -14,8 +14,9 @@ import { execFileSync, spawnSync } from 'node:child_process';
 import { mkdtempSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
+import { fileURLToPath } from 'node:url';
 
-const root = path.resolve(path.dirname(new URL(import.meta.url).pathname), '..');
+const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..');
 const cli = path.join(root, 'target/release/spacetime');
 const work = mkdtempSync(path.join(tmpdir(), 'scaling-'));
 const seed = JSON.parse(execFileSync(cli, ['presets', '--json']).toString()).find((p) => p.name === 'seed').problem;
