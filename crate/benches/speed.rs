@@ -6,7 +6,7 @@
 
 use criterion::{black_box, criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
 use nalgebra::DMatrix;
-use spacetime::diff::step::{jacobian, weighted_hessian};
+use spacetime::diff::step::{jacobian, jacobian_dual, weighted_hessian};
 use spacetime::model::{Chain, Discrete, Integrator};
 use spacetime::presets::preset;
 use spacetime::solver::pd::pd_guess;
@@ -33,6 +33,9 @@ fn dynamics(c: &mut Criterion) {
         });
         g.bench_with_input(BenchmarkId::new("jacobian", n), &n, |b, _| {
             b.iter(|| jacobian(&d, black_box(&x), black_box(&u), &mut out, &mut fx, &mut fu))
+        });
+        g.bench_with_input(BenchmarkId::new("jacobian_dual", n), &n, |b, _| {
+            b.iter(|| jacobian_dual(&d, black_box(&x), black_box(&u), &mut out, &mut fx, &mut fu))
         });
         g.bench_with_input(BenchmarkId::new("second_derivatives", n), &n, |b, _| {
             b.iter(|| weighted_hessian(&d, black_box(&x), black_box(&u), &w, &mut h))

@@ -178,6 +178,116 @@ pub(super) fn acceleration<const N: usize>(d: &Discrete, x: &[f64], u: &[f64]) -
     qdd
 }
 
+/// ∂ID/∂q and ∂ID/∂q̇ at fixed q̈ (row j: torque j), from the pair terms
+/// and φ̈ = L q̈. With d = φ_j − φ_k in
+///
+/// ```text
+///     Q_j = Σ_k A_jk [cos d · φ̈_k + sin d · φ̇_k²] + g B_j cos φ_j,
+///     ∂Q_j/∂φ_j = −g B_j sin φ_j + Σ_{k≠j} A_jk (−sin d · φ̈_k + cos d · φ̇_k²),
+///     ∂Q_j/∂φ_k = −A_jk (−sin d · φ̈_k + cos d · φ̇_k²)   (k ≠ j),
+///     ∂Q_j/∂φ̇_k = 2 A_jk sin d · φ̇_k,
+/// ```
+///
+/// and the q-derivatives are Lᵀ(·)L of these.
+#[inline(always)]
+fn id_jacobian<const N: usize>(
+    n: usize,
+    g: f64,
+    pair: &PairTerms<N>,
+    acc: &[f64; N],
+) -> ([[f64; N]; N], [[f64; N]; N]) {
+    let PairTerms {
+        a,
+        b,
+        s,
+        om,
+        cc,
+        ss,
+        ..
+    } = pair;
+    let mut id_p = [[0.0; N]; N];
+    let mut id_v = [[0.0; N]; N];
+    for j in 0..n {
+        id_p[j][j] = -g * b[j] * s[j];
+    }
+    for j in 0..n {
+        for k in j + 1..n {
+            let (ajk, cjk, sjk) = (a[j][k], cc[j][k], ss[j][k]);
+            let (wj, wk) = (om[j] * om[j], om[k] * om[k]);
+            // Q_j's term in d = φ_j − φ_k, and Q_k's in −d.
+            let e_jk = ajk * (-sjk * acc[k] + cjk * wk);
+            let e_kj = ajk * (sjk * acc[j] + cjk * wj);
+            id_p[j][j] += e_jk;
+            id_p[j][k] -= e_jk;
+            id_p[k][k] += e_kj;
+            id_p[k][j] -= e_kj;
+            id_v[j][k] = 2.0 * ajk * sjk * om[k];
+            id_v[k][j] = -2.0 * ajk * sjk * om[j];
+        }
+    }
+    congruence(n, &mut id_p);
+    congruence(n, &mut id_v);
+    (id_p, id_v)
+}
+
+/// F, F_x and F_u from q̈, M's LDLᵀ factors `m` and ∂ID/∂(q, q̇): by the
+/// identity of Carpentier & Mansard (2018), [A B] = ∂q̈/∂(x, u) =
+/// M⁻¹[−ID_q  −ID_q̇  I], one solve of 3n columns.
+#[inline(always)]
+fn assemble_jacobian<const N: usize, const K: usize>(
+    d: &Discrete,
+    x: &[f64],
+    m: &[[f64; N]; N],
+    qdd: &[f64; N],
+    id_p: &[[f64; N]; N],
+    id_v: &[[f64; N]; N],
+    (next, fx, fu): JacobianOut,
+) {
+    let n = d.n();
+    let mut ab = [[0.0; K]; N];
+    for i in 0..n {
+        for k in 0..n {
+            ab[i][k] = -id_p[i][k];
+            ab[i][n + k] = -id_v[i][k];
+        }
+        ab[i][2 * n + i] = 1.0;
+    }
+    ldl_substitute_rows_reciprocal(n, m, &mut ab);
+    super::step::assemble_affine(d, x, qdd, &ab, next, fx, fu);
+}
+
+/// F, F_x and F_u of the explicit and semi-implicit Euler steps in closed
+/// form: the pair terms, q̈ by one LDLᵀ of M, ∂ID/∂(q, q̇) in O(n²)
+/// ([`id_jacobian`]) and one multi-column solve. F is [`step_pair`]'s
+/// (`super::step::step_pair`) to the bit, and the Jacobians are those of
+/// [`weighted_hessian_euler`] to the bit (the same operations).
+pub(super) fn jacobian_euler<const N: usize, const K: usize>(
+    d: &Discrete,
+    x: &[f64],
+    u: &[f64],
+    out: JacobianOut,
+) {
+    let n = d.n();
+    debug_assert!(n <= N);
+    let pair = pair_terms::<N>(d, x);
+    let mut m = pair.m;
+    ldl_factor(n, &mut m);
+    let mut rhs = [[0.0; 1]; N];
+    for i in 0..n {
+        rhs[i][0] = u[i] - pair.bias[i];
+    }
+    ldl_substitute_rows(n, &m, &mut rhs);
+    let (mut qdd, mut acc) = ([0.0; N], [0.0; N]);
+    let mut sa = 0.0;
+    for j in 0..n {
+        qdd[j] = rhs[j][0];
+        sa += qdd[j];
+        acc[j] = sa;
+    }
+    let (id_p, id_v) = id_jacobian(n, d.chain.gravity, &pair, &acc);
+    assemble_jacobian::<N, K>(d, x, &m, &qdd, &id_p, &id_v, out);
+}
+
 /// Where [`weighted_hessian_euler`] also writes F(x, u), F_x and F_u.
 pub(super) type JacobianOut<'a> = (&'a mut [f64], &'a mut DMatrix<f64>, &'a mut DMatrix<f64>);
 
@@ -196,17 +306,8 @@ pub(super) fn weighted_hessian_euler<const N: usize, const K: usize>(
     let n = d.n();
     debug_assert!(n <= N);
     let (dt, g) = (d.dt, d.chain.gravity);
-    let PairTerms {
-        a,
-        b,
-        s,
-        c,
-        om,
-        cc,
-        ss,
-        mut m,
-        bias: rhs,
-    } = pair_terms::<N>(d, x);
+    let pair = pair_terms::<N>(d, x);
+    let (mut m, rhs) = (pair.m, pair.bias);
     // q̈ and λ by one LDLᵀ of M, as the two columns of one solve.
     ldl_factor(n, &mut m);
     let mut ql = [[0.0; 2]; N];
@@ -229,29 +330,27 @@ pub(super) fn weighted_hessian_euler<const N: usize, const K: usize>(
     }
     // φ-derivatives: ∂Q/∂φ, ∂Q/∂φ̇ (ID's Jacobian at fixed φ̈), ∂(M_φ μ)/∂φ
     // (G), and the Hessian of S = μᵀQ, each pair (j, k) once.
-    let mut id_p = [[0.0; N]; N];
-    let mut id_v = [[0.0; N]; N];
+    let (id_p, id_v) = id_jacobian(n, g, &pair, &acc);
+    let PairTerms {
+        a,
+        b,
+        c,
+        om,
+        cc,
+        ss,
+        ..
+    } = pair;
     let mut gq = [[0.0; N]; N];
     let mut s_pp = [[0.0; N]; N];
     let mut s_pv = [[0.0; N]; N];
     let mut s_vv = [0.0; N];
     for j in 0..n {
-        id_p[j][j] = -g * b[j] * s[j];
         s_pp[j][j] = -g * mu[j] * b[j] * c[j];
     }
     for j in 0..n {
         for k in j + 1..n {
             let (ajk, cjk, sjk) = (a[j][k], cc[j][k], ss[j][k]);
             let (wj, wk) = (om[j] * om[j], om[k] * om[k]);
-            // Q_j's term in d = φ_j − φ_k, and Q_k's in −d.
-            let e_jk = ajk * (-sjk * acc[k] + cjk * wk);
-            let e_kj = ajk * (sjk * acc[j] + cjk * wj);
-            id_p[j][j] += e_jk;
-            id_p[j][k] -= e_jk;
-            id_p[k][k] += e_kj;
-            id_p[k][j] -= e_kj;
-            id_v[j][k] = 2.0 * ajk * sjk * om[k];
-            id_v[k][j] = -2.0 * ajk * sjk * om[j];
             // G: ∂/∂φ of (M_φ μ)_j = Σ_k A_jk cos(φ_j − φ_k) μ_k, μ fixed.
             let y_jk = ajk * sjk * mu[k];
             let y_kj = -ajk * sjk * mu[j];
@@ -276,21 +375,12 @@ pub(super) fn weighted_hessian_euler<const N: usize, const K: usize>(
             s_vv[j] -= 2.0 * mu[k] * ajk * sjk;
         }
     }
-    congruence(n, &mut id_p);
-    congruence(n, &mut id_v);
     if let Some((next, fx, fu)) = jac {
-        let mut ab = [[0.0; K]; N];
         let mut qdd = [0.0; N];
         for i in 0..n {
-            for k in 0..n {
-                ab[i][k] = -id_p[i][k];
-                ab[i][n + k] = -id_v[i][k];
-            }
-            ab[i][2 * n + i] = 1.0;
             qdd[i] = ql[i][0];
         }
-        ldl_substitute_rows_reciprocal(n, &m, &mut ab);
-        super::step::assemble_affine(d, x, &qdd, &ab, next, fx, fu);
+        assemble_jacobian::<N, K>(d, x, &m, &qdd, &id_p, &id_v, (next, fx, fu));
     }
     congruence(n, &mut gq);
     congruence(n, &mut s_pp);

@@ -1,11 +1,20 @@
-//! First and second derivatives of the discrete step F(x, u) by forward-mode
-//! automatic differentiation through [`Discrete::step`].
+//! First and second derivatives of the discrete step F(x, u).
 //!
 //! With z = (x, u) ∈ R^K, K = 3n:
-//! * [`jacobian`] seeds all K directions at once in a `Dual<f64, K>` and reads
-//!   F_x = ∂F/∂x (2n × 2n) and F_u = ∂F/∂u (2n × n) off one evaluation;
+//! * [`jacobian`] returns F_x = ∂F/∂x (2n × 2n) and F_u = ∂F/∂u (2n × n):
+//!   for the Euler schemes in closed form ([`super::planar`]), for RK4 by
+//!   seeding all K directions at once in a `Dual<f64, K>` through
+//!   [`Discrete::step`]; [`jacobian_dual`] is the automatic-differentiation
+//!   form for every scheme, the second formulation the tests hold the
+//!   closed form to;
 //! * [`weighted_hessian`] returns Σ_i w_i ∇²_zz F_i, the contraction of the
 //!   second-derivative tensor with a weight vector (in DDP, w = V'_x).
+//!
+//! For the Euler schemes the SQP and the adjoint method linearise and roll
+//! out one F, the closed form's ([`jacobian`], [`step_pair`]); DDP and iLQR
+//! roll out [`Discrete::step`] (the recursive dynamics of `model`, equal to
+//! it to rounding) and linearise it by [`jacobian_dual`]. Open-loop replays
+//! and the guesses use [`Discrete::step`].
 //!
 //! For the two Euler schemes the step is F = (linear in x) + dt·(…)·q̈, so
 //! Σ_i w_i ∇²F_i = Σ_i c_i ∇²q̈_i with c = dt·w_q̇ (explicit) or
@@ -48,7 +57,60 @@ macro_rules! dispatch {
 }
 
 /// F(x, u), F_x and F_u at (x, u). `fx` must be 2n × 2n and `fu` 2n × n.
+///
+/// For the two Euler schemes in closed form from the pair terms
+/// (`planar::jacobian_euler`): F is [`step_pair`]'s, equal to
+/// [`Discrete::step`]'s to rounding, and the Jacobians are those of
+/// [`jacobian_and_weighted_hessian`] to the bit, so the SQP and the adjoint
+/// method linearise one F. That form takes less time per call than
+/// Newton–Euler in duals natively, and less again in wasm, where the
+/// dual-number code runs relatively slower (BENCHMARKS.md, fourteenth
+/// session). [`jacobian_dual`] is the automatic-differentiation form, DDP's
+/// and the second formulation the tests hold this one to.
 pub fn jacobian(
+    d: &Discrete,
+    x: &[f64],
+    u: &[f64],
+    next: &mut [f64],
+    fx: &mut DMatrix<f64>,
+    fu: &mut DMatrix<f64>,
+) {
+    use super::planar::jacobian_euler;
+    match d.integrator {
+        Integrator::Euler | Integrator::SemiImplicit => match d.n() {
+            1 => jacobian_euler::<1, 3>(d, x, u, (next, fx, fu)),
+            2 => jacobian_euler::<2, 6>(d, x, u, (next, fx, fu)),
+            3 => jacobian_euler::<3, 9>(d, x, u, (next, fx, fu)),
+            4 => jacobian_euler::<4, 12>(d, x, u, (next, fx, fu)),
+            5 => jacobian_euler::<5, 15>(d, x, u, (next, fx, fu)),
+            _ => jacobian_euler::<{ MAX_LINKS }, { 3 * MAX_LINKS }>(d, x, u, (next, fx, fu)),
+        },
+        Integrator::Rk4 => jacobian_rk4(d, x, u, next, fx, fu),
+    }
+}
+
+/// RK4 is rare in a solve: three capacities (unused directions stay zero),
+/// as for `weighted_hessian_nested`, to keep the wasm small.
+fn jacobian_rk4(
+    d: &Discrete,
+    x: &[f64],
+    u: &[f64],
+    next: &mut [f64],
+    fx: &mut DMatrix<f64>,
+    fu: &mut DMatrix<f64>,
+) {
+    match d.n() {
+        0..=2 => jacobian_k::<6, 2, 4>(d, x, u, next, fx, fu),
+        3..=5 => jacobian_k::<15, 5, 10>(d, x, u, next, fx, fu),
+        _ => jacobian_k::<24, { MAX_LINKS }, { 2 * MAX_LINKS }>(d, x, u, next, fx, fu),
+    }
+}
+
+/// [`jacobian`] by automatic differentiation through [`Discrete::step`]:
+/// F is the step's to the bit. For the Euler schemes only Newton–Euler
+/// runs in duals (`jacobian_affine_k`), for RK4 the whole step (as in
+/// [`jacobian`]). DDP and iLQR use it (see `solver::ddp`).
+pub fn jacobian_dual(
     d: &Discrete,
     x: &[f64],
     u: &[f64],
@@ -60,13 +122,7 @@ pub fn jacobian(
         Integrator::Euler | Integrator::SemiImplicit => {
             dispatch!(d.n(), jacobian_affine_k(d, x, u, next, fx, fu))
         }
-        // RK4 is rare in a solve: three capacities (unused directions stay
-        // zero), as for `weighted_hessian_nested`, to keep the wasm small.
-        Integrator::Rk4 => match d.n() {
-            0..=2 => jacobian_k::<6, 2, 4>(d, x, u, next, fx, fu),
-            3..=5 => jacobian_k::<15, 5, 10>(d, x, u, next, fx, fu),
-            _ => jacobian_k::<24, { MAX_LINKS }, { 2 * MAX_LINKS }>(d, x, u, next, fx, fu),
-        },
+        Integrator::Rk4 => jacobian_rk4(d, x, u, next, fx, fu),
     }
 }
 
@@ -487,7 +543,7 @@ pub(super) mod tests {
         let mut next = vec![0.0; nx];
         let mut fx = DMatrix::zeros(nx, nx);
         let mut fu = DMatrix::zeros(nx, nu);
-        jacobian(d, &z[..nx], &z[nx..], &mut next, &mut fx, &mut fu);
+        jacobian_dual(d, &z[..nx], &z[nx..], &mut next, &mut fx, &mut fu);
         (fx, fu)
     }
 
@@ -524,6 +580,24 @@ pub(super) mod tests {
             let mut ph = DMatrix::zeros(nx + nu, nx + nu);
             jacobian_and_weighted_hessian(d, x, u, &w, &mut next, &mut px, &mut pu, &mut ph);
             assert_eq!(ph, h, "Hessian, n = {}", d.n());
+            // `jacobian` alone gives the same F and Jacobians to the bit.
+            let mut alone = vec![f64::NAN; nx];
+            let (mut ax, mut au) = (DMatrix::zeros(nx, nx), DMatrix::zeros(nx, nu));
+            jacobian(d, x, u, &mut alone, &mut ax, &mut au);
+            let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&alone), bits(&next), "F, n = {}", d.n());
+            assert_eq!(
+                bits(ax.as_slice()),
+                bits(px.as_slice()),
+                "F_x, n = {}",
+                d.n()
+            );
+            assert_eq!(
+                bits(au.as_slice()),
+                bits(pu.as_slice()),
+                "F_u, n = {}",
+                d.n()
+            );
             let near = |a: &DMatrix<f64>, b: &DMatrix<f64>| {
                 let scale = b.amax().max(1.0);
                 (a - b).amax() <= 1e-12 * scale
@@ -614,7 +688,7 @@ pub(super) mod tests {
             let mut next = vec![0.0; nx];
             let mut fx = DMatrix::from_element(nx, nx, f64::NAN);
             let mut fu = DMatrix::from_element(nx, n, f64::NAN);
-            jacobian(d, x, u, &mut next, &mut fx, &mut fu);
+            jacobian_dual(d, x, u, &mut next, &mut fx, &mut fu);
             let mut next_full = vec![0.0; nx];
             let (mut fx_full, mut fu_full) = (DMatrix::zeros(nx, nx), DMatrix::zeros(nx, n));
             dispatch!(
@@ -654,9 +728,19 @@ pub(super) mod tests {
                     let mut fx = DMatrix::zeros(nx, nx);
                     let mut fu = DMatrix::zeros(nx, nu);
                     jacobian(&d, &z[..nx], &z[nx..], &mut next, &mut fx, &mut fu);
-                    // Same arithmetic as plain evaluation, up to a few roundings.
-                    for (a, b) in next.iter().zip(step_z(&d, &z)) {
-                        assert!((a - b).abs() <= 1e-13 * (1.0 + b.abs()));
+                    // F is `step_pair`'s (the closed form's) to the bit for the
+                    // Euler schemes, and the step's to a few roundings for RK4
+                    // (the duals' real parts); the model's own step is what
+                    // the differences below are taken of.
+                    if integrator == Integrator::Rk4 {
+                        for (a, b) in next.iter().zip(step_z(&d, &z)) {
+                            assert!((a - b).abs() <= 1e-13 * (1.0 + b.abs()));
+                        }
+                    } else {
+                        let mut pair = vec![f64::NAN; nx];
+                        step_pair(&d, &z[..nx], &z[nx..], &mut pair);
+                        let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
+                        assert_eq!(bits(&next), bits(&pair), "{integrator:?} n={n}");
                     }
                     // Entry-wise relative error, with a floor of 1e-3 of the largest
                     // entry of the whole derivative object: entries that are exactly

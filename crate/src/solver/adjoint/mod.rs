@@ -469,13 +469,8 @@ impl Method for Adjoint {
             gains.k.fill(0.0);
             gains.has_hinv = false;
         }
-        self.jac.forward(
-            ocp,
-            self.gains.as_ref(),
-            &self.v,
-            &mut self.traj.xs,
-            &mut self.traj.us,
-        );
+        self.traj.us.copy_from_slice(&self.v);
+        self.jac.start(ocp, &self.traj.us, &mut self.traj.xs);
         self.lbfgs.clear();
         self.al = AugmentedLagrangian::new(ocp, self.settings.al);
         if self.settings.rho0_relative > 0.0 {

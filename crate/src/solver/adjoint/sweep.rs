@@ -48,10 +48,33 @@ impl Jacobians {
         }
     }
 
+    /// The guess's open-loop rollout under the model's step (the F the
+    /// guesses were simulated with: on chain5 an open-loop rollout under any
+    /// other F drifts from the guess's own states, BENCHMARKS.md, fourteenth
+    /// session), with F_x, F_u along it; later rollouts are closed around it.
+    pub fn start(&mut self, ocp: &Ocp, us: &[f64], xs: &mut [f64]) {
+        let nx = ocp.nx();
+        ocp.model.rollout(&ocp.x0, us, xs);
+        let mut next = [0.0; MAX_STATE];
+        for t in 0..ocp.steps {
+            let u = &us[t * ocp.nu()..(t + 1) * ocp.nu()];
+            let x = &xs[t * nx..(t + 1) * nx];
+            jacobian(
+                &ocp.model,
+                x,
+                u,
+                &mut next[..nx],
+                &mut self.fx[t],
+                &mut self.fu[t],
+            );
+        }
+    }
+
     /// x_0 … x_N and u_0 … u_{N−1} from the variables `v` (u = v without
     /// feedback, else u_t = v_t + K_t(x_t − x̄_t)), storing F_x, F_u at every
-    /// step. The states are the ones the dual-number evaluation produced, so
-    /// the trajectory is exactly the one the derivatives belong to.
+    /// step. The states are the ones the Jacobian's evaluation produced (the
+    /// closed form's F, `diff::step::step_pair`), so the trajectory is
+    /// exactly the one the derivatives belong to.
     pub fn forward(
         &mut self,
         ocp: &Ocp,
@@ -165,7 +188,7 @@ pub fn rollout(ocp: &Ocp, gains: Option<&Gains>, v: &[f64], xs: &mut [f64], us: 
             Some(k) => k.control(t, nx, x, &v[t * nu..(t + 1) * nu], u),
             None => u.copy_from_slice(&v[t * nu..(t + 1) * nu]),
         }
-        ocp.model.step(x, u, &mut rest[..nx]);
+        crate::diff::step::step_pair(&ocp.model, x, u, &mut rest[..nx]);
     }
 }
 

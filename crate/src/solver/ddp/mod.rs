@@ -429,7 +429,14 @@ impl Ddp {
         for t in 0..self.steps {
             let x = &self.traj.xs[t * nx..(t + 1) * nx];
             let u = &self.traj.us[t * nu..(t + 1) * nu];
-            crate::diff::step::jacobian(
+            // The automatic-differentiation Jacobian of the model's step,
+            // which the rollouts use: with the closed form of the other
+            // solvers (and its F in the rollouts) the 2-link solves keep
+            // their iterations and the 48 chain5 multi-start solves their
+            // spread, but chain5's iLQR from its own guess stalls at a
+            // measure of 1.3e-5 instead of converging (BENCHMARKS.md,
+            // fourteenth session: chain5's rounding lottery).
+            crate::diff::step::jacobian_dual(
                 &ocp.model,
                 x,
                 u,
