@@ -162,20 +162,31 @@ fn pair_terms<const N: usize>(d: &Discrete, x: &[f64]) -> PairTerms<N> {
 /// same operations (a one-column solve does per column what the two-column
 /// one does), so the same bits.
 pub(super) fn acceleration<const N: usize>(d: &Discrete, x: &[f64], u: &[f64]) -> [f64; N] {
+    factored_acceleration::<N>(d, x, u).2
+}
+
+/// [`acceleration`] with the pair terms and M's LDLᵀ factors it used.
+#[inline(always)]
+fn factored_acceleration<const N: usize>(
+    d: &Discrete,
+    x: &[f64],
+    u: &[f64],
+) -> (PairTerms<N>, [[f64; N]; N], [f64; N]) {
     let n = d.n();
     debug_assert!(n <= N);
-    let PairTerms { mut m, bias, .. } = pair_terms::<N>(d, x);
+    let pair = pair_terms::<N>(d, x);
+    let mut m = pair.m;
     ldl_factor(n, &mut m);
     let mut rhs = [[0.0; 1]; N];
     for i in 0..n {
-        rhs[i][0] = u[i] - bias[i];
+        rhs[i][0] = u[i] - pair.bias[i];
     }
     ldl_substitute_rows(n, &m, &mut rhs);
     let mut qdd = [0.0; N];
     for i in 0..n {
         qdd[i] = rhs[i][0];
     }
-    qdd
+    (pair, m, qdd)
 }
 
 /// ∂ID/∂q and ∂ID/∂q̇ at fixed q̈ (row j: torque j), from the pair terms
@@ -268,19 +279,11 @@ pub(super) fn jacobian_euler<const N: usize, const K: usize>(
     out: JacobianOut,
 ) {
     let n = d.n();
-    debug_assert!(n <= N);
-    let pair = pair_terms::<N>(d, x);
-    let mut m = pair.m;
-    ldl_factor(n, &mut m);
-    let mut rhs = [[0.0; 1]; N];
-    for i in 0..n {
-        rhs[i][0] = u[i] - pair.bias[i];
-    }
-    ldl_substitute_rows(n, &m, &mut rhs);
-    let (mut qdd, mut acc) = ([0.0; N], [0.0; N]);
+    let (pair, m, qdd) = factored_acceleration::<N>(d, x, u);
+    // φ̈ = L q̈.
+    let mut acc = [0.0; N];
     let mut sa = 0.0;
     for j in 0..n {
-        qdd[j] = rhs[j][0];
         sa += qdd[j];
         acc[j] = sa;
     }

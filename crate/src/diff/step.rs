@@ -56,6 +56,21 @@ macro_rules! dispatch {
     };
 }
 
+/// Link count n → (N, K = 3N) for the closed-form (pair-term) functions of
+/// [`super::planar`]: exact for n ≤ 5, the `MAX_LINKS` capacity above.
+macro_rules! pair_dispatch {
+    ($n:expr, $f:ident ( $($arg:expr),* )) => {
+        match $n {
+            1 => $f::<1, 3>($($arg),*),
+            2 => $f::<2, 6>($($arg),*),
+            3 => $f::<3, 9>($($arg),*),
+            4 => $f::<4, 12>($($arg),*),
+            5 => $f::<5, 15>($($arg),*),
+            _ => $f::<{ MAX_LINKS }, { 3 * MAX_LINKS }>($($arg),*),
+        }
+    };
+}
+
 /// F(x, u), F_x and F_u at (x, u). `fx` must be 2n × 2n and `fu` 2n × n.
 ///
 /// For the two Euler schemes in closed form from the pair terms
@@ -77,14 +92,9 @@ pub fn jacobian(
 ) {
     use super::planar::jacobian_euler;
     match d.integrator {
-        Integrator::Euler | Integrator::SemiImplicit => match d.n() {
-            1 => jacobian_euler::<1, 3>(d, x, u, (next, fx, fu)),
-            2 => jacobian_euler::<2, 6>(d, x, u, (next, fx, fu)),
-            3 => jacobian_euler::<3, 9>(d, x, u, (next, fx, fu)),
-            4 => jacobian_euler::<4, 12>(d, x, u, (next, fx, fu)),
-            5 => jacobian_euler::<5, 15>(d, x, u, (next, fx, fu)),
-            _ => jacobian_euler::<{ MAX_LINKS }, { 3 * MAX_LINKS }>(d, x, u, (next, fx, fu)),
-        },
+        Integrator::Euler | Integrator::SemiImplicit => {
+            pair_dispatch!(d.n(), jacobian_euler(d, x, u, (next, fx, fu)))
+        }
         Integrator::Rk4 => jacobian_rk4(d, x, u, next, fx, fu),
     }
 }
@@ -396,14 +406,7 @@ fn euler_pair(
     h: &mut DMatrix<f64>,
     jac: Option<super::planar::JacobianOut>,
 ) {
-    match d.n() {
-        1 => weighted_hessian_euler::<1, 3>(d, x, u, w, h, jac),
-        2 => weighted_hessian_euler::<2, 6>(d, x, u, w, h, jac),
-        3 => weighted_hessian_euler::<3, 9>(d, x, u, w, h, jac),
-        4 => weighted_hessian_euler::<4, 12>(d, x, u, w, h, jac),
-        5 => weighted_hessian_euler::<5, 15>(d, x, u, w, h, jac),
-        _ => weighted_hessian_euler::<{ MAX_LINKS }, { 3 * MAX_LINKS }>(d, x, u, w, h, jac),
-    }
+    pair_dispatch!(d.n(), weighted_hessian_euler(d, x, u, w, h, jac))
 }
 
 /// [`weighted_hessian`] by 3n nested-dual passes through the whole step, for
@@ -538,6 +541,12 @@ pub(super) mod tests {
             .collect()
     }
 
+    /// The bit patterns of `v`, for comparisons that must be exact (and
+    /// treat NaN as equal to itself).
+    fn bits(v: &[f64]) -> Vec<u64> {
+        v.iter().map(|a| a.to_bits()).collect()
+    }
+
     fn jacobian_z(d: &Discrete, z: &[f64]) -> (DMatrix<f64>, DMatrix<f64>) {
         let (nx, nu) = (d.nx(), d.nu());
         let mut next = vec![0.0; nx];
@@ -584,7 +593,6 @@ pub(super) mod tests {
             let mut alone = vec![f64::NAN; nx];
             let (mut ax, mut au) = (DMatrix::zeros(nx, nx), DMatrix::zeros(nx, nu));
             jacobian(d, x, u, &mut alone, &mut ax, &mut au);
-            let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&alone), bits(&next), "F, n = {}", d.n());
             assert_eq!(
                 bits(ax.as_slice()),
@@ -628,7 +636,6 @@ pub(super) mod tests {
             jacobian_and_weighted_hessian(d, x, u, &w, &mut next, &mut px, &mut pu, &mut ph);
             let mut pair = vec![f64::NAN; nx];
             step_pair(d, x, u, &mut pair);
-            let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&pair), bits(&next), "n = {}", d.n());
             let f = step_z(d, z);
             for (a, b) in pair.iter().zip(&f) {
@@ -739,7 +746,6 @@ pub(super) mod tests {
                     } else {
                         let mut pair = vec![f64::NAN; nx];
                         step_pair(&d, &z[..nx], &z[nx..], &mut pair);
-                        let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
                         assert_eq!(bits(&next), bits(&pair), "{integrator:?} n={n}");
                     }
                     // Entry-wise relative error, with a floor of 1e-3 of the largest
