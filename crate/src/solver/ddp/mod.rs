@@ -428,12 +428,13 @@ impl Ddp {
         let (nx, nu) = (self.nx, self.nu);
         // Full DDP linearises by the closed form (the derivatives of the
         // same F to rounding, 1.5-2.2x cheaper per call natively and more
-        // in wasm) and keeps its iterations and optima on the 2-link presets. iLQR keeps the
-        // automatic-differentiation Jacobian of the model's step: with the
-        // closed form, rolling out the closed form's F or the model's,
-        // chain5's iLQR from its own guess stalls (measure 1.3e-5, then the
-        // iteration limit) instead of converging (BENCHMARKS.md, fourteenth
-        // and fifteenth sessions: chain5's rounding lottery).
+        // in wasm) and keeps its iterations and optima on the 2-link
+        // presets. iLQR keeps the automatic-differentiation Jacobian of the
+        // model's step: with the closed form, rolling out the closed form's
+        // F or the model's, chain5's iLQR from its own guess stalls
+        // (measure 1.3e-5, then the iteration limit) instead of converging
+        // (BENCHMARKS.md, fourteenth and fifteenth sessions: chain5's
+        // rounding lottery).
         let jacobian = match self.variant {
             Variant::Ddp => crate::diff::step::jacobian,
             Variant::Ilqr => crate::diff::step::jacobian_dual,
