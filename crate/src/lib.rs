@@ -6,7 +6,7 @@
 //! * [`diff`]: derivatives by forward-mode automatic differentiation;
 //! * [`problem`] and [`presets`]: the optimal-control problem;
 //! * [`solver`]: PD guess, DDP/iLQR, adjoint, SQP and the KKT check;
-//! * [`trig`]: sin and cos with one argument reduction (for wasm);
+//! * [`trig`]: sin and cos with one argument reduction (the same bits natively and in wasm);
 //! * [`online`]: model-predictive control, and (`--features rapier`)
 //!   [`world`], the chain in an independent physics engine.
 // Index loops mirror the subscripts of the maths they implement (M_ij,

@@ -1,14 +1,20 @@
-//! sin and cos of one angle with one argument reduction.
+//! sin and cos of one angle with one argument reduction, the same bits on
+//! every target.
 //!
 //! Every forward-dynamics call needs (sin φ_i, cos φ_i) of each absolute
-//! link angle. In wasm, `f64::sin_cos` is two separate calls into the Rust
-//! port of musl's libm, each with its own reduction by π/2 (`rem_pio2`):
-//! 15 % of an adjoint solve of seed and 8 % of an iLQR solve in V8 (Node's
-//! CPU profile), against 3–4 % for glibc's `sincos` natively (perf). So wasm uses
-//! [`reduced_sin_cos`] below. Natively glibc stays: its FMA variant beats
-//! this code compiled for baseline x86-64 (with it, DDP solves of seed
-//! and swingup2 took 2–6 % longer in criterion), so native and wasm
-//! results may differ in the last bits, as they did with musl.
+//! link angle, and the platforms' routines differ: in wasm `f64::sin_cos` is
+//! two calls into the Rust port of musl's libm, each with its own reduction
+//! by π/2 (15 % of an adjoint solve of seed and 8 % of an iLQR solve in V8's
+//! profile), natively it is glibc's `sin` and `cos` (or `sincos`, where LLVM
+//! pairs them). Their last bits differ, and on the ill-conditioned chain5
+//! that sent a solve in the page and the same solve in the command-line tool
+//! to different local optima (README, "Open-loop replay"). So every target
+//! takes [`sin_cos`] below, and the page's wasm and the native build compute
+//! the same bits (BENCHMARKS.md, sixteenth session, checks every preset and
+//! solver). Natively it also costs less than glibc on this project's
+//! machines: 1.4–12 % fewer instructions and 0–13 % less time on the 2-link
+//! solves (same session). (The fourth session had measured it 2–6 % slower
+//! natively, on another machine and with the code of then.)
 //!
 //! Method (Cody & Waite 1980, "Software Manual for the Elementary
 //! Functions"): k = round(x · 2/π), r = x − k·π/2 with π/2 split into three
@@ -69,24 +75,10 @@ fn poly(c: &[f64; 8], z: f64, z2: f64, z4: f64) -> f64 {
     (p01 + z2 * p23) + z4 * (p45 + z2 * p67)
 }
 
-/// (sin x, cos x): [`reduced_sin_cos`] in wasm, the platform's `sincos`
-/// natively (see the module doc).
-#[inline]
-pub fn sin_cos(x: f64) -> (f64, f64) {
-    #[cfg(target_arch = "wasm32")]
-    {
-        reduced_sin_cos(x)
-    }
-    #[cfg(not(target_arch = "wasm32"))]
-    {
-        x.sin_cos()
-    }
-}
-
 /// (sin x, cos x), within 2 ulp of the correctly rounded values (or 2e-16
 /// absolute where they are small) for |x| ≤ 8e5; see the module doc.
 #[inline]
-pub fn reduced_sin_cos(x: f64) -> (f64, f64) {
+pub fn sin_cos(x: f64) -> (f64, f64) {
     if x.is_nan() || x.abs() > REDUCE_MAX {
         return x.sin_cos();
     }
@@ -143,7 +135,7 @@ mod tests {
         xs.extend((-2000..2000).map(|k| k as f64 * std::f64::consts::FRAC_PI_4));
         xs.extend([0.0, -0.0, 1e-300, -1e-10, 1e5 + 0.1, -7.5e5, 8.2e5]);
         for &x in &xs {
-            let (s, c) = reduced_sin_cos(x);
+            let (s, c) = sin_cos(x);
             let (ws, wc) = x.sin_cos();
             let e = err_ulp(s, ws).max(err_ulp(c, wc));
             if e > worst.0 {
@@ -157,17 +149,17 @@ mod tests {
     fn identities_and_special_values() {
         for i in 0..10_000 {
             let x = (i as f64 - 5000.0) * 0.0137;
-            let (s, c) = reduced_sin_cos(x);
+            let (s, c) = sin_cos(x);
             assert!((s * s + c * c - 1.0).abs() <= 4.0 * f64::EPSILON, "x = {x}");
-            let (sm, cm) = reduced_sin_cos(-x);
+            let (sm, cm) = sin_cos(-x);
             assert_eq!((sm, cm), (-s, c), "odd sin, even cos at x = {x}");
         }
-        assert_eq!(reduced_sin_cos(0.0), (0.0, 1.0));
-        let (s, c) = reduced_sin_cos(f64::NAN);
+        assert_eq!(sin_cos(0.0), (0.0, 1.0));
+        let (s, c) = sin_cos(f64::NAN);
         assert!(s.is_nan() && c.is_nan());
-        let (s, c) = reduced_sin_cos(f64::INFINITY);
+        let (s, c) = sin_cos(f64::INFINITY);
         assert!(s.is_nan() && c.is_nan());
         // Beyond the reduced range the library routine answers.
-        assert_eq!(reduced_sin_cos(1e12), 1e12f64.sin_cos());
+        assert_eq!(sin_cos(1e12), 1e12f64.sin_cos());
     }
 }

@@ -669,8 +669,17 @@ pub(super) mod tests {
 
     /// The closed-form Euler / semi-implicit Hessian equals the K-pass nested
     /// duals through the whole step (up to rounding), for every link count.
+    ///
+    /// Both solve with M(q), so each is accurate to about κ(M)·ε of the
+    /// largest entry, and the bound is 16 κ(M) ε of it: over these 80 cases
+    /// the largest difference was 3.7 κ(M) ε (κ up to 2.9e3 at n = 5 … 8;
+    /// 2.4 κ(M) ε with glibc's sin and cos, before `trig::sin_cos` was used
+    /// natively too). A fixed 1e-12 had passed with glibc's bits at 0.98e-12
+    /// and failed with the others at 1.17e-12 (n = 7, κ = 1.8e3): it was a
+    /// bound on one rounding pattern, not on the method.
     #[test]
     fn closed_form_hessian_equals_nested_duals() {
+        use crate::model::dynamics::mass_matrix;
         each_affine_case(11, |d, z, rng| {
             let (n, nx, k) = (d.n(), d.nx(), z.len());
             let w: Vec<f64> = (0..nx).map(|_| rng.gen_range(-50.0..50.0)).collect();
@@ -678,10 +687,18 @@ pub(super) mod tests {
             let mut slow = DMatrix::zeros(k, k);
             weighted_hessian(d, &z[..nx], &z[nx..], &w, &mut fast);
             weighted_hessian_nested(d, &z[..nx], &z[nx..], &w, &mut slow);
-            let scale = slow.amax();
+            let mut m = [[0.0; MAX_LINKS]; MAX_LINKS];
+            mass_matrix::<f64, MAX_LINKS>(&d.chain, &z[..n], &mut m);
+            let sv = DMatrix::from_fn(n, n, |i, j| m[i][j]).singular_values();
+            let kappa = sv.max() / sv.min();
+            let tol = 16.0 * kappa * f64::EPSILON * slow.amax();
             for (a, b) in fast.iter().zip(slow.iter()) {
                 let e = (a - b).abs();
-                assert!(e <= 1e-12 * scale, "{:?} n={n}: {a} vs {b}", d.integrator);
+                assert!(
+                    e <= tol,
+                    "{:?} n={n}: {a} vs {b} (κ = {kappa:.3e})",
+                    d.integrator
+                );
             }
         });
     }
