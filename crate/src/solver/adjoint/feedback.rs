@@ -44,6 +44,7 @@ use crate::model::dynamics::inverse_dynamics;
 use crate::model::{MAX_LINKS, MAX_STATE};
 use crate::problem::{Ocp, PdGains};
 use crate::solver::kkt::ACTIVE_TOL;
+use crate::solver::linalg::{cholesky, cholesky_solve, gemm_nn, gemm_tn};
 use nalgebra::DMatrix;
 
 /// Time-varying gains K_t (n × 2n, row-major per step) about x̄, and (after
@@ -75,6 +76,8 @@ struct RiccatiWorkspace {
     kt: DMatrix<f64>,
     atpa: DMatrix<f64>,
     cjac: DMatrix<f64>,
+    chol: DMatrix<f64>,
+    hinv: DMatrix<f64>,
 }
 
 impl Gains {
@@ -96,6 +99,8 @@ impl Gains {
                 kt: DMatrix::zeros(nu, nx),
                 atpa: DMatrix::zeros(nx, nx),
                 cjac: DMatrix::zeros(nx, nx),
+                chol: DMatrix::zeros(nu, nu),
+                hinv: DMatrix::zeros(nu, nu),
             },
         }
     }
@@ -176,11 +181,39 @@ impl Gains {
         self.add_stage_hessian(ocp, rho, q_reg, n, &xs[n * nx..]);
         for t in (0..n).rev() {
             let ws = &mut self.ws;
-            let (a, b) = (&fx[t], &fu[t]);
-            ws.p.mul_to(a, &mut ws.pa);
-            ws.p.mul_to(b, &mut ws.pb);
-            b.tr_mul_to(&ws.pb, &mut ws.h);
-            b.tr_mul_to(&ws.pa, &mut ws.g);
+            let (a, b) = (fx[t].as_slice(), fu[t].as_slice());
+            // The crate's kernels, not nalgebra's products: nalgebra hands
+            // those with every dimension above 5 to matrixmultiply, whose x86
+            // kernels sum in their own order and fuse multiply-adds where the
+            // CPU has FMA, so chain5's gains, and then its adjoint solve,
+            // differed between the native build and the page's wasm
+            // (BENCHMARKS.md, sixteenth session).
+            let p = ws.p.as_slice();
+            gemm_nn((nx, nx, nx), 0.0, p, nx, a, nx, ws.pa.as_mut_slice(), nx);
+            gemm_nn((nx, nx, nu), 0.0, p, nx, b, nx, ws.pb.as_mut_slice(), nx);
+            let (pa, pb) = (ws.pa.as_slice(), ws.pb.as_slice());
+            gemm_tn(
+                (nx, nu, nu),
+                1.0,
+                b,
+                nx,
+                pb,
+                nx,
+                0.0,
+                ws.h.as_mut_slice(),
+                nu,
+            );
+            gemm_tn(
+                (nx, nu, nx),
+                1.0,
+                b,
+                nx,
+                pa,
+                nx,
+                0.0,
+                ws.g.as_mut_slice(),
+                nu,
+            );
             for i in 0..nu {
                 ws.h[(i, i)] += 2.0 * ocp.r[i] * (1.0 + mu);
             }
@@ -208,11 +241,26 @@ impl Gains {
                     ws.h[(j, i)] = s;
                 }
             }
-            let Some(chol) = ws.h.clone().cholesky() else {
+            ws.chol.copy_from(&ws.h);
+            if !cholesky(&mut ws.chol, nu) {
                 return false;
-            };
-            let hinv = chol.inverse();
-            hinv.mul_to(&ws.g, &mut ws.kt);
+            }
+            // H⁻¹ by columns, symmetrised (it is L-BFGS's H₀ block).
+            ws.hinv.fill(0.0);
+            for j in 0..nu {
+                let col = &mut ws.hinv.as_mut_slice()[j * nu..(j + 1) * nu];
+                col[j] = 1.0;
+                cholesky_solve(&ws.chol, nu, col);
+            }
+            for i in 0..nu {
+                for j in 0..i {
+                    let s = 0.5 * (ws.hinv[(i, j)] + ws.hinv[(j, i)]);
+                    ws.hinv[(i, j)] = s;
+                    ws.hinv[(j, i)] = s;
+                }
+            }
+            let (hinv, g) = (ws.hinv.as_slice(), ws.g.as_slice());
+            gemm_nn((nu, nu, nx), 0.0, hinv, nu, g, nu, ws.kt.as_mut_slice(), nu);
             ws.kt.neg_mut();
             let kt = &mut self.k[t * nu * nx..(t + 1) * nu * nx];
             for i in 0..nu {
@@ -223,12 +271,34 @@ impl Gains {
             let hi = &mut self.hinv[t * nu * nu..(t + 1) * nu * nu];
             for i in 0..nu {
                 for j in 0..nu {
-                    hi[i * nu + j] = hinv[(i, j)];
+                    hi[i * nu + j] = ws.hinv[(i, j)];
                 }
             }
             // P_t = Q̃_t + AᵀPA + GᵀK, symmetrised.
-            a.tr_mul_to(&ws.pa, &mut ws.atpa);
-            ws.g.tr_mul_to(&ws.kt, &mut ws.p);
+            let pa = ws.pa.as_slice();
+            gemm_tn(
+                (nx, nx, nx),
+                1.0,
+                a,
+                nx,
+                pa,
+                nx,
+                0.0,
+                ws.atpa.as_mut_slice(),
+                nx,
+            );
+            let (g, kt) = (ws.g.as_slice(), ws.kt.as_slice());
+            gemm_tn(
+                (nu, nx, nx),
+                1.0,
+                g,
+                nu,
+                kt,
+                nu,
+                0.0,
+                ws.p.as_mut_slice(),
+                nx,
+            );
             ws.p += &ws.atpa;
             for i in 0..nx {
                 for j in 0..i {
