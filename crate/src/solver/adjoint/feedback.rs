@@ -74,7 +74,6 @@ struct RiccatiWorkspace {
     h: DMatrix<f64>,
     g: DMatrix<f64>,
     kt: DMatrix<f64>,
-    atpa: DMatrix<f64>,
     cjac: DMatrix<f64>,
     chol: DMatrix<f64>,
     hinv: DMatrix<f64>,
@@ -97,7 +96,6 @@ impl Gains {
                 h: DMatrix::zeros(nu, nu),
                 g: DMatrix::zeros(nu, nx),
                 kt: DMatrix::zeros(nu, nx),
-                atpa: DMatrix::zeros(nx, nx),
                 cjac: DMatrix::zeros(nx, nx),
                 chol: DMatrix::zeros(nu, nu),
                 hinv: DMatrix::zeros(nu, nu),
@@ -192,28 +190,9 @@ impl Gains {
             gemm_nn((nx, nx, nx), 0.0, p, nx, a, nx, ws.pa.as_mut_slice(), nx);
             gemm_nn((nx, nx, nu), 0.0, p, nx, b, nx, ws.pb.as_mut_slice(), nx);
             let (pa, pb) = (ws.pa.as_slice(), ws.pb.as_slice());
-            gemm_tn(
-                (nx, nu, nu),
-                1.0,
-                b,
-                nx,
-                pb,
-                nx,
-                0.0,
-                ws.h.as_mut_slice(),
-                nu,
-            );
-            gemm_tn(
-                (nx, nu, nx),
-                1.0,
-                b,
-                nx,
-                pa,
-                nx,
-                0.0,
-                ws.g.as_mut_slice(),
-                nu,
-            );
+            let (h, g) = (ws.h.as_mut_slice(), ws.g.as_mut_slice());
+            gemm_tn((nx, nu, nu), 1.0, b, nx, pb, nx, 0.0, h, nu);
+            gemm_tn((nx, nu, nx), 1.0, b, nx, pa, nx, 0.0, g, nu);
             for i in 0..nu {
                 ws.h[(i, i)] += 2.0 * ocp.r[i] * (1.0 + mu);
             }
@@ -234,13 +213,7 @@ impl Gains {
                 }
             }
             // Symmetrise against rounding, then invert (n ≤ 8).
-            for i in 0..nu {
-                for j in 0..i {
-                    let s = 0.5 * (ws.h[(i, j)] + ws.h[(j, i)]);
-                    ws.h[(i, j)] = s;
-                    ws.h[(j, i)] = s;
-                }
-            }
+            symmetrise(&mut ws.h);
             ws.chol.copy_from(&ws.h);
             if !cholesky(&mut ws.chol, nu) {
                 return false;
@@ -252,13 +225,7 @@ impl Gains {
                 col[j] = 1.0;
                 cholesky_solve(&ws.chol, nu, col);
             }
-            for i in 0..nu {
-                for j in 0..i {
-                    let s = 0.5 * (ws.hinv[(i, j)] + ws.hinv[(j, i)]);
-                    ws.hinv[(i, j)] = s;
-                    ws.hinv[(j, i)] = s;
-                }
-            }
+            symmetrise(&mut ws.hinv);
             let (hinv, g) = (ws.hinv.as_slice(), ws.g.as_slice());
             gemm_nn((nu, nu, nx), 0.0, hinv, nu, g, nu, ws.kt.as_mut_slice(), nu);
             ws.kt.neg_mut();
@@ -274,39 +241,13 @@ impl Gains {
                     hi[i * nu + j] = ws.hinv[(i, j)];
                 }
             }
-            // P_t = Q̃_t + AᵀPA + GᵀK, symmetrised.
-            let pa = ws.pa.as_slice();
-            gemm_tn(
-                (nx, nx, nx),
-                1.0,
-                a,
-                nx,
-                pa,
-                nx,
-                0.0,
-                ws.atpa.as_mut_slice(),
-                nx,
-            );
-            let (g, kt) = (ws.g.as_slice(), ws.kt.as_slice());
-            gemm_tn(
-                (nu, nx, nx),
-                1.0,
-                g,
-                nu,
-                kt,
-                nu,
-                0.0,
-                ws.p.as_mut_slice(),
-                nx,
-            );
-            ws.p += &ws.atpa;
-            for i in 0..nx {
-                for j in 0..i {
-                    let s = 0.5 * (ws.p[(i, j)] + ws.p[(j, i)]);
-                    ws.p[(i, j)] = s;
-                    ws.p[(j, i)] = s;
-                }
-            }
+            // P_t = Q̃_t + AᵀPA + GᵀK, symmetrised (AᵀPA into P, then GᵀK
+            // added on: P no longer feeds this step's products).
+            let (pa, g, kt) = (ws.pa.as_slice(), ws.g.as_slice(), ws.kt.as_slice());
+            let p = ws.p.as_mut_slice();
+            gemm_tn((nx, nx, nx), 1.0, a, nx, pa, nx, 0.0, p, nx);
+            gemm_tn((nu, nx, nx), 1.0, g, nu, kt, nu, 1.0, p, nx);
+            symmetrise(&mut ws.p);
             if t > 0 {
                 self.add_stage_hessian(ocp, rho, q_reg, t, &xs[t * nx..(t + 1) * nx]);
             }
@@ -430,6 +371,18 @@ impl Gains {
             for j in 0..nx {
                 lam[j] += kt[i * nx + j] * g[i];
             }
+        }
+    }
+}
+
+/// M ← ½ (M + Mᵀ) for a square M: removes the rounding asymmetry of a
+/// product that is symmetric in exact arithmetic.
+fn symmetrise(m: &mut DMatrix<f64>) {
+    for i in 0..m.nrows() {
+        for j in 0..i {
+            let s = 0.5 * (m[(i, j)] + m[(j, i)]);
+            m[(i, j)] = s;
+            m[(j, i)] = s;
         }
     }
 }
