@@ -51,8 +51,21 @@
 
 use crate::model::discrete::Discrete;
 use crate::model::dynamics::{ldl_factor, ldl_substitute_rows, ldl_substitute_rows_reciprocal};
-use crate::model::Integrator;
+use crate::model::{Integrator, MAX_LINKS};
 use nalgebra::DMatrix;
+
+/// The link count n, as the constant N where the dispatch made the
+/// capacity exact (`pair_dispatch` and `step_pair` pick N = n below
+/// MAX_LINKS), so that every loop over the links has a constant trip count.
+#[inline(always)]
+fn links<const N: usize>(d: &Discrete) -> usize {
+    if N < MAX_LINKS {
+        debug_assert_eq!(d.n(), N);
+        N
+    } else {
+        d.n()
+    }
+}
 
 /// (Lᵀ X L)_ab = Σ_{j ≥ a} Σ_{k ≥ b} X_jk, in place, by suffix sums.
 #[inline]
@@ -87,14 +100,46 @@ struct PairTerms<const N: usize> {
     bias: [f64; N],
 }
 
+impl<const N: usize> PairTerms<N> {
+    /// The initial values [`pair_terms`] builds on (zero, and cos 0 = 1
+    /// on the diagonal of `cc`).
+    #[inline(always)]
+    fn new() -> Self {
+        PairTerms {
+            a: [[0.0; N]; N],
+            b: [0.0; N],
+            s: [0.0; N],
+            c: [0.0; N],
+            om: [0.0; N],
+            cc: [[1.0; N]; N],
+            ss: [[0.0; N]; N],
+            m: [[0.0; N]; N],
+            bias: [0.0; N],
+        }
+    }
+}
+
+/// The pair terms at x, written into `p` (fresh from [`PairTerms::new`]).
+/// Into the caller's struct, not returned by value: a returned struct, or
+/// arrays built apart and moved into it, were copies (natively calls of
+/// memcpy; in wasm `memory.copy`, which V8 runs as a call out of the
+/// compiled code; BENCHMARKS.md, seventeenth session).
 #[inline(always)]
-fn pair_terms<const N: usize>(d: &Discrete, x: &[f64]) -> PairTerms<N> {
-    let n = d.n();
-    debug_assert!(n <= N);
+fn pair_terms<const N: usize>(d: &Discrete, x: &[f64], p: &mut PairTerms<N>) {
+    let n = links::<N>(d);
     let links = &d.chain.links;
+    let PairTerms {
+        a,
+        b,
+        s,
+        c,
+        om,
+        cc,
+        ss,
+        m,
+        bias: rhs,
+    } = p;
     // Coefficients of T and V.
-    let mut a = [[0.0; N]; N];
-    let mut b = [0.0; N];
     let mut beyond = 0.0;
     for j in (0..n).rev() {
         let l = &links[j];
@@ -109,8 +154,6 @@ fn pair_terms<const N: usize>(d: &Discrete, x: &[f64]) -> PairTerms<N> {
         }
     }
     // Absolute angles, rates, and the pair terms cos, sin(φ_j − φ_k).
-    let (mut s, mut c) = ([0.0; N], [0.0; N]);
-    let mut om = [0.0; N];
     let (mut phi, mut rate) = (0.0, 0.0);
     for j in 0..n {
         phi += x[j];
@@ -118,8 +161,6 @@ fn pair_terms<const N: usize>(d: &Discrete, x: &[f64]) -> PairTerms<N> {
         (s[j], c[j]) = crate::trig::sin_cos(phi);
         om[j] = rate;
     }
-    let mut cc = [[1.0; N]; N];
-    let mut ss = [[0.0; N]; N];
     for j in 0..n {
         for k in j + 1..n {
             cc[j][k] = c[j] * c[k] + s[j] * s[k];
@@ -129,8 +170,6 @@ fn pair_terms<const N: usize>(d: &Discrete, x: &[f64]) -> PairTerms<N> {
         }
     }
     // M = Lᵀ M_φ L and the bias b = Lᵀ b_φ.
-    let mut m = [[0.0; N]; N];
-    let mut rhs = [0.0; N];
     let g = d.chain.gravity;
     for j in 0..n {
         let mut bias = g * b[j] * c[j];
@@ -143,18 +182,7 @@ fn pair_terms<const N: usize>(d: &Discrete, x: &[f64]) -> PairTerms<N> {
     for j in (0..n.saturating_sub(1)).rev() {
         rhs[j] += rhs[j + 1];
     }
-    congruence(n, &mut m);
-    PairTerms {
-        a,
-        b,
-        s,
-        c,
-        om,
-        cc,
-        ss,
-        m,
-        bias: rhs,
-    }
+    congruence(n, m);
 }
 
 /// q̈ = M⁻¹(u − b) at (x, u) from the pair terms and one LDLᵀ of M: the
@@ -162,31 +190,33 @@ fn pair_terms<const N: usize>(d: &Discrete, x: &[f64]) -> PairTerms<N> {
 /// same operations (a one-column solve does per column what the two-column
 /// one does), so the same bits.
 pub(super) fn acceleration<const N: usize>(d: &Discrete, x: &[f64], u: &[f64]) -> [f64; N] {
-    factored_acceleration::<N>(d, x, u).2
+    factored_acceleration::<N>(d, x, u, &mut PairTerms::new())
 }
 
-/// [`acceleration`] with the pair terms and M's LDLᵀ factors it used.
+/// [`acceleration`], leaving the pair terms it used in `pair` (fresh from
+/// [`PairTerms::new`]) with M factored in place: `pair.m` then holds its
+/// LDLᵀ factors (in place for the reason of [`pair_terms`]).
 #[inline(always)]
 fn factored_acceleration<const N: usize>(
     d: &Discrete,
     x: &[f64],
     u: &[f64],
-) -> (PairTerms<N>, [[f64; N]; N], [f64; N]) {
-    let n = d.n();
+    pair: &mut PairTerms<N>,
+) -> [f64; N] {
+    let n = links::<N>(d);
     debug_assert!(n <= N);
-    let pair = pair_terms::<N>(d, x);
-    let mut m = pair.m;
-    ldl_factor(n, &mut m);
+    pair_terms::<N>(d, x, pair);
+    ldl_factor(n, &mut pair.m);
     let mut rhs = [[0.0; 1]; N];
     for i in 0..n {
         rhs[i][0] = u[i] - pair.bias[i];
     }
-    ldl_substitute_rows(n, &m, &mut rhs);
+    ldl_substitute_rows(n, &pair.m, &mut rhs);
     let mut qdd = [0.0; N];
     for i in 0..n {
         qdd[i] = rhs[i][0];
     }
-    (pair, m, qdd)
+    qdd
 }
 
 /// ∂ID/∂q and ∂ID/∂q̇ at fixed q̈ (row j: torque j), from the pair terms
@@ -199,14 +229,18 @@ fn factored_acceleration<const N: usize>(
 ///     ∂Q_j/∂φ̇_k = 2 A_jk sin d · φ̇_k,
 /// ```
 ///
-/// and the q-derivatives are Lᵀ(·)L of these.
+/// and the q-derivatives are Lᵀ(·)L of these. Written into `id_p` and
+/// `id_v`, which must come zeroed (the caller's arrays, not a returned
+/// pair, for the reason of [`pair_terms`]).
 #[inline(always)]
 fn id_jacobian<const N: usize>(
     n: usize,
     g: f64,
     pair: &PairTerms<N>,
     acc: &[f64; N],
-) -> ([[f64; N]; N], [[f64; N]; N]) {
+    id_p: &mut [[f64; N]; N],
+    id_v: &mut [[f64; N]; N],
+) {
     let PairTerms {
         a,
         b,
@@ -216,8 +250,6 @@ fn id_jacobian<const N: usize>(
         ss,
         ..
     } = pair;
-    let mut id_p = [[0.0; N]; N];
-    let mut id_v = [[0.0; N]; N];
     for j in 0..n {
         id_p[j][j] = -g * b[j] * s[j];
     }
@@ -236,9 +268,8 @@ fn id_jacobian<const N: usize>(
             id_v[k][j] = -2.0 * ajk * sjk * om[j];
         }
     }
-    congruence(n, &mut id_p);
-    congruence(n, &mut id_v);
-    (id_p, id_v)
+    congruence(n, id_p);
+    congruence(n, id_v);
 }
 
 /// F, F_x and F_u from q̈, M's LDLᵀ factors `m` and ∂ID/∂(q, q̇): by the
@@ -254,7 +285,7 @@ fn assemble_jacobian<const N: usize, const K: usize>(
     id_v: &[[f64; N]; N],
     (next, fx, fu): JacobianOut,
 ) {
-    let n = d.n();
+    let n = links::<N>(d);
     let mut ab = [[0.0; K]; N];
     for i in 0..n {
         for k in 0..n {
@@ -278,8 +309,9 @@ pub(super) fn jacobian_euler<const N: usize, const K: usize>(
     u: &[f64],
     out: JacobianOut,
 ) {
-    let n = d.n();
-    let (pair, m, qdd) = factored_acceleration::<N>(d, x, u);
+    let n = links::<N>(d);
+    let mut pair = PairTerms::new();
+    let qdd = factored_acceleration::<N>(d, x, u, &mut pair);
     // φ̈ = L q̈.
     let mut acc = [0.0; N];
     let mut sa = 0.0;
@@ -287,8 +319,9 @@ pub(super) fn jacobian_euler<const N: usize, const K: usize>(
         sa += qdd[j];
         acc[j] = sa;
     }
-    let (id_p, id_v) = id_jacobian(n, d.chain.gravity, &pair, &acc);
-    assemble_jacobian::<N, K>(d, x, &m, &qdd, &id_p, &id_v, out);
+    let (mut id_p, mut id_v) = ([[0.0; N]; N], [[0.0; N]; N]);
+    id_jacobian(n, d.chain.gravity, &pair, &acc, &mut id_p, &mut id_v);
+    assemble_jacobian::<N, K>(d, x, &pair.m, &qdd, &id_p, &id_v, out);
 }
 
 /// Where [`weighted_hessian_euler`] also writes F(x, u), F_x and F_u.
@@ -306,13 +339,15 @@ pub(super) fn weighted_hessian_euler<const N: usize, const K: usize>(
     h: &mut DMatrix<f64>,
     jac: Option<JacobianOut>,
 ) {
-    let n = d.n();
+    let n = links::<N>(d);
     debug_assert!(n <= N);
     let (dt, g) = (d.dt, d.chain.gravity);
-    let pair = pair_terms::<N>(d, x);
-    let (mut m, rhs) = (pair.m, pair.bias);
-    // q̈ and λ by one LDLᵀ of M, as the two columns of one solve.
-    ldl_factor(n, &mut m);
+    let mut pair = PairTerms::new();
+    pair_terms::<N>(d, x, &mut pair);
+    // q̈ and λ by one LDLᵀ of M (in place, as in `factored_acceleration`),
+    // as the two columns of one solve.
+    ldl_factor(n, &mut pair.m);
+    let (m, rhs) = (&pair.m, &pair.bias);
     let mut ql = [[0.0; 2]; N];
     for i in 0..n {
         ql[i][0] = u[i] - rhs[i];
@@ -321,7 +356,7 @@ pub(super) fn weighted_hessian_euler<const N: usize, const K: usize>(
             _ => dt * w[n + i],
         };
     }
-    ldl_substitute_rows(n, &m, &mut ql);
+    ldl_substitute_rows(n, m, &mut ql);
     // φ̈ = L q̈, μ = L λ.
     let (mut acc, mut mu) = ([0.0; N], [0.0; N]);
     let (mut sa, mut sm) = (0.0, 0.0);
@@ -333,7 +368,8 @@ pub(super) fn weighted_hessian_euler<const N: usize, const K: usize>(
     }
     // φ-derivatives: ∂Q/∂φ, ∂Q/∂φ̇ (ID's Jacobian at fixed φ̈), ∂(M_φ μ)/∂φ
     // (G), and the Hessian of S = μᵀQ, each pair (j, k) once.
-    let (id_p, id_v) = id_jacobian(n, g, &pair, &acc);
+    let (mut id_p, mut id_v) = ([[0.0; N]; N], [[0.0; N]; N]);
+    id_jacobian(n, g, &pair, &acc, &mut id_p, &mut id_v);
     let PairTerms {
         a,
         b,
@@ -342,7 +378,7 @@ pub(super) fn weighted_hessian_euler<const N: usize, const K: usize>(
         cc,
         ss,
         ..
-    } = pair;
+    } = &pair;
     let mut gq = [[0.0; N]; N];
     let mut s_pp = [[0.0; N]; N];
     let mut s_pv = [[0.0; N]; N];
@@ -383,14 +419,14 @@ pub(super) fn weighted_hessian_euler<const N: usize, const K: usize>(
         for i in 0..n {
             qdd[i] = ql[i][0];
         }
-        assemble_jacobian::<N, K>(d, x, &m, &qdd, &id_p, &id_v, (next, fx, fu));
+        assemble_jacobian::<N, K>(d, x, m, &qdd, &id_p, &id_v, (next, fx, fu));
     }
     congruence(n, &mut gq);
     congruence(n, &mut s_pp);
     congruence(n, &mut s_pv);
-    // W = M⁻¹ G_q (`gq` is stored by rows, as the solve wants).
-    let mut wm = gq;
-    ldl_substitute_rows(n, &m, &mut wm);
+    // W = M⁻¹ G_q, in place (`gq` is stored by rows, as the solve wants).
+    ldl_substitute_rows(n, m, &mut gq);
+    let wm = &gq;
     let nx = 2 * n;
     let mut vv = 0.0;
     for a_ in (0..n).rev() {
@@ -449,7 +485,8 @@ mod tests {
                 let mut d = random_model(&mut rng, n, Integrator::Euler);
                 d.chain.gravity = rng.gen_range(0.0..20.0);
                 let x: Vec<f64> = (0..2 * n).map(|_| rng.gen_range(-4.0..4.0)).collect();
-                let t = pair_terms::<MAX_LINKS>(&d, &x);
+                let mut t = PairTerms::<MAX_LINKS>::new();
+                pair_terms(&d, &x, &mut t);
                 let mut m = [[0.0; MAX_LINKS]; MAX_LINKS];
                 mass_matrix(&d.chain, &x[..n], &mut m);
                 let mut bias = vec![0.0; n];

@@ -59,6 +59,8 @@ macro_rules! dispatch {
 
 /// Link count n → (N, K = 3N) for the closed-form (pair-term) functions of
 /// [`super::planar`]: exact for n ≤ 5, the `MAX_LINKS` capacity above.
+/// `planar` relies on N = n below `MAX_LINKS` to take n as the constant N
+/// (as does [`step_pair`]'s own match).
 macro_rules! pair_dispatch {
     ($n:expr, $f:ident ( $($arg:expr),* )) => {
         match $n {
