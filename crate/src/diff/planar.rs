@@ -49,23 +49,11 @@
 //! second order; the test against the nested duals of `diff::step` holds it
 //! to rounding for every link count and both schemes.
 
+use super::step::link_count;
 use crate::model::discrete::Discrete;
 use crate::model::dynamics::{ldl_factor, ldl_substitute_rows, ldl_substitute_rows_reciprocal};
-use crate::model::{Integrator, MAX_LINKS};
+use crate::model::Integrator;
 use nalgebra::DMatrix;
-
-/// The link count n, as the constant N where the dispatch made the
-/// capacity exact (`pair_dispatch` and `step_pair` pick N = n below
-/// MAX_LINKS), so that every loop over the links has a constant trip count.
-#[inline(always)]
-fn links<const N: usize>(d: &Discrete) -> usize {
-    if N < MAX_LINKS {
-        debug_assert_eq!(d.n(), N);
-        N
-    } else {
-        d.n()
-    }
-}
 
 /// (Lᵀ X L)_ab = Σ_{j ≥ a} Σ_{k ≥ b} X_jk, in place, by suffix sums.
 #[inline]
@@ -126,7 +114,7 @@ impl<const N: usize> PairTerms<N> {
 /// compiled code; BENCHMARKS.md, seventeenth session).
 #[inline(always)]
 fn pair_terms<const N: usize>(d: &Discrete, x: &[f64], p: &mut PairTerms<N>) {
-    let n = links::<N>(d);
+    let n = link_count::<N>(d);
     let links = &d.chain.links;
     let PairTerms {
         a,
@@ -203,7 +191,7 @@ fn factored_acceleration<const N: usize>(
     u: &[f64],
     pair: &mut PairTerms<N>,
 ) -> [f64; N] {
-    let n = links::<N>(d);
+    let n = link_count::<N>(d);
     debug_assert!(n <= N);
     pair_terms::<N>(d, x, pair);
     ldl_factor(n, &mut pair.m);
@@ -285,7 +273,7 @@ fn assemble_jacobian<const N: usize, const K: usize>(
     id_v: &[[f64; N]; N],
     (next, fx, fu): JacobianOut,
 ) {
-    let n = links::<N>(d);
+    let n = link_count::<N>(d);
     let mut ab = [[0.0; K]; N];
     for i in 0..n {
         for k in 0..n {
@@ -309,7 +297,7 @@ pub(super) fn jacobian_euler<const N: usize, const K: usize>(
     u: &[f64],
     out: JacobianOut,
 ) {
-    let n = links::<N>(d);
+    let n = link_count::<N>(d);
     let mut pair = PairTerms::new();
     let qdd = factored_acceleration::<N>(d, x, u, &mut pair);
     // φ̈ = L q̈.
@@ -339,7 +327,7 @@ pub(super) fn weighted_hessian_euler<const N: usize, const K: usize>(
     h: &mut DMatrix<f64>,
     jac: Option<JacobianOut>,
 ) {
-    let n = links::<N>(d);
+    let n = link_count::<N>(d);
     debug_assert!(n <= N);
     let (dt, g) = (d.dt, d.chain.gravity);
     let mut pair = PairTerms::new();

@@ -43,6 +43,7 @@ use nalgebra::DMatrix;
 /// n = 6 and 7 use the n = 8 instance (unused directions stay zero), which
 /// keeps two of the largest dual-number instances out of the page's wasm
 /// at a cost of at most (24/18) in those rarer sizes.
+/// [`link_count`] relies on the exact ones.
 macro_rules! dispatch {
     ($n:expr, $f:ident ( $($arg:expr),* )) => {
         match $n {
@@ -59,8 +60,7 @@ macro_rules! dispatch {
 
 /// Link count n → (N, K = 3N) for the closed-form (pair-term) functions of
 /// [`super::planar`]: exact for n ≤ 5, the `MAX_LINKS` capacity above.
-/// `planar` relies on N = n below `MAX_LINKS` to take n as the constant N
-/// (as does [`step_pair`]'s own match).
+/// [`link_count`] relies on that.
 macro_rules! pair_dispatch {
     ($n:expr, $f:ident ( $($arg:expr),* )) => {
         match $n {
@@ -72,6 +72,22 @@ macro_rules! pair_dispatch {
             _ => $f::<{ MAX_LINKS }, { 3 * MAX_LINKS }>($($arg),*),
         }
     };
+}
+
+/// The link count n, as the constant N where the dispatch made the
+/// capacity exact (`dispatch`, `pair_dispatch` and [`step_pair`] pick
+/// N = n below `MAX_LINKS`), so that every loop over the links has a
+/// constant trip count: the loops unroll and the small arrays stay out of
+/// memory (BENCHMARKS.md, seventeenth session). Only for functions that
+/// those dispatches reach.
+#[inline(always)]
+pub(super) fn link_count<const N: usize>(d: &Discrete) -> usize {
+    if N < MAX_LINKS {
+        debug_assert_eq!(d.n(), N);
+        N
+    } else {
+        d.n()
+    }
 }
 
 /// F(x, u), F_x and F_u at (x, u). `fx` must be 2n × 2n and `fu` 2n × n.
@@ -147,7 +163,7 @@ fn acceleration_factored<const N: usize>(
     x: &[f64],
     u: &[f64],
 ) -> ([f64; N], [[f64; N]; N]) {
-    let n = d.n();
+    let n = link_count::<N>(d);
     let (mut qdd, mut m) = ([0.0; N], [[0.0; N]; N]);
     forward_dynamics_factored::<f64, N>(&d.chain, &x[..n], &x[n..2 * n], u, &mut qdd[..n], &mut m);
     (qdd, m)
@@ -165,7 +181,8 @@ fn acceleration_jacobian<const K: usize, const N: usize, const X: usize>(
     qdd: &[f64; N],
     m: &[[f64; N]; N],
 ) -> [[f64; K]; N] {
-    let (n, nx, chain) = (d.n(), d.nx(), &d.chain);
+    let (n, chain) = (link_count::<N>(d), &d.chain);
+    let nx = 2 * n;
     let mut zq = [Dual::<f64, X>::constant(0.0); N];
     let mut zqd = [Dual::<f64, X>::constant(0.0); N];
     let mut zqdd = [Dual::<f64, X>::constant(0.0); N];
@@ -236,7 +253,8 @@ pub(super) fn assemble_affine<const K: usize, const N: usize>(
     fx: &mut DMatrix<f64>,
     fu: &mut DMatrix<f64>,
 ) {
-    let (n, nx, dt) = (d.n(), d.nx(), d.dt);
+    let (n, dt) = (link_count::<N>(d), d.dt);
+    let nx = 2 * n;
     // Column-major slices: element indexing of a `DMatrix` (and its
     // `fill`) cost more than the assembly's arithmetic here.
     let (fx, fu) = (fx.as_mut_slice(), fu.as_mut_slice());
