@@ -192,7 +192,6 @@ fn factored_acceleration<const N: usize>(
     pair: &mut PairTerms<N>,
 ) -> [f64; N] {
     let n = link_count::<N>(d);
-    debug_assert!(n <= N);
     pair_terms::<N>(d, x, pair);
     ldl_factor(n, &mut pair.m);
     let mut rhs = [[0.0; 1]; N];
@@ -328,7 +327,6 @@ pub(super) fn weighted_hessian_euler<const N: usize, const K: usize>(
     jac: Option<JacobianOut>,
 ) {
     let n = link_count::<N>(d);
-    debug_assert!(n <= N);
     let (dt, g) = (d.dt, d.chain.gravity);
     let mut pair = PairTerms::new();
     pair_terms::<N>(d, x, &mut pair);
