@@ -68,6 +68,7 @@ test('the wasm package and the native CLI give the same bits on every checked so
       }
       const n = nx / 2;
       assert.equal(us.length, traj.u.length * nu, `${label}: control count`);
+      assert.equal(xs.length, traj.q.length * nx, `${label}: state count`);
       traj.u.forEach((u, t) => u.forEach((v, i) => {
         assert.ok(Object.is(us[t * nu + i], v), `${label}: u[${t}][${i}] ${us[t * nu + i]} against ${v}`);
       }));
