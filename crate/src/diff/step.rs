@@ -13,9 +13,8 @@
 //! For the Euler schemes the SQP and the adjoint method linearise and roll
 //! out one F, the closed form's ([`jacobian`], [`step_pair`]); DDP and iLQR
 //! roll out [`Discrete::step`] (the recursive dynamics of `model`, equal to
-//! it to rounding), and linearise it by [`jacobian`] (DDP) or
-//! [`jacobian_dual`] (iLQR, see `solver::ddp`). Open-loop replays and the
-//! guesses use [`Discrete::step`].
+//! it to rounding) and linearise it by [`jacobian`] too. Open-loop replays
+//! and the guesses use [`Discrete::step`].
 //!
 //! For the two Euler schemes the step is F = (linear in x) + dt·(…)·q̈, so
 //! Σ_i w_i ∇²F_i = Σ_i c_i ∇²q̈_i with c = dt·w_q̇ (explicit) or
@@ -99,8 +98,8 @@ pub(super) fn link_count<const N: usize>(d: &Discrete) -> usize {
 /// method linearise one F. That form takes less time per call than
 /// Newton–Euler in duals natively, and less again in wasm, where the
 /// dual-number code runs relatively slower (BENCHMARKS.md, fourteenth
-/// session). [`jacobian_dual`] is the automatic-differentiation form,
-/// iLQR's and the second formulation the tests hold this one to.
+/// session). [`jacobian_dual`] is the automatic-differentiation form, the
+/// second formulation the tests hold this one to.
 pub fn jacobian(
     d: &Discrete,
     x: &[f64],
@@ -138,7 +137,9 @@ fn jacobian_rk4(
 /// [`jacobian`] by automatic differentiation through [`Discrete::step`]:
 /// F is the step's to the bit. For the Euler schemes only Newton–Euler
 /// runs in duals (`jacobian_affine_k`), for RK4 the whole step (as in
-/// [`jacobian`]). iLQR uses it (see `solver::ddp`).
+/// [`jacobian`]). No solver uses it since the eighteenth session (iLQR did,
+/// see `solver::ddp`); the tests hold the closed form to it and the
+/// benchmarks time both.
 pub fn jacobian_dual(
     d: &Discrete,
     x: &[f64],

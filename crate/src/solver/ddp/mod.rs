@@ -426,23 +426,16 @@ impl Ddp {
     /// F_x, F_u along the current iterate, then J and the violation there.
     fn evaluate(&mut self, ocp: &Ocp) -> Result<(), Failure> {
         let (nx, nu) = (self.nx, self.nu);
-        // Full DDP linearises by the closed form (the derivatives of the
-        // same F to rounding, 1.5-2.2x cheaper per call natively and more
-        // in wasm) and keeps its iterations and optima on the 2-link
-        // presets. iLQR keeps the automatic-differentiation Jacobian of the
-        // model's step: with the closed form, rolling out the closed form's
-        // F or the model's, chain5's iLQR from its own guess stalls
-        // (measure 1.3e-5, then the iteration limit) instead of converging
-        // (BENCHMARKS.md, fourteenth and fifteenth sessions: chain5's
-        // rounding lottery).
-        let jacobian = match self.variant {
-            Variant::Ddp => crate::diff::step::jacobian,
-            Variant::Ilqr => crate::diff::step::jacobian_dual,
-        };
+        // Both variants linearise by the closed form: the derivatives of the
+        // same F to rounding, 1.5-2.2x cheaper per call natively and more in
+        // wasm. iLQR kept the automatic-differentiation Jacobian until the
+        // eighteenth session because with the closed form chain5's iLQR had
+        // stalled; since the sixteenth session's sin and cos (crate::trig)
+        // it converges in both schemes (BENCHMARKS.md, eighteenth session).
         for t in 0..self.steps {
             let x = &self.traj.xs[t * nx..(t + 1) * nx];
             let u = &self.traj.us[t * nu..(t + 1) * nu];
-            jacobian(
+            crate::diff::step::jacobian(
                 &ocp.model,
                 x,
                 u,
