@@ -409,6 +409,25 @@ impl Ocp {
     /// J of a trajectory (flat xs of (N+1)·2n, us of N·n).
     pub fn cost(&self, xs: &[f64], us: &[f64]) -> f64 {
         let (nx, nu) = (self.nx(), self.nu());
+        if self.q.iter().all(|&w| w == 0.0) {
+            // Minimum effort (every preset): each state term q_i d_i² is
+            // +0 for a finite state and does not change the sum, so this is
+            // J to the bit; a non-finite state still makes J NaN, as the
+            // terms would (callgrind: the state terms were 8 % of the
+            // adjoint method's solve of seed).
+            let mut j = 0.0;
+            for u in us.chunks_exact(nu) {
+                let mut c = 0.0;
+                for i in 0..nu {
+                    c += self.r[i] * u[i] * u[i];
+                }
+                j += c;
+            }
+            if !crate::solver::linalg::all_finite(&xs[..self.steps * nx]) {
+                return f64::NAN;
+            }
+            return j + self.terminal_cost(&xs[self.steps * nx..]);
+        }
         let mut j = 0.0;
         for t in 0..self.steps {
             j += self.running_cost(&xs[t * nx..(t + 1) * nx], &us[t * nu..(t + 1) * nu]);
@@ -529,6 +548,37 @@ mod tests {
         let mut p = good;
         p.torque_limit = Some(vec![1.0, 0.0]);
         assert!(p.discretise().is_err());
+    }
+
+    /// The minimum-effort shortcut of `Ocp::cost` gives the bits of the sum
+    /// of running and terminal costs, and a non-finite state still gives a
+    /// non-finite J.
+    #[test]
+    fn effort_only_cost_is_the_full_sum_and_sees_non_finite_states() {
+        let mut soft = presets::preset("seed").unwrap();
+        soft.terminal = Terminal::Soft { weight: 3.0 };
+        for p in [presets::preset("chain5").unwrap(), soft] {
+            let ocp = p.discretise().unwrap();
+            assert!(ocp.q.iter().all(|&w| w == 0.0));
+            let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
+            let xs: Vec<f64> = (0..(n + 1) * nx)
+                .map(|k| (k as f64 * 0.37).sin() * 3.0)
+                .collect();
+            let us: Vec<f64> = (0..n * nu)
+                .map(|k| (k as f64 * 0.11).cos() * 20.0)
+                .collect();
+            let mut full = 0.0;
+            for t in 0..n {
+                full += ocp.running_cost(&xs[t * nx..(t + 1) * nx], &us[t * nu..(t + 1) * nu]);
+            }
+            full += ocp.terminal_cost(&xs[n * nx..]);
+            assert_eq!(ocp.cost(&xs, &us).to_bits(), full.to_bits());
+            for bad in [f64::NAN, f64::INFINITY] {
+                let mut x = xs.clone();
+                x[(n / 2) * nx + 1] = bad;
+                assert!(!ocp.cost(&x, &us).is_finite());
+            }
+        }
     }
 
     #[test]
