@@ -413,8 +413,9 @@ impl Ocp {
             // Minimum effort (every preset): each state term q_i d_i² is
             // +0 for a finite state and does not change the sum, so this is
             // J to the bit; a non-finite state still makes J NaN, as the
-            // terms would (callgrind: the state terms were 8 % of the
-            // adjoint method's solve of seed).
+            // terms would. callgrind: `cost` was 8 % of the adjoint method's
+            // solve of seed, and this takes 4 % of that solve's instructions
+            // off (BENCHMARKS.md, eighteenth session).
             let mut j = 0.0;
             for u in us.chunks_exact(nu) {
                 let mut c = 0.0;
