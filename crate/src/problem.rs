@@ -379,12 +379,19 @@ impl Ocp {
         self.q.iter().any(|&w| w != 0.0)
     }
 
-    /// Running cost ℓ_t = uᵀRu + (x − x_g)ᵀQ(x − x_g).
-    pub fn running_cost(&self, x: &[f64], u: &[f64]) -> f64 {
+    /// The effort uᵀRu of one stage, summed in index order.
+    #[inline]
+    fn effort(&self, u: &[f64]) -> f64 {
         let mut c = 0.0;
         for i in 0..u.len() {
             c += self.r[i] * u[i] * u[i];
         }
+        c
+    }
+
+    /// Running cost ℓ_t = uᵀRu + (x − x_g)ᵀQ(x − x_g).
+    pub fn running_cost(&self, x: &[f64], u: &[f64]) -> f64 {
+        let mut c = self.effort(u);
         for i in 0..x.len() {
             let d = x[i] - self.goal[i];
             c += self.q[i] * d * d;
@@ -418,11 +425,7 @@ impl Ocp {
             // off (BENCHMARKS.md, eighteenth session).
             let mut j = 0.0;
             for u in us.chunks_exact(nu) {
-                let mut c = 0.0;
-                for i in 0..nu {
-                    c += self.r[i] * u[i] * u[i];
-                }
-                j += c;
+                j += self.effort(u);
             }
             if !crate::solver::linalg::all_finite(&xs[..self.steps * nx]) {
                 return f64::NAN;
