@@ -177,6 +177,15 @@ fn pair_terms<const N: usize>(d: &Discrete, x: &[f64], p: &mut PairTerms<N>) {
 /// q̈ that [`weighted_hessian_euler`] forms for its F and F_x, F_u, by the
 /// same operations (a one-column solve does per column what the two-column
 /// one does), so the same bits.
+///
+/// Out of line in wasm, so that each link count is a function of its own:
+/// inlined, `diff::step::step_pair` holds all six instances, and once the
+/// loops were unrolled (`.cargo/config.toml`) Node 20's V8 ran that one large
+/// function at 450 ns a call (n = 5, against 247 before the unrolling) where
+/// each instance on its own took 186 ns; Chromium's V8 ran both forms in
+/// 178–191 ns. Natively the call cost 10 % of a step (129 against 143 ns),
+/// so there it stays inlined.
+#[cfg_attr(target_arch = "wasm32", inline(never))]
 pub(super) fn acceleration<const N: usize>(d: &Discrete, x: &[f64], u: &[f64]) -> [f64; N] {
     factored_acceleration::<N>(d, x, u, &mut PairTerms::new())
 }
