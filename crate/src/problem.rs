@@ -416,7 +416,7 @@ impl Ocp {
     /// J of a trajectory (flat xs of (N+1)·2n, us of N·n).
     pub fn cost(&self, xs: &[f64], us: &[f64]) -> f64 {
         let (nx, nu) = (self.nx(), self.nu());
-        if self.q.iter().all(|&w| w == 0.0) {
+        if !self.has_state_cost() {
             // Minimum effort (every preset): each state term q_i d_i² is
             // +0 for a finite state and does not change the sum, so this is
             // J to the bit; a non-finite state still makes J NaN, as the
@@ -563,7 +563,7 @@ mod tests {
         soft.terminal = Terminal::Soft { weight: 3.0 };
         for p in [presets::preset("chain5").unwrap(), soft] {
             let ocp = p.discretise().unwrap();
-            assert!(ocp.q.iter().all(|&w| w == 0.0));
+            assert!(!ocp.has_state_cost());
             let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
             let xs: Vec<f64> = (0..(n + 1) * nx)
                 .map(|k| (k as f64 * 0.37).sin() * 3.0)
