@@ -6,7 +6,10 @@
 
 use criterion::{black_box, criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
 use nalgebra::DMatrix;
-use spacetime::diff::step::{jacobian, jacobian_dual, weighted_hessian};
+use spacetime::diff::step::{
+    jacobian, jacobian_and_weighted_hessian, jacobian_and_weighted_hessian2, jacobian_dual,
+    weighted_hessian, PairOut,
+};
 use spacetime::model::{Chain, Discrete, Integrator};
 use spacetime::presets::preset;
 use spacetime::solver::pd::pd_guess;
@@ -40,6 +43,47 @@ fn dynamics(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("second_derivatives", n), &n, |b, _| {
             b.iter(|| weighted_hessian(&d, black_box(&x), black_box(&u), &w, &mut h))
         });
+        // The SQP's linearisation per stage, one stage and two at once
+        // (diff::lanes; the lane kernel for n = 5): the pair's time is for
+        // two stages.
+        let x2: Vec<f64> = x.iter().map(|v| v - 0.7).collect();
+        let mut out2 = vec![0.0; 2 * n];
+        g.bench_with_input(BenchmarkId::new("jacobian_and_hessian", n), &n, |b, _| {
+            b.iter(|| {
+                jacobian_and_weighted_hessian(
+                    &d,
+                    black_box(&x),
+                    &u,
+                    &w,
+                    &mut out,
+                    &mut fx,
+                    &mut fu,
+                    &mut h,
+                )
+            })
+        });
+        let (mut fx2, mut fu2, mut h2) = (fx.clone(), fu.clone(), h.clone());
+        g.bench_with_input(
+            BenchmarkId::new("jacobian_and_hessian2 (two stages)", n),
+            &n,
+            |b, _| {
+                b.iter(|| {
+                    let out = PairOut {
+                        next: [&mut out, &mut out2],
+                        fx: [&mut fx, &mut fx2],
+                        fu: [&mut fu, &mut fu2],
+                        h: [&mut h, &mut h2],
+                    };
+                    jacobian_and_weighted_hessian2(
+                        &d,
+                        [black_box(&x), black_box(&x2)],
+                        [&u, &u],
+                        [&w, &w],
+                        out,
+                    )
+                })
+            },
+        );
     }
     g.finish();
 }

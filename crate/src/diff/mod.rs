@@ -2,6 +2,7 @@
 //! differentiation through the one generic implementation in [`crate::model`].
 
 pub mod dual;
+pub mod lanes;
 mod planar;
 pub mod real;
 pub mod step;

@@ -48,24 +48,36 @@
 //! "Analytical Derivatives of Rigid Body Dynamics Algorithms") taken to
 //! second order; the test against the nested duals of `diff::step` holds it
 //! to rounding for every link count and both schemes.
+//!
+//! # One stage or two
+//!
+//! The kernels are written once over a scalar `S`: `f64` for one stage, or
+//! [`F64x2`] for two stages in the two lanes of a SIMD register
+//! (`diff::lanes`), which the SQP's linearisation uses for 5 links
+//! ([`weighted_hessian_euler2`]). Each lane then performs the one-stage
+//! operations on its stage, so the two-stage outputs are the one-stage
+//! bits (tested in `diff::step`).
 
+use super::lanes::{F64x2, Lane, MatrixSink, PairMatrix, Sink};
 use super::step::link_count;
 use crate::model::discrete::Discrete;
 use crate::model::dynamics::{ldl_factor, ldl_substitute_rows, ldl_substitute_rows_reciprocal};
-use crate::model::Integrator;
+use crate::model::{Integrator, MAX_LINKS};
 use nalgebra::DMatrix;
 
 /// (Lᵀ X L)_ab = Σ_{j ≥ a} Σ_{k ≥ b} X_jk, in place, by suffix sums.
 #[inline]
-fn congruence<const N: usize>(n: usize, x: &mut [[f64; N]; N]) {
+fn congruence<S: Lane, const N: usize>(n: usize, x: &mut [[S; N]; N]) {
     for row in x.iter_mut().take(n) {
         for k in (0..n.saturating_sub(1)).rev() {
-            row[k] += row[k + 1];
+            let next = row[k + 1];
+            row[k] += next;
         }
     }
     for j in (0..n.saturating_sub(1)).rev() {
         for b in 0..n {
-            x[j][b] += x[j + 1][b];
+            let next = x[j + 1][b];
+            x[j][b] += next;
         }
     }
 }
@@ -74,35 +86,38 @@ fn congruence<const N: usize>(n: usize, x: &mut [[f64; N]; N]) {
 /// and cosines of the absolute angles and of their differences, the
 /// absolute rates φ̇, and M(q) and the bias b(q, q̇) = C + G assembled from
 /// them. M and b are a second formulation of `model::dynamics` (tested
-/// against its composite-rigid-body M and Newton–Euler bias below).
-struct PairTerms<const N: usize> {
-    a: [[f64; N]; N],
-    b: [f64; N],
-    s: [f64; N],
-    c: [f64; N],
-    om: [f64; N],
-    cc: [[f64; N]; N],
-    ss: [[f64; N]; N],
+/// against its composite-rigid-body M and Newton–Euler bias below). `S` is
+/// `f64` for one stage or [`F64x2`] for two (`diff::lanes`); A and B, the
+/// same for both, are in both lanes.
+struct PairTerms<S, const N: usize> {
+    a: [[S; N]; N],
+    b: [S; N],
+    s: [S; N],
+    c: [S; N],
+    om: [S; N],
+    cc: [[S; N]; N],
+    ss: [[S; N]; N],
     /// M(q), full (both triangles).
-    m: [[f64; N]; N],
-    bias: [f64; N],
+    m: [[S; N]; N],
+    bias: [S; N],
 }
 
-impl<const N: usize> PairTerms<N> {
+impl<S: Lane, const N: usize> PairTerms<S, N> {
     /// The initial values [`pair_terms`] builds on (zero, and cos 0 = 1
     /// on the diagonal of `cc`).
     #[inline(always)]
     fn new() -> Self {
+        let (zero, one) = (S::splat(0.0), S::splat(1.0));
         PairTerms {
-            a: [[0.0; N]; N],
-            b: [0.0; N],
-            s: [0.0; N],
-            c: [0.0; N],
-            om: [0.0; N],
-            cc: [[1.0; N]; N],
-            ss: [[0.0; N]; N],
-            m: [[0.0; N]; N],
-            bias: [0.0; N],
+            a: [[zero; N]; N],
+            b: [zero; N],
+            s: [zero; N],
+            c: [zero; N],
+            om: [zero; N],
+            cc: [[one; N]; N],
+            ss: [[zero; N]; N],
+            m: [[zero; N]; N],
+            bias: [zero; N],
         }
     }
 }
@@ -113,7 +128,7 @@ impl<const N: usize> PairTerms<N> {
 /// memcpy; in wasm `memory.copy`, which V8 runs as a call out of the
 /// compiled code; BENCHMARKS.md, seventeenth session).
 #[inline(always)]
-fn pair_terms<const N: usize>(d: &Discrete, x: &[f64], p: &mut PairTerms<N>) {
+fn pair_terms<S: Lane, const N: usize>(d: &Discrete, x: &[S], p: &mut PairTerms<S, N>) {
     let n = link_count::<N>(d);
     let links = &d.chain.links;
     let PairTerms {
@@ -131,22 +146,22 @@ fn pair_terms<const N: usize>(d: &Discrete, x: &[f64], p: &mut PairTerms<N>) {
     let mut beyond = 0.0;
     for j in (0..n).rev() {
         let l = &links[j];
-        a[j][j] = l.mass * l.com * l.com + l.inertia + l.length * l.length * beyond;
-        b[j] = l.mass * l.com + l.length * beyond;
+        a[j][j] = S::splat(l.mass * l.com * l.com + l.inertia + l.length * l.length * beyond);
+        b[j] = S::splat(l.mass * l.com + l.length * beyond);
         beyond += l.mass;
     }
     for j in 0..n {
         for k in j + 1..n {
-            a[j][k] = links[j].length * b[k];
+            a[j][k] = S::splat(links[j].length) * b[k];
             a[k][j] = a[j][k];
         }
     }
     // Absolute angles, rates, and the pair terms cos, sin(φ_j − φ_k).
-    let (mut phi, mut rate) = (0.0, 0.0);
+    let (mut phi, mut rate) = (S::splat(0.0), S::splat(0.0));
     for j in 0..n {
         phi += x[j];
         rate += x[n + j];
-        (s[j], c[j]) = crate::trig::sin_cos(phi);
+        (s[j], c[j]) = phi.lane_sin_cos();
         om[j] = rate;
     }
     for j in 0..n {
@@ -158,7 +173,7 @@ fn pair_terms<const N: usize>(d: &Discrete, x: &[f64], p: &mut PairTerms<N>) {
         }
     }
     // M = Lᵀ M_φ L and the bias b = Lᵀ b_φ.
-    let g = d.chain.gravity;
+    let g = S::splat(d.chain.gravity);
     for j in 0..n {
         let mut bias = g * b[j] * c[j];
         for k in 0..n {
@@ -168,7 +183,8 @@ fn pair_terms<const N: usize>(d: &Discrete, x: &[f64], p: &mut PairTerms<N>) {
         rhs[j] = bias;
     }
     for j in (0..n.saturating_sub(1)).rev() {
-        rhs[j] += rhs[j + 1];
+        let next = rhs[j + 1];
+        rhs[j] += next;
     }
     congruence(n, m);
 }
@@ -187,28 +203,38 @@ fn pair_terms<const N: usize>(d: &Discrete, x: &[f64], p: &mut PairTerms<N>) {
 /// so there it stays inlined.
 #[cfg_attr(target_arch = "wasm32", inline(never))]
 pub(super) fn acceleration<const N: usize>(d: &Discrete, x: &[f64], u: &[f64]) -> [f64; N] {
-    factored_acceleration::<N>(d, x, u, &mut PairTerms::new())
+    factored_acceleration::<f64, N>(d, x, u, &mut PairTerms::new())
+}
+
+/// Lane l of entry i is `v[l][i]`.
+#[inline(always)]
+fn interleave(v: [&[f64]; 2]) -> [F64x2; 2 * MAX_LINKS] {
+    let mut out = [F64x2::splat(0.0); 2 * MAX_LINKS];
+    for (o, (&a, &b)) in out.iter_mut().zip(v[0].iter().zip(v[1])) {
+        *o = F64x2::new(a, b);
+    }
+    out
 }
 
 /// [`acceleration`], leaving the pair terms it used in `pair` (fresh from
 /// [`PairTerms::new`]) with M factored in place: `pair.m` then holds its
 /// LDLᵀ factors (in place for the reason of [`pair_terms`]).
 #[inline(always)]
-fn factored_acceleration<const N: usize>(
+fn factored_acceleration<S: Lane, const N: usize>(
     d: &Discrete,
-    x: &[f64],
-    u: &[f64],
-    pair: &mut PairTerms<N>,
-) -> [f64; N] {
+    x: &[S],
+    u: &[S],
+    pair: &mut PairTerms<S, N>,
+) -> [S; N] {
     let n = link_count::<N>(d);
-    pair_terms::<N>(d, x, pair);
+    pair_terms::<S, N>(d, x, pair);
     ldl_factor(n, &mut pair.m);
-    let mut rhs = [[0.0; 1]; N];
+    let mut rhs = [[S::splat(0.0); 1]; N];
     for i in 0..n {
         rhs[i][0] = u[i] - pair.bias[i];
     }
     ldl_substitute_rows(n, &pair.m, &mut rhs);
-    let mut qdd = [0.0; N];
+    let mut qdd = [S::splat(0.0); N];
     for i in 0..n {
         qdd[i] = rhs[i][0];
     }
@@ -229,13 +255,13 @@ fn factored_acceleration<const N: usize>(
 /// `id_v`, which must come zeroed (the caller's arrays, not a returned
 /// pair, for the reason of [`pair_terms`]).
 #[inline(always)]
-fn id_jacobian<const N: usize>(
+fn id_jacobian<S: Lane, const N: usize>(
     n: usize,
     g: f64,
-    pair: &PairTerms<N>,
-    acc: &[f64; N],
-    id_p: &mut [[f64; N]; N],
-    id_v: &mut [[f64; N]; N],
+    pair: &PairTerms<S, N>,
+    acc: &[S; N],
+    id_p: &mut [[S; N]; N],
+    id_v: &mut [[S; N]; N],
 ) {
     let PairTerms {
         a,
@@ -247,7 +273,7 @@ fn id_jacobian<const N: usize>(
         ..
     } = pair;
     for j in 0..n {
-        id_p[j][j] = -g * b[j] * s[j];
+        id_p[j][j] = S::splat(-g) * b[j] * s[j];
     }
     for j in 0..n {
         for k in j + 1..n {
@@ -260,8 +286,8 @@ fn id_jacobian<const N: usize>(
             id_p[j][k] -= e_jk;
             id_p[k][k] += e_kj;
             id_p[k][j] -= e_kj;
-            id_v[j][k] = 2.0 * ajk * sjk * om[k];
-            id_v[k][j] = -2.0 * ajk * sjk * om[j];
+            id_v[j][k] = S::splat(2.0) * ajk * sjk * om[k];
+            id_v[k][j] = S::splat(-2.0) * ajk * sjk * om[j];
         }
     }
     congruence(n, id_p);
@@ -272,23 +298,23 @@ fn id_jacobian<const N: usize>(
 /// identity of Carpentier & Mansard (2018), [A B] = ∂q̈/∂(x, u) =
 /// M⁻¹[−ID_q  −ID_q̇  I], one solve of 3n columns.
 #[inline(always)]
-fn assemble_jacobian<const N: usize, const K: usize>(
+fn assemble_jacobian<S: Lane, O: Sink<S> + ?Sized, const N: usize, const K: usize>(
     d: &Discrete,
-    x: &[f64],
-    m: &[[f64; N]; N],
-    qdd: &[f64; N],
-    id_p: &[[f64; N]; N],
-    id_v: &[[f64; N]; N],
-    (next, fx, fu): JacobianOut,
+    x: &[S],
+    m: &[[S; N]; N],
+    qdd: &[S; N],
+    id_p: &[[S; N]; N],
+    id_v: &[[S; N]; N],
+    (next, fx, fu): JacobianSinks<O>,
 ) {
     let n = link_count::<N>(d);
-    let mut ab = [[0.0; K]; N];
+    let mut ab = [[S::splat(0.0); K]; N];
     for i in 0..n {
         for k in 0..n {
             ab[i][k] = -id_p[i][k];
             ab[i][n + k] = -id_v[i][k];
         }
-        ab[i][2 * n + i] = 1.0;
+        ab[i][2 * n + i] = S::splat(1.0);
     }
     ldl_substitute_rows_reciprocal(n, m, &mut ab);
     super::step::assemble_affine(d, x, qdd, &ab, next, fx, fu);
@@ -303,11 +329,11 @@ pub(super) fn jacobian_euler<const N: usize, const K: usize>(
     d: &Discrete,
     x: &[f64],
     u: &[f64],
-    out: JacobianOut,
+    (next, fx, fu): JacobianOut,
 ) {
     let n = link_count::<N>(d);
     let mut pair = PairTerms::new();
-    let qdd = factored_acceleration::<N>(d, x, u, &mut pair);
+    let qdd = factored_acceleration::<f64, N>(d, x, u, &mut pair);
     // φ̈ = L q̈.
     let mut acc = [0.0; N];
     let mut sa = 0.0;
@@ -317,11 +343,16 @@ pub(super) fn jacobian_euler<const N: usize, const K: usize>(
     }
     let (mut id_p, mut id_v) = ([[0.0; N]; N], [[0.0; N]; N]);
     id_jacobian(n, d.chain.gravity, &pair, &acc, &mut id_p, &mut id_v);
-    assemble_jacobian::<N, K>(d, x, &pair.m, &qdd, &id_p, &id_v, out);
+    let sinks = (next, fx.as_mut_slice(), fu.as_mut_slice());
+    assemble_jacobian::<f64, [f64], N, K>(d, x, &pair.m, &qdd, &id_p, &id_v, sinks);
 }
 
 /// Where [`weighted_hessian_euler`] also writes F(x, u), F_x and F_u.
 pub(super) type JacobianOut<'a> = (&'a mut [f64], &'a mut DMatrix<f64>, &'a mut DMatrix<f64>);
+
+/// [`JacobianOut`] as the lane-generic kernels write it: F, then F_x and
+/// F_u column-major (leading dimension 2n), one sink per output.
+type JacobianSinks<'a, O> = (&'a mut O, &'a mut O, &'a mut O);
 
 /// H = Σ_i w_i ∇²F_i(x, u) for the explicit and semi-implicit Euler steps,
 /// ordered (q, q̇, u), for chains of at most N links; with `jac`, also F,
@@ -335,26 +366,91 @@ pub(super) fn weighted_hessian_euler<const N: usize, const K: usize>(
     h: &mut DMatrix<f64>,
     jac: Option<JacobianOut>,
 ) {
+    let jac = jac.map(|(next, fx, fu)| (next, fx.as_mut_slice(), fu.as_mut_slice()));
+    hessian_lanes::<f64, [f64], _, N, K>(d, x, u, w, h, jac);
+}
+
+/// The outputs of `diff::step::jacobian_and_weighted_hessian2`: stage t in
+/// element 0 and stage t + 1 in element 1 of each.
+pub struct PairOut<'a> {
+    pub next: [&'a mut [f64]; 2],
+    pub fx: [&'a mut DMatrix<f64>; 2],
+    pub fu: [&'a mut DMatrix<f64>; 2],
+    pub h: [&'a mut DMatrix<f64>; 2],
+}
+
+/// [`weighted_hessian_euler`] with its Jacobians at two stages at once
+/// (element l of each argument is stage l): each output the bits of the
+/// one-stage call.
+pub(super) fn weighted_hessian_euler2<'a, const N: usize, const K: usize>(
+    d: &Discrete,
+    x: [&[f64]; 2],
+    u: [&[f64]; 2],
+    w: [&[f64]; 2],
+    out: PairOut<'a>,
+) {
+    let n = link_count::<N>(d);
+    let (xs, us, ws) = (interleave(x), interleave(u), interleave(w));
+    // Exact lengths from the constant n (see `PairMatrix`).
+    let (nx, k) = (2 * n, 3 * n);
+    let exact = |m: [&'a mut DMatrix<f64>; 2], len: usize| -> [&'a mut [f64]; 2] {
+        m.map(|m| &mut m.as_mut_slice()[..len])
+    };
+    let mut h = PairMatrix {
+        ld: k,
+        m: exact(out.h, k * k),
+    };
+    let mut fx = exact(out.fx, nx * nx);
+    let mut fu = exact(out.fu, nx * n);
+    let mut next = out.next.map(|v| &mut v[..nx]);
+    hessian_lanes::<F64x2, [&mut [f64]; 2], _, N, K>(
+        d,
+        &xs[..2 * n],
+        &us[..n],
+        &ws[..2 * n],
+        &mut h,
+        Some((&mut next, &mut fx, &mut fu)),
+    );
+}
+
+/// [`weighted_hessian_euler`] for one stage (`S` = `f64`) or two
+/// ([`F64x2`]).
+#[inline(always)]
+fn hessian_lanes<
+    S: Lane,
+    O: Sink<S> + ?Sized,
+    H: MatrixSink<S> + ?Sized,
+    const N: usize,
+    const K: usize,
+>(
+    d: &Discrete,
+    x: &[S],
+    u: &[S],
+    w: &[S],
+    h: &mut H,
+    jac: Option<JacobianSinks<O>>,
+) {
     let n = link_count::<N>(d);
     let (dt, g) = (d.dt, d.chain.gravity);
+    let zero = S::splat(0.0);
     let mut pair = PairTerms::new();
-    pair_terms::<N>(d, x, &mut pair);
+    pair_terms::<S, N>(d, x, &mut pair);
     // q̈ and λ by one LDLᵀ of M (in place, as in `factored_acceleration`),
     // as the two columns of one solve.
     ldl_factor(n, &mut pair.m);
     let (m, rhs) = (&pair.m, &pair.bias);
-    let mut ql = [[0.0; 2]; N];
+    let mut ql = [[zero; 2]; N];
     for i in 0..n {
         ql[i][0] = u[i] - rhs[i];
         ql[i][1] = match d.integrator {
-            Integrator::SemiImplicit => dt * w[n + i] + dt * dt * w[i],
-            _ => dt * w[n + i],
+            Integrator::SemiImplicit => S::splat(dt) * w[n + i] + S::splat(dt * dt) * w[i],
+            _ => S::splat(dt) * w[n + i],
         };
     }
     ldl_substitute_rows(n, m, &mut ql);
     // φ̈ = L q̈, μ = L λ.
-    let (mut acc, mut mu) = ([0.0; N], [0.0; N]);
-    let (mut sa, mut sm) = (0.0, 0.0);
+    let (mut acc, mut mu) = ([zero; N], [zero; N]);
+    let (mut sa, mut sm) = (zero, zero);
     for j in 0..n {
         sa += ql[j][0];
         sm += ql[j][1];
@@ -363,7 +459,7 @@ pub(super) fn weighted_hessian_euler<const N: usize, const K: usize>(
     }
     // φ-derivatives: ∂Q/∂φ, ∂Q/∂φ̇ (ID's Jacobian at fixed φ̈), ∂(M_φ μ)/∂φ
     // (G), and the Hessian of S = μᵀQ, each pair (j, k) once.
-    let (mut id_p, mut id_v) = ([[0.0; N]; N], [[0.0; N]; N]);
+    let (mut id_p, mut id_v) = ([[zero; N]; N], [[zero; N]; N]);
     id_jacobian(n, g, &pair, &acc, &mut id_p, &mut id_v);
     let PairTerms {
         a,
@@ -374,13 +470,14 @@ pub(super) fn weighted_hessian_euler<const N: usize, const K: usize>(
         ss,
         ..
     } = &pair;
-    let mut gq = [[0.0; N]; N];
-    let mut s_pp = [[0.0; N]; N];
-    let mut s_pv = [[0.0; N]; N];
-    let mut s_vv = [0.0; N];
+    let mut gq = [[zero; N]; N];
+    let mut s_pp = [[zero; N]; N];
+    let mut s_pv = [[zero; N]; N];
+    let mut s_vv = [zero; N];
     for j in 0..n {
-        s_pp[j][j] = -g * mu[j] * b[j] * c[j];
+        s_pp[j][j] = S::splat(-g) * mu[j] * b[j] * c[j];
     }
+    let two = S::splat(2.0);
     for j in 0..n {
         for k in j + 1..n {
             let (ajk, cjk, sjk) = (a[j][k], cc[j][k], ss[j][k]);
@@ -399,22 +496,22 @@ pub(super) fn weighted_hessian_euler<const N: usize, const K: usize>(
             s_pp[k][k] += t_dd;
             s_pp[j][k] -= t_dd;
             s_pp[k][j] -= t_dd;
-            let t_jk = 2.0 * mu[j] * ajk * cjk * om[k];
-            let t_kj = 2.0 * mu[k] * ajk * cjk * om[j];
+            let t_jk = two * mu[j] * ajk * cjk * om[k];
+            let t_kj = two * mu[k] * ajk * cjk * om[j];
             s_pv[j][k] += t_jk;
             s_pv[k][k] -= t_jk;
             s_pv[k][j] += t_kj;
             s_pv[j][j] -= t_kj;
-            s_vv[k] += 2.0 * mu[j] * ajk * sjk;
-            s_vv[j] -= 2.0 * mu[k] * ajk * sjk;
+            s_vv[k] += two * mu[j] * ajk * sjk;
+            s_vv[j] -= two * mu[k] * ajk * sjk;
         }
     }
-    if let Some((next, fx, fu)) = jac {
-        let mut qdd = [0.0; N];
+    if let Some(sinks) = jac {
+        let mut qdd = [zero; N];
         for i in 0..n {
             qdd[i] = ql[i][0];
         }
-        assemble_jacobian::<N, K>(d, x, m, &qdd, &id_p, &id_v, (next, fx, fu));
+        assemble_jacobian::<S, O, N, K>(d, x, m, &qdd, &id_p, &id_v, sinks);
     }
     congruence(n, &mut gq);
     congruence(n, &mut s_pp);
@@ -423,40 +520,40 @@ pub(super) fn weighted_hessian_euler<const N: usize, const K: usize>(
     ldl_substitute_rows(n, m, &mut gq);
     let wm = &gq;
     let nx = 2 * n;
-    let mut vv = 0.0;
+    let mut vv = zero;
     for a_ in (0..n).rev() {
         vv += s_vv[a_];
         // S_q̇q̇ = Lᵀ diag(s_vv) L: entry (a, b) is the suffix sum from max(a, b).
         for b_ in 0..=a_ {
-            h[(n + a_, n + b_)] = -vv;
-            h[(n + b_, n + a_)] = -vv;
+            h.set(n + a_, n + b_, -vv);
+            h.set(n + b_, n + a_, -vv);
         }
     }
     // Wᵀ ID_q (n × n) for H_qq; the other blocks directly.
-    let mut wid = [[0.0; N]; N];
+    let mut wid = [[zero; N]; N];
     for p in 0..n {
         for q in 0..n {
-            let (mut wq, mut wv) = (0.0, 0.0);
+            let (mut wq, mut wv) = (zero, zero);
             for i in 0..n {
                 wq += wm[i][p] * id_p[i][q];
                 wv += wm[i][p] * id_v[i][q];
             }
             wid[p][q] = wq;
             let v = -s_pv[p][q] + wv;
-            h[(p, n + q)] = v;
-            h[(n + q, p)] = v;
-            h[(nx + p, q)] = -wm[p][q];
-            h[(q, nx + p)] = -wm[p][q];
-            h[(nx + p, n + q)] = 0.0;
-            h[(n + q, nx + p)] = 0.0;
-            h[(nx + p, nx + q)] = 0.0;
+            h.set(p, n + q, v);
+            h.set(n + q, p, v);
+            h.set(nx + p, q, -wm[p][q]);
+            h.set(q, nx + p, -wm[p][q]);
+            h.set(nx + p, n + q, zero);
+            h.set(n + q, nx + p, zero);
+            h.set(nx + p, nx + q, zero);
         }
     }
     for p in 0..n {
         for q in p..n {
             let v = -s_pp[p][q] + wid[p][q] + wid[q][p];
-            h[(p, q)] = v;
-            h[(q, p)] = v;
+            h.set(p, q, v);
+            h.set(q, p, v);
         }
     }
 }
@@ -480,7 +577,7 @@ mod tests {
                 let mut d = random_model(&mut rng, n, Integrator::Euler);
                 d.chain.gravity = rng.gen_range(0.0..20.0);
                 let x: Vec<f64> = (0..2 * n).map(|_| rng.gen_range(-4.0..4.0)).collect();
-                let mut t = PairTerms::<MAX_LINKS>::new();
+                let mut t = PairTerms::<f64, MAX_LINKS>::new();
                 pair_terms(&d, &x, &mut t);
                 let mut m = [[0.0; MAX_LINKS]; MAX_LINKS];
                 mass_matrix(&d.chain, &x[..n], &mut m);

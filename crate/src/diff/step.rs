@@ -31,7 +31,9 @@
 //! picks it from the run-time link count.
 
 use super::dual::Dual;
-use super::planar::weighted_hessian_euler;
+use super::lanes::{Lane, Sink};
+pub use super::planar::PairOut;
+use super::planar::{weighted_hessian_euler, weighted_hessian_euler2};
 use crate::model::discrete::Discrete;
 use crate::model::dynamics::{forward_dynamics_factored, inverse_dynamics, ldl_substitute_rows};
 use crate::model::{Integrator, MAX_LINKS};
@@ -240,56 +242,66 @@ fn jacobian_affine_k<const K: usize, const N: usize, const X: usize>(
     debug_assert!(d.n() <= N && d.nx() <= X);
     let (qdd, m) = acceleration_factored::<N>(d, x, u);
     let ab = acceleration_jacobian::<K, N, X>(d, x, &qdd, &m);
-    assemble_affine(d, x, &qdd, &ab, next, fx, fu);
+    assemble_affine::<f64, [f64], K, N>(
+        d,
+        x,
+        &qdd,
+        &ab,
+        next,
+        fx.as_mut_slice(),
+        fu.as_mut_slice(),
+    );
 }
 
 /// F, F_x and F_u of an Euler scheme from q̈ and [A B] = ∂q̈/∂(x, u) by rows
-/// (`ab[i][k]`, k over (x, u)) at (x, u).
-pub(super) fn assemble_affine<const K: usize, const N: usize>(
+/// (`ab[i][k]`, k over (x, u)) at (x, u), for one stage (`S` = `f64`) or
+/// two (`diff::lanes`): `fx`, `fu` column-major with leading dimension 2n.
+pub(super) fn assemble_affine<S: Lane, O: Sink<S> + ?Sized, const K: usize, const N: usize>(
     d: &Discrete,
-    x: &[f64],
-    qdd: &[f64; N],
-    ab: &[[f64; K]; N],
-    next: &mut [f64],
-    fx: &mut DMatrix<f64>,
-    fu: &mut DMatrix<f64>,
+    x: &[S],
+    qdd: &[S; N],
+    ab: &[[S; K]; N],
+    next: &mut O,
+    fx: &mut O,
+    fu: &mut O,
 ) {
-    let (n, dt) = (link_count::<N>(d), d.dt);
+    let (n, dt) = (link_count::<N>(d), S::splat(d.dt));
     let nx = 2 * n;
     // Column-major slices: element indexing of a `DMatrix` (and its
     // `fill`) cost more than the assembly's arithmetic here.
-    let (fx, fu) = (fx.as_mut_slice(), fu.as_mut_slice());
-    fx.fill(0.0);
-    fu.fill(0.0);
+    fx.clear();
+    fu.clear();
     advance(d, x, qdd, next);
+    let (zero, one) = (S::splat(0.0), S::splat(1.0));
     match d.integrator {
         Integrator::SemiImplicit => {
             // v = q̇ + dt q̈, q' = q + dt v: ∂v = [0 I] + dt [A B],
             // ∂q' = [I 0] + dt ∂v.
             for i in 0..n {
                 for (k, &aik) in ab[i][..nx].iter().enumerate() {
-                    let dv = dt * aik + if k == n + i { 1.0 } else { 0.0 };
-                    fx[k * nx + n + i] = dv;
-                    fx[k * nx + i] = dt * dv + if k == i { 1.0 } else { 0.0 };
+                    let dv = dt * aik + if k == n + i { one } else { zero };
+                    fx.put(k * nx + n + i, dv);
+                    fx.put(k * nx + i, dt * dv + if k == i { one } else { zero });
                 }
                 for (j, &bij) in ab[i][nx..nx + n].iter().enumerate() {
                     let dv = dt * bij;
-                    fu[j * nx + n + i] = dv;
-                    fu[j * nx + i] = dt * dv;
+                    fu.put(j * nx + n + i, dv);
+                    fu.put(j * nx + i, dt * dv);
                 }
             }
         }
         _ => {
             // x' = x + dt [q̇; q̈].
             for i in 0..n {
-                fx[i * nx + i] = 1.0;
-                fx[(n + i) * nx + i] = dt;
+                fx.put(i * nx + i, one);
+                fx.put((n + i) * nx + i, dt);
                 for (k, &aik) in ab[i][..nx].iter().enumerate() {
-                    fx[k * nx + n + i] = dt * aik;
+                    // The diagonal of the q̇ block is 1 + dt·a, added last.
+                    let v = dt * aik;
+                    fx.put(k * nx + n + i, if k == n + i { v + one } else { v });
                 }
-                fx[(n + i) * nx + n + i] += 1.0;
                 for (j, &bij) in ab[i][nx..nx + n].iter().enumerate() {
-                    fu[j * nx + n + i] = dt * bij;
+                    fu.put(j * nx + n + i, dt * bij);
                 }
             }
         }
@@ -368,6 +380,40 @@ pub fn jacobian_and_weighted_hessian(
     }
 }
 
+/// Whether [`jacobian_and_weighted_hessian2`] runs the two-lane kernel for
+/// `d` (5 links, either Euler scheme); elsewhere it is two one-stage calls,
+/// and a stage loop is better off calling those itself.
+pub fn has_stage_pairs(d: &Discrete) -> bool {
+    matches!(d.integrator, Integrator::Euler | Integrator::SemiImplicit) && d.n() == 5
+}
+
+/// [`jacobian_and_weighted_hessian`] at two stages at once (element l of
+/// each argument is stage l), for the stage loops of a linearisation: where
+/// [`has_stage_pairs`], the pair-term kernels run both stages in the two
+/// lanes of one register (`diff::lanes`), each output the bits of the
+/// one-stage call; otherwise it is two one-stage calls. Only for 5 links:
+/// at 2 links the kernel took 0.72× the time of two calls but its wasm
+/// (10 KB of the page's gzipped 400 KB budget) did not fit.
+pub fn jacobian_and_weighted_hessian2(
+    d: &Discrete,
+    x: [&[f64]; 2],
+    u: [&[f64]; 2],
+    w: [&[f64]; 2],
+    out: PairOut,
+) {
+    match (d.integrator, d.n()) {
+        (Integrator::Euler | Integrator::SemiImplicit, 5) => {
+            weighted_hessian_euler2::<5, 15>(d, x, u, w, out)
+        }
+        _ => {
+            let PairOut { next, fx, fu, h } = out;
+            for (l, (((next, fx), fu), h)) in next.into_iter().zip(fx).zip(fu).zip(h).enumerate() {
+                jacobian_and_weighted_hessian(d, x[l], u[l], w[l], next, fx, fu, h);
+            }
+        }
+    }
+}
+
 /// F(x, u) with q̈ from the pair terms ([`super::planar`]) for the two Euler
 /// schemes; RK4 takes [`Discrete::step`]. It is the F of
 /// [`jacobian_and_weighted_hessian`] to the bit, and [`Discrete::step`]'s
@@ -399,20 +445,25 @@ pub fn step_pair(d: &Discrete, x: &[f64], u: &[f64], next: &mut [f64]) {
 /// v = q̇ + dt q̈, q' = q + dt v (the F of [`assemble_affine`] and of
 /// [`step_pair`]).
 #[inline(always)]
-fn advance<const N: usize>(d: &Discrete, x: &[f64], qdd: &[f64; N], next: &mut [f64]) {
-    let (n, dt) = (d.n(), d.dt);
+fn advance<S: Lane, O: Sink<S> + ?Sized, const N: usize>(
+    d: &Discrete,
+    x: &[S],
+    qdd: &[S; N],
+    next: &mut O,
+) {
+    let (n, dt) = (link_count::<N>(d), S::splat(d.dt));
     match d.integrator {
         Integrator::SemiImplicit => {
             for i in 0..n {
                 let v = x[n + i] + qdd[i] * dt;
-                next[n + i] = v;
-                next[i] = x[i] + v * dt;
+                next.put(n + i, v);
+                next.put(i, x[i] + v * dt);
             }
         }
         _ => {
             for i in 0..n {
-                next[i] = x[i] + x[n + i] * dt;
-                next[n + i] = x[n + i] + qdd[i] * dt;
+                next.put(i, x[i] + x[n + i] * dt);
+                next.put(n + i, x[n + i] + qdd[i] * dt);
             }
         }
     }
@@ -748,6 +799,103 @@ pub(super) mod tests {
             }
             assert_eq!(next, step_z(d, z), "F itself is the plain step's");
         });
+    }
+
+    /// The two-stage kernel gives each stage exactly the bits of the
+    /// one-stage call (F, F_x, F_u and the weighted Hessian; F is also
+    /// `step_pair`'s, which the line search uses), for every link count and
+    /// integrator: n = 5 under the Euler schemes runs the lane kernel,
+    /// everything else the one-stage fallback. The two stages are drawn
+    /// independently, so that their angles fall in different quadrants of
+    /// the sine and cosine.
+    #[test]
+    fn stage_pairs_are_the_one_stage_bits() {
+        let mut rng = StdRng::seed_from_u64(77);
+        for integrator in [Integrator::Euler, Integrator::SemiImplicit, Integrator::Rk4] {
+            for n in 1..=MAX_LINKS {
+                for _ in 0..20 {
+                    let d = random_model(&mut rng, n, integrator);
+                    let (nx, nu) = (d.nx(), d.nu());
+                    let mut draw = |len: usize, r: f64| -> Vec<f64> {
+                        (0..len).map(|_| rng.gen_range(-r..r)).collect()
+                    };
+                    let x = [draw(nx, 12.0), draw(nx, 12.0)];
+                    let u = [draw(nu, 40.0), draw(nu, 40.0)];
+                    let w = [draw(nx, 1e3), draw(nx, 1e3)];
+                    let mut one = [vec![0.0; nx], vec![0.0; nx]];
+                    let mut fx1 = [DMatrix::zeros(nx, nx), DMatrix::zeros(nx, nx)];
+                    let mut fu1 = [DMatrix::zeros(nx, nu), DMatrix::zeros(nx, nu)];
+                    let mut h1 = [
+                        DMatrix::zeros(nx + nu, nx + nu),
+                        DMatrix::zeros(nx + nu, nx + nu),
+                    ];
+                    let mut step1 = [vec![0.0; nx], vec![0.0; nx]];
+                    for l in 0..2 {
+                        jacobian_and_weighted_hessian(
+                            &d,
+                            &x[l],
+                            &u[l],
+                            &w[l],
+                            &mut one[l],
+                            &mut fx1[l],
+                            &mut fu1[l],
+                            &mut h1[l],
+                        );
+                        step_pair(&d, &x[l], &u[l], &mut step1[l]);
+                    }
+                    // Outputs start as NaN, so that an entry left unwritten shows.
+                    let nan = |r: usize, c: usize| DMatrix::from_element(r, c, f64::NAN);
+                    let mut two = [vec![f64::NAN; nx], vec![f64::NAN; nx]];
+                    let [mut fxa, mut fxb] = [nan(nx, nx), nan(nx, nx)];
+                    let [mut fua, mut fub] = [nan(nx, nu), nan(nx, nu)];
+                    let [mut ha, mut hb] = [nan(nx + nu, nx + nu), nan(nx + nu, nx + nu)];
+                    let [ta, tb] = &mut two;
+                    jacobian_and_weighted_hessian2(
+                        &d,
+                        [&x[0], &x[1]],
+                        [&u[0], &u[1]],
+                        [&w[0], &w[1]],
+                        PairOut {
+                            next: [ta, tb],
+                            fx: [&mut fxa, &mut fxb],
+                            fu: [&mut fua, &mut fub],
+                            h: [&mut ha, &mut hb],
+                        },
+                    );
+                    let case = format!("{integrator:?} n={n}");
+                    for (l, (fx, fu, h)) in [(&fxa, &fua, &ha), (&fxb, &fub, &hb)]
+                        .into_iter()
+                        .enumerate()
+                    {
+                        assert_eq!(bits(&two[l]), bits(&one[l]), "{case} F, stage {l}");
+                        assert_eq!(
+                            bits(fx.as_slice()),
+                            bits(fx1[l].as_slice()),
+                            "{case} F_x, stage {l}"
+                        );
+                        assert_eq!(
+                            bits(fu.as_slice()),
+                            bits(fu1[l].as_slice()),
+                            "{case} F_u, stage {l}"
+                        );
+                        assert_eq!(
+                            bits(h.as_slice()),
+                            bits(h1[l].as_slice()),
+                            "{case} H, stage {l}"
+                        );
+                        // For RK4, F comes from the duals' real parts, the
+                        // step's to rounding (tested below).
+                        if integrator != Integrator::Rk4 {
+                            assert_eq!(
+                                bits(&two[l]),
+                                bits(&step1[l]),
+                                "{case} F is the step's, stage {l}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
     }
 
     #[test]

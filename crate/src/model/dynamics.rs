@@ -19,6 +19,7 @@
 //!   roots, so any [`Real`] works).
 
 use super::chain::{Chain, MAX_LINKS};
+use crate::diff::lanes::Lane;
 use crate::diff::Real;
 
 type Vec2<T> = [T; 2];
@@ -187,14 +188,14 @@ fn composite_inertia<T: Real, const L: usize>(
 /// Overwrites the leading n × n block of symmetric positive definite `m`
 /// (lower triangle read) by its LDLᵀ factors: L strictly below the
 /// diagonal, D on it.
-pub fn ldl_factor<T: Real, const L: usize>(n: usize, m: &mut [[T; L]; L]) {
+pub fn ldl_factor<T: Lane, const L: usize>(n: usize, m: &mut [[T; L]; L]) {
     for j in 0..n {
         let mut d = m[j][j];
         for k in 0..j {
             d -= m[j][k] * m[j][k] * m[k][k];
         }
         m[j][j] = d;
-        let inv = T::one() / d;
+        let inv = T::splat(1.0) / d;
         for i in j + 1..n {
             let mut v = m[i][j];
             for k in 0..j {
@@ -230,12 +231,12 @@ pub fn ldl_substitute<T: Real, const L: usize>(n: usize, m: &[[T; L]; L], b: &mu
 /// [`ldl_substitute`] in the same order, so the results are the same bits;
 /// the derivatives need 3n solves with one M per step, one call each had
 /// cost a twelfth of a chain5 SQP solve (callgrind).
-pub fn ldl_substitute_rows<const L: usize, const C: usize>(
+pub fn ldl_substitute_rows<S: Lane, const L: usize, const C: usize>(
     n: usize,
-    m: &[[f64; L]; L],
-    b: &mut [[f64; C]; L],
+    m: &[[S; L]; L],
+    b: &mut [[S; C]; L],
 ) {
-    substitute_rows::<L, C, false>(n, m, b);
+    substitute_rows::<S, L, C, false>(n, m, b);
 }
 
 /// [`ldl_substitute_rows`] with the diagonal applied as one reciprocal per
@@ -247,19 +248,19 @@ pub fn ldl_substitute_rows<const L: usize, const C: usize>(
 /// Jacobians and Hessians, whose chain5 paths a rounding-level change
 /// re-rolls (with this variant everywhere chain5's iLQR stopped at its
 /// 10,000-iteration limit).
-pub fn ldl_substitute_rows_reciprocal<const L: usize, const C: usize>(
+pub fn ldl_substitute_rows_reciprocal<S: Lane, const L: usize, const C: usize>(
     n: usize,
-    m: &[[f64; L]; L],
-    b: &mut [[f64; C]; L],
+    m: &[[S; L]; L],
+    b: &mut [[S; C]; L],
 ) {
-    substitute_rows::<L, C, true>(n, m, b);
+    substitute_rows::<S, L, C, true>(n, m, b);
 }
 
 #[inline(always)]
-fn substitute_rows<const L: usize, const C: usize, const RECIPROCAL: bool>(
+fn substitute_rows<S: Lane, const L: usize, const C: usize, const RECIPROCAL: bool>(
     n: usize,
-    m: &[[f64; L]; L],
-    b: &mut [[f64; C]; L],
+    m: &[[S; L]; L],
+    b: &mut [[S; C]; L],
 ) {
     for i in 0..n {
         let (done, rest) = b.split_at_mut(i);
@@ -275,13 +276,13 @@ fn substitute_rows<const L: usize, const C: usize, const RECIPROCAL: bool>(
     for i in 0..n {
         let d = m[i][i];
         if RECIPROCAL {
-            let inv = 1.0 / d;
+            let inv = S::splat(1.0) / d;
             for x in b[i].iter_mut() {
                 *x *= inv;
             }
         } else {
             for x in b[i].iter_mut() {
-                *x /= d;
+                *x = *x / d;
             }
         }
     }

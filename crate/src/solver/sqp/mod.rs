@@ -23,7 +23,9 @@
 //!    inner solve per iteration); `exact_qp_constraints` meets them exactly
 //!    with m + 1 right-hand sides and an m × m Schur complement. The
 //!    Jacobians and the curvature Σ λᵀ∇²F come from one evaluation per stage
-//!    (`diff::step::jacobian_and_weighted_hessian`), and the line search
+//!    (`diff::step::jacobian_and_weighted_hessian`; for 5 links two stages
+//!    per evaluation, one in each lane of a SIMD register, `diff::lanes`,
+//!    the same bits), and the line search
 //!    evaluates F at its trial points from the same pair terms
 //!    (`diff::step::step_pair`), so that both see one F (the model's
 //!    `Discrete::step` is the same F to rounding). Convexification: if a
@@ -89,7 +91,10 @@ pub use settings::SqpSettings;
 use super::kkt::projected_residual;
 use super::linalg::all_finite;
 use super::{Failure, Measures, Method, Trajectory};
-use crate::diff::step::{jacobian, jacobian_and_weighted_hessian, step_pair, weighted_hessian};
+use crate::diff::step::{
+    has_stage_pairs, jacobian, jacobian_and_weighted_hessian, jacobian_and_weighted_hessian2,
+    step_pair, weighted_hessian, PairOut,
+};
 use crate::model::{Integrator, MAX_STATE};
 use crate::problem::Ocp;
 use merit::{Merit, Multipliers};
@@ -116,6 +121,7 @@ pub struct Sqp {
     /// Defects and constraint residuals of the trial point.
     trial_d: Vec<f64>,
     trial_c: Vec<f64>,
+    /// F(x_t, u_t) of one stage, or of two in the stage-pair kernels.
     next: Vec<f64>,
     chess: DMatrix<f64>,
     cost: f64,
@@ -181,7 +187,7 @@ impl Sqp {
             side: vec![0; n * nu],
             trial_d: vec![0.0; n * nx],
             trial_c: vec![0.0; m],
-            next: vec![0.0; nx],
+            next: vec![0.0; 2 * nx],
             chess: DMatrix::zeros(nx, nx),
             cost: 0.0,
             violation: 0.0,
@@ -215,15 +221,57 @@ impl Sqp {
         // multipliers were updated with the step.
         let with_hessians =
             self.settings.exact_hessian && self.settings.exact_hessian_kkt == f64::INFINITY;
-        for t in 0..n {
+        // Two stages at once where the lane kernels apply and both carry
+        // curvature (every stage after the first iteration): diff::lanes,
+        // the same bits. The rest, or all if a λ_{t+1} is zero, one by one.
+        let nonzero = |lam: &[f64]| lam.iter().any(|&v| v != 0.0);
+        let mut t = 0;
+        if with_hessians && has_stage_pairs(&ocp.model) {
+            while t + 1 < n {
+                let (lam, lam1) = (
+                    &self.lam[t * nx..(t + 1) * nx],
+                    &self.lam[(t + 1) * nx..(t + 2) * nx],
+                );
+                if !(nonzero(lam) && nonzero(lam1)) {
+                    break;
+                }
+                let (n0, n1) = self.next.split_at_mut(nx);
+                let [a0, a1] = &mut lq.a[t..t + 2] else {
+                    unreachable!()
+                };
+                let [b0, b1] = &mut lq.b[t..t + 2] else {
+                    unreachable!()
+                };
+                let [h0, h1] = &mut lq.h[t..t + 2] else {
+                    unreachable!()
+                };
+                jacobian_and_weighted_hessian2(
+                    &ocp.model,
+                    [traj.x(t), traj.x(t + 1)],
+                    [traj.u(t), traj.u(t + 1)],
+                    [lam, lam1],
+                    PairOut {
+                        next: [n0, &mut n1[..nx]],
+                        fx: [a0, a1],
+                        fu: [b0, b1],
+                        h: [h0, h1],
+                    },
+                );
+                viol = viol.max(stage_terms(ocp, traj, t, &self.next[..nx], lq));
+                viol = viol.max(stage_terms(ocp, traj, t + 1, &self.next[nx..], lq));
+                t += 2;
+            }
+        }
+        for t in t..n {
             let lam = &self.lam[t * nx..(t + 1) * nx];
-            if with_hessians && lam.iter().any(|&v| v != 0.0) {
+            let next = &mut self.next[..nx];
+            if with_hessians && nonzero(lam) {
                 jacobian_and_weighted_hessian(
                     &ocp.model,
                     traj.x(t),
                     traj.u(t),
                     lam,
-                    &mut self.next,
+                    next,
                     &mut lq.a[t],
                     &mut lq.b[t],
                     &mut lq.h[t],
@@ -233,7 +281,7 @@ impl Sqp {
                     &ocp.model,
                     traj.x(t),
                     traj.u(t),
-                    &mut self.next,
+                    next,
                     &mut lq.a[t],
                     &mut lq.b[t],
                 );
@@ -243,7 +291,7 @@ impl Sqp {
             }
             let x1 = traj.x(t + 1);
             for i in 0..nx {
-                let d = self.next[i] - x1[i];
+                let d = next[i] - x1[i];
                 lq.d[t * nx + i] = d;
                 viol = viol.max(d.abs());
             }
@@ -403,7 +451,7 @@ impl Sqp {
             self.trial_d.fill(0.0);
         } else {
             for t in 0..n {
-                step_pair(&ocp.model, traj.x(t), traj.u(t), &mut self.next);
+                step_pair(&ocp.model, traj.x(t), traj.u(t), &mut self.next[..nx]);
                 let x1 = traj.x(t + 1);
                 for i in 0..nx {
                     self.trial_d[t * nx + i] = self.next[i] - x1[i];
@@ -536,6 +584,29 @@ impl Sqp {
             }
         }
     }
+}
+
+/// Stage s's defects d_s = F(x_s, u_s) − x_{s+1} (F in `next`) and cost
+/// gradient into `lq`; returns max |d_s|.
+#[inline(always)]
+fn stage_terms(ocp: &Ocp, traj: &Trajectory, s: usize, next: &[f64], lq: &mut LqProblem) -> f64 {
+    let (nx, nu) = (ocp.nx(), ocp.nu());
+    let k = nx + nu;
+    let mut viol: f64 = 0.0;
+    let x1 = traj.x(s + 1);
+    for i in 0..nx {
+        let d = next[i] - x1[i];
+        lq.d[s * nx + i] = d;
+        viol = viol.max(d.abs());
+    }
+    let (x, u) = (traj.x(s), traj.u(s));
+    for i in 0..nx {
+        lq.g[s * k + i] = 2.0 * ocp.q[i] * (x[i] - ocp.goal[i]);
+    }
+    for i in 0..nu {
+        lq.g[s * k + nx + i] = 2.0 * ocp.r[i] * u[i];
+    }
+    viol
 }
 
 fn non_finite(what: &str) -> Failure {
