@@ -401,8 +401,16 @@ pub fn jacobian_and_weighted_hessian2(
     w: [&[f64]; 2],
     out: PairOut,
 ) {
+    // The lane kernel writes column-major with the leading dimensions of
+    // exactly sized outputs (`lanes::PairMatrix`); other shapes, which the
+    // one-stage call indexes by (row, column), take that path.
+    let (nx, nu) = (d.nx(), d.nu());
+    let exact = out.next.iter().all(|v| v.len() >= nx)
+        && out.fx.iter().all(|m| m.shape() == (nx, nx))
+        && out.fu.iter().all(|m| m.shape() == (nx, nu))
+        && out.h.iter().all(|m| m.shape() == (nx + nu, nx + nu));
     match (d.integrator, d.n()) {
-        (Integrator::Euler | Integrator::SemiImplicit, 5) => {
+        (Integrator::Euler | Integrator::SemiImplicit, 5) if exact => {
             weighted_hessian_euler2::<5, 15>(d, x, u, w, out)
         }
         _ => {
@@ -896,6 +904,70 @@ pub(super) mod tests {
                 }
             }
         }
+    }
+
+    /// Outputs of other shapes than the exact ones (here an H one row and
+    /// column larger, as a caller's workspace might be) take the one-stage
+    /// path, which indexes them by (row, column): the same entries as two
+    /// one-stage calls, the extra ones untouched.
+    #[test]
+    fn stage_pairs_with_larger_outputs_are_the_one_stage_results() {
+        let mut rng = StdRng::seed_from_u64(78);
+        let d = random_model(&mut rng, 5, Integrator::Euler);
+        let (nx, nu) = (d.nx(), d.nu());
+        let k = nx + nu;
+        let x: Vec<Vec<f64>> = (0..2)
+            .map(|_| (0..nx).map(|_| rng.gen_range(-3.0..3.0)).collect())
+            .collect();
+        let u: Vec<Vec<f64>> = (0..2)
+            .map(|_| (0..nu).map(|_| rng.gen_range(-9.0..9.0)).collect())
+            .collect();
+        let w: Vec<Vec<f64>> = (0..2)
+            .map(|_| (0..nx).map(|_| rng.gen_range(-9.0..9.0)).collect())
+            .collect();
+        let mut want = [
+            DMatrix::from_element(k + 1, k + 1, 7.0),
+            DMatrix::from_element(k + 1, k + 1, 7.0),
+        ];
+        let (mut next, mut fx, mut fu) = (
+            vec![0.0; nx],
+            DMatrix::zeros(nx, nx),
+            DMatrix::zeros(nx, nu),
+        );
+        for l in 0..2 {
+            jacobian_and_weighted_hessian(
+                &d,
+                &x[l],
+                &u[l],
+                &w[l],
+                &mut next,
+                &mut fx,
+                &mut fu,
+                &mut want[l],
+            );
+        }
+        let [mut ha, mut hb] = [
+            DMatrix::from_element(k + 1, k + 1, 7.0),
+            DMatrix::from_element(k + 1, k + 1, 7.0),
+        ];
+        let (mut n0, mut n1) = (vec![0.0; nx], vec![0.0; nx]);
+        let [mut fx0, mut fx1] = [DMatrix::zeros(nx, nx), DMatrix::zeros(nx, nx)];
+        let [mut fu0, mut fu1] = [DMatrix::zeros(nx, nu), DMatrix::zeros(nx, nu)];
+        jacobian_and_weighted_hessian2(
+            &d,
+            [&x[0], &x[1]],
+            [&u[0], &u[1]],
+            [&w[0], &w[1]],
+            PairOut {
+                next: [&mut n0, &mut n1],
+                fx: [&mut fx0, &mut fx1],
+                fu: [&mut fu0, &mut fu1],
+                h: [&mut ha, &mut hb],
+            },
+        );
+        assert_eq!(bits(ha.as_slice()), bits(want[0].as_slice()));
+        assert_eq!(bits(hb.as_slice()), bits(want[1].as_slice()));
+        assert_eq!(ha[(k, k)], 7.0);
     }
 
     #[test]
