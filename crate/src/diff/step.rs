@@ -409,16 +409,12 @@ pub fn jacobian_and_weighted_hessian2(
         && out.fx.iter().all(|m| m.shape() == (nx, nx))
         && out.fu.iter().all(|m| m.shape() == (nx, nu))
         && out.h.iter().all(|m| m.shape() == (nx + nu, nx + nu));
-    match (d.integrator, d.n()) {
-        (Integrator::Euler | Integrator::SemiImplicit, 5) if exact => {
-            weighted_hessian_euler2::<5, 15>(d, x, u, w, out)
-        }
-        _ => {
-            let PairOut { next, fx, fu, h } = out;
-            for (l, (((next, fx), fu), h)) in next.into_iter().zip(fx).zip(fu).zip(h).enumerate() {
-                jacobian_and_weighted_hessian(d, x[l], u[l], w[l], next, fx, fu, h);
-            }
-        }
+    if has_stage_pairs(d) && exact {
+        return weighted_hessian_euler2::<5, 15>(d, x, u, w, out);
+    }
+    let PairOut { next, fx, fu, h } = out;
+    for (l, (((next, fx), fu), h)) in next.into_iter().zip(fx).zip(fu).zip(h).enumerate() {
+        jacobian_and_weighted_hessian(d, x[l], u[l], w[l], next, fx, fu, h);
     }
 }
 

@@ -209,8 +209,7 @@ impl Sqp {
     /// constraint values and Jacobians; then the measures J, violation, ‖c‖₁
     /// and the KKT measure with the current multipliers.
     fn linearize(&mut self, ocp: &Ocp) {
-        let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
-        let k = nx + nu;
+        let (nx, n) = (ocp.nx(), ocp.steps);
         let chain = &ocp.model.chain;
         let lq = &mut self.lq;
         let traj = &self.traj;
@@ -257,8 +256,8 @@ impl Sqp {
                         h: [h0, h1],
                     },
                 );
-                viol = viol.max(stage_terms(ocp, traj, t, &self.next[..nx], lq));
-                viol = viol.max(stage_terms(ocp, traj, t + 1, &self.next[nx..], lq));
+                stage_terms(ocp, traj, t, &self.next[..nx], lq, &mut viol);
+                stage_terms(ocp, traj, t + 1, &self.next[nx..], lq, &mut viol);
                 t += 2;
             }
         }
@@ -289,19 +288,7 @@ impl Sqp {
                     lq.h[t].fill(0.0);
                 }
             }
-            let x1 = traj.x(t + 1);
-            for i in 0..nx {
-                let d = next[i] - x1[i];
-                lq.d[t * nx + i] = d;
-                viol = viol.max(d.abs());
-            }
-            let (x, u) = (traj.x(t), traj.u(t));
-            for i in 0..nx {
-                lq.g[t * k + i] = 2.0 * ocp.q[i] * (x[i] - ocp.goal[i]);
-            }
-            for i in 0..nu {
-                lq.g[t * k + nx + i] = 2.0 * ocp.r[i] * u[i];
-            }
+            stage_terms(ocp, traj, t, next, lq, &mut viol);
         }
         // The Euler Jacobians have the blocks set in `new` by construction
         // (tested in diff::step); checking 400 stages each iteration cost
@@ -587,26 +574,36 @@ impl Sqp {
 }
 
 /// Stage s's defects d_s = F(x_s, u_s) − x_{s+1} (F in `next`) and cost
-/// gradient into `lq`; returns max |d_s|.
+/// gradient into `lq`, max |d_s| into `viol`.
 #[inline(always)]
-fn stage_terms(ocp: &Ocp, traj: &Trajectory, s: usize, next: &[f64], lq: &mut LqProblem) -> f64 {
-    let (nx, nu) = (ocp.nx(), ocp.nu());
+fn stage_terms(
+    ocp: &Ocp,
+    traj: &Trajectory,
+    s: usize,
+    next: &[f64],
+    lq: &mut LqProblem,
+    viol: &mut f64,
+) {
+    let (nx, nu) = (traj.nx, traj.nu);
     let k = nx + nu;
-    let mut viol: f64 = 0.0;
-    let x1 = traj.x(s + 1);
+    // Each slice cut to its length once, so the loops carry no bounds checks.
+    let (next, x1) = (&next[..nx], traj.x(s + 1));
+    let (d, g) = (
+        &mut lq.d[s * nx..(s + 1) * nx],
+        &mut lq.g[s * k..(s + 1) * k],
+    );
     for i in 0..nx {
-        let d = next[i] - x1[i];
-        lq.d[s * nx + i] = d;
-        viol = viol.max(d.abs());
+        let di = next[i] - x1[i];
+        d[i] = di;
+        *viol = viol.max(di.abs());
     }
     let (x, u) = (traj.x(s), traj.u(s));
     for i in 0..nx {
-        lq.g[s * k + i] = 2.0 * ocp.q[i] * (x[i] - ocp.goal[i]);
+        g[i] = 2.0 * ocp.q[i] * (x[i] - ocp.goal[i]);
     }
     for i in 0..nu {
-        lq.g[s * k + nx + i] = 2.0 * ocp.r[i] * u[i];
+        g[nx + i] = 2.0 * ocp.r[i] * u[i];
     }
-    viol
 }
 
 fn non_finite(what: &str) -> Failure {
