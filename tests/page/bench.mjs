@@ -7,8 +7,14 @@
 // their iterates can part in the last bits, and on chain5 (the ill-
 // conditioned preset) their paths: the table gives both iteration counts.
 //
-// The three are alternated run by run (native, Node, Chromium, the order
-// rotating each round), and the ratio columns are medians of the ratios
+// Natively the SQP's hot loops take their AVX2 instance where the CPU has it
+// (crate::cpu); wasm has 128-bit vectors only. So native runs twice: as the
+// CLI chooses ("native", its instance named in the header) and with
+// SPACETIME_PORTABLE=1 ("portable", the SSE2 instance, the same 128-bit width
+// as wasm's simd128). Both give the same bits.
+//
+// The four are alternated run by run (native, portable, Node, Chromium, the
+// order rotating each round), and the ratio columns are medians of the ratios
 // within a round: this shared machine's speed moves by up to 2.3x within
 // minutes (BENCHMARKS.md, eleventh session), and passes of one kind after
 // another had given ratios from 0.8 to 2.2 for code that had not changed.
@@ -59,15 +65,15 @@ function nativeArgs(c) {
   return { args, file };
 }
 
-function nativeOnce(args) {
+function nativeOnce(args, env) {
   let out;
   try {
-    out = execFileSync(cli, args).toString();
+    out = execFileSync(cli, args, { env: { ...process.env, ...env } }).toString();
   } catch (e) {
     out = e.stdout.toString();
   }
   const r = JSON.parse(out.trim().split("\n").pop());
-  return { ms: r.solve_ms, per_iteration: r.solve_ms / Math.max(1, r.iterations), status: r.status, iterations: r.iterations, cost: r.cost };
+  return { ms: r.solve_ms, per_iteration: r.solve_ms / Math.max(1, r.iterations), status: r.status, iterations: r.iterations, cost: r.cost, instance: r.instance };
 }
 
 const wasm = await import(path.join(root, "web/pkg/spacetime.js"));
@@ -80,12 +86,13 @@ try {
   for (const c of cases) {
     const { args, file } = nativeArgs(c);
     const kinds = {
-      native: async () => nativeOnce(args),
+      native: async () => nativeOnce(args, { SPACETIME_PORTABLE: "" }),
+      portable: async () => nativeOnce(args, { SPACETIME_PORTABLE: "1" }),
       node: async () => timeCase(wasm, c),
       chromium: () => chrome.page.evaluate((x) => window.timeCase(x), c),
     };
     const names = Object.keys(kinds);
-    const runs = { native: [], node: [], chromium: [] };
+    const runs = { native: [], portable: [], node: [], chromium: [] };
     for (let r = 0; r < repeats; r++) {
       for (let j = 0; j < names.length; j++) {
         const k = names[(r + j) % names.length];
@@ -105,13 +112,14 @@ const cell = (rs) => {
   return `${f(median(ms))} (${Math.min(...ms).toFixed(2)}–${Math.max(...ms).toFixed(2)})`;
 };
 const paired = (rs, base) => median(rs.map((x, i) => x.ms / base[i].ms)).toFixed(2);
-console.log(`wasm vs native, ${repeats} rounds (native, Node, Chromium alternated), median ms (min–max); ratios: median over the rounds of the ratio within a round; ${new Date().toISOString()}`);
-console.log("| case | status | iterations (native / wasm) | native ms | node ms | chromium ms | node/native | chromium/native | chromium ms/iteration |");
-console.log("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+const instance = rows[0]?.runs.native[0]?.instance ?? "?";
+console.log(`wasm vs native (instance: ${instance}) and native portable, ${repeats} rounds (native, portable, Node, Chromium alternated), median ms (min–max); ratios: median over the rounds of the ratio within a round; ${new Date().toISOString()}`);
+console.log("| case | status | iterations (native / wasm) | native ms | portable ms | node ms | chromium ms | node/native | chromium/native | chromium/portable | chromium ms/iteration |");
+console.log("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
 for (const { c, runs } of rows) {
   const name = `${c.task}${c.steps ? `(N=${c.steps})` : ""}/${c.integrator ?? "euler"}/${c.solver}`;
   const n = runs.native, b = runs.chromium;
   const last = b[b.length - 1];
   const perIter = median(b.map((x) => x.per_iteration));
-  console.log(`| ${name} | ${last.status} | ${n[n.length - 1].iterations} / ${last.iterations} | ${cell(n)} | ${cell(runs.node)} | ${cell(b)} | ${paired(runs.node, n)} | ${paired(b, n)} | ${perIter.toFixed(3)} |`);
+  console.log(`| ${name} | ${last.status} | ${n[n.length - 1].iterations} / ${last.iterations} | ${cell(n)} | ${cell(runs.portable)} | ${cell(runs.node)} | ${cell(b)} | ${paired(runs.node, n)} | ${paired(b, n)} | ${paired(b, runs.portable)} | ${perIter.toFixed(3)} |`);
 }

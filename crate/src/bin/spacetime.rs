@@ -141,6 +141,8 @@ mod cli {
             "max_torque": r.max_torque,
             "solve_ms": r.solve_ms,
             "iterations_per_s": if r.solve_ms > 0.0 { r.iterations as f64 / (r.solve_ms * 1e-3) } else { 0.0 },
+            // Which instance of the hot loops ran (spacetime::cpu).
+            "instance": spacetime::cpu::instance(),
         })
     }
 

@@ -201,7 +201,11 @@ fn pair_terms<S: Lane, const N: usize>(d: &Discrete, x: &[S], p: &mut PairTerms<
 /// each instance on its own took 186 ns; Chromium's V8 ran both forms in
 /// 178–191 ns. Natively the call cost 10 % of a step (129 against 143 ns),
 /// so there it stays inlined.
+///
+/// Natively it is inlined by force, so that the AVX2 instance of
+/// `diff::step::step_pair` (crate::cpu) holds an AVX2 instance of it.
 #[cfg_attr(target_arch = "wasm32", inline(never))]
+#[cfg_attr(not(target_arch = "wasm32"), inline(always))]
 pub(super) fn acceleration<const N: usize>(d: &Discrete, x: &[f64], u: &[f64]) -> [f64; N] {
     factored_acceleration::<f64, N>(d, x, u, &mut PairTerms::new())
 }
@@ -357,7 +361,9 @@ type JacobianSinks<'a, O> = (&'a mut O, &'a mut O, &'a mut O);
 /// H = Σ_i w_i ∇²F_i(x, u) for the explicit and semi-implicit Euler steps,
 /// ordered (q, q̇, u), for chains of at most N links; with `jac`, also F,
 /// F_x and F_u (K = 3N columns of ∂q̈/∂(x, u)): A_x = −M⁻¹ ∂ID/∂x and
-/// A_u = M⁻¹ from the same ∂ID/∂x and factors of M.
+/// A_u = M⁻¹ from the same ∂ID/∂x and factors of M. Natively inlined by
+/// force into both instances of `diff::step::euler_pair` (crate::cpu).
+#[cfg_attr(not(target_arch = "wasm32"), inline(always))]
 pub(super) fn weighted_hessian_euler<const N: usize, const K: usize>(
     d: &Discrete,
     x: &[f64],
@@ -381,7 +387,9 @@ pub struct PairOut<'a> {
 
 /// [`weighted_hessian_euler`] with its Jacobians at two stages at once
 /// (element l of each argument is stage l): each output the bits of the
-/// one-stage call.
+/// one-stage call. Natively inlined by force into both instances of
+/// `diff::step::jacobian_and_weighted_hessian2` (crate::cpu).
+#[cfg_attr(not(target_arch = "wasm32"), inline(always))]
 pub(super) fn weighted_hessian_euler2<'a, const N: usize, const K: usize>(
     d: &Discrete,
     x: [&[f64]; 2],

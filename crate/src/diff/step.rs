@@ -256,6 +256,8 @@ fn jacobian_affine_k<const K: usize, const N: usize, const X: usize>(
 /// F, F_x and F_u of an Euler scheme from q̈ and [A B] = ∂q̈/∂(x, u) by rows
 /// (`ab[i][k]`, k over (x, u)) at (x, u), for one stage (`S` = `f64`) or
 /// two (`diff::lanes`): `fx`, `fu` column-major with leading dimension 2n.
+/// Natively inlined by force, as the kernels that call it (crate::cpu).
+#[cfg_attr(not(target_arch = "wasm32"), inline(always))]
 pub(super) fn assemble_affine<S: Lane, O: Sink<S> + ?Sized, const K: usize, const N: usize>(
     d: &Discrete,
     x: &[S],
@@ -410,12 +412,24 @@ pub fn jacobian_and_weighted_hessian2(
         && out.fu.iter().all(|m| m.shape() == (nx, nu))
         && out.h.iter().all(|m| m.shape() == (nx + nu, nx + nu));
     if has_stage_pairs(d) && exact {
+        #[cfg(target_arch = "x86_64")]
+        if crate::cpu::avx2() {
+            // SAFETY: the CPU has AVX2, checked at run time by cpu::avx2.
+            return unsafe { stage_pair_avx2(d, x, u, w, out) };
+        }
         return weighted_hessian_euler2::<5, 15>(d, x, u, w, out);
     }
     let PairOut { next, fx, fu, h } = out;
     for (l, (((next, fx), fu), h)) in next.into_iter().zip(fx).zip(fu).zip(h).enumerate() {
         jacobian_and_weighted_hessian(d, x[l], u[l], w[l], next, fx, fu, h);
     }
+}
+
+/// The 5-link stage-pair kernel compiled with AVX2 (crate::cpu).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn stage_pair_avx2(d: &Discrete, x: [&[f64]; 2], u: [&[f64]; 2], w: [&[f64]; 2], out: PairOut) {
+    weighted_hessian_euler2::<5, 15>(d, x, u, w, out)
 }
 
 /// F(x, u) with q̈ from the pair terms ([`super::planar`]) for the two Euler
@@ -426,7 +440,25 @@ pub fn jacobian_and_weighted_hessian2(
 /// linearises with the former evaluates its trial points with this, so
 /// that both see one F, and at about half the cost of the step (callgrind,
 /// chain5 SQP: see BENCHMARKS.md).
+/// In its AVX2 instance where the CPU has it (crate::cpu; the same bits).
 pub fn step_pair(d: &Discrete, x: &[f64], u: &[f64], next: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::cpu::avx2() {
+        // SAFETY: the CPU has AVX2, checked at run time by cpu::avx2.
+        return unsafe { step_pair_avx2(d, x, u, next) };
+    }
+    step_pair_portable(d, x, u, next)
+}
+
+/// [`step_pair`] compiled with AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn step_pair_avx2(d: &Discrete, x: &[f64], u: &[f64], next: &mut [f64]) {
+    step_pair_portable(d, x, u, next)
+}
+
+#[inline(always)]
+fn step_pair_portable(d: &Discrete, x: &[f64], u: &[f64], next: &mut [f64]) {
     if d.integrator == Integrator::Rk4 {
         return d.step(x, u, next);
     }
@@ -474,8 +506,40 @@ fn advance<S: Lane, O: Sink<S> + ?Sized, const N: usize>(
 }
 
 /// The pair-term Hessian (and, if asked, Jacobian) with the array
-/// capacities binned as in `dispatch`.
+/// capacities binned as in `dispatch`; in its AVX2 instance where the CPU
+/// has it (crate::cpu; the same bits).
 fn euler_pair(
+    d: &Discrete,
+    x: &[f64],
+    u: &[f64],
+    w: &[f64],
+    h: &mut DMatrix<f64>,
+    jac: Option<super::planar::JacobianOut>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::cpu::avx2() {
+        // SAFETY: the CPU has AVX2, checked at run time by cpu::avx2.
+        return unsafe { euler_pair_avx2(d, x, u, w, h, jac) };
+    }
+    euler_pair_portable(d, x, u, w, h, jac)
+}
+
+/// [`euler_pair`] compiled with AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn euler_pair_avx2(
+    d: &Discrete,
+    x: &[f64],
+    u: &[f64],
+    w: &[f64],
+    h: &mut DMatrix<f64>,
+    jac: Option<super::planar::JacobianOut>,
+) {
+    euler_pair_portable(d, x, u, w, h, jac)
+}
+
+#[inline(always)]
+fn euler_pair_portable(
     d: &Discrete,
     x: &[f64],
     u: &[f64],
@@ -1051,6 +1115,114 @@ pub(super) mod tests {
                                 );
                                 assert_eq!(hz[(r, c)], hz[(c, r)], "H is exactly symmetric");
                             }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// The AVX2 instances (crate::cpu) compute the bits of the portable
+    /// ones: the one-stage Jacobian and Hessian, the stage-pair kernel and
+    /// the step, for every link count and both Euler schemes, at random
+    /// states, torques and weights. Without AVX2 on the CPU there is no
+    /// second instance to compare, which the test says.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_instances_give_the_portable_bits() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            eprintln!("this CPU has no AVX2: only the portable instance runs here");
+            return;
+        }
+        let mut rng = StdRng::seed_from_u64(21);
+        for integrator in [Integrator::Euler, Integrator::SemiImplicit] {
+            for n in 1..=MAX_LINKS {
+                for _ in 0..10 {
+                    let d = random_model(&mut rng, n, integrator);
+                    let (nx, nu) = (d.nx(), d.nu());
+                    let mut draw = |len: usize, r: f64| -> Vec<f64> {
+                        (0..len).map(|_| rng.gen_range(-r..r)).collect()
+                    };
+                    let x = [draw(nx, 12.0), draw(nx, 12.0)];
+                    let u = [draw(nu, 40.0), draw(nu, 40.0)];
+                    let w = [draw(nx, 1e3), draw(nx, 1e3)];
+                    let case = format!("{integrator:?} n={n}");
+                    // [portable, avx2] of each output.
+                    let mut next = [vec![0.0; nx], vec![0.0; nx]];
+                    let mut fx = [DMatrix::zeros(nx, nx), DMatrix::zeros(nx, nx)];
+                    let mut fu = [DMatrix::zeros(nx, nu), DMatrix::zeros(nx, nu)];
+                    let k = nx + nu;
+                    let mut h = [DMatrix::zeros(k, k), DMatrix::zeros(k, k)];
+                    for (l, ((next, fx), (fu, h))) in next
+                        .iter_mut()
+                        .zip(fx.iter_mut())
+                        .zip(fu.iter_mut().zip(h.iter_mut()))
+                        .enumerate()
+                    {
+                        let jac = Some((&mut next[..], &mut *fx, &mut *fu));
+                        if l == 0 {
+                            euler_pair_portable(&d, &x[0], &u[0], &w[0], h, jac);
+                        } else {
+                            // SAFETY: AVX2 is present (checked above).
+                            unsafe { euler_pair_avx2(&d, &x[0], &u[0], &w[0], h, jac) };
+                        }
+                    }
+                    assert_eq!(bits(&next[0]), bits(&next[1]), "{case} F");
+                    assert_eq!(bits(fx[0].as_slice()), bits(fx[1].as_slice()), "{case} F_x");
+                    assert_eq!(bits(fu[0].as_slice()), bits(fu[1].as_slice()), "{case} F_u");
+                    assert_eq!(bits(h[0].as_slice()), bits(h[1].as_slice()), "{case} H");
+                    let mut step = [vec![0.0; nx], vec![0.0; nx]];
+                    step_pair_portable(&d, &x[1], &u[1], &mut step[0]);
+                    // SAFETY: AVX2 is present (checked above).
+                    unsafe { step_pair_avx2(&d, &x[1], &u[1], &mut step[1]) };
+                    assert_eq!(bits(&step[0]), bits(&step[1]), "{case} step");
+                    if n != 5 {
+                        continue;
+                    }
+                    // The stage-pair kernel: [portable, avx2] × two stages.
+                    let mut next = [
+                        [vec![0.0; nx], vec![0.0; nx]],
+                        [vec![0.0; nx], vec![0.0; nx]],
+                    ];
+                    let z = |r, c| [DMatrix::zeros(r, c), DMatrix::zeros(r, c)];
+                    let (mut fx, mut fu, mut h) = (
+                        [z(nx, nx), z(nx, nx)],
+                        [z(nx, nu), z(nx, nu)],
+                        [z(k, k), z(k, k)],
+                    );
+                    let (xs, us, ws) = ([&x[0][..], &x[1]], [&u[0][..], &u[1]], [&w[0][..], &w[1]]);
+                    for (l, (((next, fx), fu), h)) in next
+                        .iter_mut()
+                        .zip(fx.iter_mut())
+                        .zip(fu.iter_mut())
+                        .zip(h.iter_mut())
+                        .enumerate()
+                    {
+                        let [n0, n1] = next;
+                        let [fx0, fx1] = fx;
+                        let [fu0, fu1] = fu;
+                        let [h0, h1] = h;
+                        let out = PairOut {
+                            next: [n0, n1],
+                            fx: [fx0, fx1],
+                            fu: [fu0, fu1],
+                            h: [h0, h1],
+                        };
+                        if l == 0 {
+                            weighted_hessian_euler2::<5, 15>(&d, xs, us, ws, out);
+                        } else {
+                            // SAFETY: AVX2 is present (checked above).
+                            unsafe { stage_pair_avx2(&d, xs, us, ws, out) };
+                        }
+                    }
+                    for s in 0..2 {
+                        assert_eq!(bits(&next[0][s]), bits(&next[1][s]), "{case} pair F {s}");
+                        for (name, m) in [("F_x", &fx), ("F_u", &fu), ("H", &h)] {
+                            assert_eq!(
+                                bits(m[0][s].as_slice()),
+                                bits(m[1][s].as_slice()),
+                                "{case} pair {name} {s}"
+                            );
                         }
                     }
                 }

@@ -96,9 +96,23 @@ type TnArgs<'a> = (
     usize,
 );
 
-/// [`gemm_tn_kp`], not inlined (see [`gemm_tn_inlined`]).
+/// [`gemm_tn_kp`], not inlined (see [`gemm_tn_inlined`]); in its AVX2
+/// instance where the CPU has it (crate::cpu: the same bits), since being
+/// out of line it does not inherit the instance of its caller.
 #[inline(never)]
 fn gemm_tn_kp_outlined<const K: usize, const P: usize>(q: usize, args: TnArgs) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::cpu::avx2() {
+        // SAFETY: the CPU has AVX2, checked at run time by cpu::avx2.
+        return unsafe { gemm_tn_kp_avx2::<K, P>(q, args) };
+    }
+    gemm_tn_kp::<K, P>(q, args)
+}
+
+/// [`gemm_tn_kp`] compiled with AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn gemm_tn_kp_avx2<const K: usize, const P: usize>(q: usize, args: TnArgs) {
     gemm_tn_kp::<K, P>(q, args)
 }
 
@@ -683,6 +697,8 @@ mod tests {
                 })
                 .collect()
         };
+        // On a CPU with AVX2 the 5-link sizes take their AVX2 instance
+        // (crate::cpu), so this compares it with the portable loop too.
         for (k, p) in [(10, 10), (10, 5), (5, 10), (4, 4), (4, 2), (2, 4)] {
             for q in [2, 5, 11] {
                 for (alpha, beta) in [(1.0, 0.0), (1.0, 1.0), (-0.7, 0.5)] {

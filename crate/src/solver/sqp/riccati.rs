@@ -313,8 +313,28 @@ impl Riccati {
     }
 
     /// Solves the QP of `lq` with the AL term `rho` and the regularisation
-    /// `delta` (see the module doc).
+    /// `delta` (see the module doc); in the AVX2 instance where the CPU has
+    /// it (crate::cpu: the same bits, fewer instructions).
     pub fn solve(&mut self, lq: &LqProblem, rho: f64, delta: f64) -> Result<(), LqError> {
+        #[cfg(target_arch = "x86_64")]
+        if crate::cpu::avx2() {
+            // SAFETY: the CPU has AVX2, checked at run time by cpu::avx2.
+            return unsafe { self.solve_avx2(lq, rho, delta) };
+        }
+        self.solve_portable(lq, rho, delta)
+    }
+
+    /// [`Self::solve_portable`] compiled with AVX2: everything it calls but
+    /// the 5-link products (`linalg::gemm_tn`, which choose their instance
+    /// themselves) is inlined into it, so compiled with AVX2 too.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn solve_avx2(&mut self, lq: &LqProblem, rho: f64, delta: f64) -> Result<(), LqError> {
+        self.solve_portable(lq, rho, delta)
+    }
+
+    #[cfg_attr(not(target_arch = "wasm32"), inline(always))]
+    fn solve_portable(&mut self, lq: &LqProblem, rho: f64, delta: f64) -> Result<(), LqError> {
         let (n, nx, nu) = (lq.steps, lq.nx, lq.nu);
         // Terminal cost-to-go.
         {
@@ -346,6 +366,7 @@ impl Riccati {
     /// (n_x, n_u, 1 + m) fixed at compile time or (0, 0, 0): the backward
     /// sweep, the sensitivities and ν from their Schur system (with state
     /// constraints), then the step.
+    #[cfg_attr(not(target_arch = "wasm32"), inline(always))]
     fn solve_sized<const NX: usize, const NU: usize, const W: usize>(
         &mut self,
         lq: &LqProblem,
@@ -387,6 +408,7 @@ impl Riccati {
     /// λ_{t+1} = P_{t+1} δx_{t+1} + p_{t+1} [1; ν], and the u-gradients
     /// g_u + δ·δu + H_ux δx + H_uu δu + B_tᵀ λ_{t+1}; the same compile-time
     /// sizes as the sweeps.
+    #[cfg_attr(not(target_arch = "wasm32"), inline(always))]
     fn recover<const NX: usize, const NU: usize, const W: usize>(
         &mut self,
         lq: &LqProblem,
@@ -493,6 +515,7 @@ impl Riccati {
     /// The backward Riccati sweep t = N−1 … 0: P_t, p_t and the policy
     /// (K_t, k_t). (NX, NU, W) = (n_x, n_u, 1 + m) as compile-time constants,
     /// or (0, 0, 0) for sizes known at run time only.
+    #[cfg_attr(not(target_arch = "wasm32"), inline(always))]
     fn sweep_back<const NX: usize, const NU: usize, const W: usize>(
         &mut self,
         lq: &LqProblem,
@@ -1300,6 +1323,87 @@ mod tests {
                             ric.gu[r]
                         );
                     }
+                }
+            }
+        }
+    }
+
+    /// The AVX2 instance of the solve (crate::cpu) returns the bits of the
+    /// portable one: both fixed-size instances and the generic one (the
+    /// exact mode with a via-point), with each block structure, with and
+    /// without fixed torque components and regularisation.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_instance_gives_the_portable_bits() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            eprintln!("this CPU has no AVX2: only the portable instance runs here");
+            return;
+        }
+        let (mut rng, dt) = (StdRng::seed_from_u64(21), 0.01);
+        for (nx, nu) in [(4, 2), (10, 5), (6, 3)] {
+            let n = nx / 2;
+            for case in 0..12 {
+                let steps = 14;
+                let mut lq = random_lq(&mut rng, steps, nx, nu);
+                if case % 3 != 2 {
+                    // The multiplier mode with the terminal constraint only:
+                    // the fixed-size instances, where the blocks are used.
+                    lq.cons = vec![ConRows {
+                        step: steps,
+                        offset: 0,
+                        dim: nx,
+                    }];
+                    lq.m = nx;
+                    lq.c_jac = vec![DMatrix::identity(nx, nx)];
+                    lq.c_val = (0..nx).map(|_| rng.gen_range(-1.0..1.0)).collect();
+                    lq.exact_constraints = false;
+                    lq.nu_ref = (0..nx).map(|_| rng.gen_range(-1.0..1.0)).collect();
+                }
+                lq.blocks = match case % 3 {
+                    0 => Blocks::Euler(dt),
+                    1 => Blocks::SemiImplicit(dt),
+                    _ => Blocks::Full,
+                };
+                for t in 0..steps {
+                    let (a, b) = (&mut lq.a[t], &mut lq.b[t]);
+                    for i in 0..n {
+                        for j in 0..nx {
+                            a[(i, j)] = match lq.blocks {
+                                Blocks::Euler(_) => f64::from(i == j) + dt * f64::from(j == n + i),
+                                Blocks::SemiImplicit(_) => f64::from(i == j) + dt * a[(n + i, j)],
+                                Blocks::Full => a[(i, j)],
+                            };
+                        }
+                        for j in 0..nu {
+                            b[(i, j)] = match lq.blocks {
+                                Blocks::Euler(_) => 0.0,
+                                Blocks::SemiImplicit(_) => dt * b[(n + i, j)],
+                                Blocks::Full => b[(i, j)],
+                            };
+                        }
+                    }
+                }
+                assert!(lq.has_blocks(lq.blocks));
+                if case % 2 == 1 {
+                    for r in [1, 6, 7] {
+                        lq.fixed[r] = true;
+                        lq.fixed_val[r] = rng.gen_range(-1.0..1.0);
+                    }
+                }
+                let delta = if case % 4 >= 2 { 0.7 } else { 0.0 };
+                let mut portable = Riccati::new(&lq);
+                portable.solve_portable(&lq, 1e6, delta).unwrap();
+                let mut avx2 = Riccati::new(&lq);
+                // SAFETY: AVX2 is present (checked above).
+                unsafe { avx2.solve_avx2(&lq, 1e6, delta) }.unwrap();
+                let label = format!("nx {nx} case {case} {:?}", lq.blocks);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                for (name, x, y) in solutions(&avx2, &portable) {
+                    assert_eq!(bits(x), bits(y), "{label}: {name}");
+                }
+                for t in 0..steps {
+                    let (x, y) = (avx2.gain(t).as_slice(), portable.gain(t).as_slice());
+                    assert_eq!(bits(x), bits(y), "{label}: K_{t}");
                 }
             }
         }
