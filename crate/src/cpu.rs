@@ -8,8 +8,10 @@
 //! contracts a·b + c into an FMA and AVX2 adds no other rounding, so both
 //! instances compute the same bits (tested beside each dispatch); AVX2's
 //! 256-bit registers and three-operand forms only take fewer instructions:
-//! chain5's SQP 1015 → 775 M for a build with `-C target-cpu=x86-64-v3`,
-//! 0.85× the time (BENCHMARKS.md, "Changes of the twenty-first session").
+//! chain5's SQP 1015 → 807 M (callgrind), 0.79–0.84× the time
+//! (BENCHMARKS.md, "Changes of the twenty-first session"). DDP, iLQR and
+//! the adjoint method keep the portable instance: the SQP is the fastest
+//! solver on every preset, and the one the time targets rest on.
 //!
 //! wasm has neither the instructions nor the detection; its instance is the
 //! portable one. `SPACETIME_PORTABLE=1` in the environment keeps a native

@@ -106,7 +106,11 @@ describe('page', () => {
   test('loads the built page with no console errors, and reports the wasm size', async () => {
     const wasm = readFileSync(join(dist, 'spacetime_bg.wasm'));
     metric(`wasm_bytes=${wasm.length}`);
-    metric(`wasm_gzip_bytes=${gzipSync(wasm, { level: 9 }).length}`);
+    const gzipped = gzipSync(wasm, { level: 9 }).length;
+    metric(`wasm_gzip_bytes=${gzipped}`);
+    // Issue 5's budget: 400 KB after wasm-opt and gzip (read as 400,000 B,
+    // the stricter of KB and KiB).
+    assert.ok(gzipped <= 400_000, `page wasm ${gzipped} B gzipped, over the 400 KB budget`);
     const { page, problems } = await open('');
     await finished(page);
     await page.waitForTimeout(500);
