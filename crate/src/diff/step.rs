@@ -440,6 +440,7 @@ fn stage_pair_avx2(d: &Discrete, x: [&[f64]; 2], u: [&[f64]; 2], w: [&[f64]; 2],
 /// linearises with the former evaluates its trial points with this, so
 /// that both see one F, and at about half the cost of the step (callgrind,
 /// chain5 SQP: see BENCHMARKS.md).
+///
 /// In its AVX2 instance where the CPU has it (crate::cpu; the same bits).
 pub fn step_pair(d: &Discrete, x: &[f64], u: &[f64], next: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
@@ -682,6 +683,18 @@ pub(super) mod tests {
             .collect()
     }
 
+    /// States, torques and costate weights of two independent stages of `d`.
+    type StagePair = ([Vec<f64>; 2], [Vec<f64>; 2], [Vec<f64>; 2]);
+    fn random_stage_pair(rng: &mut StdRng, d: &Discrete) -> StagePair {
+        let (nx, nu) = (d.nx(), d.nu());
+        let mut draw =
+            |len: usize, r: f64| -> Vec<f64> { (0..len).map(|_| rng.gen_range(-r..r)).collect() };
+        let x = [draw(nx, 12.0), draw(nx, 12.0)];
+        let u = [draw(nu, 40.0), draw(nu, 40.0)];
+        let w = [draw(nx, 1e3), draw(nx, 1e3)];
+        (x, u, w)
+    }
+
     /// The bit patterns of `v`, for comparisons that must be exact (and
     /// treat NaN as equal to itself).
     fn bits(v: &[f64]) -> Vec<u64> {
@@ -884,12 +897,7 @@ pub(super) mod tests {
                 for _ in 0..20 {
                     let d = random_model(&mut rng, n, integrator);
                     let (nx, nu) = (d.nx(), d.nu());
-                    let mut draw = |len: usize, r: f64| -> Vec<f64> {
-                        (0..len).map(|_| rng.gen_range(-r..r)).collect()
-                    };
-                    let x = [draw(nx, 12.0), draw(nx, 12.0)];
-                    let u = [draw(nu, 40.0), draw(nu, 40.0)];
-                    let w = [draw(nx, 1e3), draw(nx, 1e3)];
+                    let (x, u, w) = random_stage_pair(&mut rng, &d);
                     let mut one = [vec![0.0; nx], vec![0.0; nx]];
                     let mut fx1 = [DMatrix::zeros(nx, nx), DMatrix::zeros(nx, nx)];
                     let mut fu1 = [DMatrix::zeros(nx, nu), DMatrix::zeros(nx, nu)];
@@ -1140,33 +1148,19 @@ pub(super) mod tests {
                 for _ in 0..10 {
                     let d = random_model(&mut rng, n, integrator);
                     let (nx, nu) = (d.nx(), d.nu());
-                    let mut draw = |len: usize, r: f64| -> Vec<f64> {
-                        (0..len).map(|_| rng.gen_range(-r..r)).collect()
-                    };
-                    let x = [draw(nx, 12.0), draw(nx, 12.0)];
-                    let u = [draw(nu, 40.0), draw(nu, 40.0)];
-                    let w = [draw(nx, 1e3), draw(nx, 1e3)];
+                    let (x, u, w) = random_stage_pair(&mut rng, &d);
                     let case = format!("{integrator:?} n={n}");
                     // [portable, avx2] of each output.
+                    let k = nx + nu;
                     let mut next = [vec![0.0; nx], vec![0.0; nx]];
                     let mut fx = [DMatrix::zeros(nx, nx), DMatrix::zeros(nx, nx)];
                     let mut fu = [DMatrix::zeros(nx, nu), DMatrix::zeros(nx, nu)];
-                    let k = nx + nu;
                     let mut h = [DMatrix::zeros(k, k), DMatrix::zeros(k, k)];
-                    for (l, ((next, fx), (fu, h))) in next
-                        .iter_mut()
-                        .zip(fx.iter_mut())
-                        .zip(fu.iter_mut().zip(h.iter_mut()))
-                        .enumerate()
-                    {
-                        let jac = Some((&mut next[..], &mut *fx, &mut *fu));
-                        if l == 0 {
-                            euler_pair_portable(&d, &x[0], &u[0], &w[0], h, jac);
-                        } else {
-                            // SAFETY: AVX2 is present (checked above).
-                            unsafe { euler_pair_avx2(&d, &x[0], &u[0], &w[0], h, jac) };
-                        }
-                    }
+                    let ([n0, n1], [fx0, fx1], [fu0, fu1], [h0, h1]) =
+                        (&mut next, &mut fx, &mut fu, &mut h);
+                    euler_pair_portable(&d, &x[0], &u[0], &w[0], h0, Some((n0, fx0, fu0)));
+                    // SAFETY: AVX2 is present (checked above).
+                    unsafe { euler_pair_avx2(&d, &x[0], &u[0], &w[0], h1, Some((n1, fx1, fu1))) };
                     assert_eq!(bits(&next[0]), bits(&next[1]), "{case} F");
                     assert_eq!(bits(fx[0].as_slice()), bits(fx[1].as_slice()), "{case} F_x");
                     assert_eq!(bits(fu[0].as_slice()), bits(fu[1].as_slice()), "{case} F_u");
@@ -1191,30 +1185,25 @@ pub(super) mod tests {
                         [z(k, k), z(k, k)],
                     );
                     let (xs, us, ws) = ([&x[0][..], &x[1]], [&u[0][..], &u[1]], [&w[0][..], &w[1]]);
-                    for (l, (((next, fx), fu), h)) in next
-                        .iter_mut()
-                        .zip(fx.iter_mut())
-                        .zip(fu.iter_mut())
-                        .zip(h.iter_mut())
-                        .enumerate()
-                    {
-                        let [n0, n1] = next;
-                        let [fx0, fx1] = fx;
-                        let [fu0, fu1] = fu;
-                        let [h0, h1] = h;
-                        let out = PairOut {
-                            next: [n0, n1],
-                            fx: [fx0, fx1],
-                            fu: [fu0, fu1],
-                            h: [h0, h1],
-                        };
-                        if l == 0 {
-                            weighted_hessian_euler2::<5, 15>(&d, xs, us, ws, out);
-                        } else {
-                            // SAFETY: AVX2 is present (checked above).
-                            unsafe { stage_pair_avx2(&d, xs, us, ws, out) };
-                        }
-                    }
+                    let [[n0, n1], [n2, n3]] = &mut next;
+                    let [[fx0, fx1], [fx2, fx3]] = &mut fx;
+                    let [[fu0, fu1], [fu2, fu3]] = &mut fu;
+                    let [[h0, h1], [h2, h3]] = &mut h;
+                    let portable = PairOut {
+                        next: [n0, n1],
+                        fx: [fx0, fx1],
+                        fu: [fu0, fu1],
+                        h: [h0, h1],
+                    };
+                    weighted_hessian_euler2::<5, 15>(&d, xs, us, ws, portable);
+                    let avx2 = PairOut {
+                        next: [n2, n3],
+                        fx: [fx2, fx3],
+                        fu: [fu2, fu3],
+                        h: [h2, h3],
+                    };
+                    // SAFETY: AVX2 is present (checked above).
+                    unsafe { stage_pair_avx2(&d, xs, us, ws, avx2) };
                     for s in 0..2 {
                         assert_eq!(bits(&next[0][s]), bits(&next[1][s]), "{case} pair F {s}");
                         for (name, m) in [("F_x", &fx), ("F_u", &fu), ("H", &h)] {

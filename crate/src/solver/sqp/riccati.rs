@@ -333,6 +333,7 @@ impl Riccati {
         self.solve_portable(lq, rho, delta)
     }
 
+    /// The solve itself; natively inlined by force into both instances.
     #[cfg_attr(not(target_arch = "wasm32"), inline(always))]
     fn solve_portable(&mut self, lq: &LqProblem, rho: f64, delta: f64) -> Result<(), LqError> {
         let (n, nx, nu) = (lq.steps, lq.nx, lq.nu);
@@ -1039,6 +1040,30 @@ mod tests {
         (z, lam, nu_v)
     }
 
+    /// Only the terminal constraint, in the default multiplier mode (so
+    /// that (n_x, n_u, 1) is one of the fixed-size instances).
+    fn terminal_only(rng: &mut StdRng, lq: &mut LqProblem) {
+        let (steps, nx) = (lq.steps, lq.nx);
+        lq.cons = vec![ConRows {
+            step: steps,
+            offset: 0,
+            dim: nx,
+        }];
+        lq.m = nx;
+        lq.c_jac = vec![DMatrix::identity(nx, nx)];
+        lq.c_val = (0..nx).map(|_| rng.gen_range(-1.0..1.0)).collect();
+        lq.exact_constraints = false;
+        lq.nu_ref = (0..nx).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    }
+
+    /// Three torque components of the working set fixed at random values.
+    fn fix_some_torques(rng: &mut StdRng, lq: &mut LqProblem) {
+        for r in [1, 6, 7] {
+            lq.fixed[r] = true;
+            lq.fixed_val[r] = rng.gen_range(-1.0..1.0);
+        }
+    }
+
     /// Random LQ problems with the terminal constraint only, in the default
     /// multiplier mode (so that (n_x, n_u, 1) is one of the fixed-size
     /// instances, where `blocks` are used), their q rows
@@ -1056,24 +1081,12 @@ mod tests {
             let steps = 12;
             for case in 0..4 {
                 let mut lq = random_lq(&mut rng, steps, nx, nu);
-                lq.cons = vec![ConRows {
-                    step: steps,
-                    offset: 0,
-                    dim: nx,
-                }];
-                lq.m = nx;
-                lq.c_jac = vec![DMatrix::identity(nx, nx)];
-                lq.c_val = (0..nx).map(|_| rng.gen_range(-1.0..1.0)).collect();
-                lq.exact_constraints = false;
-                lq.nu_ref = (0..nx).map(|_| rng.gen_range(-1.0..1.0)).collect();
+                terminal_only(&mut rng, &mut lq);
                 for t in 0..steps {
                     shape(&mut lq, t);
                 }
                 if case % 2 == 1 {
-                    for r in [1, 6, 7] {
-                        lq.fixed[r] = true;
-                        lq.fixed_val[r] = rng.gen_range(-1.0..1.0);
-                    }
+                    fix_some_torques(&mut rng, &mut lq);
                 }
                 let delta = if case >= 2 { 0.7 } else { 0.0 };
                 lq.blocks = blocks;
@@ -1346,18 +1359,8 @@ mod tests {
                 let steps = 14;
                 let mut lq = random_lq(&mut rng, steps, nx, nu);
                 if case % 3 != 2 {
-                    // The multiplier mode with the terminal constraint only:
-                    // the fixed-size instances, where the blocks are used.
-                    lq.cons = vec![ConRows {
-                        step: steps,
-                        offset: 0,
-                        dim: nx,
-                    }];
-                    lq.m = nx;
-                    lq.c_jac = vec![DMatrix::identity(nx, nx)];
-                    lq.c_val = (0..nx).map(|_| rng.gen_range(-1.0..1.0)).collect();
-                    lq.exact_constraints = false;
-                    lq.nu_ref = (0..nx).map(|_| rng.gen_range(-1.0..1.0)).collect();
+                    // The fixed-size instances, where the blocks are used.
+                    terminal_only(&mut rng, &mut lq);
                 }
                 lq.blocks = match case % 3 {
                     0 => Blocks::Euler(dt),
@@ -1385,10 +1388,7 @@ mod tests {
                 }
                 assert!(lq.has_blocks(lq.blocks));
                 if case % 2 == 1 {
-                    for r in [1, 6, 7] {
-                        lq.fixed[r] = true;
-                        lq.fixed_val[r] = rng.gen_range(-1.0..1.0);
-                    }
+                    fix_some_torques(&mut rng, &mut lq);
                 }
                 let delta = if case % 4 >= 2 { 0.7 } else { 0.0 };
                 let mut portable = Riccati::new(&lq);
