@@ -13,6 +13,8 @@
 
 use nalgebra::DMatrix;
 
+mod pairs;
+
 /// C = β C + α Aᵀ B: A is k × p (`lda`), B is k × q (`ldb`), C is p × q
 /// (`ldc`). Each entry is a dot product of two contiguous columns.
 ///
@@ -116,7 +118,22 @@ fn gemm_tn_kp_avx2<const K: usize, const P: usize>(q: usize, args: TnArgs) {
     gemm_tn_kp::<K, P>(q, args)
 }
 
-/// [`gemm_tn`] with k = `K` and p = `P` fixed, for q > 1: A is transposed
+/// [`gemm_tn`] with k = `K` and p = `P` fixed, for q > 1: in wasm for even
+/// p the two-lane kernel of [`pairs`] (the same bits), else
+/// [`gemm_tn_kp_scalar`].
+#[inline(always)]
+fn gemm_tn_kp<const K: usize, const P: usize>(q: usize, args: TnArgs) {
+    #[cfg(target_arch = "wasm32")]
+    match P {
+        10 => return pairs::gemm_tn_kp::<K, 5>(q, args),
+        4 => return pairs::gemm_tn_kp::<K, 2>(q, args),
+        2 => return pairs::gemm_tn_kp::<K, 1>(q, args),
+        _ => {}
+    }
+    gemm_tn_kp_scalar::<K, P>(q, args)
+}
+
+/// [`gemm_tn_kp`] in scalar loops: A is transposed
 /// once into registers-sized scratch so that every column of C is a sum of
 /// contiguous axpys, accumulated in a local array the compiler keeps in
 /// (vector) registers. Each entry is still Σ_k A[k, i] B[k, j] added in
@@ -126,7 +143,7 @@ fn gemm_tn_kp_avx2<const K: usize, const P: usize>(q: usize, args: TnArgs) {
 /// The dot products are sequential chains of dependent additions that do
 /// not vectorise; callgrind, chain5 SQP (20 iterations): see BENCHMARKS.md.
 #[inline(always)]
-fn gemm_tn_kp<const K: usize, const P: usize>(
+fn gemm_tn_kp_scalar<const K: usize, const P: usize>(
     q: usize,
     (alpha, a, lda, b, ldb, beta, c, ldc): TnArgs,
 ) {
@@ -171,7 +188,8 @@ fn gemm_tn_kp<const K: usize, const P: usize>(
 /// the same order: its terms before the identity (or dt) one are exact
 /// zeros and the ones after it in the top block too, so starting from X_i
 /// (or dt X_i) and adding the bottom block's terms gives the same bits
-/// (tested). Half the multiply-adds of the full product.
+/// (tested). Half the multiply-adds of the full product. In wasm, for 2 and
+/// 5 links, the two-lane kernel of [`pairs`] (the same bits).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn euler_tn<const NX: usize>(
@@ -184,6 +202,12 @@ pub fn euler_tn<const NX: usize>(
     c: &mut [f64],
     ldc: usize,
 ) {
+    #[cfg(target_arch = "wasm32")]
+    match NX {
+        10 => return pairs::euler_tn::<NX, 5>(dt, a, x, ldx, q, beta, c, ldc),
+        4 => return pairs::euler_tn::<NX, 2>(dt, a, x, ldx, q, beta, c, ldc),
+        _ => {}
+    }
     let n = NX / 2;
     let at = bottom_rows_transposed::<NX, NX>(a);
     for j in 0..q {
@@ -404,6 +428,15 @@ type NnArgs<'a> = (
 #[inline(always)]
 fn gemm_nn_r<const R: usize>(r: usize, k: usize, q: usize, (beta, a, lda, b, ldb, c, ldc): NnArgs) {
     if R > 0 {
+        #[cfg(target_arch = "wasm32")]
+        match R {
+            2 => return pairs::gemm_nn::<1>(k, q, (beta, a, lda, b, ldb, c, ldc)),
+            4 => return pairs::gemm_nn::<2>(k, q, (beta, a, lda, b, ldb, c, ldc)),
+            8 => return pairs::gemm_nn::<4>(k, q, (beta, a, lda, b, ldb, c, ldc)),
+            10 => return pairs::gemm_nn::<5>(k, q, (beta, a, lda, b, ldb, c, ldc)),
+            20 => return pairs::gemm_nn::<10>(k, q, (beta, a, lda, b, ldb, c, ldc)),
+            _ => {}
+        }
         return gemm_nn_fixed::<R>(k, q, (beta, a, lda, b, ldb, c, ldc));
     }
     for j in 0..q {
@@ -432,7 +465,8 @@ fn gemm_nn_r<const R: usize>(r: usize, k: usize, q: usize, (beta, a, lda, b, ldb
 /// is added, in the same order: for finite A a zero entry adds an exact
 /// ±0, so the sums are the same (an exact zero's sign aside), and the
 /// branch had cost more than the products it skipped (callgrind, chain5
-/// SQP, 20 iterations: 535.1 M -> 520.5 M).
+/// SQP, 20 iterations: 535.1 M -> 520.5 M). In wasm, for even R, the caller
+/// takes the two-lane kernel of [`pairs`] instead (the same bits).
 #[inline(always)]
 fn gemm_nn_fixed<const R: usize>(k: usize, q: usize, (beta, a, lda, b, ldb, c, ldc): NnArgs) {
     for j in 0..q {
