@@ -136,8 +136,33 @@ impl Merit {
 
 /// (∇Jᵀp, pᵀ(H + δI)p) of the QP model.
 fn model_terms(lq: &LqProblem, dx: &[f64], du: &[f64], delta: f64) -> (f64, f64) {
+    let (n, nx) = (lq.steps, lq.nx);
+    // The stage sums with k = n_x + n_u = 3 · links fixed for the 5- and
+    // 2-link chains, so that their 15- and 6-term dot products unroll
+    // (the same sums in the same order).
+    let (mut grad, mut curv) = match nx + lq.nu {
+        15 => stage_terms::<15>(lq, dx, du, delta),
+        6 => stage_terms::<6>(lq, dx, du, delta),
+        _ => stage_terms::<0>(lq, dx, du, delta),
+    };
+    let xn = &dx[n * nx..];
+    let h_n = lq.h_n.as_slice();
+    for a in 0..nx {
+        grad += lq.g_n[a] * xn[a];
+        let mut s = delta * xn[a];
+        for b in 0..nx {
+            s += h_n[a + b * nx] * xn[b];
+        }
+        curv += xn[a] * s;
+    }
+    (grad, curv)
+}
+
+/// The stages' part of [`model_terms`], k = `K` (0: n_x + n_u at run time).
+#[inline(always)]
+fn stage_terms<const K: usize>(lq: &LqProblem, dx: &[f64], du: &[f64], delta: f64) -> (f64, f64) {
     let (n, nx, nu) = (lq.steps, lq.nx, lq.nu);
-    let k = nx + nu;
+    let k = if K == 0 { nx + nu } else { K };
     let mut grad = 0.0;
     let mut curv = 0.0;
     let mut z = [0.0; 3 * crate::model::MAX_LINKS];
@@ -156,16 +181,6 @@ fn model_terms(lq: &LqProblem, dx: &[f64], du: &[f64], delta: f64) -> (f64, f64)
             }
             curv += z[a] * s;
         }
-    }
-    let xn = &dx[n * nx..];
-    let h_n = lq.h_n.as_slice();
-    for a in 0..nx {
-        grad += lq.g_n[a] * xn[a];
-        let mut s = delta * xn[a];
-        for b in 0..nx {
-            s += h_n[a + b * nx] * xn[b];
-        }
-        curv += xn[a] * s;
     }
     (grad, curv)
 }

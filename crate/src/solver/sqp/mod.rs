@@ -389,11 +389,15 @@ impl Sqp {
             } else {
                 h.fill(0.0);
             }
+            // The diagonal through the column-major slice: nalgebra's
+            // (row, column) indexing checks both and was most of this loop in
+            // V8's code (chain5's SQP in headless Chromium, perf).
+            let (k, h) = (nx + nu, h.as_mut_slice());
             for i in 0..nx {
-                h[(i, i)] += 2.0 * ocp.q[i];
+                h[i * k + i] += 2.0 * ocp.q[i];
             }
             for i in 0..nu {
-                h[(nx + i, nx + i)] += 2.0 * ocp.r[i];
+                h[(nx + i) * k + nx + i] += 2.0 * ocp.r[i];
             }
         }
         lq.h_n.fill(0.0);
