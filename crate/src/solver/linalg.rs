@@ -428,16 +428,17 @@ type NnArgs<'a> = (
 #[inline(always)]
 fn gemm_nn_r<const R: usize>(r: usize, k: usize, q: usize, (beta, a, lda, b, ldb, c, ldc): NnArgs) {
     if R > 0 {
+        let args = (beta, a, lda, b, ldb, c, ldc);
         #[cfg(target_arch = "wasm32")]
         match R {
-            2 => return pairs::gemm_nn::<1>(k, q, (beta, a, lda, b, ldb, c, ldc)),
-            4 => return pairs::gemm_nn::<2>(k, q, (beta, a, lda, b, ldb, c, ldc)),
-            8 => return pairs::gemm_nn::<4>(k, q, (beta, a, lda, b, ldb, c, ldc)),
-            10 => return pairs::gemm_nn::<5>(k, q, (beta, a, lda, b, ldb, c, ldc)),
-            20 => return pairs::gemm_nn::<10>(k, q, (beta, a, lda, b, ldb, c, ldc)),
+            2 => return pairs::gemm_nn::<1>(k, q, args),
+            4 => return pairs::gemm_nn::<2>(k, q, args),
+            8 => return pairs::gemm_nn::<4>(k, q, args),
+            10 => return pairs::gemm_nn::<5>(k, q, args),
+            20 => return pairs::gemm_nn::<10>(k, q, args),
             _ => {}
         }
-        return gemm_nn_fixed::<R>(k, q, (beta, a, lda, b, ldb, c, ldc));
+        return gemm_nn_fixed::<R>(k, q, args);
     }
     for j in 0..q {
         let cj = &mut c[j * ldc..j * ldc + r];
@@ -708,8 +709,23 @@ mod tests {
         }
     }
 
-    fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    pub(super) fn same_bits(a: &[f64], b: &[f64]) -> bool {
         a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+    }
+
+    /// `len` entries in (−3, 3), a fifth of them exact zeros (as the
+    /// Jacobians' structural ones).
+    pub(super) fn fill(len: usize, rng: &mut rand::rngs::StdRng) -> Vec<f64> {
+        use rand::Rng;
+        (0..len)
+            .map(|_| {
+                if rng.gen_bool(0.2) {
+                    0.0
+                } else {
+                    rng.gen_range(-3.0..3.0)
+                }
+            })
+            .collect()
     }
 
     /// The fixed-size kernels (transposed Aᵀ B, register-accumulated A B)
@@ -718,19 +734,8 @@ mod tests {
     /// without β and with exact zeros in B (which the axpy loop skips).
     #[test]
     fn fixed_size_kernels_are_bit_identical_to_the_generic_loops() {
-        use rand::{rngs::StdRng, Rng, SeedableRng};
+        use rand::{rngs::StdRng, SeedableRng};
         let mut rng = StdRng::seed_from_u64(5);
-        let fill = |len: usize, rng: &mut StdRng| -> Vec<f64> {
-            (0..len)
-                .map(|_| {
-                    if rng.gen_bool(0.2) {
-                        0.0
-                    } else {
-                        rng.gen_range(-3.0..3.0)
-                    }
-                })
-                .collect()
-        };
         // On a CPU with AVX2 the 5-link sizes take their AVX2 instance
         // (crate::cpu), so this compares it with the portable loop too.
         for (k, p) in [(10, 10), (10, 5), (5, 10), (4, 4), (4, 2), (2, 4)] {

@@ -144,34 +144,18 @@ pub(super) fn euler_tn<const NX: usize, const H: usize>(
 
 #[cfg(test)]
 mod tests {
+    use super::super::tests::{fill, same_bits};
     use rand::rngs::StdRng;
     use rand::{Rng, SeedableRng};
-
-    fn random(rng: &mut StdRng, n: usize) -> Vec<f64> {
-        // Some exact zeros, as the Jacobians' structural ones.
-        (0..n)
-            .map(|_| {
-                if rng.gen_bool(0.1) {
-                    0.0
-                } else {
-                    rng.gen_range(-2.0..2.0)
-                }
-            })
-            .collect()
-    }
-
-    fn bits(v: &[f64]) -> Vec<u64> {
-        v.iter().map(|x| x.to_bits()).collect()
-    }
 
     /// Runs `pair` and `scalar` on copies of the same random C and asserts
     /// the same bits.
     fn same(rng: &mut StdRng, len: usize, pair: impl Fn(&mut [f64]), scalar: impl Fn(&mut [f64])) {
-        let c0 = random(rng, len);
+        let c0 = fill(len, rng);
         let (mut c1, mut c2) = (c0.clone(), c0);
         pair(&mut c1);
         scalar(&mut c2);
-        assert_eq!(bits(&c1), bits(&c2));
+        assert!(same_bits(&c1, &c2));
     }
 
     #[test]
@@ -182,8 +166,8 @@ mod tests {
                 for (k, q) in [(5, 10), (10, 1), (2, 3)] {
                     macro_rules! nn {
                         ($h:literal) => {{
-                            let (r, lda, ldb, ldc) = (2 * $h, 2 * $h + 1, k + 2, 2 * $h + 3);
-                            let (a, b) = (random(&mut rng, lda * k), random(&mut rng, ldb * q));
+                            let (lda, ldb, ldc) = (2 * $h + 1, k + 2, 2 * $h + 3);
+                            let (a, b) = (fill(lda * k, &mut rng), fill(ldb * q, &mut rng));
                             same(
                                 &mut rng,
                                 ldc * q,
@@ -196,7 +180,6 @@ mod tests {
                                     )
                                 },
                             );
-                            assert_eq!(r, 2 * $h);
                         }};
                     }
                     nn!(1);
@@ -210,8 +193,8 @@ mod tests {
                         macro_rules! tn {
                             ($k:literal, $h:literal) => {{
                                 let (lda, ldb, ldc) = ($k + 1, $k + 2, 2 * $h + 1);
-                                let a = random(&mut rng, lda * 2 * $h);
-                                let b = random(&mut rng, ldb * q);
+                                let a = fill(lda * 2 * $h, &mut rng);
+                                let b = fill(ldb * q, &mut rng);
                                 same(
                                     &mut rng,
                                     ldc * q,
@@ -243,7 +226,7 @@ mod tests {
                     macro_rules! euler {
                         ($nx:literal, $h:literal) => {{
                             let (ldx, ldc) = ($nx + 1, $nx + 2);
-                            let (a, x) = (random(&mut rng, $nx * $nx), random(&mut rng, ldx * q));
+                            let (a, x) = (fill($nx * $nx, &mut rng), fill(ldx * q, &mut rng));
                             same(
                                 &mut rng,
                                 ldc * q,
