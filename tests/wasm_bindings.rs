@@ -1,7 +1,7 @@
 //! wasm-bindgen tests of the bindings, run in headless Chromium.
 #![cfg(target_arch = "wasm32")]
 use spacetime::wasm::{
-    inverse_kinematics, presets, solve_multistart, validate_problem, version, Session,
+    inverse_kinematics, limits, presets, solve_multistart, validate_problem, version, Session,
 };
 use wasm_bindgen::JsValue;
 use wasm_bindgen_test::*;
@@ -21,6 +21,18 @@ fn version_and_presets_are_reported() {
     let p = presets();
     assert!(js_sys::Array::is_array(&p));
     assert_eq!(js_sys::Array::from(&p).length(), 4);
+    let first = js_sys::Array::from(&p).get(0);
+    assert_eq!(field(&first, "name").as_string().unwrap(), "seed");
+    assert!(field(&field(&first, "problem"), "chain").is_object());
+    let l = limits();
+    assert_eq!(
+        field(&l, "max_links").as_f64(),
+        Some(spacetime::model::MAX_LINKS as f64)
+    );
+    assert_eq!(
+        field(&l, "max_steps").as_f64(),
+        Some(spacetime::problem::MAX_STEPS as f64)
+    );
 }
 
 #[wasm_bindgen_test]
@@ -60,24 +72,63 @@ fn ddp_and_ilqr_hand_out_their_feedback_gains_the_others_none() {
     }
 }
 
+/// The field a binding's error names.
+fn field_of<T>(r: Result<T, spacetime::error::FieldError>) -> String {
+    match r {
+        Ok(_) => panic!("accepted"),
+        Err(e) => e.field,
+    }
+}
+
 #[wasm_bindgen_test]
-fn bad_input_is_a_readable_error_not_a_panic() {
-    assert!(validate_problem("{not json").is_err());
+fn bad_input_is_an_error_naming_its_field_not_a_panic() {
+    assert_eq!(field_of(validate_problem("{not json")), "problem");
     let mut p = spacetime::presets::preset("seed").unwrap();
     p.steps = 0;
     let bad = serde_json::to_string(&p).unwrap();
-    assert!(validate_problem(&bad).is_err());
-    assert!(Session::new(&bad, "ddp", "").is_err());
-    assert!(Session::new(&seed_json(), "newton", "").is_err());
-    // A backtracking factor above 1 used to make the line search loop forever.
-    assert!(Session::new(&seed_json(), "sqp", r#"{"sqp":{"backtrack":1.5}}"#).is_err());
-    assert!(Session::new(&seed_json(), "sqp", "{not json").is_err());
+    assert_eq!(field_of(validate_problem(&bad)), "steps");
+    assert_eq!(field_of(Session::new(&bad, "ddp", "")), "steps");
+    p.steps = 200;
+    p.chain.links[1].mass = -1.0;
+    let bad = serde_json::to_string(&p).unwrap();
+    assert_eq!(field_of(validate_problem(&bad)), "chain.links[1].mass");
+    assert_eq!(field_of(Session::new(&seed_json(), "newton", "")), "solver");
+    // A backtracking factor above 1 would lengthen the line search's step forever.
+    let backtrack = r#"{"sqp":{"backtrack":1.5}}"#;
+    assert_eq!(
+        field_of(Session::new(&seed_json(), "sqp", backtrack)),
+        "sqp.backtrack"
+    );
+    assert_eq!(
+        field_of(Session::new(&seed_json(), "sqp", "{not json")),
+        "settings"
+    );
     // A start count of 0 or in the millions is an error, not an empty or
     // hours-long solve.
-    assert!(solve_multistart(&seed_json(), "ddp", 0).is_err());
-    assert!(solve_multistart(&seed_json(), "ddp", 1_000_000).is_err());
+    assert_eq!(
+        field_of(solve_multistart(&seed_json(), "ddp", 0)),
+        "multistart"
+    );
+    assert_eq!(
+        field_of(solve_multistart(&seed_json(), "ddp", 1_000_000)),
+        "multistart"
+    );
     let chain = serde_json::to_string(&spacetime::model::Chain::uniform(2, 1.0, 1.0)).unwrap();
-    assert!(inverse_kinematics(&chain, &[0.0], 1.0, 0.0).is_err());
+    assert_eq!(field_of(inverse_kinematics(&chain, &[0.0], 1.0, 0.0)), "q0");
+    assert_eq!(
+        field_of(inverse_kinematics(&chain, &[0.0, 0.0], f64::NAN, 0.0)),
+        "target"
+    );
     let q = inverse_kinematics(&chain, &[0.1, 0.2], 1.0, 1.0).unwrap();
     assert_eq!(q.len(), 2);
+}
+
+#[wasm_bindgen_test]
+fn errors_cross_to_js_as_field_and_message() {
+    let e = match Session::new(&seed_json(), "newton", "") {
+        Ok(_) => panic!("accepted"),
+        Err(e) => JsValue::from(e),
+    };
+    assert_eq!(field(&e, "field").as_string().unwrap(), "solver");
+    assert!(field(&e, "message").as_string().unwrap().contains("newton"));
 }

@@ -6,6 +6,7 @@
 //! * [`diff`]: derivatives by forward-mode automatic differentiation;
 //! * [`problem`] and [`presets`]: the optimal-control problem;
 //! * [`solver`]: PD guess, DDP/iLQR, adjoint, SQP and the KKT check;
+//! * [`clock`]: the wall clock (web-sys `performance.now()` in wasm);
 //! * [`cpu`]: the AVX2 or portable instance of the hot loops, chosen at run time;
 //! * [`trig`]: sin and cos with one argument reduction (the same bits natively and in wasm);
 //! * [`online`]: model-predictive control, and (`--features rapier`)
@@ -14,6 +15,7 @@
 // F_x[i][k], …); iterator chains would hide that correspondence.
 #![allow(clippy::needless_range_loop)]
 
+pub mod clock;
 pub mod cpu;
 pub mod diff;
 pub mod error;

@@ -83,6 +83,28 @@ pub fn preset(name: &str) -> Result<Problem, ProblemError> {
     })
 }
 
+/// A preset with its name, description and full problem: the form in which
+/// the CLI (`presets --json`) and the page list them.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
+pub struct PresetInfo {
+    pub name: String,
+    pub description: String,
+    pub problem: Problem,
+}
+
+/// Every preset, in the order of [`PRESETS`].
+pub fn catalogue() -> Vec<PresetInfo> {
+    PRESETS
+        .iter()
+        .map(|(name, what)| PresetInfo {
+            name: name.to_string(),
+            description: what.to_string(),
+            problem: preset(name).expect("every listed preset is defined"),
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -95,5 +117,7 @@ mod tests {
             assert!(ocp.dt() > 0.0);
         }
         assert!(preset("nope").unwrap_err().to_string().contains("seed"));
+        let names: Vec<_> = catalogue().into_iter().map(|p| p.name).collect();
+        assert_eq!(names, PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>());
     }
 }

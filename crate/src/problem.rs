@@ -16,7 +16,7 @@
 //! [`Problem::discretise`] validates it into an [`Ocp`], which solvers read.
 
 use crate::diff::{Dual, Real};
-use crate::error::ProblemError;
+use crate::error::{FieldError, ProblemError};
 use crate::model::dynamics::end_effector;
 use crate::model::{Chain, Discrete, Integrator, MAX_STATE};
 use nalgebra::DMatrix;
@@ -26,8 +26,12 @@ use serde::{Deserialize, Serialize};
 /// n = 8), so this keeps memory below a few hundred MB.
 pub const MAX_STEPS: usize = 20_000;
 
+/// Largest time step T/N, in s.
+pub const MAX_DT: f64 = 0.1;
+
 /// Gains of the computed-torque PD initial guess (report §III.b, App. B).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 pub struct PdGains {
     /// K_p, s⁻². Default 25.
     pub kp: f64,
@@ -42,6 +46,7 @@ impl Default for PdGains {
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 #[serde(tag = "kind", rename_all = "kebab-case")]
 pub enum Terminal {
     /// x_N = x_g exactly.
@@ -52,6 +57,7 @@ pub enum Terminal {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 #[serde(tag = "kind", rename_all = "kebab-case")]
 pub enum ViaTarget {
     /// All joint angles q at that time.
@@ -61,6 +67,7 @@ pub enum ViaTarget {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 pub struct ViaPoint {
     /// Time in seconds; rounded to the nearest step t = round(time / dt).
     pub time: f64,
@@ -69,6 +76,7 @@ pub struct ViaPoint {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 pub struct Problem {
     pub chain: Chain,
     /// x₀ = [q; q̇], length 2n.
@@ -170,6 +178,13 @@ fn check_positive(field: &str, value: f64) -> Result<(), ProblemError> {
 }
 
 impl Problem {
+    /// A problem from its JSON form; a parse error names the whole
+    /// `problem` as its field.
+    pub fn from_json(text: &str) -> Result<Problem, FieldError> {
+        serde_json::from_str(text)
+            .map_err(|e| FieldError::new("problem", format!("malformed problem JSON: {e}")))
+    }
+
     /// Validates every field and builds the discretised problem.
     pub fn discretise(&self) -> Result<Ocp, ProblemError> {
         self.chain.validate()?;
@@ -179,11 +194,17 @@ impl Problem {
         check_len("goal", &self.goal, nx)?;
         check_positive("horizon", self.horizon)?;
         if self.steps == 0 || self.steps > MAX_STEPS {
-            return Err(ProblemError::Steps(self.steps));
+            return Err(ProblemError::Steps {
+                got: self.steps,
+                max: MAX_STEPS,
+            });
         }
         let dt = self.horizon / self.steps as f64;
-        if !(dt > 0.0 && dt <= 0.1) {
-            return Err(ProblemError::TimeStep(dt));
+        if !(dt > 0.0 && dt <= MAX_DT) {
+            return Err(ProblemError::TimeStep {
+                value: dt,
+                max: MAX_DT,
+            });
         }
         let r = if self.control_weight.is_empty() {
             vec![1.0; n]
@@ -510,9 +531,15 @@ mod tests {
         let good = presets::preset("seed").unwrap();
         let mut p = good.clone();
         p.steps = 0;
-        assert_eq!(p.discretise().unwrap_err(), ProblemError::Steps(0));
+        assert_eq!(
+            p.discretise().unwrap_err(),
+            ProblemError::Steps {
+                got: 0,
+                max: MAX_STEPS
+            }
+        );
         p.steps = MAX_STEPS + 1;
-        assert!(matches!(p.discretise(), Err(ProblemError::Steps(_))));
+        assert!(matches!(p.discretise(), Err(ProblemError::Steps { .. })));
         let mut p = good.clone();
         p.horizon = -1.0;
         let e = p.discretise().unwrap_err();

@@ -1,23 +1,27 @@
-//! JavaScript bindings: conversion only, all logic lives in the Rust core.
+//! JavaScript bindings: each method delegates to the Rust core in one call.
 //!
 //! Long-lived state (the problem and the running solver) stays in Rust in a
 //! [`Session`]; JS drives it one iteration at a time with `step()` so that a
 //! Web Worker stays responsive between iterations and a new problem can
-//! cancel the old solve. Trajectories cross as `Float64Array`s.
-//! A Rust panic is logged by `console_error_panic_hook` and surfaces in JS as
-//! a thrown `RuntimeError`; the page's worker reports it and is restarted.
+//! cancel the old solve. Trajectories cross as `Float64Array`s, everything
+//! else as plain objects whose TypeScript types are generated from the Rust
+//! types (tsify) into the package's `.d.ts`.
+//!
+//! Errors are thrown as [`FieldError`] objects `{field, message}`. A Rust
+//! panic is logged by `console_error_panic_hook` and surfaces in JS as a
+//! thrown `RuntimeError`; the page's worker reports it and is restarted.
 //!
 //! With `--features rapier`, [`online`] adds the live mode and "play in the
 //! engine" (a second package: the engine would double the page's wasm).
 
+use crate::error::FieldError;
 use crate::export;
-use crate::model::kinematics;
-use crate::model::Chain;
-use crate::presets::{preset, PRESETS};
-use crate::problem::{Ocp, Problem};
-use crate::solver::multistart::multistart;
-use crate::solver::pd::pd_guess;
-use crate::solver::{method, Driver, IterationReport, Settings, SolverKind, Status, Trajectory};
+use crate::model::{kinematics, Chain, MAX_LINKS};
+use crate::presets::catalogue;
+use crate::problem::{Ocp, Problem, MAX_DT, MAX_STEPS};
+use crate::solver::multistart::{multistart, MAX_STARTS};
+use crate::solver::{Session as Solve, Settings, SolverKind, Trajectory};
+use serde::Serialize;
 use wasm_bindgen::prelude::*;
 
 #[cfg(feature = "rapier")]
@@ -26,6 +30,29 @@ pub mod online;
 #[wasm_bindgen(start)]
 pub fn start() {
     console_error_panic_hook::set_once();
+}
+
+impl From<FieldError> for JsValue {
+    fn from(e: FieldError) -> JsValue {
+        to_js(&e)
+    }
+}
+
+/// Any error of the crate as the `{field, message}` object JS receives.
+fn err(e: impl Into<FieldError>) -> FieldError {
+    e.into()
+}
+
+fn to_js<T: Serialize>(v: &T) -> JsValue {
+    // Plain data (numbers, strings, arrays); maps become plain objects.
+    v.serialize(&serde_wasm_bindgen::Serializer::json_compatible())
+        .unwrap_or(JsValue::NULL)
+}
+
+fn parse_problem(json: &str) -> Result<(Problem, Ocp), FieldError> {
+    let p = Problem::from_json(json)?;
+    let ocp = p.discretise().map_err(err)?;
+    Ok((p, ocp))
 }
 
 /// Panics with `message`. Test hook only: it exists so that the page tests can
@@ -43,39 +70,35 @@ pub fn version() -> String {
     env!("CARGO_PKG_VERSION").to_string()
 }
 
-fn err(e: impl std::fmt::Display) -> JsError {
-    JsError::new(&e.to_string())
+/// The bounds that validation enforces, for the page's controls.
+#[derive(Serialize, tsify::Tsify)]
+pub struct Limits {
+    pub max_links: usize,
+    pub max_steps: usize,
+    /// Largest time step T/N, s.
+    pub max_dt: f64,
+    pub max_starts: usize,
 }
 
-fn parse_problem(json: &str) -> Result<(Problem, Ocp), JsError> {
-    let p: Problem =
-        serde_json::from_str(json).map_err(|e| err(format!("malformed problem JSON: {e}")))?;
-    let ocp = p.discretise().map_err(err)?;
-    Ok((p, ocp))
+#[wasm_bindgen(unchecked_return_type = "Limits")]
+pub fn limits() -> JsValue {
+    to_js(&Limits {
+        max_links: MAX_LINKS,
+        max_steps: MAX_STEPS,
+        max_dt: MAX_DT,
+        max_starts: MAX_STARTS,
+    })
 }
 
-fn to_js<T: serde::Serialize>(v: &T) -> JsValue {
-    // Plain data (numbers, strings, arrays); maps become plain objects.
-    v.serialize(&serde_wasm_bindgen::Serializer::json_compatible())
-        .unwrap_or(JsValue::NULL)
-}
-
-/// `[{name, description, problem}]` for every preset.
-#[wasm_bindgen]
+/// Every preset with its name, description and problem.
+#[wasm_bindgen(unchecked_return_type = "PresetInfo[]")]
 pub fn presets() -> JsValue {
-    let v: Vec<_> = PRESETS
-        .iter()
-        .map(|(name, what)| {
-            serde_json::json!({"name": name, "description": what,
-                               "problem": preset(name).expect("presets are valid")})
-        })
-        .collect();
-    to_js(&v)
+    to_js(&catalogue())
 }
 
-/// Throws a readable error if the problem JSON is malformed or invalid.
+/// Throws a [`FieldError`] if the problem JSON is malformed or invalid.
 #[wasm_bindgen]
-pub fn validate_problem(problem_json: &str) -> Result<(), JsError> {
+pub fn validate_problem(problem_json: &str) -> Result<(), FieldError> {
     parse_problem(problem_json).map(|_| ())
 }
 
@@ -86,33 +109,9 @@ pub fn inverse_kinematics(
     q0: &[f64],
     x: f64,
     y: f64,
-) -> Result<Vec<f64>, JsError> {
-    let chain: Chain =
-        serde_json::from_str(chain_json).map_err(|e| err(format!("malformed chain JSON: {e}")))?;
-    chain.validate().map_err(err)?;
-    if q0.len() != chain.n() || !(x.is_finite() && y.is_finite()) {
-        return Err(err(
-            "inverse_kinematics: q0 must have one angle per link and (x, y) be finite",
-        ));
-    }
-    Ok(kinematics::inverse_kinematics(&chain, q0, [x, y]))
-}
-
-fn traj_from(xs: &[f64], us: &[f64], nx: usize, nu: usize) -> Result<Trajectory, JsError> {
-    if nx == 0
-        || nu == 0
-        || xs.len() % nx != 0
-        || us.len() % nu != 0
-        || xs.len() / nx != us.len() / nu + 1
-    {
-        return Err(err("trajectory arrays do not match nx, nu"));
-    }
-    Ok(Trajectory {
-        nx,
-        nu,
-        xs: xs.to_vec(),
-        us: us.to_vec(),
-    })
+) -> Result<Vec<f64>, FieldError> {
+    let chain = Chain::from_json(chain_json)?;
+    Ok(kinematics::inverse_kinematics_checked(&chain, q0, [x, y])?)
 }
 
 /// CSV (t, q, q̇, u) of a trajectory.
@@ -123,8 +122,8 @@ pub fn export_csv(
     nx: usize,
     nu: usize,
     dt: f64,
-) -> Result<String, JsError> {
-    Ok(export::csv(&traj_from(xs, us, nx, nu)?, dt))
+) -> Result<String, FieldError> {
+    Ok(export::csv(&Trajectory::from_flat(xs, us, nx, nu)?, dt))
 }
 
 /// JSON {dt, t, q, qd, u} of a trajectory.
@@ -135,16 +134,14 @@ pub fn export_json(
     nx: usize,
     nu: usize,
     dt: f64,
-) -> Result<String, JsError> {
-    Ok(export::json(&traj_from(xs, us, nx, nu)?, dt))
+) -> Result<String, FieldError> {
+    Ok(export::json(&Trajectory::from_flat(xs, us, nx, nu)?, dt))
 }
 
 /// A problem and a running solver.
 #[wasm_bindgen]
 pub struct Session {
-    ocp: Ocp,
-    driver: Driver,
-    last: Option<IterationReport>,
+    inner: Solve,
 }
 
 #[wasm_bindgen]
@@ -152,125 +149,84 @@ impl Session {
     /// Validates the problem and prepares `solver` (ddp, ilqr, adjoint, sqp)
     /// from the PD guess; `settings_json` may be "" for defaults.
     #[wasm_bindgen(constructor)]
-    pub fn new(problem_json: &str, solver: &str, settings_json: &str) -> Result<Session, JsError> {
+    pub fn new(
+        problem_json: &str,
+        solver: &str,
+        settings_json: &str,
+    ) -> Result<Session, FieldError> {
         let (_, ocp) = parse_problem(problem_json)?;
         let kind: SolverKind = solver.parse().map_err(err)?;
-        let settings: Settings = if settings_json.trim().is_empty() {
-            Settings::default()
-        } else {
-            serde_json::from_str(settings_json)
-                .map_err(|e| err(format!("malformed settings JSON: {e}")))?
-        };
-        settings.validate().map_err(err)?;
-        let guess = pd_guess(&ocp, ocp.pd);
-        let driver = Driver::new(method(kind, &ocp, &settings), &guess);
+        let settings = Settings::from_json(settings_json)?;
         Ok(Session {
-            ocp,
-            driver,
-            last: None,
+            inner: Solve::new(ocp, kind, &settings),
         })
     }
 
     /// Runs one iteration (the first call evaluates the PD guess, iteration
     /// 0). Returns false once the solve has ended.
     pub fn step(&mut self) -> bool {
-        match self.driver.step(&self.ocp, false) {
-            Some(r) => {
-                self.last = Some(r);
-                true
-            }
-            None => false,
-        }
+        self.inner.step()
     }
 
     /// Stops the solve.
     pub fn cancel(&mut self) {
-        self.driver.cancel();
+        self.inner.cancel()
     }
 
     pub fn finished(&self) -> bool {
-        self.driver.status().is_some()
+        self.inner.finished()
     }
 
-    /// The latest iteration report {iteration, cost, violation, kkt, step,
-    /// regularization, elapsed_ms} (null before the first step).
+    /// The latest iteration report (null before the first step).
+    #[wasm_bindgen(unchecked_return_type = "IterationReport | null")]
     pub fn report(&self) -> JsValue {
-        to_js(&self.last)
+        to_js(&self.inner.report())
     }
 
-    /// Status and figures of the current iterate: {status, reason, solver,
-    /// iterations, cost, terminal_error, violation, kkt, max_torque, solve_ms};
-    /// status is "running" until the solve ends.
+    /// Status and figures of the current iterate; status is "running" until
+    /// the solve ends.
+    #[wasm_bindgen(unchecked_return_type = "Summary")]
     pub fn result(&self) -> JsValue {
-        let r = self.driver.summary(&self.ocp);
-        let solver = self.driver.method().name();
-        let (status, reason) = match self.driver.status() {
-            None => ("running", String::new()),
-            Some(Status::Stalled(s)) => ("stalled", s.clone()),
-            Some(Status::Diverged(s)) => ("diverged", s.clone()),
-            Some(s) => (s.name(), String::new()),
-        };
-        let v = serde_json::json!({
-            "status": status, "reason": reason, "solver": solver,
-            "iterations": r.iterations, "cost": r.cost, "terminal_error": r.terminal_error,
-            "violation": r.violation, "kkt": r.kkt, "max_torque": r.max_torque,
-            "solve_ms": r.solve_ms,
-        });
-        to_js(&v)
+        to_js(&self.inner.summary())
     }
 
     /// Current states x_0 … x_N, flat ((N + 1) · nx).
     pub fn states(&self) -> Vec<f64> {
-        self.driver.method().trajectory().xs.clone()
+        self.inner.method().trajectory().xs.clone()
     }
 
     /// Current controls u_0 … u_{N−1}, flat (N · nu).
     pub fn controls(&self) -> Vec<f64> {
-        self.driver.method().trajectory().us.clone()
+        self.inner.method().trajectory().us.clone()
     }
 
     /// Feedback gains K_t of the current trajectory, flat N · nu · nx
     /// (row-major nu × nx per step), for DDP and iLQR; empty for the
     /// solvers that keep none (adjoint, SQP).
     pub fn feedback_gains(&self) -> Vec<f64> {
-        self.driver
-            .method()
-            .feedback()
-            .map(<[f64]>::to_vec)
-            .unwrap_or_default()
+        self.inner.method().feedback().unwrap_or_default().to_vec()
     }
 
     pub fn nx(&self) -> usize {
-        self.ocp.nx()
+        self.inner.ocp().nx()
     }
     pub fn nu(&self) -> usize {
-        self.ocp.nu()
+        self.inner.ocp().nu()
     }
     pub fn steps(&self) -> usize {
-        self.ocp.steps
+        self.inner.ocp().steps
     }
     pub fn dt(&self) -> f64 {
-        self.ocp.dt()
+        self.inner.ocp().dt()
     }
 }
 
-/// K-start solve, one start after another. Returns
-/// `{best, starts: [{status, cost, iterations, terminal_error, xs, us}]}`
-/// (`best` is null when no start converged).
-#[wasm_bindgen]
-pub fn solve_multistart(problem_json: &str, solver: &str, k: usize) -> Result<JsValue, JsError> {
+/// K-start solve, one start after another (`best` is null when no start
+/// converged).
+#[wasm_bindgen(unchecked_return_type = "MultiStartReport")]
+pub fn solve_multistart(problem_json: &str, solver: &str, k: usize) -> Result<JsValue, FieldError> {
     let (_, ocp) = parse_problem(problem_json)?;
     let kind: SolverKind = solver.parse().map_err(err)?;
     let ms = multistart(&ocp, kind, &Settings::default(), k).map_err(err)?;
-    let starts: Vec<_> = ms
-        .results
-        .iter()
-        .map(|r| {
-            serde_json::json!({"status": r.status.name(), "cost": r.cost, "iterations": r.iterations,
-                               "terminal_error": r.terminal_error, "xs": r.trajectory.xs, "us": r.trajectory.us})
-        })
-        .collect();
-    Ok(to_js(
-        &serde_json::json!({"best": ms.best, "starts": starts}),
-    ))
+    Ok(to_js(&ms.report()))
 }

@@ -27,7 +27,7 @@ mod cli {
     use clap::{Parser, Subcommand};
     use serde_json::json;
     use spacetime::export;
-    use spacetime::presets::{preset, PRESETS};
+    use spacetime::presets::{catalogue, preset, PRESETS};
     use spacetime::problem::{Ocp, Problem};
     use spacetime::solver::multistart::multistart;
     use spacetime::solver::pd::pd_guess;
@@ -122,28 +122,22 @@ mod cli {
         ocp.terminal_error(&t.xs)
     }
 
+    /// The result's [`Summary`](spacetime::solver::Summary) with what only
+    /// the CLI knows: the task, the integrator, the open-loop error, the
+    /// iteration rate and the instance of the hot loops that ran.
     fn summary(task: &str, ocp: &Ocp, r: &SolveResult) -> serde_json::Value {
-        json!({
+        let mut v = serde_json::to_value(&r.summary).expect("a summary is plain data");
+        let extra = json!({
             "task": task,
-            "solver": r.solver,
             "integrator": ocp.model.integrator.name(),
-            "status": r.status.name(),
-            "reason": match &r.status {
-                spacetime::solver::Status::Stalled(s) | spacetime::solver::Status::Diverged(s) => s.clone(),
-                _ => String::new(),
-            },
-            "iterations": r.iterations,
-            "cost": r.cost,
-            "terminal_error": r.terminal_error,
             "open_loop_terminal_error": open_loop_error(ocp, r),
-            "violation": r.violation,
-            "kkt": r.kkt,
-            "max_torque": r.max_torque,
-            "solve_ms": r.solve_ms,
             "iterations_per_s": if r.solve_ms > 0.0 { r.iterations as f64 / (r.solve_ms * 1e-3) } else { 0.0 },
-            // Which instance of the hot loops ran (spacetime::cpu).
             "instance": spacetime::cpu::instance(),
-        })
+        });
+        if let (Some(v), serde_json::Value::Object(extra)) = (v.as_object_mut(), extra) {
+            v.extend(extra);
+        }
+        v
     }
 
     fn print_row(r: &IterationReport) {
@@ -177,14 +171,10 @@ mod cli {
         match cli.command {
             Command::Presets { json } => {
                 if json {
-                    let v: Vec<_> = PRESETS
-                        .iter()
-                        .map(|(name, what)| {
-                            json!({"name": name, "description": what,
-                                   "problem": preset(name).expect("presets are valid")})
-                        })
-                        .collect();
-                    out!("{}", serde_json::Value::Array(v));
+                    out!(
+                        "{}",
+                        serde_json::to_string(&catalogue()).expect("presets are plain data")
+                    );
                 } else {
                     for (name, what) in PRESETS {
                         out!("{name:<14} {what}");

@@ -1,6 +1,6 @@
 //! Chain parameters and their validation.
 
-use crate::error::ModelError;
+use crate::error::{FieldError, ModelError};
 use serde::{Deserialize, Serialize};
 
 /// Longest chain supported. The dynamics keep per-link scratch on the stack in
@@ -9,6 +9,7 @@ pub const MAX_LINKS: usize = 8;
 
 /// One rigid link, hinged at its proximal end.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 pub struct Link {
     /// Mass m, kg.
     pub mass: f64,
@@ -36,6 +37,7 @@ impl Link {
 /// angle is measured from +x; every further angle is relative to the parent
 /// link. Gravity acts along −y with magnitude `gravity`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 pub struct Chain {
     pub links: Vec<Link>,
     #[serde(default = "default_gravity")]
@@ -47,6 +49,14 @@ pub fn default_gravity() -> f64 {
 }
 
 impl Chain {
+    /// A chain from its JSON form, validated.
+    pub fn from_json(text: &str) -> Result<Chain, FieldError> {
+        let chain: Chain = serde_json::from_str(text)
+            .map_err(|e| FieldError::new("chain", format!("malformed chain JSON: {e}")))?;
+        chain.validate()?;
+        Ok(chain)
+    }
+
     /// `n` identical uniform rods.
     pub fn uniform(n: usize, mass: f64, length: f64) -> Self {
         Chain {
@@ -67,7 +77,10 @@ impl Chain {
     pub fn validate(&self) -> Result<(), ModelError> {
         let n = self.links.len();
         if n == 0 || n > MAX_LINKS {
-            return Err(ModelError::LinkCount(n));
+            return Err(ModelError::LinkCount {
+                got: n,
+                max: MAX_LINKS,
+            });
         }
         if !self.gravity.is_finite() {
             return Err(ModelError::Gravity(self.gravity));
@@ -140,11 +153,11 @@ mod tests {
         assert!(matches!(c.validate(), Err(ModelError::Negative { .. })));
         assert_eq!(
             Chain::uniform(0, 1.0, 1.0).validate(),
-            Err(ModelError::LinkCount(0))
+            Err(ModelError::LinkCount { got: 0, max: 8 })
         );
         assert_eq!(
             Chain::uniform(9, 1.0, 1.0).validate(),
-            Err(ModelError::LinkCount(9))
+            Err(ModelError::LinkCount { got: 9, max: 8 })
         );
         assert!(Chain::uniform(8, 1.0, 1.0).validate().is_ok());
     }

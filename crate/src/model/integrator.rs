@@ -12,6 +12,7 @@ use std::str::FromStr;
 pub const MAX_STATE: usize = 2 * MAX_LINKS;
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 #[serde(rename_all = "kebab-case")]
 pub enum Integrator {
     /// Explicit Euler, x' = x + dt f(x, u), exactly as the report's Appendix C.

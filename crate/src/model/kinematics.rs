@@ -9,6 +9,29 @@
 use super::chain::{Chain, MAX_LINKS};
 use super::dynamics::end_effector;
 use crate::diff::Dual;
+use crate::error::FieldError;
+
+/// [`inverse_kinematics`] after checking its input: one finite angle per
+/// link in `q0`, and a finite target.
+pub fn inverse_kinematics_checked(
+    chain: &Chain,
+    q0: &[f64],
+    target: [f64; 2],
+) -> Result<Vec<f64>, FieldError> {
+    if q0.len() != chain.n() || !q0.iter().all(|v| v.is_finite()) {
+        return Err(FieldError::new(
+            "q0",
+            format!("q0 must hold {} finite angles, one per link", chain.n()),
+        ));
+    }
+    if !(target[0].is_finite() && target[1].is_finite()) {
+        return Err(FieldError::new(
+            "target",
+            format!("the target ({}, {}) must be finite", target[0], target[1]),
+        ));
+    }
+    Ok(inverse_kinematics(chain, q0, target))
+}
 
 /// Joint angles whose end effector is as close as possible to `target`,
 /// starting from `q0`. Targets beyond reach give the arm stretched toward them.

@@ -42,6 +42,7 @@
 //! u = v − d̂, clamped to the torque limits.
 
 use super::settings::MpcSettings;
+use crate::clock::now_ms;
 use crate::error::ProblemError;
 use crate::model::dynamics::mass_matrix;
 use crate::model::{Chain, MAX_LINKS};
@@ -49,40 +50,6 @@ use crate::problem::{ConstraintKind, Ocp, PdGains, Problem};
 use crate::solver::pd::pd_guess;
 use crate::solver::{method, Method, Trajectory};
 use serde::{Deserialize, Serialize};
-
-/// Wall clock in ms. In wasm, `performance.now()` where the global scope has
-/// it (pages and workers): `Date.now()` counts whole milliseconds, and a
-/// tick takes about one, so the page's plot of time per tick would show
-/// only 0, 1 and 2. `Date.now()` otherwise.
-fn now_ms() -> f64 {
-    #[cfg(target_arch = "wasm32")]
-    {
-        use wasm_bindgen::{JsCast, JsValue};
-        thread_local! {
-            static PERFORMANCE: Option<(js_sys::Function, JsValue)> = {
-                let get = |o: &JsValue, k: &str| js_sys::Reflect::get(o, &JsValue::from_str(k)).ok();
-                get(&js_sys::global(), "performance")
-                    .filter(JsValue::is_object)
-                    .and_then(|p| Some((get(&p, "now")?.dyn_into::<js_sys::Function>().ok()?, p)))
-            };
-        }
-        PERFORMANCE.with(|p| match p {
-            Some((now, this)) => now
-                .call0(this)
-                .ok()
-                .and_then(|v| v.as_f64())
-                .unwrap_or_else(js_sys::Date::now),
-            None => js_sys::Date::now(),
-        })
-    }
-    #[cfg(not(target_arch = "wasm32"))]
-    {
-        use std::sync::OnceLock;
-        use std::time::Instant;
-        static T0: OnceLock<Instant> = OnceLock::new();
-        T0.get_or_init(Instant::now).elapsed().as_secs_f64() * 1e3
-    }
-}
 
 /// What one tick did.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

@@ -2,7 +2,7 @@
 
 use super::mpc::{Mpc, TickStats};
 use super::settings::MpcSettings;
-use crate::error::{ModelError, ProblemError};
+use crate::error::{FieldError, ModelError, ProblemError};
 use crate::model::Chain;
 use crate::problem::check_finite;
 use crate::world::{RapierChain, WorldSettings};
@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 /// Settings of an [`OnlineSession`].
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 pub struct OnlineSettings {
     pub mpc: MpcSettings,
     pub world: WorldSettings,
@@ -44,6 +45,17 @@ pub struct OnlineSession {
     disturbed: bool,
     /// A push is set for the current `tick` call.
     pushing: bool,
+}
+
+impl OnlineSettings {
+    /// Settings from their JSON form; "" (or blanks) gives the defaults.
+    pub fn from_json(text: &str) -> Result<OnlineSettings, FieldError> {
+        if text.trim().is_empty() {
+            return Ok(OnlineSettings::default());
+        }
+        serde_json::from_str(text)
+            .map_err(|e| FieldError::new("settings", format!("malformed live settings JSON: {e}")))
+    }
 }
 
 impl OnlineSession {
@@ -100,6 +112,13 @@ impl OnlineSession {
     /// running the controller at every control instant passed. Forces set by
     /// [`push`](Self::push) act during this call and are then cleared.
     /// Returns the number of control ticks run.
+    /// [`tick`](Self::tick) that refuses a non-finite `dt_world` instead of
+    /// reading it as 0, for callers that must hear of it (the JS binding).
+    pub fn try_tick(&mut self, dt_world: f64) -> Result<usize, ProblemError> {
+        check_finite("dt_world", &[dt_world])?;
+        Ok(self.tick(dt_world))
+    }
+
     pub fn tick(&mut self, dt_world: f64) -> usize {
         // A NaN would stay in `owed` and stop the world for good.
         let dt_world = if dt_world.is_finite() { dt_world } else { 0.0 };
@@ -289,6 +308,10 @@ mod tests {
         assert_eq!(t.plan_states().len(), 101 * 4);
         // a NaN frame simulates nothing and does not stop later frames
         assert_eq!(t.tick(f64::NAN), 0);
+        assert!(matches!(
+            t.try_tick(f64::INFINITY),
+            Err(ProblemError::NonFinite { ref field, .. }) if field == "dt_world"
+        ));
         t.tick(0.05);
         assert!((t.time() - 0.65).abs() < 1e-9, "{}", t.time());
     }

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 /// Settings of [`super::Mpc`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 #[serde(default)]
 pub struct MpcSettings {
     /// Steps N of the receding horizon. Default 100 (1 s at the default

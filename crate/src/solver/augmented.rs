@@ -20,6 +20,7 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 pub struct AlSettings {
     /// Initial penalty ρ₀. Default 10.
     pub rho0: f64,

@@ -16,7 +16,7 @@
 //! (N·n_free) × m matrix) and report the remaining residual. Nothing here
 //! uses a solver's own multipliers, so it checks every solver the same way.
 
-use super::Trajectory;
+use super::method::Trajectory;
 use crate::diff::step::jacobian;
 use crate::problem::Ocp;
 use nalgebra::{DMatrix, DVector};

@@ -12,8 +12,9 @@
 //! SplitMix64 seeded by k, so start k is the same natively (where starts run
 //! in parallel with rayon) and in wasm (where they run one after another).
 
+use super::method::{Silent, SolveResult, Status, Summary, Trajectory};
 use super::pd::{pd_guess, pd_tracking};
-use super::{solve, Settings, Silent, SolveResult, SolverKind, Status, Trajectory};
+use super::registry::{solve, Settings, SolverKind};
 use crate::error::ProblemError;
 use crate::problem::Ocp;
 
@@ -54,6 +55,42 @@ pub struct MultiStart {
     pub best: Option<usize>,
 }
 
+/// One start's outcome as it crosses to JS: its summary, states and controls.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
+pub struct StartOutcome {
+    #[serde(flatten)]
+    pub summary: Summary,
+    pub xs: Vec<f64>,
+    pub us: Vec<f64>,
+}
+
+/// Every start's outcome and the index of the best converged one.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
+pub struct MultiStartReport {
+    pub best: Option<usize>,
+    pub starts: Vec<StartOutcome>,
+}
+
+impl MultiStart {
+    /// The outcomes without the iteration histories.
+    pub fn report(&self) -> MultiStartReport {
+        MultiStartReport {
+            best: self.best,
+            starts: self
+                .results
+                .iter()
+                .map(|r| StartOutcome {
+                    summary: r.summary.clone(),
+                    xs: r.trajectory.xs.clone(),
+                    us: r.trajectory.us.clone(),
+                })
+                .collect(),
+        }
+    }
+}
+
 /// Most starts one multi-start solve takes: each is a whole solve (chain5
 /// SQP ~0.2 s), so 64 is already a minute on two cores; a count beyond it is
 /// an input error rather than an hours-long run.
@@ -68,7 +105,10 @@ pub fn multistart(
     k: usize,
 ) -> Result<MultiStart, ProblemError> {
     if k == 0 || k > MAX_STARTS {
-        return Err(ProblemError::Starts(k));
+        return Err(ProblemError::Starts {
+            got: k,
+            max: MAX_STARTS,
+        });
     }
     let one = |i: usize| {
         let g = start_guess(ocp, i, DEFAULT_AMPLITUDE);

@@ -11,7 +11,7 @@
 //! M maps accelerations to torques (with M⁻¹ the units do not even agree).
 //! Under torque limits each u_t is clamped into the box before the step.
 
-use super::Trajectory;
+use super::method::Trajectory;
 use crate::model::dynamics::inverse_dynamics;
 use crate::model::MAX_LINKS;
 use crate::problem::{Ocp, PdGains};

@@ -5,17 +5,11 @@
 //! in [`crate::online::OnlineSession`] and [`crate::world::play_plan`].
 
 use super::{err, parse_problem};
+use crate::error::FieldError;
 use crate::model::Chain;
 use crate::online::{OnlineSession, OnlineSettings};
 use crate::world::{play_plan, Playback};
 use wasm_bindgen::prelude::*;
-
-fn parse_settings(json: &str) -> Result<OnlineSettings, JsError> {
-    if json.trim().is_empty() {
-        return Ok(OnlineSettings::default());
-    }
-    serde_json::from_str(json).map_err(|e| err(format!("malformed live settings JSON: {e}")))
-}
 
 /// The arm in the engine under the receding-horizon controller.
 #[wasm_bindgen]
@@ -33,50 +27,47 @@ impl LiveSession {
         x0: &[f64],
         goal: &[f64],
         settings_json: &str,
-    ) -> Result<LiveSession, JsError> {
-        let chain: Chain = serde_json::from_str(chain_json)
-            .map_err(|e| err(format!("malformed chain JSON: {e}")))?;
-        let inner =
-            OnlineSession::new(&chain, x0, goal, parse_settings(settings_json)?).map_err(err)?;
+    ) -> Result<LiveSession, FieldError> {
+        let chain = Chain::from_json(chain_json)?;
+        let settings = OnlineSettings::from_json(settings_json)?;
+        let inner = OnlineSession::new(&chain, x0, goal, settings).map_err(err)?;
         Ok(LiveSession { inner })
     }
 
     /// The same for a problem's chain, start and goal (its horizon, steps
     /// and costs are the offline solve's, not the controller's).
-    pub fn from_problem(problem_json: &str, settings_json: &str) -> Result<LiveSession, JsError> {
+    pub fn from_problem(
+        problem_json: &str,
+        settings_json: &str,
+    ) -> Result<LiveSession, FieldError> {
         let (p, _) = parse_problem(problem_json)?;
-        let inner = OnlineSession::new(&p.chain, &p.start, &p.goal, parse_settings(settings_json)?)
-            .map_err(err)?;
+        let settings = OnlineSettings::from_json(settings_json)?;
+        let inner = OnlineSession::new(&p.chain, &p.start, &p.goal, settings).map_err(err)?;
         Ok(LiveSession { inner })
     }
 
     /// Simulates `dt_world` seconds (capped); returns the control ticks run.
-    pub fn tick(&mut self, dt_world: f64) -> Result<usize, JsError> {
-        if !dt_world.is_finite() {
-            return Err(err(format!(
-                "tick: dt_world must be finite, got {dt_world}"
-            )));
-        }
-        Ok(self.inner.tick(dt_world))
+    pub fn tick(&mut self, dt_world: f64) -> Result<usize, FieldError> {
+        self.inner.try_tick(dt_world).map_err(err)
     }
 
     /// A force (fx, fy), N, at the centre of mass of `link` (0-based) during
     /// the next tick.
-    pub fn push(&mut self, link: usize, fx: f64, fy: f64) -> Result<(), JsError> {
+    pub fn push(&mut self, link: usize, fx: f64, fy: f64) -> Result<(), FieldError> {
         self.inner.push(link, fx, fy).map_err(err)
     }
 
     /// An impulse (px, py), N·s, at the centre of mass of `link`.
-    pub fn impulse(&mut self, link: usize, px: f64, py: f64) -> Result<(), JsError> {
+    pub fn impulse(&mut self, link: usize, px: f64, py: f64) -> Result<(), FieldError> {
         self.inner.impulse(link, px, py).map_err(err)
     }
 
-    pub fn set_goal(&mut self, goal: &[f64]) -> Result<(), JsError> {
+    pub fn set_goal(&mut self, goal: &[f64]) -> Result<(), FieldError> {
         self.inner.set_goal(goal).map_err(err)
     }
 
     /// A link's mass in the world only (the controller keeps its model).
-    pub fn set_world_mass(&mut self, link: usize, mass: f64) -> Result<(), JsError> {
+    pub fn set_world_mass(&mut self, link: usize, mass: f64) -> Result<(), FieldError> {
         self.inner.set_world_mass(link, mass).map_err(err)
     }
 
@@ -170,7 +161,7 @@ pub fn play_in_engine(
     xs: &[f64],
     us: &[f64],
     gains: &[f64],
-) -> Result<EnginePlayback, JsError> {
+) -> Result<EnginePlayback, FieldError> {
     let (_, ocp) = parse_problem(problem_json)?;
     let gains = (!gains.is_empty()).then_some(gains);
     let inner = play_plan(&ocp, xs, us, gains).map_err(err)?;

@@ -38,6 +38,7 @@ use std::f64::consts::PI;
 
 /// Settings of the engine world, with defaults.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 #[serde(default)]
 pub struct WorldSettings {
     /// Engine time step, s. Default 1/1000 s (ten engine steps per default

@@ -169,7 +169,7 @@ pub use settings::{AdjointSettings, Feedback};
 
 use super::augmented::AugmentedLagrangian;
 use super::kkt::ACTIVE_TOL;
-use super::{Failure, Measures, Method, Trajectory};
+use super::method::{Measures, Method, Status, Trajectory};
 use crate::problem::Ocp;
 use feedback::Gains;
 use lbfgs::Lbfgs;
@@ -335,7 +335,7 @@ impl Adjoint {
 
     /// With the current iterate's Jacobians in `jac` and `grad` up to date:
     /// the measures, and a finiteness check.
-    fn measure(&mut self, ocp: &Ocp) -> Result<(), Failure> {
+    fn measure(&mut self, ocp: &Ocp) -> Result<(), Status> {
         self.cost = ocp.cost(&self.traj.xs, &self.traj.us);
         self.violation = ocp
             .constraint_violation(&self.traj.xs)
@@ -346,7 +346,7 @@ impl Adjoint {
             .as_ref()
             .map_or(0, |g| g.count_saturated(&self.traj.us));
         if !(self.fa.is_finite() && self.kkt.is_finite() && self.violation.is_finite()) {
-            return Err(Failure::Diverged(format!(
+            return Err(Status::Diverged(format!(
                 "non-finite objective or gradient (J_A = {}, kkt = {})",
                 self.fa, self.kkt
             )));
@@ -356,7 +356,7 @@ impl Adjoint {
 
     /// Re-evaluates J_A and both gradients at the current iterate (backward
     /// sweeps only: the states and Jacobians are those in `jac`).
-    fn refresh(&mut self, ocp: &Ocp) -> Result<(), Failure> {
+    fn refresh(&mut self, ocp: &Ocp) -> Result<(), Status> {
         self.fa = self.objective(ocp, &self.traj.xs, &self.traj.us).0;
         self.jac.backward(
             ocp,
@@ -374,7 +374,7 @@ impl Adjoint {
     /// grows if the violation did not shrink by `shrink`), the inner tolerance
     /// tightens, and the gradient is recomputed for the new J_A (a backward
     /// sweep only: the states and Jacobians do not change).
-    fn maybe_update_multipliers(&mut self, ocp: &Ocp) -> Result<(), Failure> {
+    fn maybe_update_multipliers(&mut self, ocp: &Ocp) -> Result<(), Status> {
         if ocp.constraints.is_empty()
             || self.kkt > self.inner_tol
             || self.violation <= self.settings.constraint_tolerance
@@ -454,9 +454,9 @@ impl Method for Adjoint {
         "adjoint"
     }
 
-    fn start(&mut self, ocp: &Ocp, guess: &Trajectory) -> Result<(), Failure> {
+    fn start(&mut self, ocp: &Ocp, guess: &Trajectory) -> Result<(), Status> {
         if guess.us.len() != self.v.len() {
-            return Err(Failure::Diverged(format!(
+            return Err(Status::Diverged(format!(
                 "guess has {} controls, expected {}",
                 guess.us.len(),
                 self.v.len()
@@ -489,7 +489,7 @@ impl Method for Adjoint {
         self.maybe_update_multipliers(ocp)
     }
 
-    fn compute_direction(&mut self, ocp: &Ocp) -> Result<(), Failure> {
+    fn compute_direction(&mut self, ocp: &Ocp) -> Result<(), Status> {
         if self.lbfgs.pairs() == 0 {
             self.scaled_gradient_direction(ocp);
         } else if let Some(g) = self.gains.as_ref().filter(|g| g.has_hinv) {
@@ -516,7 +516,7 @@ impl Method for Adjoint {
         Ok(())
     }
 
-    fn try_step(&mut self, ocp: &Ocp) -> Result<f64, Failure> {
+    fn try_step(&mut self, ocp: &Ocp) -> Result<f64, Status> {
         let s = self.settings;
         let f0 = self.fa;
         // Only the Gauss–Newton scale of the LQR preconditioner makes a
@@ -617,7 +617,7 @@ impl Method for Adjoint {
                     self.lbfgs.clear();
                     return Ok(0.0);
                 }
-                return Err(Failure::Stalled(format!(
+                return Err(Status::Stalled(format!(
                     "line search failed after {backtracks} reductions along the gradient \
                      (J_A = {f0}, kkt = {:e})",
                     self.kkt

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 /// What the optimisation variables are (see [`super::feedback`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 #[serde(rename_all = "kebab-case")]
 pub enum Feedback {
     /// The torques u themselves (plain single shooting).
@@ -24,6 +25,7 @@ pub enum Feedback {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 #[serde(default)]
 pub struct AdjointSettings {
     /// Iteration limit (one iteration = one L-BFGS direction + one line

@@ -141,7 +141,7 @@ mod tests;
 
 pub use settings::DdpSettings;
 
-use super::{Failure, Measures, Method, Trajectory};
+use super::method::{Measures, Method, Status, Trajectory};
 use crate::problem::Ocp;
 use box_qp::BoxQp;
 use nalgebra::{DMatrix, DVector};
@@ -352,7 +352,7 @@ impl Ddp {
 
     /// The backward pass at the current iterate, with the regularisation
     /// retries, then the slope of the step and the stopping measure.
-    fn prepare(&mut self, ocp: &Ocp) -> Result<(), Failure> {
+    fn prepare(&mut self, ocp: &Ocp) -> Result<(), Status> {
         self.direction(ocp)?;
         if !self.newton && self.m > 0 && self.kkt <= self.settings.al_tolerance {
             // The fixed-ν subproblem is solved: first-order multiplier
@@ -366,7 +366,7 @@ impl Ddp {
     }
 
     /// Backward pass with regularisation retries, slope and measure.
-    fn direction(&mut self, ocp: &Ocp) -> Result<(), Failure> {
+    fn direction(&mut self, ocp: &Ocp) -> Result<(), Status> {
         self.newton = self.violation <= self.settings.newton_violation;
         self.tensor = self.variant == Variant::Ddp
             && (self.newton || !self.settings.gauss_newton_far)
@@ -380,7 +380,7 @@ impl Ddp {
                 Err(reason) => {
                     self.increase_mu();
                     if self.mu > self.settings.mu_max {
-                        return Err(Failure::Stalled(format!(
+                        return Err(Status::Stalled(format!(
                             "backward pass failed with μ = {:e}: {reason}",
                             self.mu
                         )));
@@ -398,7 +398,7 @@ impl Ddp {
         }
         self.kkt = self.closed_loop_stationarity(ocp);
         if !(self.kkt.is_finite() && self.slope.is_finite()) {
-            return Err(Failure::Diverged(format!(
+            return Err(Status::Diverged(format!(
                 "non-finite direction (slope {}, measure {})",
                 self.slope, self.kkt
             )));
@@ -424,7 +424,7 @@ impl Ddp {
     }
 
     /// F_x, F_u along the current iterate, then J and the violation there.
-    fn evaluate(&mut self, ocp: &Ocp) -> Result<(), Failure> {
+    fn evaluate(&mut self, ocp: &Ocp) -> Result<(), Status> {
         let (nx, nu) = (self.nx, self.nu);
         // Both variants linearise by the closed form: the derivatives of the
         // same F to rounding, 1.5-2.2x cheaper per call natively and more in
@@ -449,7 +449,7 @@ impl Ddp {
             .constraint_violation(&self.traj.xs)
             .max(ocp.bound_violation(&self.traj.us));
         if !(self.cost.is_finite() && self.violation.is_finite()) {
-            return Err(Failure::Diverged(format!(
+            return Err(Status::Diverged(format!(
                 "non-finite iterate (J = {}, violation = {})",
                 self.cost, self.violation
             )));
@@ -466,9 +466,9 @@ impl Method for Ddp {
         }
     }
 
-    fn start(&mut self, ocp: &Ocp, guess: &Trajectory) -> Result<(), Failure> {
+    fn start(&mut self, ocp: &Ocp, guess: &Trajectory) -> Result<(), Status> {
         if guess.us.len() != self.traj.us.len() {
-            return Err(Failure::Diverged(format!(
+            return Err(Status::Diverged(format!(
                 "guess has {} controls, expected {}",
                 guess.us.len(),
                 self.traj.us.len()
@@ -493,14 +493,14 @@ impl Method for Ddp {
         self.prepare(ocp)
     }
 
-    fn compute_direction(&mut self, ocp: &Ocp) -> Result<(), Failure> {
+    fn compute_direction(&mut self, ocp: &Ocp) -> Result<(), Status> {
         if !self.ready {
             self.prepare(ocp)?;
         }
         Ok(())
     }
 
-    fn try_step(&mut self, ocp: &Ocp) -> Result<f64, Failure> {
+    fn try_step(&mut self, ocp: &Ocp) -> Result<f64, Status> {
         self.ready = false;
         let alpha = self.line_search(ocp);
         self.last_alpha = alpha;
@@ -534,7 +534,7 @@ impl Method for Ddp {
             }
             self.increase_mu();
             if self.mu > self.settings.mu_max {
-                return Err(Failure::Stalled(format!(
+                return Err(Status::Stalled(format!(
                     "no step length down to {} decreased the merit, μ = {:e}",
                     self.settings.min_step, self.mu
                 )));

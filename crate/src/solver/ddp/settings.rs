@@ -5,6 +5,7 @@ use crate::solver::settings_check::Check;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 #[serde(default)]
 pub struct DdpSettings {
     /// Iteration limit (one iteration = one backward pass with its

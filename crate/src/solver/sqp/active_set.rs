@@ -27,7 +27,7 @@ use super::riccati::{LqError, LqProblem, Riccati};
 use super::SqpSettings;
 use crate::problem::Ocp;
 use crate::solver::kkt::ACTIVE_TOL;
-use crate::solver::Failure;
+use crate::solver::method::Status;
 
 /// Components of `us` at a bound (to ACTIVE_TOL) start in the working set.
 pub fn initial_side(ocp: &Ocp, us: &[f64], side: &mut [i8]) {
@@ -72,7 +72,7 @@ fn regularised_solve(
     lq: &LqProblem,
     ric: &mut Riccati,
     delta: &mut f64,
-) -> Result<(), Failure> {
+) -> Result<(), Status> {
     loop {
         match ric.solve(lq, settings.qp_penalty, *delta) {
             Ok(()) => return Ok(()),
@@ -83,14 +83,14 @@ fn regularised_solve(
                     *delta * settings.reg_growth
                 };
                 if delta.is_nan() || *delta > settings.reg_max {
-                    return Err(Failure::Stalled(format!(
+                    return Err(Status::Stalled(format!(
                         "QP not convex at step {t} even with regularisation {:.1e}",
                         settings.reg_max
                     )));
                 }
             }
             Err(LqError::Singular) => {
-                return Err(Failure::Stalled(
+                return Err(Status::Stalled(
                     "linearised state constraints are dependent or unreachable \
                      (singular Schur complement)"
                         .into(),
@@ -111,7 +111,7 @@ pub fn solve(
     lq: &mut LqProblem,
     ric: &mut Riccati,
     delta: &mut f64,
-) -> Result<f64, Failure> {
+) -> Result<f64, Status> {
     let Some(lim) = &ocp.umax else {
         lq.fixed.fill(false);
         regularised_solve(settings, lq, ric, delta)?;
@@ -173,7 +173,7 @@ pub fn solve(
         }
     }
     if alpha < settings.min_step {
-        return Err(Failure::Stalled(
+        return Err(Status::Stalled(
             "active-set loop on the torque box did not settle and no feasible step remains".into(),
         ));
     }

@@ -90,7 +90,7 @@ pub use settings::SqpSettings;
 
 use super::kkt::projected_residual;
 use super::linalg::all_finite;
-use super::{Failure, Measures, Method, Trajectory};
+use super::method::{Measures, Method, Status, Trajectory};
 use crate::diff::step::{
     has_stage_pairs, jacobian, jacobian_and_weighted_hessian, jacobian_and_weighted_hessian2,
     step_pair, weighted_hessian, PairOut,
@@ -610,8 +610,8 @@ fn stage_terms(
     }
 }
 
-fn non_finite(what: &str) -> Failure {
-    Failure::Diverged(format!("non-finite {what}"))
+fn non_finite(what: &str) -> Status {
+    Status::Diverged(format!("non-finite {what}"))
 }
 
 impl Method for Sqp {
@@ -619,10 +619,10 @@ impl Method for Sqp {
         "sqp"
     }
 
-    fn start(&mut self, ocp: &Ocp, guess: &Trajectory) -> Result<(), Failure> {
+    fn start(&mut self, ocp: &Ocp, guess: &Trajectory) -> Result<(), Status> {
         let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
         if guess.us.len() != n * nu || !guess.us.iter().all(|v| v.is_finite()) {
-            return Err(Failure::Stalled(format!(
+            return Err(Status::Stalled(format!(
                 "initial guess has {} finite controls, expected {}",
                 guess.us.len(),
                 n * nu
@@ -660,7 +660,7 @@ impl Method for Sqp {
         Ok(())
     }
 
-    fn compute_direction(&mut self, ocp: &Ocp) -> Result<(), Failure> {
+    fn compute_direction(&mut self, ocp: &Ocp) -> Result<(), Status> {
         self.build_hessians(ocp);
         self.lq.nu_ref.copy_from_slice(&self.nu);
         // Over the slices: nalgebra's element iterator cost 3.5 % of a
@@ -699,7 +699,7 @@ impl Method for Sqp {
         Ok(())
     }
 
-    fn try_step(&mut self, ocp: &Ocp) -> Result<f64, Failure> {
+    fn try_step(&mut self, ocp: &Ocp) -> Result<f64, Status> {
         let s = self.settings;
         let y = Multipliers {
             lam: &self.lam,
@@ -762,7 +762,7 @@ impl Method for Sqp {
             alpha *= s.backtrack;
         }
         if !accepted {
-            return Err(Failure::Stalled(format!(
+            return Err(Status::Stalled(format!(
                 "line search on the merit function failed (slope {:.3e}, violation {:.3e})",
                 self.dphi, self.violation
             )));

@@ -6,6 +6,7 @@ use crate::solver::settings_check::Check;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 #[serde(default)]
 pub struct SqpSettings {
     /// SQP iterations (one QP each). Default 1000: the presets take 14–83

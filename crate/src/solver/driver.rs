@@ -1,0 +1,161 @@
+//! The driver loop, written once for every solver: timing, iteration
+//! limits, NaN guards and the per-iteration callback.
+
+use super::method::{IterationReport, Method, Observer, SolveResult, Status, Summary, Trajectory};
+use crate::clock::now_ms;
+use crate::problem::Ocp;
+
+/// Drives a [`Method`] one iteration at a time, so that a caller (the page's
+/// worker, the online controller) can interleave iterations with other work.
+pub struct Driver {
+    method: Box<dyn Method>,
+    guess: Option<Trajectory>,
+    t0: f64,
+    iterations: usize,
+    status: Option<Status>,
+    history: Vec<IterationReport>,
+    pending_step: f64,
+}
+
+impl Driver {
+    pub fn new(method: Box<dyn Method>, guess: &Trajectory) -> Self {
+        Driver {
+            method,
+            guess: Some(guess.clone()),
+            t0: now_ms(),
+            iterations: 0,
+            status: None,
+            history: Vec::new(),
+            pending_step: 0.0,
+        }
+    }
+
+    /// `None` while running.
+    pub fn status(&self) -> Option<&Status> {
+        self.status.as_ref()
+    }
+
+    pub fn method(&self) -> &dyn Method {
+        self.method.as_ref()
+    }
+
+    pub fn history(&self) -> &[IterationReport] {
+        &self.history
+    }
+
+    /// Marks the solve as cancelled by the caller.
+    pub fn cancel(&mut self) {
+        self.status.get_or_insert(Status::Cancelled);
+    }
+
+    /// Runs one iteration (the first call evaluates the guess, iteration 0)
+    /// and returns its report, or `None` once the solve has ended.
+    pub fn step(&mut self, ocp: &Ocp, with_trajectory: bool) -> Option<IterationReport> {
+        if self.status.is_some() {
+            return None;
+        }
+        if let Some(guess) = self.guess.take() {
+            self.t0 = now_ms();
+            if let Err(s) = self.method.start(ocp, &guess) {
+                self.status = Some(s);
+                return None;
+            }
+        } else {
+            if self.iterations >= self.method.max_iterations() {
+                self.status = Some(Status::IterationLimit);
+                return None;
+            }
+            self.iterations += 1;
+            let outcome = self
+                .method
+                .compute_direction(ocp)
+                .and_then(|_| self.method.try_step(ocp));
+            match outcome {
+                Err(s) => {
+                    self.status = Some(s);
+                    return None;
+                }
+                Ok(alpha) => self.pending_step = alpha,
+            }
+        }
+        let m = self.method.measures();
+        if !(m.cost.is_finite()
+            && m.violation.is_finite()
+            && m.kkt.is_finite()
+            && self.method.trajectory().is_finite())
+        {
+            self.status = Some(Status::Diverged(format!(
+                "non-finite iterate at iteration {} (J = {}, violation = {})",
+                self.iterations, m.cost, m.violation
+            )));
+            return None;
+        }
+        let report = IterationReport {
+            iteration: self.iterations,
+            cost: m.cost,
+            violation: m.violation,
+            kkt: m.kkt,
+            step: self.pending_step,
+            regularization: m.regularization,
+            elapsed_ms: now_ms() - self.t0,
+            trajectory: with_trajectory.then(|| self.method.trajectory().clone()),
+        };
+        self.history.push(IterationReport {
+            trajectory: None,
+            ..report.clone()
+        });
+        if self.method.converged(ocp) {
+            self.status = Some(Status::Converged);
+        }
+        Some(report)
+    }
+
+    /// The scalar figures of the current iterate and the solve's status
+    /// (`Running` until it ends), without copying the trajectory or the
+    /// history.
+    pub fn summary(&self, ocp: &Ocp) -> Summary {
+        let traj = self.method.trajectory();
+        let m = self.method.measures();
+        Summary {
+            solver: self.method.name().to_string(),
+            status: self.status.clone().unwrap_or(Status::Running),
+            iterations: self.iterations,
+            cost: ocp.cost(&traj.xs, &traj.us),
+            terminal_error: ocp.terminal_error(&traj.xs),
+            violation: m.violation,
+            kkt: m.kkt,
+            max_torque: traj.max_torque(),
+            solve_ms: self.history.last().map_or(0.0, |r| r.elapsed_ms),
+        }
+    }
+
+    /// The result so far (final once [`status`](Self::status) is set), with
+    /// the solver's multipliers.
+    pub fn result(&self, ocp: &Ocp) -> SolveResult {
+        SolveResult {
+            summary: self.summary(ocp),
+            trajectory: self.method.trajectory().clone(),
+            history: self.history.clone(),
+            multipliers: self.method.multipliers(ocp),
+        }
+    }
+}
+
+/// Runs a [`Method`] from `guess` to a [`SolveResult`].
+pub fn run(
+    method: Box<dyn Method>,
+    ocp: &Ocp,
+    guess: &Trajectory,
+    observer: &mut dyn Observer,
+) -> SolveResult {
+    let mut driver = Driver::new(method, guess);
+    let want = observer.wants_trajectories();
+    while let Some(report) = driver.step(ocp, want) {
+        if !observer.on_iteration(&report) {
+            driver.cancel();
+        }
+    }
+    let mut result = driver.result(ocp);
+    result.solve_ms = now_ms() - driver.t0;
+    result
+}

@@ -1,0 +1,108 @@
+//! The solvers by name, their settings, and the factory that builds one.
+
+use super::driver::run;
+use super::method::{Method, Observer, SolveResult, Trajectory};
+use super::{adjoint, ddp, sqp};
+use crate::error::{FieldError, ProblemError};
+use crate::problem::Ocp;
+use serde::{Deserialize, Serialize};
+use std::str::FromStr;
+
+/// The solvers, by name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
+#[serde(rename_all = "kebab-case")]
+pub enum SolverKind {
+    /// Full DDP: second derivatives of the dynamics in the backward pass.
+    Ddp,
+    /// iLQR: DDP with the Gauss–Newton approximation (no F_xx, F_xu, F_uu).
+    Ilqr,
+    /// The indirect method: costate sweep, gradient, L-BFGS.
+    Adjoint,
+    /// Direct spacetime SQP over all x_t and u_t.
+    Sqp,
+}
+
+impl SolverKind {
+    pub const ALL: [SolverKind; 4] = [
+        SolverKind::Ddp,
+        SolverKind::Ilqr,
+        SolverKind::Adjoint,
+        SolverKind::Sqp,
+    ];
+    pub const NAMES: &'static str = "ddp, ilqr, adjoint, sqp";
+    pub fn name(self) -> &'static str {
+        match self {
+            SolverKind::Ddp => "ddp",
+            SolverKind::Ilqr => "ilqr",
+            SolverKind::Adjoint => "adjoint",
+            SolverKind::Sqp => "sqp",
+        }
+    }
+}
+
+impl FromStr for SolverKind {
+    type Err = ProblemError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        SolverKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| ProblemError::UnknownName {
+                kind: "solver",
+                name: s.to_string(),
+                expected: Self::NAMES.to_string(),
+            })
+    }
+}
+
+/// Settings of every solver, each with documented defaults.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
+#[serde(default)]
+pub struct Settings {
+    pub ddp: ddp::DdpSettings,
+    pub adjoint: adjoint::AdjointSettings,
+    pub sqp: sqp::SqpSettings,
+}
+
+impl Settings {
+    /// Settings from their JSON form, validated; "" (or blanks) gives the
+    /// defaults.
+    pub fn from_json(text: &str) -> Result<Settings, FieldError> {
+        if text.trim().is_empty() {
+            return Ok(Settings::default());
+        }
+        let s: Settings = serde_json::from_str(text)
+            .map_err(|e| FieldError::new("settings", format!("malformed settings JSON: {e}")))?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// Refuses a setting outside the range its solver needs, naming it.
+    pub fn validate(&self) -> Result<(), crate::error::SettingsError> {
+        self.ddp.validate()?;
+        self.adjoint.validate()?;
+        self.sqp.validate()
+    }
+}
+
+/// A fresh solver of kind `kind` for `ocp`.
+pub fn method(kind: SolverKind, ocp: &Ocp, settings: &Settings) -> Box<dyn Method> {
+    match kind {
+        SolverKind::Ddp => Box::new(ddp::Ddp::new(ocp, settings.ddp, ddp::Variant::Ddp)),
+        SolverKind::Ilqr => Box::new(ddp::Ddp::new(ocp, settings.ddp, ddp::Variant::Ilqr)),
+        SolverKind::Adjoint => Box::new(adjoint::Adjoint::new(ocp, settings.adjoint)),
+        SolverKind::Sqp => Box::new(sqp::Sqp::new(ocp, settings.sqp)),
+    }
+}
+
+/// Solves `ocp` with solver `kind` from `guess`.
+pub fn solve(
+    kind: SolverKind,
+    ocp: &Ocp,
+    guess: &Trajectory,
+    settings: &Settings,
+    observer: &mut dyn Observer,
+) -> SolveResult {
+    run(method(kind, ocp, settings), ocp, guess, observer)
+}
