@@ -2,12 +2,11 @@
 # Builds the page's second wasm package, web/pkg-live (spacetime_live.js,
 # spacetime_live_bg.wasm): the solvers plus the Rapier engine (--features
 # rapier), for live mode and "play in the engine". The page's first package,
-# web/pkg, stays without the engine (issue 5's size target); the page fetches
-# this one only when the engine is first used.
+# web/pkg, stays without the engine, so that it stays within its 400 KB
+# gzipped budget; the page fetches this one only when the engine is first used.
 #
 # Built like the page's package (wasm-pack --release, wasm-opt -O1: see
-# crate/Cargo.toml, [package.metadata.wasm-pack.profile.release]; wasm-opt's
-# default -O took about 8.5 minutes on this 3.7 MB module).
+# crate/Cargo.toml, [package.metadata.wasm-pack.profile.release]).
 #
 # Expects scripts/env.sh to have been sourced (wasm_env).
 set -euo pipefail

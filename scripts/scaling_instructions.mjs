@@ -1,6 +1,6 @@
-// The scaling tables of BENCHMARKS.md in instructions instead of time: on a
-// shared machine whose speed moves by 2x within minutes, callgrind's counts
-// are what shows whether one iteration is linear in N.
+// The scaling tables (one iteration against N and against n) in instructions
+// instead of time: callgrind's counts do not depend on the machine's load, so
+// they show whether one iteration is linear in N even on a shared machine.
 //
 //   cargo build --release -p spacetime --bin spacetime
 //   node scripts/scaling_instructions.mjs        (needs valgrind; ~3 min)

@@ -1,4 +1,4 @@
-// Prints BENCHMARKS.md's scaling tables from criterion's estimates of the
+// Prints the scaling tables from criterion's estimates of the
 // `scaling` group (run `cargo bench -p spacetime --bench speed -- scaling`
 // first): median time of one iteration per solver, against N and against n,
 // with time / N (µs per step) to show linearity.

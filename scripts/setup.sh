@@ -3,7 +3,7 @@
 #
 # Idempotent, and quick (a few seconds) when everything is already present.
 # Works on a bare Debian 12 machine with rustup's stable toolchain (x86_64
-# only), as root without a TTY; see /work/shared/TOOLCHAIN.md for the recipe.
+# only), as root without a TTY. The steps below are the whole recipe.
 #
 # Steps:
 #   1. Debian packages: chromium + chromium-driver always; rustc-web, cargo-web,
