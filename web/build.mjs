@@ -1,4 +1,4 @@
-// Bundles src/main.ts, src/worker.ts and src/live_worker.ts with esbuild into
+// Bundles src/main.ts, src/solver_worker.ts and src/live_worker.ts with esbuild into
 // dist/, and copies index.html, style.css and the two wasm-pack outputs
 // (pkg/spacetime_bg.wasm, the solvers; pkg-live/spacetime_live_bg.wasm, the
 // solvers plus the engine, fetched only by the engine worker) next to them.
@@ -28,7 +28,7 @@ for (const [file, how] of [
 await rm(dist, { recursive: true, force: true });
 await mkdir(dist, { recursive: true });
 await build({
-  entryPoints: { main: join(here, 'src/main.ts'), worker: join(here, 'src/worker.ts'), live_worker: join(here, 'src/live_worker.ts') },
+  entryPoints: { main: join(here, 'src/main.ts'), solver_worker: join(here, 'src/solver_worker.ts'), live_worker: join(here, 'src/live_worker.ts') },
   outdir: dist,
   bundle: true,
   format: 'esm',

@@ -4,6 +4,7 @@
 // out of range shows a message next to its field and the last valid problem
 // stays. Messages are set with textContent only.
 
+import { el } from './dom';
 import { MAX_DT, MAX_LINKS, MAX_STEPS, isRod, links, normalise, rod, withLinkCount } from './problem';
 import type { FieldError, FieldKey, PageState } from './url';
 import { InputError, parseList, parseRanged } from './url';
@@ -19,12 +20,6 @@ export interface ControlsHost {
 }
 
 const DEG = 180 / Math.PI;
-
-function el<T extends HTMLElement>(id: string): T {
-  const e = document.getElementById(id);
-  if (!e) throw new Error(`missing #${id}`);
-  return e as T;
-}
 
 function fmtDeg(rad: number): string {
   return String(Math.round(rad * DEG * 100) / 100);
@@ -63,7 +58,10 @@ export class Controls {
       const v = this.focus.value;
       if ((SOLVERS as readonly string[]).includes(v)) host.setFocus(v as Solver);
     });
-    this.preset.addEventListener('change', () => host.loadPreset(this.preset.value));
+    this.preset.addEventListener('change', () => {
+      this.clearErrors();
+      host.loadPreset(this.preset.value);
+    });
     this.linkCount.addEventListener('change', () =>
       this.edit('links', this.linkCount, (p) => withLinkCount(p, parseRanged(this.linkCount.value, 'link count', { min: 1, max: MAX_LINKS, integer: true }))),
     );

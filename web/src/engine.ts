@@ -4,7 +4,7 @@
 // the engine. A crash of the worker is reported once and the worker is
 // replaced on the next use.
 
-import type { FromEngine, ToEngine } from './types';
+import type { FromEngine, ToEngine } from './protocol';
 
 export class Engine {
   private worker: Worker | null = null;

@@ -4,16 +4,18 @@
 // overlaid on the planned one with their own colours, animated by the same
 // player, and their terminal errors are shown as numbers.
 
+import { span, swatch } from './dom';
 import type { ArmTrajectory } from './draw';
 import type { Engine } from './engine';
+import type { FromEngine } from './protocol';
 import type { Run } from './runs';
-import type { FromEngine } from './types';
 import { SOLVER_LABEL } from './types';
 
 export const OPEN_LOOP = '#dc2626';
 export const FEEDBACK = '#0d9488';
 
-export interface EngineHooks {
+/** The playback's state, as the page tests read it. */
+export interface EngineReport {
   status: 'idle' | 'running' | 'done' | 'error';
   openLoopError: number | null;
   feedbackError: number | null;
@@ -30,7 +32,7 @@ interface Played {
 const fmt = (v: number) => (Number.isFinite(v) ? v.toExponential(2) : '–');
 
 export class EnginePlay {
-  readonly hooks: EngineHooks = { status: 'idle', openLoopError: null, feedbackError: null, message: '' };
+  private readonly status: EngineReport = { status: 'idle', openLoopError: null, feedbackError: null, message: '' };
   private readonly engine: Engine;
   private readonly out: HTMLElement;
   private id = 0;
@@ -42,14 +44,18 @@ export class EnginePlay {
     this.out = out;
   }
 
+  report(): EngineReport {
+    return { ...this.status };
+  }
+
   /** Plays `run`'s final iterate; `key` names the solve (its id and solver). */
   play(run: Run, problem: string, key: string): void {
     const last = run.iterates[run.iterates.length - 1];
     if (!last) return;
     this.id++;
     this.pending = { id: this.id, key, nx: run.nx, solver: run.solver };
-    this.hooks.status = 'running';
-    this.hooks.message = '';
+    this.status.status = 'running';
+    this.status.message = '';
     this.show(`Playing ${SOLVER_LABEL[run.solver]}'s torques in the engine…`, []);
     this.engine.post({
       type: 'play',
@@ -65,9 +71,9 @@ export class EnginePlay {
   clear(): void {
     this.played = null;
     this.pending = null;
-    this.hooks.status = 'idle';
-    this.hooks.openLoopError = null;
-    this.hooks.feedbackError = null;
+    this.status.status = 'idle';
+    this.status.openLoopError = null;
+    this.status.feedbackError = null;
     this.out.hidden = true;
   }
 
@@ -77,17 +83,17 @@ export class EnginePlay {
     if (!p || !('id' in m) || m.id !== p.id) return false;
     if (m.type === 'play-error') {
       this.pending = null;
-      this.hooks.status = 'error';
-      this.hooks.message = m.message;
+      this.status.status = 'error';
+      this.status.message = m.message;
       this.show(`Could not play in the engine: ${m.message}`, []);
       return false;
     }
     if (m.type !== 'played') return false;
     this.pending = null;
     this.played = { key: p.key, nx: p.nx, openLoop: m.openLoop, feedback: m.feedback };
-    this.hooks.status = 'done';
-    this.hooks.openLoopError = m.openLoopError;
-    this.hooks.feedbackError = m.feedback.length ? m.feedbackError : null;
+    this.status.status = 'done';
+    this.status.openLoopError = m.openLoopError;
+    this.status.feedbackError = m.feedback.length ? m.feedbackError : null;
     const name = SOLVER_LABEL[p.solver];
     const parts: [string, string][] = [[OPEN_LOOP, `open loop: terminal error ${fmt(m.openLoopError)}`]];
     if (m.feedback.length) parts.push([FEEDBACK, `with ${name}'s feedback gains: ${fmt(m.feedbackError)}`]);
@@ -100,8 +106,8 @@ export class EnginePlay {
   failed(message: string): void {
     if (!this.pending) return;
     this.pending = null;
-    this.hooks.status = 'error';
-    this.hooks.message = message;
+    this.status.status = 'error';
+    this.status.message = message;
     this.show(`Could not play in the engine: ${message}`, []);
   }
 
@@ -118,12 +124,8 @@ export class EnginePlay {
     const head = document.createElement('span');
     head.textContent = title;
     const items = parts.map(([colour, text]) => {
-      const s = document.createElement('span');
-      s.className = 'fig';
-      const sw = document.createElement('span');
-      sw.className = 'swatch';
-      sw.style.background = colour;
-      s.append(sw, text);
+      const s = span('fig', text);
+      s.prepend(swatch(colour));
       return s;
     });
     this.out.replaceChildren(head, ...items);

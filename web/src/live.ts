@@ -8,11 +8,13 @@
 // A small plot shows the controller's time per tick against the 16.7 ms
 // budget of a 60 Hz frame.
 
+import { el } from './dom';
 import type { Arrow, Scene } from './draw';
 import type { Engine } from './engine';
 import { JOINT_COLOURS, Plot } from './plots';
 import { comPositions, links, problemJson, type Pt } from './problem';
-import type { FromEngine, Problem, Push } from './types';
+import type { FromEngine, Push } from './protocol';
+import type { Problem } from './types';
 
 /** Longest world time one frame may simulate, s: a stalled tab resumes instead of catching up. */
 const MAX_FRAME = 0.05;
@@ -28,7 +30,8 @@ const MAX_RESTARTS = 3;
 const LIVE_ARM = '#0f766e';
 const PUSH = '#dc2626';
 
-export interface LiveHooks {
+/** What live mode knows of the world, as the page tests read it. */
+export interface LiveReport {
   active: boolean;
   /** The engine package answered (its wasm is loaded). */
   loaded: boolean;
@@ -47,16 +50,10 @@ export interface LiveHooks {
   errors: string[];
 }
 
-function el<T extends HTMLElement>(id: string): T {
-  const e = document.getElementById(id);
-  if (!e) throw new Error(`missing #${id}`);
-  return e as T;
-}
-
 const median = (v: number[]) => (v.length ? [...v].sort((a, b) => a - b)[Math.floor(v.length / 2)] : NaN);
 
 export class LiveMode {
-  readonly hooks: LiveHooks = {
+  private readonly status: LiveReport = {
     active: false,
     loaded: false,
     loadMs: null,
@@ -88,14 +85,21 @@ export class LiveMode {
   private readonly readout = el('live-readout');
   private readonly massRow = el('live-masses');
   private readonly error = el('live-error');
+  private readonly toggle = el<HTMLButtonElement>('live-toggle');
 
   constructor(engine: Engine) {
     this.engine = engine;
     this.plot = new Plot(el('plot-tick'), { title: 'Controller time per tick (ms)', xLabel: 'tick' });
   }
 
+  /** A copy of the live state: world time, goal error, tick times, errors. */
+  report(): LiveReport {
+    const s = this.status;
+    return { ...s, state: [...s.state], masses: [...s.masses], tickMs: [...s.tickMs], errors: [...s.errors] };
+  }
+
   get active(): boolean {
-    return this.hooks.active;
+    return this.status.active;
   }
 
   get pushing(): boolean {
@@ -103,21 +107,29 @@ export class LiveMode {
   }
 
   enter(p: Problem): void {
-    this.hooks.active = true;
+    this.status.active = true;
     this.restarts = 0;
     this.panel.hidden = false;
     document.body.classList.add('live');
+    this.showToggle();
     this.start(p);
   }
 
   exit(): void {
-    if (!this.hooks.active) return;
+    if (!this.status.active) return;
     this.engine.post({ type: 'live-stop', id: this.id });
-    this.hooks.active = false;
+    this.status.active = false;
     this.panel.hidden = true;
     document.body.classList.remove('live');
+    this.showToggle();
     this.push = null;
-    this.hooks.pushing = false;
+    this.status.pushing = false;
+  }
+
+  private showToggle(): void {
+    const on = this.status.active;
+    this.toggle.textContent = on ? 'Leave live mode' : 'Live mode';
+    this.toggle.setAttribute('aria-pressed', String(on));
   }
 
   /** (Re)starts the session on `p`'s chain, start and goal. */
@@ -129,8 +141,8 @@ export class LiveMode {
     this.inFlight = true; // until the start state arrives
     this.owed = 0;
     this.lastNow = null;
-    this.hooks.tickMs = [];
-    this.hooks.errors = [];
+    this.status.tickMs = [];
+    this.status.errors = [];
     this.showError('');
     this.buildMasses(p);
     this.engine.post({ type: 'live-start', id: this.id, problem: problemJson(p) });
@@ -157,15 +169,15 @@ export class LiveMode {
     const msg = { type: 'live-frame' as const, id: this.id, dt: this.owed, push: this.pushForce() };
     this.owed = 0;
     this.inFlight = true;
-    this.hooks.framesSent++;
+    this.status.framesSent++;
     this.engine.post(msg);
     if (this.plotDirty && now - this.lastPlot > 100) this.drawPlot(now);
   }
 
   onMessage(m: FromEngine): void {
     if (m.type === 'ready') {
-      this.hooks.loaded = true;
-      this.hooks.loadMs = m.loadMs;
+      this.status.loaded = true;
+      this.status.loadMs = m.loadMs;
       return;
     }
     if (m.type === 'live-state') {
@@ -173,7 +185,7 @@ export class LiveMode {
       this.inFlight = false;
       this.state = m.state;
       this.plan = m.plan;
-      const h = this.hooks;
+      const h = this.status;
       h.statesReceived++;
       h.time = m.time;
       h.ticks = m.ticks;
@@ -200,11 +212,11 @@ export class LiveMode {
    * would otherwise restart it forever).
    */
   crashed(message: string): void {
-    const errors = this.hooks.errors;
-    if (this.hooks.active && this.problem && this.restarts < MAX_RESTARTS) {
+    const errors = this.status.errors;
+    if (this.status.active && this.problem && this.restarts < MAX_RESTARTS) {
       this.restarts++;
       this.start(this.problem);
-      this.hooks.errors = errors;
+      this.status.errors = errors;
       this.showError(`The engine stopped (${message}); the live session was restarted.`);
     } else {
       this.inFlight = true; // no more frames until live mode is entered again
@@ -214,7 +226,7 @@ export class LiveMode {
 
   private showError(message: string): void {
     this.error.textContent = message;
-    if (message) this.hooks.errors.push(message);
+    if (message) this.status.errors.push(message);
   }
 
   /** The scene to draw: the world's arm, the controller's plan, the goal and any push. */
@@ -235,7 +247,7 @@ export class LiveMode {
         arrows.push({ from: c, to: this.push.pointer, colour: PUSH, label: `${Math.hypot(f.fx, f.fy).toFixed(0)} N` });
       }
     } else {
-      banner = this.hooks.loaded ? 'Starting the live session…' : 'Loading the engine…';
+      banner = this.status.loaded ? 'Starting the live session…' : 'Loading the engine…';
     }
     return { ...base, chain, via: [], arms, trail, arrows, showStart: false, banner };
   }
@@ -248,7 +260,7 @@ export class LiveMode {
 
   startPush(link: number, pointer: Pt): void {
     this.push = { link, pointer };
-    this.hooks.pushing = true;
+    this.status.pushing = true;
   }
 
   movePush(pointer: Pt): void {
@@ -257,7 +269,7 @@ export class LiveMode {
 
   endPush(): void {
     this.push = null;
-    this.hooks.pushing = false;
+    this.status.pushing = false;
   }
 
   /** Client-independent world point of a link's centre of mass (for tests). */
@@ -317,7 +329,7 @@ export class LiveMode {
   }
 
   private renderReadout(torque: Float64Array): void {
-    const h = this.hooks;
+    const h = this.status;
     const recent = h.tickMs.slice(-120);
     const masses = h.masses.map((m) => m.toPrecision(3)).join(', ');
     const model = this.problem?.chain.links.map((l) => l.mass.toPrecision(3)).join(', ') ?? '';
@@ -330,8 +342,8 @@ export class LiveMode {
   private drawPlot(now: number): void {
     this.plotDirty = false;
     this.lastPlot = now;
-    const y = this.hooks.tickMs;
-    const x0 = this.hooks.ticks - y.length;
+    const y = this.status.tickMs;
+    const x0 = this.status.ticks - y.length;
     const x = Float64Array.from(y, (_, i) => x0 + i);
     this.plot.draw({
       series: [{ x, y, colour: LIVE_ARM, width: 1.5 }],

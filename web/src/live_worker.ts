@@ -13,46 +13,41 @@
 // playbacks.
 //
 // Bad input (a bad mass, a malformed goal) comes back from Rust as a JsError
-// and is posted as 'live-error'; the session goes on. A panic (a
-// RuntimeError) is posted as 'fatal' with the panic hook's message, and the
-// page replaces this worker.
+// and is posted as 'live-error'; the session goes on. A panic is posted as
+// 'fatal' with the panic hook's message, and the page replaces this worker.
 
 import init, { LiveSession, play_in_engine } from '../pkg-live/spacetime_live.js';
-import type { FromEngine, ToEngine } from './types';
-import { crashReason, errorText, watchPanics } from './wasm_failure';
-
-declare const self: DedicatedWorkerGlobalScope;
-
-const post = (m: FromEngine, transfer: Transferable[] = []) => self.postMessage(m, transfer);
+import type { FromEngine, LiveField, ToEngine } from './protocol';
+import { errorText, serveWasm } from './wasm_worker';
 
 /** The controller's step (MpcSettings::control_dt's default). */
 const CONTROL_DT = 0.01;
 
-const t0 = performance.now();
-const ready = init({ module_or_path: new URL('./spacetime_live_bg.wasm', import.meta.url) }).then(() => {
-  post({ type: 'ready', loadMs: performance.now() - t0 });
-});
-
 let session: LiveSession | null = null;
 let sessionId = -1;
 
-watchPanics();
-
-/** Posts a crash as fatal and returns true; returns false for an ordinary error. */
-function fatal(e: unknown): boolean {
-  const why = crashReason(e);
-  if (why === null) return false;
-  post({ type: 'fatal', message: `the engine crashed (${why})` });
-  return true;
-}
+const worker = serveWasm<ToEngine, FromEngine>({
+  name: 'engine',
+  load: () => {
+    const t0 = performance.now();
+    return init({ module_or_path: new URL('./spacetime_live_bg.wasm', import.meta.url) }).then(() => ({ type: 'ready', loadMs: performance.now() - t0 }));
+  },
+  fatal: (message) => ({ type: 'fatal', message }),
+  handle,
+});
 
 function stop(): void {
   try {
     session?.free();
   } catch {
-    // after a panic the instance may be unusable; the page replaces us
+    // after a panic the instance may be unusable; the page replaces this worker
   }
   session = null;
+}
+
+/** Posts an exception of live input: fatal if a crash, else a readable 'live-error'. */
+function liveError(id: number, field: LiveField, link: number | null, e: unknown): void {
+  if (!worker.reportCrash(e)) worker.post({ type: 'live-error', id, field, link, message: errorText(e) });
 }
 
 function frame(id: number, dt: number, push: { link: number; fx: number; fy: number } | null): void {
@@ -74,14 +69,13 @@ function frame(id: number, dt: number, push: { link: number; fx: number; fy: num
   const torque = s.torque();
   const masses = s.world_masses();
   const ms = Float64Array.from(tickMs);
-  post(
+  worker.post(
     { type: 'live-state', id, time: s.time(), ticks: s.ticks(), state, plan, goal, torque, masses, goalError: s.goal_error(), tickMs: ms },
     [state.buffer, plan.buffer, goal.buffer, torque.buffer, masses.buffer, ms.buffer],
   );
 }
 
-async function handle(m: ToEngine): Promise<void> {
-  await ready;
+function handle(m: ToEngine): void {
   switch (m.type) {
     case 'live-start':
       stop();
@@ -89,7 +83,7 @@ async function handle(m: ToEngine): Promise<void> {
       try {
         session = LiveSession.from_problem(m.problem, '');
       } catch (e) {
-        if (!fatal(e)) post({ type: 'live-error', id: m.id, field: 'start', link: null, message: errorText(e) });
+        liveError(m.id, 'start', null, e);
         return;
       }
       // Answer at once so the page draws the start state before the first tick.
@@ -99,7 +93,7 @@ async function handle(m: ToEngine): Promise<void> {
       try {
         frame(m.id, m.dt, m.push);
       } catch (e) {
-        if (!fatal(e)) post({ type: 'live-error', id: m.id, field: 'frame', link: m.push?.link ?? null, message: errorText(e) });
+        liveError(m.id, 'frame', m.push?.link ?? null, e);
         // still answer, so that the page's next frame is not held up
         if (session && m.id === sessionId) frame(m.id, 0, null);
       }
@@ -109,7 +103,7 @@ async function handle(m: ToEngine): Promise<void> {
       try {
         session.set_goal(Float64Array.from(m.goal));
       } catch (e) {
-        if (!fatal(e)) post({ type: 'live-error', id: m.id, field: 'goal', link: null, message: errorText(e) });
+        liveError(m.id, 'goal', null, e);
       }
       return;
     case 'live-mass':
@@ -117,7 +111,7 @@ async function handle(m: ToEngine): Promise<void> {
       try {
         session.set_world_mass(m.link, m.mass);
       } catch (e) {
-        if (!fatal(e)) post({ type: 'live-error', id: m.id, field: 'mass', link: m.link, message: errorText(e) });
+        liveError(m.id, 'mass', m.link, e);
       }
       return;
     case 'live-stop':
@@ -137,20 +131,10 @@ async function handle(m: ToEngine): Promise<void> {
           feedbackError: p.feedback_terminal_error(),
         };
         p.free();
-        post(msg, [openLoop.buffer, feedback.buffer]);
+        worker.post(msg, [openLoop.buffer, feedback.buffer]);
       } catch (e) {
-        if (!fatal(e)) post({ type: 'play-error', id: m.id, message: errorText(e) });
+        if (!worker.reportCrash(e)) worker.post({ type: 'play-error', id: m.id, message: errorText(e) });
       }
       return;
   }
 }
-
-self.onmessage = (e: MessageEvent<ToEngine>) => {
-  handle(e.data).catch((err) => {
-    if (!fatal(err)) post({ type: 'fatal', message: `the engine worker failed: ${errorText(err)}` });
-  });
-};
-
-self.addEventListener('unhandledrejection', (e) => {
-  post({ type: 'fatal', message: `the engine worker failed: ${errorText(e.reason)}` });
-});

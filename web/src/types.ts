@@ -1,5 +1,6 @@
-// Shared types: the serde form of the Rust `Problem` (crate/src/problem.rs)
-// and the messages between the page and its solver worker.
+// The types that cross the wasm boundary: the serde form of the Rust
+// `Problem` (crate/src/problem.rs), the solvers' names, and what a Session
+// reports; with the solvers' labels and colours on the page.
 
 export interface Link {
   mass: number;
@@ -93,74 +94,3 @@ export interface Preset {
   description: string;
   problem: Problem;
 }
-
-// ---- worker protocol ------------------------------------------------------
-
-export type ToWorker =
-  | { type: 'solve'; id: number; problem: string; solvers: Solver[] }
-  | { type: 'cancel'; id: number }
-  /** Test hook: the worker calls the wasm `panic_for_test(message)`. */
-  | { type: 'panic-for-test'; message: string };
-
-export type FromWorker =
-  | { type: 'ready'; version: string }
-  | { type: 'start'; id: number; solver: Solver; nx: number; nu: number; steps: number; dt: number }
-  | {
-      type: 'iteration';
-      id: number;
-      solver: Solver;
-      report: IterationReport;
-      result: SolveResult;
-      xs: Float64Array;
-      us: Float64Array;
-    }
-  /** `gains`: the DDP/iLQR feedback K_t of the final trajectory (empty for the other solvers). */
-  | { type: 'done'; id: number; solver: Solver; result: SolveResult; gains: Float64Array }
-  | { type: 'finished'; id: number }
-  | { type: 'error'; id: number; solver: Solver | null; message: string; fatal: boolean };
-
-// ---- engine worker protocol (live mode and "play in the engine") -----------
-
-/** A force on a link's centre of mass during one frame, N. */
-export interface Push {
-  link: number;
-  fx: number;
-  fy: number;
-}
-
-export type ToEngine =
-  /** Starts (or restarts) the live session on the problem's chain, start and goal. */
-  | { type: 'live-start'; id: number; problem: string }
-  /** Simulates `dt` s of world time, under `push` if the mouse drags a link. */
-  | { type: 'live-frame'; id: number; dt: number; push: Push | null }
-  | { type: 'live-goal'; id: number; goal: number[] }
-  | { type: 'live-mass'; id: number; link: number; mass: number }
-  | { type: 'live-stop'; id: number }
-  | { type: 'play'; id: number; problem: string; xs: Float64Array; us: Float64Array; gains: Float64Array };
-
-export type LiveField = 'start' | 'frame' | 'goal' | 'mass';
-
-export type FromEngine =
-  | { type: 'ready'; loadMs: number }
-  | {
-      type: 'live-state';
-      id: number;
-      time: number;
-      ticks: number;
-      /** x = [q; q̇] of the world. */
-      state: Float64Array;
-      /** The controller's plan x̄_0 … x̄_N. */
-      plan: Float64Array;
-      goal: Float64Array;
-      torque: Float64Array;
-      masses: Float64Array;
-      goalError: number;
-      /** Controller time of each control tick run this frame, ms. */
-      tickMs: Float64Array;
-    }
-  /** Bad input to the live session: a readable message, the session goes on. */
-  | { type: 'live-error'; id: number; field: LiveField; link: number | null; message: string }
-  | { type: 'played'; id: number; openLoop: Float64Array; feedback: Float64Array; openLoopError: number; feedbackError: number }
-  | { type: 'play-error'; id: number; message: string }
-  /** A crash of the engine's wasm code (a panic): the page replaces the worker. */
-  | { type: 'fatal'; message: string };

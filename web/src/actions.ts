@@ -1,0 +1,102 @@
+// What the user can ask of the page, where it takes more than the page state:
+// a new problem is validated by the wasm, written to the URL, and then either
+// solved by the solver worker or, in live mode, handed to the engine;
+// entering live mode stops the solve (the solver worker would take the other
+// core from the controller), leaving it solves again what changed.
+
+import type { ControlsHost } from './controls';
+import type { EnginePlay } from './engine_play';
+import type { LiveMode } from './live';
+import type { Mode } from './player';
+import { normalise, problemJson } from './problem';
+import type { SolverClient } from './solver_client';
+import type { Page } from './state';
+import type { Preset, Problem, Solver, SolverChoice } from './types';
+import { toSearch, type FieldKey } from './url';
+
+export class Actions implements ControlsHost {
+  constructor(
+    private readonly page: Page,
+    private readonly solver: SolverClient,
+    private readonly live: LiveMode,
+    private readonly enginePlay: EnginePlay,
+    private readonly presets: Preset[],
+    /** The wasm validator: an error message, or null. */
+    private readonly validate: (p: Problem) => string | null,
+  ) {}
+
+  /** Solves the problem now set with the solvers now chosen, shown from the start of `mode`. */
+  solve(mode: Mode): void {
+    const page = this.page;
+    const solvers = page.solvers();
+    const json = problemJson(page.settings.problem);
+    const id = this.solver.solve(json, solvers);
+    page.startSolve(id, solvers, json, mode);
+    this.enginePlay.clear();
+  }
+
+  /** Validates and applies a candidate problem; returns an error message or null. */
+  commit(p: Problem, _field: FieldKey, mode: Mode = 'tour'): string | null {
+    const err = this.validate(p);
+    if (err !== null) return err;
+    this.page.setProblem(normalise(p));
+    this.writeUrl();
+    // Live mode steers the engine instead; leaving it solves what changed.
+    if (this.live.active) this.live.update(this.page.settings.problem);
+    else this.solve(mode);
+    return null;
+  }
+
+  setSolver(s: SolverChoice): void {
+    this.page.setSolver(s);
+    this.writeUrl();
+    if (!this.live.active) this.solve('tour');
+  }
+
+  setFocus(s: Solver): void {
+    this.page.setFocus(s);
+  }
+
+  loadPreset(name: string): void {
+    const p = this.presets.find((x) => x.name === name);
+    if (!p) return;
+    this.page.setPreset(name);
+    this.page.setNotice([]);
+    this.commit(p.problem, 'preset');
+  }
+
+  /** ↺: the finished, error-free tour again; otherwise a new solve. */
+  replay(): void {
+    const runs = this.page.runs;
+    if (runs && runs.allDone() && runs.list().every((r) => !r.error)) this.page.replay();
+    else this.solve('tour');
+  }
+
+  setLive(on: boolean): void {
+    const page = this.page;
+    if (on === this.live.active) return;
+    if (on) {
+      const runs = page.runs;
+      if (runs && !runs.allDone()) this.solver.cancel(runs.id);
+      this.live.enter(normalise(page.settings.problem));
+    } else {
+      this.live.exit();
+      if (!page.solvedAsSet()) this.solve('tour');
+    }
+    page.invalidate('arm', 'plots');
+  }
+
+  /** Plays the focused run's final iterate in the engine. */
+  playInEngine(): void {
+    const page = this.page;
+    const fr = page.focusRun();
+    if (!fr || !page.runs || !page.canPlayInEngine()) return;
+    this.enginePlay.play(fr, page.runs.problem, `${page.runs.id}/${fr.solver}`);
+  }
+
+  private writeUrl(): void {
+    const s = this.page.settings;
+    if (s.embed) return;
+    history.replaceState(null, '', `${location.pathname}?${toSearch(s)}${location.hash}`);
+  }
+}

@@ -1,0 +1,78 @@
+// The messages between the page and its two workers: the solver worker
+// (solver_client.ts ⇄ solver_worker.ts) and the engine worker (engine.ts ⇄
+// live_worker.ts). Every reply of a solve or a live session carries the id
+// of the request it answers, so that the page drops replies of superseded
+// ones.
+
+import type { IterationReport, Solver, SolveResult } from './types';
+
+// The solver worker.
+
+export type ToSolver =
+  | { type: 'solve'; id: number; problem: string; solvers: Solver[] }
+  | { type: 'cancel'; id: number }
+  /** Test hook: the worker calls the wasm `panic_for_test(message)`. */
+  | { type: 'panic-for-test'; message: string };
+
+export type FromSolver =
+  | { type: 'ready'; version: string }
+  | { type: 'start'; id: number; solver: Solver; nx: number; nu: number; steps: number; dt: number }
+  | {
+      type: 'iteration';
+      id: number;
+      solver: Solver;
+      report: IterationReport;
+      result: SolveResult;
+      xs: Float64Array;
+      us: Float64Array;
+    }
+  /** `gains`: the DDP/iLQR feedback K_t of the final trajectory (empty for the other solvers). */
+  | { type: 'done'; id: number; solver: Solver; result: SolveResult; gains: Float64Array }
+  | { type: 'finished'; id: number }
+  | { type: 'error'; id: number; solver: Solver | null; message: string; fatal: boolean };
+
+// The engine worker (live mode and "play in the engine").
+
+/** A force on a link's centre of mass during one frame, N. */
+export interface Push {
+  link: number;
+  fx: number;
+  fy: number;
+}
+
+export type ToEngine =
+  /** Starts (or restarts) the live session on the problem's chain, start and goal. */
+  | { type: 'live-start'; id: number; problem: string }
+  /** Simulates `dt` s of world time, under `push` if the mouse drags a link. */
+  | { type: 'live-frame'; id: number; dt: number; push: Push | null }
+  | { type: 'live-goal'; id: number; goal: number[] }
+  | { type: 'live-mass'; id: number; link: number; mass: number }
+  | { type: 'live-stop'; id: number }
+  | { type: 'play'; id: number; problem: string; xs: Float64Array; us: Float64Array; gains: Float64Array };
+
+export type LiveField = 'start' | 'frame' | 'goal' | 'mass';
+
+export type FromEngine =
+  | { type: 'ready'; loadMs: number }
+  | {
+      type: 'live-state';
+      id: number;
+      time: number;
+      ticks: number;
+      /** x = [q; q̇] of the world. */
+      state: Float64Array;
+      /** The controller's plan x̄_0 … x̄_N. */
+      plan: Float64Array;
+      goal: Float64Array;
+      torque: Float64Array;
+      masses: Float64Array;
+      goalError: number;
+      /** Controller time of each control tick run this frame, ms. */
+      tickMs: Float64Array;
+    }
+  /** Bad input to the live session: a readable message, the session goes on. */
+  | { type: 'live-error'; id: number; field: LiveField; link: number | null; message: string }
+  | { type: 'played'; id: number; openLoop: Float64Array; feedback: Float64Array; openLoopError: number; feedbackError: number }
+  | { type: 'play-error'; id: number; message: string }
+  /** A crash of the engine's wasm code (a panic): the page replaces the worker. */
+  | { type: 'fatal'; message: string };

@@ -1,0 +1,45 @@
+// What the arm canvas shows, built from the page state: the shown iterate of
+// every run at the player's time (one arm, or one per solver overlaid), a
+// fading trail of earlier iterations, the engine's playbacks of the focused
+// run, and a banner when the focused run failed. Live mode shows the world
+// instead.
+
+import type { ArmView, Scene, TrailEntry } from './draw';
+import type { EnginePlay } from './engine_play';
+import type { LiveMode } from './live';
+import { iterateAt } from './runs';
+import type { Page } from './state';
+import { SOLVER_COLOUR, SOLVER_LABEL } from './types';
+
+export function drawArm(view: ArmView, page: Page, live: LiveMode, enginePlay: EnginePlay): void {
+  const p = page.settings.problem;
+  const pointer = { hover: page.hover, active: page.dragging };
+  if (live.active) {
+    view.draw(live.scene({ chain: p.chain, start: p.start, goal: p.goal, dt: 0, editable: true, ...pointer }));
+    return;
+  }
+  const runs = page.runs;
+  const t = page.player.t;
+  const k = page.shownIteration();
+  const arms: Scene['arms'] = [];
+  const trail: TrailEntry[] = [];
+  const multi = (runs?.solvers.length ?? 1) > 1;
+  for (const r of runs?.list() ?? []) {
+    if (r.error && r.iterates.length === 0) continue;
+    const it = iterateAt(r, k);
+    if (!it) continue;
+    arms.push({ xs: it.xs, nx: r.nx, at: t / r.dt, colour: multi ? SOLVER_COLOUR[r.solver] : '#1e293b', label: r.solver });
+    if (!multi) {
+      const earlier = r.iterates.filter((x) => x.iteration < it.iteration).slice(-6);
+      earlier.forEach((x, i) => trail.push({ xs: x.xs, nx: r.nx, alpha: 0.12 + (0.45 * (i + 1)) / earlier.length, colour: '#64748b' }));
+    }
+  }
+  const fr = page.focusRun();
+  if (fr && runs) arms.push(...enginePlay.arms(`${runs.id}/${fr.solver}`, t / fr.dt));
+  let banner: string | null = null;
+  if (fr?.error) banner = `${SOLVER_LABEL[fr.solver]}: ${fr.error}`;
+  else if (fr?.done && fr.result && fr.result.status !== 'converged' && k >= (runs?.maxIteration() ?? 0)) {
+    banner = `${SOLVER_LABEL[fr.solver]} ${fr.result.status}${fr.result.reason ? `: ${fr.result.reason}` : ''} (showing its last iterate)`;
+  }
+  view.draw({ chain: p.chain, start: p.start, goal: p.goal, via: p.via_points, dt: p.horizon / p.steps, arms, trail, editable: !page.settings.embed, banner, ...pointer });
+}

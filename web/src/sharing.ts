@@ -1,0 +1,54 @@
+// What leaves the page: the shown trajectory (the focused run at the shown
+// iteration) as JSON or CSV through the wasm exporters, the arm canvas as
+// PNG, and the page's link (copied, or "Open full page" from an embed).
+
+import { export_csv, export_json } from '../pkg/spacetime.js';
+import type { Controls } from './controls';
+import { el } from './dom';
+import { iterateAt } from './runs';
+import type { Page } from './state';
+
+function download(blob: Blob, name: string): void {
+  const a = document.createElement('a');
+  a.href = URL.createObjectURL(blob);
+  a.download = name;
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(a.href), 10_000);
+}
+
+/** Connects the export buttons and the links; `drawArm` draws the arm canvas now. */
+export function connectSharing(page: Page, canvas: HTMLCanvasElement, controls: Controls, drawArm: () => void): void {
+  const exportTrajectory = (kind: 'json' | 'csv') => {
+    const fr = page.focusRun();
+    const it = fr ? iterateAt(fr, page.shownIteration()) : null;
+    if (!fr || !it) {
+      controls.showErrors([{ field: 'general', param: '', message: 'Nothing to export yet.' }]);
+      return;
+    }
+    const f = kind === 'json' ? export_json : export_csv;
+    const text = f(it.xs, it.us, fr.nx, fr.nu, fr.dt);
+    download(new Blob([text], { type: kind === 'json' ? 'application/json' : 'text/csv' }), `spacetime-${fr.solver}-iteration${it.iteration}.${kind}`);
+  };
+  el('export-json').addEventListener('click', () => exportTrajectory('json'));
+  el('export-csv').addEventListener('click', () => exportTrajectory('csv'));
+  el('export-png').addEventListener('click', () => {
+    drawArm();
+    canvas.toBlob((b) => b && download(b, 'spacetime-arm.png'), 'image/png');
+  });
+  const copy = el<HTMLButtonElement>('copy-link');
+  copy.addEventListener('click', async () => {
+    try {
+      await navigator.clipboard.writeText(location.href);
+      copy.textContent = 'Link copied';
+    } catch {
+      window.prompt('Copy this link:', location.href);
+    }
+    setTimeout(() => (copy.textContent = 'Copy link'), 1500);
+  });
+  const full = new URL(location.href);
+  full.searchParams.delete('embed');
+  el<HTMLAnchorElement>('open-full').href = full.toString();
+  if (page.settings.embed) el('canvas-hint').hidden = true;
+}

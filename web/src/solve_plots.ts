@@ -1,0 +1,57 @@
+// The four plots under the canvas: J and the constraint violation per
+// iteration (every run, with the shown iteration marked), and the torques
+// u(t) and joint angles q(t) of the focused run's shown iterate (with the
+// torque limits, the goal angles and the player's time marked).
+
+import { el } from './dom';
+import { JOINT_COLOURS, Plot, type Series } from './plots';
+import { links } from './problem';
+import { iterateAt, type Run } from './runs';
+import type { Page } from './state';
+import { SOLVER_COLOUR, SOLVER_LABEL } from './types';
+
+export class SolvePlots {
+  private readonly cost = new Plot(el('plot-cost'), { title: 'Cost J (log scale)', log: true, xLabel: 'iteration' });
+  private readonly violation = new Plot(el('plot-violation'), { title: 'Constraint violation (log)', log: true, xLabel: 'iteration' });
+  private readonly u = new Plot(el('plot-u'), { title: 'Torques u(t)', xLabel: 't (s)' });
+  private readonly q = new Plot(el('plot-q'), { title: 'Joint angles q(t)', xLabel: 't (s)' });
+
+  render(page: Page): void {
+    const runs = page.runs;
+    const multi = (runs?.solvers.length ?? 1) > 1;
+    const list = runs?.list() ?? [];
+    const k = page.shownIteration();
+    const t = page.player.t;
+    const conv = (pick: (r: Run) => number[]): Series[] =>
+      list.map((r) => ({ x: r.history.iteration, y: pick(r), colour: multi ? SOLVER_COLOUR[r.solver] : '#2563eb', width: 1.75 }));
+    const legend = multi ? list.map((r) => ({ label: SOLVER_LABEL[r.solver], colour: SOLVER_COLOUR[r.solver] })) : undefined;
+    this.cost.draw({ series: conv((r) => r.history.cost), marker: k, legend });
+    this.violation.draw({ series: conv((r) => r.history.violation), marker: k, legend });
+    const fr = page.focusRun();
+    const it = fr ? iterateAt(fr, k) : null;
+    const p = page.settings.problem;
+    const n = links(p);
+    const T = p.horizon;
+    const jl = Array.from({ length: n }, (_, j) => ({ label: `${n > 4 ? '' : 'joint '}${j + 1}`, colour: JOINT_COLOURS[j] }));
+    const suffix = multi && fr ? ` (${SOLVER_LABEL[fr.solver]})` : '';
+    this.u.setTitle(`Torques u(t)${suffix}`);
+    this.q.setTitle(`Joint angles q(t)${suffix}`);
+    if (!fr || !it) {
+      this.u.draw({ series: [], xRange: [0, T] });
+      this.q.draw({ series: [], xRange: [0, T] });
+      return;
+    }
+    const N = Math.floor(it.us.length / fr.nu);
+    const tU = Float64Array.from({ length: N }, (_, i) => i * fr.dt);
+    const tQ = Float64Array.from({ length: N + 1 }, (_, i) => i * fr.dt);
+    const us: Series[] = [];
+    const qs: Series[] = [];
+    for (let j = 0; j < n; j++) {
+      us.push({ x: tU, y: Float64Array.from({ length: N }, (_, i) => it.us[i * fr.nu + j]), colour: JOINT_COLOURS[j] });
+      qs.push({ x: tQ, y: Float64Array.from({ length: N + 1 }, (_, i) => it.xs[i * fr.nx + j]), colour: JOINT_COLOURS[j] });
+    }
+    const limits = p.torque_limit ? [...new Set(p.torque_limit)].flatMap((u) => [{ y: u, colour: '#ef4444' }, { y: -u, colour: '#ef4444' }]) : [];
+    this.u.draw({ series: us, hlines: limits, marker: t, xRange: [0, T], legend: jl });
+    this.q.draw({ series: qs, hlines: p.goal.slice(0, n).map((g, j) => ({ y: g, colour: JOINT_COLOURS[j], dash: [2, 4] })), marker: t, xRange: [0, T], legend: jl });
+  }
+}

@@ -1,0 +1,100 @@
+// The solver worker: owns the wasm Session. For each 'solve' it runs the
+// requested solvers one after another, one iteration at a time, and posts
+// every iteration's report with its states and controls as transferable
+// Float64Arrays. Between iterations it yields to the event loop (a
+// MessageChannel round trip), so a newer 'solve' or a 'cancel' arriving
+// mid-solve stops the old one at the next iteration boundary. A panic is
+// posted as a fatal error carrying the panic message; 'panic-for-test'
+// panics on purpose, so that the page tests can prove that path.
+
+import init, { panic_for_test, Session, version } from '../pkg/spacetime.js';
+import type { FromSolver, ToSolver } from './protocol';
+import type { Solver } from './types';
+import { errorText, serveWasm } from './wasm_worker';
+
+/** The id of the solve that should be running; older loops stop themselves. */
+let active = -1;
+
+const worker = serveWasm<ToSolver, FromSolver>({
+  name: 'solver',
+  load: () => init({ module_or_path: new URL('./spacetime_bg.wasm', import.meta.url) }).then(() => ({ type: 'ready', version: version() })),
+  fatal: (message) => ({ type: 'error', id: active, solver: null, message, fatal: true }),
+  handle: (m) => {
+    switch (m.type) {
+      case 'solve':
+        active = m.id;
+        return solve(m.id, m.problem, m.solvers);
+      case 'cancel':
+        if (active === m.id) active = -1;
+        return;
+      case 'panic-for-test':
+        // Ends any running solve: the panic is reported against it.
+        panic_for_test(m.message);
+        return;
+    }
+  },
+});
+
+const channel = new MessageChannel();
+const waiting: (() => void)[] = [];
+channel.port1.onmessage = () => waiting.shift()?.();
+function yieldToEvents(): Promise<void> {
+  return new Promise((resolve) => {
+    waiting.push(resolve);
+    channel.port2.postMessage(0);
+  });
+}
+
+type Outcome = 'ok' | 'cancelled' | 'error' | 'fatal';
+
+/** Posts an exception of `solver`'s run: readable if it is a JsError, fatal if a crash. */
+function fail(id: number, solver: Solver, e: unknown): Outcome {
+  const crash = worker.crash(e);
+  worker.post({ type: 'error', id, solver, message: crash ?? errorText(e), fatal: crash !== null });
+  return crash === null ? 'error' : 'fatal';
+}
+
+async function runOne(id: number, problem: string, solver: Solver): Promise<Outcome> {
+  let session: Session;
+  try {
+    session = new Session(problem, solver, '');
+  } catch (e) {
+    return fail(id, solver, e);
+  }
+  try {
+    worker.post({ type: 'start', id, solver, nx: session.nx(), nu: session.nu(), steps: session.steps(), dt: session.dt() });
+    for (;;) {
+      if (active !== id) {
+        session.cancel();
+        return 'cancelled';
+      }
+      if (!session.step()) break;
+      const xs = session.states();
+      const us = session.controls();
+      worker.post({ type: 'iteration', id, solver, report: session.report(), result: session.result(), xs, us }, [xs.buffer, us.buffer]);
+      await yieldToEvents();
+    }
+    const gains = session.feedback_gains();
+    worker.post({ type: 'done', id, solver, result: session.result(), gains }, [gains.buffer]);
+    return 'ok';
+  } catch (e) {
+    return fail(id, solver, e);
+  } finally {
+    try {
+      session.free();
+    } catch {
+      // after a panic the instance may be unusable; the page replaces this worker
+    }
+  }
+}
+
+async function solve(id: number, problem: string, solvers: Solver[]): Promise<void> {
+  // Let a burst of messages (a drag) settle on the newest one.
+  await yieldToEvents();
+  for (const s of solvers) {
+    if (active !== id) return;
+    const outcome = await runOne(id, problem, s);
+    if (outcome === 'cancelled' || outcome === 'fatal') return;
+  }
+  if (active === id) worker.post({ type: 'finished', id });
+}

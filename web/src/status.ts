@@ -1,0 +1,56 @@
+// The status line: one line per solver of the current solve (its state,
+// iterations, J, terminal error, time and the solver's reason), and whether
+// "play in the engine" has a converged answer to play.
+
+import { el, span, swatch } from './dom';
+import type { Page } from './state';
+import { SOLVER_COLOUR, SOLVER_LABEL } from './types';
+
+const fmtJ = (v: number) => (Number.isFinite(v) ? (Math.abs(v) >= 1e5 || Math.abs(v) < 1e-2 ? v.toExponential(4) : v.toPrecision(6)) : String(v));
+const fmtE = (v: number) => (Number.isFinite(v) ? v.toExponential(1) : String(v));
+
+export class StatusLine {
+  private readonly out = el('status');
+  private readonly enginePlay = el<HTMLButtonElement>('engine-play');
+
+  render(page: Page): void {
+    const runs = page.runs;
+    const solvers = runs?.solvers ?? [];
+    const lines: HTMLElement[] = solvers.map((s) => {
+      const r = runs!.runs.get(s);
+      const line = document.createElement('div');
+      line.className = 'line';
+      line.dataset.solver = s;
+      const add = (cls: string, text: string) => line.append(span(cls, text));
+      const name = span('solver', SOLVER_LABEL[s]);
+      if (solvers.length > 1) name.prepend(swatch(SOLVER_COLOUR[s]));
+      line.append(name);
+      if (!r) {
+        add('state running', 'waiting');
+      } else if (r.error) {
+        add('state error', 'error');
+        add('reason', r.error);
+      } else {
+        const res = r.result;
+        const st = res ? (r.done ? res.status : 'running') : 'starting';
+        add(`state ${st}`, st);
+        if (res) {
+          add('fig', `${res.iterations} iteration${res.iterations === 1 ? '' : 's'}`);
+          add('fig', `J = ${fmtJ(res.cost)}`);
+          add('fig', `terminal error ${fmtE(res.terminal_error)}`);
+          if (r.done) add('fig', `${res.solve_ms.toFixed(1)} ms`);
+          if (res.reason) add('reason', res.reason);
+        }
+      }
+      return line;
+    });
+    if (lines.length === 0) {
+      const d = document.createElement('div');
+      d.textContent = 'No solve yet.';
+      lines.push(d);
+    }
+    this.out.replaceChildren(...lines);
+    this.out.dataset.status = page.status();
+    this.enginePlay.disabled = !page.canPlayInEngine();
+  }
+}

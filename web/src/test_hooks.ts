@@ -1,0 +1,154 @@
+// window.__spacetime: what the page tests (tests/page/) read. Every hook is
+// a getter over the page's state or a component's, so a hook can never
+// disagree with what the page shows; the functions compute client
+// coordinates for synthetic pointers, and one makes the solver panic.
+
+import type { ArmView } from './draw';
+import type { Engine } from './engine';
+import type { EnginePlay, EngineReport } from './engine_play';
+import type { LiveMode, LiveReport } from './live';
+import type { SolverClient } from './solver_client';
+import type { Page } from './state';
+import type { SolverChoice } from './types';
+
+export interface TestHooks {
+  readonly ready: boolean;
+  readonly version: string;
+  readonly solveId: number;
+  readonly solveCount: number;
+  /** The newest solve's problem (JSON). */
+  readonly problem: string;
+  readonly solver: SolverChoice;
+  /** Status of the focused run ("running" … "converged"); "idle" before any solve. */
+  readonly status: string;
+  /** J of the focused run's latest iterate. */
+  readonly cost: number | null;
+  readonly results: Record<string, unknown>;
+  readonly finished: boolean;
+  readonly firstConvergedMs: number | null;
+  readonly frames: number;
+  readonly errors: string[];
+  readonly workerRestarts: number;
+  readonly iterationsReceived: number;
+  readonly embed: boolean;
+  /** Client coordinates of a goal handle ('ee' or joint link index), for pointer tests. */
+  handle(which: 'ee' | number): { x: number; y: number } | null;
+  /**
+   * Makes the solver worker's wasm code panic with `message`, so that tests
+   * can check the panic path: the message shows in #notice (and `errors`),
+   * and the worker is restarted (`workerRestarts`).
+   */
+  panicForTest(message: string): void;
+  /** Live mode's state (world time, goal error, tick times, errors). */
+  readonly live: LiveReport;
+  /** "Play in the engine": status and both terminal errors. */
+  readonly engine: EngineReport;
+  /** Whether the engine worker (and its wasm) was ever started. */
+  engineStarted(): boolean;
+  readonly engineRestarts: number;
+  /** Client coordinates of link `i`'s centre of mass in live mode, for pointer tests. */
+  liveCom(link: number): { x: number; y: number } | null;
+}
+
+/** What a page that could not start exposes. */
+export interface StartupFailure {
+  readonly ready: false;
+  readonly errors: string[];
+}
+
+declare global {
+  interface Window {
+    __spacetime: TestHooks | StartupFailure;
+  }
+}
+
+export interface HookSources {
+  page: Page;
+  version: string;
+  canvas: HTMLCanvasElement;
+  view: ArmView;
+  solver: SolverClient;
+  engine: Engine;
+  live: LiveMode;
+  enginePlay: EnginePlay;
+}
+
+export function exposeTestHooks(s: HookSources): void {
+  const { page, canvas, view, solver, engine, live, enginePlay } = s;
+  const client = (at: [number, number]) => {
+    const r = canvas.getBoundingClientRect();
+    return { x: r.left + at[0], y: r.top + at[1] };
+  };
+  const hooks: TestHooks = {
+    get ready() {
+      return page.ready;
+    },
+    version: s.version,
+    get solveId() {
+      return page.runs?.id ?? 0;
+    },
+    get solveCount() {
+      return page.solveCount;
+    },
+    get problem() {
+      return page.runs?.problem ?? '';
+    },
+    get solver() {
+      return page.settings.solver;
+    },
+    get status() {
+      return page.status();
+    },
+    get cost() {
+      return page.focusRun()?.result?.cost ?? null;
+    },
+    get results() {
+      return page.results();
+    },
+    get finished() {
+      return page.runs?.allDone() ?? false;
+    },
+    get firstConvergedMs() {
+      return page.firstConvergedMs;
+    },
+    get frames() {
+      return page.frames;
+    },
+    get errors() {
+      return [...page.notice];
+    },
+    get workerRestarts() {
+      return solver.restarts;
+    },
+    get iterationsReceived() {
+      return page.iterationsReceived;
+    },
+    embed: page.settings.embed,
+    handle: (which) => {
+      const h = view
+        .handlePositions()
+        .find((x) => (which === 'ee' ? x.handle.kind === 'ee' : x.handle.kind === 'joint' && x.handle.link === which));
+      return h ? client(h.at) : null;
+    },
+    panicForTest: (message) => solver.panicForTest(message),
+    get live() {
+      return live.report();
+    },
+    get engine() {
+      return enginePlay.report();
+    },
+    engineStarted: () => engine.started,
+    get engineRestarts() {
+      return engine.restarts;
+    },
+    liveCom: (link) => {
+      const c = live.comOf(link);
+      return c ? client(view.toScreen(c)) : null;
+    },
+  };
+  window.__spacetime = hooks;
+}
+
+export function exposeStartupFailure(message: string): void {
+  window.__spacetime = { ready: false, errors: [message] };
+}
