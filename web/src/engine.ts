@@ -5,45 +5,29 @@
 // replaced on the next use.
 
 import type { FromEngine, ToEngine } from './protocol';
+import { WorkerClient } from './worker_client';
 
 export class Engine {
-  private worker: Worker | null = null;
-  private readonly onMessage: (m: FromEngine) => void;
-  private readonly onCrash: (message: string) => void;
-  /** Times the worker was replaced after a crash. */
-  restarts = 0;
-  /** Whether the worker has been started at all (the live wasm requested). */
-  started = false;
+  private readonly worker: WorkerClient<ToEngine, FromEngine>;
 
   constructor(onMessage: (m: FromEngine) => void, onCrash: (message: string) => void) {
-    this.onMessage = onMessage;
-    this.onCrash = onCrash;
+    this.worker = new WorkerClient<ToEngine, FromEngine>(new URL('./live_worker.js', import.meta.url), (m) => (m.type === 'fatal' ? m.message : null), {
+      reply: onMessage,
+      crashed: (message) => onCrash(message || 'the engine worker stopped'),
+    });
   }
 
   post(m: ToEngine, transfer: Transferable[] = []): void {
-    this.ensure().postMessage(m, transfer);
+    this.worker.post(m, transfer);
   }
 
-  private ensure(): Worker {
-    if (this.worker) return this.worker;
-    this.started = true;
-    const w = new Worker(new URL('./live_worker.js', import.meta.url), { type: 'module' });
-    w.onmessage = (e: MessageEvent<FromEngine>) => {
-      if (e.data.type === 'fatal') this.crash(e.data.message);
-      else this.onMessage(e.data);
-    };
-    w.onerror = (e) => {
-      e.preventDefault();
-      this.crash(e.message || 'the engine worker stopped');
-    };
-    this.worker = w;
-    return w;
+  /** Times the worker was replaced after a crash. */
+  get restarts(): number {
+    return this.worker.restarts;
   }
 
-  private crash(message: string): void {
-    this.worker?.terminate();
-    this.worker = null;
-    this.restarts++;
-    this.onCrash(message);
+  /** Whether the worker has been started at all (the live wasm requested). */
+  get started(): boolean {
+    return this.worker.started;
   }
 }

@@ -1,12 +1,13 @@
 // The page's side of the solver worker (solver_worker.ts). One solve runs at
 // a time: a new solve supersedes the running one, which the worker stops at
 // its next iteration boundary, and every reply carries its solve's id so that
-// the page drops replies of superseded solves. A crash (a panic in the wasm
-// code, or the worker itself dying) replaces the worker at once, so the next
-// solve finds a fresh one.
+// the page drops replies of superseded solves. After a crash (a panic in the
+// wasm code, or the worker itself dying) a new worker starts at once, so the
+// next solve finds its wasm loaded.
 
 import type { FromSolver, ToSolver } from './protocol';
 import type { Solver } from './types';
+import { WorkerClient } from './worker_client';
 
 export interface SolverEvents {
   /** Every reply of every solve, in order (a fatal error after `crashed`). */
@@ -18,15 +19,31 @@ export interface SolverEvents {
 }
 
 export class SolverClient {
-  /** Times the worker was replaced after a crash. */
-  restarts = 0;
-  private worker: Worker;
+  private readonly worker: WorkerClient<ToSolver, FromSolver>;
   private lastId = 0;
-  private readonly events: SolverEvents;
 
   constructor(events: SolverEvents) {
-    this.events = events;
-    this.worker = this.start();
+    const fatal = (m: FromSolver) => (m.type === 'error' && m.fatal ? m.message : null);
+    this.worker = new WorkerClient<ToSolver, FromSolver>(new URL('./solver_worker.js', import.meta.url), fatal, {
+      reply: (m) => {
+        if (m.type !== 'ready') events.reply(m);
+      },
+      crashed: (message, report) => {
+        this.worker.start();
+        if (report) {
+          events.crashed(message);
+          events.reply(report);
+        } else {
+          events.stopped(message || 'error');
+        }
+      },
+    });
+    this.worker.start();
+  }
+
+  /** Times the worker was replaced after a crash. */
+  get restarts(): number {
+    return this.worker.restarts;
   }
 
   /** Starts solving `problem` (JSON) with `solvers` in turn; returns the solve's id. */
@@ -47,32 +64,6 @@ export class SolverClient {
   }
 
   private post(m: ToSolver): void {
-    this.worker.postMessage(m);
-  }
-
-  private start(): Worker {
-    const w = new Worker(new URL('./solver_worker.js', import.meta.url), { type: 'module' });
-    w.onmessage = (e: MessageEvent<FromSolver>) => {
-      const m = e.data;
-      if (m.type === 'ready') return;
-      if (m.type === 'error' && m.fatal) {
-        this.replace();
-        this.events.crashed(m.message);
-      }
-      this.events.reply(m);
-    };
-    w.onerror = (e) => {
-      e.preventDefault();
-      if (w !== this.worker) return;
-      this.replace();
-      this.events.stopped(e.message || 'error');
-    };
-    return w;
-  }
-
-  private replace(): void {
-    this.restarts++;
-    this.worker.terminate();
-    this.worker = this.start();
+    this.worker.post(m);
   }
 }

@@ -102,6 +102,7 @@ export class Page {
 
   setPreset(name: string): void {
     this.settings.preset = name;
+    this.invalidate('form');
   }
 
   setFocus(s: Solver): void {
