@@ -5,9 +5,8 @@
 //! last second of the run (so "holds" is checked, not just "passes
 //! through"), and asserts a tolerance set from that measurement.
 //!
-//! Measured (release, defaults: iLQR, horizon 100, 2 iterations per tick,
-//! against main's DDP at c29797d, same numbers against wt-ddp cbe2820; the
-//! first tick's 30 warm-up iterations are the "worst" tick times printed):
+//! Measured (release, defaults: iLQR, horizon 100, 2 iterations per tick;
+//! the first tick's 30 warm-up iterations are the "worst" tick times printed):
 //!
 //! | test | max-abs x − x_g over the last second |
 //! |---|---|
@@ -188,9 +187,9 @@ fn chain5_swings_up_and_holds() {
 
 /// A push held for 0.8 s (the page's drag on a link): the controller fights
 /// it, the observer does not learn it as model error, and the arm returns
-/// once it ends. Measured: peak max-abs x − x_g 4.7 (mostly q̇), |d̂| ≤ 1.4e-3 (before
-/// the session told the observer about pushes, d̂ reached −75 N·m and the
-/// release flung the arm; in the page it then parked 2.4 rad off the goal).
+/// once it ends. Measured: peak max-abs x − x_g 4.7 (mostly q̇), |d̂| ≤ 1.4e-3.
+/// Were the push learnt as model error, d̂ would reach tens of N·m and the
+/// release would fling the arm.
 #[test]
 fn recovers_from_a_held_push_without_learning_it() {
     let mut s = session("seed", OnlineSettings::default());

@@ -1,8 +1,8 @@
 //! Solves each task from the first K multi-start guesses (solver/multistart.rs)
 //! with both Euler schemes and prints, per task and scheme, how many
 //! converged, their iterations and time, and each start's iterations/J (`!`
-//! marks a start that did not converge; its status goes to stderr). It is
-//! how BENCHMARKS.md measures a globalisation change on more than the
+//! marks a start that did not converge; its status goes to stderr): a
+//! globalisation setting is judged on these starts, not only on the
 //! presets' own PD guesses.
 //!
 //! ```text

@@ -71,7 +71,9 @@ pub enum ViaTarget {
 pub struct ViaPoint {
     /// Time in seconds; rounded to the nearest step t = round(time / dt).
     pub time: f64,
+    // An intersection rather than `extends` (see `solver::Summary::status`).
     #[serde(flatten)]
+    #[cfg_attr(target_arch = "wasm32", tsify(type = "ViaTarget"))]
     pub target: ViaTarget,
 }
 
@@ -441,9 +443,9 @@ impl Ocp {
             // Minimum effort (every preset): each state term q_i d_i² is
             // +0 for a finite state and does not change the sum, so this is
             // J to the bit; a non-finite state still makes J NaN, as the
-            // terms would. callgrind: `cost` was 8 % of the adjoint method's
-            // solve of seed, and this takes 4 % of that solve's instructions
-            // off (BENCHMARKS.md, eighteenth session).
+            // terms would. `cost` is evaluated at every line-search trial of
+            // the adjoint method, where skipping the zero state terms halves
+            // its work.
             let mut j = 0.0;
             for u in us.chunks_exact(nu) {
                 j += self.effort(u);

@@ -108,7 +108,7 @@ describe('page', () => {
     metric(`wasm_bytes=${wasm.length}`);
     const gzipped = gzipSync(wasm, { level: 9 }).length;
     metric(`wasm_gzip_bytes=${gzipped}`);
-    // Issue 5's budget: 400 KB after wasm-opt and gzip (read as 400,000 B,
+    // The page's budget: 400 KB after wasm-opt and gzip (read as 400,000 B,
     // the stricter of KB and KiB).
     assert.ok(gzipped <= 400_000, `page wasm ${gzipped} B gzipped, over the 400 KB budget`);
     const { page, problems } = await open('');

@@ -4,7 +4,7 @@
 // iteration count and equal doubles for J, the residuals and every state and
 // torque. On chain5 a difference in the last bit anywhere sends a solver to
 // another local optimum, so this is what makes a page result reproducible
-// with the CLI (BENCHMARKS.md, sixteenth session).
+// with the CLI.
 //
 //   npm test --prefix tests/page        (after the native and wasm-build steps)
 

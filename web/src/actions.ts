@@ -11,7 +11,7 @@ import type { Mode } from './player';
 import { normalise, problemJson } from './problem';
 import type { SolverClient } from './solver_client';
 import type { Page } from './state';
-import type { Preset, Problem, Solver, SolverChoice } from './types';
+import type { FieldError, Preset, Problem, Solver, SolverChoice } from './types';
 import { toSearch, type FieldKey } from './url';
 
 export class Actions implements ControlsHost {
@@ -22,7 +22,7 @@ export class Actions implements ControlsHost {
     private readonly enginePlay: EnginePlay,
     private readonly presets: Preset[],
     /** The wasm validator: an error message, or null. */
-    private readonly validate: (p: Problem) => string | null,
+    private readonly validate: (p: Problem) => FieldError | null,
   ) {}
 
   /** Solves the problem now set with the solvers now chosen, shown from the start of `mode`. */
@@ -38,7 +38,7 @@ export class Actions implements ControlsHost {
   /** Validates and applies a candidate problem; returns an error message or null. */
   commit(p: Problem, _field: FieldKey, mode: Mode = 'tour'): string | null {
     const err = this.validate(p);
-    if (err !== null) return err;
+    if (err !== null) return err.message;
     this.page.setProblem(normalise(p));
     this.writeUrl();
     // Live mode steers the engine instead; leaving it solves what changed.

@@ -5,7 +5,7 @@
 // stays. Messages are set with textContent only.
 
 import { el } from './dom';
-import { MAX_DT, MAX_LINKS, MAX_STEPS, isRod, links, normalise, rod, withLinkCount } from './problem';
+import { limits, isRod, links, normalise, rod, withLinkCount } from './problem';
 import type { FieldError, FieldKey, PageState } from './url';
 import { InputError, parseList, parseRanged } from './url';
 import type { Preset, Problem, Solver, SolverChoice } from './types';
@@ -63,19 +63,19 @@ export class Controls {
       host.loadPreset(this.preset.value);
     });
     this.linkCount.addEventListener('change', () =>
-      this.edit('links', this.linkCount, (p) => withLinkCount(p, parseRanged(this.linkCount.value, 'link count', { min: 1, max: MAX_LINKS, integer: true }))),
+      this.edit('links', this.linkCount, (p) => withLinkCount(p, parseRanged(this.linkCount.value, 'link count', { min: 1, max: limits().max_links, integer: true }))),
     );
     this.horizon.addEventListener('change', () =>
       this.edit('horizon', this.horizon, (p) => {
         const T = parseRanged(this.horizon.value, 'horizon T', { above: 0, max: 100 });
-        if (T / p.steps > MAX_DT) throw new InputError(`T/N = ${(T / p.steps).toPrecision(3)} s is above ${MAX_DT} s: raise N first`);
+        if (T / p.steps > limits().max_dt) throw new InputError(`T/N = ${(T / p.steps).toPrecision(3)} s is above ${limits().max_dt} s: raise N first`);
         return { ...p, horizon: T };
       }),
     );
     this.steps.addEventListener('change', () =>
       this.edit('steps', this.steps, (p) => {
-        const N = parseRanged(this.steps.value, 'steps N', { min: 1, max: MAX_STEPS, integer: true });
-        if (p.horizon / N > MAX_DT) throw new InputError(`T/N = ${(p.horizon / N).toPrecision(3)} s is above ${MAX_DT} s: N must be at least ${Math.ceil(p.horizon / MAX_DT)}`);
+        const N = parseRanged(this.steps.value, 'steps N', { min: 1, max: limits().max_steps, integer: true });
+        if (p.horizon / N > limits().max_dt) throw new InputError(`T/N = ${(p.horizon / N).toPrecision(3)} s is above ${limits().max_dt} s: N must be at least ${Math.ceil(p.horizon / limits().max_dt)}`);
         return { ...p, steps: N };
       }),
     );
@@ -163,7 +163,7 @@ export class Controls {
     this.linkCount.value = String(n);
     this.horizon.value = String(p.horizon);
     this.steps.value = String(p.steps);
-    el<HTMLElement>('dt-hint').textContent = `dt = T/N = ${(p.horizon / p.steps).toPrecision(3)} s (at most ${MAX_DT} s)`;
+    el<HTMLElement>('dt-hint').textContent = `dt = T/N = ${(p.horizon / p.steps).toPrecision(3)} s (at most ${limits().max_dt} s)`;
     this.integrator.value = p.integrator;
     const lim = p.torque_limit;
     this.torque.value = lim === null ? '' : lim.every((v) => v === lim[0]) ? String(lim[0]) : lim.join(', ');

@@ -23,20 +23,21 @@ import { Page } from './state';
 import { StatusLine } from './status';
 import { exposeStartupFailure, exposeTestHooks } from './test_hooks';
 import { Transport } from './transport';
-import type { Preset, Problem } from './types';
+import { fieldErrorOf, type FieldError, type Preset, type Problem } from './types';
 import { parseSearch, type PageState } from './url';
 
 async function main(): Promise<void> {
   await init({ module_or_path: new URL('./spacetime_bg.wasm', import.meta.url) });
   const version = wasm.version();
   el('version').textContent = `spacetime ${version} (wasm)`;
+  // Written by the crate, so every field is present (see types.ts, Problem).
   const presets = wasm.presets() as Preset[];
-  const validate = (p: Problem): string | null => {
+  const validate = (p: Problem): FieldError | null => {
     try {
       wasm.validate_problem(problemJson(p));
       return null;
     } catch (e) {
-      return e instanceof Error ? e.message : String(e);
+      return fieldErrorOf(e) ?? { field: 'problem', message: e instanceof Error ? e.message : String(e) };
     }
   };
 

@@ -3,11 +3,15 @@
 // origin, its angle measured from +x, every further angle relative to its
 // parent link, gravity along −y).
 
-import type { Chain, Link, Problem, ViaPoint } from './types';
+import { limits as packageLimits } from '../pkg/spacetime.js';
+import type { Chain, Limits, Link, Problem, ViaPoint } from './types';
 
-export const MAX_LINKS = 8;
-export const MAX_STEPS = 20000;
-export const MAX_DT = 0.1;
+let cachedLimits: Limits | null = null;
+
+/** The bounds the crate's validation enforces, read from the package (after its init). */
+export function limits(): Limits {
+  return (cachedLimits ??= packageLimits());
+}
 
 export function rod(mass: number, length: number): Link {
   return { mass, length, com: 0.5 * length, inertia: (mass * length * length) / 12 };

@@ -9,7 +9,7 @@ import type { EnginePlay } from './engine_play';
 import type { LiveMode } from './live';
 import { iterateAt } from './runs';
 import type { Page } from './state';
-import { SOLVER_COLOUR, SOLVER_LABEL } from './types';
+import { reasonOf, SOLVER_COLOUR, SOLVER_LABEL } from './types';
 
 export function drawArm(view: ArmView, page: Page, live: LiveMode, enginePlay: EnginePlay): void {
   const p = page.settings.problem;
@@ -39,7 +39,7 @@ export function drawArm(view: ArmView, page: Page, live: LiveMode, enginePlay: E
   let banner: string | null = null;
   if (fr?.error) banner = `${SOLVER_LABEL[fr.solver]}: ${fr.error}`;
   else if (fr?.done && fr.result && fr.result.status !== 'converged' && k >= (runs?.maxIteration() ?? 0)) {
-    banner = `${SOLVER_LABEL[fr.solver]} ${fr.result.status}${fr.result.reason ? `: ${fr.result.reason}` : ''} (showing its last iterate)`;
+    banner = `${SOLVER_LABEL[fr.solver]} ${fr.result.status}${reasonOf(fr.result) ? `: ${reasonOf(fr.result)}` : ''} (showing its last iterate)`;
   }
   view.draw({ chain: p.chain, start: p.start, goal: p.goal, via: p.via_points, dt: p.horizon / p.steps, arms, trail, editable: !page.settings.embed, banner, ...pointer });
 }

@@ -71,7 +71,8 @@ async function runOne(id: number, problem: string, solver: Solver): Promise<Outc
       if (!session.step()) break;
       const xs = session.states();
       const us = session.controls();
-      worker.post({ type: 'iteration', id, solver, report: session.report(), result: session.result(), xs, us }, [xs.buffer, us.buffer]);
+      // step() returned true: an iteration ran, so there is a report.
+      worker.post({ type: 'iteration', id, solver, report: session.report()!, result: session.result(), xs, us }, [xs.buffer, us.buffer]);
       await yieldToEvents();
     }
     const gains = session.feedback_gains();

@@ -4,7 +4,7 @@
 
 import { el, span, swatch } from './dom';
 import type { Page } from './state';
-import { SOLVER_COLOUR, SOLVER_LABEL } from './types';
+import { reasonOf, SOLVER_COLOUR, SOLVER_LABEL } from './types';
 
 const fmtJ = (v: number) => (Number.isFinite(v) ? (Math.abs(v) >= 1e5 || Math.abs(v) < 1e-2 ? v.toExponential(4) : v.toPrecision(6)) : String(v));
 const fmtE = (v: number) => (Number.isFinite(v) ? v.toExponential(1) : String(v));
@@ -39,7 +39,7 @@ export class StatusLine {
           add('fig', `J = ${fmtJ(res.cost)}`);
           add('fig', `terminal error ${fmtE(res.terminal_error)}`);
           if (r.done) add('fig', `${res.solve_ms.toFixed(1)} ms`);
-          if (res.reason) add('reason', res.reason);
+          if (reasonOf(res)) add('reason', reasonOf(res));
         }
       }
       return line;

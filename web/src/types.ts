@@ -1,49 +1,42 @@
-// The types that cross the wasm boundary: the serde form of the Rust
-// `Problem` (crate/src/problem.rs), the solvers' names, and what a Session
-// reports; with the solvers' labels and colours on the page.
+// The types that cross the wasm boundary come from the Rust types, through
+// the declarations tsify writes into the package's .d.ts; this module gives
+// them the page's names and adds the solvers' labels and colours.
 
-export interface Link {
-  mass: number;
-  length: number;
-  /** Distance from the proximal joint to the centre of mass. */
-  com: number;
-  /** Rotational inertia about the centre of mass. */
-  inertia: number;
-}
+import type {
+  Chain as ChainInput,
+  FieldError,
+  Integrator,
+  PresetInfo,
+  Problem as ProblemInput,
+  SolverKind,
+  Summary,
+} from '../pkg/spacetime.js';
 
-export interface Chain {
-  links: Link[];
-  gravity: number;
-}
+export type {
+  FieldError,
+  Integrator,
+  IterationReport,
+  Limits,
+  Link,
+  Terminal,
+  ViaPoint,
+} from '../pkg/spacetime.js';
 
-export const INTEGRATORS = ['euler', 'semi-implicit', 'rk4'] as const;
-export type Integrator = (typeof INTEGRATORS)[number];
-
-export type Terminal = { kind: 'hard' } | { kind: 'soft'; weight: number };
-
-export type ViaPoint =
-  | { time: number; kind: 'joints'; q: number[] }
-  | { time: number; kind: 'end-effector'; x: number; y: number };
-
-export interface Problem {
+/**
+ * A problem in the form the crate writes it. The declarations are those of
+ * its input, where fields with defaults may be absent; written, every field
+ * is present, and no torque limit is `null`.
+ */
+export type Problem = Required<Omit<ProblemInput, 'chain' | 'torque_limit'>> & {
   chain: Chain;
-  /** x0 = [q; qdot], length 2n. */
-  start: number[];
-  /** goal = [q; qdot], length 2n. */
-  goal: number[];
-  horizon: number;
-  steps: number;
-  integrator: Integrator;
-  control_weight: number[];
-  state_weight: number[];
-  terminal: Terminal;
   torque_limit: number[] | null;
-  via_points: ViaPoint[];
-  pd: { kp: number; kv: number };
-}
+};
+export type Chain = Required<ChainInput>;
 
-export const SOLVERS = ['ddp', 'ilqr', 'adjoint', 'sqp'] as const;
-export type Solver = (typeof SOLVERS)[number];
+export const INTEGRATORS: readonly Integrator[] = ['euler', 'semi-implicit', 'rk4'];
+
+export type Solver = SolverKind;
+export const SOLVERS: readonly Solver[] = ['ddp', 'ilqr', 'adjoint', 'sqp'];
 export type SolverChoice = Solver | 'all';
 export const SOLVER_CHOICES: readonly SolverChoice[] = [...SOLVERS, 'all'];
 
@@ -62,35 +55,20 @@ export const SOLVER_COLOUR: Record<Solver, string> = {
   sqp: '#059669',
 };
 
-export type Status = 'running' | 'converged' | 'iteration-limit' | 'stalled' | 'diverged' | 'cancelled';
-
-/** Session.report(): one iteration. */
-export interface IterationReport {
-  iteration: number;
-  cost: number;
-  violation: number;
-  kkt: number;
-  step: number;
-  regularization: number;
-  elapsed_ms: number;
-}
-
 /** Session.result(): the current iterate's figures and the solve status. */
-export interface SolveResult {
-  status: Status;
-  reason: string;
-  solver: string;
-  iterations: number;
-  cost: number;
-  terminal_error: number;
-  violation: number;
-  kkt: number;
-  max_torque: number;
-  solve_ms: number;
+export type SolveResult = Summary;
+export type Status = Summary['status'];
+
+/** `e` if it is the `{field, message}` object the package throws, else null. */
+export function fieldErrorOf(e: unknown): FieldError | null {
+  if (typeof e !== 'object' || e === null) return null;
+  const { field, message } = e as Record<string, unknown>;
+  return typeof field === 'string' && typeof message === 'string' ? { field, message } : null;
 }
 
-export interface Preset {
-  name: string;
-  description: string;
-  problem: Problem;
+/** Why a solve stalled or diverged; '' for every other status. */
+export function reasonOf(r: SolveResult): string {
+  return 'reason' in r ? r.reason : '';
 }
+
+export type Preset = Omit<PresetInfo, 'problem'> & { problem: Problem };

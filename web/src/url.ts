@@ -22,8 +22,8 @@
 //   kp, kv   gains of the PD initial guess
 //   embed    1 = only the canvas and a minimal control strip
 
-import { MAX_DT, MAX_LINKS, MAX_STEPS, isRod, links, normalise, reach, rod, withLinkCount } from './problem';
-import type { Preset, Problem, SolverChoice, ViaPoint } from './types';
+import { limits, isRod, links, normalise, reach, rod, withLinkCount } from './problem';
+import type { FieldError as WasmFieldError, Preset, Problem, SolverChoice, ViaPoint } from './types';
 import { INTEGRATORS, SOLVER_CHOICES } from './types';
 
 /** The form fields an error message can be attached to. */
@@ -112,21 +112,30 @@ function clip(s: string): string {
 const ANGLE: Range = { min: -100, max: 100 };
 const SPEED: Range = { min: -1000, max: 1000 };
 
-/** Which field a message of the wasm validator is about. */
-export function fieldOfMessage(msg: string): FieldKey {
-  const m = msg.toLowerCase();
-  if (/via/.test(m)) return 'via';
-  if (/torque/.test(m)) return 'torque';
-  if (/horizon/.test(m)) return 'horizon';
-  if (/step|dt|time step/.test(m)) return 'steps';
-  if (/goal/.test(m)) return 'goal';
-  if (/start/.test(m)) return 'start';
-  if (/mass|length|inertia|link|centre/.test(m)) return 'links';
-  if (/gravity/.test(m)) return 'gravity';
-  if (/weight/.test(m)) return 'weights';
-  if (/pd\./.test(m)) return 'pd';
-  if (/integrator/.test(m)) return 'integrator';
-  return 'general';
+/** The form field of a path into the problem, as the crate's errors name it. */
+export function fieldKeyOf(path: string): FieldKey {
+  const root = path.split(/[.[]/)[0];
+  switch (root) {
+    case 'chain':
+      return path.startsWith('chain.gravity') ? 'gravity' : 'links';
+    case 'via_points':
+      return 'via';
+    case 'torque_limit':
+      return 'torque';
+    case 'control_weight':
+    case 'state_weight':
+      return 'weights';
+    case 'horizon':
+    case 'steps':
+    case 'start':
+    case 'goal':
+    case 'terminal':
+    case 'pd':
+    case 'integrator':
+      return root;
+    default:
+      return 'general';
+  }
 }
 
 function parseVia(text: string, p: Problem): ViaPoint[] {
@@ -159,14 +168,14 @@ const KNOWN = new Set([
 ]);
 
 /**
- * Parses a query string. `validate` is the wasm validator (returns an error
- * message or null); `fallback` is the last valid state, kept if the parsed
+ * Parses a query string. `validate` is the wasm validator (returns the
+ * `{field, message}` it throws, or null); `fallback` is the last valid state, kept if the parsed
  * problem is rejected as a whole.
  */
 export function parseSearch(
   search: string,
   presets: Preset[],
-  validate: (p: Problem) => string | null,
+  validate: (p: Problem) => WasmFieldError | null,
   fallback: PageState,
 ): { state: PageState; errors: FieldError[] } {
   const q = new URLSearchParams(search);
@@ -205,7 +214,7 @@ export function parseSearch(
   });
 
   attempt('n', 'links', (t) => {
-    p = withLinkCount(p, parseRanged(t, 'link count n', { min: 1, max: MAX_LINKS, integer: true }));
+    p = withLinkCount(p, parseRanged(t, 'link count n', { min: 1, max: limits().max_links, integer: true }));
   });
   const n = links(p);
   let masses = p.chain.links.map((l) => l.mass);
@@ -238,13 +247,13 @@ export function parseSearch(
     p.horizon = parseRanged(t, 'horizon T', { above: 0, max: 100 });
   });
   attempt('N', 'steps', (t) => {
-    p.steps = parseRanged(t, 'steps N', { min: 1, max: MAX_STEPS, integer: true });
+    p.steps = parseRanged(t, 'steps N', { min: 1, max: limits().max_steps, integer: true });
   });
-  if (p.horizon / p.steps > MAX_DT) {
+  if (p.horizon / p.steps > limits().max_dt) {
     errors.push({
       field: 'steps',
       param: 'N',
-      message: `time step T/N = ${(p.horizon / p.steps).toPrecision(3)} s is above ${MAX_DT} s: raise N or lower T`,
+      message: `time step T/N = ${(p.horizon / p.steps).toPrecision(3)} s is above ${limits().max_dt} s: raise N or lower T`,
     });
   }
   attempt('int', 'integrator', (t) => {
@@ -279,10 +288,12 @@ export function parseSearch(
     p.pd.kv = parseRanged(t, 'PD gain kv', { min: 0, max: 1e6 });
   });
 
-  const problemError = p.horizon / p.steps > MAX_DT ? 'time step too large' : validate(p);
-  if (problemError !== null) {
-    if (p.horizon / p.steps <= MAX_DT) {
-      errors.push({ field: fieldOfMessage(problemError), param: '', message: `URL problem rejected: ${problemError}` });
+  // A time step beyond the limit has been reported against its field above.
+  const tooCoarse = p.horizon / p.steps > limits().max_dt;
+  const problemError = tooCoarse ? null : validate(p);
+  if (tooCoarse || problemError !== null) {
+    if (problemError !== null) {
+      errors.push({ field: fieldKeyOf(problemError.field), param: '', message: `URL problem rejected: ${problemError.message}` });
     }
     return { state: { ...fallback, embed, solver }, errors };
   }

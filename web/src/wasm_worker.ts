@@ -1,13 +1,15 @@
 // The skeleton both workers share: load a wasm package, answer the page's
 // messages with typed ones, and tell a crash of the wasm code from an
 // ordinary error. A crash is fatal (the instance may be unusable, so the page
-// replaces the worker); an ordinary error (a JsError out of validation) is
+// replaces the worker); an ordinary error (a `{field, message}` out of validation) is
 // the handler's to report, and the worker goes on.
 //
 // console_error_panic_hook reports a panic through console.error as
 // "panicked at FILE:LINE:COL:\nMESSAGE\n\nStack:…", while the RuntimeError
 // that JS then sees only says "unreachable". The hook's text (still logged)
 // is kept so that the page can show what actually went wrong.
+
+import { fieldErrorOf } from './types';
 
 declare const self: DedicatedWorkerGlobalScope;
 
@@ -43,10 +45,10 @@ function watchPanics(): void {
   };
 }
 
-/** The readable text of any exception. */
+/** The readable text of any exception, the package's `{field, message}` included. */
 export function errorText(e: unknown): string {
   if (e instanceof Error) return e.message || e.name;
-  return String(e);
+  return fieldErrorOf(e)?.message ?? String(e);
 }
 
 /** Why the wasm code crashed, if `e` is a crash (a RuntimeError); else null. */

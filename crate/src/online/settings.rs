@@ -81,12 +81,10 @@ pub struct MpcSettings {
     pub integrator: Integrator,
     /// The solver. Default [`SolverKind::Ilqr`], the Gauss–Newton variant of
     /// the DDP solver (same backward/forward passes, no second derivatives
-    /// of the dynamics). Measured by `benches/online.rs` (horizon 100, with
-    /// DDP's gains through the proposed `Method::feedback`): per tick, seed
-    /// 0.48 ms iLQR vs 0.73 ms full DDP; chain5 1.9 ms vs 8.5 ms, where full
-    /// DDP's tensor terms Σ V'_x,i ∇²F_i use up the 8 ms budget in about one
-    /// iteration. The closed loop is the same: warm-started MPC sits near
-    /// the optimum, where the two steps agree.
+    /// of the dynamics): on chain5 full DDP's tensor terms Σ V'_x,i ∇²F_i
+    /// cost several times iLQR's tick (`cargo bench --features rapier
+    /// --bench online` measures both). The closed loop is the same:
+    /// warm-started MPC sits near the optimum, where the two steps agree.
     pub solver: SolverKind,
     /// The solver's own settings. Default [`Settings::default`].
     pub solver_settings: Settings,

@@ -141,7 +141,11 @@ pub struct IterationReport {
 #[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 pub struct Summary {
     pub solver: String,
+    // tsify writes a flattened named type as `interface … extends Status`,
+    // which TypeScript refuses for a union; named as an override it becomes
+    // the intersection `{…} & Status`.
     #[serde(flatten)]
+    #[cfg_attr(target_arch = "wasm32", tsify(type = "Status"))]
     pub status: Status,
     pub iterations: usize,
     /// J of the solver's own trajectory.

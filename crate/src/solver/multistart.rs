@@ -59,7 +59,9 @@ pub struct MultiStart {
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 #[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 pub struct StartOutcome {
+    // An intersection rather than `extends` (see `Summary::status`).
     #[serde(flatten)]
+    #[cfg_attr(target_arch = "wasm32", tsify(type = "Summary"))]
     pub summary: Summary,
     pub xs: Vec<f64>,
     pub us: Vec<f64>,

@@ -91,9 +91,9 @@ mod tests {
         Settings::default().validate().unwrap();
     }
 
-    /// Each of these made a solve loop forever or stall at once before the
-    /// check existed (backtrack 1.5, reg_growth 0 measured: no end after
-    /// 60 s); now each is refused with its field named.
+    /// Each of these would make a solve loop forever or stall at once
+    /// (backtrack 1.5 or reg_growth 0 run for more than 60 s); each is
+    /// refused with its field named.
     #[test]
     fn out_of_range_settings_are_refused_with_their_field() {
         type Case = (&'static str, fn(&mut Settings));

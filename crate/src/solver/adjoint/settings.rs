@@ -90,11 +90,9 @@ pub struct AdjointSettings {
     /// Largest number of step-length extensions per line search. Default 8.
     pub max_extensions: usize,
     /// If positive, ρ₀ = `rho0_relative` · max(1, J(guess)) replaces `al.rho0`.
-    /// Default 0 (off, ρ₀ = `al.rho0`). With 1 (the open-loop version's
-    /// default) chain5 starts at ρ₀ = 5.8e6, because its PD guess costs
-    /// J = 5.8e6: the first ~1300 steps then only chase the terminal error
-    /// and end in J = 1.8e5 (1679 iterations); swingup2 3404.72 (251),
-    /// seed 17075.50 (87), seed_limited 8642.37 (137).
+    /// Default 0 (off, ρ₀ = `al.rho0`). With 1, chain5 starts at ρ₀ = 5.8e6,
+    /// because its PD guess costs J = 5.8e6, and the first steps only chase
+    /// the terminal error, ending far above the optimum the default reaches.
     pub rho0_relative: f64,
     /// The variables: torques (`open`), feed-forward under linearised PD
     /// (`pd`) or under LQR gains (`lqr`). Default `lqr`: open loop and PD

@@ -84,13 +84,11 @@ pub struct DdpSettings {
     /// In the Newton phase full DDP adds the second-order dynamics terms
     /// once the first-order measure is at most this; before, it takes
     /// Gauss–Newton steps. Default 1 (the measure is ≈ 0.5–1 at the PD
-    /// guess, so in practice from the start). It was 1e-2, to spare the
-    /// tensor contraction (on chain5 ≈ 15 Gauss–Newton backward passes per
-    /// step), but the Gauss–Newton phase then decided convergence by
-    /// rounding luck: on chain5, perturbing the PD gain K_p by 1e-12
-    /// relative gave 3000 (the limit), 325, 818, 314 and 299 iterations;
-    /// with 1 the same five starts converge in 449, 122, 232, 114 and 124,
-    /// and swingup2 takes 53 iterations instead of 165 (measured).
+    /// guess, so in practice from the start). A small threshold spares the
+    /// tensor contraction, but a long Gauss–Newton phase leaves convergence
+    /// to rounding: on chain5 with 1e-2, starts whose PD gain K_p differs by
+    /// 1e-12 relative take from about 300 iterations to the limit, and with
+    /// 1 they all converge in a few hundred.
     pub tensor_threshold: f64,
     /// Relative rounding level of the merit φ in the closed-loop rollout.
     /// When no step length decreases φ although the predicted decrease of
@@ -100,8 +98,8 @@ pub struct DdpSettings {
     /// usual). Default 1e-12: measured on chain5 near the optimum, the
     /// rollout at α = 1e-4 moves φ ≈ 4.2e3 by up to ≈ 1e-9 (2.5e-13
     /// relative) even with the term-wise difference, so a predicted decrease
-    /// below ≈ 4e-9 cannot be confirmed; raising μ there (previously up to
-    /// 1e14) only spoils δν and the measure (1e-7 → 1e-2).
+    /// below ≈ 4e-9 cannot be confirmed; raising μ there instead (up to
+    /// 1e14) would only spoil δν and the measure (1e-7 → 1e-2).
     pub merit_noise: f64,
     /// The first-order measure at which an iterate that is optimal to the
     /// merit's rounding (see `merit_noise`) counts as converged, as Ipopt's

@@ -9,11 +9,9 @@ use serde::{Deserialize, Serialize};
 #[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 #[serde(default)]
 pub struct SqpSettings {
-    /// SQP iterations (one QP each). Default 1000: the presets take 14–83
-    /// from their PD guesses, but chain5 from the 24 multi-start guesses up
-    /// to 278 (explicit Euler) and 530 (semi-implicit), and with the
-    /// monotone search up to 409 and 741 (BENCHMARKS.md, eighth session;
-    /// 6 of the 24 once stopped at an old limit of 200).
+    /// SQP iterations (one QP each). Default 1000: the presets take 14–86
+    /// from their PD guesses, and chain5 from multi-start guesses takes
+    /// several hundred (`examples/multistart_sweep.rs` counts them).
     pub max_iterations: usize,
     /// Tolerance on the first-order measure max |∇ℒ| / max(1, max |2Ru|)
     /// (in u and x, projected at active torque limits). Default 1e-6, the
@@ -38,12 +36,9 @@ pub struct SqpSettings {
     /// the constraints' tangent space (with via-points, 1e4 left δ = 1 at
     /// the solution and a linear rate; 1e6 converges quadratically).
     /// Without it, the step misses the linearised constraints by Δν/ρ, and
-    /// ρ sets the local rate: on chain5 1e6 gave a linear tail (violation
-    /// ×0.66 per iteration, 95 iterations), 1e7 88, 1e8 86 with a quadratic
-    /// tail, 1e9 84; over the 96 multi-start solves (BENCHMARKS.md, ninth
-    /// session) 1e6 converged 82 in 7386 iterations, 1e8 92 in 5529, 1e9 93
-    /// in 6182 (exact: 92 in 6057). Default 1e8; rounding, ~ρ ε relative in
-    /// P_t, stays ~1e-8, below the 1e-6 tolerance.
+    /// ρ sets the local rate: on chain5 ρ = 1e6 leaves a linear tail, and
+    /// from 1e8 on the tail is quadratic. Default 1e8; rounding, ~ρ ε
+    /// relative in P_t, stays ~1e-8, below the 1e-6 tolerance.
     pub qp_penalty: f64,
     /// Meet the linearised state constraints (terminal, via-points) exactly
     /// in every QP, by m multiplier columns in the Riccati sweep and their
@@ -85,14 +80,11 @@ pub struct SqpSettings {
     /// θ_max, the largest ℓ1 violation (defects, constraint residuals) a
     /// trial may have, in units of max(1, θ₀), θ₀ that of the initial guess.
     /// Default 100. Wächter & Biegler's filter uses 10⁴; with this merit
-    /// that let the first step (λ = 0, so Gauss–Newton) from a guess that
+    /// that lets the first step (λ = 0, so Gauss–Newton) from a guess that
     /// misses the goal jump to defects of ~300 rad/s, after which the
-    /// multipliers blew up and the QP stayed non-convex up to δ = 1e10. Of
-    /// the 96 solves from the 12 multi-start guesses of seed, swingup2,
-    /// seed_limited and chain5 with both Euler schemes (BENCHMARKS.md; at
-    /// the old limit of 200 iterations), 10⁴ converged 62, 10³ 77, 300 80,
-    /// 100 84, 30 83 and 10 76 (10 also stalls seed_limited from its own PD
-    /// guess).
+    /// multipliers blow up and the QP stays non-convex up to δ = 1e10; over
+    /// the multi-start guesses of every preset (`examples/multistart_sweep.rs`)
+    /// caps from 30 to 300 converge the most solves.
     pub violation_cap: f64,
     /// Nonmonotone line search (Grippo, Lampariello & Lucidi 1986; in SQP,
     /// Panier & Tits 1991): the Armijo test compares φ(α) with the largest
@@ -100,22 +92,17 @@ pub struct SqpSettings {
     /// (each φ as evaluated when it was the current one) instead of φ(0),
     /// so a full step whose second-order defects raise φ a little is taken
     /// rather than cut back, and the next QP removes those defects. 0 gives
-    /// the monotone search. Default 8. From the 24 multi-start guesses of
-    /// seed, swingup2, seed_limited and chain5 with both Euler schemes
-    /// (`examples/multistart_sweep.rs`; BENCHMARKS.md, eighth session) the
-    /// iterations fell from 13,905 to 11,108 in all, chain5's from 4028 to
-    /// 2973 (explicit Euler; median 143 to 102) and from 4568 to 3458
-    /// (semi-implicit), and one more seed_limited start converged.
+    /// the monotone search. Default 8: over the multi-start guesses of every
+    /// preset with both Euler schemes (`examples/multistart_sweep.rs`) it
+    /// takes about a fifth fewer iterations than the monotone search and
+    /// converges at least as many solves.
     pub nonmonotone_memory: usize,
     /// How far above φ(0) the nonmonotone reference may be, in units of J
-    /// at the current iterate. Default 0.1. Unbounded (memory 4), a step of
-    /// swingup2's from its PD guess, where φ was nearly flat because the
-    /// multipliers move with the step, took J from 2.6e4 to 2.2e5 and the
-    /// solve to a local optimum of J = 1.3e4 instead of 3404.7. On 12 starts
-    /// of chain5, swingup2 and seed_limited (both schemes; 7099 iterations
-    /// monotone) memory 8 took 6178, 5844, 5607, 5658 and 5547 iterations
-    /// with the bound 0.01, 0.05, 0.1, 0.2 and 0.5, memory 16 6022 with 0.01
-    /// and 5616 with 0.05: a plateau from 0.1, which keeps swingup2's optimum.
+    /// at the current iterate. Default 0.1. Unbounded, a step of swingup2's
+    /// from its PD guess, where φ is nearly flat because the multipliers
+    /// move with the step, can take J up by an order of magnitude and the
+    /// solve to a worse local optimum; iterations fall with the bound up to
+    /// about 0.1 and stay level beyond it.
     pub nonmonotone_slack: f64,
     /// Working-set changes of the primal-dual active-set QP loop per SQP
     /// iteration. Default 50: it usually settles in 1–3 once warm-started.
