@@ -265,6 +265,11 @@ impl OnlineSession {
         &self.world
     }
 
+    /// The world's link masses (after any [`set_world_mass`](Self::set_world_mass)).
+    pub fn world_masses(&self) -> Vec<f64> {
+        self.world.chain().links.iter().map(|l| l.mass).collect()
+    }
+
     pub fn controller(&self) -> &Mpc {
         &self.mpc
     }

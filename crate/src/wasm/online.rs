@@ -73,13 +73,7 @@ impl LiveSession {
 
     /// The world's link masses (after any `set_world_mass`).
     pub fn world_masses(&self) -> Vec<f64> {
-        self.inner
-            .world()
-            .chain()
-            .links
-            .iter()
-            .map(|l| l.mass)
-            .collect()
+        self.inner.world_masses()
     }
 
     pub fn links(&self) -> usize {
