@@ -6,6 +6,7 @@
 //! * [`diff`]: derivatives by forward-mode automatic differentiation;
 //! * [`problem`] and [`presets`]: the optimal-control problem;
 //! * [`solver`]: PD guess, DDP/iLQR, adjoint, SQP and the KKT check;
+//! * [`json`]: settings from JSON as overlays on their defaults;
 //! * [`clock`]: the wall clock (web-sys `performance.now()` in wasm);
 //! * [`cpu`]: the AVX2 or portable instance of the hot loops, chosen at run time;
 //! * [`trig`]: sin and cos with one argument reduction (the same bits natively and in wasm);
@@ -20,6 +21,7 @@ pub mod cpu;
 pub mod diff;
 pub mod error;
 pub mod export;
+pub mod json;
 pub mod model;
 pub mod online;
 pub mod presets;

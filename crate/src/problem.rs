@@ -32,6 +32,7 @@ pub const MAX_DT: f64 = 0.1;
 /// Gains of the computed-torque PD initial guess (report §III.b, App. B).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
+#[serde(default)]
 pub struct PdGains {
     /// K_p, s⁻². Default 25.
     pub kp: f64,
@@ -612,6 +613,15 @@ mod tests {
                 assert!(!ocp.cost(&x, &us).is_finite());
             }
         }
+    }
+
+    #[test]
+    fn partial_pd_gains_keep_the_other_default() {
+        let mut v = serde_json::to_value(presets::preset("seed").unwrap()).unwrap();
+        v["pd"] = serde_json::json!({"kp": 30});
+        let p = Problem::from_json(&v.to_string()).unwrap();
+        assert_eq!(p.pd.kp, 30.0);
+        assert_eq!(p.pd.kv, PdGains::default().kv);
     }
 
     #[test]

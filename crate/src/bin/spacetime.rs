@@ -216,12 +216,8 @@ mod cli {
                 settings,
             } => {
                 let (task, _, ocp) = load(&p)?;
-                let settings: Settings = match settings {
-                    Some(s) => serde_json::from_str(&s)
-                        .map_err(|e| format!("malformed --settings JSON: {e}"))?,
-                    None => Settings::default(),
-                };
-                settings.validate().map_err(|e| e.to_string())?;
+                let settings = Settings::from_json(settings.as_deref().unwrap_or(""))
+                    .map_err(|e| format!("--settings: {e}"))?;
                 let kinds: Vec<SolverKind> = if solver == "all" {
                     SolverKind::ALL.to_vec()
                 } else {

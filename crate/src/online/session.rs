@@ -3,6 +3,7 @@
 use super::mpc::{Mpc, TickStats};
 use super::settings::MpcSettings;
 use crate::error::{FieldError, ModelError, ProblemError};
+use crate::json::overlay_defaults;
 use crate::model::Chain;
 use crate::problem::check_finite;
 use crate::world::{RapierChain, WorldSettings};
@@ -48,13 +49,10 @@ pub struct OnlineSession {
 }
 
 impl OnlineSettings {
-    /// Settings from their JSON form; "" (or blanks) gives the defaults.
+    /// Settings from their JSON form: any subset of the fields at any
+    /// depth, the rest at their defaults; "" (or blanks) gives the defaults.
     pub fn from_json(text: &str) -> Result<OnlineSettings, FieldError> {
-        if text.trim().is_empty() {
-            return Ok(OnlineSettings::default());
-        }
-        serde_json::from_str(text)
-            .map_err(|e| FieldError::new("settings", format!("malformed live settings JSON: {e}")))
+        overlay_defaults(text, "settings")
     }
 }
 

@@ -21,6 +21,7 @@ use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
+#[serde(default)]
 pub struct AlSettings {
     /// Initial penalty ρ₀. Default 10.
     pub rho0: f64,

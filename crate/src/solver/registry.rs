@@ -4,6 +4,7 @@ use super::driver::run;
 use super::method::{Method, Observer, SolveResult, Trajectory};
 use super::{adjoint, ddp, sqp};
 use crate::error::{FieldError, ProblemError};
+use crate::json::overlay_defaults;
 use crate::problem::Ocp;
 use serde::{Deserialize, Serialize};
 use std::str::FromStr;
@@ -66,14 +67,11 @@ pub struct Settings {
 }
 
 impl Settings {
-    /// Settings from their JSON form, validated; "" (or blanks) gives the
-    /// defaults.
+    /// Settings from their JSON form, validated: any subset of the fields
+    /// at any depth, the rest at their documented defaults; "" (or blanks)
+    /// gives the defaults.
     pub fn from_json(text: &str) -> Result<Settings, FieldError> {
-        if text.trim().is_empty() {
-            return Ok(Settings::default());
-        }
-        let s: Settings = serde_json::from_str(text)
-            .map_err(|e| FieldError::new("settings", format!("malformed settings JSON: {e}")))?;
+        let s: Settings = overlay_defaults(text, "settings")?;
         s.validate()?;
         Ok(s)
     }

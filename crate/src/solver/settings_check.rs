@@ -129,4 +129,22 @@ mod tests {
             assert!(e.to_string().contains(field));
         }
     }
+
+    /// Every settings struct, at every depth, takes any subset of its
+    /// fields; the rest keep their documented defaults.
+    #[test]
+    fn partial_nested_settings_keep_the_other_defaults() {
+        let d = Settings::default();
+        let s = Settings::from_json(r#"{"adjoint":{"al":{"rho_max":1e9}}}"#).unwrap();
+        assert_eq!(s.adjoint.al.rho_max, 1e9);
+        assert_eq!(s.adjoint.al.rho0, d.adjoint.al.rho0);
+        assert_eq!(s.adjoint.memory, d.adjoint.memory);
+        let s = Settings::from_json(r#"{"adjoint":{"feedback_gains":{"kp":5}}}"#).unwrap();
+        assert_eq!(s.adjoint.feedback_gains.kp, 5.0);
+        assert_eq!(s.adjoint.feedback_gains.kv, d.adjoint.feedback_gains.kv);
+        let e = Settings::from_json(r#"{"adjoint":{"al":{"growth":0.5}}}"#).unwrap_err();
+        assert_eq!(e.field, "adjoint.al.growth");
+        assert_eq!(Settings::from_json("  ").unwrap(), d);
+        assert_eq!(Settings::from_json("{x").unwrap_err().field, "settings");
+    }
 }
