@@ -89,6 +89,55 @@ fn bad_input_is_a_message_and_status_1() {
 /// solved (about 90 more rows to come): the tool must end at once, with
 /// status 0 and no panic, instead of dying on the next row.
 #[test]
+fn out_writes_one_file_per_solver_in_any_case_of_extension() {
+    let dir = std::env::temp_dir().join(format!("spacetime-cli-out-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("F.JSON");
+    let o = spacetime(&[
+        "solve",
+        "--task",
+        "seed",
+        "--solver",
+        "all",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{o:?}");
+    for solver in ["ddp", "ilqr", "adjoint", "sqp"] {
+        let f = dir.join(format!("F.{solver}.JSON"));
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&f).unwrap()).unwrap();
+        assert_eq!(v["u"].as_array().unwrap().len(), 200, "{solver}");
+    }
+    assert!(
+        !out.exists(),
+        "with --solver all, --out itself is not written"
+    );
+    let csv = dir.join("one.CSV");
+    let o = spacetime(&[
+        "solve",
+        "--task",
+        "seed",
+        "--solver",
+        "sqp",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{o:?}");
+    assert!(std::fs::read_to_string(&csv)
+        .unwrap()
+        .starts_with("t,q1,q2,"));
+    // Another extension is refused before anything is solved.
+    let o = spacetime(&[
+        "solve", "--task", "chain5", "--solver", "ilqr", "--out", "x.txt",
+    ]);
+    assert!(!o.status.success());
+    assert!(o.stdout.is_empty(), "a solve ran before --out was refused");
+    assert!(String::from_utf8_lossy(&o.stderr).contains(".csv or .json"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn closed_stdout_ends_the_tool_quietly() {
     let mut child = Command::new(env!("CARGO_BIN_EXE_spacetime"))
         .args(["solve", "--task", "chain5", "--solver", "sqp"])

@@ -1,7 +1,8 @@
 //! wasm-bindgen tests of the bindings, run in headless Chromium.
 #![cfg(target_arch = "wasm32")]
 use spacetime::wasm::{
-    inverse_kinematics, limits, presets, solve_multistart, validate_problem, version, Session,
+    export_csv, export_json, inverse_kinematics, limits, presets, solve_multistart,
+    validate_problem, version, Session,
 };
 use wasm_bindgen::JsValue;
 use wasm_bindgen_test::*;
@@ -104,15 +105,18 @@ fn bad_input_is_an_error_naming_its_field_not_a_panic() {
         "settings"
     );
     // A start count of 0 or in the millions is an error, not an empty or
-    // hours-long solve.
-    assert_eq!(
-        field_of(solve_multistart(&seed_json(), "ddp", 0)),
-        "multistart"
-    );
-    assert_eq!(
-        field_of(solve_multistart(&seed_json(), "ddp", 1_000_000)),
-        "multistart"
-    );
+    // hours-long solve, and so is one that is not a whole number.
+    for k in [0.0, 1e6, -1.0, 1.5, f64::NAN] {
+        let r = solve_multistart(&seed_json(), "ddp", k);
+        assert_eq!(field_of(r), "multistart", "{k}");
+    }
+    let (xs, us) = (vec![0.0; 3 * 4], vec![0.0; 2 * 2]);
+    assert_eq!(field_of(export_csv(&xs, &us, 4.0, 2.0, f64::NAN)), "dt");
+    assert_eq!(field_of(export_json(&xs, &us, 4.0, 2.0, -0.1)), "dt");
+    assert_eq!(field_of(export_json(&xs, &us, -1.0, 2.0, 0.1)), "nx");
+    assert!(export_csv(&xs, &us, 4.0, 2.0, 0.1)
+        .unwrap()
+        .starts_with("t,q1,q2,"));
     let chain = serde_json::to_string(&spacetime::model::Chain::uniform(2, 1.0, 1.0)).unwrap();
     assert_eq!(field_of(inverse_kinematics(&chain, &[0.0], 1.0, 0.0)), "q0");
     assert_eq!(

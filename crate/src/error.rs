@@ -9,30 +9,63 @@
 
 use thiserror::Error;
 
+/// A number as the messages print it: plainly with up to six significant
+/// digits when 1e-3 ≤ |x| < 1e6 (and 0), else in short scientific form
+/// (`1e300`, `2.5e-7`), so that no message carries hundreds of digits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Short(pub f64);
+
+impl std::fmt::Display for Short {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let x = self.0;
+        if !x.is_finite() || x == 0.0 {
+            return write!(f, "{x}");
+        }
+        if (1e-3..1e6).contains(&x.abs()) {
+            let digits = (5 - x.abs().log10().floor() as i32).max(0) as usize;
+            let s = format!("{x:.digits$}");
+            let s = if s.contains('.') {
+                s.trim_end_matches('0').trim_end_matches('.')
+            } else {
+                &s
+            };
+            return f.write_str(s);
+        }
+        let s = format!("{x:.5e}");
+        let (mantissa, exponent) = s.split_once('e').unwrap_or((&s, "0"));
+        let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+        write!(f, "{mantissa}e{exponent}")
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Error, serde::Serialize)]
 pub enum ModelError {
     #[error("link count {got} is outside 1..={max}")]
     LinkCount { got: usize, max: usize },
     /// `link` counts from 1, as the messages do.
-    #[error("{field} of link {link} must be finite and positive, got {value}")]
+    #[error("{field} of link {link} must be finite and positive, got {}", Short(*.value))]
     NonPositive {
         field: &'static str,
         link: usize,
         value: f64,
     },
-    #[error("{field} of link {link} must be finite and non-negative, got {value}")]
+    #[error("{field} of link {link} must be finite and non-negative, got {}", Short(*.value))]
     Negative {
         field: &'static str,
         link: usize,
         value: f64,
     },
-    #[error("centre-of-mass offset of link {link} is {value}, outside [0, length = {length}]")]
+    #[error(
+        "centre-of-mass offset of link {link} is {}, outside [0, length = {}]",
+        Short(*.value),
+        Short(*.length)
+    )]
     ComOutsideLink {
         link: usize,
         value: f64,
         length: f64,
     },
-    #[error("gravity must be finite, got {0}")]
+    #[error("gravity must be finite, got {}", Short(*.0))]
     Gravity(f64),
 }
 
@@ -63,20 +96,30 @@ pub enum ProblemError {
         got: usize,
         expected: usize,
     },
-    #[error("{field}[{index}] must be finite, got {value}")]
+    #[error("{field}[{index}] must be finite, got {}", Short(*.value))]
     NonFinite {
         field: String,
         index: usize,
         value: f64,
     },
-    #[error("{field} must be finite and positive, got {value}")]
+    #[error("{field} must be finite and positive, got {}", Short(*.value))]
     NonPositive { field: String, value: f64 },
     #[error("steps N = {got} is outside 1..={max}")]
     Steps { got: usize, max: usize },
     #[error("multistart count {got} is outside 1..={max}")]
     Starts { got: usize, max: usize },
-    #[error("time step T/N = {value} s is outside (0, {max}]")]
+    #[error("time step T/N = {} s is outside (0, {}]", Short(*.value), Short(*.max))]
     TimeStep { value: f64, max: f64 },
+    #[error(
+        "via-point {index} is at time {} s, outside the horizon (0, {}) s",
+        Short(*.time),
+        Short(*.horizon)
+    )]
+    ViaTime {
+        index: usize,
+        time: f64,
+        horizon: f64,
+    },
     #[error("via-point {index} is at step {step}, outside 1..{steps}")]
     ViaStep {
         index: usize,
@@ -84,7 +127,10 @@ pub enum ProblemError {
         steps: usize,
     },
     #[error(
-        "via-point {index} end-effector target ({x}, {y}) is out of reach (arm length {reach})"
+        "via-point {index} end-effector target ({}, {}) is out of reach (arm length {})",
+        Short(*.x),
+        Short(*.y),
+        Short(*.reach)
     )]
     Unreachable {
         index: usize,
@@ -114,7 +160,9 @@ impl ProblemError {
             ProblemError::Steps { .. } => "steps".into(),
             ProblemError::Starts { .. } => "multistart".into(),
             ProblemError::TimeStep { .. } => "horizon".into(),
-            ProblemError::ViaStep { index, .. } => format!("via_points[{index}].time"),
+            ProblemError::ViaStep { index, .. } | ProblemError::ViaTime { index, .. } => {
+                format!("via_points[{index}].time")
+            }
             ProblemError::Unreachable { index, .. } => format!("via_points[{index}]"),
             ProblemError::NoSuchLink { .. } => "link".into(),
             ProblemError::UnknownName { kind, .. } => (*kind).into(),
@@ -126,7 +174,7 @@ impl ProblemError {
 /// factor ≥ 1 would lengthen the step forever, a growth factor ≤ 1 never
 /// escape a non-convex QP): refused before the solve starts.
 #[derive(Debug, Clone, PartialEq, Error, serde::Serialize)]
-#[error("setting {field} = {value} is invalid: it must be {expected}")]
+#[error("setting {field} = {} is invalid: it must be {expected}", Short(*.value))]
 pub struct SettingsError {
     /// The JSON path, e.g. `sqp.backtrack`.
     pub field: String,
@@ -151,6 +199,23 @@ impl FieldError {
             field: field.into(),
             message: message.to_string(),
         }
+    }
+}
+
+/// A JS number that must be a whole number in `min..=max` (a count or an
+/// index): JS has no integers, and wasm-bindgen would wrap −1 to 2³² − 1 and
+/// truncate 1.5.
+pub fn whole(field: &str, x: f64, min: usize, max: usize) -> Result<usize, FieldError> {
+    if x.fract() == 0.0 && x >= min as f64 && x <= max as f64 {
+        Ok(x as usize)
+    } else {
+        Err(FieldError::new(
+            field,
+            format!(
+                "{field} must be a whole number in {min}..={max}, got {}",
+                Short(x)
+            ),
+        ))
     }
 }
 
@@ -209,5 +274,43 @@ mod tests {
         let e = ProblemError::Steps { got: 0, max: 10 };
         assert_eq!(e.to_string(), "steps N = 0 is outside 1..=10");
         assert_eq!(FieldError::from(e).field, "steps");
+    }
+
+    #[test]
+    fn whole_numbers_are_counts_or_indices_in_range() {
+        assert_eq!(whole("k", 3.0, 1, 64), Ok(3));
+        for x in [-1.0, 1.5, 0.0, 65.0, f64::NAN, f64::INFINITY] {
+            let e = whole("k", x, 1, 64).unwrap_err();
+            assert_eq!(e.field, "k");
+            assert!(!e.message.contains("4294967295"), "{}", e.message);
+        }
+    }
+
+    #[test]
+    fn numbers_print_short() {
+        let cases = [
+            (1e300, "1e300"),
+            (2.5e-7, "2.5e-7"),
+            (-1.0 / 3.0 * 1e-5, "-3.33333e-6"),
+            (0.5, "0.5"),
+            (20000.0, "20000"),
+            (1.0 / 3.0, "0.333333"),
+            (0.01, "0.01"),
+            (123456.789, "123457"),
+            (0.0, "0"),
+            (f64::NAN, "NaN"),
+            (f64::NEG_INFINITY, "-inf"),
+        ];
+        for (x, s) in cases {
+            assert_eq!(Short(x).to_string(), s, "{x:e}");
+        }
+        let e = ProblemError::TimeStep {
+            value: 1e300 / 3.0,
+            max: 0.1,
+        };
+        assert_eq!(
+            e.to_string(),
+            "time step T/N = 3.33333e299 s is outside (0, 0.1]"
+        );
     }
 }

@@ -1,10 +1,24 @@
 //! Trajectory export: CSV with one row per step (t, q, q̇, u), or JSON.
 
+use crate::error::{FieldError, Short};
 use crate::solver::Trajectory;
 use serde::Serialize;
 
+/// Refuses a step that would make the times non-finite or go backwards.
+fn check_dt(dt: f64) -> Result<(), FieldError> {
+    if dt.is_finite() && dt > 0.0 {
+        Ok(())
+    } else {
+        Err(FieldError::new(
+            "dt",
+            format!("dt must be finite and positive, got {}", Short(dt)),
+        ))
+    }
+}
+
 /// CSV with header `t,q1..qn,qd1..qdn,u1..un`; the last row (t = T) has no torque.
-pub fn csv(traj: &Trajectory, dt: f64) -> String {
+pub fn csv(traj: &Trajectory, dt: f64) -> Result<String, FieldError> {
+    check_dt(dt)?;
     let n = traj.nu;
     let mut s = String::from("t");
     for k in ["q", "qd", "u"] {
@@ -28,7 +42,7 @@ pub fn csv(traj: &Trajectory, dt: f64) -> String {
         }
         s.push('\n');
     }
-    s
+    Ok(s)
 }
 
 #[derive(Serialize)]
@@ -41,7 +55,8 @@ struct Rows<'a> {
 }
 
 /// JSON object `{dt, t: [...], q: [[...]], qd: [[...]], u: [[...]]}`.
-pub fn json(traj: &Trajectory, dt: f64) -> String {
+pub fn json(traj: &Trajectory, dt: f64) -> Result<String, FieldError> {
+    check_dt(dt)?;
     let n = traj.nu;
     let steps = traj.steps();
     let rows = Rows {
@@ -51,7 +66,7 @@ pub fn json(traj: &Trajectory, dt: f64) -> String {
         qd: (0..=steps).map(|t| &traj.x(t)[n..]).collect(),
         u: (0..steps).map(|t| traj.u(t)).collect(),
     };
-    serde_json::to_string(&rows).expect("plain numbers serialise")
+    Ok(serde_json::to_string(&rows).expect("plain numbers serialise"))
 }
 
 #[cfg(test)]
@@ -62,14 +77,23 @@ mod tests {
     fn csv_has_header_and_one_row_per_state() {
         let mut t = Trajectory::zeros(2, 1, 3);
         t.us = vec![1.0, 2.0, 3.0];
-        let s = csv(&t, 0.5);
+        let s = csv(&t, 0.5).unwrap();
         let lines: Vec<&str> = s.lines().collect();
         assert_eq!(lines[0], "t,q1,qd1,u1");
         assert_eq!(lines.len(), 5);
         assert_eq!(lines[2], "0.5,0,0,2");
         assert!(lines[4].ends_with(','));
-        let j: serde_json::Value = serde_json::from_str(&json(&t, 0.5)).unwrap();
+        let j: serde_json::Value = serde_json::from_str(&json(&t, 0.5).unwrap()).unwrap();
         assert_eq!(j["u"].as_array().unwrap().len(), 3);
         assert_eq!(j["q"].as_array().unwrap().len(), 4);
+    }
+
+    #[test]
+    fn a_step_that_is_not_finite_and_positive_is_refused() {
+        let t = Trajectory::zeros(2, 1, 3);
+        for dt in [f64::NAN, -0.1, 0.0, f64::INFINITY] {
+            assert_eq!(csv(&t, dt).unwrap_err().field, "dt");
+            assert_eq!(json(&t, dt).unwrap_err().field, "dt");
+        }
     }
 }

@@ -250,7 +250,15 @@ impl Problem {
         check_finite("pd.kv", &[self.pd.kv])?;
         let mut constraints = Vec::new();
         for (index, v) in self.via_points.iter().enumerate() {
-            check_finite("via_points.time", &[v.time])?;
+            check_finite(&format!("via_points[{index}].time"), &[v.time])?;
+            // Refused before it becomes a step count, which would saturate.
+            if !(v.time > 0.0 && v.time < self.horizon) {
+                return Err(ProblemError::ViaTime {
+                    index,
+                    time: v.time,
+                    horizon: self.horizon,
+                });
+            }
             let step = (v.time / dt).round();
             if !(step >= 1.0 && step < self.steps as f64) {
                 return Err(ProblemError::ViaStep {
@@ -573,12 +581,22 @@ mod tests {
             p.discretise(),
             Err(ProblemError::Unreachable { .. })
         ));
-        let mut p = good.clone();
-        p.via_points.push(ViaPoint {
-            time: 2.0,
-            target: ViaTarget::Joints { q: vec![0.0, 0.0] },
-        });
-        assert!(matches!(p.discretise(), Err(ProblemError::ViaStep { .. })));
+        for (time, inside) in [(2.0, false), (1e300, false), (-1.0, false), (0.001, true)] {
+            let mut p = good.clone();
+            p.via_points.push(ViaPoint {
+                time,
+                target: ViaTarget::Joints { q: vec![0.0, 0.0] },
+            });
+            let e = p.discretise().unwrap_err();
+            // Inside the horizon but rounding to step 0: the step is named.
+            if inside {
+                assert!(matches!(e, ProblemError::ViaStep { step: 0, .. }), "{e}");
+            } else {
+                assert!(matches!(e, ProblemError::ViaTime { .. }), "{e}");
+                assert!(e.to_string().len() < 90, "{e}");
+            }
+            assert_eq!(e.field(), "via_points[0].time");
+        }
         let mut p = good;
         p.torque_limit = Some(vec![1.0, 0.0]);
         assert!(p.discretise().is_err());

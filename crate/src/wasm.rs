@@ -14,9 +14,9 @@
 //! With `--features rapier`, [`online`] adds the live mode and "play in the
 //! engine" (a second package: the engine would double the page's wasm).
 
-use crate::error::FieldError;
+use crate::error::{whole, FieldError};
 use crate::export;
-use crate::model::{kinematics, Chain, MAX_LINKS};
+use crate::model::{kinematics, Chain, MAX_LINKS, MAX_STATE};
 use crate::presets::catalogue;
 use crate::problem::{Ocp, Problem, MAX_DT, MAX_STEPS};
 use crate::solver::multistart::{multistart, MAX_STARTS};
@@ -114,16 +114,16 @@ pub fn inverse_kinematics(
     Ok(kinematics::inverse_kinematics_checked(&chain, q0, [x, y])?)
 }
 
+fn flat(xs: &[f64], us: &[f64], nx: f64, nu: f64) -> Result<Trajectory, FieldError> {
+    let nx = whole("nx", nx, 1, MAX_STATE)?;
+    let nu = whole("nu", nu, 1, MAX_LINKS)?;
+    Trajectory::from_flat(xs, us, nx, nu)
+}
+
 /// CSV (t, q, q̇, u) of a trajectory.
 #[wasm_bindgen]
-pub fn export_csv(
-    xs: &[f64],
-    us: &[f64],
-    nx: usize,
-    nu: usize,
-    dt: f64,
-) -> Result<String, FieldError> {
-    Ok(export::csv(&Trajectory::from_flat(xs, us, nx, nu)?, dt))
+pub fn export_csv(xs: &[f64], us: &[f64], nx: f64, nu: f64, dt: f64) -> Result<String, FieldError> {
+    export::csv(&flat(xs, us, nx, nu)?, dt)
 }
 
 /// JSON {dt, t, q, qd, u} of a trajectory.
@@ -131,11 +131,11 @@ pub fn export_csv(
 pub fn export_json(
     xs: &[f64],
     us: &[f64],
-    nx: usize,
-    nu: usize,
+    nx: f64,
+    nu: f64,
     dt: f64,
 ) -> Result<String, FieldError> {
-    Ok(export::json(&Trajectory::from_flat(xs, us, nx, nu)?, dt))
+    export::json(&flat(xs, us, nx, nu)?, dt)
 }
 
 /// A problem and a running solver.
@@ -224,9 +224,10 @@ impl Session {
 /// K-start solve, one start after another (`best` is null when no start
 /// converged).
 #[wasm_bindgen(unchecked_return_type = "MultiStartReport")]
-pub fn solve_multistart(problem_json: &str, solver: &str, k: usize) -> Result<JsValue, FieldError> {
+pub fn solve_multistart(problem_json: &str, solver: &str, k: f64) -> Result<JsValue, FieldError> {
     let (_, ocp) = parse_problem(problem_json)?;
     let kind: SolverKind = solver.parse().map_err(err)?;
+    let k = whole("multistart", k, 1, MAX_STARTS)?;
     let ms = multistart(&ocp, kind, &Settings::default(), k).map_err(err)?;
     Ok(to_js(&ms.report()))
 }

@@ -32,6 +32,7 @@ mod cli {
     use spacetime::solver::multistart::multistart;
     use spacetime::solver::pd::pd_guess;
     use spacetime::solver::{solve, IterationReport, Settings, SolveResult, SolverKind};
+    use std::path::{Path, PathBuf};
     use std::process::ExitCode;
 
     #[derive(Parser)]
@@ -75,7 +76,8 @@ mod cli {
             /// ddp, ilqr, adjoint, sqp, or all.
             #[arg(long, default_value = "ddp")]
             solver: String,
-            /// Write the trajectory (t, q, q̇, u) to FILE: .csv or .json.
+            /// Write the trajectory (t, q, q̇, u) to FILE: .csv or .json (any
+            /// case); with --solver all, one file per solver, FILE.ddp.json, ….
             #[arg(long)]
             out: Option<std::path::PathBuf>,
             /// Solve from K perturbed initial guesses (in parallel) and keep the best.
@@ -153,17 +155,41 @@ mod cli {
         );
     }
 
-    fn write_out(path: &std::path::Path, r: &SolveResult, dt: f64) -> Result<(), String> {
-        let text = match path.extension().and_then(|e| e.to_str()) {
-            Some("csv") => export::csv(&r.trajectory, dt),
-            Some("json") => export::json(&r.trajectory, dt),
-            _ => {
-                return Err(format!(
-                    "--out {}: use a .csv or .json file",
-                    path.display()
-                ))
-            }
-        };
+    /// Whether `--out` names a CSV (else JSON) file, by its extension in
+    /// any case; other extensions are refused before anything is solved.
+    fn is_csv(path: &Path) -> Result<bool, String> {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+        {
+            Some(e) if e == "csv" => Ok(true),
+            Some(e) if e == "json" => Ok(false),
+            _ => Err(format!(
+                "--out {}: use a .csv or .json file",
+                path.display()
+            )),
+        }
+    }
+
+    /// Where one solver's trajectory goes: `--out` itself for one solver,
+    /// `f.ddp.json`, `f.sqp.json`, … for `--solver all`.
+    fn out_path(path: &Path, solver: &str, several: bool) -> PathBuf {
+        if !several {
+            return path.to_path_buf();
+        }
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("out");
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("json");
+        path.with_file_name(format!("{stem}.{solver}.{ext}"))
+    }
+
+    fn write_out(path: &Path, r: &SolveResult, dt: f64) -> Result<(), String> {
+        let text = if is_csv(path)? {
+            export::csv(&r.trajectory, dt)
+        } else {
+            export::json(&r.trajectory, dt)
+        }
+        .map_err(|e| e.to_string())?;
         std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
     }
 
@@ -225,6 +251,10 @@ mod cli {
                         .parse()
                         .map_err(|e: spacetime::error::ProblemError| e.to_string())?]
                 };
+                if let Some(path) = &out {
+                    is_csv(path)?;
+                }
+                let several = kinds.len() > 1;
                 let mut last = None;
                 for kind in kinds {
                     let result = if let Some(k) = starts {
@@ -276,7 +306,7 @@ mod cli {
                         }
                     }
                     if let Some(path) = &out {
-                        write_out(path, &result, ocp.dt())?;
+                        write_out(&out_path(path, kind.name(), several), &result, ocp.dt())?;
                     }
                     last = Some(result);
                 }

@@ -3,6 +3,11 @@
 
 use crate::error::SettingsError;
 
+/// Largest tolerance a `converged` may be decided on: the measures are
+/// relative (first-order) or in radians and rad/s (violation), so a looser
+/// one would call an iterate that misses the goal by degrees converged.
+pub const MAX_TOLERANCE: f64 = 1e-2;
+
 /// Checks of the fields of one settings struct, `prefix` its JSON key.
 pub struct Check {
     pub prefix: &'static str,
@@ -25,6 +30,10 @@ impl Check {
                 expected: expected.to_string(),
             })
         }
+    }
+    /// In (0, [`MAX_TOLERANCE`]]: a tolerance that decides `converged`.
+    pub fn tolerance(&self, field: &str, v: f64) -> Result<(), SettingsError> {
+        self.holds(v > 0.0 && v <= MAX_TOLERANCE, field, v, "in (0, 1e-2]")
     }
     /// Finite and > 0.
     pub fn positive(&self, field: &str, v: f64) -> Result<(), SettingsError> {
@@ -112,6 +121,13 @@ mod tests {
             ("ddp.backtrack", |s| s.ddp.backtrack = 1.0),
             ("ddp.mu_factor", |s| s.ddp.mu_factor = 1.0),
             ("ddp.tolerance", |s| s.ddp.tolerance = f64::NAN),
+            ("ddp.terminal_tolerance", |s| s.ddp.terminal_tolerance = 0.5),
+            ("sqp.terminal_tolerance", |s| {
+                s.sqp.terminal_tolerance = 1e300
+            }),
+            ("adjoint.constraint_tolerance", |s| {
+                s.adjoint.constraint_tolerance = 1e300
+            }),
             ("ddp.max_penalty", |s| s.ddp.max_penalty = 1.0),
             ("ddp.box_qp_iterations", |s| s.ddp.box_qp_iterations = 0),
             ("adjoint.curvature", |s| s.adjoint.curvature = 1e-5),

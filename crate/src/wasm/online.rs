@@ -5,11 +5,16 @@
 //! in [`crate::online::OnlineSession`] and [`crate::world::play_plan`].
 
 use super::{err, parse_problem};
-use crate::error::FieldError;
-use crate::model::Chain;
+use crate::error::{whole, FieldError};
+use crate::model::{Chain, MAX_LINKS};
 use crate::online::{OnlineSession, OnlineSettings};
 use crate::world::{play_plan, Playback};
 use wasm_bindgen::prelude::*;
+
+/// A link index from JS; the session checks it against its chain.
+fn link_index(link: f64) -> Result<usize, FieldError> {
+    whole("link", link, 0, MAX_LINKS)
+}
 
 /// The arm in the engine under the receding-horizon controller.
 #[wasm_bindgen]
@@ -53,13 +58,13 @@ impl LiveSession {
 
     /// A force (fx, fy), N, at the centre of mass of `link` (0-based) during
     /// the next tick.
-    pub fn push(&mut self, link: usize, fx: f64, fy: f64) -> Result<(), FieldError> {
-        self.inner.push(link, fx, fy).map_err(err)
+    pub fn push(&mut self, link: f64, fx: f64, fy: f64) -> Result<(), FieldError> {
+        self.inner.push(link_index(link)?, fx, fy).map_err(err)
     }
 
     /// An impulse (px, py), N·s, at the centre of mass of `link`.
-    pub fn impulse(&mut self, link: usize, px: f64, py: f64) -> Result<(), FieldError> {
-        self.inner.impulse(link, px, py).map_err(err)
+    pub fn impulse(&mut self, link: f64, px: f64, py: f64) -> Result<(), FieldError> {
+        self.inner.impulse(link_index(link)?, px, py).map_err(err)
     }
 
     pub fn set_goal(&mut self, goal: &[f64]) -> Result<(), FieldError> {
@@ -67,8 +72,10 @@ impl LiveSession {
     }
 
     /// A link's mass in the world only (the controller keeps its model).
-    pub fn set_world_mass(&mut self, link: usize, mass: f64) -> Result<(), FieldError> {
-        self.inner.set_world_mass(link, mass).map_err(err)
+    pub fn set_world_mass(&mut self, link: f64, mass: f64) -> Result<(), FieldError> {
+        self.inner
+            .set_world_mass(link_index(link)?, mass)
+            .map_err(err)
     }
 
     /// The world's link masses (after any `set_world_mass`).

@@ -166,8 +166,8 @@ impl AdjointSettings {
     /// Every field in the range the iteration needs (see `Check`).
     pub fn validate(&self) -> Result<(), SettingsError> {
         let c = Check { prefix: "adjoint" };
-        c.positive("kkt_tolerance", self.kkt_tolerance)?;
-        c.positive("constraint_tolerance", self.constraint_tolerance)?;
+        c.tolerance("kkt_tolerance", self.kkt_tolerance)?;
+        c.tolerance("constraint_tolerance", self.constraint_tolerance)?;
         c.count("memory", self.memory)?;
         c.positive("inner_tolerance0", self.inner_tolerance0)?;
         c.step("inner_tolerance_factor", self.inner_tolerance_factor)?;

@@ -146,8 +146,8 @@ impl DdpSettings {
     /// Every field in the range the iteration needs (see `Check`).
     pub fn validate(&self) -> Result<(), SettingsError> {
         let c = Check { prefix: "ddp" };
-        c.positive("tolerance", self.tolerance)?;
-        c.positive("terminal_tolerance", self.terminal_tolerance)?;
+        c.tolerance("tolerance", self.tolerance)?;
+        c.tolerance("terminal_tolerance", self.terminal_tolerance)?;
         c.non_negative("mu_init", self.mu_init)?;
         c.positive("mu_min", self.mu_min)?;
         c.positive("mu_max", self.mu_max)?;
@@ -163,7 +163,7 @@ impl DdpSettings {
         c.positive("al_tolerance", self.al_tolerance)?;
         c.threshold("tensor_threshold", self.tensor_threshold)?;
         c.non_negative("merit_noise", self.merit_noise)?;
-        c.positive("acceptable_tolerance", self.acceptable_tolerance)?;
+        c.tolerance("acceptable_tolerance", self.acceptable_tolerance)?;
         c.count("box_qp_iterations", self.box_qp_iterations)
     }
 }

@@ -139,8 +139,8 @@ impl SqpSettings {
     /// Every field in the range the iteration needs (see `Check`).
     pub fn validate(&self) -> Result<(), SettingsError> {
         let c = Check { prefix: "sqp" };
-        c.positive("tolerance", self.tolerance)?;
-        c.positive("terminal_tolerance", self.terminal_tolerance)?;
+        c.tolerance("tolerance", self.tolerance)?;
+        c.tolerance("terminal_tolerance", self.terminal_tolerance)?;
         c.threshold("exact_hessian_kkt", self.exact_hessian_kkt)?;
         if self.exact_qp_constraints {
             c.non_negative("qp_penalty", self.qp_penalty)?;
