@@ -56,6 +56,16 @@ impl Driver {
         }
         if let Some(guess) = self.guess.take() {
             self.t0 = now_ms();
+            // Every method starts from the controls; a non-finite one would
+            // surface later under another name (or, where a method replaces
+            // it, not at all).
+            if let Some(t) = guess.us.iter().position(|v| !v.is_finite()) {
+                self.status = Some(Status::Diverged(format!(
+                    "the initial guess's control us[{t}] = {} is not finite",
+                    guess.us[t]
+                )));
+                return None;
+            }
             if let Err(s) = self.method.start(ocp, &guess) {
                 self.status = Some(s);
                 return None;
@@ -158,4 +168,27 @@ pub fn run(
     let mut result = driver.result(ocp);
     result.solve_ms = now_ms() - driver.t0;
     result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets::preset;
+    use crate::solver::pd::pd_guess;
+    use crate::solver::{method, Settings, SolverKind};
+
+    #[test]
+    fn a_non_finite_guess_is_diverged_for_every_solver_naming_the_entry() {
+        let ocp = preset("seed").unwrap().discretise().unwrap();
+        let mut guess = pd_guess(&ocp, ocp.pd);
+        guess.us[7] = f64::NAN;
+        for kind in SolverKind::ALL {
+            let mut d = Driver::new(method(kind, &ocp, &Settings::default()), &guess);
+            assert!(d.step(&ocp, false).is_none(), "{kind:?}");
+            match d.status() {
+                Some(Status::Diverged(why)) => assert!(why.contains("us[7]"), "{kind:?}: {why}"),
+                s => panic!("{kind:?}: {s:?}"),
+            }
+        }
+    }
 }
