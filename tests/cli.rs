@@ -85,24 +85,20 @@ fn bad_input_is_a_message_and_status_1() {
     std::fs::remove_file(bad_path).unwrap();
 }
 
-/// The reader takes the header and closes the pipe while chain5 is being
-/// solved (about 90 more rows to come): the tool must end at once, with
-/// status 0 and no panic, instead of dying on the next row.
+/// `spacetime solve --task seed --solver SOLVER --out PATH`.
+fn solve_seed_to(solver: &str, out: &std::path::Path) -> Output {
+    let out = out.to_str().unwrap();
+    spacetime(&[
+        "solve", "--task", "seed", "--solver", solver, "--json", "--out", out,
+    ])
+}
+
 #[test]
 fn out_writes_one_file_per_solver_in_any_case_of_extension() {
     let dir = std::env::temp_dir().join(format!("spacetime-cli-out-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("F.JSON");
-    let o = spacetime(&[
-        "solve",
-        "--task",
-        "seed",
-        "--solver",
-        "all",
-        "--json",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = solve_seed_to("all", &out);
     assert!(o.status.success(), "{o:?}");
     for solver in ["ddp", "ilqr", "adjoint", "sqp"] {
         let f = dir.join(format!("F.{solver}.JSON"));
@@ -114,15 +110,7 @@ fn out_writes_one_file_per_solver_in_any_case_of_extension() {
         "with --solver all, --out itself is not written"
     );
     let csv = dir.join("one.CSV");
-    let o = spacetime(&[
-        "solve",
-        "--task",
-        "seed",
-        "--solver",
-        "sqp",
-        "--out",
-        csv.to_str().unwrap(),
-    ]);
+    let o = solve_seed_to("sqp", &csv);
     assert!(o.status.success(), "{o:?}");
     assert!(std::fs::read_to_string(&csv)
         .unwrap()
@@ -137,6 +125,9 @@ fn out_writes_one_file_per_solver_in_any_case_of_extension() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The reader takes the header and closes the pipe while chain5 is being
+/// solved (about 90 more rows to come): the tool must end at once, with
+/// status 0 and no panic, instead of dying on the next row.
 #[test]
 fn closed_stdout_ends_the_tool_quietly() {
     let mut child = Command::new(env!("CARGO_BIN_EXE_spacetime"))
