@@ -44,8 +44,8 @@ fn dynamics(c: &mut Criterion) {
             b.iter(|| weighted_hessian(&d, black_box(&x), black_box(&u), &w, &mut h))
         });
         // The SQP's linearisation per stage, one stage and two at once
-        // (diff::lanes; the lane kernel for n = 5): the pair's time is for
-        // two stages.
+        // (numeric::lanes; natively the lane kernel): the pair's time is
+        // for two stages.
         let x2: Vec<f64> = x.iter().map(|v| v - 0.7).collect();
         let mut out2 = vec![0.0; 2 * n];
         g.bench_with_input(BenchmarkId::new("jacobian_and_hessian", n), &n, |b, _| {

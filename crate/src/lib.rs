@@ -3,27 +3,28 @@
 //! least effort J = Σ u_tᵀ u_t.
 //!
 //! * [`model`]: the chain, its recursive dynamics and integrators;
+//! * [`numeric`]: scalars, duals, lanes, trig, the dense kernels and the
+//!   one map from a link count to the kernels' sizes;
 //! * [`diff`]: derivatives by forward-mode automatic differentiation;
 //! * [`problem`] and [`presets`]: the optimal-control problem;
 //! * [`solver`]: PD guess, DDP/iLQR, adjoint, SQP and the KKT check;
-//! * [`cpu`]: the AVX2 or portable instance of the hot loops, chosen at run time;
-//! * [`trig`]: sin and cos with one argument reduction (the same bits natively and in wasm);
 //! * [`online`]: model-predictive control, and (`--features rapier`)
 //!   [`world`], the chain in an independent physics engine.
 // Index loops mirror the subscripts of the maths they implement (M_ij,
 // F_x[i][k], …); iterator chains would hide that correspondence.
 #![allow(clippy::needless_range_loop)]
 
-pub mod cpu;
+pub use numeric::cpu;
 pub mod diff;
 pub mod error;
 pub mod export;
 pub mod model;
+pub mod numeric;
 pub mod online;
 pub mod presets;
 pub mod problem;
 pub mod solver;
-pub mod trig;
+pub use numeric::trig;
 #[cfg(feature = "rapier")]
 pub mod world;
 

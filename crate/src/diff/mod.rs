@@ -1,11 +1,11 @@
-//! Derivatives of the discrete dynamics by forward-mode automatic
-//! differentiation through the one generic implementation in [`crate::model`].
+//! Derivatives of the discrete dynamics: the closed form of the Euler
+//! schemes from the chain's pair terms, and forward-mode automatic
+//! differentiation through the one generic implementation in `model`.
 
-pub mod dual;
-pub mod lanes;
+mod euler;
 mod planar;
-pub mod real;
 pub mod step;
 
-pub use dual::Dual;
-pub use real::Real;
+pub use crate::numeric::dual::Dual;
+pub use crate::numeric::real::Real;
+pub use crate::numeric::{dual, lanes, real};

@@ -3,27 +3,8 @@
 //! of n × n products, where second-order duals carry n(2n+1) Hessian
 //! entries through every operation of Newton–Euler and of the mass matrix.
 //!
-//! # The chain in absolute angles
-//!
-//! With φ = Lq (φ_j = q_1 + … + q_j, L lower-triangular ones), link j's
-//! mass m_j, length l_j, centre of mass at c_j along it, inertia I_j about
-//! it, and S_j = Σ_{k>j} m_k, the kinetic and potential energies are
-//!
-//! ```text
-//!     T = ½ Σ_jk A_jk cos(φ_j − φ_k) φ̇_j φ̇_k,    V = g Σ_j B_j sin φ_j,
-//!     A_jj = m_j c_j² + I_j + l_j² S_j,   A_jk = l_j (m_k c_k + l_k S_k) (j < k),
-//!     B_j = m_j c_j + l_j S_j,
-//! ```
-//!
-//! so Lagrange's equations give the generalised forces on the φ_j
-//!
-//! ```text
-//!     Q_j(φ, φ̇, φ̈) = Σ_k A_jk [cos(φ_j − φ_k) φ̈_k + sin(φ_j − φ_k) φ̇_k²] + g B_j cos φ_j
-//! ```
-//!
-//! and the joint torques ID(q, q̇, q̈) = LᵀQ(Lq, Lq̇, Lq̈) (virtual work:
-//! τᵀδq = Qᵀδφ). Every term couples two links only, which is what makes its
-//! derivatives cheap (the same form as the report's 2-link M, C, G).
+//! The chain's pair terms (M, the bias, and the sines and cosines they are
+//! built from) are `model::pair_terms`'s, the model's production dynamics.
 //!
 //! # The weighted Hessian
 //!
@@ -52,197 +33,31 @@
 //! # One stage or two
 //!
 //! The kernels are written once over a scalar `S`: `f64` for one stage, or
-//! [`F64x2`] for two stages in the two lanes of a SIMD register
-//! (`diff::lanes`), which the SQP's linearisation uses for 5 links
+//! `F64x2` for two stages in the two lanes of a SIMD register
+//! (`numeric::lanes`), which the SQP's linearisation uses natively
 //! ([`weighted_hessian_euler2`]). Each lane then performs the one-stage
 //! operations on its stage, so the two-stage outputs are the one-stage
 //! bits (tested in `diff::step`).
 
-use super::lanes::{F64x2, Lane, MatrixSink, PairMatrix, Sink};
-use super::step::link_count;
+use super::euler::link_count;
 use crate::model::discrete::Discrete;
 use crate::model::dynamics::{ldl_factor, ldl_substitute_rows, ldl_substitute_rows_reciprocal};
-use crate::model::{Integrator, MAX_LINKS};
+use crate::model::pair_terms::{congruence, factored_acceleration, pair_terms, PairTerms};
+use crate::model::Integrator;
+#[cfg(not(target_arch = "wasm32"))]
+use crate::numeric::lanes::{F64x2, PairMatrix};
+use crate::numeric::lanes::{Lane, MatrixSink, Sink};
 use nalgebra::DMatrix;
 
-/// (Lᵀ X L)_ab = Σ_{j ≥ a} Σ_{k ≥ b} X_jk, in place, by suffix sums.
-#[inline]
-fn congruence<S: Lane, const N: usize>(n: usize, x: &mut [[S; N]; N]) {
-    for row in x.iter_mut().take(n) {
-        for k in (0..n.saturating_sub(1)).rev() {
-            let next = row[k + 1];
-            row[k] += next;
-        }
-    }
-    for j in (0..n.saturating_sub(1)).rev() {
-        for b in 0..n {
-            let next = x[j + 1][b];
-            x[j][b] += next;
-        }
-    }
-}
-
-/// The chain's pair terms at x: the coefficients A, B of T and V, the sines
-/// and cosines of the absolute angles and of their differences, the
-/// absolute rates φ̇, and M(q) and the bias b(q, q̇) = C + G assembled from
-/// them. M and b are a second formulation of `model::dynamics` (tested
-/// against its composite-rigid-body M and Newton–Euler bias below). `S` is
-/// `f64` for one stage or [`F64x2`] for two (`diff::lanes`); A and B, the
-/// same for both, are in both lanes.
-struct PairTerms<S, const N: usize> {
-    a: [[S; N]; N],
-    b: [S; N],
-    s: [S; N],
-    c: [S; N],
-    om: [S; N],
-    cc: [[S; N]; N],
-    ss: [[S; N]; N],
-    /// M(q), full (both triangles).
-    m: [[S; N]; N],
-    bias: [S; N],
-}
-
-impl<S: Lane, const N: usize> PairTerms<S, N> {
-    /// The initial values [`pair_terms`] builds on (zero, and cos 0 = 1
-    /// on the diagonal of `cc`).
-    #[inline(always)]
-    fn new() -> Self {
-        let (zero, one) = (S::splat(0.0), S::splat(1.0));
-        PairTerms {
-            a: [[zero; N]; N],
-            b: [zero; N],
-            s: [zero; N],
-            c: [zero; N],
-            om: [zero; N],
-            cc: [[one; N]; N],
-            ss: [[zero; N]; N],
-            m: [[zero; N]; N],
-            bias: [zero; N],
-        }
-    }
-}
-
-/// The pair terms at x, written into `p` (fresh from [`PairTerms::new`]).
-/// Into the caller's struct, not returned by value: a returned struct, or
-/// arrays built apart and moved into it, were copies (natively calls of
-/// memcpy; in wasm `memory.copy`, which V8 runs as a call out of the
-/// compiled code; BENCHMARKS.md, seventeenth session).
-#[inline(always)]
-fn pair_terms<S: Lane, const N: usize>(d: &Discrete, x: &[S], p: &mut PairTerms<S, N>) {
-    let n = link_count::<N>(d);
-    let links = &d.chain.links;
-    let PairTerms {
-        a,
-        b,
-        s,
-        c,
-        om,
-        cc,
-        ss,
-        m,
-        bias: rhs,
-    } = p;
-    // Coefficients of T and V.
-    let mut beyond = 0.0;
-    for j in (0..n).rev() {
-        let l = &links[j];
-        a[j][j] = S::splat(l.mass * l.com * l.com + l.inertia + l.length * l.length * beyond);
-        b[j] = S::splat(l.mass * l.com + l.length * beyond);
-        beyond += l.mass;
-    }
-    for j in 0..n {
-        for k in j + 1..n {
-            a[j][k] = S::splat(links[j].length) * b[k];
-            a[k][j] = a[j][k];
-        }
-    }
-    // Absolute angles, rates, and the pair terms cos, sin(φ_j − φ_k).
-    let (mut phi, mut rate) = (S::splat(0.0), S::splat(0.0));
-    for j in 0..n {
-        phi += x[j];
-        rate += x[n + j];
-        (s[j], c[j]) = phi.lane_sin_cos();
-        om[j] = rate;
-    }
-    for j in 0..n {
-        for k in j + 1..n {
-            cc[j][k] = c[j] * c[k] + s[j] * s[k];
-            cc[k][j] = cc[j][k];
-            ss[j][k] = s[j] * c[k] - c[j] * s[k];
-            ss[k][j] = -ss[j][k];
-        }
-    }
-    // M = Lᵀ M_φ L and the bias b = Lᵀ b_φ.
-    let g = S::splat(d.chain.gravity);
-    for j in 0..n {
-        let mut bias = g * b[j] * c[j];
-        for k in 0..n {
-            m[j][k] = a[j][k] * cc[j][k];
-            bias += a[j][k] * ss[j][k] * om[k] * om[k];
-        }
-        rhs[j] = bias;
-    }
-    for j in (0..n.saturating_sub(1)).rev() {
-        let next = rhs[j + 1];
-        rhs[j] += next;
-    }
-    congruence(n, m);
-}
-
-/// q̈ = M⁻¹(u − b) at (x, u) from the pair terms and one LDLᵀ of M: the
-/// q̈ that [`weighted_hessian_euler`] forms for its F and F_x, F_u, by the
-/// same operations (a one-column solve does per column what the two-column
-/// one does), so the same bits.
-///
-/// Out of line in wasm, so that each link count is a function of its own:
-/// inlined, `diff::step::step_pair` holds all six instances, and once the
-/// loops were unrolled (`.cargo/config.toml`) Node 20's V8 ran that one large
-/// function at 450 ns a call (n = 5, against 247 before the unrolling) where
-/// each instance on its own took 186 ns; Chromium's V8 ran both forms in
-/// 178–191 ns. Natively the call cost 10 % of a step (129 against 143 ns),
-/// so there it stays inlined.
-///
-/// Natively it is inlined by force, so that the AVX2 instance of
-/// `diff::step::step_pair` (crate::cpu) holds an AVX2 instance of it.
-#[cfg_attr(target_arch = "wasm32", inline(never))]
-#[cfg_attr(not(target_arch = "wasm32"), inline(always))]
-pub(super) fn acceleration<const N: usize>(d: &Discrete, x: &[f64], u: &[f64]) -> [f64; N] {
-    factored_acceleration::<f64, N>(d, x, u, &mut PairTerms::new())
-}
-
 /// Lane l of entry i is `v[l][i]`.
+#[cfg(not(target_arch = "wasm32"))]
 #[inline(always)]
-fn interleave(v: [&[f64]; 2]) -> [F64x2; 2 * MAX_LINKS] {
-    let mut out = [F64x2::splat(0.0); 2 * MAX_LINKS];
+fn interleave(v: [&[f64]; 2]) -> [F64x2; 2 * crate::model::MAX_LINKS] {
+    let mut out = [F64x2::splat(0.0); 2 * crate::model::MAX_LINKS];
     for (o, (&a, &b)) in out.iter_mut().zip(v[0].iter().zip(v[1])) {
         *o = F64x2::new(a, b);
     }
     out
-}
-
-/// [`acceleration`], leaving the pair terms it used in `pair` (fresh from
-/// [`PairTerms::new`]) with M factored in place: `pair.m` then holds its
-/// LDLᵀ factors (in place for the reason of [`pair_terms`]).
-#[inline(always)]
-fn factored_acceleration<S: Lane, const N: usize>(
-    d: &Discrete,
-    x: &[S],
-    u: &[S],
-    pair: &mut PairTerms<S, N>,
-) -> [S; N] {
-    let n = link_count::<N>(d);
-    pair_terms::<S, N>(d, x, pair);
-    ldl_factor(n, &mut pair.m);
-    let mut rhs = [[S::splat(0.0); 1]; N];
-    for i in 0..n {
-        rhs[i][0] = u[i] - pair.bias[i];
-    }
-    ldl_substitute_rows(n, &pair.m, &mut rhs);
-    let mut qdd = [S::splat(0.0); N];
-    for i in 0..n {
-        qdd[i] = rhs[i][0];
-    }
-    qdd
 }
 
 /// ∂ID/∂q and ∂ID/∂q̇ at fixed q̈ (row j: torque j), from the pair terms
@@ -321,13 +136,13 @@ fn assemble_jacobian<S: Lane, O: Sink<S> + ?Sized, const N: usize, const K: usiz
         ab[i][2 * n + i] = S::splat(1.0);
     }
     ldl_substitute_rows_reciprocal(n, m, &mut ab);
-    super::step::assemble_affine(d, x, qdd, &ab, next, fx, fu);
+    super::euler::assemble_affine(d, x, qdd, &ab, next, fx, fu);
 }
 
 /// F, F_x and F_u of the explicit and semi-implicit Euler steps in closed
 /// form: the pair terms, q̈ by one LDLᵀ of M, ∂ID/∂(q, q̇) in O(n²)
-/// ([`id_jacobian`]) and one multi-column solve. F is [`step_pair`]'s
-/// (`super::step::step_pair`) to the bit, and the Jacobians are those of
+/// ([`id_jacobian`]) and one multi-column solve. F is `Discrete::step`'s
+/// to the bit, and the Jacobians are those of
 /// [`weighted_hessian_euler`] to the bit (the same operations).
 pub(super) fn jacobian_euler<const N: usize, const K: usize>(
     d: &Discrete,
@@ -337,7 +152,7 @@ pub(super) fn jacobian_euler<const N: usize, const K: usize>(
 ) {
     let n = link_count::<N>(d);
     let mut pair = PairTerms::new();
-    let qdd = factored_acceleration::<f64, N>(d, x, u, &mut pair);
+    let qdd = factored_acceleration::<f64, N>(&d.chain, x, u, &mut pair);
     // φ̈ = L q̈.
     let mut acc = [0.0; N];
     let mut sa = 0.0;
@@ -389,6 +204,7 @@ pub struct PairOut<'a> {
 /// (element l of each argument is stage l): each output the bits of the
 /// one-stage call. Natively inlined by force into both instances of
 /// `diff::step::jacobian_and_weighted_hessian2` (crate::cpu).
+#[cfg(not(target_arch = "wasm32"))]
 #[cfg_attr(not(target_arch = "wasm32"), inline(always))]
 pub(super) fn weighted_hessian_euler2<'a, const N: usize, const K: usize>(
     d: &Discrete,
@@ -422,7 +238,7 @@ pub(super) fn weighted_hessian_euler2<'a, const N: usize, const K: usize>(
 }
 
 /// [`weighted_hessian_euler`] for one stage (`S` = `f64`) or two
-/// ([`F64x2`]).
+/// (`F64x2`).
 #[inline(always)]
 fn hessian_lanes<
     S: Lane,
@@ -442,7 +258,7 @@ fn hessian_lanes<
     let (dt, g) = (d.dt, d.chain.gravity);
     let zero = S::splat(0.0);
     let mut pair = PairTerms::new();
-    pair_terms::<S, N>(d, x, &mut pair);
+    pair_terms::<S, N>(&d.chain, x, &mut pair);
     // q̈ and λ by one LDLᵀ of M (in place, as in `factored_acceleration`),
     // as the two columns of one solve.
     ldl_factor(n, &mut pair.m);
@@ -585,8 +401,17 @@ mod tests {
                 let mut d = random_model(&mut rng, n, Integrator::Euler);
                 d.chain.gravity = rng.gen_range(0.0..20.0);
                 let x: Vec<f64> = (0..2 * n).map(|_| rng.gen_range(-4.0..4.0)).collect();
-                let mut t = PairTerms::<f64, MAX_LINKS>::new();
-                pair_terms(&d, &x, &mut t);
+                let (tm, tb) = crate::links!(n, |N, _NX, _K, _NX2| {
+                    let mut t = PairTerms::<f64, N>::new();
+                    pair_terms(&d.chain, &x, &mut t);
+                    let mut m = [[0.0; MAX_LINKS]; MAX_LINKS];
+                    let mut b = [0.0; MAX_LINKS];
+                    for i in 0..N {
+                        m[i][..N].copy_from_slice(&t.m[i]);
+                        b[i] = t.bias[i];
+                    }
+                    (m, b)
+                });
                 let mut m = [[0.0; MAX_LINKS]; MAX_LINKS];
                 mass_matrix(&d.chain, &x[..n], &mut m);
                 let mut bias = vec![0.0; n];
@@ -601,14 +426,14 @@ mod tests {
                 );
                 for i in 0..n {
                     for j in 0..n {
-                        let e = (t.m[i][j] - m[i][j]).abs();
+                        let e = (tm[i][j] - m[i][j]).abs();
                         assert!(e <= 1e-12 * (1.0 + m[i][j].abs()), "n={n} M[{i}][{j}]");
                     }
-                    let e = (t.bias[i] - bias[i]).abs();
+                    let e = (tb[i] - bias[i]).abs();
                     assert!(
                         e <= 1e-12 * (1.0 + bias[i].abs()),
                         "n={n} b[{i}]: {} vs {}",
-                        t.bias[i],
+                        tb[i],
                         bias[i]
                     );
                 }

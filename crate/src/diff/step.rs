@@ -4,17 +4,17 @@
 //! * [`jacobian`] returns F_x = ∂F/∂x (2n × 2n) and F_u = ∂F/∂u (2n × n):
 //!   for the Euler schemes in closed form ([`super::planar`]), for RK4 by
 //!   seeding all K directions at once in a `Dual<f64, K>` through
-//!   [`Discrete::step`]; [`jacobian_dual`] is the automatic-differentiation
+//!   [`Discrete::step_in`]; [`jacobian_dual`] is the automatic-differentiation
 //!   form for every scheme, the second formulation the tests hold the
 //!   closed form to;
 //! * [`weighted_hessian`] returns Σ_i w_i ∇²_zz F_i, the contraction of the
 //!   second-derivative tensor with a weight vector (in DDP, w = V'_x).
 //!
-//! For the Euler schemes the SQP and the adjoint method linearise and roll
-//! out one F, the closed form's ([`jacobian`], [`step_pair`]); DDP and iLQR
-//! roll out [`Discrete::step`] (the recursive dynamics of `model`, equal to
-//! it to rounding) and linearise it by [`jacobian`] too. Open-loop replays
-//! and the guesses use [`Discrete::step`].
+//! Every solver rolls out [`Discrete::step`], the model's production step
+//! (for the Euler schemes q̈ from the chain's pair terms, `model::pair_terms`),
+//! and linearises it by [`jacobian`], whose F is that step's to the bit.
+//! The recursive dynamics (`Discrete::step_in`) are the second formulation
+//! the tests hold both to.
 //!
 //! For the two Euler schemes the step is F = (linear in x) + dt·(…)·q̈, so
 //! Σ_i w_i ∇²F_i = Σ_i c_i ∇²q̈_i with c = dt·w_q̇ (explicit) or
@@ -30,78 +30,27 @@
 //! K is a compile-time constant so the duals live on the stack; [`dispatch`]
 //! picks it from the run-time link count.
 
-use super::dual::Dual;
-use super::lanes::{Lane, Sink};
+use super::euler::{assemble_affine, link_count};
+use super::planar::weighted_hessian_euler;
+#[cfg(not(target_arch = "wasm32"))]
+use super::planar::weighted_hessian_euler2;
 pub use super::planar::PairOut;
-use super::planar::{weighted_hessian_euler, weighted_hessian_euler2};
 use crate::model::discrete::Discrete;
 use crate::model::dynamics::{forward_dynamics_factored, inverse_dynamics, ldl_substitute_rows};
 use crate::model::{Integrator, MAX_LINKS};
+use crate::numeric::dual::Dual;
 use nalgebra::DMatrix;
-
-/// Link count n → (K, N, X): K = 3N directions and array capacities N ≥ n,
-/// X = 2N, so no `MAX_LINKS`-sized scratch is zeroed. Exact for n ≤ 5;
-/// n = 6 and 7 use the n = 8 instance (unused directions stay zero), which
-/// keeps two of the largest dual-number instances out of the page's wasm
-/// at a cost of at most (24/18) in those rarer sizes.
-/// [`link_count`] relies on the exact ones.
-macro_rules! dispatch {
-    ($n:expr, $f:ident ( $($arg:expr),* )) => {
-        match $n {
-            1 => $f::<3, 1, 2>($($arg),*),
-            2 => $f::<6, 2, 4>($($arg),*),
-            3 => $f::<9, 3, 6>($($arg),*),
-            4 => $f::<12, 4, 8>($($arg),*),
-            5 => $f::<15, 5, 10>($($arg),*),
-            6..=8 => $f::<24, 8, 16>($($arg),*),
-            n => unreachable!("link count {n} passed validation"),
-        }
-    };
-}
-
-/// Link count n → (N, K = 3N) for the closed-form (pair-term) functions of
-/// [`super::planar`]: exact for n ≤ 5, the `MAX_LINKS` capacity above.
-/// [`link_count`] relies on that.
-macro_rules! pair_dispatch {
-    ($n:expr, $f:ident ( $($arg:expr),* )) => {
-        match $n {
-            1 => $f::<1, 3>($($arg),*),
-            2 => $f::<2, 6>($($arg),*),
-            3 => $f::<3, 9>($($arg),*),
-            4 => $f::<4, 12>($($arg),*),
-            5 => $f::<5, 15>($($arg),*),
-            _ => $f::<{ MAX_LINKS }, { 3 * MAX_LINKS }>($($arg),*),
-        }
-    };
-}
-
-/// The link count n, as the constant N where the dispatch made the
-/// capacity exact (`dispatch`, `pair_dispatch` and [`step_pair`] pick
-/// N = n below `MAX_LINKS`), so that every loop over the links has a
-/// constant trip count: the loops unroll and the small arrays stay out of
-/// memory (BENCHMARKS.md, seventeenth session). Only for functions that
-/// those dispatches reach.
-#[inline(always)]
-pub(super) fn link_count<const N: usize>(d: &Discrete) -> usize {
-    if N < MAX_LINKS {
-        debug_assert_eq!(d.n(), N);
-        N
-    } else {
-        d.n()
-    }
-}
 
 /// F(x, u), F_x and F_u at (x, u). `fx` must be 2n × 2n and `fu` 2n × n.
 ///
 /// For the two Euler schemes in closed form from the pair terms
-/// (`planar::jacobian_euler`): F is [`step_pair`]'s, equal to
-/// [`Discrete::step`]'s to rounding, and the Jacobians are those of
-/// [`jacobian_and_weighted_hessian`] to the bit, so the SQP and the adjoint
-/// method linearise one F. That form takes less time per call than
-/// Newton–Euler in duals natively, and less again in wasm, where the
-/// dual-number code runs relatively slower (BENCHMARKS.md, fourteenth
-/// session). [`jacobian_dual`] is the automatic-differentiation form, the
-/// second formulation the tests hold this one to.
+/// (`planar::jacobian_euler`): F is [`Discrete::step`]'s to the bit, and
+/// the Jacobians are those of [`jacobian_and_weighted_hessian`] to the bit,
+/// so every solver linearises the F it steps. That form takes less time per
+/// call than Newton–Euler in duals natively, and less again in wasm, where
+/// the dual-number code runs relatively slower. [`jacobian_dual`] is the
+/// automatic-differentiation form, the second formulation the tests hold
+/// this one to.
 pub fn jacobian(
     d: &Discrete,
     x: &[f64],
@@ -113,14 +62,16 @@ pub fn jacobian(
     use super::planar::jacobian_euler;
     match d.integrator {
         Integrator::Euler | Integrator::SemiImplicit => {
-            pair_dispatch!(d.n(), jacobian_euler(d, x, u, (next, fx, fu)))
+            crate::links!(d.n(), |N, _NX, K, _NX2| {
+                jacobian_euler::<N, K>(d, x, u, (next, fx, fu))
+            })
         }
         Integrator::Rk4 => jacobian_rk4(d, x, u, next, fx, fu),
     }
 }
 
-/// RK4 is rare in a solve: three capacities (unused directions stay zero),
-/// as for `weighted_hessian_nested`, to keep the wasm small.
+/// RK4's Jacobian by duals in all directions, one capacity (the largest)
+/// for every link count: RK4 is rare in a solve.
 fn jacobian_rk4(
     d: &Discrete,
     x: &[f64],
@@ -129,19 +80,14 @@ fn jacobian_rk4(
     fx: &mut DMatrix<f64>,
     fu: &mut DMatrix<f64>,
 ) {
-    match d.n() {
-        0..=2 => jacobian_k::<6, 2, 4>(d, x, u, next, fx, fu),
-        3..=5 => jacobian_k::<15, 5, 10>(d, x, u, next, fx, fu),
-        _ => jacobian_k::<24, { MAX_LINKS }, { 2 * MAX_LINKS }>(d, x, u, next, fx, fu),
-    }
+    jacobian_k::<{ 3 * MAX_LINKS }, { MAX_LINKS }, { 2 * MAX_LINKS }>(d, x, u, next, fx, fu)
 }
 
 /// [`jacobian`] by automatic differentiation through [`Discrete::step`]:
 /// F is the step's to the bit. For the Euler schemes only Newton–Euler
 /// runs in duals (`jacobian_affine_k`), for RK4 the whole step (as in
-/// [`jacobian`]). No solver uses it since the eighteenth session (iLQR did,
-/// see `solver::ddp`); the tests hold the closed form to it and the
-/// benchmarks time both.
+/// [`jacobian`]). No solver uses it: the tests hold the closed form to it and
+/// the benchmarks time both.
 pub fn jacobian_dual(
     d: &Discrete,
     x: &[f64],
@@ -152,7 +98,9 @@ pub fn jacobian_dual(
 ) {
     match d.integrator {
         Integrator::Euler | Integrator::SemiImplicit => {
-            dispatch!(d.n(), jacobian_affine_k(d, x, u, next, fx, fu))
+            crate::links!(d.n(), |N, NX, K, _NX2| {
+                jacobian_affine_k::<K, N, NX>(d, x, u, next, fx, fu)
+            })
         }
         Integrator::Rk4 => jacobian_rk4(d, x, u, next, fx, fu),
     }
@@ -226,9 +174,9 @@ fn acceleration_jacobian<const K: usize, const N: usize, const X: usize>(
 /// so only the O(n) Newton–Euler pass runs in duals, over the 2n state
 /// directions, while M, its LDLᵀ factors and the 3n solves stay in f64.
 /// Seeding all 3n directions through the whole forward dynamics instead
-/// (mass matrix and LDLᵀ in duals, [`jacobian_k`], kept for RK4) was a
-/// sixth of a DDP solve on seed (callgrind). F itself is computed with
-/// the same operations as [`Discrete::step`], so `next` matches it.
+/// (mass matrix and LDLᵀ in duals, [`jacobian_k`], kept for RK4) costs
+/// several times this pass. F itself is computed with the same operations
+/// as the recursive step [`Discrete::step_in`], so `next` matches it.
 /// (K = 3n, the direction count of [`jacobian_k`], is here the number of
 /// columns of [A B]: the const parameters come from `dispatch!`.)
 fn jacobian_affine_k<const K: usize, const N: usize, const X: usize>(
@@ -251,63 +199,6 @@ fn jacobian_affine_k<const K: usize, const N: usize, const X: usize>(
         fx.as_mut_slice(),
         fu.as_mut_slice(),
     );
-}
-
-/// F, F_x and F_u of an Euler scheme from q̈ and [A B] = ∂q̈/∂(x, u) by rows
-/// (`ab[i][k]`, k over (x, u)) at (x, u), for one stage (`S` = `f64`) or
-/// two (`diff::lanes`): `fx`, `fu` column-major with leading dimension 2n.
-/// Natively inlined by force, as the kernels that call it (crate::cpu).
-#[cfg_attr(not(target_arch = "wasm32"), inline(always))]
-pub(super) fn assemble_affine<S: Lane, O: Sink<S> + ?Sized, const K: usize, const N: usize>(
-    d: &Discrete,
-    x: &[S],
-    qdd: &[S; N],
-    ab: &[[S; K]; N],
-    next: &mut O,
-    fx: &mut O,
-    fu: &mut O,
-) {
-    let (n, dt) = (link_count::<N>(d), S::splat(d.dt));
-    let nx = 2 * n;
-    // Column-major slices: element indexing of a `DMatrix` (and its
-    // `fill`) cost more than the assembly's arithmetic here.
-    fx.clear();
-    fu.clear();
-    advance(d, x, qdd, next);
-    let (zero, one) = (S::splat(0.0), S::splat(1.0));
-    match d.integrator {
-        Integrator::SemiImplicit => {
-            // v = q̇ + dt q̈, q' = q + dt v: ∂v = [0 I] + dt [A B],
-            // ∂q' = [I 0] + dt ∂v.
-            for i in 0..n {
-                for (k, &aik) in ab[i][..nx].iter().enumerate() {
-                    let dv = dt * aik + if k == n + i { one } else { zero };
-                    fx.put(k * nx + n + i, dv);
-                    fx.put(k * nx + i, dt * dv + if k == i { one } else { zero });
-                }
-                for (j, &bij) in ab[i][nx..nx + n].iter().enumerate() {
-                    let dv = dt * bij;
-                    fu.put(j * nx + n + i, dv);
-                    fu.put(j * nx + i, dt * dv);
-                }
-            }
-        }
-        _ => {
-            // x' = x + dt [q̇; q̈].
-            for i in 0..n {
-                fx.put(i * nx + i, one);
-                fx.put((n + i) * nx + i, dt);
-                for (k, &aik) in ab[i][..nx].iter().enumerate() {
-                    // The diagonal of the q̇ block is 1 + dt·a, added last.
-                    let v = dt * aik;
-                    fx.put(k * nx + n + i, if k == n + i { v + one } else { v });
-                }
-                for (j, &bij) in ab[i][nx..nx + n].iter().enumerate() {
-                    fu.put(j * nx + n + i, dt * bij);
-                }
-            }
-        }
-    }
 }
 
 /// [`jacobian`] for any integrator: all K = 3n directions seeded in one
@@ -356,8 +247,7 @@ pub fn weighted_hessian(d: &Discrete, x: &[f64], u: &[f64], w: &[f64], h: &mut D
 /// schemes both come from one evaluation of the pair terms
 /// ([`super::planar`]): the Hessian needs ∂ID/∂(q, q̇) and M's factors
 /// anyway, so F_x, F_u cost one more solve with M, not a pass of
-/// Newton–Euler in duals and a second forward dynamics (callgrind, chain5
-/// SQP: the Jacobians were a fifth of the solve). They agree with
+/// Newton–Euler in duals and a second forward dynamics. They agree with
 /// [`jacobian`]'s to rounding, not to the bit (tested), and `next` is F
 /// from the closed form's q̈, equally to rounding. RK4 calls the two.
 #[allow(clippy::too_many_arguments)]
@@ -383,19 +273,20 @@ pub fn jacobian_and_weighted_hessian(
 }
 
 /// Whether [`jacobian_and_weighted_hessian2`] runs the two-lane kernel for
-/// `d` (5 links, either Euler scheme); elsewhere it is two one-stage calls,
-/// and a stage loop is better off calling those itself.
+/// `d`: natively, for either Euler scheme and every link count; elsewhere
+/// it is two one-stage calls, and a stage loop is better off calling those
+/// itself. The wasm build has no two-lane kernel: one instance per link
+/// count would not fit the page's 400 KB (gzipped) budget.
 pub fn has_stage_pairs(d: &Discrete) -> bool {
-    matches!(d.integrator, Integrator::Euler | Integrator::SemiImplicit) && d.n() == 5
+    cfg!(not(target_arch = "wasm32"))
+        && matches!(d.integrator, Integrator::Euler | Integrator::SemiImplicit)
 }
 
 /// [`jacobian_and_weighted_hessian`] at two stages at once (element l of
 /// each argument is stage l), for the stage loops of a linearisation: where
 /// [`has_stage_pairs`], the pair-term kernels run both stages in the two
-/// lanes of one register (`diff::lanes`), each output the bits of the
-/// one-stage call; otherwise it is two one-stage calls. Only for 5 links:
-/// at 2 links the kernel took 0.72× the time of two calls but its wasm
-/// (10 KB of the page's gzipped 400 KB budget) did not fit.
+/// lanes of one register (`numeric::lanes`), each output the bits of the
+/// one-stage call; otherwise it is two one-stage calls.
 pub fn jacobian_and_weighted_hessian2(
     d: &Discrete,
     x: [&[f64]; 2],
@@ -411,104 +302,28 @@ pub fn jacobian_and_weighted_hessian2(
         && out.fx.iter().all(|m| m.shape() == (nx, nx))
         && out.fu.iter().all(|m| m.shape() == (nx, nu))
         && out.h.iter().all(|m| m.shape() == (nx + nu, nx + nu));
+    #[cfg(not(target_arch = "wasm32"))]
     if has_stage_pairs(d) && exact {
-        #[cfg(target_arch = "x86_64")]
-        if crate::cpu::avx2() {
-            // SAFETY: the CPU has AVX2, checked at run time by cpu::avx2.
-            return unsafe { stage_pair_avx2(d, x, u, w, out) };
-        }
-        return weighted_hessian_euler2::<5, 15>(d, x, u, w, out);
+        return stage_pair(d, x, u, w, out);
     }
+    let _ = exact;
     let PairOut { next, fx, fu, h } = out;
     for (l, (((next, fx), fu), h)) in next.into_iter().zip(fx).zip(fu).zip(h).enumerate() {
         jacobian_and_weighted_hessian(d, x[l], u[l], w[l], next, fx, fu, h);
     }
 }
 
-/// The 5-link stage-pair kernel compiled with AVX2 (crate::cpu).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn stage_pair_avx2(d: &Discrete, x: [&[f64]; 2], u: [&[f64]; 2], w: [&[f64]; 2], out: PairOut) {
-    weighted_hessian_euler2::<5, 15>(d, x, u, w, out)
+/// The two-lane kernel at the link count's fixed sizes.
+#[cfg(not(target_arch = "wasm32"))]
+#[inline]
+fn stage_pair(d: &Discrete, x: [&[f64]; 2], u: [&[f64]; 2], w: [&[f64]; 2], out: PairOut) {
+    crate::links!(d.n(), |N, _NX, K, _NX2| {
+        weighted_hessian_euler2::<N, K>(d, x, u, w, out)
+    })
 }
 
-/// F(x, u) with q̈ from the pair terms ([`super::planar`]) for the two Euler
-/// schemes; RK4 takes [`Discrete::step`]. It is the F of
-/// [`jacobian_and_weighted_hessian`] to the bit, and [`Discrete::step`]'s
-/// to rounding (M and the bias by Lagrange's equations in absolute angles
-/// instead of composite inertia and Newton–Euler; tested). An SQP that
-/// linearises with the former evaluates its trial points with this, so
-/// that both see one F, and at about half the cost of the step (callgrind,
-/// chain5 SQP: see BENCHMARKS.md).
-///
-/// In its AVX2 instance where the CPU has it (crate::cpu; the same bits).
-pub fn step_pair(d: &Discrete, x: &[f64], u: &[f64], next: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    if crate::cpu::avx2() {
-        // SAFETY: the CPU has AVX2, checked at run time by cpu::avx2.
-        return unsafe { step_pair_avx2(d, x, u, next) };
-    }
-    step_pair_portable(d, x, u, next)
-}
-
-/// [`step_pair`] compiled with AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn step_pair_avx2(d: &Discrete, x: &[f64], u: &[f64], next: &mut [f64]) {
-    step_pair_portable(d, x, u, next)
-}
-
-#[inline(always)]
-fn step_pair_portable(d: &Discrete, x: &[f64], u: &[f64], next: &mut [f64]) {
-    if d.integrator == Integrator::Rk4 {
-        return d.step(x, u, next);
-    }
-    match d.n() {
-        1 => advance(d, x, &super::planar::acceleration::<1>(d, x, u), next),
-        2 => advance(d, x, &super::planar::acceleration::<2>(d, x, u), next),
-        3 => advance(d, x, &super::planar::acceleration::<3>(d, x, u), next),
-        4 => advance(d, x, &super::planar::acceleration::<4>(d, x, u), next),
-        5 => advance(d, x, &super::planar::acceleration::<5>(d, x, u), next),
-        _ => advance(
-            d,
-            x,
-            &super::planar::acceleration::<{ MAX_LINKS }>(d, x, u),
-            next,
-        ),
-    }
-}
-
-/// An Euler scheme's F from q̈: explicit x' = x + dt [q̇; q̈], semi-implicit
-/// v = q̇ + dt q̈, q' = q + dt v (the F of [`assemble_affine`] and of
-/// [`step_pair`]).
-#[inline(always)]
-fn advance<S: Lane, O: Sink<S> + ?Sized, const N: usize>(
-    d: &Discrete,
-    x: &[S],
-    qdd: &[S; N],
-    next: &mut O,
-) {
-    let (n, dt) = (link_count::<N>(d), S::splat(d.dt));
-    match d.integrator {
-        Integrator::SemiImplicit => {
-            for i in 0..n {
-                let v = x[n + i] + qdd[i] * dt;
-                next.put(n + i, v);
-                next.put(i, x[i] + v * dt);
-            }
-        }
-        _ => {
-            for i in 0..n {
-                next.put(i, x[i] + x[n + i] * dt);
-                next.put(n + i, x[n + i] + qdd[i] * dt);
-            }
-        }
-    }
-}
-
-/// The pair-term Hessian (and, if asked, Jacobian) with the array
-/// capacities binned as in `dispatch`; in its AVX2 instance where the CPU
-/// has it (crate::cpu; the same bits).
+/// The pair-term Hessian (and, if asked, Jacobian) at the link count's
+/// fixed sizes.
 fn euler_pair(
     d: &Discrete,
     x: &[f64],
@@ -517,47 +332,17 @@ fn euler_pair(
     h: &mut DMatrix<f64>,
     jac: Option<super::planar::JacobianOut>,
 ) {
-    #[cfg(target_arch = "x86_64")]
-    if crate::cpu::avx2() {
-        // SAFETY: the CPU has AVX2, checked at run time by cpu::avx2.
-        return unsafe { euler_pair_avx2(d, x, u, w, h, jac) };
-    }
-    euler_pair_portable(d, x, u, w, h, jac)
-}
-
-/// [`euler_pair`] compiled with AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn euler_pair_avx2(
-    d: &Discrete,
-    x: &[f64],
-    u: &[f64],
-    w: &[f64],
-    h: &mut DMatrix<f64>,
-    jac: Option<super::planar::JacobianOut>,
-) {
-    euler_pair_portable(d, x, u, w, h, jac)
-}
-
-#[inline(always)]
-fn euler_pair_portable(
-    d: &Discrete,
-    x: &[f64],
-    u: &[f64],
-    w: &[f64],
-    h: &mut DMatrix<f64>,
-    jac: Option<super::planar::JacobianOut>,
-) {
-    pair_dispatch!(d.n(), weighted_hessian_euler(d, x, u, w, h, jac))
+    crate::links!(d.n(), |N, _NX, K, _NX2| {
+        weighted_hessian_euler::<N, K>(d, x, u, w, h, jac)
+    })
 }
 
 /// [`weighted_hessian`] by 3n nested-dual passes through the whole step, for
 /// any integrator; the reference the closed form is tested against.
 ///
-/// Only RK4 needs it in a solve, so it is compiled for three capacities
-/// (n ≤ 2, ≤ 5, ≤ 8; unused directions stay zero) rather than for every n:
-/// each instance inlines the whole integrator in `Dual<Dual<f64, 1>, K>`,
-/// and the eight of them were about a fifth of the page's wasm code.
+/// Only RK4 needs it in a solve, so it is compiled for one capacity, the
+/// largest (unused directions stay zero), rather than for every n: each
+/// instance inlines the whole integrator in `Dual<Dual<f64, 1>, K>`.
 pub fn weighted_hessian_nested(
     d: &Discrete,
     x: &[f64],
@@ -565,11 +350,7 @@ pub fn weighted_hessian_nested(
     w: &[f64],
     h: &mut DMatrix<f64>,
 ) {
-    match d.n() {
-        0..=2 => weighted_hessian_k::<6, 2, 4>(d, x, u, w, h),
-        3..=5 => weighted_hessian_k::<15, 5, 10>(d, x, u, w, h),
-        _ => weighted_hessian_k::<24, { MAX_LINKS }, { 2 * MAX_LINKS }>(d, x, u, w, h),
-    }
+    weighted_hessian_k::<{ 3 * MAX_LINKS }, { MAX_LINKS }, { 2 * MAX_LINKS }>(d, x, u, w, h)
 }
 
 fn weighted_hessian_k<const K: usize, const N: usize, const X: usize>(
@@ -655,10 +436,12 @@ pub(super) mod tests {
         }
     }
 
+    /// F by the recursive dynamics (`Discrete::step_in`), the second
+    /// formulation the closed form is held to.
     fn step_z(d: &Discrete, z: &[f64]) -> Vec<f64> {
         let nx = d.nx();
         let mut out = vec![0.0; nx];
-        d.step(&z[..nx], &z[nx..], &mut out);
+        d.step_in::<f64, MAX_LINKS, { 2 * MAX_LINKS }>(&z[..nx], &z[nx..], &mut out);
         out
     }
 
@@ -773,11 +556,11 @@ pub(super) mod tests {
         });
     }
 
-    /// `step_pair` is the F of `jacobian_and_weighted_hessian` to the bit
-    /// (the SQP relies on it: a feedback trial rolled out with it has
-    /// exactly the defects its next linearisation computes) and
-    /// `Discrete::step`'s to rounding, for every link count, both schemes;
-    /// with RK4 it is `Discrete::step`.
+    /// `Discrete::step` is the F of `jacobian_and_weighted_hessian` to the
+    /// bit (the solvers rely on it: a trial rolled out with it has exactly
+    /// the defects its next linearisation computes) and the recursive
+    /// step's (`Discrete::step_in`) to rounding, for every link count, both
+    /// schemes; with RK4 it is the recursive step.
     #[test]
     fn pair_step_is_the_pair_jacobians_f() {
         each_affine_case(43, |d, z, rng| {
@@ -789,7 +572,7 @@ pub(super) mod tests {
             let mut ph = DMatrix::zeros(nx + nu, nx + nu);
             jacobian_and_weighted_hessian(d, x, u, &w, &mut next, &mut px, &mut pu, &mut ph);
             let mut pair = vec![f64::NAN; nx];
-            step_pair(d, x, u, &mut pair);
+            d.step(x, u, &mut pair);
             assert_eq!(bits(&pair), bits(&next), "n = {}", d.n());
             let f = step_z(d, z);
             for (a, b) in pair.iter().zip(&f) {
@@ -798,8 +581,8 @@ pub(super) mod tests {
             let mut rk4 = d.clone();
             rk4.integrator = Integrator::Rk4;
             let (mut a, mut b) = (vec![0.0; nx], vec![1.0; nx]);
-            step_pair(&rk4, x, u, &mut a);
-            rk4.step(x, u, &mut b);
+            rk4.step(x, u, &mut a);
+            rk4.step_in::<f64, MAX_LINKS, { 2 * MAX_LINKS }>(x, u, &mut b);
             assert_eq!(bits(&a), bits(&b), "RK4, n = {}", d.n());
         });
     }
@@ -810,7 +593,7 @@ pub(super) mod tests {
     /// SQP's QP relies on it (`riccati::Blocks`) to skip or fold them.
     #[test]
     fn euler_jacobians_have_the_exact_blocks_the_sqp_uses() {
-        use crate::solver::linalg::{is_euler, is_semi_implicit};
+        use crate::numeric::dense::{is_euler, is_semi_implicit};
         each_affine_case(12, |d, z, _| {
             let (fx, fu) = jacobian_z(d, z);
             let (a, b) = (fx.as_slice(), fu.as_slice());
@@ -825,11 +608,9 @@ pub(super) mod tests {
     ///
     /// Both solve with M(q), so each is accurate to about κ(M)·ε of the
     /// largest entry, and the bound is 16 κ(M) ε of it: over these 80 cases
-    /// the largest difference was 3.7 κ(M) ε (κ up to 2.9e3 at n = 5 … 8;
-    /// 2.4 κ(M) ε with glibc's sin and cos, before `trig::sin_cos` was used
-    /// natively too). A fixed 1e-12 had passed with glibc's bits at 0.98e-12
-    /// and failed with the others at 1.17e-12 (n = 7, κ = 1.8e3): it was a
-    /// bound on one rounding pattern, not on the method.
+    /// the largest difference is 3.7 κ(M) ε (κ up to 2.9e3 at n = 5 … 8). A
+    /// fixed bound such as 1e-12 would be a bound on one rounding pattern
+    /// (n = 7, κ = 1.8e3 reaches 1.17e-12), not on the method.
     #[test]
     fn closed_form_hessian_equals_nested_duals() {
         use crate::model::dynamics::mass_matrix;
@@ -869,10 +650,9 @@ pub(super) mod tests {
             jacobian_dual(d, x, u, &mut next, &mut fx, &mut fu);
             let mut next_full = vec![0.0; nx];
             let (mut fx_full, mut fu_full) = (DMatrix::zeros(nx, nx), DMatrix::zeros(nx, n));
-            dispatch!(
-                n,
-                jacobian_k(d, x, u, &mut next_full, &mut fx_full, &mut fu_full)
-            );
+            crate::links!(n, |N, NX, K, _NX2| {
+                jacobian_k::<K, N, NX>(d, x, u, &mut next_full, &mut fx_full, &mut fu_full)
+            });
             let scale = fx_full.amax().max(fu_full.amax());
             for (a, b) in fx.iter().chain(&fu).zip(fx_full.iter().chain(&fu_full)) {
                 let e = (a - b).abs();
@@ -884,9 +664,9 @@ pub(super) mod tests {
 
     /// The two-stage kernel gives each stage exactly the bits of the
     /// one-stage call (F, F_x, F_u and the weighted Hessian; F is also
-    /// `step_pair`'s, which the line search uses), for every link count and
-    /// integrator: n = 5 under the Euler schemes runs the lane kernel,
-    /// everything else the one-stage fallback. The two stages are drawn
+    /// `Discrete::step`'s, which the line search uses), for every link count and
+    /// integrator: natively the Euler schemes run the lane kernel, RK4
+    /// (and every scheme in wasm) the one-stage fallback. The two stages are drawn
     /// independently, so that their angles fall in different quadrants of
     /// the sine and cosine.
     #[test]
@@ -917,7 +697,7 @@ pub(super) mod tests {
                             &mut fu1[l],
                             &mut h1[l],
                         );
-                        step_pair(&d, &x[l], &u[l], &mut step1[l]);
+                        d.step(&x[l], &u[l], &mut step1[l]);
                     }
                     // Outputs start as NaN, so that an entry left unwritten shows.
                     let nan = |r: usize, c: usize| DMatrix::from_element(r, c, f64::NAN);
@@ -1062,17 +842,17 @@ pub(super) mod tests {
                     let mut fx = DMatrix::zeros(nx, nx);
                     let mut fu = DMatrix::zeros(nx, nu);
                     jacobian(&d, &z[..nx], &z[nx..], &mut next, &mut fx, &mut fu);
-                    // F is `step_pair`'s (the closed form's) to the bit for the
-                    // Euler schemes, and the step's to a few roundings for RK4
-                    // (the duals' real parts); the model's own step is what
-                    // the differences below are taken of.
+                    // F is `Discrete::step`'s (the closed form's) to the bit
+                    // for the Euler schemes, and the recursive step's to a few
+                    // roundings for RK4 (the duals' real parts); the recursive
+                    // step is what the differences below are taken of.
                     if integrator == Integrator::Rk4 {
                         for (a, b) in next.iter().zip(step_z(&d, &z)) {
                             assert!((a - b).abs() <= 1e-13 * (1.0 + b.abs()));
                         }
                     } else {
                         let mut pair = vec![f64::NAN; nx];
-                        step_pair(&d, &z[..nx], &z[nx..], &mut pair);
+                        d.step(&z[..nx], &z[nx..], &mut pair);
                         assert_eq!(bits(&next), bits(&pair), "{integrator:?} n={n}");
                     }
                     // Entry-wise relative error, with a floor of 1e-3 of the largest
@@ -1123,95 +903,6 @@ pub(super) mod tests {
                                 );
                                 assert_eq!(hz[(r, c)], hz[(c, r)], "H is exactly symmetric");
                             }
-                        }
-                    }
-                }
-            }
-        }
-    }
-
-    /// The AVX2 instances (crate::cpu) compute the bits of the portable
-    /// ones: the one-stage Jacobian and Hessian, the stage-pair kernel and
-    /// the step, for every link count and both Euler schemes, at random
-    /// states, torques and weights. Without AVX2 on the CPU there is no
-    /// second instance to compare, which the test says.
-    #[cfg(target_arch = "x86_64")]
-    #[test]
-    fn avx2_instances_give_the_portable_bits() {
-        if !std::arch::is_x86_feature_detected!("avx2") {
-            eprintln!("this CPU has no AVX2: only the portable instance runs here");
-            return;
-        }
-        let mut rng = StdRng::seed_from_u64(21);
-        for integrator in [Integrator::Euler, Integrator::SemiImplicit] {
-            for n in 1..=MAX_LINKS {
-                for _ in 0..10 {
-                    let d = random_model(&mut rng, n, integrator);
-                    let (nx, nu) = (d.nx(), d.nu());
-                    let (x, u, w) = random_stage_pair(&mut rng, &d);
-                    let case = format!("{integrator:?} n={n}");
-                    // [portable, avx2] of each output.
-                    let k = nx + nu;
-                    let mut next = [vec![0.0; nx], vec![0.0; nx]];
-                    let mut fx = [DMatrix::zeros(nx, nx), DMatrix::zeros(nx, nx)];
-                    let mut fu = [DMatrix::zeros(nx, nu), DMatrix::zeros(nx, nu)];
-                    let mut h = [DMatrix::zeros(k, k), DMatrix::zeros(k, k)];
-                    let ([n0, n1], [fx0, fx1], [fu0, fu1], [h0, h1]) =
-                        (&mut next, &mut fx, &mut fu, &mut h);
-                    euler_pair_portable(&d, &x[0], &u[0], &w[0], h0, Some((n0, fx0, fu0)));
-                    // SAFETY: AVX2 is present (checked above).
-                    unsafe { euler_pair_avx2(&d, &x[0], &u[0], &w[0], h1, Some((n1, fx1, fu1))) };
-                    assert_eq!(bits(&next[0]), bits(&next[1]), "{case} F");
-                    assert_eq!(bits(fx[0].as_slice()), bits(fx[1].as_slice()), "{case} F_x");
-                    assert_eq!(bits(fu[0].as_slice()), bits(fu[1].as_slice()), "{case} F_u");
-                    assert_eq!(bits(h[0].as_slice()), bits(h[1].as_slice()), "{case} H");
-                    let mut step = [vec![0.0; nx], vec![0.0; nx]];
-                    step_pair_portable(&d, &x[1], &u[1], &mut step[0]);
-                    // SAFETY: AVX2 is present (checked above).
-                    unsafe { step_pair_avx2(&d, &x[1], &u[1], &mut step[1]) };
-                    assert_eq!(bits(&step[0]), bits(&step[1]), "{case} step");
-                    if n != 5 {
-                        continue;
-                    }
-                    // The stage-pair kernel: [portable, avx2] × two stages.
-                    let mut next = [
-                        [vec![0.0; nx], vec![0.0; nx]],
-                        [vec![0.0; nx], vec![0.0; nx]],
-                    ];
-                    let z = |r, c| [DMatrix::zeros(r, c), DMatrix::zeros(r, c)];
-                    let (mut fx, mut fu, mut h) = (
-                        [z(nx, nx), z(nx, nx)],
-                        [z(nx, nu), z(nx, nu)],
-                        [z(k, k), z(k, k)],
-                    );
-                    let (xs, us, ws) = ([&x[0][..], &x[1]], [&u[0][..], &u[1]], [&w[0][..], &w[1]]);
-                    let [[n0, n1], [n2, n3]] = &mut next;
-                    let [[fx0, fx1], [fx2, fx3]] = &mut fx;
-                    let [[fu0, fu1], [fu2, fu3]] = &mut fu;
-                    let [[h0, h1], [h2, h3]] = &mut h;
-                    let portable = PairOut {
-                        next: [n0, n1],
-                        fx: [fx0, fx1],
-                        fu: [fu0, fu1],
-                        h: [h0, h1],
-                    };
-                    weighted_hessian_euler2::<5, 15>(&d, xs, us, ws, portable);
-                    let avx2 = PairOut {
-                        next: [n2, n3],
-                        fx: [fx2, fx3],
-                        fu: [fu2, fu3],
-                        h: [h2, h3],
-                    };
-                    // SAFETY: AVX2 is present (checked above).
-                    unsafe { stage_pair_avx2(&d, xs, us, ws, avx2) };
-                    for s in 0..2 {
-                        assert_eq!(bits(&next[0][s]), bits(&next[1][s]), "{case} pair F {s}");
-                        for (name, m) in [("F_x", &fx), ("F_u", &fu), ("H", &h)] {
-                            assert_eq!(
-                                bits(m[0][s].as_slice()),
-                                bits(m[1][s].as_slice()),
-                                "{case} pair {name} {s}"
-                            );
                         }
                     }
                 }

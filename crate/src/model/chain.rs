@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 /// Longest chain supported. The dynamics keep per-link scratch on the stack in
 /// arrays of this size, so evaluation never allocates.
-pub const MAX_LINKS: usize = 8;
+pub const MAX_LINKS: usize = crate::numeric::MAX_LINKS;
 
 /// One rigid link, hinged at its proximal end.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

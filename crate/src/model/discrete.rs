@@ -3,8 +3,9 @@
 
 use super::chain::{Chain, MAX_LINKS};
 use super::integrator::Integrator;
-use super::integrator::MAX_STATE;
-use crate::diff::Real;
+use super::pair_terms::acceleration;
+use crate::numeric::lanes::{Lane, Sink};
+use crate::numeric::real::Real;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Discrete {
@@ -25,23 +26,59 @@ impl Discrete {
     pub fn nu(&self) -> usize {
         self.chain.n()
     }
-    /// x_{t+1} = F(x_t, u_t).
-    ///
-    /// The scratch capacity is binned by n (2, 5, 8 links): with the
-    /// `MAX_LINKS` capacity for every chain, zeroing the 8 × 8 mass matrix
-    /// and the per-link arrays cost more than the 2-link dynamics itself
-    /// (callgrind, DDP on seed). Three instances, not eight, to keep the
-    /// page's wasm small.
+    /// x_{t+1} = F(x_t, u_t), the model's one production step: every
+    /// solver, guess and replay steps with it. For the Euler schemes q̈
+    /// comes from the chain's pair terms in absolute angles
+    /// ([`super::pair_terms`]), whose derivatives `diff` takes in closed
+    /// form, so the F a solver linearises is the F it steps; for RK4 from
+    /// the recursive dynamics ([`Self::step_in`]). [`Self::step_in`] is the
+    /// second formulation for the Euler schemes, equal to this one to
+    /// rounding (tested). The Euler schemes at fixed sizes for every link
+    /// count (`crate::links!`).
     #[inline]
     pub fn step(&self, x: &[f64], u: &[f64], out: &mut [f64]) {
-        match self.n() {
-            0..=2 => self.step_in::<f64, 2, 4>(x, u, out),
-            3..=5 => self.step_in::<f64, 5, 10>(x, u, out),
-            _ => self.step_in::<f64, MAX_LINKS, MAX_STATE>(x, u, out),
+        match self.integrator {
+            // RK4 is rare in a solve: one instance of the largest capacity.
+            Integrator::Rk4 => self.step_in::<f64, MAX_LINKS, { 2 * MAX_LINKS }>(x, u, out),
+            _ => crate::links!(self.n(), |N, _NX, _K, _NX2| {
+                self.advance(x, &acceleration::<N>(&self.chain, x, u), out)
+            }),
         }
     }
-    /// x_{t+1} = F(x_t, u_t), generic over the scalar, with scratch arrays
-    /// of `L` ≥ n links and `S` ≥ 2n states (see [`Integrator::step`]).
+
+    /// An Euler scheme's F from q̈: explicit x' = x + dt [q̇; q̈],
+    /// semi-implicit v = q̇ + dt q̈, q' = q + dt v, for one stage (`S` =
+    /// `f64`) or two (`numeric::lanes`), n = `N` links.
+    #[inline(always)]
+    pub fn advance<S: Lane, O: Sink<S> + ?Sized, const N: usize>(
+        &self,
+        x: &[S],
+        qdd: &[S; N],
+        next: &mut O,
+    ) {
+        debug_assert_eq!(self.n(), N);
+        let (n, dt) = (N, S::splat(self.dt));
+        match self.integrator {
+            Integrator::SemiImplicit => {
+                for i in 0..n {
+                    let v = x[n + i] + qdd[i] * dt;
+                    next.put(n + i, v);
+                    next.put(i, x[i] + v * dt);
+                }
+            }
+            _ => {
+                for i in 0..n {
+                    next.put(i, x[i] + x[n + i] * dt);
+                    next.put(n + i, x[n + i] + qdd[i] * dt);
+                }
+            }
+        }
+    }
+    /// x_{t+1} = F(x_t, u_t) by the recursive dynamics (composite inertia
+    /// and Newton–Euler), generic over the scalar, with scratch arrays of
+    /// `L` ≥ n links and `S` ≥ 2n states (see [`Integrator::step`]): the
+    /// dual-number derivatives and RK4 run through it, and for the Euler
+    /// schemes it is the second formulation of [`Self::step`].
     #[inline]
     pub fn step_in<T: Real, const L: usize, const S: usize>(
         &self,

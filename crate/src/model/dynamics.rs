@@ -19,8 +19,8 @@
 //!   roots, so any [`Real`] works).
 
 use super::chain::{Chain, MAX_LINKS};
-use crate::diff::lanes::Lane;
-use crate::diff::Real;
+use crate::numeric::lanes::Lane;
+use crate::numeric::real::Real;
 
 type Vec2<T> = [T; 2];
 

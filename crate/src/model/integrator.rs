@@ -3,8 +3,8 @@
 
 use super::chain::{Chain, MAX_LINKS};
 use super::dynamics::forward_dynamics;
-use crate::diff::Real;
 use crate::error::ProblemError;
+use crate::numeric::real::Real;
 use serde::{Deserialize, Serialize};
 use std::str::FromStr;
 

@@ -8,7 +8,7 @@
 
 use super::chain::{Chain, MAX_LINKS};
 use super::dynamics::end_effector;
-use crate::diff::Dual;
+use crate::numeric::dual::Dual;
 
 /// Joint angles whose end effector is as close as possible to `target`,
 /// starting from `q0`. Targets beyond reach give the arm stretched toward them.

@@ -1,11 +1,14 @@
-//! The planar chain: parameters, recursive dynamics, the two-link closed form
-//! as an oracle, and time discretisations.
+//! The planar chain: parameters, its dynamics in absolute angles (the
+//! production step of the Euler schemes) and recursively (composite inertia
+//! and Newton–Euler), the two-link closed form as an oracle, and time
+//! discretisations.
 
 pub mod chain;
 pub mod discrete;
 pub mod dynamics;
 pub mod integrator;
 pub mod kinematics;
+pub mod pair_terms;
 pub mod two_link;
 
 pub use chain::{Chain, Link, MAX_LINKS};

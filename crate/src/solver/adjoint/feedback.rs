@@ -39,9 +39,9 @@
 //! so where g = 0 the closed-loop costate equals the open-loop one and the
 //! KKT conditions in u and in v coincide.
 
-use crate::diff::Dual;
 use crate::model::dynamics::inverse_dynamics;
 use crate::model::{MAX_LINKS, MAX_STATE};
+use crate::numeric::dual::Dual;
 use crate::problem::{Ocp, PdGains};
 use crate::solver::kkt::ACTIVE_TOL;
 use crate::solver::linalg::{cholesky, cholesky_solve, gemm_nn, gemm_tn};
@@ -184,8 +184,7 @@ impl Gains {
             // those with every dimension above 5 to matrixmultiply, whose x86
             // kernels sum in their own order and fuse multiply-adds where the
             // CPU has FMA, so chain5's gains, and then its adjoint solve,
-            // differed between the native build and the page's wasm
-            // (BENCHMARKS.md, sixteenth session).
+            // would differ between the native build and the page's wasm.
             let p = ws.p.as_slice();
             gemm_nn((nx, nx, nx), 0.0, p, nx, a, nx, ws.pa.as_mut_slice(), nx);
             gemm_nn((nx, nx, nu), 0.0, p, nx, b, nx, ws.pb.as_mut_slice(), nx);

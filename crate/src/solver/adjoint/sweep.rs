@@ -50,8 +50,8 @@ impl Jacobians {
 
     /// The guess's open-loop rollout under the model's step (the F the
     /// guesses were simulated with: on chain5 an open-loop rollout under any
-    /// other F drifts from the guess's own states, BENCHMARKS.md, fourteenth
-    /// session), with F_x, F_u along it; later rollouts are closed around it.
+    /// other F drifts from the guess's own states), with F_x, F_u along it;
+    /// later rollouts are closed around it.
     pub fn start(&mut self, ocp: &Ocp, us: &[f64], xs: &mut [f64]) {
         let nx = ocp.nx();
         ocp.model.rollout(&ocp.x0, us, xs);
@@ -73,7 +73,7 @@ impl Jacobians {
     /// x_0 … x_N and u_0 … u_{N−1} from the variables `v` (u = v without
     /// feedback, else u_t = v_t + K_t(x_t − x̄_t)), storing F_x, F_u at every
     /// step. The states are the ones the Jacobian's evaluation produced (the
-    /// closed form's F, `diff::step::step_pair`), so the trajectory is
+    /// model's `Discrete::step`, to the bit), so the trajectory is
     /// exactly the one the derivatives belong to.
     pub fn forward(
         &mut self,
@@ -188,7 +188,7 @@ pub fn rollout(ocp: &Ocp, gains: Option<&Gains>, v: &[f64], xs: &mut [f64], us: 
             Some(k) => k.control(t, nx, x, &v[t * nu..(t + 1) * nu], u),
             None => u.copy_from_slice(&v[t * nu..(t + 1) * nu]),
         }
-        crate::diff::step::step_pair(&ocp.model, x, u, &mut rest[..nx]);
+        ocp.model.step(x, u, &mut rest[..nx]);
     }
 }
 

@@ -63,7 +63,7 @@ impl Ddp {
     /// Q_zu (nz × nu) is kept rather than Q_uz, and the gains as K_zᵀ, so
     /// that every product below runs along contiguous columns of length nz
     /// or nx; with nu = 2 the other orientation is dot products of length 2,
-    /// whose overhead was a quarter of a DDP solve on seed (callgrind).
+    /// whose overhead is a large part of a DDP solve on seed.
     fn expand<const NX: usize, const NU: usize, const NZ: usize>(&mut self, ocp: &Ocp, t: usize) {
         let (nx, nu, nz) = self.dims::<NX, NU, NZ>();
         let fx = self.fx[t].as_slice();
@@ -76,10 +76,10 @@ impl Ddp {
         // leading nz·nx entries).
         let vf_x = self.vf_x.as_mut_slice();
         let vf_u = self.vf_u.as_mut_slice();
-        nn::<NX>((nz, nx, nx), 0.0, vzz, nz, fx, nx, vf_x, nz);
-        nn::<NX>((nz, nx, nu), 0.0, vzz, nz, fu, nx, vf_u, nz);
+        nn::<NX, NU, NZ>((nz, nx, nx), 0.0, vzz, nz, fx, nx, vf_x, nz);
+        nn::<NX, NU, NZ>((nz, nx, nu), 0.0, vzz, nz, fu, nx, vf_u, nz);
         let qzz = self.qzz.as_mut_slice();
-        tn::<NX>((nx, nx, nx), 1.0, fx, nx, vf_x, nz, 0.0, qzz, nz);
+        tn::<NX, NU, NZ>((nx, nx, nx), 1.0, fx, nx, vf_x, nz, 0.0, qzz, nz);
         for a in nx..nz {
             for j in 0..nx {
                 let v = vf_x[j * nz + a];
@@ -89,18 +89,18 @@ impl Ddp {
             qzz[a * nz + nx..(a + 1) * nz].copy_from_slice(&vzz[a * nz + nx..(a + 1) * nz]);
         }
         let quu = self.quu.as_mut_slice();
-        tn::<NX>((nx, nu, nu), 1.0, fu, nx, vf_u, nz, 0.0, quu, nu);
+        tn::<NX, NU, NZ>((nx, nu, nu), 1.0, fu, nx, vf_u, nz, 0.0, quu, nu);
         // Q_xu = F_xᵀ (V'_xx F_u), Q_νu = V'_νx F_u.
         let qzu = self.qzu.as_mut_slice();
-        tn::<NX>((nx, nx, nu), 1.0, fx, nx, vf_u, nz, 0.0, qzu, nz);
+        tn::<NX, NU, NZ>((nx, nx, nu), 1.0, fx, nx, vf_u, nz, 0.0, qzu, nz);
         for i in 0..nu {
             qzu[i * nz + nx..(i + 1) * nz].copy_from_slice(&vf_u[i * nz + nx..(i + 1) * nz]);
         }
         let qz = self.qz.as_mut_slice();
-        tn::<NX>((nx, nx, 1), 1.0, fx, nx, vz, nz, 0.0, qz, nz);
+        tn::<NX, NU, NZ>((nx, nx, 1), 1.0, fx, nx, vz, nz, 0.0, qz, nz);
         qz[nx..nz].copy_from_slice(&vz[nx..nz]);
         let qu = self.qu.as_mut_slice();
-        tn::<NX>((nx, nu, 1), 1.0, fu, nx, vz, nz, 0.0, qu, nu);
+        tn::<NX, NU, NZ>((nx, nu, 1), 1.0, fu, nx, vz, nz, 0.0, qu, nu);
         // ℓ = uᵀRu + (x − x_g)ᵀQ(x − x_g): diagonal, no cross term.
         for i in 0..nx {
             qz[i] += 2.0 * ocp.q[i] * (x[i] - ocp.goal[i]);
@@ -145,7 +145,7 @@ impl Ddp {
         if self.mu > 0.0 {
             let (fx, fu) = (self.fx[t].as_slice(), self.fu[t].as_slice());
             let mu = self.mu;
-            tn::<NX>(
+            tn::<NX, NU, NZ>(
                 (nx, nu, nu),
                 mu,
                 fu,
@@ -156,7 +156,7 @@ impl Ddp {
                 self.quu_reg.as_mut_slice(),
                 nu,
             );
-            tn::<NX>(
+            tn::<NX, NU, NZ>(
                 (nx, nx, nu),
                 mu,
                 fx,
@@ -256,7 +256,7 @@ impl Ddp {
         let (quu, qzu) = (self.quu.as_slice(), self.qzu.as_slice());
         // w = Q_uu k + Q_u, then V_z = Q_z + K_zᵀ w + Q_zu k.
         let w = &mut self.col[..nu];
-        nn::<NX>((nu, nu, 1), 0.0, quu, nu, kt, nu, w, nu);
+        nn::<NX, NU, NZ>((nu, nu, 1), 0.0, quu, nu, kt, nu, w, nu);
         for (wi, qi) in w.iter_mut().zip(self.qu.iter()) {
             *wi += qi;
         }
@@ -274,7 +274,7 @@ impl Ddp {
         // symmetric, and the symmetric part of 2K_zᵀQ_uz is
         // K_zᵀQ_uz + Q_uzᵀK_z (this also removes rounding asymmetry).
         let wt = self.wt.as_mut_slice();
-        nn::<NX>((nz, nu, nu), 0.0, gain, nz, quu, nu, wt, nz);
+        nn::<NX, NU, NZ>((nz, nu, nu), 0.0, gain, nz, quu, nu, wt, nz);
         for (a, b) in wt.iter_mut().zip(qzu) {
             *a += 2.0 * b;
         }
@@ -319,19 +319,17 @@ impl Ddp {
     }
 
     /// (nx, nu, nz), compile-time constants where the const parameters are
-    /// non-zero. The backward pass is instantiated for the augmented and
-    /// the x-only state of the 2- and 5-link chains with a terminal
-    /// constraint (nz = 2nx or nx), the sizes of the presets and of the
-    /// page's default problems, and generically for everything else: with
-    /// run-time bounds, loop and bounds-check overhead in these short
-    /// loops (nz = 8) was most of the pass (callgrind, DDP on swingup2).
+    /// non-zero (the fixed-size sweeps of every link count, see
+    /// [`Ddp::backward`], with nz at run time), else the run-time sizes: with run-time bounds,
+    /// loop and bounds-check overhead in these short loops is most of the
+    /// pass.
     #[inline(always)]
     fn dims<const NX: usize, const NU: usize, const NZ: usize>(&self) -> (usize, usize, usize) {
-        if NZ == 0 {
+        if NX == 0 {
             (self.nx, self.nu, self.nz)
         } else {
-            debug_assert_eq!((NX, NU, NZ), (self.nx, self.nu, self.nz));
-            (NX, NU, NZ)
+            debug_assert_eq!((NX, NU), (self.nx, self.nu));
+            (NX, NU, if NZ == 0 { self.nz } else { NZ })
         }
     }
 
@@ -397,12 +395,16 @@ impl Ddp {
         self.vz.copy_from(&self.qz);
         self.vzz.copy_from(&self.qzz);
         self.store_value::<0, 0, 0>(n_steps);
-        match (nx, nu, self.nz) {
-            (4, 2, 8) => self.sweep_back::<4, 2, 8>(ocp)?,
-            (4, 2, 4) => self.sweep_back::<4, 2, 4>(ocp)?,
-            (10, 5, 20) => self.sweep_back::<10, 5, 20>(ocp)?,
-            (10, 5, 10) => self.sweep_back::<10, 5, 10>(ocp)?,
-            _ => self.sweep_back::<0, 0, 0>(ocp)?,
+        // Natively fixed state and control sizes for every link count
+        // (`crate::links!`); the augmented size nz = nx + m, which depends on
+        // the constraints, stays a run-time bound. In wasm the sweep is
+        // generic: eight fixed-size instances do not fit the page's 400 KB
+        // (gzipped).
+        debug_assert_eq!(nx, 2 * nu);
+        if cfg!(target_arch = "wasm32") {
+            self.sweep_back::<0, 0, 0>(ocp)?;
+        } else {
+            crate::links!(nu, |N, NX, _K, _NX2| self.sweep_back::<NX, N, 0>(ocp)?);
         }
         // δν = (−V_νν)⁻¹ V_ν at t = 0, where δx_0 = 0.
         if m > 0 {

@@ -427,11 +427,8 @@ impl Ddp {
     fn evaluate(&mut self, ocp: &Ocp) -> Result<(), Failure> {
         let (nx, nu) = (self.nx, self.nu);
         // Both variants linearise by the closed form: the derivatives of the
-        // same F to rounding, 1.5-2.2x cheaper per call natively and more in
-        // wasm. iLQR kept the automatic-differentiation Jacobian until the
-        // eighteenth session because with the closed form chain5's iLQR had
-        // stalled; since the sixteenth session's sin and cos (crate::trig)
-        // it converges in both schemes (BENCHMARKS.md, eighteenth session).
+        // F they step, 1.5-2.2x cheaper per call natively than the
+        // automatic-differentiation Jacobian and more in wasm.
         for t in 0..self.steps {
             let x = &self.traj.xs[t * nx..(t + 1) * nx];
             let u = &self.traj.us[t * nu..(t + 1) * nu];

@@ -137,14 +137,13 @@ impl Merit {
 /// (∇Jᵀp, pᵀ(H + δI)p) of the QP model.
 fn model_terms(lq: &LqProblem, dx: &[f64], du: &[f64], delta: f64) -> (f64, f64) {
     let (n, nx) = (lq.steps, lq.nx);
-    // The stage sums with k = n_x + n_u = 3 · links fixed for the 5- and
-    // 2-link chains, so that their 15- and 6-term dot products unroll
-    // (the same sums in the same order).
-    let (mut grad, mut curv) = match nx + lq.nu {
-        15 => stage_terms::<15>(lq, dx, du, delta),
-        6 => stage_terms::<6>(lq, dx, du, delta),
-        _ => stage_terms::<0>(lq, dx, du, delta),
-    };
+    // The stage sums with k = n_x + n_u = 3 · links fixed for every link
+    // count (`crate::links!`), so that their dot products unroll (the same
+    // sums in the same order).
+    debug_assert_eq!(nx, 2 * lq.nu);
+    let (mut grad, mut curv) = crate::links!(lq.nu, |_N, _NX, K, _NX2| stage_terms::<K>(
+        lq, dx, du, delta
+    ));
     let xn = &dx[n * nx..];
     let h_n = lq.h_n.as_slice();
     for a in 0..nx {

@@ -23,12 +23,11 @@
 //!    inner solve per iteration); `exact_qp_constraints` meets them exactly
 //!    with m + 1 right-hand sides and an m × m Schur complement. The
 //!    Jacobians and the curvature Σ λᵀ∇²F come from one evaluation per stage
-//!    (`diff::step::jacobian_and_weighted_hessian`; for 5 links two stages
-//!    per evaluation, one in each lane of a SIMD register, `diff::lanes`,
-//!    the same bits), and the line search
-//!    evaluates F at its trial points from the same pair terms
-//!    (`diff::step::step_pair`), so that both see one F (the model's
-//!    `Discrete::step` is the same F to rounding). Convexification: if a
+//!    (`diff::step::jacobian_and_weighted_hessian`; natively two stages per
+//!    evaluation, one in each lane of a SIMD register, `numeric::lanes`,
+//!    the same bits), and the line search evaluates F at its trial points
+//!    with the model's `Discrete::step`, whose F those derivatives are, so
+//!    that both see one F. Convexification: if a
 //!    Cholesky factor of the reduced Q_uu fails, i.e. the Hessian is not
 //!    positive definite on the null space of the linearised dynamics, δI is
 //!    added to the x and u blocks of every H_t and the solve repeated with
@@ -66,8 +65,7 @@
 //!    second-order correction (the same QP with constraint values
 //!    c(z) + c(z + p), N&W §18.3) is tried. The augmented Lagrangian does
 //!    not suffer the Maratos effect it cures: with that merit it was
-//!    accepted on none of the 96 multi-start solves of BENCHMARKS.md nor on
-//!    the presets, and cost a Riccati solve per rejected full step (7–12 %
+//!    accepted on none of 96 multi-start solves nor on the presets, and cost a Riccati solve per rejected full step (7–12 %
 //!    of the instructions on swingup2, seed_limited and chain5), so it is
 //!    not tried there.
 //! 5. Multipliers move with the step: y ← y + α (y⁺ − y), y⁺ the QP's
@@ -93,7 +91,7 @@ use super::linalg::all_finite;
 use super::{Failure, Measures, Method, Trajectory};
 use crate::diff::step::{
     has_stage_pairs, jacobian, jacobian_and_weighted_hessian, jacobian_and_weighted_hessian2,
-    step_pair, weighted_hessian, PairOut,
+    weighted_hessian, PairOut,
 };
 use crate::model::{Integrator, MAX_STATE};
 use crate::problem::Ocp;
@@ -442,7 +440,7 @@ impl Sqp {
             self.trial_d.fill(0.0);
         } else {
             for t in 0..n {
-                step_pair(&ocp.model, traj.x(t), traj.u(t), &mut self.next[..nx]);
+                ocp.model.step(traj.x(t), traj.u(t), &mut self.next[..nx]);
                 let x1 = traj.x(t + 1);
                 for i in 0..nx {
                     self.trial_d[t * nx + i] = self.next[i] - x1[i];
@@ -506,8 +504,7 @@ impl Sqp {
             }
             ocp.project_controls(&mut self.trial.us[t * nu..(t + 1) * nu]);
             let (done, rest) = self.trial.xs.split_at_mut((t + 1) * nx);
-            step_pair(
-                &ocp.model,
+            ocp.model.step(
                 &done[t * nx..],
                 &self.trial.us[t * nu..(t + 1) * nu],
                 &mut rest[..nx],

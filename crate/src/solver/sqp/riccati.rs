@@ -39,9 +39,9 @@
 //! Powell 1969; the DDP's treatment of the same constraints). The step then
 //! misses the linearised constraint by (ν − ν_ref)/ρ, which vanishes as the
 //! multipliers converge, so with ρ large against the constraints'
-//! reachability the SQP keeps its fast local rate (BENCHMARKS.md, ninth
-//! session: with ρ = 1e6 chain5's last iterations fell linearly at 0.66 per
-//! iteration, with 1e8 they are quadratic again). One column instead of
+//! reachability the SQP keeps its fast local rate (with ρ = 1e6 chain5's
+//! last iterations fall linearly at 0.66 per iteration, with 1e8 they are
+//! quadratic). One column instead of
 //! m + 1, and no forward pass of the sensitivities: chain5's iteration
 //! −17 % in instructions.
 //!
@@ -313,29 +313,8 @@ impl Riccati {
     }
 
     /// Solves the QP of `lq` with the AL term `rho` and the regularisation
-    /// `delta` (see the module doc); in the AVX2 instance where the CPU has
-    /// it (crate::cpu: the same bits, fewer instructions).
+    /// `delta` (see the module doc).
     pub fn solve(&mut self, lq: &LqProblem, rho: f64, delta: f64) -> Result<(), LqError> {
-        #[cfg(target_arch = "x86_64")]
-        if crate::cpu::avx2() {
-            // SAFETY: the CPU has AVX2, checked at run time by cpu::avx2.
-            return unsafe { self.solve_avx2(lq, rho, delta) };
-        }
-        self.solve_portable(lq, rho, delta)
-    }
-
-    /// [`Self::solve_portable`] compiled with AVX2: everything it calls but
-    /// the 5-link products (`linalg::gemm_tn`, which choose their instance
-    /// themselves) is inlined into it, so compiled with AVX2 too.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn solve_avx2(&mut self, lq: &LqProblem, rho: f64, delta: f64) -> Result<(), LqError> {
-        self.solve_portable(lq, rho, delta)
-    }
-
-    /// The solve itself; natively inlined by force into both instances.
-    #[cfg_attr(not(target_arch = "wasm32"), inline(always))]
-    fn solve_portable(&mut self, lq: &LqProblem, rho: f64, delta: f64) -> Result<(), LqError> {
         let (n, nx, nu) = (lq.steps, lq.nx, lq.nu);
         // Terminal cost-to-go.
         {
@@ -351,16 +330,16 @@ impl Riccati {
             }
             Self::add_constraints(lq, n, rho, pn, pv);
         }
-        // The sizes of the 2- and 5-link chains in the default multiplier
-        // mode (the presets and the page's defaults) as compile-time
-        // constants, as in DDP's sweep; everything else generic, the exact
-        // mode's (1 + m)-column sweep included: its fixed-size instances were
-        // 22 KB of the page's gzipped wasm.
-        match (nx, nu, lq.columns()) {
-            (4, 2, 1) => self.solve_sized::<4, 2, 1>(lq, rho, delta),
-            (10, 5, 1) => self.solve_sized::<10, 5, 1>(lq, rho, delta),
-            _ => self.solve_sized::<0, 0, 0>(lq, rho, delta),
+        // Fixed sizes for every link count (`crate::links!`) in the default
+        // multiplier mode (one column) natively; the exact mode's
+        // (1 + m)-column sweep, and in wasm every sweep, are generic: eight
+        // fixed-size instances do not fit the page's 400 KB (gzipped).
+        debug_assert_eq!(nx, 2 * nu);
+        if lq.columns() != 1 || cfg!(target_arch = "wasm32") {
+            return self.solve_sized::<0, 0, 0>(lq, rho, delta);
         }
+        crate::links!(nu, |N, NX, _K, _NX2| self
+            .solve_sized::<NX, N, 1>(lq, rho, delta))
     }
 
     /// [`Self::solve`] after the terminal cost-to-go, with (NX, NU, W) =
@@ -424,8 +403,8 @@ impl Riccati {
             let (done, next) = self.dx.split_at_mut((t + 1) * nx);
             let (dx, dx_next) = (&done[t * nx..], &mut next[..nx]);
             let du = &mut self.du[t * nu..(t + 1) * nu];
-            nn::<NX>((nu, w, 1), 0.0, kv, nu, wv, w, du, nu);
-            nn::<NX>((nu, nx, 1), 1.0, km, nu, dx, nx, du, nu);
+            nn::<NX, NU, NX>((nu, w, 1), 0.0, kv, nu, wv, w, du, nu);
+            nn::<NX, NU, NX>((nu, nx, 1), 1.0, km, nu, dx, nx, du, nu);
             for (i, v) in du.iter_mut().enumerate() {
                 if lq.fixed[t * nu + i] {
                     *v = lq.fixed_val[t * nu + i];
@@ -438,9 +417,9 @@ impl Riccati {
         for t in 0..n {
             let (pm, pv) = (self.p_mat[t + 1].as_slice(), self.p_vec[t + 1].as_slice());
             let lam = &mut self.lam[t * nx..(t + 1) * nx];
-            nn::<NX>((nx, w, 1), 0.0, pv, nx, wv, w, lam, nx);
+            nn::<NX, NU, NX>((nx, w, 1), 0.0, pv, nx, wv, w, lam, nx);
             let dx_next = &self.dx[(t + 1) * nx..(t + 2) * nx];
-            nn::<NX>((nx, nx, 1), 1.0, pm, nx, dx_next, nx, lam, nx);
+            nn::<NX, NU, NX>((nx, nx, 1), 1.0, pm, nx, dx_next, nx, lam, nx);
         }
         // The AL term's gradient ρ Cᵀ(C δx + h) is in P, p; it is zero at the
         // solution up to rounding, so λ is the multiplier of the plain QP.
@@ -457,8 +436,8 @@ impl Riccati {
             }
             // H is k × k, column-major, ordered (x, u): H_ux starts at row nx,
             // H_uu at column nx, both with leading dimension k.
-            nn::<NX>((nu, nx, 1), 1.0, &h[nx..], k, dx, nx, gu, nu);
-            nn::<NX>((nu, nu, 1), 1.0, &h[nx * k + nx..], k, du, nu, gu, nu);
+            nn::<NX, NU, NX>((nu, nx, 1), 1.0, &h[nx..], k, dx, nx, gu, nu);
+            nn::<NX, NU, NX>((nu, nu, 1), 1.0, &h[nx * k + nx..], k, du, nu, gu, nu);
             bt_x::<NX, NU>(lq.blocks, (nx, nu, 1), b, lam, 1.0, gu, nu);
         }
     }
@@ -472,7 +451,7 @@ impl Riccati {
         for t in 0..n {
             self.us.copy_from(&self.k_vec[t]);
             let (xs, us) = (self.xs.as_slice(), self.us.as_mut_slice());
-            nn::<NX>(
+            nn::<NX, NU, NX>(
                 (nu, nx, w),
                 1.0,
                 self.k_mat[t].as_slice(),
@@ -532,7 +511,7 @@ impl Riccati {
             self.pt.copy_from(&self.p_vec[t + 1]);
             let pn = self.p_mat[t + 1].as_slice();
             let d = &lq.d[t * nx..(t + 1) * nx];
-            nn::<NX>((nx, nx, 1), 1.0, pn, nx, d, nx, self.pt.as_mut_slice(), nx);
+            nn::<NX, NU, NX>((nx, nx, 1), 1.0, pn, nx, d, nx, self.pt.as_mut_slice(), nx);
             let (pa, pb) = (self.pa.as_mut_slice(), self.pb.as_mut_slice());
             p_ab::<NX, NU>(lq.blocks, (nx, nu), pn, a_s, b_s, pa, pb);
             // H_t's blocks (column-major, ordered (x, u)), plus δI.
@@ -551,10 +530,10 @@ impl Riccati {
             // q_x is built in place in p_t, which it becomes.
             let (qx, qu) = (self.p_vec[t].as_mut_slice(), self.qu.as_mut_slice());
             let blocks = lq.blocks;
-            at_x::<NX>(blocks, nx, a_s, pa, nx, 1.0, qxx);
+            at_x::<NX, NU>(blocks, nx, a_s, pa, nx, 1.0, qxx);
             bt_x::<NX, NU>(blocks, (nx, nu, nx), b_s, pa, 1.0, qux, nu);
             bt_x::<NX, NU>(blocks, (nx, nu, nu), b_s, pb, 1.0, quu, nu);
-            at_x::<NX>(blocks, nx, a_s, pt, w, 0.0, qx);
+            at_x::<NX, NU>(blocks, nx, a_s, pt, w, 0.0, qx);
             bt_x::<NX, NU>(blocks, (nx, nu, w), b_s, pt, 0.0, qu, nu);
             for i in 0..nx {
                 qx[i] += lq.g[t * k + i];
@@ -613,9 +592,9 @@ impl Riccati {
             let (km, kv) = (self.k_mat[t].as_slice(), self.k_vec[t].as_slice());
             let qux = self.qux.as_slice();
             let qxx = self.qxx.as_mut_slice();
-            tn::<NX>((nu, nx, nx), 1.0, qux, nu, km, nu, 1.0, qxx, nx);
+            tn::<NX, NU, NX>((nu, nx, nx), 1.0, qux, nu, km, nu, 1.0, qxx, nx);
             let qx = self.p_vec[t].as_mut_slice();
-            tn::<NX>((nu, nx, w), 1.0, qux, nu, kv, nu, 1.0, qx, nx);
+            tn::<NX, NU, NX>((nu, nx, w), 1.0, qux, nu, kv, nu, 1.0, qx, nx);
             // P = ½ (Q_xx + Q_xxᵀ), one triangle computed and mirrored
             // (a + b = b + a exactly, so the same bits as both halves).
             let pm = self.p_mat[t].as_mut_slice();
@@ -704,12 +683,12 @@ fn bt_x<const NX: usize, const NU: usize>(
     match blocks {
         Blocks::Euler(_) if NX > 0 => {
             let n = nx / 2;
-            tn::<NX>((n, nu, q), 1.0, &b[n..], nx, &x[n..], nx, beta, c, ldc);
+            tn::<NX, NU, NX>((n, nu, q), 1.0, &b[n..], nx, &x[n..], nx, beta, c, ldc);
         }
         Blocks::SemiImplicit(dt) if NX > 0 => {
             semi_tn::<NX, NU>(dt, b, false, x, nx, q, beta, c, ldc);
         }
-        _ => tn::<NX>((nx, nu, q), 1.0, b, nx, x, nx, beta, c, ldc),
+        _ => tn::<NX, NU, NX>((nx, nu, q), 1.0, b, nx, x, nx, beta, c, ldc),
     }
 }
 
@@ -718,7 +697,7 @@ fn bt_x<const NX: usize, const NU: usize>(
 /// full product; `nx` from the caller's compile-time sizes, as in [`bt_x`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn at_x<const NX: usize>(
+fn at_x<const NX: usize, const NU: usize>(
     blocks: Blocks,
     nx: usize,
     a: &[f64],
@@ -732,7 +711,7 @@ fn at_x<const NX: usize>(
         Blocks::SemiImplicit(dt) if NX > 0 => {
             semi_tn::<NX, NX>(dt, a, true, x, nx, q, beta, c, nx);
         }
-        _ => tn::<NX>((nx, nx, q), 1.0, a, nx, x, nx, beta, c, nx),
+        _ => tn::<NX, NU, NX>((nx, nx, q), 1.0, a, nx, x, nx, beta, c, nx),
     }
 }
 
@@ -765,8 +744,8 @@ fn p_ab<const NX: usize, const NU: usize>(
             for (o, &v) in right.iter_mut().zip(&p[..n * nx]) {
                 *o = dt * v;
             }
-            nn::<NX>((nx, n, nx), 1.0, &p[n * nx..], nx, &a[n..], nx, pa, nx);
-            nn::<NX>((nx, n, nu), 0.0, &p[n * nx..], nx, &b[n..], nx, pb, nx);
+            nn::<NX, NU, NX>((nx, n, nx), 1.0, &p[n * nx..], nx, &a[n..], nx, pa, nx);
+            nn::<NX, NU, NX>((nx, n, nu), 0.0, &p[n * nx..], nx, &b[n..], nx, pb, nx);
         }
         Blocks::SemiImplicit(dt) if NX > 0 => {
             let mut w = [0.0; MAX_STATE * MAX_LINKS];
@@ -776,12 +755,12 @@ fn p_ab<const NX: usize, const NU: usize>(
             let (left, right) = pa.split_at_mut(n * nx);
             left.copy_from_slice(&p[..n * nx]);
             right.fill(0.0);
-            nn::<NX>((nx, n, nx), 1.0, &w[..n * nx], nx, &a[n..], nx, pa, nx);
-            nn::<NX>((nx, n, nu), 0.0, &w[..n * nx], nx, &b[n..], nx, pb, nx);
+            nn::<NX, NU, NX>((nx, n, nx), 1.0, &w[..n * nx], nx, &a[n..], nx, pa, nx);
+            nn::<NX, NU, NX>((nx, n, nu), 0.0, &w[..n * nx], nx, &b[n..], nx, pb, nx);
         }
         _ => {
-            nn::<NX>((nx, nx, nx), 0.0, p, nx, a, nx, pa, nx);
-            nn::<NX>((nx, nx, nu), 0.0, p, nx, b, nx, pb, nx);
+            nn::<NX, NU, NX>((nx, nx, nx), 0.0, p, nx, a, nx, pa, nx);
+            nn::<NX, NU, NX>((nx, nx, nu), 0.0, p, nx, b, nx, pb, nx);
         }
     }
 }
@@ -815,8 +794,8 @@ fn ax_bu<const NX: usize, const NU: usize>(
                     yj[i] = s + xj[i] + xj[n + i] * dt;
                 }
             }
-            nn::<NX>((n, nx, q), beta, &a[n..], nx, x, nx, &mut y[n..], nx);
-            nn::<NX>((n, nu, q), 1.0, &b[n..], nx, u, nu, &mut y[n..], nx);
+            nn::<NX, NU, NX>((n, nx, q), beta, &a[n..], nx, x, nx, &mut y[n..], nx);
+            nn::<NX, NU, NX>((n, nu, q), 1.0, &b[n..], nx, u, nu, &mut y[n..], nx);
         }
         Blocks::SemiImplicit(dt) if NX > 0 => {
             for j in 0..q {
@@ -845,8 +824,8 @@ fn ax_bu<const NX: usize, const NU: usize>(
             }
         }
         _ => {
-            nn::<NX>((nx, nx, q), beta, a, nx, x, nx, y, nx);
-            nn::<NX>((nx, nu, q), 1.0, b, nx, u, nu, y, nx);
+            nn::<NX, NU, NX>((nx, nx, q), beta, a, nx, x, nx, y, nx);
+            nn::<NX, NU, NX>((nx, nu, q), 1.0, b, nx, u, nu, y, nx);
         }
     }
 }
@@ -1336,74 +1315,6 @@ mod tests {
                             ric.gu[r]
                         );
                     }
-                }
-            }
-        }
-    }
-
-    /// The AVX2 instance of the solve (crate::cpu) returns the bits of the
-    /// portable one: both fixed-size instances and the generic one (the
-    /// exact mode with a via-point), with each block structure, with and
-    /// without fixed torque components and regularisation.
-    #[cfg(target_arch = "x86_64")]
-    #[test]
-    fn avx2_instance_gives_the_portable_bits() {
-        if !std::arch::is_x86_feature_detected!("avx2") {
-            eprintln!("this CPU has no AVX2: only the portable instance runs here");
-            return;
-        }
-        let (mut rng, dt) = (StdRng::seed_from_u64(21), 0.01);
-        for (nx, nu) in [(4, 2), (10, 5), (6, 3)] {
-            let n = nx / 2;
-            for case in 0..12 {
-                let steps = 14;
-                let mut lq = random_lq(&mut rng, steps, nx, nu);
-                if case % 3 != 2 {
-                    // The fixed-size instances, where the blocks are used.
-                    terminal_only(&mut rng, &mut lq);
-                }
-                lq.blocks = match case % 3 {
-                    0 => Blocks::Euler(dt),
-                    1 => Blocks::SemiImplicit(dt),
-                    _ => Blocks::Full,
-                };
-                for t in 0..steps {
-                    let (a, b) = (&mut lq.a[t], &mut lq.b[t]);
-                    for i in 0..n {
-                        for j in 0..nx {
-                            a[(i, j)] = match lq.blocks {
-                                Blocks::Euler(_) => f64::from(i == j) + dt * f64::from(j == n + i),
-                                Blocks::SemiImplicit(_) => f64::from(i == j) + dt * a[(n + i, j)],
-                                Blocks::Full => a[(i, j)],
-                            };
-                        }
-                        for j in 0..nu {
-                            b[(i, j)] = match lq.blocks {
-                                Blocks::Euler(_) => 0.0,
-                                Blocks::SemiImplicit(_) => dt * b[(n + i, j)],
-                                Blocks::Full => b[(i, j)],
-                            };
-                        }
-                    }
-                }
-                assert!(lq.has_blocks(lq.blocks));
-                if case % 2 == 1 {
-                    fix_some_torques(&mut rng, &mut lq);
-                }
-                let delta = if case % 4 >= 2 { 0.7 } else { 0.0 };
-                let mut portable = Riccati::new(&lq);
-                portable.solve_portable(&lq, 1e6, delta).unwrap();
-                let mut avx2 = Riccati::new(&lq);
-                // SAFETY: AVX2 is present (checked above).
-                unsafe { avx2.solve_avx2(&lq, 1e6, delta) }.unwrap();
-                let label = format!("nx {nx} case {case} {:?}", lq.blocks);
-                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                for (name, x, y) in solutions(&avx2, &portable) {
-                    assert_eq!(bits(x), bits(y), "{label}: {name}");
-                }
-                for t in 0..steps {
-                    let (x, y) = (avx2.gain(t).as_slice(), portable.gain(t).as_slice());
-                    assert_eq!(bits(x), bits(y), "{label}: K_{t}");
                 }
             }
         }

@@ -61,6 +61,6 @@ impl Real for f64 {
     }
     #[inline]
     fn sin_cos(self) -> (Self, Self) {
-        crate::trig::sin_cos(self)
+        super::trig::sin_cos(self)
     }
 }

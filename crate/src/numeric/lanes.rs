@@ -28,11 +28,11 @@ pub trait Lane:
 {
     /// `v` in every lane.
     fn splat(v: f64) -> Self;
-    /// `(sin x, cos x)` lane by lane, by [`crate::trig::sin_cos`] for `f64`.
+    /// `(sin x, cos x)` lane by lane, by [`super::trig::sin_cos`] for `f64`.
     fn lane_sin_cos(self) -> (Self, Self);
 }
 
-impl<T: super::Real> Lane for T {
+impl<T: super::real::Real> Lane for T {
     #[inline(always)]
     fn splat(v: f64) -> Self {
         T::cst(v)
@@ -112,7 +112,7 @@ impl Lane for F64x2 {
     #[inline(always)]
     fn lane_sin_cos(self) -> (Self, Self) {
         let [a, b] = self.lanes();
-        let ((s0, c0), (s1, c1)) = (crate::trig::sin_cos(a), crate::trig::sin_cos(b));
+        let ((s0, c0), (s1, c1)) = (super::trig::sin_cos(a), super::trig::sin_cos(b));
         (F64x2::new(s0, s1), F64x2::new(c0, c1))
     }
 }
@@ -231,7 +231,10 @@ mod tests {
                     }
                 }
                 let (s, co) = F64x2::new(a, b).lane_sin_cos();
-                let ((s0, c0), (s1, c1)) = (crate::trig::sin_cos(a), crate::trig::sin_cos(b));
+                let ((s0, c0), (s1, c1)) = (
+                    crate::numeric::trig::sin_cos(a),
+                    crate::numeric::trig::sin_cos(b),
+                );
                 let ([s_0, s_1], [c_0, c_1]) = (s.lanes(), co.lanes());
                 for (x, y) in [(s_0, s0), (s_1, s1), (c_0, c0), (c_1, c1)] {
                     assert!(same(x, y), "sin_cos {a} {b}: {x} {y}");

@@ -8,13 +8,11 @@
 //! profile), natively it is glibc's `sin` and `cos` (or `sincos`, where LLVM
 //! pairs them). Their last bits differ, and on the ill-conditioned chain5
 //! that sent a solve in the page and the same solve in the command-line tool
-//! to different local optima (README, "Open-loop replay"). So every target
+//! to different local optima. So every target
 //! takes [`sin_cos`] below, and the page's wasm and the native build compute
-//! the same bits (BENCHMARKS.md, sixteenth session, checks every preset and
-//! solver). Natively it also costs less than glibc on this project's
-//! machines: 1.4–12 % fewer instructions and 0–13 % less time on the 2-link
-//! solves (same session). (The fourth session had measured it 2–6 % slower
-//! natively, on another machine and with the code of then.)
+//! the same bits (tests/page/parity.test.mjs checks every preset and
+//! solver). Natively it takes no more instructions than glibc's on the
+//! 2-link solves.
 //!
 //! Method (Cody & Waite 1980, "Software Manual for the Elementary
 //! Functions"): k = round(x · 2/π), r = x − k·π/2 with π/2 split into three

@@ -1,0 +1,128 @@
+// The size table of scripts/size_table.sh (which builds what this reads):
+// µs per iteration of SQP and DDP against the link count n, natively (the
+// release CLI's solve_ms) and in wasm (web/pkg's Session in headless
+// Chromium), minimum over the repeats, with each row's ratio t(n)/t(5).
+//   node scripts/size_table.mjs [repeats]
+// With SIZE_TABLE_PORTABLE=1 the native CLI also runs with
+// SPACETIME_PORTABLE=1 (its portable instance where the CPU has AVX2,
+// crate::cpu), alternated with the other runs, and a third table compares
+// the two.
+import { execFileSync } from "node:child_process";
+import fs from "node:fs";
+import os from "node:os";
+import path from "node:path";
+import { fileURLToPath } from "node:url";
+import { openInChromium } from "../tests/page/bench_chromium.mjs";
+
+const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "..");
+const repeats = Number(process.argv[2] ?? 5);
+if (!(Number.isInteger(repeats) && repeats >= 1)) throw new Error(`repeats must be a positive integer, got ${process.argv[2]}`);
+const cli = path.join(root, "target/release/spacetime");
+const links = [1, 2, 3, 4, 5, 6, 7, 8];
+const solvers = ["sqp", "ddp"];
+const steps = [200, 400];
+const withPortable = !!process.env.SIZE_TABLE_PORTABLE;
+
+// n links of 2/n m and 1 kg (uniform rods, as Chain::uniform), hanging to
+// upright in relative angles, T = 2 s, semi-implicit Euler.
+function problem(n, N) {
+  const length = 2 / n;
+  const link = { mass: 1, length, com: 0.5 * length, inertia: (length * length) / 12 };
+  const start = new Array(2 * n).fill(0);
+  const goal = new Array(2 * n).fill(0);
+  start[0] = -Math.PI / 2;
+  goal[0] = Math.PI / 2;
+  return {
+    chain: { links: Array.from({ length: n }, () => ({ ...link })) },
+    start, goal, horizon: 2, steps: N, integrator: "semi-implicit",
+  };
+}
+
+const dir = fs.mkdtempSync(path.join(os.tmpdir(), "size-table-"));
+function native(json, solver, portable = false) {
+  const file = path.join(dir, "p.json");
+  fs.writeFileSync(file, json);
+  const env = { ...process.env, SPACETIME_PORTABLE: portable ? "1" : "" };
+  let out;
+  try {
+    out = execFileSync(cli, ["solve", "--problem", file, "--solver", solver, "--json"], { env, stdio: ["ignore", "pipe", "ignore"] });
+  } catch (e) {
+    out = e.stdout; // a solve that ends unconverged exits 1 after printing its JSON
+  }
+  const r = JSON.parse(out.toString());
+  return { us: (1000 * r.solve_ms) / Math.max(1, r.iterations), iterations: r.iterations, status: r.status };
+}
+
+const { page, close } = await openInChromium(root, "tests/page/bench.html");
+async function chromium(json, solver) {
+  return page.evaluate(async ([json, solver]) => {
+    const wasm = await import("/web/pkg/spacetime.js");
+    const s = new wasm.Session(json, solver, "");
+    while (s.step()) { /* to the end */ }
+    const r = s.result();
+    s.free();
+    return { us: (1000 * r.solve_ms) / Math.max(1, r.iterations), iterations: r.iterations, status: r.status };
+  }, [json, solver]);
+}
+
+try {
+  await page.evaluate(() => window.warmUp());
+  const best = {}; // key -> {native, chromium, iterations}
+  const cases = [];
+  for (const N of steps) for (const solver of solvers) for (const n of links) cases.push({ N, solver, n });
+  for (let r = 0; r < repeats; r++) {
+    for (const c of cases) {
+      const json = JSON.stringify(problem(c.n, c.N));
+      const key = `${c.N}/${c.solver}/${c.n}`;
+      const b = (best[key] ??= { native: Infinity, chromium: Infinity, portable: Infinity });
+      const a = native(json, c.solver);
+      if (withPortable) b.portable = Math.min(b.portable, native(json, c.solver, true).us);
+      const w = await chromium(json, c.solver);
+      b.native = Math.min(b.native, a.us);
+      b.chromium = Math.min(b.chromium, w.us);
+      b.it = `${a.iterations}/${w.iterations}`;
+      b.status = a.status === w.status ? a.status : `${a.status}/${w.status}`;
+    }
+  }
+  const instance = execFileSync(cli, ["solve", "--task", "seed", "--solver", "sqp", "--json"]).toString();
+  console.log(`Minimum of ${repeats} runs, µs per iteration (native: release CLI${/"instance"\s*:\s*"(\w+)"/.exec(instance)?.[1] ? `, ${/"instance"\s*:\s*"(\w+)"/.exec(instance)[1]} instance` : ""}; Chromium: web/pkg).`);
+  const names = { native: "Native", chromium: "Chromium", portable: "Native, SPACETIME_PORTABLE=1" };
+  for (const where of withPortable ? ["native", "chromium", "portable"] : ["native", "chromium"]) {
+    for (const N of steps) {
+      console.log();
+      console.log(`${names[where]}, N = ${N}:`);
+      console.log();
+      console.log(`| n | ${links.join(" | ")} |`);
+      console.log(`|---|${links.map(() => "---|").join("")}`);
+      for (const solver of solvers) {
+        const t = links.map((n) => best[`${N}/${solver}/${n}`][where]);
+        console.log(`| ${solver.toUpperCase()} µs/it | ${t.map((v) => v.toFixed(0)).join(" | ")} |`);
+        console.log(`| ${solver.toUpperCase()} t(n)/t(5) | ${t.map((v) => (v / t[4]).toFixed(2)).join(" | ")} |`);
+      }
+    }
+  }
+  if (withPortable) {
+    for (const N of steps) {
+      console.log();
+      console.log(`Portable / native time, N = ${N}:`);
+      console.log();
+      console.log(`| n | ${links.join(" | ")} |`);
+      console.log(`|---|${links.map(() => "---|").join("")}`);
+      for (const solver of solvers) {
+        const r = links.map((n) => { const b = best[`${N}/${solver}/${n}`]; return b.portable / b.native; });
+        console.log(`| ${solver.toUpperCase()} | ${r.map((v) => v.toFixed(2)).join(" | ")} |`);
+      }
+    }
+  }
+  console.log();
+  console.log("Iterations (native/Chromium) and status:");
+  console.log();
+  console.log(`| N / solver | ${links.join(" | ")} |`);
+  console.log(`|---|${links.map(() => "---|").join("")}`);
+  for (const N of steps) for (const solver of solvers) {
+    console.log(`| ${N} ${solver} | ${links.map((n) => { const b = best[`${N}/${solver}/${n}`]; return `${b.it} ${b.status}`; }).join(" | ")} |`);
+  }
+} finally {
+  await close();
+  fs.rmSync(dir, { recursive: true, force: true });
+}
