@@ -309,6 +309,49 @@ pub fn semi_tn<const NX: usize, const P: usize>(
     }
 }
 
+/// [`semi_tn`] with run-time sizes (nx, p) = (2n, P), for the generic
+/// sweeps: the same operations in the same order, so the same bits as the
+/// fixed-size instance.
+#[allow(clippy::too_many_arguments)]
+pub fn semi_tn_dyn(
+    (nx, p): (usize, usize),
+    dt: f64,
+    m: &[f64],
+    identity: bool,
+    x: &[f64],
+    ldx: usize,
+    q: usize,
+    beta: f64,
+    c: &mut [f64],
+    ldc: usize,
+) {
+    const CAP: usize = 2 * super::MAX_LINKS;
+    let n = nx / 2;
+    let mut mt = [[0.0; CAP]; CAP];
+    for i in 0..p {
+        let col = &m[i * nx + n..(i + 1) * nx];
+        for (row, &v) in mt.iter_mut().zip(col) {
+            row[i] = v;
+        }
+    }
+    for j in 0..q {
+        let xj = &x[j * ldx..j * ldx + nx];
+        let mut acc = [0.0; CAP];
+        if identity {
+            acc[..n].copy_from_slice(&xj[..n]);
+        }
+        for (k, row) in mt[..n].iter().enumerate() {
+            let yk = xj[n + k] + dt * xj[k];
+            for (s, &mki) in acc[..p].iter_mut().zip(row) {
+                *s += mki * yk;
+            }
+        }
+        for (cij, &s) in c[j * ldc..j * ldc + p].iter_mut().zip(&acc[..p]) {
+            *cij = if beta == 0.0 { s } else { beta * *cij + s };
+        }
+    }
+}
+
 /// Whether `a` (2n × 2n) and `b` (2n × n_u) have the top rows of a
 /// semi-implicit Euler step exactly as diff::step computes them:
 /// A_q = [I 0] + dt·A_v and B_q = dt·B_v entry by entry, in floating point.
@@ -778,6 +821,38 @@ mod tests {
                             let args = (beta, &a[..], lda, &b[..], ldb, &mut slow[..], ldc);
                             gemm_nn_r::<0>(r, k, q, args);
                             assert!(same_bits(&fast, &slow), "nn r={r} k={k} q={q} beta={beta}");
+                        }
+                    }
+                }
+                // The semi-implicit product at run-time sizes against the
+                // fixed-size one.
+                for q in [1, 3] {
+                    for beta in [0.0, 0.5] {
+                        let dt = rng.gen_range(0.001..0.1);
+                        let m = fill(NX * NX, &mut rng);
+                        let (ldx, ldc) = (NX + 1, NX + 2);
+                        let x = fill(ldx * q, &mut rng);
+                        let c0 = fill(ldc * q, &mut rng);
+                        for identity in [true, false] {
+                            let (mut fast, mut slow) = (c0.clone(), c0.clone());
+                            semi_tn::<NX, NX>(dt, &m, identity, &x, ldx, q, beta, &mut fast, ldc);
+                            semi_tn_dyn(
+                                (NX, NX),
+                                dt,
+                                &m,
+                                identity,
+                                &x,
+                                ldx,
+                                q,
+                                beta,
+                                &mut slow,
+                                ldc,
+                            );
+                            assert!(same_bits(&fast, &slow), "semi n={n} q={q} beta={beta}");
+                            let (mut fast, mut slow) = (c0.clone(), c0.clone());
+                            semi_tn::<NX, N>(dt, &m, false, &x, ldx, q, beta, &mut fast, ldc);
+                            semi_tn_dyn((NX, N), dt, &m, false, &x, ldx, q, beta, &mut slow, ldc);
+                            assert!(same_bits(&fast, &slow), "semi B n={n} q={q} beta={beta}");
                         }
                     }
                 }

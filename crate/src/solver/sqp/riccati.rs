@@ -69,7 +69,7 @@
 use crate::model::{MAX_LINKS, MAX_STATE};
 use crate::solver::linalg::{
     cholesky, cholesky_sized, cholesky_solve, cholesky_solve_columns, euler_tn, is_euler,
-    is_semi_implicit, nn, semi_tn, tn,
+    is_semi_implicit, nn, semi_tn, semi_tn_dyn, tn,
 };
 use nalgebra::DMatrix;
 
@@ -664,8 +664,8 @@ impl Riccati {
 }
 
 /// C = β C + B_tᵀ X (B n_x × n_u, X n_x × q, both with leading dimension
-/// n_x; C n_u × q, `ldc`). With the explicit-Euler blocks (B = [0; ∗],
-/// fixed sizes only) the product runs over the q̇ rows only: the sum the
+/// n_x; C n_u × q, `ldc`). With the explicit-Euler blocks (B = [0; ∗])
+/// the product runs over the q̇ rows only: the sum the
 /// full product forms, less its exact zeros; with the semi-implicit ones
 /// it is B_vᵀ(X_v + dt X_q). `(nx, nu, q)` come from the caller's
 /// compile-time sizes, so the kernels' dimensions fold.
@@ -681,20 +681,24 @@ fn bt_x<const NX: usize, const NU: usize>(
     ldc: usize,
 ) {
     match blocks {
-        Blocks::Euler(_) if NX > 0 => {
+        Blocks::Euler(_) => {
             let n = nx / 2;
             tn::<NX, NU, NX>((n, nu, q), 1.0, &b[n..], nx, &x[n..], nx, beta, c, ldc);
         }
         Blocks::SemiImplicit(dt) if NX > 0 => {
             semi_tn::<NX, NU>(dt, b, false, x, nx, q, beta, c, ldc);
         }
+        Blocks::SemiImplicit(dt) => {
+            semi_tn_dyn((nx, nu), dt, b, false, x, nx, q, beta, c, ldc);
+        }
         _ => tn::<NX, NU, NX>((nx, nu, q), 1.0, b, nx, x, nx, beta, c, ldc),
     }
 }
 
 /// C = β C + A_tᵀ X (X and C n_x × q, leading dimension n_x): [`euler_tn`]
-/// or [`semi_tn`] with the integrator's blocks (fixed sizes only), else the
-/// full product; `nx` from the caller's compile-time sizes, as in [`bt_x`].
+/// or [`semi_tn`] with the integrator's blocks (the full product, the same
+/// bits as `euler_tn`, for explicit Euler at run-time sizes), else the full
+/// product; `nx` from the caller's compile-time sizes, as in [`bt_x`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn at_x<const NX: usize, const NU: usize>(
@@ -710,6 +714,9 @@ fn at_x<const NX: usize, const NU: usize>(
         Blocks::Euler(dt) if NX > 0 => euler_tn::<NX>(dt, a, x, nx, q, beta, c, nx),
         Blocks::SemiImplicit(dt) if NX > 0 => {
             semi_tn::<NX, NX>(dt, a, true, x, nx, q, beta, c, nx);
+        }
+        Blocks::SemiImplicit(dt) => {
+            semi_tn_dyn((nx, nx), dt, a, true, x, nx, q, beta, c, nx);
         }
         _ => tn::<NX, NU, NX>((nx, nx, q), 1.0, a, nx, x, nx, beta, c, nx),
     }
@@ -738,7 +745,7 @@ fn p_ab<const NX: usize, const NU: usize>(
 ) {
     let n = nx / 2;
     match blocks {
-        Blocks::Euler(dt) if NX > 0 => {
+        Blocks::Euler(dt) => {
             let (left, right) = pa.split_at_mut(n * nx);
             left.copy_from_slice(&p[..n * nx]);
             for (o, &v) in right.iter_mut().zip(&p[..n * nx]) {
@@ -747,7 +754,7 @@ fn p_ab<const NX: usize, const NU: usize>(
             nn::<NX, NU, NX>((nx, n, nx), 1.0, &p[n * nx..], nx, &a[n..], nx, pa, nx);
             nn::<NX, NU, NX>((nx, n, nu), 0.0, &p[n * nx..], nx, &b[n..], nx, pb, nx);
         }
-        Blocks::SemiImplicit(dt) if NX > 0 => {
+        Blocks::SemiImplicit(dt) => {
             let mut w = [0.0; MAX_STATE * MAX_LINKS];
             for (i, wi) in w[..n * nx].iter_mut().enumerate() {
                 *wi = p[n * nx + i] + dt * p[i];
@@ -767,7 +774,7 @@ fn p_ab<const NX: usize, const NU: usize>(
 
 /// Y = β Y + A X + B U (A n_x × n_x, B n_x × n_u, X n_x × q, U n_u × q, all
 /// with leading dimension their row count). With the explicit-Euler blocks
-/// (fixed sizes only) the q rows are β Y_q + X_q + dt X_q̇, the very sum
+/// the q rows are β Y_q + X_q + dt X_q̇, the very sum
 /// the full products form (their other terms are exact zeros, which the
 /// fixed-size axpy loop of `gemm_nn` adds without changing a value), and
 /// only the q̇ rows are full products. With the semi-implicit ones the q̇
@@ -786,7 +793,7 @@ fn ax_bu<const NX: usize, const NU: usize>(
 ) {
     let n = nx / 2;
     match blocks {
-        Blocks::Euler(dt) if NX > 0 => {
+        Blocks::Euler(dt) => {
             for j in 0..q {
                 let (xj, yj) = (&x[j * nx..(j + 1) * nx], &mut y[j * nx..(j + 1) * nx]);
                 for i in 0..n {
@@ -797,7 +804,7 @@ fn ax_bu<const NX: usize, const NU: usize>(
             nn::<NX, NU, NX>((n, nx, q), beta, &a[n..], nx, x, nx, &mut y[n..], nx);
             nn::<NX, NU, NX>((n, nu, q), 1.0, &b[n..], nx, u, nu, &mut y[n..], nx);
         }
-        Blocks::SemiImplicit(dt) if NX > 0 => {
+        Blocks::SemiImplicit(dt) => {
             for j in 0..q {
                 let (xj, uj) = (&x[j * nx..(j + 1) * nx], &u[j * nu..(j + 1) * nu]);
                 let mut z = [0.0; MAX_LINKS];
