@@ -3,13 +3,13 @@
 //! least effort J = Σ u_tᵀ u_t.
 //!
 //! * [`model`]: the chain, its recursive dynamics and integrators;
+//! * [`numeric`]: scalars, duals, lanes, trig, the dense kernels and the
+//!   one map from a link count to the kernels' sizes;
 //! * [`diff`]: derivatives by forward-mode automatic differentiation;
 //! * [`problem`] and [`presets`]: the optimal-control problem;
 //! * [`solver`]: PD guess, DDP/iLQR, adjoint, SQP and the KKT check;
 //! * [`json`]: settings from JSON as overlays on their defaults;
 //! * [`clock`]: the wall clock (web-sys `performance.now()` in wasm);
-//! * [`cpu`]: the AVX2 or portable instance of the hot loops, chosen at run time;
-//! * [`trig`]: sin and cos with one argument reduction (the same bits natively and in wasm);
 //! * [`online`]: model-predictive control, and (`--features rapier`)
 //!   [`world`], the chain in an independent physics engine.
 // Index loops mirror the subscripts of the maths they implement (M_ij,
@@ -17,17 +17,16 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod clock;
-pub mod cpu;
 pub mod diff;
 pub mod error;
 pub mod export;
 pub mod json;
 pub mod model;
+pub mod numeric;
 pub mod online;
 pub mod presets;
 pub mod problem;
 pub mod solver;
-pub mod trig;
 #[cfg(feature = "rapier")]
 pub mod world;
 

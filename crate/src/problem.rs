@@ -459,7 +459,7 @@ impl Ocp {
             for u in us.chunks_exact(nu) {
                 j += self.effort(u);
             }
-            if !crate::solver::linalg::all_finite(&xs[..self.steps * nx]) {
+            if !crate::numeric::dense::all_finite(&xs[..self.steps * nx]) {
                 return f64::NAN;
             }
             return j + self.terminal_cost(&xs[self.steps * nx..]);

@@ -3,21 +3,14 @@
 //   BENCH_ONLY=seed,chain5/ddp node tests/page/bench.mjs 5   (a subset: task or task/solver)
 // Native figures are the CLI's solve_ms (release build), wasm figures include
 // constructing the Session (validation and the PD guess, well under 1 ms).
-// Native and wasm take different sin/cos (glibc; crate::trig in wasm), so
-// their iterates can part in the last bits, and on chain5 (the ill-
-// conditioned preset) their paths: the table gives both iteration counts.
+// Native and wasm give the same bits (tests/page/parity.test.mjs); the table
+// still gives both iteration counts, which would show a parting.
 //
-// Natively the SQP's hot loops take their AVX2 instance where the CPU has it
-// (crate::cpu); wasm has 128-bit vectors only. So native runs twice: as the
-// CLI chooses ("native", its instance named in the header) and with
-// SPACETIME_PORTABLE=1 ("portable", the SSE2 instance, the same 128-bit width
-// as wasm's simd128). Both give the same bits.
-//
-// The four are alternated run by run (native, portable, Node, Chromium, the
-// order rotating each round), and the ratio columns are medians of the ratios
-// within a round: this shared machine's speed moves by up to 2.3x within
-// minutes (BENCHMARKS.md, eleventh session), and passes of one kind after
-// another had given ratios from 0.8 to 2.2 for code that had not changed.
+// The three are alternated run by run (native, Node, Chromium, the order
+// rotating each round), and the ratio columns are medians of the ratios
+// within a round: this shared machine's speed moves by up to 2x within
+// minutes, so passes of one kind after another would compare machine states
+// rather than code.
 import { execFileSync } from "node:child_process";
 import fs from "node:fs";
 import path from "node:path";
@@ -65,15 +58,15 @@ function nativeArgs(c) {
   return { args, file };
 }
 
-function nativeOnce(args, env) {
+function nativeOnce(args) {
   let out;
   try {
-    out = execFileSync(cli, args, { env: { ...process.env, ...env } }).toString();
+    out = execFileSync(cli, args).toString();
   } catch (e) {
     out = e.stdout.toString();
   }
   const r = JSON.parse(out.trim().split("\n").pop());
-  return { ms: r.solve_ms, per_iteration: r.solve_ms / Math.max(1, r.iterations), status: r.status, iterations: r.iterations, cost: r.cost, instance: r.instance };
+  return { ms: r.solve_ms, per_iteration: r.solve_ms / Math.max(1, r.iterations), status: r.status, iterations: r.iterations, cost: r.cost };
 }
 
 const wasm = await import(path.join(root, "web/pkg/spacetime.js"));
@@ -86,13 +79,12 @@ try {
   for (const c of cases) {
     const { args, file } = nativeArgs(c);
     const kinds = {
-      native: async () => nativeOnce(args, { SPACETIME_PORTABLE: "" }),
-      portable: async () => nativeOnce(args, { SPACETIME_PORTABLE: "1" }),
+      native: async () => nativeOnce(args),
       node: async () => timeCase(wasm, c),
       chromium: () => chrome.page.evaluate((x) => window.timeCase(x), c),
     };
     const names = Object.keys(kinds);
-    const runs = { native: [], portable: [], node: [], chromium: [] };
+    const runs = { native: [], node: [], chromium: [] };
     for (let r = 0; r < repeats; r++) {
       for (let j = 0; j < names.length; j++) {
         const k = names[(r + j) % names.length];
@@ -112,14 +104,13 @@ const cell = (rs) => {
   return `${f(median(ms))} (${Math.min(...ms).toFixed(2)}–${Math.max(...ms).toFixed(2)})`;
 };
 const paired = (rs, base) => median(rs.map((x, i) => x.ms / base[i].ms)).toFixed(2);
-const instance = rows[0]?.runs.native[0]?.instance ?? "?";
-console.log(`wasm vs native (instance: ${instance}) and native portable, ${repeats} rounds (native, portable, Node, Chromium alternated), median ms (min–max); ratios: median over the rounds of the ratio within a round; ${new Date().toISOString()}`);
-console.log("| case | status | iterations (native / wasm) | native ms | portable ms | node ms | chromium ms | node/native | chromium/native | chromium/portable | chromium ms/iteration |");
-console.log("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+console.log(`wasm vs native, ${repeats} rounds (native, Node, Chromium alternated), median ms (min–max); ratios: median over the rounds of the ratio within a round`);
+console.log("| case | status | iterations (native / wasm) | native ms | node ms | chromium ms | node/native | chromium/native | chromium ms/iteration |");
+console.log("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
 for (const { c, runs } of rows) {
   const name = `${c.task}${c.steps ? `(N=${c.steps})` : ""}/${c.integrator ?? "euler"}/${c.solver}`;
   const n = runs.native, b = runs.chromium;
   const last = b[b.length - 1];
   const perIter = median(b.map((x) => x.per_iteration));
-  console.log(`| ${name} | ${last.status} | ${n[n.length - 1].iterations} / ${last.iterations} | ${cell(n)} | ${cell(runs.portable)} | ${cell(runs.node)} | ${cell(b)} | ${paired(runs.node, n)} | ${paired(b, n)} | ${paired(b, runs.portable)} | ${perIter.toFixed(3)} |`);
+  console.log(`| ${name} | ${last.status} | ${n[n.length - 1].iterations} / ${last.iterations} | ${cell(n)} | ${cell(runs.node)} | ${cell(b)} | ${paired(runs.node, n)} | ${paired(b, n)} | ${perIter.toFixed(3)} |`);
 }

@@ -125,8 +125,8 @@ mod cli {
     }
 
     /// The result's [`Summary`](spacetime::solver::Summary) with what only
-    /// the CLI knows: the task, the integrator, the open-loop error, the
-    /// iteration rate and the instance of the hot loops that ran.
+    /// the CLI knows: the task, the integrator, the open-loop error and the
+    /// iteration rate.
     fn summary(task: &str, ocp: &Ocp, r: &SolveResult) -> serde_json::Value {
         let mut v = serde_json::to_value(&r.summary).expect("a summary is plain data");
         let extra = json!({
@@ -134,7 +134,6 @@ mod cli {
             "integrator": ocp.model.integrator.name(),
             "open_loop_terminal_error": open_loop_error(ocp, r),
             "iterations_per_s": if r.solve_ms > 0.0 { r.iterations as f64 / (r.solve_ms * 1e-3) } else { 0.0 },
-            "instance": spacetime::cpu::instance(),
         });
         if let (Some(v), serde_json::Value::Object(extra)) = (v.as_object_mut(), extra) {
             v.extend(extra);

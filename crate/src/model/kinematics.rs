@@ -8,8 +8,8 @@
 
 use super::chain::{Chain, MAX_LINKS};
 use super::dynamics::end_effector;
-use crate::diff::Dual;
 use crate::error::FieldError;
+use crate::numeric::dual::Dual;
 
 /// [`inverse_kinematics`] after checking its input: one finite angle per
 /// link in `q0`, and a finite target.

@@ -16,7 +16,6 @@ pub mod augmented;
 pub mod ddp;
 pub mod driver;
 pub mod kkt;
-pub(crate) mod linalg;
 pub mod method;
 pub mod multistart;
 pub mod pd;

@@ -7,23 +7,27 @@
 //! Blocks are given as a slice plus a leading dimension `ld` (the distance
 //! between columns), so that a block of a `DMatrix` (column-major) is its
 //! `as_slice()` with `ld = nrows`. The loops run over contiguous columns:
-//! with the dimensions of the backward pass (2–24) indexing a `DMatrix`
-//! element by element cost more than the arithmetic (profile of seed:
-//! 55 % of a DDP solve in the backward pass before these kernels).
+//! with the dimensions of the backward pass (2–32) indexing a `DMatrix`
+//! element by element costs more than the arithmetic.
+//!
+//! Each product has one entry for callers whose dimensions are known only at
+//! run time ([`gemm_tn`], [`gemm_nn`]) and one for the fixed-size sweeps
+//! ([`tn`], [`nn`]), which take the sweep's sizes (state NX, control NU,
+//! augmented state NZ, from `crate::links!`) as constants: a dimension equal
+//! to one of them selects the kernel of that constant size, whose loops have
+//! constant trip counts and unroll. All of them give the bits of the plain
+//! loops (tested); in wasm the fixed-size ones run as two-lane vectors
+//! ([`pairs`]), natively as scalar loops that LLVM vectorises.
 
 use nalgebra::DMatrix;
 
 mod pairs;
 
 /// C = β C + α Aᵀ B: A is k × p (`lda`), B is k × q (`ldb`), C is p × q
-/// (`ldc`). Each entry is a dot product of two contiguous columns.
-///
-/// The dot length k is the state dimension 2n in every call of the DDP
-/// backward pass, and 2n or n in the SQP's; for the common sizes it is a
-/// compile-time constant, so that the dot products are unrolled instead of
-/// looping a handful of times each (callgrind, DDP on seed: the loop
-/// overhead exceeded the arithmetic).
+/// (`ldc`). Each entry is a dot product of two contiguous columns. For
+/// dimensions known at run time only; see [`tn`].
 #[allow(clippy::too_many_arguments)]
+#[inline(never)]
 pub fn gemm_tn(
     (k, p, q): (usize, usize, usize),
     alpha: f64,
@@ -35,17 +39,17 @@ pub fn gemm_tn(
     c: &mut [f64],
     ldc: usize,
 ) {
-    gemm_tn_inlined((k, p, q), alpha, a, lda, b, ldb, beta, c, ldc)
+    gemm_tn_k::<0>(k, p, q, (alpha, a, lda, b, ldb, beta, c, ldc))
 }
 
-/// [`gemm_tn`] inlined into its caller: where the caller's dimensions are
-/// compile-time constants (the fixed-size sweeps of DDP and the SQP) the
-/// dispatch folds and the loops unroll (callgrind, DDP: seed −12 %,
-/// swingup2 −8.5 %). Inlined everywhere it added 30 KB to the page's
-/// gzipped wasm, so the generic callers keep the out-of-line [`gemm_tn`].
+/// [`gemm_tn`] in a fixed-size sweep with state dimension `NX`, control
+/// dimension `NU` and augmented dimension `NZ` (all > 0; `NX` = 0 means a
+/// generic sweep and calls [`gemm_tn`]). Inlined: k and p equal to those
+/// constants select [`gemm_tn_kp`] (q > 1) or the dot products of length k
+/// ([`gemm_tn_k`]).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub fn gemm_tn_inlined(
+pub fn tn<const NX: usize, const NU: usize, const NZ: usize>(
     (k, p, q): (usize, usize, usize),
     alpha: f64,
     a: &[f64],
@@ -56,35 +60,38 @@ pub fn gemm_tn_inlined(
     c: &mut [f64],
     ldc: usize,
 ) {
+    if NX == 0 {
+        return gemm_tn((k, p, q), alpha, a, lda, b, ldb, beta, c, ldc);
+    }
     let args = (alpha, a, lda, b, ldb, beta, c, ldc);
+    macro_rules! kp {
+        ($K:ident, $P:ident) => {
+            if $K * $P > 0 && k == $K && p == $P {
+                return gemm_tn_kp_sized::<$K, $P>(q, args);
+            }
+        };
+    }
     if q > 1 {
-        // The (k, p) of the fixed-size sweeps (2- and 5-link chains). The
-        // 5-link kernels are out of line: inlined at each of the sweeps'
-        // call sites they added 20 KB to the page's gzipped wasm, and a call
-        // is noise against their 125–500 multiply-adds per column (callgrind,
-        // chain5 SQP: +1 %); the 2-link ones stay inlined (seed DDP: +5 %
-        // out of line).
-        match (k, p) {
-            (10, 10) => return gemm_tn_kp_outlined::<10, 10>(q, args),
-            (10, 5) => return gemm_tn_kp_outlined::<10, 5>(q, args),
-            (5, 10) => return gemm_tn_kp_outlined::<5, 10>(q, args),
-            (5, 5) => return gemm_tn_kp_outlined::<5, 5>(q, args),
-            (4, 4) => return gemm_tn_kp::<4, 4>(q, args),
-            (4, 2) => return gemm_tn_kp::<4, 2>(q, args),
-            (2, 4) => return gemm_tn_kp::<2, 4>(q, args),
-            (2, 2) => return gemm_tn_kp::<2, 2>(q, args),
-            _ => {}
-        }
+        kp!(NX, NX);
+        kp!(NX, NU);
+        kp!(NU, NX);
+        kp!(NU, NU);
+        kp!(NZ, NZ);
+        kp!(NZ, NU);
+        kp!(NX, NZ);
+        kp!(NZ, NX);
     }
-    match k {
-        2 => gemm_tn_k::<2>(k, p, q, args),
-        4 => gemm_tn_k::<4>(k, p, q, args),
-        5 => gemm_tn_k::<5>(k, p, q, args),
-        6 => gemm_tn_k::<6>(k, p, q, args),
-        8 => gemm_tn_k::<8>(k, p, q, args),
-        10 => gemm_tn_k::<10>(k, p, q, args),
-        _ => gemm_tn_k::<0>(k, p, q, args),
+    macro_rules! dot {
+        ($K:ident) => {
+            if $K > 0 && k == $K {
+                return gemm_tn_k_sized::<$K>(k, p, q, args);
+            }
+        };
     }
+    dot!(NX);
+    dot!(NU);
+    dot!(NZ);
+    gemm_tn_k::<0>(k, p, q, args)
 }
 
 type TnArgs<'a> = (
@@ -98,50 +105,47 @@ type TnArgs<'a> = (
     usize,
 );
 
-/// [`gemm_tn_kp`], not inlined (see [`gemm_tn_inlined`]); in its AVX2
-/// instance where the CPU has it (crate::cpu: the same bits), since being
-/// out of line it does not inherit the instance of its caller.
+/// [`gemm_tn_kp`] inlined into the sweep for products of at most 16
+/// multiply-adds per column of C, out of line above; in wasm always out of
+/// line. Inlined at each call site of the sweeps of every link count, the
+/// products would multiply the page's wasm for a call that is small against
+/// their work; out of line, the sweeps of DDP and the SQP share one instance
+/// per size.
+#[inline(always)]
+fn gemm_tn_kp_sized<const K: usize, const P: usize>(q: usize, args: TnArgs) {
+    if K * P <= 16 && cfg!(not(target_arch = "wasm32")) {
+        gemm_tn_kp::<K, P>(q, args)
+    } else {
+        gemm_tn_kp_outlined::<K, P>(q, args)
+    }
+}
+
+/// [`gemm_tn_kp`], not inlined.
 #[inline(never)]
 fn gemm_tn_kp_outlined<const K: usize, const P: usize>(q: usize, args: TnArgs) {
-    #[cfg(target_arch = "x86_64")]
-    if crate::cpu::avx2() {
-        // SAFETY: the CPU has AVX2, checked at run time by cpu::avx2.
-        return unsafe { gemm_tn_kp_avx2::<K, P>(q, args) };
-    }
     gemm_tn_kp::<K, P>(q, args)
 }
 
-/// [`gemm_tn_kp`] compiled with AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn gemm_tn_kp_avx2<const K: usize, const P: usize>(q: usize, args: TnArgs) {
-    gemm_tn_kp::<K, P>(q, args)
-}
-
-/// [`gemm_tn`] with k = `K` and p = `P` fixed, for q > 1: in wasm for even
-/// p the two-lane kernel of [`pairs`] (the same bits), else
-/// [`gemm_tn_kp_scalar`].
+/// [`gemm_tn`] with k = `K` and p = `P` fixed, for q > 1: in wasm the
+/// two-lane kernel of [`pairs`], natively [`gemm_tn_kp_scalar`] (the same
+/// bits).
 #[inline(always)]
 fn gemm_tn_kp<const K: usize, const P: usize>(q: usize, args: TnArgs) {
     #[cfg(target_arch = "wasm32")]
-    match P {
-        10 => return pairs::gemm_tn_kp::<K, 5>(q, args),
-        4 => return pairs::gemm_tn_kp::<K, 2>(q, args),
-        2 => return pairs::gemm_tn_kp::<K, 1>(q, args),
-        _ => {}
-    }
+    return pairs::gemm_tn_kp::<K, P>(q, args);
+    #[cfg(not(target_arch = "wasm32"))]
     gemm_tn_kp_scalar::<K, P>(q, args)
 }
 
-/// [`gemm_tn_kp`] in scalar loops: A is transposed
-/// once into registers-sized scratch so that every column of C is a sum of
-/// contiguous axpys, accumulated in a local array the compiler keeps in
-/// (vector) registers. Each entry is still Σ_k A[k, i] B[k, j] added in
-/// order k = 0, 1, … from −0.0, exactly as the dot product of
-/// [`gemm_tn_k`] (`Sum for f64` folds from −0.0), so the results are the
-/// same to the bit; only the order in which entries are computed changes.
-/// The dot products are sequential chains of dependent additions that do
-/// not vectorise; callgrind, chain5 SQP (20 iterations): see BENCHMARKS.md.
+/// [`gemm_tn_kp`] in scalar loops: A is transposed once into
+/// register-sized scratch so that every column of C is a sum of contiguous
+/// axpys, accumulated in a local array the compiler keeps in (vector)
+/// registers. Each entry is still Σ_k A[k, i] B[k, j] added in order
+/// k = 0, 1, … from −0.0, exactly as the dot product of [`gemm_tn_k`]
+/// (`Sum for f64` folds from −0.0), so the results are the same to the bit;
+/// only the order in which entries are computed changes. The dot products
+/// are sequential chains of dependent additions that do not vectorise.
+#[cfg_attr(target_arch = "wasm32", allow(dead_code))]
 #[inline(always)]
 fn gemm_tn_kp_scalar<const K: usize, const P: usize>(
     q: usize,
@@ -188,10 +192,12 @@ fn gemm_tn_kp_scalar<const K: usize, const P: usize>(
 /// the same order: its terms before the identity (or dt) one are exact
 /// zeros and the ones after it in the top block too, so starting from X_i
 /// (or dt X_i) and adding the bottom block's terms gives the same bits
-/// (tested). Half the multiply-adds of the full product. In wasm, for 2 and
-/// 5 links, the two-lane kernel of [`pairs`] (the same bits).
+/// (tested). Half the multiply-adds of the full product. In wasm the
+/// two-lane kernel of [`pairs`] (the same bits), out of line (see
+/// [`gemm_tn_kp_sized`]).
 #[allow(clippy::too_many_arguments)]
-#[inline(always)]
+#[cfg_attr(target_arch = "wasm32", inline(never))]
+#[cfg_attr(not(target_arch = "wasm32"), inline(always))]
 pub fn euler_tn<const NX: usize>(
     dt: f64,
     a: &[f64],
@@ -203,11 +209,25 @@ pub fn euler_tn<const NX: usize>(
     ldc: usize,
 ) {
     #[cfg(target_arch = "wasm32")]
-    match NX {
-        10 => return pairs::euler_tn::<NX, 5>(dt, a, x, ldx, q, beta, c, ldc),
-        4 => return pairs::euler_tn::<NX, 2>(dt, a, x, ldx, q, beta, c, ldc),
-        _ => {}
-    }
+    return pairs::euler_tn::<NX>(dt, a, x, ldx, q, beta, c, ldc);
+    #[cfg(not(target_arch = "wasm32"))]
+    euler_tn_scalar::<NX>(dt, a, x, ldx, q, beta, c, ldc)
+}
+
+/// [`euler_tn`] in scalar loops.
+#[allow(clippy::too_many_arguments)]
+#[cfg_attr(target_arch = "wasm32", allow(dead_code))]
+#[inline(always)]
+fn euler_tn_scalar<const NX: usize>(
+    dt: f64,
+    a: &[f64],
+    x: &[f64],
+    ldx: usize,
+    q: usize,
+    beta: f64,
+    c: &mut [f64],
+    ldc: usize,
+) {
     let n = NX / 2;
     let at = bottom_rows_transposed::<NX, NX>(a);
     for j in 0..q {
@@ -255,9 +275,11 @@ fn store_column<const P: usize>(c: &mut [f64], acc: [f64; P], beta: f64) {
 /// has E = 0 (P = n_u). Then Mᵀ X = Eᵀ X_q + M_vᵀ (X_v + dt X_q): n terms
 /// per entry instead of 2n. X is NX × q (`ldx`), C P × q (`ldc`). The sums
 /// are not those of the full product (M_q entered it already rounded), so
-/// the result agrees with it to rounding, not to the bit (tested).
+/// the result agrees with it to rounding, not to the bit (tested). Out of
+/// line in wasm (see [`gemm_tn_kp_sized`]).
 #[allow(clippy::too_many_arguments)]
-#[inline(always)]
+#[cfg_attr(target_arch = "wasm32", inline(never))]
+#[cfg_attr(not(target_arch = "wasm32"), inline(always))]
 pub fn semi_tn<const NX: usize, const P: usize>(
     dt: f64,
     m: &[f64],
@@ -284,6 +306,49 @@ pub fn semi_tn<const NX: usize, const P: usize>(
             }
         }
         store_column(&mut c[j * ldc..j * ldc + P], acc, beta);
+    }
+}
+
+/// [`semi_tn`] with run-time sizes (nx, p) = (2n, P), for the generic
+/// sweeps: the same operations in the same order, so the same bits as the
+/// fixed-size instance.
+#[allow(clippy::too_many_arguments)]
+pub fn semi_tn_dyn(
+    (nx, p): (usize, usize),
+    dt: f64,
+    m: &[f64],
+    identity: bool,
+    x: &[f64],
+    ldx: usize,
+    q: usize,
+    beta: f64,
+    c: &mut [f64],
+    ldc: usize,
+) {
+    const CAP: usize = 2 * super::MAX_LINKS;
+    let n = nx / 2;
+    let mut mt = [[0.0; CAP]; CAP];
+    for i in 0..p {
+        let col = &m[i * nx + n..(i + 1) * nx];
+        for (row, &v) in mt.iter_mut().zip(col) {
+            row[i] = v;
+        }
+    }
+    for j in 0..q {
+        let xj = &x[j * ldx..j * ldx + nx];
+        let mut acc = [0.0; CAP];
+        if identity {
+            acc[..n].copy_from_slice(&xj[..n]);
+        }
+        for (k, row) in mt[..n].iter().enumerate() {
+            let yk = xj[n + k] + dt * xj[k];
+            for (s, &mki) in acc[..p].iter_mut().zip(row) {
+                *s += mki * yk;
+            }
+        }
+        for (cij, &s) in c[j * ldc..j * ldc + p].iter_mut().zip(&acc[..p]) {
+            *cij = if beta == 0.0 { s } else { beta * *cij + s };
+        }
     }
 }
 
@@ -345,6 +410,22 @@ pub fn is_euler(dt: f64, a: &[f64], b: &[f64], nx: usize) -> bool {
         .all(|col| col[..n].iter().all(|&v| v == 0.0))
 }
 
+/// [`gemm_tn_k`] for the fixed-size sweeps: inlined natively, out of line
+/// in wasm (see [`gemm_tn_kp_sized`]).
+#[cfg_attr(target_arch = "wasm32", inline(never))]
+#[cfg_attr(not(target_arch = "wasm32"), inline(always))]
+fn gemm_tn_k_sized<const K: usize>(k: usize, p: usize, q: usize, args: TnArgs) {
+    gemm_tn_k::<K>(k, p, q, args)
+}
+
+/// [`gemm_nn_r`] for the fixed-size sweeps: inlined natively, out of line
+/// in wasm (see [`gemm_tn_kp_sized`]).
+#[cfg_attr(target_arch = "wasm32", inline(never))]
+#[cfg_attr(not(target_arch = "wasm32"), inline(always))]
+fn gemm_nn_sized<const R: usize>(r: usize, k: usize, q: usize, args: NnArgs) {
+    gemm_nn_r::<R>(r, k, q, args)
+}
+
 /// [`gemm_tn`] with the dot length fixed to `K` (`K` = 0: k at run time).
 #[inline(always)]
 fn gemm_tn_k<const K: usize>(
@@ -370,11 +451,10 @@ fn gemm_tn_k<const K: usize>(
 }
 
 /// C = β C + A B: A is r × k (`lda`), B is k × q (`ldb`), C is r × q
-/// (`ldc`). Column j of C is Σ_l B[l, j] A[:, l] (contiguous axpys).
-///
-/// The axpy length r is nz = 2n + m, nx = 2n or nu = n; the common
-/// lengths are compile-time constants, as in [`gemm_tn`].
+/// (`ldc`). Column j of C is Σ_l B[l, j] A[:, l] (contiguous axpys). For
+/// dimensions known at run time only; see [`nn`].
 #[allow(clippy::too_many_arguments)]
+#[inline(never)]
 pub fn gemm_nn(
     (r, k, q): (usize, usize, usize),
     beta: f64,
@@ -385,14 +465,14 @@ pub fn gemm_nn(
     c: &mut [f64],
     ldc: usize,
 ) {
-    gemm_nn_inlined((r, k, q), beta, a, lda, b, ldb, c, ldc)
+    gemm_nn_r::<0>(r, k, q, (beta, a, lda, b, ldb, c, ldc))
 }
 
-/// [`gemm_nn`] inlined into its caller, for the same reason as
-/// [`gemm_tn_inlined`].
+/// [`gemm_nn`] in a fixed-size sweep (the constants as in [`tn`]): an axpy
+/// length r equal to one of them selects [`gemm_nn_fixed`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub fn gemm_nn_inlined(
+pub fn nn<const NX: usize, const NU: usize, const NZ: usize>(
     (r, k, q): (usize, usize, usize),
     beta: f64,
     a: &[f64],
@@ -402,16 +482,21 @@ pub fn gemm_nn_inlined(
     c: &mut [f64],
     ldc: usize,
 ) {
-    let args = (beta, a, lda, b, ldb, c, ldc);
-    match r {
-        2 => gemm_nn_r::<2>(r, k, q, args),
-        4 => gemm_nn_r::<4>(r, k, q, args),
-        5 => gemm_nn_r::<5>(r, k, q, args),
-        8 => gemm_nn_r::<8>(r, k, q, args),
-        10 => gemm_nn_r::<10>(r, k, q, args),
-        20 => gemm_nn_r::<20>(r, k, q, args),
-        _ => gemm_nn_r::<0>(r, k, q, args),
+    if NX == 0 {
+        return gemm_nn((r, k, q), beta, a, lda, b, ldb, c, ldc);
     }
+    let args = (beta, a, lda, b, ldb, c, ldc);
+    macro_rules! fixed {
+        ($R:ident) => {
+            if $R > 0 && r == $R {
+                return gemm_nn_sized::<$R>(r, k, q, args);
+            }
+        };
+    }
+    fixed!(NX);
+    fixed!(NU);
+    fixed!(NZ);
+    gemm_nn_r::<0>(r, k, q, args)
 }
 
 type NnArgs<'a> = (
@@ -424,20 +509,15 @@ type NnArgs<'a> = (
     usize,
 );
 
-/// [`gemm_nn`] with the axpy length fixed to `R` (`R` = 0: r at run time).
+/// [`gemm_nn`] with the axpy length fixed to `R` (`R` = 0: r at run time):
+/// in wasm the two-lane kernel of [`pairs`], natively [`gemm_nn_fixed`].
 #[inline(always)]
 fn gemm_nn_r<const R: usize>(r: usize, k: usize, q: usize, (beta, a, lda, b, ldb, c, ldc): NnArgs) {
     if R > 0 {
         let args = (beta, a, lda, b, ldb, c, ldc);
         #[cfg(target_arch = "wasm32")]
-        match R {
-            2 => return pairs::gemm_nn::<1>(k, q, args),
-            4 => return pairs::gemm_nn::<2>(k, q, args),
-            8 => return pairs::gemm_nn::<4>(k, q, args),
-            10 => return pairs::gemm_nn::<5>(k, q, args),
-            20 => return pairs::gemm_nn::<10>(k, q, args),
-            _ => {}
-        }
+        return pairs::gemm_nn::<R>(k, q, args);
+        #[cfg(not(target_arch = "wasm32"))]
         return gemm_nn_fixed::<R>(k, q, args);
     }
     for j in 0..q {
@@ -464,10 +544,9 @@ fn gemm_nn_r<const R: usize>(r: usize, k: usize, q: usize, (beta, a, lda, b, ldb
 /// array that stays in registers instead of being loaded and stored once
 /// per term. The generic loop skips the zero entries of B; here every term
 /// is added, in the same order: for finite A a zero entry adds an exact
-/// ±0, so the sums are the same (an exact zero's sign aside), and the
-/// branch had cost more than the products it skipped (callgrind, chain5
-/// SQP, 20 iterations: 535.1 M -> 520.5 M). In wasm, for even R, the caller
-/// takes the two-lane kernel of [`pairs`] instead (the same bits).
+/// ±0, so the sums are the same (an exact zero's sign aside), and a branch
+/// per term would cost more than the products it skips.
+#[cfg_attr(target_arch = "wasm32", allow(dead_code))]
 #[inline(always)]
 fn gemm_nn_fixed<const R: usize>(k: usize, q: usize, (beta, a, lda, b, ldb, c, ldc): NnArgs) {
     for j in 0..q {
@@ -551,49 +630,6 @@ pub fn cholesky_solve(l: &DMatrix<f64>, d: usize, b: &mut [f64]) {
     }
 }
 
-/// [`gemm_tn`] in the fixed-size Riccati sweeps of DDP and the SQP (NX > 0),
-/// where its dimensions are constants and it is inlined; out of line in
-/// their generic instances (NX = 0).
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-pub fn tn<const NX: usize>(
-    dims: (usize, usize, usize),
-    alpha: f64,
-    a: &[f64],
-    lda: usize,
-    b: &[f64],
-    ldb: usize,
-    beta: f64,
-    c: &mut [f64],
-    ldc: usize,
-) {
-    if NX == 0 {
-        gemm_tn(dims, alpha, a, lda, b, ldb, beta, c, ldc)
-    } else {
-        gemm_tn_inlined(dims, alpha, a, lda, b, ldb, beta, c, ldc)
-    }
-}
-
-/// [`gemm_nn`] likewise.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-pub fn nn<const NX: usize>(
-    dims: (usize, usize, usize),
-    beta: f64,
-    a: &[f64],
-    lda: usize,
-    b: &[f64],
-    ldb: usize,
-    c: &mut [f64],
-    ldc: usize,
-) {
-    if NX == 0 {
-        gemm_nn(dims, beta, a, lda, b, ldb, c, ldc)
-    } else {
-        gemm_nn_inlined(dims, beta, a, lda, b, ldb, c, ldc)
-    }
-}
-
 /// [`cholesky_solve`] for the `cols` contiguous columns of `x` (d × cols,
 /// column-major), in one call: the SQP's gains K = −Q_uu⁻¹Q_ux and
 /// k = −Q_uu⁻¹q_u are 2n + m + 1 such columns per step, and one call per
@@ -602,9 +638,8 @@ pub fn nn<const NX: usize>(
 /// dimension `ld`); `D` > 0 fixes d = ld = `D` as in [`cholesky_sized`].
 /// The pivots are inverted once and multiplied: two divisions per pivot
 /// and column (110 per step on chain5) are slow in time though few in
-/// instructions; with the same change to the SQP Jacobian's M⁻¹ solve
-/// (`ldl_substitute_rows_reciprocal`) chain5's SQP iteration took 2–5 %
-/// less time (BENCHMARKS.md, eleventh session). So it agrees with
+/// instructions (the SQP Jacobian's M⁻¹ solve,
+/// `ldl_substitute_rows_reciprocal`, does the same). So it agrees with
 /// [`cholesky_solve`] to rounding, not to the bit (tested).
 #[inline(always)]
 pub fn cholesky_solve_columns<const D: usize>(
@@ -616,7 +651,7 @@ pub fn cholesky_solve_columns<const D: usize>(
 ) {
     let (ld, d) = if D > 0 { (D, D) } else { (ld, d) };
     // One division per pivot instead of two per pivot and column.
-    let mut inv = [0.0; crate::model::MAX_LINKS];
+    let mut inv = [0.0; super::MAX_LINKS];
     for (i, v) in inv[..d].iter_mut().enumerate() {
         *v = 1.0 / l[i * ld + i];
     }
@@ -728,45 +763,127 @@ mod tests {
             .collect()
     }
 
-    /// The fixed-size kernels (transposed Aᵀ B, register-accumulated A B)
-    /// give the bits of the generic dot-product and axpy loops, for every
-    /// size they are dispatched on, on blocks of larger buffers, with and
-    /// without β and with exact zeros in B (which the axpy loop skips).
+    /// The fixed-size kernels (transposed Aᵀ B, register-accumulated A B,
+    /// the explicit-Euler Aᵀ X) give the bits of the generic dot-product and
+    /// axpy loops, for every link count's sizes, on blocks of larger
+    /// buffers, with and without β and with exact zeros in B (which the axpy
+    /// loop skips).
     #[test]
     fn fixed_size_kernels_are_bit_identical_to_the_generic_loops() {
-        use rand::{rngs::StdRng, SeedableRng};
+        use rand::{rngs::StdRng, Rng, SeedableRng};
         let mut rng = StdRng::seed_from_u64(5);
-        // On a CPU with AVX2 the 5-link sizes take their AVX2 instance
-        // (crate::cpu), so this compares it with the portable loop too.
-        for (k, p) in [(10, 10), (10, 5), (5, 10), (4, 4), (4, 2), (2, 4)] {
-            for q in [2, 5, 11] {
-                for (alpha, beta) in [(1.0, 0.0), (1.0, 1.0), (-0.7, 0.5)] {
-                    let (lda, ldb, ldc) = (k + 1, k + 2, p + 3);
-                    let a = fill(lda * p, &mut rng);
-                    let b = fill(ldb * q, &mut rng);
-                    let c0 = fill(ldc * q, &mut rng);
-                    let (mut fast, mut slow) = (c0.clone(), c0.clone());
-                    gemm_tn((k, p, q), alpha, &a, lda, &b, ldb, beta, &mut fast, ldc);
-                    let args = (alpha, &a[..], lda, &b[..], ldb, beta, &mut slow[..], ldc);
-                    gemm_tn_k::<0>(k, p, q, args);
-                    assert!(same_bits(&fast, &slow), "tn k={k} p={p} q={q} beta={beta}");
+        for n in 1..=super::super::MAX_LINKS {
+            crate::links!(n, |N, NX, _K, NX2| {
+                let sizes = [
+                    (NX, NX),
+                    (NX, N),
+                    (N, NX),
+                    (N, N),
+                    (NX2, NX2),
+                    (NX2, N),
+                    (NX, NX2),
+                    (NX2, NX),
+                ];
+                for (k, p) in sizes {
+                    for q in [1, 2, 5, 11] {
+                        for (alpha, beta) in [(1.0, 0.0), (1.0, 1.0), (-0.7, 0.5)] {
+                            let (lda, ldb, ldc) = (k + 1, k + 2, p + 3);
+                            let a = fill(lda * p, &mut rng);
+                            let b = fill(ldb * q, &mut rng);
+                            let c0 = fill(ldc * q, &mut rng);
+                            let (mut fast, mut slow) = (c0.clone(), c0.clone());
+                            tn::<NX, N, NX2>(
+                                (k, p, q),
+                                alpha,
+                                &a,
+                                lda,
+                                &b,
+                                ldb,
+                                beta,
+                                &mut fast,
+                                ldc,
+                            );
+                            let args = (alpha, &a[..], lda, &b[..], ldb, beta, &mut slow[..], ldc);
+                            gemm_tn_k::<0>(k, p, q, args);
+                            assert!(same_bits(&fast, &slow), "tn k={k} p={p} q={q} beta={beta}");
+                        }
+                    }
                 }
-            }
-        }
-        for r in [2, 4, 5, 8, 10, 20] {
-            for (k, q) in [(2, 1), (5, 11), (10, 10)] {
-                for beta in [0.0, 1.0, 0.5] {
-                    let (lda, ldb, ldc) = (r + 1, k + 2, r + 3);
-                    let a = fill(lda * k, &mut rng);
-                    let b = fill(ldb * q, &mut rng);
-                    let c0 = fill(ldc * q, &mut rng);
-                    let (mut fast, mut slow) = (c0.clone(), c0.clone());
-                    gemm_nn((r, k, q), beta, &a, lda, &b, ldb, &mut fast, ldc);
-                    let args = (beta, &a[..], lda, &b[..], ldb, &mut slow[..], ldc);
-                    gemm_nn_r::<0>(r, k, q, args);
-                    assert!(same_bits(&fast, &slow), "nn r={r} k={k} q={q} beta={beta}");
+                for r in [NX, N, NX2] {
+                    for (k, q) in [(2, 1), (5, 11), (10, 10)] {
+                        for beta in [0.0, 1.0, 0.5] {
+                            let (lda, ldb, ldc) = (r + 1, k + 2, r + 3);
+                            let a = fill(lda * k, &mut rng);
+                            let b = fill(ldb * q, &mut rng);
+                            let c0 = fill(ldc * q, &mut rng);
+                            let (mut fast, mut slow) = (c0.clone(), c0.clone());
+                            nn::<NX, N, NX2>((r, k, q), beta, &a, lda, &b, ldb, &mut fast, ldc);
+                            let args = (beta, &a[..], lda, &b[..], ldb, &mut slow[..], ldc);
+                            gemm_nn_r::<0>(r, k, q, args);
+                            assert!(same_bits(&fast, &slow), "nn r={r} k={k} q={q} beta={beta}");
+                        }
+                    }
                 }
-            }
+                // The semi-implicit product at run-time sizes against the
+                // fixed-size one.
+                for q in [1, 3] {
+                    for beta in [0.0, 0.5] {
+                        let dt = rng.gen_range(0.001..0.1);
+                        let m = fill(NX * NX, &mut rng);
+                        let (ldx, ldc) = (NX + 1, NX + 2);
+                        let x = fill(ldx * q, &mut rng);
+                        let c0 = fill(ldc * q, &mut rng);
+                        for identity in [true, false] {
+                            let (mut fast, mut slow) = (c0.clone(), c0.clone());
+                            semi_tn::<NX, NX>(dt, &m, identity, &x, ldx, q, beta, &mut fast, ldc);
+                            semi_tn_dyn(
+                                (NX, NX),
+                                dt,
+                                &m,
+                                identity,
+                                &x,
+                                ldx,
+                                q,
+                                beta,
+                                &mut slow,
+                                ldc,
+                            );
+                            assert!(same_bits(&fast, &slow), "semi n={n} q={q} beta={beta}");
+                            let (mut fast, mut slow) = (c0.clone(), c0.clone());
+                            semi_tn::<NX, N>(dt, &m, false, &x, ldx, q, beta, &mut fast, ldc);
+                            semi_tn_dyn((NX, N), dt, &m, false, &x, ldx, q, beta, &mut slow, ldc);
+                            assert!(same_bits(&fast, &slow), "semi B n={n} q={q} beta={beta}");
+                        }
+                    }
+                }
+                // The explicit-Euler product against the full one on an A
+                // with the blocks [I dt·I; ∗].
+                let dt = rng.gen_range(0.001..0.1);
+                let mut a = fill(NX * NX, &mut rng);
+                for j in 0..NX {
+                    for i in 0..N {
+                        a[j * NX + i] = if j == i {
+                            1.0
+                        } else if j == N + i {
+                            dt
+                        } else {
+                            0.0
+                        };
+                    }
+                }
+                for q in [1, 3] {
+                    for beta in [0.0, 0.5] {
+                        let (ldx, ldc) = (NX + 1, NX + 2);
+                        let x = fill(ldx * q, &mut rng);
+                        let c0 = fill(ldc * q, &mut rng);
+                        let (mut fast, mut slow) = (c0.clone(), c0.clone());
+                        euler_tn::<NX>(dt, &a, &x, ldx, q, beta, &mut fast, ldc);
+                        let args = (1.0, &a[..], NX, &x[..], ldx, beta, &mut slow[..], ldc);
+                        gemm_tn_k::<0>(NX, NX, q, args);
+                        assert!(same_bits(&fast, &slow), "euler n={n} q={q} beta={beta}");
+                    }
+                }
+            })
         }
     }
 
