@@ -6,6 +6,7 @@ import type {
   Chain as ChainInput,
   FieldError,
   Integrator,
+  PdGains,
   PresetInfo,
   Problem as ProblemInput,
   SolverKind,
@@ -27,9 +28,10 @@ export type {
  * its input, where fields with defaults may be absent; written, every field
  * is present, and no torque limit is `null`.
  */
-export type Problem = Required<Omit<ProblemInput, 'chain' | 'torque_limit'>> & {
+export type Problem = Required<Omit<ProblemInput, 'chain' | 'torque_limit' | 'pd'>> & {
   chain: Chain;
   torque_limit: number[] | null;
+  pd: Required<PdGains>;
 };
 export type Chain = Required<ChainInput>;
 
