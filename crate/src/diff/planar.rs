@@ -385,7 +385,6 @@ fn hessian_lanes<
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::diff::step::tests::random_model;
     use crate::model::dynamics::{inverse_dynamics, mass_matrix};
     use crate::model::{Integrator, MAX_LINKS};
     use rand::{rngs::StdRng, Rng, SeedableRng};
@@ -398,7 +397,7 @@ mod tests {
         let mut rng = StdRng::seed_from_u64(21);
         for n in 1..=MAX_LINKS {
             for _ in 0..10 {
-                let mut d = random_model(&mut rng, n, Integrator::Euler);
+                let mut d = Discrete::random(&mut rng, n, Integrator::Euler);
                 d.chain.gravity = rng.gen_range(0.0..20.0);
                 let x: Vec<f64> = (0..2 * n).map(|_| rng.gen_range(-4.0..4.0)).collect();
                 let (tm, tb) = crate::links!(n, |N, _NX, _K, _NX2| {

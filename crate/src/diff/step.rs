@@ -402,39 +402,10 @@ fn weighted_hessian_k<const K: usize, const N: usize, const X: usize>(
 }
 
 #[cfg(test)]
-pub(super) mod tests {
+mod tests {
     use super::*;
-    use crate::model::{Chain, Integrator, Link};
+    use crate::model::Integrator;
     use rand::{rngs::StdRng, Rng, SeedableRng};
-
-    /// A chain of n links with random lengths, masses, centres of mass and
-    /// inertias (also used by `diff::planar`'s tests).
-    pub(in crate::diff) fn random_model(
-        rng: &mut StdRng,
-        n: usize,
-        integrator: Integrator,
-    ) -> Discrete {
-        let links = (0..n)
-            .map(|_| {
-                let length = rng.gen_range(0.3..1.2);
-                let mass = rng.gen_range(0.5..2.0);
-                Link {
-                    mass,
-                    length,
-                    com: rng.gen_range(0.2..0.8) * length,
-                    inertia: rng.gen_range(0.5..1.5) * mass * length * length / 12.0,
-                }
-            })
-            .collect();
-        Discrete {
-            chain: Chain {
-                links,
-                gravity: 9.81,
-            },
-            integrator,
-            dt: 0.01,
-        }
-    }
 
     /// F by the recursive dynamics (`Discrete::step_in`), the second
     /// formulation the closed form is held to.
@@ -500,7 +471,7 @@ pub(super) mod tests {
         for integrator in [Integrator::Euler, Integrator::SemiImplicit] {
             for n in 1..=MAX_LINKS {
                 for _ in 0..5 {
-                    let d = random_model(&mut rng, n, integrator);
+                    let d = Discrete::random(&mut rng, n, integrator);
                     let z: Vec<f64> = (0..3 * n).map(|_| rng.gen_range(-3.0..3.0)).collect();
                     f(&d, &z, &mut rng);
                 }
@@ -675,7 +646,7 @@ pub(super) mod tests {
         for integrator in [Integrator::Euler, Integrator::SemiImplicit, Integrator::Rk4] {
             for n in 1..=MAX_LINKS {
                 for _ in 0..20 {
-                    let d = random_model(&mut rng, n, integrator);
+                    let d = Discrete::random(&mut rng, n, integrator);
                     let (nx, nu) = (d.nx(), d.nu());
                     let (x, u, w) = random_stage_pair(&mut rng, &d);
                     let mut one = [vec![0.0; nx], vec![0.0; nx]];
@@ -761,7 +732,7 @@ pub(super) mod tests {
     #[test]
     fn stage_pairs_with_larger_outputs_are_the_one_stage_results() {
         let mut rng = StdRng::seed_from_u64(78);
-        let d = random_model(&mut rng, 5, Integrator::Euler);
+        let d = Discrete::random(&mut rng, 5, Integrator::Euler);
         let (nx, nu) = (d.nx(), d.nu());
         let k = nx + nu;
         let x: Vec<Vec<f64>> = (0..2)
@@ -824,7 +795,7 @@ pub(super) mod tests {
         for integrator in [Integrator::Euler, Integrator::SemiImplicit, Integrator::Rk4] {
             for n in 1..=MAX_LINKS {
                 for _ in 0..5 {
-                    let d = random_model(&mut rng, n, integrator);
+                    let d = Discrete::random(&mut rng, n, integrator);
                     let (nx, nu) = (d.nx(), d.nu());
                     let k = nx + nu;
                     let z: Vec<f64> = (0..k)

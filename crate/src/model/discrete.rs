@@ -99,3 +99,33 @@ impl Discrete {
         }
     }
 }
+
+#[cfg(test)]
+impl Discrete {
+    /// A chain of n links with random lengths, masses, centres of mass and
+    /// inertias, dt = 0.01: the models the derivative tests draw.
+    pub(crate) fn random(rng: &mut rand::rngs::StdRng, n: usize, integrator: Integrator) -> Self {
+        use super::chain::Link;
+        use rand::Rng;
+        let links = (0..n)
+            .map(|_| {
+                let length = rng.gen_range(0.3..1.2);
+                let mass = rng.gen_range(0.5..2.0);
+                Link {
+                    mass,
+                    length,
+                    com: rng.gen_range(0.2..0.8) * length,
+                    inertia: rng.gen_range(0.5..1.5) * mass * length * length / 12.0,
+                }
+            })
+            .collect();
+        Discrete {
+            chain: Chain {
+                links,
+                gravity: 9.81,
+            },
+            integrator,
+            dt: 0.01,
+        }
+    }
+}
