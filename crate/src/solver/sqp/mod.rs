@@ -50,11 +50,12 @@
 //!    the ℓ1 exact penalty J + μ‖c‖₁ is an option. The test is nonmonotone
 //!    (Grippo, Lampariello & Lucidi 1986): φ(α) is compared with the largest
 //!    φ of the last few iterates, bounded by a fraction of J, instead of
-//!    φ(0). The ℓ1 merit was tried
-//!    first and rejected most steps here: the costates are ~10⁴ (∝ 1/dt), so
-//!    μ ≥ ‖y‖_∞ makes any second-order defect outweigh the decrease of J,
-//!    even with the second-order correction (seed: 200 iterations without
-//!    converging, against 23). At each trial α the linear point z + αp is
+//!    φ(0). From the presets' PD guesses both merits converge (seed,
+//!    swingup2, chain5, seed_limited: 14, 64, 87, 35 iterations with the
+//!    augmented Lagrangian, 16, 62, 99, 27 with ℓ1, `--settings
+//!    '{"sqp":{"merit":"l1"}}'`), at other optima on chain5 and
+//!    seed_limited; the ℓ1 penalty μ ≥ ‖y‖_∞ must exceed costates of ~10⁴
+//!    (∝ 1/dt), which the augmented Lagrangian does not need. At each trial α the linear point z + αp is
 //!    tried first, then (if rejected) the feedback point: the QP's policy
 //!    δu = K δx + k closed around the nonlinear dynamics (`set_trial_feedback`),
 //!    which is dynamically consistent and agrees with z + αp to first order;
@@ -64,10 +65,9 @@
 //!    why 100 here). With the ℓ1 merit, if the full step fails, a
 //!    second-order correction (the same QP with constraint values
 //!    c(z) + c(z + p), N&W §18.3) is tried. The augmented Lagrangian does
-//!    not suffer the Maratos effect it cures: with that merit it was
-//!    accepted on none of 96 multi-start solves nor on the presets, and cost a Riccati solve per rejected full step (7–12 %
-//!    of the instructions on swingup2, seed_limited and chain5), so it is
-//!    not tried there.
+//!    not suffer the Maratos effect it cures, where the correction would
+//!    cost a Riccati solve per rejected full step for nothing, so it is not
+//!    tried there.
 //! 5. Multipliers move with the step: y ← y + α (y⁺ − y), y⁺ the QP's
 //!    (costates λ_{t+1} = ∇V_{t+1} and Schur multipliers ν).
 //!
