@@ -55,7 +55,7 @@
 //! drops its g_t,i). Such clamped torques hide their bound multipliers, so
 //! the iterate only counts as converged when there are none; when the
 //! measure falls below the inner tolerance with some present, the centre
-//! moves, which makes them active. (`feedback = open` keeps the old
+//! moves, which makes them active. (`feedback = open` is the
 //! projected open-loop L-BFGS, `pd` the linearised PD law of the guess.)
 //!
 //! # One iteration
@@ -84,23 +84,23 @@
 //!   kkt_tolerance, factor·ω), and the gradient is recomputed (a backward
 //!   sweep only). L-BFGS memory is cleared when ρ changes.
 //!
-//! ρ₀ = 1000 fixed. The penalty at the start decides which local optimum a
-//! swing-up ends in (iterations and J from the PD guess, at re-centring 10):
+//! ρ₀ = 1000 fixed by default. The penalty at the start decides which local
+//! optimum a swing-up ends in (iterations and J from the PD guess, every
+//! solve converged; `spacetime solve --solver adjoint --settings
+//! '{"adjoint":{"al":{"rho0":R}}}'`, and `{"adjoint":{"rho0_relative":1}}`):
 //!
 //! ```text
 //!     ρ₀            seed           swingup2        seed_limited    chain5
-//!     100           155 / 17075.5  988 / 1909.0    225 / 11565.3   4432 / 8266.7
-//!     1000          148 / 17075.5  436 / 3388.4    212 / 11565.3   2383 / 8321.7
-//!     1e4, 1e5      –              –               –               3844 / 1.5e5, 4277 / 1.4e6
-//!     1·J(guess)    87 / 17075.5   251 / 3404.7    137 / 8642.4    1679 / 1.8e5
+//!     100           156 / 17075.5  963 / 1909.0    225 / 11565.3    307 / 1893.1
+//!     1000          150 / 17075.5  426 / 3388.4    214 / 11565.3    697 / 2087.5
+//!     1e4           132 / 17075.5  380 / 3388.4    190 / 8642.4     391 / 3639.1
+//!     1e5            96 / 17075.5  246 / 3404.7    164 / 8642.4     808 / 1026.0
+//!     1·J(guess)     87 / 17075.5  255 / 3404.7    143 / 8642.4    1024 / 850.7
 //! ```
 //!
-//! (chain5 at ρ₀ = 300, 3000: J = 8797, 15457; at ρ₀ = 1000 with re-centring
-//! 8 or 12: 13642, 7147.) A large ρ₀ makes the first steps chase the
-//! terminal error alone; with ρ₀ = J(guess) (the open-loop version's rule) chain5
-//! starts at 5.8e6 and ends 20× above the ρ₀ = 1000 optimum. ρ₀ = 1000
-//! is the compromise: chain5's J in the 1e4 range over a factor 10 in ρ₀,
-//! fewer iterations than ρ₀ = 100.
+//! No ρ₀ reaches the lowest J found on every preset; which one does moves
+//! with rounding on chain5 (docs/solvers.md), so the table is a snapshot of
+//! local optima, not a ranking.
 //!
 //! # Stopping
 //!

@@ -91,8 +91,8 @@ pub struct AdjointSettings {
     pub max_extensions: usize,
     /// If positive, ρ₀ = `rho0_relative` · max(1, J(guess)) replaces `al.rho0`.
     /// Default 0 (off, ρ₀ = `al.rho0`). With 1, chain5 starts at ρ₀ = 5.8e6,
-    /// because its PD guess costs J = 5.8e6, and the first steps only chase
-    /// the terminal error, ending far above the optimum the default reaches.
+    /// because its PD guess costs J = 5.8e6 (the optima each ρ₀ reaches are
+    /// in the module docs).
     pub rho0_relative: f64,
     /// The variables: torques (`open`), feed-forward under linearised PD
     /// (`pd`) or under LQR gains (`lqr`). Default `lqr`: open loop and PD

@@ -123,9 +123,8 @@
 //! decreases the merit although the full step's predicted decrease is below
 //! the merit's rounding (`merit_noise`·(1 + |J|)), the iterate is optimal to
 //! the precision the line search can resolve, and it counts as converged if
-//! the measure is at most `acceptable_tolerance` (1e-6). Raising μ there,
-//! as before, only spoiled δν: on chain5 iLQR went from measure 4e-7 to 8e-2
-//! and μ = 1e14. Gauss–Newton is linear there and its measure fluctuates
+//! the measure is at most `acceptable_tolerance` (1e-6). Raising μ there
+//! instead would only spoil δν (`merit_noise` says by how much). Gauss–Newton is linear there and its measure fluctuates
 //! 5e-7 … 5e-6 at constant J; multipliers fitted by least squares to
 //! min Σ‖Q_u + Q_uν δν‖ give the same residual (measured), so the floor is
 //! the primal iterate, not the multiplier step. `Method::multipliers` gives
