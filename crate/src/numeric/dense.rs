@@ -16,12 +16,13 @@
 //! augmented state NZ, from `crate::links!`) as constants: a dimension equal
 //! to one of them selects the kernel of that constant size, whose loops have
 //! constant trip counts and unroll. All of them give the bits of the plain
-//! loops (tested); in wasm the fixed-size ones run as two-lane vectors
-//! ([`pairs`]), natively as scalar loops that LLVM vectorises.
+//! loops (tested), and the fixed-size ones are scalar loops that LLVM
+//! unrolls and vectorises. The fixed-size sweeps run natively only: in
+//! wasm every sweep is generic (eight fixed-size instances would not fit
+//! the page's 400 KB, gzipped), so these kernels serve native builds and
+//! the wasm tests that hold them to the generic loops.
 
 use nalgebra::DMatrix;
-
-mod pairs;
 
 /// C = β C + α Aᵀ B: A is k × p (`lda`), B is k × q (`ldb`), C is p × q
 /// (`ldc`). Each entry is a dot product of two contiguous columns. For
@@ -84,7 +85,7 @@ pub fn tn<const NX: usize, const NU: usize, const NZ: usize>(
     macro_rules! dot {
         ($K:ident) => {
             if $K > 0 && k == $K {
-                return gemm_tn_k_sized::<$K>(k, p, q, args);
+                return gemm_tn_k::<$K>(k, p, q, args);
             }
         };
     }
@@ -106,14 +107,12 @@ type TnArgs<'a> = (
 );
 
 /// [`gemm_tn_kp`] inlined into the sweep for products of at most 16
-/// multiply-adds per column of C, out of line above; in wasm always out of
-/// line. Inlined at each call site of the sweeps of every link count, the
-/// products would multiply the page's wasm for a call that is small against
-/// their work; out of line, the sweeps of DDP and the SQP share one instance
-/// per size.
+/// multiply-adds per column of C, out of line above: the sweeps of DDP and
+/// the SQP then share one instance per size of the larger products, whose
+/// call is small against their work.
 #[inline(always)]
 fn gemm_tn_kp_sized<const K: usize, const P: usize>(q: usize, args: TnArgs) {
-    if K * P <= 16 && cfg!(not(target_arch = "wasm32")) {
+    if K * P <= 16 {
         gemm_tn_kp::<K, P>(q, args)
     } else {
         gemm_tn_kp_outlined::<K, P>(q, args)
@@ -126,18 +125,7 @@ fn gemm_tn_kp_outlined<const K: usize, const P: usize>(q: usize, args: TnArgs) {
     gemm_tn_kp::<K, P>(q, args)
 }
 
-/// [`gemm_tn`] with k = `K` and p = `P` fixed, for q > 1: in wasm the
-/// two-lane kernel of [`pairs`], natively [`gemm_tn_kp_scalar`] (the same
-/// bits).
-#[inline(always)]
-fn gemm_tn_kp<const K: usize, const P: usize>(q: usize, args: TnArgs) {
-    #[cfg(target_arch = "wasm32")]
-    return pairs::gemm_tn_kp::<K, P>(q, args);
-    #[cfg(not(target_arch = "wasm32"))]
-    gemm_tn_kp_scalar::<K, P>(q, args)
-}
-
-/// [`gemm_tn_kp`] in scalar loops: A is transposed once into
+/// [`gemm_tn`] with k = `K` and p = `P` fixed, for q > 1: A is transposed once into
 /// register-sized scratch so that every column of C is a sum of contiguous
 /// axpys, accumulated in a local array the compiler keeps in (vector)
 /// registers. Each entry is still Σ_k A[k, i] B[k, j] added in order
@@ -145,9 +133,8 @@ fn gemm_tn_kp<const K: usize, const P: usize>(q: usize, args: TnArgs) {
 /// (`Sum for f64` folds from −0.0), so the results are the same to the bit;
 /// only the order in which entries are computed changes. The dot products
 /// are sequential chains of dependent additions that do not vectorise.
-#[cfg_attr(target_arch = "wasm32", allow(dead_code))]
 #[inline(always)]
-fn gemm_tn_kp_scalar<const K: usize, const P: usize>(
+fn gemm_tn_kp<const K: usize, const P: usize>(
     q: usize,
     (alpha, a, lda, b, ldb, beta, c, ldc): TnArgs,
 ) {
@@ -192,33 +179,10 @@ fn gemm_tn_kp_scalar<const K: usize, const P: usize>(
 /// the same order: its terms before the identity (or dt) one are exact
 /// zeros and the ones after it in the top block too, so starting from X_i
 /// (or dt X_i) and adding the bottom block's terms gives the same bits
-/// (tested). Half the multiply-adds of the full product. In wasm the
-/// two-lane kernel of [`pairs`] (the same bits), out of line (see
-/// [`gemm_tn_kp_sized`]).
+/// (tested). Half the multiply-adds of the full product.
 #[allow(clippy::too_many_arguments)]
-#[cfg_attr(target_arch = "wasm32", inline(never))]
-#[cfg_attr(not(target_arch = "wasm32"), inline(always))]
-pub fn euler_tn<const NX: usize>(
-    dt: f64,
-    a: &[f64],
-    x: &[f64],
-    ldx: usize,
-    q: usize,
-    beta: f64,
-    c: &mut [f64],
-    ldc: usize,
-) {
-    #[cfg(target_arch = "wasm32")]
-    return pairs::euler_tn::<NX>(dt, a, x, ldx, q, beta, c, ldc);
-    #[cfg(not(target_arch = "wasm32"))]
-    euler_tn_scalar::<NX>(dt, a, x, ldx, q, beta, c, ldc)
-}
-
-/// [`euler_tn`] in scalar loops.
-#[allow(clippy::too_many_arguments)]
-#[cfg_attr(target_arch = "wasm32", allow(dead_code))]
 #[inline(always)]
-fn euler_tn_scalar<const NX: usize>(
+pub fn euler_tn<const NX: usize>(
     dt: f64,
     a: &[f64],
     x: &[f64],
@@ -275,11 +239,9 @@ fn store_column<const P: usize>(c: &mut [f64], acc: [f64; P], beta: f64) {
 /// has E = 0 (P = n_u). Then Mᵀ X = Eᵀ X_q + M_vᵀ (X_v + dt X_q): n terms
 /// per entry instead of 2n. X is NX × q (`ldx`), C P × q (`ldc`). The sums
 /// are not those of the full product (M_q entered it already rounded), so
-/// the result agrees with it to rounding, not to the bit (tested). Out of
-/// line in wasm (see [`gemm_tn_kp_sized`]).
+/// the result agrees with it to rounding, not to the bit (tested).
 #[allow(clippy::too_many_arguments)]
-#[cfg_attr(target_arch = "wasm32", inline(never))]
-#[cfg_attr(not(target_arch = "wasm32"), inline(always))]
+#[inline(always)]
 pub fn semi_tn<const NX: usize, const P: usize>(
     dt: f64,
     m: &[f64],
@@ -410,22 +372,6 @@ pub fn is_euler(dt: f64, a: &[f64], b: &[f64], nx: usize) -> bool {
         .all(|col| col[..n].iter().all(|&v| v == 0.0))
 }
 
-/// [`gemm_tn_k`] for the fixed-size sweeps: inlined natively, out of line
-/// in wasm (see [`gemm_tn_kp_sized`]).
-#[cfg_attr(target_arch = "wasm32", inline(never))]
-#[cfg_attr(not(target_arch = "wasm32"), inline(always))]
-fn gemm_tn_k_sized<const K: usize>(k: usize, p: usize, q: usize, args: TnArgs) {
-    gemm_tn_k::<K>(k, p, q, args)
-}
-
-/// [`gemm_nn_r`] for the fixed-size sweeps: inlined natively, out of line
-/// in wasm (see [`gemm_tn_kp_sized`]).
-#[cfg_attr(target_arch = "wasm32", inline(never))]
-#[cfg_attr(not(target_arch = "wasm32"), inline(always))]
-fn gemm_nn_sized<const R: usize>(r: usize, k: usize, q: usize, args: NnArgs) {
-    gemm_nn_r::<R>(r, k, q, args)
-}
-
 /// [`gemm_tn`] with the dot length fixed to `K` (`K` = 0: k at run time).
 #[inline(always)]
 fn gemm_tn_k<const K: usize>(
@@ -489,7 +435,7 @@ pub fn nn<const NX: usize, const NU: usize, const NZ: usize>(
     macro_rules! fixed {
         ($R:ident) => {
             if $R > 0 && r == $R {
-                return gemm_nn_sized::<$R>(r, k, q, args);
+                return gemm_nn_r::<$R>(r, k, q, args);
             }
         };
     }
@@ -510,14 +456,11 @@ type NnArgs<'a> = (
 );
 
 /// [`gemm_nn`] with the axpy length fixed to `R` (`R` = 0: r at run time):
-/// in wasm the two-lane kernel of [`pairs`], natively [`gemm_nn_fixed`].
+/// [`gemm_nn_fixed`].
 #[inline(always)]
 fn gemm_nn_r<const R: usize>(r: usize, k: usize, q: usize, (beta, a, lda, b, ldb, c, ldc): NnArgs) {
     if R > 0 {
         let args = (beta, a, lda, b, ldb, c, ldc);
-        #[cfg(target_arch = "wasm32")]
-        return pairs::gemm_nn::<R>(k, q, args);
-        #[cfg(not(target_arch = "wasm32"))]
         return gemm_nn_fixed::<R>(k, q, args);
     }
     for j in 0..q {
@@ -546,7 +489,6 @@ fn gemm_nn_r<const R: usize>(r: usize, k: usize, q: usize, (beta, a, lda, b, ldb
 /// is added, in the same order: for finite A a zero entry adds an exact
 /// ±0, so the sums are the same (an exact zero's sign aside), and a branch
 /// per term would cost more than the products it skips.
-#[cfg_attr(target_arch = "wasm32", allow(dead_code))]
 #[inline(always)]
 fn gemm_nn_fixed<const R: usize>(k: usize, q: usize, (beta, a, lda, b, ldb, c, ldc): NnArgs) {
     for j in 0..q {
