@@ -1,10 +1,7 @@
 // The size table of scripts/size_table.sh (which builds what this reads):
 // µs per iteration of SQP and DDP against the link count n, natively (the
 // release CLI's solve_ms) and in wasm (web/pkg's Session in headless
-// Chromium), minimum over the repeats, with each row's ratio t(n)/t(5);
-// and the time of the first iteration from the PD guess alone (the
-// solve's own elapsed_ms of iteration 1 less that of iteration 0), the
-// same work at every n.
+// Chromium), minimum over the repeats, with each row's ratio t(n)/t(5).
 //   node scripts/size_table.mjs [repeats]
 import { execFileSync } from "node:child_process";
 import fs from "node:fs";
@@ -42,22 +39,12 @@ function native(json, solver) {
   fs.writeFileSync(file, json);
   let out;
   try {
-    out = execFileSync(cli, ["solve", "--problem", file, "--solver", solver], { stdio: ["ignore", "pipe", "ignore"] });
+    out = execFileSync(cli, ["solve", "--problem", file, "--solver", solver, "--json"], { stdio: ["ignore", "pipe", "ignore"] });
   } catch (e) {
-    out = e.stdout; // a solve that ends unconverged exits 1 after printing its table
+    out = e.stdout; // a solve that ends unconverged exits 1 after printing its JSON
   }
-  // The table's rows are `iter J violation kkt step reg ms` (ms since the
-  // solve began); the summary line is `solver: status … N iterations in T ms`.
-  const lines = out.toString().trim().split("\n");
-  const ms = {};
-  for (const line of lines) {
-    const f = line.trim().split(/\s+/);
-    if (f.length === 7 && /^\d+$/.test(f[0])) ms[Number(f[0])] = Number(f[6]);
-  }
-  const last = lines.map((l) => l.match(/^\w+: (\w+) .* (\d+) iterations in ([\d.]+) ms$/)).find((m) => m);
-  if (!last || ms[0] === undefined || ms[1] === undefined) throw new Error(`unexpected CLI output:\n${out}`);
-  const iterations = Number(last[2]);
-  return { us: (1000 * Number(last[3])) / Math.max(1, iterations), first: 1000 * (ms[1] - ms[0]), iterations, status: last[1] };
+  const r = JSON.parse(out.toString());
+  return { us: (1000 * r.solve_ms) / Math.max(1, r.iterations), iterations: r.iterations, status: r.status };
 }
 
 const { page, close } = await openInChromium(root, "tests/page/bench.html");
@@ -65,14 +52,10 @@ async function chromium(json, solver) {
   return page.evaluate(async ([json, solver]) => {
     const wasm = await import("/web/pkg/spacetime.js");
     const s = new wasm.Session(json, solver, "");
-    const elapsed = [];
-    while (s.step()) {
-      if (elapsed.length < 2) elapsed.push(s.report().elapsed_ms);
-    }
+    while (s.step()) { /* to the end */ }
     const r = s.result();
     s.free();
-    const first = 1000 * (elapsed[1] - elapsed[0]);
-    return { us: (1000 * r.solve_ms) / Math.max(1, r.iterations), first, iterations: r.iterations, status: r.status };
+    return { us: (1000 * r.solve_ms) / Math.max(1, r.iterations), iterations: r.iterations, status: r.status };
   }, [json, solver]);
 }
 
@@ -85,25 +68,18 @@ try {
     for (const c of cases) {
       const json = JSON.stringify(problem(c.n, c.N));
       const key = `${c.N}/${c.solver}/${c.n}`;
-      const b = (best[key] ??= { native: Infinity, chromium: Infinity, native_first: Infinity, chromium_first: Infinity });
+      const b = (best[key] ??= { native: Infinity, chromium: Infinity });
       const a = native(json, c.solver);
       const w = await chromium(json, c.solver);
       b.native = Math.min(b.native, a.us);
       b.chromium = Math.min(b.chromium, w.us);
-      b.native_first = Math.min(b.native_first, a.first);
-      b.chromium_first = Math.min(b.chromium_first, w.first);
       b.it = `${a.iterations}/${w.iterations}`;
       b.status = a.status === w.status ? a.status : `${a.status}/${w.status}`;
     }
   }
-  console.log(`Minimum of ${repeats} runs, µs (native: release CLI; Chromium: web/pkg).`);
-  const names = {
-    native: "Native, µs per iteration of the solve",
-    chromium: "Chromium, µs per iteration of the solve",
-    native_first: "Native, µs of the first iteration",
-    chromium_first: "Chromium, µs of the first iteration",
-  };
-  for (const where of ["native", "chromium", "native_first", "chromium_first"]) {
+  console.log(`Minimum of ${repeats} runs, µs per iteration (native: release CLI; Chromium: web/pkg).`);
+  const names = { native: "Native", chromium: "Chromium" };
+  for (const where of ["native", "chromium"]) {
     for (const N of steps) {
       console.log();
       console.log(`${names[where]}, N = ${N}:`);
@@ -112,7 +88,7 @@ try {
       console.log(`|---|${links.map(() => "---|").join("")}`);
       for (const solver of solvers) {
         const t = links.map((n) => best[`${N}/${solver}/${n}`][where]);
-        console.log(`| ${solver.toUpperCase()} µs | ${t.map((v) => v.toFixed(0)).join(" | ")} |`);
+        console.log(`| ${solver.toUpperCase()} µs/it | ${t.map((v) => v.toFixed(0)).join(" | ")} |`);
         console.log(`| ${solver.toUpperCase()} t(n)/t(5) | ${t.map((v) => (v / t[4]).toFixed(2)).join(" | ")} |`);
       }
     }
