@@ -1,29 +1,27 @@
-//! Cross-cutting: every solver on every preset, from the PD guess, on the same
-//! discretised problem. Each must converge; the results must satisfy the
-//! solver-independent KKT check; and their J must agree within 1e-5
-//! relative, or both answers must be verified, distinct local optima.
+//! Cross-cutting: every solver on every preset, from the PD guess, on the
+//! same discretised problem. Each must converge and its answer must pass the
+//! solver-independent KKT check (`kkt::kkt`: multipliers by least squares
+//! from (x, u) alone); answers whose J differ are reported as distinct
+//! optima, each verified on its own. A feasible trajectory that is not
+//! optimal must fail the same check by orders of magnitude.
 
+use spacetime::diff::step::jacobian;
 use spacetime::presets::preset;
 use spacetime::problem::Ocp;
-use spacetime::solver::kkt::{certificate, kkt};
+use spacetime::solver::kkt::kkt;
 use spacetime::solver::multistart::multistart;
 use spacetime::solver::pd::pd_guess;
-use spacetime::solver::{solve, Settings, Silent, SolveResult, SolverKind, Status};
+use spacetime::solver::sqp::riccati::{ConRows, LqProblem, Riccati};
+use spacetime::solver::sqp::SqpSettings;
+use spacetime::solver::{solve, Settings, Silent, SolveResult, SolverKind, Status, Trajectory};
+
+/// The relative residual (to max |2Ru|) below which an answer passes: the
+/// solvers stop at 1e-8 (adjoint 1e-6) in their own measures.
+const STATIONARITY: f64 = 1e-6;
 
 fn run(ocp: &Ocp, kind: SolverKind) -> SolveResult {
     let guess = pd_guess(ocp, ocp.pd);
     solve(kind, ocp, &guess, &Settings::default(), &mut Silent)
-}
-
-/// Largest difference between two control sequences, relative to their size.
-fn control_gap(a: &SolveResult, b: &SolveResult) -> f64 {
-    let d = a
-        .trajectory
-        .us
-        .iter()
-        .zip(&b.trajectory.us)
-        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
-    d / a.max_torque.max(b.max_torque).max(1.0)
 }
 
 fn check_preset(task: &str) {
@@ -33,13 +31,18 @@ fn check_preset(task: &str) {
         let tol = if r.solver == "adjoint" { 1e-6 } else { 1e-8 };
         let rep = kkt(&ocp, &r.trajectory);
         println!(
-            "{task:<13} {:<8} {:<10} J = {:.10e}  iterations {:>5}  terminal error {:.2e}  KKT stationarity {:.2e}  {:.1} ms",
+            "{task:<13} {:<8} {:<10} J = {:.10e}  iterations {:>5}  terminal error {:.2e}  \
+             KKT: u {:.2e} x {:.2e} (abs) / |2Ru| {:.3e} = {:.2e}, violation {:.2e}  {:.1} ms",
             r.solver,
             r.status.name(),
             r.cost,
             r.iterations,
             r.terminal_error,
+            rep.u_residual,
+            rep.x_residual,
+            rep.effort_scale,
             rep.stationarity,
+            rep.violation,
             r.solve_ms
         );
         assert_eq!(
@@ -60,63 +63,180 @@ fn check_preset(task: &str) {
             "{task}/{}",
             r.solver
         );
-        let stat_tol = 1e-6;
-        // The sweep-based check recovers costates by one backward pass from ν;
-        // on chain5 (400 explicit-Euler steps of an unstable 5-link chain) that
-        // pass amplifies rounding by ~1e14 and its residual is ~1 for every
-        // solver (measured: 0.98 on SQP's solution), so there the stage-wise
-        // certificate with the solver's own multipliers is the check.
-        let sweep_meaningful = task != "chain5";
-        if sweep_meaningful {
-            assert!(
-                rep.stationarity <= stat_tol,
-                "{task}/{}: stationarity {:e}",
-                r.solver,
-                rep.stationarity
-            );
-        }
-        match &r.multipliers {
-            Some(m) => {
-                let c = certificate(&ocp, &r.trajectory, m);
-                println!(
-                    "{task:<13} {:<8} certificate: u {:.2e}  x {:.2e}  violation {:.2e}",
-                    r.solver, c.u_stationarity, c.x_stationarity, c.violation
-                );
-                assert!(
-                    c.u_stationarity <= stat_tol && c.x_stationarity <= stat_tol,
-                    "{task}/{}: {c:?}",
-                    r.solver
-                );
-                assert!(c.violation <= 1e-6);
-            }
-            None => assert!(
-                sweep_meaningful,
-                "{task}/{}: no independent first-order check possible",
-                r.solver
-            ),
+        assert!(
+            rep.violation <= 1e-8,
+            "{task}/{}: {}",
+            r.solver,
+            rep.violation
+        );
+        assert!(
+            rep.stationarity <= STATIONARITY,
+            "{task}/{}: stationarity {:e}",
+            r.solver,
+            rep.stationarity
+        );
+    }
+    let mut optima: Vec<(f64, Vec<&str>)> = Vec::new();
+    for r in &results {
+        match optima
+            .iter_mut()
+            .find(|(j, _)| (j - r.cost).abs() <= 1e-5 * j.abs().max(r.cost.abs()))
+        {
+            Some((_, who)) => who.push(&r.solver),
+            None => optima.push((r.cost, vec![&r.solver])),
         }
     }
-    for i in 0..results.len() {
-        for j in i + 1..results.len() {
-            let (a, b) = (&results[i], &results[j]);
-            let rel = (a.cost - b.cost).abs() / a.cost.abs().max(b.cost.abs());
-            if rel > 1e-5 {
-                // Not the same optimum: both passed the KKT check above, so
-                // they must be genuinely different motions, not one answer
-                // solved loosely.
-                let gap = control_gap(a, b);
-                println!(
-                    "{task}: {} and {} found different local optima (J {:.6e} vs {:.6e}, control gap {:.3})",
-                    a.solver, b.solver, a.cost, b.cost, gap
+    for (j, who) in &optima {
+        println!("{task}: optimum J = {j:.10e} found by {}", who.join(", "));
+    }
+    if optima.len() > 1 {
+        println!("{task}: {} distinct verified optima", optima.len());
+    }
+}
+
+/// Minimum-norm feasibility restoration: the SQP's QP with the cost's
+/// gradient and state curvature removed (H = diag(0, I), g = 0), so that its
+/// step is the smallest δu (with the δx it implies) meeting the linearised
+/// dynamics and, through the SQP's default augmented term (ρ = `qp_penalty`),
+/// the constraints; repeated to the rounding floor. States and
+/// controls move together (multiple shooting), so nothing is rolled out open
+/// loop.
+fn restore_feasibility(ocp: &Ocp, traj: &mut Trajectory) {
+    let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
+    let mut offset = 0;
+    let cons: Vec<ConRows> = ocp
+        .constraints
+        .iter()
+        .map(|c| {
+            let r = ConRows {
+                step: c.step,
+                offset,
+                dim: c.dim(),
+            };
+            offset += c.dim();
+            r
+        })
+        .collect();
+    let mut lq = LqProblem::new(n, nx, nu, cons);
+    let rho = SqpSettings::default().qp_penalty;
+    lq.exact_constraints = false;
+    // Controls at a torque limit stay there (δu = 0), so the box holds.
+    if let Some(lim) = &ocp.umax {
+        for (k, u) in traj.us.iter().enumerate() {
+            lq.fixed[k] = u.abs() >= lim[k % nu] * (1.0 - 1e-12);
+        }
+    }
+    for h in &mut lq.h {
+        for i in nx..nx + nu {
+            h[(i, i)] = 1.0;
+        }
+    }
+    let mut ric = Riccati::new(&lq);
+    let mut next = vec![0.0; nx];
+    // A control the step pushes past its limit is clamped and held there,
+    // and the restoration runs again (an active set on the box).
+    for _ in 0..10 {
+        for _ in 0..50 {
+            let mut worst: f64 = 0.0;
+            for t in 0..n {
+                jacobian(
+                    &ocp.model,
+                    traj.x(t),
+                    traj.u(t),
+                    &mut next,
+                    &mut lq.a[t],
+                    &mut lq.b[t],
                 );
-                assert!(
-                    gap > 1e-2,
-                    "{task}: {} vs {}: J differs by {rel:e} but controls nearly equal",
-                    a.solver,
-                    b.solver
+                let d = &mut lq.d[t * nx..(t + 1) * nx];
+                for ((d, a), b) in d.iter_mut().zip(&next).zip(traj.x(t + 1)) {
+                    *d = a - b;
+                    worst = worst.max(d.abs());
+                }
+            }
+            for (j, c) in ocp.constraints.iter().enumerate() {
+                let r = lq.cons[j];
+                let x = traj.x(c.step).to_vec();
+                c.eval(
+                    &ocp.model.chain,
+                    &x,
+                    &mut lq.c_val[r.offset..r.offset + r.dim],
                 );
+                c.jacobian(&ocp.model.chain, &x, &mut lq.c_jac[j]);
+                for v in &lq.c_val[r.offset..r.offset + r.dim] {
+                    worst = worst.max(v.abs());
+                }
+            }
+            if worst <= 1e-13 {
+                break;
+            }
+            ric.solve(&lq, rho, 0.0)
+                .expect("the restoration QP is convex");
+            for (x, d) in traj.xs.iter_mut().zip(&ric.dx) {
+                *x += d;
+            }
+            for (u, d) in traj.us.iter_mut().zip(&ric.du) {
+                *u += d;
             }
         }
+        let Some(lim) = &ocp.umax else { return };
+        let mut clamped = false;
+        for (k, u) in traj.us.iter_mut().enumerate() {
+            let l = lim[k % nu];
+            if u.abs() > l {
+                *u = u.clamp(-l, l);
+                lq.fixed[k] = true;
+                clamped = true;
+            }
+        }
+        if !clamped {
+            return;
+        }
+    }
+}
+
+/// The check separates: each preset's SQP optimum passes it; the same
+/// trajectory with u moved along a smooth direction (a half-sine in time on
+/// every joint, 1 % of max |u|) and restored to feasibility fails it by
+/// orders of magnitude, on chain5 too.
+#[test]
+fn a_feasible_non_optimal_trajectory_fails_the_check() {
+    for task in ["seed", "swingup2", "chain5", "seed_limited"] {
+        let ocp = preset(task).unwrap().discretise().unwrap();
+        let r = run(&ocp, SolverKind::Sqp);
+        assert_eq!(r.status, Status::Converged, "{task}");
+        let good = kkt(&ocp, &r.trajectory);
+        let mut traj = r.trajectory.clone();
+        let (nu, n) = (ocp.nu(), ocp.steps);
+        let size = 0.01 * r.max_torque;
+        for t in 0..n {
+            let s = (std::f64::consts::PI * (t as f64 + 0.5) / n as f64).sin();
+            for i in 0..nu {
+                traj.us[t * nu + i] += size * s * if i % 2 == 0 { 1.0 } else { -1.0 };
+            }
+        }
+        // Keep the torque limits: clamped, the perturbed controls stay in the box.
+        ocp.project_controls(&mut traj.us);
+        restore_feasibility(&ocp, &mut traj);
+        let bad = kkt(&ocp, &traj);
+        let dj = ocp.cost(&traj.xs, &traj.us) - r.cost;
+        println!(
+            "{task:<13} optimum: stationarity {:.2e} violation {:.2e}; perturbed (ΔJ = {dj:.3e}): \
+             stationarity {:.2e} violation {:.2e}",
+            good.stationarity, good.violation, bad.stationarity, bad.violation
+        );
+        assert!(good.stationarity <= STATIONARITY, "{task}: {good:?}");
+        assert!(
+            bad.violation <= 1e-8,
+            "{task}: restoration left {}",
+            bad.violation
+        );
+        assert!(
+            bad.stationarity >= 1e3 * good.stationarity.max(1e-9)
+                && bad.stationarity > STATIONARITY,
+            "{task}: perturbed {} vs optimum {}",
+            bad.stationarity,
+            good.stationarity
+        );
     }
 }
 

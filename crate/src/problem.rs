@@ -19,6 +19,7 @@ use crate::diff::{Dual, Real};
 use crate::error::{FieldError, ProblemError};
 use crate::model::dynamics::end_effector;
 use crate::model::{Chain, Discrete, Integrator, MAX_STATE};
+use crate::numeric::maxima::{max_abs, max_nan, positive_part};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
@@ -478,7 +479,7 @@ impl Ocp {
             .iter()
             .zip(&self.goal)
             .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max)
+            .fold(0.0, max_nan)
     }
 
     /// max-abs of all equality-constraint residuals (terminal and via-points).
@@ -493,7 +494,7 @@ impl Ocp {
                 &xs[c.step * nx..(c.step + 1) * nx],
                 &mut buf[..m],
             );
-            worst = buf[..m].iter().fold(worst, |a, b| a.max(b.abs()));
+            worst = max_nan(worst, max_abs(&buf[..m]));
         }
         worst
     }
@@ -504,8 +505,8 @@ impl Ocp {
             None => 0.0,
             Some(lim) => us
                 .chunks_exact(self.nu())
-                .flat_map(|u| u.iter().zip(lim).map(|(a, l)| (a.abs() - l).max(0.0)))
-                .fold(0.0, f64::max),
+                .flat_map(|u| u.iter().zip(lim).map(|(a, l)| positive_part(a.abs() - l)))
+                .fold(0.0, max_nan),
         }
     }
 

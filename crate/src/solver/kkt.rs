@@ -1,4 +1,4 @@
-//! A solver-independent first-order optimality (KKT) check.
+//! The solver-independent first-order optimality (KKT) check.
 //!
 //! For the Lagrangian
 //!
@@ -6,30 +6,58 @@
 //!   ℒ = J + Σ_t λ_{t+1}ᵀ (F(x_t, u_t) − x_{t+1}) + Σ_j ν_jᵀ c_j(x_{t_j}) + bound terms
 //! ```
 //!
-//! stationarity in x gives the costate recursion
-//! λ_N = Φ_x + C_Nᵀ ν_N, λ_t = 2Q(x_t − x_g) + F_xᵀ λ_{t+1} + C_tᵀ ν_t, and
-//! stationarity in u requires g_t = 2R u_t + F_uᵀ λ_{t+1} = 0 on free
-//! components, g ≤ 0 where u is at its upper limit and g ≥ 0 at its lower.
+//! a KKT point has multipliers λ_1 … λ_N, ν with
 //!
-//! λ is affine in the multipliers ν, so g = g⁰ + G ν; we choose ν by least
-//! squares over the free components (m + 1 backward sweeps, one SVD of an
-//! (N·n_free) × m matrix) and report the remaining residual. Nothing here
-//! uses a solver's own multipliers, so it checks every solver the same way.
+//! ```text
+//!   u-stationarity  2R u_t + F_u,tᵀ λ_{t+1} = 0          (t = 0 … N−1, free u_t,i)
+//!   x-stationarity  2Q(x_t − x_g) + F_x,tᵀ λ_{t+1} − λ_t + C_tᵀ ν_t = 0   (1 ≤ t < N)
+//!                   Φ_x − λ_N + C_Nᵀ ν_N = 0
+//! ```
+//!
+//! where a u_t,i at a torque limit has its own bound multiplier, so that its
+//! row only asks the sign that pushes against the limit
+//! ([`projected_residual`]). [`kkt`] finds λ and ν from (x, u) alone, by
+//! least squares over all these equations at once, and reports what remains.
+//! It takes nothing from the solver that produced (x, u): not its
+//! multipliers, not its stopping measure.
+//!
+//! The equations are linear in y = (λ_1, ν_1, …, λ_N, ν_N) with a block
+//! bidiagonal matrix: the u-rows of step t−1 and the x-rows of step t touch
+//! y_t and y_{t+1} only. They are solved as one banded least-squares problem
+//! by Householder QR stage by stage (each stage's rows reduced on y_t, the
+//! remainder carried to y_{t+1} and compressed to at most dim y_{t+1} rows),
+//! then back substitution. That is an orthogonal factorisation of the whole
+//! matrix, so the residual it leaves is the least-squares residual to within
+//! ε‖A‖‖y‖, however unstable the dynamics: on chain5 (‖∂x_N/∂u_0‖ ≈ 1e18) a
+//! backward sweep λ_t = F_xᵀλ_{t+1} + … from the end amplifies rounding past
+//! any use, while here ‖y‖ is the size of the costates (≈ 1e4).
 
-use super::method::Trajectory;
+use super::method::{Multipliers, Trajectory};
 use crate::diff::step::jacobian;
+use crate::numeric::maxima::{max_abs, max_nan, positive_part};
 use crate::problem::Ocp;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 
+/// What remains of the first-order conditions at (x, u) with the
+/// least-squares multipliers.
 #[derive(Clone, Debug, PartialEq)]
 pub struct KktReport {
-    /// max |∇_u ℒ| over free components (and sign violations at bounds),
-    /// divided by max(1, max |2 R u|).
+    /// max over t, i of the u-stationarity residual (sign-projected at active
+    /// torque limits), absolute.
+    pub u_residual: f64,
+    /// max-abs of the x-stationarity residuals, absolute.
+    pub x_residual: f64,
+    /// max_t,i |2R u_t,i|, the size of the effort gradient the residuals
+    /// are measured against.
+    pub effort_scale: f64,
+    /// max(u_residual, x_residual) / effort_scale (the absolute residual
+    /// when effort_scale is 0). NaN if anything it is built from is.
     pub stationarity: f64,
-    /// max-abs of equality residuals, dynamics defects and bound excess.
+    /// max-abs of the equality residuals, the dynamics defects and the bound
+    /// excess.
     pub violation: f64,
-    /// Least-squares multipliers ν, in the order of `ocp.constraints`.
-    pub multipliers: Vec<f64>,
+    /// The least-squares λ (costates) and ν (constraints).
+    pub multipliers: Multipliers,
 }
 
 /// Relative distance to a torque limit below which a component counts as active.
@@ -59,194 +87,287 @@ fn linearise(ocp: &Ocp, traj: &Trajectory) -> Linearisation {
             &mut fu[t],
         );
         for (a, b) in next.iter().zip(traj.x(t + 1)) {
-            defect = defect.max((a - b).abs());
+            defect = max_nan(defect, (a - b).abs());
         }
     }
-    let violation = ocp
-        .constraint_violation(&traj.xs)
-        .max(defect)
-        .max(ocp.bound_violation(&traj.us));
+    let violation = max_nan(
+        max_nan(ocp.constraint_violation(&traj.xs), defect),
+        ocp.bound_violation(&traj.us),
+    );
     Linearisation { fx, fu, violation }
 }
 
 /// Residual of one component g = ∂ℒ/∂u_t,i: |g| where u is free, and only
 /// the part pushing into the box where u sits at a torque limit. The one
-/// rule for every solver's first-order measure and for the checks.
+/// rule for every solver's first-order measure and for the checks. NaN for
+/// a NaN g.
 pub fn projected_residual(ocp: &Ocp, u: f64, i: usize, g: f64) -> f64 {
     match &ocp.umax {
-        Some(lim) if u >= lim[i] - ACTIVE_TOL * lim[i].max(1.0) => g.max(0.0),
-        Some(lim) if u <= -lim[i] + ACTIVE_TOL * lim[i].max(1.0) => (-g).max(0.0),
+        Some(lim) if u >= lim[i] - ACTIVE_TOL * lim[i].max(1.0) => positive_part(g),
+        Some(lim) if u <= -lim[i] + ACTIVE_TOL * lim[i].max(1.0) => positive_part(-g),
         _ => g.abs(),
     }
 }
 
+/// Whether u_t,i is free (not at a torque limit, to [`ACTIVE_TOL`]).
+fn is_free(ocp: &Ocp, u: f64, i: usize) -> bool {
+    match &ocp.umax {
+        None => true,
+        Some(lim) => u.abs() < lim[i] - ACTIVE_TOL * lim[i].max(1.0),
+    }
+}
+
+/// Rows of the least-squares problem acting on y_t (`d` columns) and
+/// y_{t+1} (`e` columns), with their right-hand side.
+struct Rows {
+    d: usize,
+    e: usize,
+    /// Row-major, each row d + e + 1 long: coefficients on y_t, on y_{t+1},
+    /// then the right-hand side.
+    data: Vec<f64>,
+}
+
+impl Rows {
+    fn new(d: usize, e: usize) -> Self {
+        Rows {
+            d,
+            e,
+            data: Vec::new(),
+        }
+    }
+
+    fn width(&self) -> usize {
+        self.d + self.e + 1
+    }
+
+    fn len(&self) -> usize {
+        self.data.len() / self.width()
+    }
+
+    fn push(&mut self) -> &mut [f64] {
+        let w = self.width();
+        self.data.resize(self.data.len() + w, 0.0);
+        let n = self.data.len();
+        &mut self.data[n - w..]
+    }
+
+    fn at(&mut self, r: usize, c: usize) -> &mut f64 {
+        let w = self.width();
+        &mut self.data[r * w + c]
+    }
+
+    /// Householder QR on the first `cols` columns, applied to every column:
+    /// afterwards row k < min(rows, cols) holds R's row k and the rows below
+    /// are zero in those columns.
+    fn triangularise(&mut self, cols: usize) {
+        let (rows, w) = (self.len(), self.width());
+        let mut v = vec![0.0; rows];
+        for j in 0..cols.min(rows) {
+            let norm = (j..rows)
+                .map(|r| self.data[r * w + j].powi(2))
+                .sum::<f64>()
+                .sqrt();
+            if norm == 0.0 || !norm.is_finite() {
+                continue;
+            }
+            let x0 = self.data[j * w + j];
+            let alpha = if x0 > 0.0 { -norm } else { norm };
+            for r in j..rows {
+                v[r] = self.data[r * w + j];
+            }
+            v[j] -= alpha;
+            let vv: f64 = (j..rows).map(|r| v[r] * v[r]).sum();
+            if vv == 0.0 {
+                continue;
+            }
+            for c in j..w {
+                let dot: f64 = (j..rows).map(|r| v[r] * self.data[r * w + c]).sum();
+                let f = 2.0 * dot / vv;
+                for r in j..rows {
+                    self.data[r * w + c] -= f * v[r];
+                }
+            }
+        }
+    }
+}
+
+/// The KKT check of the module doc at (x, u).
 pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
     let (nx, nu, n_steps) = (ocp.nx(), ocp.nu(), ocp.steps);
     let chain = &ocp.model.chain;
     let lin = linearise(ocp, traj);
-    let (fxs, fus) = (&lin.fx, &lin.fu);
-    // Constraint Jacobians, and the column offset of each constraint's rows.
-    let m = ocp.constraint_rows();
-    let mut cjac = Vec::with_capacity(ocp.constraints.len());
+    // The constraints of each step, with their Jacobians; those at step 0
+    // act on the fixed x_0 and enter no stationarity row.
+    let mut at_step: Vec<Vec<(usize, DMatrix<f64>)>> = vec![Vec::new(); n_steps + 1];
     let mut offset = Vec::with_capacity(ocp.constraints.len());
     let mut o = 0;
-    for c in &ocp.constraints {
-        let mut j = DMatrix::zeros(c.dim(), nx);
-        c.jacobian(chain, traj.x(c.step), &mut j);
-        cjac.push(j);
+    for (k, c) in ocp.constraints.iter().enumerate() {
         offset.push(o);
         o += c.dim();
-    }
-    // g^b_t for b = 0 (cost only) and b = 1..=m (unit multiplier on row b−1).
-    let rows = n_steps * nu;
-    let mut g = DMatrix::<f64>::zeros(rows, m + 1);
-    for b in 0..=m {
-        let mut lam = DVector::<f64>::zeros(nx);
-        let add_constraint = |t: usize, lam: &mut DVector<f64>| {
-            if b == 0 {
-                return;
-            }
-            for (k, c) in ocp.constraints.iter().enumerate() {
-                let r = b - 1;
-                if c.step == t && r >= offset[k] && r < offset[k] + c.dim() {
-                    *lam += cjac[k].row(r - offset[k]).transpose();
-                }
-            }
-        };
-        if b == 0 {
-            if let Some(w) = ocp.terminal_weight {
-                for i in 0..nx {
-                    lam[i] = 2.0 * w * (traj.x(n_steps)[i] - ocp.goal[i]);
-                }
-            }
-        }
-        add_constraint(n_steps, &mut lam);
-        for t in (0..n_steps).rev() {
-            let gu = fus[t].transpose() * &lam;
-            for i in 0..nu {
-                let cost = if b == 0 {
-                    2.0 * ocp.r[i] * traj.u(t)[i]
-                } else {
-                    0.0
-                };
-                g[(t * nu + i, b)] = cost + gu[i];
-            }
-            let mut next_lam = fxs[t].transpose() * &lam;
-            if b == 0 {
-                for i in 0..nx {
-                    next_lam[i] += 2.0 * ocp.q[i] * (traj.x(t)[i] - ocp.goal[i]);
-                }
-            }
-            add_constraint(t, &mut next_lam);
-            lam = next_lam;
+        if c.step >= 1 && c.step <= n_steps {
+            let mut j = DMatrix::zeros(c.dim(), nx);
+            c.jacobian(chain, traj.x(c.step), &mut j);
+            at_step[c.step].push((k, j));
         }
     }
-    // Free components: those not at a torque limit.
-    let is_free = |t: usize, i: usize| match &ocp.umax {
-        None => true,
-        Some(lim) => traj.u(t)[i].abs() < lim[i] - ACTIVE_TOL * lim[i].max(1.0),
-    };
-    let free: Vec<usize> = (0..rows).filter(|&r| is_free(r / nu, r % nu)).collect();
-    let nu_vec = if m == 0 || free.is_empty() {
-        DVector::zeros(m)
-    } else {
-        let mut a = DMatrix::zeros(free.len(), m);
-        let mut rhs = DVector::zeros(free.len());
-        for (k, &r) in free.iter().enumerate() {
-            for b in 0..m {
-                a[(k, b)] = g[(r, b + 1)];
-            }
-            rhs[k] = -g[(r, 0)];
+    let dim = |t: usize| nx + at_step[t].iter().map(|(_, j)| j.nrows()).sum::<usize>();
+    // Forward: stage t's rows (the carry from t − 1, the u-rows of step
+    // t − 1 and the x-rows of step t), reduced on y_t.
+    let mut factors: Vec<Rows> = Vec::with_capacity(n_steps);
+    let mut carry = Rows::new(dim(1), 0);
+    for t in 1..=n_steps {
+        let (d, e) = (dim(t), if t < n_steps { dim(t + 1) } else { 0 });
+        let mut rows = Rows::new(d, e);
+        let w = rows.width();
+        for r in 0..carry.len() {
+            let src = &carry.data[r * carry.width()..(r + 1) * carry.width()];
+            let row = rows.push();
+            row[..d].copy_from_slice(&src[..d]);
+            row[w - 1] = src[d];
         }
-        let svd = a.svd(true, true);
-        let eps = 1e-13 * svd.singular_values.max();
-        svd.solve(&rhs, eps).unwrap_or_else(|_| DVector::zeros(m))
-    };
-    let mut worst: f64 = 0.0;
-    let mut scale: f64 = 1.0;
-    for r in 0..rows {
-        let (t, i) = (r / nu, r % nu);
-        let mut v = g[(r, 0)];
-        for b in 0..m {
-            v += g[(r, b + 1)] * nu_vec[b];
-        }
-        worst = worst.max(projected_residual(ocp, traj.u(t)[i], i, v));
-        scale = scale.max((2.0 * ocp.r[i] * traj.u(t)[i]).abs());
-    }
-    KktReport {
-        stationarity: worst / scale,
-        violation: lin.violation,
-        multipliers: nu_vec.iter().copied().collect(),
-    }
-}
-
-/// Residuals of the KKT conditions with the solver's own multipliers.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CertificateReport {
-    /// max |2R u_t + F_uᵀ λ_{t+1}| (sign-projected at active torque limits),
-    /// divided by max(1, max |2R u|).
-    pub u_stationarity: f64,
-    /// max |2Q(x_t − x_g) + F_xᵀ λ_{t+1} − λ_t + C_tᵀ ν_t| over 1 ≤ t < N and
-    /// |Φ_x − λ_N + C_Nᵀ ν_N|, divided by max(1, max |λ|).
-    pub x_stationarity: f64,
-    /// As in [`KktReport::violation`].
-    pub violation: f64,
-}
-
-/// Checks a solver's multipliers stage by stage.
-///
-/// [`kkt`] recovers the costates by one backward sweep from ν, which is exact
-/// in exact arithmetic but on unstable long horizons (chain5) amplifies
-/// rounding by the open-loop sensitivity, ~1e14, so that its residual says
-/// nothing there. Here every stage's equations are checked with the given
-/// multipliers directly, so nothing propagates; it is a certificate check,
-/// independent of how the solver found the multipliers.
-pub fn certificate(ocp: &Ocp, traj: &Trajectory, m: &super::Multipliers) -> CertificateReport {
-    let (nx, nu, n_steps) = (ocp.nx(), ocp.nu(), ocp.steps);
-    let chain = &ocp.model.chain;
-    let lin = linearise(ocp, traj);
-    let lam = |t: usize| DVector::from_column_slice(&m.costates[(t - 1) * nx..t * nx]);
-    let lam_scale = m.costates.iter().fold(1.0f64, |a, b| a.max(b.abs()));
-    let mut gx = vec![DVector::<f64>::zeros(nx); n_steps + 1];
-    let (mut worst_u, mut u_scale) = (0.0f64, 1.0f64);
-    for t in 0..n_steps {
-        let (fx, fu) = (&lin.fx[t], &lin.fu[t]);
-        let l1 = lam(t + 1);
-        let g = fu.transpose() * &l1;
+        let (fu, u) = (&lin.fu[t - 1], traj.u(t - 1));
         for i in 0..nu {
-            let u = traj.u(t)[i];
-            let v = 2.0 * ocp.r[i] * u + g[i];
-            u_scale = u_scale.max((2.0 * ocp.r[i] * u).abs());
-            worst_u = worst_u.max(projected_residual(ocp, u, i, v));
-        }
-        if t >= 1 {
-            let mut r = fx.transpose() * &l1 - lam(t);
-            for i in 0..nx {
-                r[i] += 2.0 * ocp.q[i] * (traj.x(t)[i] - ocp.goal[i]);
+            if is_free(ocp, u[i], i) {
+                let row = rows.push();
+                for a in 0..nx {
+                    row[a] = fu[(a, i)];
+                }
+                row[w - 1] = -2.0 * ocp.r[i] * u[i];
             }
-            gx[t] = r;
+        }
+        let x = traj.x(t);
+        for a in 0..nx {
+            let row = rows.push();
+            row[a] = -1.0;
+            let mut col = nx;
+            for (_, j) in &at_step[t] {
+                for r in 0..j.nrows() {
+                    row[col + r] = j[(r, a)];
+                }
+                col += j.nrows();
+            }
+            if t < n_steps {
+                for b in 0..nx {
+                    row[d + b] = lin.fx[t][(b, a)];
+                }
+                row[w - 1] = -2.0 * ocp.q[a] * (x[a] - ocp.goal[a]);
+            } else {
+                row[w - 1] = -ocp
+                    .terminal_weight
+                    .map_or(0.0, |wt| 2.0 * wt * (x[a] - ocp.goal[a]));
+            }
+        }
+        rows.triangularise(d);
+        // Rows below the first d are zero on y_t: they act on y_{t+1} only.
+        let keep = rows.len().min(d);
+        let mut next = Rows::new(e, 0);
+        for r in keep..rows.len() {
+            let src = rows.data[r * w..(r + 1) * w].to_vec();
+            let row = next.push();
+            row[..e].copy_from_slice(&src[d..d + e]);
+            row[e] = src[w - 1];
+        }
+        // At most e of them matter; the rest are zero on y_{t+1} too, and
+        // only add a constant to the residual.
+        next.triangularise(e);
+        next.data.truncate(next.len().min(e) * next.width());
+        rows.data.truncate(keep * w);
+        factors.push(rows);
+        carry = next;
+    }
+    // Back substitution, t = N … 1.
+    let mut y: Vec<Vec<f64>> = vec![Vec::new(); n_steps + 2];
+    for t in (1..=n_steps).rev() {
+        let f = &mut factors[t - 1];
+        let (d, e, w) = (f.d, f.e, f.width());
+        let k = f.len();
+        let mut yt = vec![0.0; d];
+        let diag = (0..k).fold(0.0f64, |m, i| m.max(f.data[i * w + i].abs()));
+        for i in (0..k).rev() {
+            let mut s = f.data[i * w + w - 1];
+            for b in 0..e {
+                s -= f.data[i * w + d + b] * y[t + 1][b];
+            }
+            for c in i + 1..d {
+                s -= f.data[i * w + c] * yt[c];
+            }
+            let rii = *f.at(i, i);
+            // A pivot at rounding level is a direction the equations do
+            // not determine (a redundant constraint row): its component 0.
+            yt[i] = if rii.abs() > 1e-13 * diag {
+                s / rii
+            } else {
+                0.0
+            };
+        }
+        y[t] = yt;
+    }
+    // The residuals, from the equations themselves.
+    let lam = |t: usize| &y[t][..nx];
+    let (mut u_res, mut scale) = (0.0f64, 0.0f64);
+    for t in 0..n_steps {
+        let (fu, u, l1) = (&lin.fu[t], traj.u(t), lam(t + 1));
+        for i in 0..nu {
+            let mut g = 2.0 * ocp.r[i] * u[i];
+            for a in 0..nx {
+                g += fu[(a, i)] * l1[a];
+            }
+            u_res = max_nan(u_res, projected_residual(ocp, u[i], i, g));
+            scale = max_nan(scale, (2.0 * ocp.r[i] * u[i]).abs());
         }
     }
-    let mut r = -lam(n_steps);
-    if let Some(w) = ocp.terminal_weight {
-        for i in 0..nx {
-            r[i] += 2.0 * w * (traj.x(n_steps)[i] - ocp.goal[i]);
+    let mut x_res = 0.0f64;
+    let mut costates = vec![0.0; n_steps * nx];
+    let mut constraints = vec![0.0; ocp.constraint_rows()];
+    for t in 1..=n_steps {
+        let x = traj.x(t);
+        let mut r: Vec<f64> = (0..nx)
+            .map(|a| {
+                if t < n_steps {
+                    2.0 * ocp.q[a] * (x[a] - ocp.goal[a])
+                } else {
+                    ocp.terminal_weight
+                        .map_or(0.0, |wt| 2.0 * wt * (x[a] - ocp.goal[a]))
+                }
+            })
+            .collect();
+        for a in 0..nx {
+            r[a] -= lam(t)[a];
+            if t < n_steps {
+                for b in 0..nx {
+                    r[a] += lin.fx[t][(b, a)] * lam(t + 1)[b];
+                }
+            }
         }
+        let mut col = nx;
+        for (k, j) in &at_step[t] {
+            for q in 0..j.nrows() {
+                let v = y[t][col + q];
+                constraints[offset[*k] + q] = v;
+                for a in 0..nx {
+                    r[a] += j[(q, a)] * v;
+                }
+            }
+            col += j.nrows();
+        }
+        x_res = max_nan(x_res, max_abs(&r));
+        costates[(t - 1) * nx..t * nx].copy_from_slice(lam(t));
     }
-    gx[n_steps] = r;
-    let mut o = 0;
-    for c in &ocp.constraints {
-        let mut j = DMatrix::zeros(c.dim(), nx);
-        c.jacobian(chain, traj.x(c.step), &mut j);
-        let nu_c = DVector::from_column_slice(&m.constraints[o..o + c.dim()]);
-        gx[c.step] += j.transpose() * nu_c;
-        o += c.dim();
-    }
-    let worst_x = gx[1..].iter().fold(0.0f64, |a, g| a.max(g.amax()));
-    CertificateReport {
-        u_stationarity: worst_u / u_scale,
-        x_stationarity: worst_x / lam_scale,
+    let residual = max_nan(u_res, x_res);
+    KktReport {
+        u_residual: u_res,
+        x_residual: x_res,
+        effort_scale: scale,
+        stationarity: if scale > 0.0 {
+            residual / scale
+        } else {
+            residual
+        },
         violation: lin.violation,
+        multipliers: Multipliers {
+            costates,
+            constraints,
+        },
     }
 }
 
@@ -316,5 +437,50 @@ mod tests {
         traj.rollout(&ocp);
         let rep = kkt(&ocp, &traj);
         assert!(rep.stationarity > 1e-3, "{rep:?}");
+    }
+
+    /// A NaN anywhere in a trajectory makes every measure NaN, where
+    /// `f64::max` would drop it: the problem's terminal error, violations and
+    /// J, this check, and each solver's own measures at a NaN iterate.
+    #[test]
+    fn measures_propagate_nan() {
+        let ocp = crate::presets::preset("seed_limited")
+            .unwrap()
+            .discretise()
+            .unwrap();
+        let guess = crate::solver::pd::pd_guess(&ocp, ocp.pd);
+        let (nx, nu) = (ocp.nx(), ocp.nu());
+        let mut traj = guess.clone();
+        traj.xs[ocp.steps * nx + 1] = f64::NAN;
+        traj.xs[5 * nx] = f64::NAN;
+        assert!(ocp.terminal_error(&traj.xs).is_nan());
+        assert!(ocp.constraint_violation(&traj.xs).is_nan());
+        assert!(ocp.cost(&traj.xs, &traj.us).is_nan());
+        let rep = kkt(&ocp, &traj);
+        assert!(
+            rep.violation.is_nan() && rep.stationarity.is_nan(),
+            "{rep:?}"
+        );
+        let mut traj = guess.clone();
+        traj.us[7 * nu] = f64::NAN;
+        assert!(ocp.bound_violation(&traj.us).is_nan());
+        assert!(traj.max_torque().is_nan());
+        let rep = kkt(&ocp, &traj);
+        assert!(
+            rep.u_residual.is_nan() && rep.stationarity.is_nan(),
+            "{rep:?}"
+        );
+        // Each solver started at controls with one NaN: it refuses the start
+        // or every measure it reports is NaN, never a finite figure.
+        for kind in crate::solver::SolverKind::ALL {
+            let mut m = crate::solver::method(kind, &ocp, &crate::solver::Settings::default());
+            if m.start(&ocp, &traj).is_ok() {
+                let ms = m.measures();
+                assert!(
+                    !(ms.cost.is_finite() && ms.violation.is_finite() && ms.kkt.is_finite()),
+                    "{kind:?}: {ms:?}"
+                );
+            }
+        }
     }
 }

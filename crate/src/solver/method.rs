@@ -7,6 +7,7 @@
 //! [`super::registry`].
 
 use crate::error::FieldError;
+use crate::numeric::maxima::max_abs;
 use crate::problem::Ocp;
 use serde::{Deserialize, Serialize};
 
@@ -70,7 +71,7 @@ impl Trajectory {
         ocp.model.rollout(&x0, &self.us, &mut self.xs);
     }
     pub fn max_torque(&self) -> f64 {
-        self.us.iter().fold(0.0, |a, b| a.max(b.abs()))
+        max_abs(&self.us)
     }
     pub fn is_finite(&self) -> bool {
         self.xs.iter().chain(&self.us).all(|v| v.is_finite())
@@ -218,8 +219,8 @@ pub struct Measures {
     pub regularization: f64,
 }
 
-/// Lagrange multipliers of a solution: a certificate that
-/// [`kkt::certificate`] checks stage by stage.
+/// Lagrange multipliers of a solution: a solver's own, or the least-squares
+/// ones of the independent check (`kkt::kkt`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Multipliers {
     /// λ_{t+1} at row t (flat N · nx): multipliers of x_{t+1} = F(x_t, u_t)

@@ -115,15 +115,11 @@
 //! factor ∂u/∂v. Why not the open-loop ∇_uℒ: it is g_u = (∂v/∂u)ᵀ g, and
 //! ∂v/∂u carries the open-loop sensitivity: at the converged chain5
 //! iterate (this measure 8.0e-8, terminal error 4.0e-9) the open-loop
-//! measure ([`Adjoint::open_loop_measure`]) is 2.6e13 and the
-//! solver-independent `kkt::kkt` reports 1.0: both are computed through
-//! the open-loop sensitivity along this trajectory, which double precision
-//! cannot resolve, so they say nothing either way (with ρ₀ = J(guess), at
-//! the J = 1.8e5 optimum: 9.5e-8, 2.6e15, 1.0; DDP's chain5 optimum also
-//! shows `kkt::kkt` ≈ 1.0 in tests/solvers_agree.rs); on seed, swingup2 and
-//! seed_limited the two agree (`kkt::kkt` 8.1e-8, 8.4e-8, 6.5e-10 at this
-//! measure's 8.5e-8, 9.9e-8, 8.6e-8). The tests assert `kkt::kkt` ≤ 1e-6 there and print it on
-//! chain5.
+//! measure ([`Adjoint::open_loop_measure`]) is 2.6e13, which double
+//! precision cannot resolve. The independent check `kkt::kkt`, which solves
+//! for the multipliers as one banded least-squares problem rather than
+//! sweeping through that sensitivity, passes the same iterate at 1.7e-8
+//! (tests/solvers_agree.rs); the tests assert it ≤ 1e-6 on every preset.
 //!
 //! # Why the report's version diverged
 //!
@@ -170,6 +166,7 @@ pub use settings::{AdjointSettings, Feedback};
 use super::augmented::AugmentedLagrangian;
 use super::kkt::ACTIVE_TOL;
 use super::method::{Measures, Method, Status, Trajectory};
+use crate::numeric::maxima::max_nan;
 use crate::problem::Ocp;
 use feedback::Gains;
 use lbfgs::Lbfgs;
@@ -240,8 +237,8 @@ fn projected_measure(ocp: &Ocp, g: &[f64], us: &[f64], mut out: Option<&mut [f64
         if let Some(o) = out.as_deref_mut() {
             o[k] = v;
         }
-        worst = worst.max(v.abs());
-        scale = scale.max((2.0 * ocp.r[i] * u).abs());
+        worst = max_nan(worst, v.abs());
+        scale = max_nan(scale, (2.0 * ocp.r[i] * u).abs());
     }
     worst / scale
 }
@@ -337,9 +334,10 @@ impl Adjoint {
     /// the measures, and a finiteness check.
     fn measure(&mut self, ocp: &Ocp) -> Result<(), Status> {
         self.cost = ocp.cost(&self.traj.xs, &self.traj.us);
-        self.violation = ocp
-            .constraint_violation(&self.traj.xs)
-            .max(ocp.bound_violation(&self.traj.us));
+        self.violation = max_nan(
+            ocp.constraint_violation(&self.traj.xs),
+            ocp.bound_violation(&self.traj.us),
+        );
         self.kkt = projected_measure(ocp, &self.grad, &self.traj.us, Some(&mut self.free_grad));
         self.saturated = self
             .gains

@@ -38,8 +38,7 @@ pub struct AdjointSettings {
     /// Tolerance on the first-order measure (the scaled, projected gradient
     /// in the current variables, see [`super::Adjoint`]). Default 1e-7, ten
     /// times below the project-wide 1e-6: the measure is taken in v, and
-    /// the solver-independent one in u was up to 1.5× larger when this one
-    /// first fell below 1e-6 (seed: 9.5e-7 here, 1.46e-6 in `kkt::kkt`);
+    /// the solver-independent one in u differs from it by the factor ∂u/∂v;
     /// the extra decade costs 2–4 % more iterations (seed 77 → 80,
     /// swingup2 226 → 235, chain5 1540 → 1561; measured with ρ₀ = J(guess)).
     pub kkt_tolerance: f64,

@@ -143,7 +143,7 @@ struct Outcome {
     cost: f64,
     iterations: usize,
     terminal: f64,
-    /// `kkt::kkt` (solver-independent, in u).
+    /// `kkt::kkt` (solver-independent).
     stationarity: f64,
     /// The solver's own stopping measure (in its variables v).
     own: f64,
@@ -235,20 +235,11 @@ fn converges_on_swingup2() {
     check_with_kkt("swingup2");
 }
 
-/// On chain5 the solver-independent `kkt::kkt` is not a usable measure of
-/// this (or any single-shooting) trajectory: its open-loop costate sweep
-/// multiplies by the open-loop sensitivity along the solution (measured
-/// at the converged iterate: open-loop measure 2.6e13, `kkt::kkt` 1.0, not
-/// resolvable in double precision), while the gradient in the
-/// LQR-closed-loop variables is 8e-8.
-/// So only the own measure is asserted; `kkt::kkt` is printed.
+/// chain5, where a backward costate sweep is useless (open-loop sensitivity
+/// ≈ 1e18), passes the banded least-squares check all the same.
 #[test]
 fn converges_on_chain5() {
-    let o = check("chain5");
-    println!(
-        "chain5: kkt::kkt stationarity {:.2e} (not asserted, see the doc comment)",
-        o.stationarity
-    );
+    check_with_kkt("chain5");
 }
 
 /// The diagnosis behind the LQR variables, measured: the sensitivity of the

@@ -1,6 +1,7 @@
 //! The first-order optimality measure of the current iterate.
 
 use super::Ddp;
+use crate::numeric::maxima::max_nan;
 use crate::problem::Ocp;
 use crate::solver::kkt::projected_residual;
 
@@ -15,7 +16,7 @@ impl Ddp {
     /// rounding of ν by that and is noise (≈ 1e19 here, for any solver),
     /// while the Riccati sweep, stabilised by its gains, stays accurate.
     /// At a torque limit only the part of the sign that would push further
-    /// out counts; divided by max(1, max |2Ru|), the scaling of `kkt::kkt`.
+    /// out counts; divided by max(1, max |2Ru|).
     pub(super) fn closed_loop_stationarity(&self, ocp: &Ocp) -> f64 {
         let (nu, m) = (self.nu, self.m);
         let mut worst: f64 = 0.0;
@@ -28,8 +29,8 @@ impl Ddp {
                     g += self.quv_all[t][(i, a)] * self.dmult[a];
                 }
                 let res = projected_residual(ocp, u[i], i, g);
-                worst = worst.max(res);
-                scale = scale.max((2.0 * ocp.r[i] * u[i]).abs());
+                worst = max_nan(worst, res);
+                scale = max_nan(scale, (2.0 * ocp.r[i] * u[i]).abs());
             }
         }
         worst / scale

@@ -115,8 +115,9 @@
 //! |Q_u,t + Q_uν,t δν| (∇_u ℒ at the multipliers ν + δν, as the Riccati
 //! sweep computes it; at a torque limit only the sign-violating part counts)
 //! divided by max(1, max |2Ru|). At a KKT point it is the adjoint gradient;
-//! the open-loop adjoint itself (F_xᵀλ; `kkt::kkt` computes it
-//! independently) multiplies rounding by ‖∂x_N/∂u‖ and is noise on chain5. The backward pass that gives the measure is the next
+//! an open-loop adjoint sweep (F_xᵀλ) would multiply rounding by
+//! ‖∂x_N/∂u‖ and be noise on chain5 (`kkt::kkt`, the independent check,
+//! solves for λ as one banded problem instead). The backward pass that gives the measure is the next
 //! iteration's, run at the end of `try_step`, so nothing is computed twice.
 //!
 //! Second exit, as Ipopt's acceptable termination: when no step length
@@ -128,7 +129,7 @@
 //! 5e-7 … 5e-6 at constant J; multipliers fitted by least squares to
 //! min Σ‖Q_u + Q_uν δν‖ give the same residual (measured), so the floor is
 //! the primal iterate, not the multiplier step. `Method::multipliers` gives
-//! λ_t = V_x,t + V_xν,t δν and ν + δν for `kkt::certificate`.
+//! λ_t = V_x,t + V_xν,t δν and ν + δν.
 
 mod backward;
 mod box_qp;
@@ -141,6 +142,7 @@ mod tests;
 pub use settings::DdpSettings;
 
 use super::method::{Measures, Method, Status, Trajectory};
+use crate::numeric::maxima::max_nan;
 use crate::problem::Ocp;
 use box_qp::BoxQp;
 use nalgebra::{DMatrix, DVector};
@@ -441,9 +443,10 @@ impl Ddp {
             );
         }
         self.cost = ocp.cost(&self.traj.xs, &self.traj.us);
-        self.violation = ocp
-            .constraint_violation(&self.traj.xs)
-            .max(ocp.bound_violation(&self.traj.us));
+        self.violation = max_nan(
+            ocp.constraint_violation(&self.traj.xs),
+            ocp.bound_violation(&self.traj.us),
+        );
         if !(self.cost.is_finite() && self.violation.is_finite()) {
             return Err(Status::Diverged(format!(
                 "non-finite iterate (J = {}, violation = {})",

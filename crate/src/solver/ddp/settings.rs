@@ -17,8 +17,7 @@ pub struct DdpSettings {
     pub max_iterations: usize,
     /// First-order tolerance on the closed-loop measure max |Q_u + Q_uν δν|
     /// (∇_u ℒ from the Riccati sweep, free components and sign-violating
-    /// parts at limits) divided by max(1, max |2 R u|) (the scaling of
-    /// `kkt::kkt`). Default 1e-8: one quadratic step past 1e-4, near the
+    /// parts at limits) divided by max(1, max |2 R u|). Default 1e-8: one quadratic step past 1e-4, near the
     /// rounding floor of the measure (≈ 1e-9 on seed), and well below the
     /// 1e-6 that the independent KKT check is held to.
     pub tolerance: f64,

@@ -16,9 +16,8 @@ fn solve_preset(name: &str, variant: Variant) -> (Ocp, crate::solver::SolveResul
 /// Solves a preset from the PD guess and checks the result on the solver's
 /// own (closed-loop) trajectory: converged, terminal error ≤ 1e-8, torque
 /// limits to 1e-9, dynamics satisfied, and the independent KKT check
-/// `kkt::kkt` ≤ 1e-6 where it is numerically meaningful (`open_loop_ok`;
-/// on chain5 it is not, see [`chain5_ddp`]).
-fn check(name: &str, variant: Variant, open_loop_ok: bool) -> crate::solver::SolveResult {
+/// `kkt::kkt` ≤ 1e-6.
+fn check(name: &str, variant: Variant) -> crate::solver::SolveResult {
     let (ocp, r) = solve_preset(name, variant);
     let rep = kkt(&ocp, &r.trajectory);
     println!(
@@ -45,68 +44,52 @@ fn check(name: &str, variant: Variant, open_loop_ok: bool) -> crate::solver::Sol
         "{name}: {}",
         r.kkt
     );
-    // The stage-wise certificate with the solver's own multipliers holds
-    // everywhere, chain5 included.
-    let m = r.multipliers.as_ref().expect("DDP keeps multipliers");
-    let c = crate::solver::kkt::certificate(&ocp, &r.trajectory, m);
-    println!(
-        "{name:>13} {variant:?}: certificate u {:.2e} x {:.2e}",
-        c.u_stationarity, c.x_stationarity
-    );
-    assert!(
-        c.u_stationarity <= 1e-6 && c.x_stationarity <= 1e-6,
-        "{name}: {c:?}"
-    );
-    // The reported trajectory satisfies the dynamics it was computed with.
+    // The reported trajectory satisfies the dynamics it was computed with,
+    // and the least-squares multipliers of the independent check make it
+    // stationary, chain5 included.
     assert!(rep.violation <= 1e-8, "{name}: {rep:?}");
-    if open_loop_ok {
-        assert!(rep.stationarity <= 1e-6, "{name}: {}", rep.stationarity);
-    }
+    assert!(rep.stationarity <= 1e-6, "{name}: {}", rep.stationarity);
     r
 }
 
 #[test]
 fn seed_ddp() {
-    check("seed", Variant::Ddp, true);
+    check("seed", Variant::Ddp);
 }
 #[test]
 fn seed_ilqr() {
-    check("seed", Variant::Ilqr, true);
+    check("seed", Variant::Ilqr);
 }
 #[test]
 fn swingup2_ddp() {
-    check("swingup2", Variant::Ddp, true);
+    check("swingup2", Variant::Ddp);
 }
 #[test]
 fn swingup2_ilqr() {
-    check("swingup2", Variant::Ilqr, true);
+    check("swingup2", Variant::Ilqr);
 }
-/// chain5: `kkt::kkt` sweeps λ_t = F_xᵀλ_{t+1} open loop, and with
-/// ‖∂x_N/∂u_0‖ ≈ 1e18 (upright 5-link chain, explicit Euler) it multiplies
-/// the rounding of any multiplier estimate by that; it is printed, not
-/// asserted. The solver's closed-loop measure (the Riccati sweep's ∇_u ℒ)
-/// is asserted ≤ `tolerance` instead, and the terminal error ≤ 1e-8 on the
-/// solver's own trajectory.
+/// chain5 (‖∂x_N/∂u_0‖ ≈ 1e18: upright 5-link chain, explicit Euler): the
+/// banded least-squares check stays usable where a backward sweep would not.
 #[test]
 fn chain5_ddp() {
-    check("chain5", Variant::Ddp, false);
+    check("chain5", Variant::Ddp);
 }
 /// iLQR converges only linearly here (Gauss–Newton drops ν·∇²F, which the
 /// hard terminal constraint makes large): ≈ 1950 iterations, ≈ 10 s, and it
 /// ends at the merit's rounding level with the measure ≈ 4e-7
-/// (`acceptable_tolerance`), the certificate below 1e-6.
+/// (`acceptable_tolerance`), the independent check below 1e-6.
 #[test]
 fn chain5_ilqr() {
-    check("chain5", Variant::Ilqr, false);
+    check("chain5", Variant::Ilqr);
 }
 #[test]
 fn seed_limited_ddp() {
-    let r = check("seed_limited", Variant::Ddp, true);
+    let r = check("seed_limited", Variant::Ddp);
     assert!(r.max_torque <= 15.0 + 1e-9);
 }
 #[test]
 fn seed_limited_ilqr() {
-    check("seed_limited", Variant::Ilqr, true);
+    check("seed_limited", Variant::Ilqr);
 }
 
 /// Via-points (an end-effector position and a joint configuration) are
@@ -171,126 +154,6 @@ fn ddp_and_ilqr_agree_and_ddp_needs_fewer_iterations() {
     );
 }
 
-/// Diagnostic: per-iteration trace. `PRESET=chain5 ILQR=1 SOFT=100 TT=1e-1
-/// MAXIT=500 cargo test --release -p spacetime --lib ddp::tests::trace --
-/// --ignored --nocapture`.
-#[test]
-#[ignore]
-fn trace() {
-    let name = std::env::var("PRESET").unwrap_or("seed".into());
-    let variant = if std::env::var("ILQR").is_ok() {
-        Variant::Ilqr
-    } else {
-        Variant::Ddp
-    };
-    let mut p = preset(&name).unwrap();
-    if let Ok(w) = std::env::var("SOFT") {
-        p.terminal = crate::problem::Terminal::Soft {
-            weight: w.parse().unwrap(),
-        };
-    }
-    let ocp = p.discretise().unwrap();
-    let guess = pd_guess(&ocp, ocp.pd);
-    let mut st = DdpSettings::default();
-    if let Ok(v) = std::env::var("TT") {
-        st.tensor_threshold = v.parse().unwrap();
-    }
-    if let Ok(v) = std::env::var("RHO") {
-        st.penalty = v.parse().unwrap();
-    }
-    if let Ok(v) = std::env::var("NV") {
-        st.newton_violation = v.parse().unwrap();
-    }
-    let mut d = Ddp::new(&ocp, st, variant);
-    d.start(&ocp, &guess).unwrap();
-    let t0 = std::time::Instant::now();
-    let max: usize = std::env::var("MAXIT").map_or(300, |s| s.parse().unwrap());
-    for it in 1..=max {
-        if std::env::var("LS").is_ok() && d.compute_direction(&ocp).is_ok() && d.slope > -1e-8 {
-            let mut s = String::new();
-            for a in [1.0, 0.5, 0.25, 0.125, 1e-2, 1e-3, 1e-4] {
-                if d.rollout(&ocp, a) {
-                    s += &format!(" {a:e}:{:.2e}", d.merit_change(&ocp) / (a * d.slope));
-                }
-            }
-            println!("    ls slope {:.2e}: Δφ/(α slope){s}", d.slope);
-        }
-        let r = d.compute_direction(&ocp).and_then(|_| d.try_step(&ocp));
-        let m = d.measures();
-        let cert = if std::env::var("CERT").is_ok() {
-            let c = crate::solver::kkt::certificate(
-                &ocp,
-                d.trajectory(),
-                &Method::multipliers(&d, &ocp).unwrap(),
-            );
-            format!(
-                " cert {:.1e}/{:.1e} |ν| {:.1e} |δν| {:.1e}",
-                c.u_stationarity,
-                c.x_stationarity,
-                d.mult.iter().fold(0.0f64, |a, b| a.max(b.abs())),
-                d.dmult.iter().fold(0.0f64, |a, b| a.max(b.abs()))
-            )
-        } else {
-            String::new()
-        };
-        let cert = if std::env::var("LSQ").is_ok() && r.is_ok() {
-            let (nu, m, n) = (d.nu, d.m, d.steps);
-            let mut a = nalgebra::DMatrix::zeros(n * nu, m);
-            let mut b = nalgebra::DVector::zeros(n * nu);
-            for t in 0..n {
-                for i in 0..nu {
-                    b[t * nu + i] = -d.qu_all[t * nu + i];
-                    for k in 0..m {
-                        a[(t * nu + i, k)] = d.quv_all[t][(i, k)];
-                    }
-                }
-            }
-            let sol = a.clone().svd(true, true).solve(&b, 0.0).unwrap();
-            let res = (&a * &sol - &b).amax();
-            let mut sc: f64 = 1.0;
-            for t in 0..n {
-                for i in 0..nu {
-                    sc = sc.max((2.0 * ocp.r[i] * d.traj.us[t * nu + i]).abs());
-                }
-            }
-            let saved = d.dmult.clone();
-            d.dmult.copy_from_slice(sol.as_slice());
-            let c = crate::solver::kkt::certificate(
-                &ocp,
-                d.trajectory(),
-                &Method::multipliers(&d, &ocp).unwrap(),
-            );
-            d.dmult.copy_from_slice(&saved);
-            format!(
-                "{cert} LSQ {:.1e} cert {:.1e}/{:.1e} |δν_ls| {:.1e}",
-                res / sc,
-                c.u_stationarity,
-                c.x_stationarity,
-                sol.amax()
-            )
-        } else {
-            cert
-        };
-        println!(
-            "{it:3} J {:.12e} viol {:.2e} kkt {:.2e} α {:?} μ {:.2e} ρ {:.1e} slope {:.2e} T{} \
-             {:.2} ms{cert}",
-            m.cost,
-            m.violation,
-            m.kkt,
-            r,
-            m.regularization,
-            d.rho,
-            d.slope,
-            d.tensor as u8,
-            t0.elapsed().as_secs_f64() * 1e3
-        );
-        if r.is_err() || d.converged(&ocp) {
-            break;
-        }
-    }
-    println!("passes (backward, tensor, rollouts): {:?}", d.passes);
-}
-
 /// The predicted slope Dφ is the derivative of the merit along the forward
 /// pass at α = 0.
 #[test]
@@ -311,56 +174,27 @@ fn predicted_slope_matches_forward_pass_differences() {
         d.start(&ocp, &guess).unwrap();
         for it in 0..3 {
             d.compute_direction(&ocp).unwrap();
+            // Δφ(α)/α = Dφ + O(α): the gap to the prediction shrinks with α,
+            // and at α = 1e-5 it is a small part of the slope.
+            let mut gaps = Vec::new();
             for a in [1e-3, 1e-4, 1e-5] {
                 assert!(d.rollout(&ocp, a));
                 let dphi = d.merit_change(&ocp);
+                gaps.push((dphi / a - d.slope).abs());
                 println!(
                     "{name} soft={soft} it {it} α {a:e}: Δφ/α {:.6e} slope {:.6e}",
                     dphi / a,
                     d.slope
                 );
             }
+            assert!(d.slope < 0.0, "{name} it {it}: not a descent direction");
+            assert!(
+                gaps[2] <= 1e-3 * d.slope.abs(),
+                "{name} soft={soft} it {it}: {gaps:?} slope {}",
+                d.slope
+            );
+            assert!(gaps[2] <= gaps[0], "{name} soft={soft} it {it}: {gaps:?}");
             d.try_step(&ocp).unwrap();
         }
     }
-}
-
-#[test]
-#[ignore]
-fn bench_derivatives() {
-    let name = std::env::var("PRESET").unwrap_or("chain5".into());
-    let ocp = preset(&name).unwrap().discretise().unwrap();
-    let g = pd_guess(&ocp, ocp.pd);
-    let (nx, nu) = (ocp.nx(), ocp.nu());
-    let mut h = nalgebra::DMatrix::zeros(nx + nu, nx + nu);
-    let mut fx = nalgebra::DMatrix::zeros(nx, nx);
-    let mut fu = nalgebra::DMatrix::zeros(nx, nu);
-    let mut next = vec![0.0; nx];
-    let w = vec![1.0; nx];
-    let t0 = std::time::Instant::now();
-    for t in 0..ocp.steps {
-        crate::diff::step::weighted_hessian(&ocp.model, g.x(t), g.u(t), &w, &mut h);
-    }
-    let a = t0.elapsed().as_secs_f64() * 1e3;
-    let t0 = std::time::Instant::now();
-    for t in 0..ocp.steps {
-        crate::diff::step::jacobian(&ocp.model, g.x(t), g.u(t), &mut next, &mut fx, &mut fu);
-    }
-    let b = t0.elapsed().as_secs_f64() * 1e3;
-    let mut d = Ddp::new(&ocp, DdpSettings::default(), Variant::Ilqr);
-    d.start(&ocp, &g).unwrap();
-    let t0 = std::time::Instant::now();
-    d.backward(&ocp).unwrap();
-    let c = t0.elapsed().as_secs_f64() * 1e3;
-    let t0 = std::time::Instant::now();
-    d.rollout(&ocp, 1.0);
-    let e = t0.elapsed().as_secs_f64() * 1e3;
-    let t0 = std::time::Instant::now();
-    d.predict(&ocp);
-    let f = t0.elapsed().as_secs_f64() * 1e3;
-    let t0 = std::time::Instant::now();
-    d.evaluate(&ocp).unwrap();
-    let g2 = t0.elapsed().as_secs_f64() * 1e3;
-    println!("predict {f:.3} ms, evaluate {g2:.3} ms");
-    println!("{name} per sweep: weighted_hessian {a:.2} ms, jacobian {b:.2} ms, GN backward {c:.2} ms, rollout {e:.2} ms");
 }

@@ -94,6 +94,7 @@ use crate::diff::step::{
 };
 use crate::model::{Integrator, MAX_STATE};
 use crate::numeric::dense::all_finite;
+use crate::numeric::maxima::{max_abs, max_nan};
 use crate::problem::Ocp;
 use merit::{Merit, Multipliers};
 use nalgebra::DMatrix;
@@ -305,11 +306,11 @@ impl Sqp {
             c.eval(chain, x, &mut lq.c_val[r.offset..r.offset + r.dim]);
             c.jacobian(chain, x, &mut lq.c_jac[j]);
             for v in &lq.c_val[r.offset..r.offset + r.dim] {
-                viol = viol.max(v.abs());
+                viol = max_nan(viol, v.abs());
             }
         }
         self.hessians_ready = with_hessians;
-        self.violation = viol.max(ocp.bound_violation(&traj.us));
+        self.violation = max_nan(viol, ocp.bound_violation(&traj.us));
         self.cost = ocp.cost(&traj.xs, &traj.us);
         self.kkt = self.stationarity(ocp);
     }
@@ -330,12 +331,12 @@ impl Sqp {
             let b = lq.b[t].as_slice();
             for i in 0..nu {
                 let mut g = lq.g[t * k + nx + i];
-                scale = scale.max(g.abs());
+                scale = max_nan(scale, g.abs());
                 for (bci, l) in b[i * nx..(i + 1) * nx].iter().zip(lam) {
                     g += bci * l;
                 }
                 let res = projected_residual(ocp, u[i], i, g);
-                worst = worst.max(res);
+                worst = max_nan(worst, res);
             }
         }
         let mut rx = [0.0; MAX_STATE];
@@ -364,7 +365,7 @@ impl Sqp {
                     }
                 }
             }
-            worst = rx[..nx].iter().fold(worst, |a, b| a.max(b.abs()));
+            worst = max_nan(worst, max_abs(&rx[..nx]));
         }
         worst / scale
     }
@@ -596,7 +597,7 @@ fn stage_terms(
     for i in 0..nx {
         let di = next[i] - x1[i];
         d[i] = di;
-        *viol = viol.max(di.abs());
+        *viol = max_nan(*viol, di.abs());
     }
     let (x, u) = (traj.x(s), traj.u(s));
     for i in 0..nx {

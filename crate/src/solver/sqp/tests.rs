@@ -1,18 +1,12 @@
 use super::*;
-use crate::diff::step::jacobian;
 use crate::presets::preset;
 use crate::problem::{ViaPoint, ViaTarget};
 use crate::solver::kkt::kkt;
-use crate::solver::kkt::projected_residual;
 use crate::solver::pd::pd_guess;
 use crate::solver::{run, IterationReport, SolveResult, Status};
 
+/// Runs the SQP through the crate's [`Driver`].
 fn solve(ocp: &Ocp, settings: SqpSettings, log: bool) -> SolveResult {
-    solve_nu(ocp, settings, log).0
-}
-
-/// Runs the SQP through the crate's [`Driver`] and also returns its ν.
-fn solve_nu(ocp: &Ocp, settings: SqpSettings, log: bool) -> (SolveResult, Vec<f64>) {
     let guess = pd_guess(ocp, ocp.pd);
     let mut observer = |r: &IterationReport| {
         if log {
@@ -23,110 +17,18 @@ fn solve_nu(ocp: &Ocp, settings: SqpSettings, log: bool) -> (SolveResult, Vec<f6
         }
         true
     };
-    let res = run(
+    run(
         Box::new(Sqp::new(ocp, settings)),
         ocp,
         &guess,
         &mut observer,
-    );
-    // The same deterministic iteration again, by hand, to read ν.
-    let mut m = Sqp::new(ocp, settings);
-    m.start(ocp, &guess).unwrap();
-    for _ in 0..res.iterations {
-        if m.compute_direction(ocp)
-            .and_then(|_| m.try_step(ocp))
-            .is_err()
-        {
-            break;
-        }
-    }
-    assert_eq!(m.traj, res.trajectory);
-    assert_eq!(m.measures().kkt, res.kkt);
-    (res, m.nu.clone())
+    )
 }
 
-/// The u-stationarity of kkt.rs, but with given constraint multipliers ν
-/// instead of its least-squares ones: λ from the backward sweep
-/// λ_N = Φ_x + C_Nᵀν_N, λ_t = 2Q(x_t − x_g) + F_xᵀλ_{t+1} + C_tᵀν_t (not the
-/// solver's λ), then max |2Ru_t + F_uᵀλ_{t+1}| (projected) / max(1, |2Ru|).
-fn stationarity_with(ocp: &Ocp, traj: &Trajectory, nu: &[f64]) -> f64 {
-    let (nx, nu_n, n) = (ocp.nx(), ocp.nu(), ocp.steps);
-    let chain = &ocp.model.chain;
-    let mut fx = DMatrix::zeros(nx, nx);
-    let mut fu = DMatrix::zeros(nx, nu_n);
-    let mut next = vec![0.0; nx];
-    let mut jac = DMatrix::zeros(nx, nx);
-    let add = |t: usize, lam: &mut Vec<f64>, jac: &mut DMatrix<f64>| {
-        let mut off = 0;
-        for c in &ocp.constraints {
-            if c.step == t {
-                c.jacobian(chain, traj.x(t), jac);
-                for r in 0..c.dim() {
-                    for i in 0..nx {
-                        lam[i] += jac[(r, i)] * nu[off + r];
-                    }
-                }
-            }
-            off += c.dim();
-        }
-    };
-    let mut lam: Vec<f64> = (0..nx)
-        .map(|i| {
-            ocp.terminal_weight
-                .map_or(0.0, |w| 2.0 * w * (traj.x(n)[i] - ocp.goal[i]))
-        })
-        .collect();
-    add(n, &mut lam, &mut jac);
-    let (mut worst, mut scale) = (0.0f64, 1.0f64);
-    for t in (0..n).rev() {
-        jacobian(
-            &ocp.model,
-            traj.x(t),
-            traj.u(t),
-            &mut next,
-            &mut fx,
-            &mut fu,
-        );
-        for i in 0..nu_n {
-            let u = traj.u(t)[i];
-            let mut g = 2.0 * ocp.r[i] * u;
-            scale = scale.max(g.abs());
-            for c in 0..nx {
-                g += fu[(c, i)] * lam[c];
-            }
-            let res = projected_residual(ocp, u, i, g);
-            worst = worst.max(res);
-        }
-        let mut prev = vec![0.0; nx];
-        for i in 0..nx {
-            prev[i] = 2.0 * ocp.q[i] * (traj.x(t)[i] - ocp.goal[i]);
-            for c in 0..nx {
-                prev[i] += fx[(c, i)] * lam[c];
-            }
-        }
-        add(t, &mut prev, &mut jac);
-        lam = prev;
-    }
-    worst / scale
-}
-
-/// Converged, on the goal, in the box, and stationary by the independent check.
+/// Converged, on the goal, in the box, and stationary by the independent
+/// check (chain5 included).
 fn check(name: &str, ocp: &Ocp, res: &SolveResult) {
-    check_with(name, ocp, res, None)
-}
-
-/// As [`check`]; with `nu`, the stationarity is also recomputed with the
-/// solver's ν by [`stationarity_with`].
-fn check_with(name: &str, ocp: &Ocp, res: &SolveResult, nu: Option<&[f64]>) {
     let rep = kkt(ocp, &res.trajectory);
-    let swept = nu.map(|nu| stationarity_with(ocp, &res.trajectory, nu));
-    if let Some(sw) = swept {
-        println!(
-            "{name}: stationarity with the solver's ν (backward sweep): {sw:.2e}; \
-             kkt::kkt least-squares ν: {:.2e}",
-            rep.stationarity
-        );
-    }
     println!(
         "{name}: {:?} J = {:.10} iterations {} terminal error {:.2e} violation {:.2e} \
          kkt(own) {:.2e} kkt::kkt stationarity {:.2e} max|u| {:.4} solve {:.1} ms",
@@ -148,21 +50,11 @@ fn check_with(name: &str, ocp: &Ocp, res: &SolveResult, nu: Option<&[f64]>) {
         rep.violation
     );
     assert!(ocp.bound_violation(&res.trajectory.us) <= 1e-9, "{name}");
-    if name == "chain5" {
-        // Both single-shooting checks sweep costates backwards through 400
-        // products of F_xᵀ of an unstable chain: rounding grows by ~10²⁵
-        // (the sweep from the solver's own ν gives ~10¹⁴), and kkt.rs's
-        // least-squares ν are truncated by its SVD. The meaningful
-        // first-order figure is the stage-wise one (kkt(own), every
-        // ∇_u ℒ and ∇_x ℒ with the solver's λ, ν), which Converged bounds.
-        assert!(res.kkt <= 1e-6, "{name}: own stage-wise kkt {}", res.kkt);
-    } else {
-        assert!(
-            rep.stationarity <= 1e-6,
-            "{name}: stationarity {}",
-            rep.stationarity
-        );
-    }
+    assert!(
+        rep.stationarity <= 1e-6,
+        "{name}: stationarity {}",
+        rep.stationarity
+    );
 }
 
 #[test]
@@ -170,8 +62,8 @@ fn converges_on_all_presets_from_the_pd_guess() {
     for name in ["seed", "swingup2", "chain5", "seed_limited"] {
         let ocp = preset(name).unwrap().discretise().unwrap();
         println!("{name}:");
-        let (res, nu) = solve_nu(&ocp, SqpSettings::default(), true);
-        check_with(name, &ocp, &res, Some(&nu));
+        let res = solve(&ocp, SqpSettings::default(), true);
+        check(name, &ocp, &res);
     }
 }
 
