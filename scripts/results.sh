@@ -23,6 +23,7 @@ fi
 command -v node >/dev/null 2>&1 || { echo "results: node is needed (scripts/setup.sh installs it)" >&2; exit 1; }
 
 SOLVERS=(ddp ilqr adjoint sqp)
+MULTISTART="seed:32,swingup2:32,seed_limited:32,chain5:32,chain5:64"
 mapfile -t TASKS < <("$CLI" presets | awk '{print $1}')
 [ ${#TASKS[@]} -gt 0 ] || { echo "results: no presets listed" >&2; exit 1; }
 
@@ -101,4 +102,17 @@ out.push('torque u_t (empty cells in the last row, which has no torque).');
 out.push('');
 process.stdout.write(out.join('\n'));
 EOF
+echo "results: multi-start (examples/multistart_optima.rs)" >&2
+{
+    echo
+    echo "## Multi-start"
+    echo
+    echo "Written by \`cargo run --release -p spacetime --example multistart_optima -- $MULTISTART\`:"
+    echo "for each task and K, the K starts of docs/solvers.md (\"Multi-start\") solved by"
+    echo "DDP and by the SQP; the distinct optima of the converged starts (J equal to"
+    echo "1e-6 relative) with the number of starts reaching each; and the independent"
+    echo "KKT check (\`kkt::kkt\`, stationarity relative to max |2Ru|) of the lowest."
+    echo
+    cargo run --release -q -p spacetime --example multistart_optima -- "$MULTISTART"
+} >>docs/results.md
 echo "results: wrote docs/results.md and docs/optima/*.csv" >&2

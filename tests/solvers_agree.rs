@@ -16,7 +16,8 @@ use spacetime::solver::sqp::SqpSettings;
 use spacetime::solver::{solve, Settings, Silent, SolveResult, SolverKind, Status, Trajectory};
 
 /// The relative residual (to max |2Ru|) below which an answer passes: the
-/// solvers stop at 1e-8 (adjoint 1e-6) in their own measures.
+/// solvers stop at 1e-8 (SQP 1e-6, adjoint 1e-7) in their own measures,
+/// which differ from this one by the conditioning of their variables.
 const STATIONARITY: f64 = 1e-6;
 
 fn run(ocp: &Ocp, kind: SolverKind) -> SolveResult {
@@ -28,7 +29,8 @@ fn check_preset(task: &str) {
     let ocp = preset(task).unwrap().discretise().unwrap();
     let results: Vec<SolveResult> = SolverKind::ALL.iter().map(|&k| run(&ocp, k)).collect();
     for r in &results {
-        let tol = if r.solver == "adjoint" { 1e-6 } else { 1e-8 };
+        // Every solver's default terminal tolerance.
+        let tol = 1e-8;
         let rep = kkt(&ocp, &r.trajectory);
         println!(
             "{task:<13} {:<8} {:<10} J = {:.10e}  iterations {:>5}  terminal error {:.2e}  \
@@ -260,23 +262,30 @@ fn seed_limited() {
     check_preset("seed_limited");
 }
 
+/// With K = 32 starts, multi-start with DDP (its default solver, chosen by
+/// measurement: docs/solvers.md) reaches the lowest optima known for seed and
+/// seed_limited, far below the PD-started ones, and each best answer passes
+/// the independent check.
 #[test]
-fn multistart_beats_the_pd_started_optimum_on_seed() {
-    let ocp = preset("seed").unwrap().discretise().unwrap();
-    let base = run(&ocp, SolverKind::Ddp);
-    assert_eq!(base.status, Status::Converged);
-    let ms = multistart(&ocp, SolverKind::Ddp, &Settings::default(), 12).unwrap();
-    let best = ms.best.expect("some start converged");
-    let r = &ms.results[best];
-    for (i, s) in ms.results.iter().enumerate() {
-        println!("start {i:>2}: {:<16} J = {:.6e}", s.status.name(), s.cost);
+fn multistart_reaches_the_lowest_known_optima() {
+    for (task, lowest) in [("seed", 8615.7287), ("seed_limited", 8642.3722)] {
+        let ocp = preset(task).unwrap().discretise().unwrap();
+        let base = run(&ocp, SolverKind::Ddp);
+        assert_eq!(base.status, Status::Converged);
+        let ms = multistart(&ocp, SolverKind::Ddp, &Settings::default(), 32).unwrap();
+        let r = &ms.results[ms.best.expect("some start converged")];
+        let rep = kkt(&ocp, &r.trajectory);
+        println!(
+            "{task}: PD start J = {:.4}, best of 32 J = {:.7} (stationarity {:.1e})",
+            base.cost, r.cost, rep.stationarity
+        );
+        assert!(r.terminal_error <= 1e-8);
+        assert!(rep.stationarity <= STATIONARITY, "{task}: {rep:?}");
+        assert!(
+            r.cost <= lowest * (1.0 + 1e-8),
+            "{task}: best {} above {lowest}",
+            r.cost
+        );
+        assert!(r.cost < base.cost * (1.0 - 1e-6));
     }
-    assert!(r.terminal_error <= 1e-8);
-    assert!(kkt(&ocp, &r.trajectory).stationarity <= 1e-6);
-    assert!(
-        r.cost < base.cost * (1.0 - 1e-6),
-        "multistart best {} not below PD-started {}",
-        r.cost,
-        base.cost
-    );
 }

@@ -27,6 +27,19 @@ pub fn pd_tracking<'a>(
     gains: PdGains,
     target: impl Fn(usize) -> &'a [f64],
 ) -> Trajectory {
+    pd_perturbed(ocp, gains, target, |_, _| 0.0)
+}
+
+/// [`pd_tracking`] with `extra(t, i)` added to the desired acceleration of
+/// joint i at step t: a torque perturbation M·extra that the feedback keeps
+/// bounded, where added to the torques open loop it would grow with the
+/// chain's instability.
+pub fn pd_perturbed<'a>(
+    ocp: &'a Ocp,
+    gains: PdGains,
+    target: impl Fn(usize) -> &'a [f64],
+    extra: impl Fn(usize, usize) -> f64,
+) -> Trajectory {
     let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.model.n());
     let chain = &ocp.model.chain;
     let mut traj = Trajectory::zeros(nx, nu, ocp.steps);
@@ -39,7 +52,7 @@ pub fn pd_tracking<'a>(
         };
         let goal = target(t);
         for i in 0..n {
-            qdd[i] = gains.kp * (goal[i] - q[i]) + gains.kv * (goal[n + i] - qd[i]);
+            qdd[i] = gains.kp * (goal[i] - q[i]) + gains.kv * (goal[n + i] - qd[i]) + extra(t, i);
         }
         let u = &mut traj.us[t * nu..(t + 1) * nu];
         inverse_dynamics::<_, { crate::model::MAX_LINKS }>(

@@ -206,7 +206,8 @@ fn check(name: &str) -> Outcome {
     let o = solve(name);
     assert_eq!(o.status, Status::Converged, "{name}");
     assert!(o.terminal <= 1e-8, "{name}: terminal error {}", o.terminal);
-    assert!(o.own <= 1e-6, "{name}: own measure {}", o.own);
+    let promised = AdjointSettings::default().kkt_tolerance;
+    assert!(o.own <= promised, "{name}: own measure {}", o.own);
     assert!(o.cost.is_finite() && o.iterations > 0);
     o
 }
