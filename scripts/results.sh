@@ -65,14 +65,15 @@ out.push('terminal terms where a problem has them); `terminal error` max |x_N âˆ
 out.push('the solver\'s own trajectory; `open loop` the same after re-simulating its');
 out.push('torques from xâ‚€; `violation` max-abs of the equality residuals (for the SQP');
 out.push('also the dynamics defects) and torque-bound excess; `kkt` the solver\'s own');
-out.push('first-order measure, the one its `converged` test uses (docs/solvers.md says');
-out.push('which measure and which tolerance for each solver); `max |u|` the largest');
+out.push('first-order measure, the one its `converged` test uses, named in `measure`');
+out.push('(the JSON\'s `kkt_measure`, defined in docs/solvers.md) with the tolerance');
+out.push('it is held to (`kkt_tolerance`); `max |u|` the largest');
 out.push('torque. Times are not listed: they vary from run to run (docs/performance.md).');
 out.push('');
-out.push('| task | integrator | solver | status | iterations | J | terminal error | open loop | violation | kkt | max \\|u\\| |');
-out.push('| --- | --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |');
+out.push('| task | integrator | solver | status | iterations | J | terminal error | open loop | violation | kkt | measure (tolerance) | max \\|u\\| |');
+out.push('| --- | --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: |');
 for (const r of rows) {
-  out.push(`| ${r.task} | ${r.integrator} | ${r.solver} | ${r.status} | ${r.iterations} | ${r.cost.toFixed(7)} | ${e(r.terminal_error)} | ${e(r.open_loop_terminal_error)} | ${e(r.violation)} | ${e(r.kkt)} | ${r.max_torque.toFixed(4)} |`);
+  out.push(`| ${r.task} | ${r.integrator} | ${r.solver} | ${r.status} | ${r.iterations} | ${r.cost.toFixed(7)} | ${e(r.terminal_error)} | ${e(r.open_loop_terminal_error)} | ${e(r.violation)} | ${e(r.kkt)} | ${r.kkt_measure} (${e(r.kkt_tolerance)}) | ${r.max_torque.toFixed(4)} |`);
 }
 out.push('');
 out.push('## Optima per task');

@@ -134,6 +134,8 @@ impl Driver {
             terminal_error: ocp.terminal_error(&traj.xs),
             violation: m.violation,
             kkt: m.kkt,
+            kkt_measure: self.method.kkt_measure().0.to_string(),
+            kkt_tolerance: self.method.kkt_measure().1,
             max_torque: traj.max_torque(),
             solve_ms: self.history.last().map_or(0.0, |r| r.elapsed_ms),
         }

@@ -155,8 +155,13 @@ pub struct Summary {
     /// closed-loop forward pass).
     pub terminal_error: f64,
     pub violation: f64,
-    /// The solver's first-order optimality measure (see docs/solvers.md).
+    /// The solver's first-order optimality measure: which one is
+    /// `kkt_measure`, and `converged` asks kkt ≤ `kkt_tolerance`.
     pub kkt: f64,
+    /// The name of the measure in `kkt` (docs/solvers.md defines each).
+    pub kkt_measure: String,
+    /// The tolerance the solver's `converged` holds `kkt` to.
+    pub kkt_tolerance: f64,
     pub max_torque: f64,
     pub solve_ms: f64,
 }
@@ -248,6 +253,9 @@ pub trait Method {
     fn trajectory(&self) -> &Trajectory;
     /// Iteration limit from the solver's settings.
     fn max_iterations(&self) -> usize;
+    /// The name of the first-order measure in [`Measures::kkt`] and the
+    /// tolerance `converged` holds it to.
+    fn kkt_measure(&self) -> (&'static str, f64);
     /// Feedback gains K_t of the current trajectory, flat N·nu·nx (row-major
     /// nu × nx per step), for solvers that compute them (DDP, iLQR): the
     /// online controller applies u = ū_t + K_t (x − x̄_t).

@@ -685,6 +685,9 @@ impl Method for Adjoint {
     fn max_iterations(&self) -> usize {
         self.settings.max_iterations
     }
+    fn kkt_measure(&self) -> (&'static str, f64) {
+        ("feedback_variable_gradient", self.settings.kkt_tolerance)
+    }
     fn multipliers(&self, ocp: &Ocp) -> Option<super::Multipliers> {
         // A fresh forward and backward sweep at the current iterate, so the
         // costates belong to it whatever the line search last evaluated.

@@ -567,6 +567,9 @@ impl Method for Ddp {
     fn max_iterations(&self) -> usize {
         self.settings.max_iterations
     }
+    fn kkt_measure(&self) -> (&'static str, f64) {
+        ("closed_loop_control_gradient", self.settings.tolerance)
+    }
     fn multipliers(&self, _: &Ocp) -> Option<super::Multipliers> {
         // try_step ends with the backward pass at the current iterate, so V
         // is expanded at the current ν and the pending step δν completes the

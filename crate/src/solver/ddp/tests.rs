@@ -198,3 +198,88 @@ fn predicted_slope_matches_forward_pass_differences() {
         }
     }
 }
+
+/// Q_u,t and V_x,t of a backward pass are first derivatives of J along the
+/// closed-loop rollout u_s = ū_s + K_s (x_s − x̄_s) (at μ = 0 the gains make
+/// the value update's feedforward terms vanish, so V_x,t is exactly the
+/// gradient of that rollout's cost-to-go): checked against central finite
+/// differences of `Ocp::cost`, with a soft terminal cost so that J is the
+/// whole objective, for full DDP and iLQR, at the PD guess and after a few
+/// iterations.
+#[test]
+fn value_and_q_gradients_match_finite_differences_of_the_closed_loop_cost() {
+    let mut p = preset("seed").unwrap();
+    p.terminal = crate::problem::Terminal::Soft { weight: 100.0 };
+    let ocp = p.discretise().unwrap();
+    let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
+    let guess = pd_guess(&ocp, ocp.pd);
+    // J of the closed-loop rollout from step t, with x_t and u_t moved by
+    // dx and du off the nominal.
+    let closed_loop = |d: &Ddp, t: usize, dx: &[f64], du: &[f64]| -> f64 {
+        let mut traj = d.traj.clone();
+        for i in 0..nx {
+            traj.xs[t * nx + i] += dx[i];
+        }
+        for s in t..n {
+            for i in 0..nu {
+                let mut u = d.traj.us[s * nu + i];
+                for a in 0..nx {
+                    let gain = d.flat_gain[(s * nu + i) * nx + a];
+                    u += gain * (traj.xs[s * nx + a] - d.traj.xs[s * nx + a]);
+                }
+                traj.us[s * nu + i] = u + if s == t { du[i] } else { 0.0 };
+            }
+            let (done, rest) = traj.xs.split_at_mut((s + 1) * nx);
+            ocp.model.step(
+                &done[s * nx..],
+                &traj.us[s * nu..(s + 1) * nu],
+                &mut rest[..nx],
+            );
+        }
+        ocp.cost(&traj.xs, &traj.us)
+    };
+    for variant in [Variant::Ddp, Variant::Ilqr] {
+        let mut d = Ddp::new(&ocp, DdpSettings::default(), variant);
+        d.start(&ocp, &guess).unwrap();
+        for it in 0..4 {
+            d.compute_direction(&ocp).unwrap();
+            if d.mu == 0.0 {
+                let scale = d
+                    .vx_all
+                    .iter()
+                    .chain(&d.qu_all)
+                    .fold(1.0f64, |a, b| a.max(b.abs()));
+                let mut worst: f64 = 0.0;
+                for t in [0, 1, n / 2, n - 2, n - 1] {
+                    for i in 0..nx {
+                        let h = 1e-5 * (1.0 + d.traj.xs[t * nx + i].abs());
+                        let mut e = vec![0.0; nx];
+                        e[i] = h;
+                        let plus = closed_loop(&d, t, &e, &[0.0; 8][..nu]);
+                        e[i] = -h;
+                        let minus = closed_loop(&d, t, &e, &[0.0; 8][..nu]);
+                        let fd = (plus - minus) / (2.0 * h);
+                        worst = worst.max((fd - d.vx_all[t * nx + i]).abs());
+                    }
+                    for i in 0..nu {
+                        let h = 1e-5 * (1.0 + d.traj.us[t * nu + i].abs());
+                        let mut e = vec![0.0; nu];
+                        e[i] = h;
+                        let plus = closed_loop(&d, t, &[0.0; 16][..nx], &e);
+                        e[i] = -h;
+                        let minus = closed_loop(&d, t, &[0.0; 16][..nx], &e);
+                        let fd = (plus - minus) / (2.0 * h);
+                        worst = worst.max((fd - d.qu_all[t * nu + i]).abs());
+                    }
+                }
+                println!("{variant:?} iteration {it}: max |FD − (V_x, Q_u)| = {worst:.2e} of {scale:.2e}");
+                assert!(
+                    worst <= 1e-6 * scale,
+                    "{variant:?} it {it}: {worst} (scale {scale})"
+                );
+            }
+            d.try_step(&ocp).unwrap();
+        }
+        assert!(d.passes[0] > 0);
+    }
+}

@@ -809,6 +809,9 @@ impl Method for Sqp {
     fn max_iterations(&self) -> usize {
         self.settings.max_iterations
     }
+    fn kkt_measure(&self) -> (&'static str, f64) {
+        ("lagrangian_gradient", self.settings.tolerance)
+    }
     fn multipliers(&self, _: &Ocp) -> Option<super::Multipliers> {
         Some(super::Multipliers {
             costates: self.lam.clone(),
