@@ -1,0 +1,205 @@
+//! Property tests over hostile input: a preset's problem JSON with one field
+//! replaced by a hostile value (NaN-like strings, ±huge, zero, negative, tiny,
+//! fractional, wrong types, null) or one array's length changed, and settings
+//! JSON the same way. For every case:
+//!
+//! - nothing panics (proptest reports a panic as a failure);
+//! - a rejection names a field: a path into the input whose first part is
+//!   the mutated top-level key or one it is checked against (the chain's link
+//!   count sets the lengths of start, goal and torque_limit; horizon and steps
+//!   make dt), never the input as a whole;
+//! - an accepted problem's solve ends within its iteration limit, with a
+//!   status that matches its measures, and nothing non-finite is reported as
+//!   converged.
+
+use proptest::prelude::*;
+use serde_json::{json, Value};
+use spacetime::error::FieldError;
+use spacetime::presets::preset;
+use spacetime::problem::Problem;
+use spacetime::solver::pd::pd_guess;
+use spacetime::solver::{solve, Settings, Silent, SolverKind, Status};
+
+/// Leaf paths of a JSON value, as (path, pointer) pairs: `chain.links[1].mass`
+/// and `/chain/links/1/mass`.
+fn leaves(v: &Value, path: &str, pointer: &str, out: &mut Vec<(String, String)>) {
+    match v {
+        Value::Object(m) => {
+            for (k, x) in m {
+                let p = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                leaves(x, &p, &format!("{pointer}/{k}"), out);
+            }
+        }
+        Value::Array(a) => {
+            out.push((path.to_string(), pointer.to_string()));
+            for (i, x) in a.iter().enumerate() {
+                leaves(x, &format!("{path}[{i}]"), &format!("{pointer}/{i}"), out);
+            }
+        }
+        _ => out.push((path.to_string(), pointer.to_string())),
+    }
+}
+
+fn hostile() -> impl Strategy<Value = Value> {
+    prop_oneof![
+        Just(json!(0)),
+        Just(json!(-1)),
+        Just(json!(-0.0)),
+        Just(json!(1.5)),
+        Just(json!(1e-300)),
+        Just(json!(1e300)),
+        Just(json!(-1e300)),
+        Just(json!(1e18)),
+        Just(json!(4294967296u64)),
+        Just(json!("NaN")),
+        Just(json!("inf")),
+        Just(json!(null)),
+        Just(json!(true)),
+        Just(json!([])),
+        Just(json!({})),
+        (-1e6f64..1e6).prop_map(|x| json!(x)),
+    ]
+}
+
+/// Top-level keys a rejection of a mutation of `top` may name.
+fn related(top: &str) -> &'static [&'static str] {
+    match top {
+        "chain" => &["chain", "start", "goal", "torque_limit", "via_points", "control_weight", "state_weight"],
+        "horizon" | "steps" => &["horizon", "steps", "via_points"],
+        "via_points" => &["via_points"],
+        "terminal" => &["terminal"],
+        "start" => &["start"],
+        "goal" => &["goal"],
+        "torque_limit" => &["torque_limit"],
+        "pd" => &["pd"],
+        "integrator" => &["integrator"],
+        "control_weight" => &["control_weight"],
+        "state_weight" => &["state_weight"],
+        _ => &[],
+    }
+}
+
+fn first_part(field: &str) -> &str {
+    field.split(['.', '[']).next().unwrap_or("")
+}
+
+fn problem_json(task: &str) -> Value {
+    serde_json::to_value(preset(task).unwrap()).unwrap()
+}
+
+/// A short solve of every solver on `p`: ends within the limit, and its
+/// status agrees with its measures.
+fn check_solves(p: &Problem) -> Result<(), TestCaseError> {
+    let Ok(ocp) = p.discretise() else {
+        return Ok(());
+    };
+    // Bounded work per case: long horizons are valid but slow to fuzz.
+    if ocp.steps > 2000 {
+        return Ok(());
+    }
+    let settings = Settings::from_json(
+        r#"{"ddp":{"max_iterations":25},"adjoint":{"max_iterations":25},"sqp":{"max_iterations":25}}"#,
+    )
+    .unwrap();
+    let guess = pd_guess(&ocp, ocp.pd);
+    for kind in SolverKind::ALL {
+        let r = solve(kind, &ocp, &guess, &settings, &mut Silent);
+        prop_assert!(r.iterations <= 25, "{kind:?}: {} iterations", r.iterations);
+        if r.status == Status::Converged {
+            prop_assert!(
+                r.cost.is_finite() && r.violation.is_finite() && r.kkt.is_finite(),
+                "{kind:?} converged with non-finite measures: {:?}",
+                r.summary
+            );
+            prop_assert!(r.kkt <= r.kkt_tolerance, "{kind:?}: {:?}", r.summary);
+            prop_assert!(r.trajectory.is_finite(), "{kind:?}: non-finite trajectory");
+        }
+        prop_assert!(r.status != Status::Running);
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 96,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn a_problem_with_one_hostile_field(
+        task in prop::sample::select(vec!["seed", "swingup2", "seed_limited"]),
+        pick in any::<prop::sample::Index>(),
+        value in hostile(),
+    ) {
+        let mut v = problem_json(task);
+        let mut paths = Vec::new();
+        leaves(&v, "", "", &mut paths);
+        let (path, pointer) = &paths[pick.index(paths.len())];
+        *v.pointer_mut(pointer).unwrap() = value;
+        let text = v.to_string();
+        let parsed: Result<Problem, FieldError> = Problem::from_json(&text)
+            .and_then(|p| p.discretise().map(|_| p).map_err(FieldError::from));
+        match parsed {
+            Err(e) => {
+                let top = first_part(path);
+                prop_assert!(
+                    related(top).contains(&first_part(&e.field)),
+                    "mutated {path}: the error names {:?} ({})", e.field, e.message
+                );
+            }
+            Ok(p) => check_solves(&p)?,
+        }
+    }
+
+    #[test]
+    fn a_problem_with_one_array_resized(
+        task in prop::sample::select(vec!["seed", "swingup2", "seed_limited"]),
+        pick in any::<prop::sample::Index>(),
+        len in 0usize..12,
+    ) {
+        let mut v = problem_json(task);
+        let mut paths = Vec::new();
+        leaves(&v, "", "", &mut paths);
+        let arrays: Vec<_> = paths
+            .iter()
+            .filter(|(_, ptr)| v.pointer(ptr).is_some_and(Value::is_array))
+            .cloned()
+            .collect();
+        let (path, pointer) = &arrays[pick.index(arrays.len())];
+        let a = v.pointer_mut(pointer).unwrap().as_array_mut().unwrap();
+        let fill = a.first().cloned().unwrap_or(json!(1.0));
+        a.resize(len, fill);
+        let parsed: Result<Problem, FieldError> = Problem::from_json(&v.to_string())
+            .and_then(|p| p.discretise().map(|_| p).map_err(FieldError::from));
+        match parsed {
+            Err(e) => {
+                let top = first_part(path);
+                prop_assert!(
+                    related(top).contains(&first_part(&e.field)),
+                    "resized {path}: the error names {:?} ({})", e.field, e.message
+                );
+            }
+            Ok(p) => check_solves(&p)?,
+        }
+    }
+
+    #[test]
+    fn settings_with_one_hostile_field(
+        pick in any::<prop::sample::Index>(),
+        value in hostile(),
+    ) {
+        let mut v = serde_json::to_value(Settings::default()).unwrap();
+        let mut paths = Vec::new();
+        leaves(&v, "", "", &mut paths);
+        let (path, pointer) = &paths[pick.index(paths.len())];
+        *v.pointer_mut(pointer).unwrap() = value;
+        if let Err(e) = Settings::from_json(&v.to_string()) {
+            // The solver's section at least, and for a leaf its own path.
+            prop_assert!(
+                path.starts_with(&e.field) || e.field.starts_with(path.as_str()),
+                "mutated {path}: the error names {:?} ({})", e.field, e.message
+            );
+        }
+    }
+}
