@@ -146,3 +146,75 @@ fn closed_stdout_ends_the_tool_quietly() {
     no_panic(&o);
     assert_eq!(o.status.code(), Some(0), "{o:?}");
 }
+
+/// The seed preset with `edit` applied, written to a temporary file named
+/// after `tag`.
+fn seed_problem_file(tag: &str, edit: impl FnOnce(&mut serde_json::Value)) -> std::path::PathBuf {
+    let o = spacetime(&["presets", "--json"]);
+    let all: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let mut p = all
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|x| x["name"] == "seed")
+        .unwrap()["problem"]
+        .clone();
+    edit(&mut p);
+    let path =
+        std::env::temp_dir().join(format!("spacetime-cli-{tag}-{}.json", std::process::id()));
+    std::fs::write(&path, p.to_string()).unwrap();
+    path
+}
+
+/// Problem files: a field of the wrong type and an unknown field are named
+/// by their path, without the JSON's line and column.
+#[test]
+fn problem_errors_name_the_field() {
+    type Case = (fn(&mut serde_json::Value), &'static str);
+    let cases: [Case; 3] = [
+        (
+            |p| p["steps"] = serde_json::json!(1.5),
+            "steps: expected a whole number ≥ 0, got 1.5",
+        ),
+        (
+            |p| p["torque_limits"] = serde_json::json!([1, 1]),
+            "unknown field `torque_limits`: did you mean `torque_limit`?",
+        ),
+        (
+            |p| p["chain"]["links"][1]["mass"] = serde_json::json!("x"),
+            "chain.links[1].mass: expected a number",
+        ),
+    ];
+    for (i, (edit, what)) in cases.into_iter().enumerate() {
+        let path = seed_problem_file(&format!("field{i}"), edit);
+        let o = spacetime(&["solve", "--problem", path.to_str().unwrap()]);
+        no_panic(&o);
+        assert_eq!(o.status.code(), Some(1), "{o:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(what) && !err.contains("column"), "{err}");
+        std::fs::remove_file(path).unwrap();
+    }
+}
+
+/// Sizes that would allocate without bound are refused before the solve.
+#[test]
+fn oversized_settings_are_refused_not_aborted() {
+    for (settings, what) in [
+        (r#"{"adjoint":{"memory":100000000}}"#, "adjoint.memory"),
+        (
+            r#"{"adjoint":{"max_iterations":1000000000000000000}}"#,
+            "adjoint.max_iterations",
+        ),
+        (
+            r#"{"adjoint":{"memroy":10}}"#,
+            "did you mean `adjoint.memory`?",
+        ),
+    ] {
+        let o = spacetime(&["solve", "--solver", "adjoint", "--settings", settings]);
+        no_panic(&o);
+        assert_eq!(o.status.code(), Some(1), "{settings}: {o:?}");
+        assert!(o.stdout.is_empty());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(what), "{settings}: {err}");
+    }
+}

@@ -25,7 +25,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let k: usize = args[2].parse()?;
     let kind: SolverKind = args.get(3).map_or(Ok(SolverKind::Sqp), |s| s.parse())?;
     let settings: Settings = match args.get(4) {
-        Some(json) => serde_json::from_str(json)?,
+        Some(json) => Settings::from_json(json)?,
         None => Settings::default(),
     };
     for task in args[1].split(',') {

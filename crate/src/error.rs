@@ -90,6 +90,9 @@ impl ModelError {
 pub enum ProblemError {
     #[error(transparent)]
     Model(#[from] ModelError),
+    /// A setting of the online controller (whose model problem it builds).
+    #[error(transparent)]
+    Settings(#[from] SettingsError),
     #[error("{field} has length {got}, expected {expected}")]
     Length {
         field: String,
@@ -104,8 +107,17 @@ pub enum ProblemError {
     },
     #[error("{field} must be finite and positive, got {}", Short(*.value))]
     NonPositive { field: String, value: f64 },
+    /// `field` is the whole path (`state_weight[2]`, `mpc.disturbance_gain`).
+    #[error("{field} must be {expected}, got {}", Short(*.value))]
+    Invalid {
+        field: String,
+        value: f64,
+        expected: String,
+    },
     #[error("steps N = {got} is outside 1..={max}")]
     Steps { got: usize, max: usize },
+    #[error("{got} via-points are more than the {max} allowed")]
+    ViaPoints { got: usize, max: usize },
     #[error("multistart count {got} is outside 1..={max}")]
     Starts { got: usize, max: usize },
     #[error("time step T/N = {} s is outside (0, {}]", Short(*.value), Short(*.max))]
@@ -153,12 +165,14 @@ impl ProblemError {
     pub fn field(&self) -> String {
         match self {
             ProblemError::Model(e) => format!("chain.{}", e.field()),
-            ProblemError::Length { field, .. } | ProblemError::NonPositive { field, .. } => {
-                field.clone()
-            }
+            ProblemError::Settings(e) => e.field.clone(),
+            ProblemError::Length { field, .. }
+            | ProblemError::NonPositive { field, .. }
+            | ProblemError::Invalid { field, .. } => field.clone(),
             ProblemError::NonFinite { field, index, .. } => format!("{field}[{index}]"),
             ProblemError::Steps { .. } => "steps".into(),
             ProblemError::Starts { .. } => "multistart".into(),
+            ProblemError::ViaPoints { .. } => "via_points".into(),
             ProblemError::TimeStep { .. } => "horizon".into(),
             ProblemError::ViaStep { index, .. } | ProblemError::ViaTime { index, .. } => {
                 format!("via_points[{index}].time")

@@ -29,6 +29,13 @@ pub const MAX_STEPS: usize = 20_000;
 /// Largest time step T/N, in s.
 pub const MAX_DT: f64 = 0.1;
 
+/// Most via-points. Each adds its rows (2 for an end-effector target, n for
+/// joint angles) to the constraint multipliers, and DDP keeps blocks of
+/// (2n + 2n) × rows numbers per step: at N = 20000 and n = 8, sixteen
+/// joint-angle via-points take about 0.7 GB, the terminal condition alone
+/// 80 MB.
+pub const MAX_VIA_POINTS: usize = 16;
+
 /// Gains of the computed-torque PD initial guess (report §III.b, App. B).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
@@ -170,6 +177,18 @@ pub(crate) fn check_len(field: &str, v: &[f64], expected: usize) -> Result<(), P
     check_finite(field, v)
 }
 
+/// A scalar field that must be finite.
+pub(crate) fn check_finite_value(field: &str, value: f64) -> Result<(), ProblemError> {
+    if !value.is_finite() {
+        return Err(ProblemError::Invalid {
+            field: field.to_string(),
+            value,
+            expected: "finite".into(),
+        });
+    }
+    Ok(())
+}
+
 fn check_positive(field: &str, value: f64) -> Result<(), ProblemError> {
     if !(value.is_finite() && value > 0.0) {
         return Err(ProblemError::NonPositive {
@@ -181,11 +200,12 @@ fn check_positive(field: &str, value: f64) -> Result<(), ProblemError> {
 }
 
 impl Problem {
-    /// A problem from its JSON form; a parse error names the whole
-    /// `problem` as its field.
+    /// A problem from its JSON form (not yet validated: see
+    /// [`discretise`](Self::discretise)). An error names the path of the
+    /// value at fault (`steps`, `chain.links[1].mass`), an unknown field and
+    /// the nearest valid one, or for malformed JSON the whole `problem`.
     pub fn from_json(text: &str) -> Result<Problem, FieldError> {
-        serde_json::from_str(text)
-            .map_err(|e| FieldError::new("problem", format!("malformed problem JSON: {e}")))
+        crate::json::parse(text, "problem", "")
     }
 
     /// Validates every field and builds the discretised problem.
@@ -213,8 +233,8 @@ impl Problem {
             vec![1.0; n]
         } else {
             check_len("control_weight", &self.control_weight, n)?;
-            for &w in &self.control_weight {
-                check_positive("control_weight", w)?;
+            for (i, &w) in self.control_weight.iter().enumerate() {
+                check_positive(&format!("control_weight[{i}]"), w)?;
             }
             self.control_weight.clone()
         };
@@ -222,12 +242,12 @@ impl Problem {
             vec![0.0; nx]
         } else {
             check_len("state_weight", &self.state_weight, nx)?;
-            for &w in &self.state_weight {
+            for (i, &w) in self.state_weight.iter().enumerate() {
                 if w < 0.0 {
-                    return Err(ProblemError::NonFinite {
-                        field: "state_weight (must be ≥ 0)".into(),
-                        index: 0,
+                    return Err(ProblemError::Invalid {
+                        field: format!("state_weight[{i}]"),
                         value: w,
+                        expected: "finite and non-negative".into(),
                     });
                 }
             }
@@ -242,15 +262,21 @@ impl Problem {
         };
         if let Some(u) = &self.torque_limit {
             check_len("torque_limit", u, n)?;
-            for &v in u {
-                check_positive("torque_limit", v)?;
+            for (i, &v) in u.iter().enumerate() {
+                check_positive(&format!("torque_limit[{i}]"), v)?;
             }
         }
         check_positive("pd.kp", self.pd.kp)?;
-        check_finite("pd.kv", &[self.pd.kv])?;
+        check_finite_value("pd.kv", self.pd.kv)?;
+        if self.via_points.len() > MAX_VIA_POINTS {
+            return Err(ProblemError::ViaPoints {
+                got: self.via_points.len(),
+                max: MAX_VIA_POINTS,
+            });
+        }
         let mut constraints = Vec::new();
         for (index, v) in self.via_points.iter().enumerate() {
-            check_finite(&format!("via_points[{index}].time"), &[v.time])?;
+            check_finite_value(&format!("via_points[{index}].time"), v.time)?;
             // Refused before it becomes a step count, which would saturate.
             if !(v.time > 0.0 && v.time < self.horizon) {
                 return Err(ProblemError::ViaTime {
@@ -274,7 +300,8 @@ impl Problem {
                     ConstraintKind::Joints(q.clone())
                 }
                 ViaTarget::EndEffector { x, y } => {
-                    check_finite(&format!("via_points[{index}]"), &[*x, *y])?;
+                    check_finite_value(&format!("via_points[{index}].x"), *x)?;
+                    check_finite_value(&format!("via_points[{index}].y"), *y)?;
                     let reach = self.chain.reach();
                     if x.hypot(*y) > reach {
                         return Err(ProblemError::Unreachable {
@@ -631,6 +658,180 @@ mod tests {
                 assert!(!ocp.cost(&x, &us).is_finite());
             }
         }
+    }
+
+    /// The seed preset as JSON with `edit` applied.
+    fn seed_json(edit: impl FnOnce(&mut serde_json::Value)) -> String {
+        let mut v = serde_json::to_value(presets::preset("seed").unwrap()).unwrap();
+        edit(&mut v);
+        v.to_string()
+    }
+
+    #[test]
+    fn parse_errors_name_the_path_and_the_expected_type() {
+        let e =
+            Problem::from_json(&seed_json(|v| v["steps"] = serde_json::json!(1.5))).unwrap_err();
+        assert_eq!(e.field, "steps");
+        assert_eq!(e.message, "steps: expected a whole number ≥ 0, got 1.5");
+        let e = Problem::from_json(&seed_json(|v| v["steps"] = serde_json::json!(-3))).unwrap_err();
+        assert_eq!(e.message, "steps: expected a whole number ≥ 0, got -3");
+        let e = Problem::from_json(&seed_json(|v| {
+            v["chain"]["links"][1]["mass"] = serde_json::json!("heavy")
+        }))
+        .unwrap_err();
+        assert_eq!(e.field, "chain.links[1].mass");
+        assert_eq!(
+            e.message,
+            "chain.links[1].mass: expected a number, got \"heavy\""
+        );
+        let e = Problem::from_json(&seed_json(|v| v["start"] = serde_json::json!({"q": 1})))
+            .unwrap_err();
+        assert_eq!(e.field, "start");
+        assert_eq!(e.message, "start: expected an array, got an object");
+        let e = Problem::from_json(&seed_json(|v| {
+            v["integrator"] = serde_json::json!("leapfrog")
+        }))
+        .unwrap_err();
+        assert_eq!(e.field, "integrator");
+        assert!(e.message.contains("leapfrog"), "{}", e.message);
+        // A missing field is named by its own path; a key close to it is
+        // pointed out as the likely misspelling.
+        let e = Problem::from_json(&seed_json(|v| {
+            let steps = v["steps"].clone();
+            let o = v.as_object_mut().unwrap();
+            o.remove("steps");
+            o.insert("stpes".into(), steps);
+        }))
+        .unwrap_err();
+        assert_eq!(e.field, "steps");
+        assert_eq!(
+            e.message,
+            "steps: missing (is `stpes` a misspelling of it?)"
+        );
+        let e = Problem::from_json(&seed_json(|v| {
+            v["chain"]["links"][0]
+                .as_object_mut()
+                .unwrap()
+                .remove("com");
+        }))
+        .unwrap_err();
+        assert_eq!(e.field, "chain.links[0].com");
+        // Only JSON syntax errors have a position, and name the whole input.
+        let e =
+            Problem::from_json(&seed_json(|v| v["steps"] = serde_json::json!(1.5))).unwrap_err();
+        assert!(!e.message.contains("line"), "{}", e.message);
+        let e = Problem::from_json("{\"chain\": ").unwrap_err();
+        assert_eq!(e.field, "problem");
+        assert!(e.message.contains("line 1"), "{}", e.message);
+    }
+
+    #[test]
+    fn unknown_fields_are_refused_naming_the_nearest_valid_one() {
+        type Case = (fn(&mut serde_json::Value), &'static str, &'static str);
+        let cases: [Case; 6] = [
+            (
+                |v| v["torque_limits"] = serde_json::json!([1.0, 1.0]),
+                "torque_limits",
+                "unknown field `torque_limits`: did you mean `torque_limit`?",
+            ),
+            (
+                |v| v["chain"]["links"][1]["mas"] = serde_json::json!(1.0),
+                "chain.links[1].mas",
+                "unknown field `chain.links[1].mas`: did you mean `chain.links[1].mass`?",
+            ),
+            (
+                |v| v["pd"]["kd"] = serde_json::json!(1.0),
+                "pd.kd",
+                "unknown field `pd.kd`: did you mean `pd.kp`?",
+            ),
+            (
+                |v| v["terminal"] = serde_json::json!({"kind": "hard", "weight": 3.0}),
+                "terminal.weight",
+                "unknown field `terminal.weight` (the fields of terminal are: kind)",
+            ),
+            (
+                // A via-point's target is flattened into it.
+                |v| {
+                    v["via_points"] = serde_json::json!([
+                        {"time": 1.0, "kind": "end-effector", "x": 0.5, "y": 1.0, "z": 0.0}
+                    ])
+                },
+                "via_points[0].z",
+                "unknown field `via_points[0].z`: did you mean `via_points[0].x`?",
+            ),
+            (
+                |v| v["colour"] = serde_json::json!("red"),
+                "colour",
+                "unknown field `colour` (the fields of problem are: chain, control_weight, \
+                 goal, horizon, integrator, pd, start, state_weight, steps, terminal, \
+                 torque_limit, via_points)",
+            ),
+        ];
+        for (edit, field, message) in cases {
+            let e = Problem::from_json(&seed_json(edit)).unwrap_err();
+            assert_eq!(e.field, field);
+            assert_eq!(e.message, message);
+        }
+        // Every field a problem writes is read back.
+        let p = presets::preset("seed_limited").unwrap();
+        assert_eq!(
+            Problem::from_json(&serde_json::to_string(&p).unwrap()).unwrap(),
+            p
+        );
+    }
+
+    #[test]
+    fn validation_names_the_index_at_fault() {
+        let good = presets::preset("seed").unwrap();
+        let mut p = good.clone();
+        p.state_weight = vec![0.0, 1.0, -2.0, 0.0];
+        let e = p.discretise().unwrap_err();
+        assert_eq!(e.field(), "state_weight[2]");
+        assert_eq!(
+            e.to_string(),
+            "state_weight[2] must be finite and non-negative, got -2"
+        );
+        let mut p = good.clone();
+        p.control_weight = vec![1.0, 0.0];
+        assert_eq!(p.discretise().unwrap_err().field(), "control_weight[1]");
+        let mut p = good.clone();
+        p.torque_limit = Some(vec![1.0, -1.0]);
+        assert_eq!(p.discretise().unwrap_err().field(), "torque_limit[1]");
+        let mut p = good.clone();
+        p.pd.kv = f64::NAN;
+        let e = p.discretise().unwrap_err();
+        assert_eq!(e.field(), "pd.kv");
+        assert_eq!(e.to_string(), "pd.kv must be finite, got NaN");
+        let mut p = good.clone();
+        p.via_points.push(ViaPoint {
+            time: 1.0,
+            target: ViaTarget::EndEffector {
+                x: 0.5,
+                y: f64::INFINITY,
+            },
+        });
+        assert_eq!(p.discretise().unwrap_err().field(), "via_points[0].y");
+    }
+
+    #[test]
+    fn the_via_point_count_is_bounded() {
+        let mut p = presets::preset("seed").unwrap();
+        let v = ViaPoint {
+            time: 1.0,
+            target: ViaTarget::EndEffector { x: 0.5, y: 1.0 },
+        };
+        p.via_points = vec![v.clone(); MAX_VIA_POINTS];
+        p.discretise().unwrap();
+        p.via_points = vec![v; 100_000];
+        let e = p.discretise().unwrap_err();
+        assert_eq!(
+            e,
+            ProblemError::ViaPoints {
+                got: 100_000,
+                max: MAX_VIA_POINTS
+            }
+        );
+        assert_eq!(e.field(), "via_points");
     }
 
     #[test]

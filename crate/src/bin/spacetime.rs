@@ -99,8 +99,8 @@ mod cli {
             Some(path) => {
                 let text = std::fs::read_to_string(path)
                     .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-                let prob: Problem = serde_json::from_str(&text)
-                    .map_err(|e| format!("malformed problem JSON in {}: {e}", path.display()))?;
+                let prob =
+                    Problem::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))?;
                 (path.display().to_string(), prob)
             }
             None => (p.task.clone(), preset(&p.task).map_err(|e| e.to_string())?),

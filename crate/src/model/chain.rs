@@ -49,10 +49,10 @@ pub fn default_gravity() -> f64 {
 }
 
 impl Chain {
-    /// A chain from its JSON form, validated.
+    /// A chain from its JSON form, validated. Errors name their field as
+    /// in a problem (`chain.links[1].mass`).
     pub fn from_json(text: &str) -> Result<Chain, FieldError> {
-        let chain: Chain = serde_json::from_str(text)
-            .map_err(|e| FieldError::new("chain", format!("malformed chain JSON: {e}")))?;
+        let chain: Chain = crate::json::parse(text, "chain", "chain")?;
         chain.validate()?;
         Ok(chain)
     }
@@ -160,5 +160,33 @@ mod tests {
             Err(ModelError::LinkCount { got: 9, max: 8 })
         );
         assert!(Chain::uniform(8, 1.0, 1.0).validate().is_ok());
+    }
+
+    /// A chain's JSON errors name their fields as in a problem.
+    #[test]
+    fn json_errors_are_paths_under_chain() {
+        let mut v = serde_json::to_value(Chain::uniform(2, 1.0, 1.0)).unwrap();
+        v["links"][1]["mass"] = serde_json::json!(true);
+        let e = Chain::from_json(&v.to_string()).unwrap_err();
+        assert_eq!(e.field, "chain.links[1].mass");
+        assert_eq!(
+            e.message,
+            "chain.links[1].mass: expected a number, got true"
+        );
+        let mut v = serde_json::to_value(Chain::uniform(2, 1.0, 1.0)).unwrap();
+        v["gravty"] = serde_json::json!(1.6);
+        let e = Chain::from_json(&v.to_string()).unwrap_err();
+        assert_eq!(e.field, "chain.gravty");
+        assert_eq!(
+            e.message,
+            "unknown field `chain.gravty`: did you mean `chain.gravity`?"
+        );
+        let mut v = serde_json::to_value(Chain::uniform(2, 1.0, 1.0)).unwrap();
+        v["links"][0]["mass"] = serde_json::json!(-1.0);
+        assert_eq!(
+            Chain::from_json(&v.to_string()).unwrap_err().field,
+            "chain.links[0].mass"
+        );
+        assert_eq!(Chain::from_json("{").unwrap_err().field, "chain");
     }
 }

@@ -140,13 +140,7 @@ impl Mpc {
             via_points: vec![],
             pd: PdGains::default(),
         };
-        if !(settings.disturbance_gain >= 0.0 && settings.disturbance_gain <= 1.0) {
-            return Err(ProblemError::NonFinite {
-                field: "disturbance_gain (must be in [0, 1])".into(),
-                index: 0,
-                value: settings.disturbance_gain,
-            });
-        }
+        settings.validate("")?;
         let ocp = problem.discretise()?;
         let method = method(settings.solver, &ocp, &settings.solver_settings);
         let n = chain.n();

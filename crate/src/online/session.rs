@@ -2,12 +2,17 @@
 
 use super::mpc::{Mpc, TickStats};
 use super::settings::MpcSettings;
-use crate::error::{FieldError, ModelError, ProblemError};
+use crate::error::{FieldError, ModelError, ProblemError, Short};
 use crate::json::overlay_defaults;
 use crate::model::Chain;
-use crate::problem::check_finite;
+use crate::problem::{check_finite, check_finite_value};
+use crate::solver::settings_check::Check;
 use crate::world::{RapierChain, WorldSettings};
 use serde::{Deserialize, Serialize};
+
+/// Most Rapier solver iterations (substeps) per engine step: its default is
+/// 4, and each costs a whole constraint solve.
+pub const MAX_WORLD_SOLVER_ITERATIONS: usize = 100;
 
 /// Settings of an [`OnlineSession`].
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -69,6 +74,13 @@ impl OnlineSession {
         if settings.max_tick == 0.0 {
             settings.max_tick = 0.1;
         }
+        settings.mpc.validate("mpc")?;
+        Check { prefix: "world" }.count_in(
+            "solver_iterations",
+            settings.world.solver_iterations,
+            1,
+            MAX_WORLD_SOLVER_ITERATIONS,
+        )?;
         // Checked here because nothing downstream would report them: a zero
         // or NaN engine step makes `tick` loop forever, and a NaN cap makes
         // its clamp panic.
@@ -80,12 +92,13 @@ impl OnlineSession {
         }
         let w = settings.world.dt;
         if !(w.is_finite() && w > 0.0 && w <= settings.mpc.control_dt) {
-            return Err(ProblemError::NonPositive {
-                field: format!(
-                    "world.dt (at most control_dt = {})",
-                    settings.mpc.control_dt
-                ),
+            return Err(ProblemError::Invalid {
+                field: "world.dt".into(),
                 value: w,
+                expected: format!(
+                    "finite, positive and at most mpc.control_dt = {}",
+                    Short(settings.mpc.control_dt)
+                ),
             });
         }
         let mpc = Mpc::new(chain, x0, goal, settings.mpc.clone())?;
@@ -113,7 +126,7 @@ impl OnlineSession {
     /// [`tick`](Self::tick) that refuses a non-finite `dt_world` instead of
     /// reading it as 0, for callers that must hear of it (the JS binding).
     pub fn try_tick(&mut self, dt_world: f64) -> Result<usize, ProblemError> {
-        check_finite("dt_world", &[dt_world])?;
+        check_finite_value("dt_world", dt_world)?;
         Ok(self.tick(dt_world))
     }
 
@@ -313,7 +326,7 @@ mod tests {
         assert_eq!(t.tick(f64::NAN), 0);
         assert!(matches!(
             t.try_tick(f64::INFINITY),
-            Err(ProblemError::NonFinite { ref field, .. }) if field == "dt_world"
+            Err(ProblemError::Invalid { ref field, .. }) if field == "dt_world"
         ));
         t.tick(0.05);
         assert!((t.time() - 0.65).abs() < 1e-9, "{}", t.time());
@@ -361,6 +374,47 @@ mod tests {
         assert!(
             OnlineSession::new(&p.chain, &p.start[..3], &p.goal, OnlineSettings::default())
                 .is_err()
+        );
+    }
+
+    /// Online settings from JSON: unknown fields at any depth are refused
+    /// with the nearest name, and the counts that size a session or loop in
+    /// it are bounded, each error naming its path.
+    #[test]
+    fn online_settings_errors_name_their_path() {
+        let e = OnlineSettings::from_json(r#"{"mpc":{"horizon_step":50}}"#).unwrap_err();
+        assert_eq!(e.field, "mpc.horizon_step");
+        assert!(
+            e.message.contains("did you mean `mpc.horizon_steps`?"),
+            "{}",
+            e.message
+        );
+        let e = OnlineSettings::from_json(r#"{"world":{"dt":"fast"}}"#).unwrap_err();
+        assert_eq!(e.field, "world.dt");
+        let p = preset("seed").unwrap();
+        let field = |json: &str| {
+            let s = OnlineSettings::from_json(json).unwrap();
+            OnlineSession::new(&p.chain, &p.start, &p.goal, s)
+                .err()
+                .expect("accepted")
+                .field()
+        };
+        assert_eq!(
+            field(r#"{"mpc":{"horizon_steps":1000000000}}"#),
+            "mpc.horizon_steps"
+        );
+        assert_eq!(
+            field(r#"{"mpc":{"solver_settings":{"ddp":{"max_iterations":1000000000000}}}}"#),
+            "mpc.solver_settings.ddp.max_iterations"
+        );
+        assert_eq!(
+            field(r#"{"world":{"solver_iterations":1000000000}}"#),
+            "world.solver_iterations"
+        );
+        assert_eq!(field(r#"{"world":{"dt":0.5}}"#), "world.dt");
+        assert_eq!(
+            field(r#"{"mpc":{"disturbance_gain":2}}"#),
+            "mpc.disturbance_gain"
         );
     }
 }

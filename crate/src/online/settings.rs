@@ -1,7 +1,9 @@
 //! Settings of the receding-horizon controller, each with its default.
 
+use crate::error::SettingsError;
 use crate::model::Integrator;
-use crate::problem::Terminal;
+use crate::problem::{Terminal, MAX_STEPS};
+use crate::solver::settings_check::{Check, MAX_INNER_ITERATIONS};
 use crate::solver::{Settings, SolverKind};
 use serde::{Deserialize, Serialize};
 
@@ -11,7 +13,7 @@ use serde::{Deserialize, Serialize};
 #[serde(default)]
 pub struct MpcSettings {
     /// Steps N of the receding horizon. Default 100 (1 s at the default
-    /// control step).
+    /// control step); in 1..=20000 (`problem::MAX_STEPS`).
     pub horizon_steps: usize,
     /// Control step, s: one tick of the controller, and the step of its
     /// plan. Ticks are counted in *world* time, so a slow frame changes
@@ -19,7 +21,8 @@ pub struct MpcSettings {
     pub control_dt: f64,
     /// Most solver iterations (compute_direction + try_step) per tick.
     /// Default 2: Tassa, Erez & Todorov (2012) run about one iteration per
-    /// control step, warm-started, and rely on the fast rate.
+    /// control step, warm-started, and rely on the fast rate. At most 1000
+    /// (`settings_check::MAX_INNER_ITERATIONS`).
     pub iterations_per_tick: usize,
     /// Wall-clock budget per tick, ms: no further iteration is started once
     /// it is spent (the warm start and at least one iteration always run).
@@ -27,7 +30,8 @@ pub struct MpcSettings {
     pub budget_ms: f64,
     /// Iterations allowed for the first plan (cold, from the PD guess, not
     /// limited by the budget) and on the tick after the goal moved (within
-    /// the budget). Default 30.
+    /// the budget). Default 30; at most 1000, since the first plan runs
+    /// unbudgeted.
     pub warmup_iterations: usize,
     /// Terminal condition of every plan. Default soft, w = 1e4: a hard
     /// x_N = x_g over a fixed 1 s horizon can be infeasible under torque
@@ -101,6 +105,43 @@ pub struct MpcSettings {
     pub disturbance_outlier: f64,
 }
 
+impl MpcSettings {
+    /// The counts within their bounds, the observer's gain in [0, 1] and
+    /// the solver's settings valid;
+    /// `prefix` is the JSON key these settings sit under ("" at the top),
+    /// for the field paths of the errors.
+    pub fn validate(&self, prefix: &str) -> Result<(), SettingsError> {
+        let c = Check { prefix: "" };
+        let counts = c
+            .count_in("horizon_steps", self.horizon_steps, 1, MAX_STEPS)
+            .and_then(|_| c.unit("disturbance_gain", self.disturbance_gain))
+            .and_then(|_| {
+                c.at_most(
+                    "iterations_per_tick",
+                    self.iterations_per_tick,
+                    MAX_INNER_ITERATIONS,
+                )
+            })
+            .and_then(|_| {
+                c.at_most(
+                    "warmup_iterations",
+                    self.warmup_iterations,
+                    MAX_INNER_ITERATIONS,
+                )
+            });
+        let solver = self.solver_settings.validate().map_err(|mut e| {
+            e.field = format!("solver_settings.{}", e.field);
+            e
+        });
+        counts.and(solver).map_err(|mut e| {
+            if !prefix.is_empty() {
+                e.field = format!("{prefix}.{}", e.field);
+            }
+            e
+        })
+    }
+}
+
 impl Default for MpcSettings {
     fn default() -> Self {
         MpcSettings {
@@ -124,5 +165,38 @@ impl Default for MpcSettings {
             disturbance_gain: 0.1,
             disturbance_outlier: 0.5,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counts_and_solver_settings_are_checked_under_their_path() {
+        MpcSettings::default().validate("mpc").unwrap();
+        type Case = (&'static str, fn(&mut MpcSettings));
+        let cases: [Case; 6] = [
+            ("mpc.horizon_steps", |s| s.horizon_steps = 0),
+            ("mpc.horizon_steps", |s| s.horizon_steps = 1 << 40),
+            ("mpc.warmup_iterations", |s| s.warmup_iterations = 1 << 40),
+            ("mpc.iterations_per_tick", |s| {
+                s.iterations_per_tick = 1_000_000
+            }),
+            ("mpc.disturbance_gain", |s| s.disturbance_gain = 1.5),
+            ("mpc.solver_settings.adjoint.memory", |s| {
+                s.solver_settings.adjoint.memory = 100_000_000
+            }),
+        ];
+        for (field, set) in cases {
+            let mut s = MpcSettings::default();
+            set(&mut s);
+            assert_eq!(s.validate("mpc").unwrap_err().field, field);
+        }
+        let s = MpcSettings {
+            horizon_steps: 0,
+            ..MpcSettings::default()
+        };
+        assert_eq!(s.validate("").unwrap_err().field, "horizon_steps");
     }
 }

@@ -8,7 +8,24 @@ use crate::error::SettingsError;
 /// one would call an iterate that misses the goal by degrees converged.
 pub const MAX_TOLERANCE: f64 = 1e-2;
 
-/// Checks of the fields of one settings struct, `prefix` its JSON key.
+/// Largest `max_iterations` of any solver. The
+/// driver keeps one iteration report, some 120 bytes, per iteration, so
+/// this bounds a solve's history at about 120 MB; the presets need at most
+/// a few thousand.
+pub const MAX_ITERATIONS: usize = 1_000_000;
+
+/// Largest count of an inner loop: line-search reductions and extensions,
+/// QP iterations, iterations per control tick. The defaults are 2–100;
+/// the bound keeps a mistyped count from making one iteration run for
+/// hours.
+pub const MAX_INNER_ITERATIONS: usize = 1000;
+
+/// Largest L-BFGS memory: the pairs take 2 · memory · N · n numbers, so at
+/// N = 20000 steps and n = 8 links this is 256 MB.
+pub const MAX_LBFGS_MEMORY: usize = 100;
+
+/// Checks of the fields of one settings struct, `prefix` its JSON key
+/// ("" for fields at the top).
 pub struct Check {
     pub prefix: &'static str,
 }
@@ -24,8 +41,13 @@ impl Check {
         if ok {
             Ok(())
         } else {
+            let field = if self.prefix.is_empty() {
+                field.to_string()
+            } else {
+                format!("{}.{field}", self.prefix)
+            };
             Err(SettingsError {
-                field: format!("{}.{field}", self.prefix),
+                field,
                 value,
                 expected: expected.to_string(),
             })
@@ -55,6 +77,10 @@ impl Check {
     /// In (0, 1): Armijo constants, backtracking and shrinking factors.
     pub fn fraction(&self, field: &str, v: f64) -> Result<(), SettingsError> {
         self.holds(v > 0.0 && v < 1.0, field, v, "in (0, 1)")
+    }
+    /// In [0, 1]: gains of a convex combination.
+    pub fn unit(&self, field: &str, v: f64) -> Result<(), SettingsError> {
+        self.holds((0.0..=1.0).contains(&v), field, v, "in [0, 1]")
     }
     /// In (0, 1]: smallest step lengths.
     pub fn step(&self, field: &str, v: f64) -> Result<(), SettingsError> {
@@ -89,10 +115,26 @@ impl Check {
     pub fn count(&self, field: &str, n: usize) -> Result<(), SettingsError> {
         self.holds(n >= 1, field, n as f64, "at least 1")
     }
+    /// A count in `min..=max`.
+    pub fn count_in(
+        &self,
+        field: &str,
+        n: usize,
+        min: usize,
+        max: usize,
+    ) -> Result<(), SettingsError> {
+        self.holds(
+            (min..=max).contains(&n),
+            field,
+            n as f64,
+            &format!("a whole number in {min}..={max}"),
+        )
+    }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::*;
     use crate::solver::Settings;
 
     #[test]
@@ -136,6 +178,27 @@ mod tests {
             ("adjoint.feedback_gains.kp", |s| {
                 s.adjoint.feedback_gains.kp = -1.0
             }),
+            // Sizes that allocate or loop: each has an upper bound.
+            ("adjoint.memory", |s| s.adjoint.memory = 100_000_000),
+            ("ddp.max_iterations", |s| {
+                s.ddp.max_iterations = 1_000_000_000_000_000_000
+            }),
+            ("adjoint.max_iterations", |s| {
+                s.adjoint.max_iterations = MAX_ITERATIONS + 1
+            }),
+            ("sqp.max_iterations", |s| s.sqp.max_iterations = usize::MAX),
+            ("ddp.box_qp_iterations", |s| {
+                s.ddp.box_qp_iterations = 1 << 40
+            }),
+            ("adjoint.max_backtracks", |s| {
+                s.adjoint.max_backtracks = 1 << 30
+            }),
+            ("adjoint.max_extensions", |s| {
+                s.adjoint.max_extensions = 1 << 30
+            }),
+            ("sqp.max_qp_iterations", |s| {
+                s.sqp.max_qp_iterations = 1_000_000
+            }),
         ];
         for (field, set) in cases {
             let mut s = Settings::default();
@@ -162,5 +225,69 @@ mod tests {
         assert_eq!(e.field, "adjoint.al.growth");
         assert_eq!(Settings::from_json("  ").unwrap(), d);
         assert_eq!(Settings::from_json("{x").unwrap_err().field, "settings");
+    }
+
+    /// The largest value of each bounded count is accepted; the bounds are
+    /// the figures the settings' docs and docs/solvers.md state.
+    #[test]
+    fn counts_at_their_bounds_pass() {
+        let mut s = Settings::default();
+        s.ddp.max_iterations = MAX_ITERATIONS;
+        s.adjoint.max_iterations = MAX_ITERATIONS;
+        s.sqp.max_iterations = MAX_ITERATIONS;
+        s.adjoint.memory = MAX_LBFGS_MEMORY;
+        s.ddp.box_qp_iterations = MAX_INNER_ITERATIONS;
+        s.adjoint.max_backtracks = MAX_INNER_ITERATIONS;
+        s.sqp.max_qp_iterations = MAX_INNER_ITERATIONS;
+        s.validate().unwrap();
+        assert_eq!((MAX_ITERATIONS, MAX_LBFGS_MEMORY), (1_000_000, 100));
+        assert_eq!(MAX_INNER_ITERATIONS, 1000);
+    }
+
+    /// Parse errors and unknown fields name their path at every depth, in
+    /// words rather than serde's, and without the JSON's line and column.
+    #[test]
+    fn settings_json_errors_name_their_path() {
+        let cases = [
+            (
+                r#"{"sqp":{"backtrak":0.5}}"#,
+                "sqp.backtrak",
+                "unknown field `sqp.backtrak`: did you mean `sqp.backtrack`?",
+            ),
+            (
+                r#"{"adjoint":{"al":{"groth":2}}}"#,
+                "adjoint.al.groth",
+                "unknown field `adjoint.al.groth`: did you mean `adjoint.al.growth`?",
+            ),
+            (
+                r#"{"dpd":{}}"#,
+                "dpd",
+                "unknown field `dpd`: did you mean `ddp`?",
+            ),
+            (
+                r#"{"sqp":{"backtrack":"half"}}"#,
+                "sqp.backtrack",
+                "sqp.backtrack: expected a number, got \"half\"",
+            ),
+            (
+                r#"{"ddp":{"max_iterations":1e18}}"#,
+                "ddp.max_iterations",
+                "ddp.max_iterations: expected a whole number ≥ 0, got 1e18",
+            ),
+            (
+                r#"{"adjoint":{"memory":100000000}}"#,
+                "adjoint.memory",
+                "setting adjoint.memory = 1e8 is invalid: it must be a whole number in 1..=100",
+            ),
+            (
+                "[1]",
+                "settings",
+                "settings must be a JSON object, got an array",
+            ),
+        ];
+        for (text, field, message) in cases {
+            let e = Settings::from_json(text).unwrap_err();
+            assert_eq!((e.field.as_str(), e.message.as_str()), (field, message));
+        }
     }
 }

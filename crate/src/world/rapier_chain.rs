@@ -45,7 +45,8 @@ pub struct WorldSettings {
     /// control step of 10 ms).
     pub dt: f64,
     /// Rapier's solver iterations per step; each is one substep of the TGS
-    /// soft solver. Default 4 (Rapier's own default).
+    /// soft solver. Default 4 (Rapier's own default); an online session
+    /// takes 1..=100 (`online::session::MAX_WORLD_SOLVER_ITERATIONS`).
     pub solver_iterations: usize,
 }
 

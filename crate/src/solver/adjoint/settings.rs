@@ -3,7 +3,9 @@
 use crate::error::SettingsError;
 use crate::problem::PdGains;
 use crate::solver::augmented::AlSettings;
-use crate::solver::settings_check::Check;
+use crate::solver::settings_check::{
+    Check, MAX_INNER_ITERATIONS, MAX_ITERATIONS, MAX_LBFGS_MEMORY,
+};
 use serde::{Deserialize, Serialize};
 
 /// What the optimisation variables are (see [`super::feedback`]).
@@ -33,7 +35,8 @@ pub struct AdjointSettings {
     /// guess (most of them a globalisation phase with steps ~1e-2), and
     /// settings that land in another local optimum took up to ~6000; each
     /// costs one forward sweep with Jacobians and one backward sweep (plus
-    /// plain rollouts when the line search backtracks).
+    /// plain rollouts when the line search backtracks). At most 1e6
+    /// ([`MAX_ITERATIONS`]).
     pub max_iterations: usize,
     /// Tolerance on the first-order measure (the scaled, projected gradient
     /// in the current variables, see [`super::Adjoint`]). Default 1e-7, ten
@@ -56,6 +59,7 @@ pub struct AdjointSettings {
     /// ever held (the penalty's ρCᵀC is in H₀ already); open loop, the pairs
     /// must hold the rank-2n penalty term plus some of the dynamics'
     /// curvature (seed_limited open loop: 11211 iterations at m = 20, 9201 at 40).
+    /// In 1..=100 ([`MAX_LBFGS_MEMORY`]): the pairs are allocated up front.
     pub memory: usize,
     /// First inner tolerance ω₀ on the scaled gradient of J_A before the first
     /// multiplier update. Default 1e-2: early multiplier updates are cheap and
@@ -85,9 +89,11 @@ pub struct AdjointSettings {
     pub initial_step_growth: f64,
     /// Smallest first trial step. Default 1e-4.
     pub min_initial_step: f64,
-    /// Largest number of step-length reductions per line search. Default 40.
+    /// Largest number of step-length reductions per line search. Default 40;
+    /// in 1..=1000 ([`MAX_INNER_ITERATIONS`]).
     pub max_backtracks: usize,
-    /// Largest number of step-length extensions per line search. Default 8.
+    /// Largest number of step-length extensions per line search. Default 8;
+    /// at most 1000.
     pub max_extensions: usize,
     /// If positive, ρ₀ = `rho0_relative` · max(1, J(guess)) replaces `al.rho0`.
     /// Default 0 (off, ρ₀ = `al.rho0`). With 1, chain5 starts at ρ₀ = 5.8e6,
@@ -166,9 +172,10 @@ impl AdjointSettings {
     /// Every field in the range the iteration needs (see `Check`).
     pub fn validate(&self) -> Result<(), SettingsError> {
         let c = Check { prefix: "adjoint" };
+        c.at_most("max_iterations", self.max_iterations, MAX_ITERATIONS)?;
         c.tolerance("kkt_tolerance", self.kkt_tolerance)?;
         c.tolerance("constraint_tolerance", self.constraint_tolerance)?;
-        c.count("memory", self.memory)?;
+        c.count_in("memory", self.memory, 1, MAX_LBFGS_MEMORY)?;
         c.positive("inner_tolerance0", self.inner_tolerance0)?;
         c.step("inner_tolerance_factor", self.inner_tolerance_factor)?;
         c.fraction("armijo", self.armijo)?;
@@ -178,7 +185,13 @@ impl AdjointSettings {
         c.non_negative("rounding_slack", self.rounding_slack)?;
         c.growth("initial_step_growth", self.initial_step_growth)?;
         c.step("min_initial_step", self.min_initial_step)?;
-        c.count("max_backtracks", self.max_backtracks)?;
+        c.count_in(
+            "max_backtracks",
+            self.max_backtracks,
+            1,
+            MAX_INNER_ITERATIONS,
+        )?;
+        c.at_most("max_extensions", self.max_extensions, MAX_INNER_ITERATIONS)?;
         c.non_negative("rho0_relative", self.rho0_relative)?;
         c.non_negative("lqr_state_weight", self.lqr_state_weight)?;
         c.non_negative("lqr_regularization", self.lqr_regularization)?;

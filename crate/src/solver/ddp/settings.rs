@@ -1,7 +1,7 @@
 //! Settings of DDP / iLQR, each with its default and the reason for it.
 
 use crate::error::SettingsError;
-use crate::solver::settings_check::Check;
+use crate::solver::settings_check::{Check, MAX_INNER_ITERATIONS, MAX_ITERATIONS};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -13,7 +13,8 @@ pub struct DdpSettings {
     /// 10000: full DDP needs 16–449 on the presets; iLQR (Gauss–Newton,
     /// linear rate) ≈ 500 on swingup2 and 1446–9597 on chain5, depending
     /// on which basin rounding-level changes of the guess send it to
-    /// (measured with K_p perturbed by 1e-12 and 1e-10 relative).
+    /// (measured with K_p perturbed by 1e-12 and 1e-10 relative). At most
+    /// 1e6 ([`MAX_ITERATIONS`]).
     pub max_iterations: usize,
     /// First-order tolerance on the closed-loop measure max |Q_u + Q_uν δν|
     /// (∇_u ℒ from the Riccati sweep, free components and sign-violating
@@ -112,7 +113,8 @@ pub struct DdpSettings {
     /// fails at the rounding level still stop at `tolerance`.
     pub acceptable_tolerance: f64,
     /// Iteration limit of the projected-Newton box QP (Tassa, Mansard &
-    /// Todorov 2014) for torque limits. Default 100 (it needs a handful).
+    /// Todorov 2014) for torque limits. Default 100 (it needs a handful);
+    /// at most 1000 ([`MAX_INNER_ITERATIONS`]).
     pub box_qp_iterations: usize,
 }
 
@@ -146,6 +148,7 @@ impl DdpSettings {
     /// Every field in the range the iteration needs (see `Check`).
     pub fn validate(&self) -> Result<(), SettingsError> {
         let c = Check { prefix: "ddp" };
+        c.at_most("max_iterations", self.max_iterations, MAX_ITERATIONS)?;
         c.tolerance("tolerance", self.tolerance)?;
         c.tolerance("terminal_tolerance", self.terminal_tolerance)?;
         c.non_negative("mu_init", self.mu_init)?;
@@ -164,6 +167,11 @@ impl DdpSettings {
         c.threshold("tensor_threshold", self.tensor_threshold)?;
         c.non_negative("merit_noise", self.merit_noise)?;
         c.tolerance("acceptable_tolerance", self.acceptable_tolerance)?;
-        c.count("box_qp_iterations", self.box_qp_iterations)
+        c.count_in(
+            "box_qp_iterations",
+            self.box_qp_iterations,
+            1,
+            MAX_INNER_ITERATIONS,
+        )
     }
 }

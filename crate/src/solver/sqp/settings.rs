@@ -2,7 +2,7 @@
 
 use super::merit::MeritKind;
 use crate::error::SettingsError;
-use crate::solver::settings_check::Check;
+use crate::solver::settings_check::{Check, MAX_INNER_ITERATIONS, MAX_ITERATIONS};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -11,7 +11,8 @@ use serde::{Deserialize, Serialize};
 pub struct SqpSettings {
     /// SQP iterations (one QP each). Default 1000: the presets take 14–86
     /// from their PD guesses, and chain5 from multi-start guesses takes
-    /// several hundred (`examples/multistart_sweep.rs` counts them).
+    /// several hundred (`examples/multistart_sweep.rs` counts them). At
+    /// most 1e6 ([`MAX_ITERATIONS`]).
     pub max_iterations: usize,
     /// Tolerance on the first-order measure max |∇ℒ| / max(1, max |2Ru|)
     /// (in u and x, projected at active torque limits). Default 1e-6, the
@@ -95,7 +96,7 @@ pub struct SqpSettings {
     /// the monotone search. Default 8: over the multi-start guesses of every
     /// preset with both Euler schemes (`examples/multistart_sweep.rs`) it
     /// takes about a fifth fewer iterations than the monotone search and
-    /// converges at least as many solves.
+    /// converges at least as many solves. At most 1000.
     pub nonmonotone_memory: usize,
     /// How far above φ(0) the nonmonotone reference may be, in units of J
     /// at the current iterate. Default 0.1. Unbounded, a step of swingup2's
@@ -106,6 +107,7 @@ pub struct SqpSettings {
     pub nonmonotone_slack: f64,
     /// Working-set changes of the primal-dual active-set QP loop per SQP
     /// iteration. Default 50: it usually settles in 1–3 once warm-started.
+    /// In 1..=1000 ([`MAX_INNER_ITERATIONS`]).
     pub max_qp_iterations: usize,
 }
 
@@ -139,6 +141,7 @@ impl SqpSettings {
     /// Every field in the range the iteration needs (see `Check`).
     pub fn validate(&self) -> Result<(), SettingsError> {
         let c = Check { prefix: "sqp" };
+        c.at_most("max_iterations", self.max_iterations, MAX_ITERATIONS)?;
         c.tolerance("tolerance", self.tolerance)?;
         c.tolerance("terminal_tolerance", self.terminal_tolerance)?;
         c.threshold("exact_hessian_kkt", self.exact_hessian_kkt)?;
@@ -156,8 +159,17 @@ impl SqpSettings {
         c.fraction("backtrack", self.backtrack)?;
         c.step("min_step", self.min_step)?;
         c.positive("violation_cap", self.violation_cap)?;
-        c.at_most("nonmonotone_memory", self.nonmonotone_memory, 1000)?;
+        c.at_most(
+            "nonmonotone_memory",
+            self.nonmonotone_memory,
+            MAX_INNER_ITERATIONS,
+        )?;
         c.non_negative("nonmonotone_slack", self.nonmonotone_slack)?;
-        c.count("max_qp_iterations", self.max_qp_iterations)
+        c.count_in(
+            "max_qp_iterations",
+            self.max_qp_iterations,
+            1,
+            MAX_INNER_ITERATIONS,
+        )
     }
 }
