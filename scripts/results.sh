@@ -32,7 +32,8 @@ trap 'rm -f "$lines"' EXIT
 for task in "${TASKS[@]}"; do
     for solver in "${SOLVERS[@]}"; do
         echo "results: $task $solver" >&2
-        # The CLI exits non-zero unless the solve converged; the status is in
+        # The CLI exits non-zero unless the solve converged (or converged at
+        # DDP's rounding floor); the status is in
         # the JSON line either way, and the table reports it.
         out="$("$CLI" solve --task "$task" --solver "$solver" --json \
             --out "docs/optima/$task-$solver.csv")" || true
@@ -83,7 +84,7 @@ out.push('| --- | ---: | --- |');
 const tasks = [...new Set(rows.map((r) => r.task))];
 for (const t of tasks) {
   const groups = [];
-  for (const r of rows.filter((x) => x.task === t && x.status === 'converged')) {
+  for (const r of rows.filter((x) => x.task === t && (x.status === 'converged' || x.status === 'converged-at-floor'))) {
     const g = groups.find((g) => Math.abs(g.cost - r.cost) <= 1e-8 * Math.abs(g.cost));
     if (g) g.solvers.push(r.solver);
     else groups.push({ cost: r.cost, solvers: [r.solver] });

@@ -166,6 +166,37 @@ fn seed_problem_file(tag: &str, edit: impl FnOnce(&mut serde_json::Value)) -> st
     path
 }
 
+/// A PD gain of 1e300 overflows the guess: `simulate` must fail naming the
+/// first value that is not finite, not print `"cost": null` and succeed.
+#[test]
+fn simulate_refuses_a_guess_that_overflows() {
+    let path = seed_problem_file("overflow", |p| p["pd"]["kp"] = serde_json::json!(1e300));
+    for json in [true, false] {
+        let mut args = vec!["simulate", "--problem", path.to_str().unwrap()];
+        if json {
+            args.push("--json");
+        }
+        let o = spacetime(&args);
+        no_panic(&o);
+        assert_eq!(o.status.code(), Some(1), "{o:?}");
+        assert!(
+            o.stdout.is_empty(),
+            "{}",
+            String::from_utf8_lossy(&o.stdout)
+        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("the PD guess is not finite: us[") && err.contains("pd.kp"),
+            "{err}"
+        );
+    }
+    std::fs::remove_file(path).unwrap();
+    let o = spacetime(&["simulate", "--task", "seed", "--json"]);
+    assert!(o.status.success(), "{o:?}");
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["cost"].as_f64().unwrap().is_finite());
+}
+
 /// Problem files: a field of the wrong type and an unknown field are named
 /// by their path, without the JSON's line and column.
 #[test]
@@ -217,4 +248,53 @@ fn oversized_settings_are_refused_not_aborted() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(what), "{settings}: {err}");
     }
+}
+
+/// `--time-limit-ms`: the solve ends as `time-limit` with its current,
+/// finite iterate, long before it would converge, and the tool fails.
+#[test]
+fn a_time_limit_ends_the_solve_and_fails_the_tool() {
+    let o = spacetime(&[
+        "solve",
+        "--task",
+        "chain5",
+        "--solver",
+        "ddp",
+        "--json",
+        "--time-limit-ms",
+        "0.001",
+    ]);
+    no_panic(&o);
+    assert_eq!(o.status.code(), Some(1), "{o:?}");
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["status"], "time-limit");
+    // DDP converges on chain5 in 187 iterations without a limit.
+    assert!(v["iterations"].as_u64().unwrap() < 187, "{v}");
+    for k in ["cost", "violation", "kkt", "terminal_error"] {
+        assert!(v[k].as_f64().is_some_and(f64::is_finite), "{k}: {v}");
+    }
+    for bad in [
+        "--time-limit-ms=0",
+        "--time-limit-ms=-1",
+        "--time-limit-ms=NaN",
+    ] {
+        let o = spacetime(&["solve", bad]);
+        no_panic(&o);
+        assert_eq!(o.status.code(), Some(1), "{bad}: {o:?}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains("time_limit_ms"));
+    }
+}
+
+/// A stop at the merit's rounding floor is a success with its own name and
+/// measure (iLQR on swingup2 stops there).
+#[test]
+fn converged_at_floor_is_a_success() {
+    let o = spacetime(&["solve", "--task", "swingup2", "--solver", "ilqr", "--json"]);
+    assert!(o.status.success(), "{o:?}");
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["status"], "converged-at-floor");
+    assert_eq!(v["reason"], v["kkt"]);
+    let kkt = v["kkt"].as_f64().unwrap();
+    assert!(kkt > 1e-8 && kkt <= 1e-6, "{kkt}");
+    assert!(v["terminal_error"].as_f64().unwrap() <= 1e-8);
 }

@@ -42,9 +42,12 @@ fn check_preset(task: &str) {
             rep.stationarity,
             r.solve_ms
         );
-        assert_eq!(
-            r.status,
-            Status::Converged,
+        // DDP and iLQR may stop at their merit's rounding floor, with the
+        // measure within `acceptable_tolerance`; every other end fails.
+        let at_floor_allowed = matches!(r.solver.as_str(), "ddp" | "ilqr");
+        assert!(
+            r.status == Status::Converged
+                || at_floor_allowed && matches!(r.status, Status::ConvergedAtFloor(_)),
             "{task}/{}: {:?}",
             r.solver,
             r.status

@@ -15,7 +15,7 @@
 use spacetime::model::integrator::Integrator;
 use spacetime::presets::preset;
 use spacetime::solver::multistart::{start_guess, DEFAULT_AMPLITUDE};
-use spacetime::solver::{solve, Settings, Silent, SolverKind, Status};
+use spacetime::solver::{solve, Settings, Silent, SolverKind};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -38,7 +38,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             for i in 0..k {
                 let guess = start_guess(&ocp, i, DEFAULT_AMPLITUDE);
                 let r = solve(kind, &ocp, &guess, &settings, &mut Silent);
-                let ok = r.status == Status::Converged;
+                let ok = r.status.is_converged();
                 converged += usize::from(ok);
                 iterations += r.iterations;
                 ms += r.solve_ms;

@@ -152,6 +152,16 @@ pub enum ProblemError {
     },
     #[error("link index {index} is out of range: the chain has {n} links (indices 0..{n})")]
     NoSuchLink { index: usize, n: usize },
+    /// `what` is `us[k]`, `xs[k]` or `J`.
+    #[error(
+        "the PD guess is not finite: {what} = {} at step {step} (lower gains pd.kp, pd.kv keep it finite)",
+        Short(*.value)
+    )]
+    GuessNotFinite {
+        what: String,
+        value: f64,
+        step: usize,
+    },
     #[error("unknown {kind} '{name}' (expected one of: {expected})")]
     UnknownName {
         kind: &'static str,
@@ -179,6 +189,7 @@ impl ProblemError {
             }
             ProblemError::Unreachable { index, .. } => format!("via_points[{index}]"),
             ProblemError::NoSuchLink { .. } => "link".into(),
+            ProblemError::GuessNotFinite { .. } => "pd".into(),
             ProblemError::UnknownName { kind, .. } => (*kind).into(),
         }
     }

@@ -9,7 +9,7 @@ import type { EnginePlay } from './engine_play';
 import type { LiveMode } from './live';
 import { iterateAt } from './runs';
 import type { Page } from './state';
-import { reasonOf, SOLVER_COLOUR, SOLVER_LABEL } from './types';
+import { isConverged, reasonOf, SOLVER_COLOUR, SOLVER_LABEL } from './types';
 
 export function drawArm(view: ArmView, page: Page, live: LiveMode, enginePlay: EnginePlay): void {
   const p = page.settings.problem;
@@ -38,7 +38,7 @@ export function drawArm(view: ArmView, page: Page, live: LiveMode, enginePlay: E
   if (fr && runs) arms.push(...enginePlay.arms(`${runs.id}/${fr.solver}`, t / fr.dt));
   let banner: string | null = null;
   if (fr?.error) banner = `${SOLVER_LABEL[fr.solver]}: ${fr.error}`;
-  else if (fr?.done && fr.result && fr.result.status !== 'converged' && k >= (runs?.maxIteration() ?? 0)) {
+  else if (fr?.done && fr.result && !isConverged(fr.result.status) && k >= (runs?.maxIteration() ?? 0)) {
     banner = `${SOLVER_LABEL[fr.solver]} ${fr.result.status}${reasonOf(fr.result) ? `: ${reasonOf(fr.result)}` : ''} (showing its last iterate)`;
   }
   view.draw({ chain: p.chain, start: p.start, goal: p.goal, via: p.via_points, dt: p.horizon / p.steps, arms, trail, editable: !page.settings.embed, banner, ...pointer });

@@ -14,7 +14,7 @@ import { Player, type Mode } from './player';
 import type { FromSolver } from './protocol';
 import { RunSet, type Run } from './runs';
 import { problemJson } from './problem';
-import { SOLVERS, type Problem, type Solver, type SolverChoice } from './types';
+import { isConverged, SOLVERS, type Problem, type Solver, type SolverChoice } from './types';
 import type { PageState } from './url';
 
 export type View = 'form' | 'status' | 'notice' | 'arm' | 'plots';
@@ -140,7 +140,7 @@ export class Page {
     const runs = this.runs;
     if (!runs || !runs.apply(m)) return;
     if (m.type === 'iteration') this.iterationsReceived++;
-    if (m.type === 'done' && m.result.status === 'converged' && this.firstConvergedMs === null) this.firstConvergedMs = performance.now();
+    if (m.type === 'done' && isConverged(m.result.status) && this.firstConvergedMs === null) this.firstConvergedMs = performance.now();
     if (this.player.mode === 'follow') this.player.k = runs.maxIteration();
     this.invalidate('arm', 'plots', 'status');
   }
@@ -174,7 +174,7 @@ export class Page {
   /** The focused run converged with a trajectory to play in the engine. */
   canPlayInEngine(): boolean {
     const fr = this.focusRun();
-    return !!fr && fr.done && !fr.error && fr.result?.status === 'converged' && fr.iterates.length > 0;
+    return !!fr && fr.done && !fr.error && isConverged(fr.result?.status) && fr.iterates.length > 0;
   }
 
   /** The solvers the solver choice runs, in order. */

@@ -68,8 +68,14 @@ export function fieldErrorOf(e: unknown): FieldError | null {
   return typeof field === 'string' && typeof message === 'string' ? { field, message } : null;
 }
 
-/** Why a solve stalled or diverged; '' for every other status. */
+/** Whether a finished solve has an answer: `converged`, or `converged-at-floor` (DDP and iLQR optimal to the precision of their merit). */
+export function isConverged(status: string | undefined): boolean {
+  return status === 'converged' || status === 'converged-at-floor';
+}
+
+/** Why a solve stalled or diverged, or the measure it stopped at on the merit's rounding floor; '' for every other status. */
 export function reasonOf(r: SolveResult): string {
+  if (r.status === 'converged-at-floor') return `at the merit's rounding floor, first-order measure ${r.reason.toExponential(1)}`;
   return 'reason' in r ? r.reason : '';
 }
 

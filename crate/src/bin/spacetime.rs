@@ -3,6 +3,7 @@
 //! ```text
 //! spacetime simulate --task seed [--integrator rk4] [--json]
 //! spacetime solve --task seed --solver ddp [--json] [--out traj.csv] [--multistart 8]
+//!                 [--settings JSON] [--time-limit-ms MS]
 //! spacetime presets
 //! ```
 
@@ -30,8 +31,8 @@ mod cli {
     use spacetime::presets::{catalogue, preset, PRESETS};
     use spacetime::problem::{Ocp, Problem};
     use spacetime::solver::multistart::multistart;
-    use spacetime::solver::pd::pd_guess;
-    use spacetime::solver::{solve, IterationReport, Settings, SolveResult, SolverKind};
+    use spacetime::solver::pd::{check_guess, pd_guess};
+    use spacetime::solver::{solve, IterationReport, Settings, SolveResult, SolverKind, Status};
     use std::path::{Path, PathBuf};
     use std::process::ExitCode;
 
@@ -86,6 +87,10 @@ mod cli {
             /// Solver settings as JSON (the serde form of `Settings`).
             #[arg(long)]
             settings: Option<String>,
+            /// Wall-clock limit of each solve, ms (overrides the settings'
+            /// `time_limit_ms`); past it the solve ends as `time-limit`.
+            #[arg(long)]
+            time_limit_ms: Option<f64>,
         },
         /// List the task presets (with --json: each with its full problem).
         Presets {
@@ -209,6 +214,7 @@ mod cli {
             Command::Simulate { p } => {
                 let (task, _, ocp) = load(&p)?;
                 let g = pd_guess(&ocp, ocp.pd);
+                check_guess(&ocp, &g).map_err(|e| e.to_string())?;
                 let cost = ocp.cost(&g.xs, &g.us);
                 let err = ocp.terminal_error(&g.xs);
                 if p.json {
@@ -239,10 +245,17 @@ mod cli {
                 out,
                 multistart: starts,
                 settings,
+                time_limit_ms,
             } => {
                 let (task, _, ocp) = load(&p)?;
-                let settings = Settings::from_json(settings.as_deref().unwrap_or(""))
+                let mut settings = Settings::from_json(settings.as_deref().unwrap_or(""))
                     .map_err(|e| format!("--settings: {e}"))?;
+                if time_limit_ms.is_some() {
+                    settings.time_limit_ms = time_limit_ms;
+                    settings
+                        .validate()
+                        .map_err(|e| format!("--time-limit-ms: {e}"))?;
+                }
                 let kinds: Vec<SolverKind> = if solver == "all" {
                     SolverKind::ALL.to_vec()
                 } else {
@@ -298,10 +311,12 @@ mod cli {
                     } else {
                         out!("{}: {}  J = {:.9e}  terminal error = {:.3e}  max |u| = {:.4}  {} iterations in {:.2} ms",
                         result.solver, result.status.name(), result.cost, result.terminal_error, result.max_torque, result.iterations, result.solve_ms);
-                        if let spacetime::solver::Status::Stalled(why)
-                        | spacetime::solver::Status::Diverged(why) = &result.status
-                        {
-                            out!("reason: {why}");
+                        match &result.status {
+                            Status::Stalled(why) | Status::Diverged(why) => out!("reason: {why}"),
+                            Status::ConvergedAtFloor(kkt) => out!(
+                                "at the merit's rounding floor: first-order measure {kkt:.3e}, above the tolerance, within the acceptable one"
+                            ),
+                            _ => {}
                         }
                     }
                     if let Some(path) = &out {
@@ -309,8 +324,9 @@ mod cli {
                     }
                     last = Some(result);
                 }
+                // `converged-at-floor` is a success; every other end is not.
                 if let Some(r) = last {
-                    if r.status != spacetime::solver::Status::Converged {
+                    if !r.status.is_converged() {
                         return Err(format!("solver ended with status {}", r.status.name()));
                     }
                 }

@@ -1,5 +1,5 @@
-//! The driver loop, written once for every solver: timing, iteration
-//! limits, NaN guards and the per-iteration callback.
+//! The driver loop, written once for every solver: timing, iteration and
+//! time limits, NaN guards and the per-iteration callback.
 
 use super::method::{IterationReport, Method, Observer, SolveResult, Status, Summary, Trajectory};
 use crate::clock::now_ms;
@@ -15,6 +15,9 @@ pub struct Driver {
     status: Option<Status>,
     history: Vec<IterationReport>,
     pending_step: f64,
+    /// No iteration starts once this many ms have passed since the guess
+    /// was evaluated (+∞: no limit).
+    time_limit_ms: f64,
 }
 
 impl Driver {
@@ -27,7 +30,16 @@ impl Driver {
             status: None,
             history: Vec::new(),
             pending_step: 0.0,
+            time_limit_ms: f64::INFINITY,
         }
+    }
+
+    /// The same driver with a wall-clock limit (`None`: none). Checked
+    /// between iterations, so a solve overruns it by at most one iteration;
+    /// the guess is always evaluated.
+    pub fn with_time_limit(mut self, time_limit_ms: Option<f64>) -> Self {
+        self.time_limit_ms = time_limit_ms.unwrap_or(f64::INFINITY);
+        self
     }
 
     /// `None` while running.
@@ -75,6 +87,12 @@ impl Driver {
                 self.status = Some(Status::IterationLimit);
                 return None;
             }
+            // Anything but "less": a NaN clock reading stops too.
+            let elapsed = now_ms() - self.t0;
+            if elapsed.partial_cmp(&self.time_limit_ms) != Some(std::cmp::Ordering::Less) {
+                self.status = Some(Status::TimeLimit);
+                return None;
+            }
             self.iterations += 1;
             let outcome = self
                 .method
@@ -115,7 +133,7 @@ impl Driver {
             ..report.clone()
         });
         if self.method.converged(ocp) {
-            self.status = Some(Status::Converged);
+            self.status = Some(self.method.converged_status());
         }
         Some(report)
     }
@@ -158,7 +176,19 @@ pub fn run(
     guess: &Trajectory,
     observer: &mut dyn Observer,
 ) -> SolveResult {
-    let mut driver = Driver::new(method, guess);
+    run_within(method, ocp, guess, None, observer)
+}
+
+/// [`run`] with a wall-clock limit in ms (`None`: none); see
+/// [`Driver::with_time_limit`].
+pub fn run_within(
+    method: Box<dyn Method>,
+    ocp: &Ocp,
+    guess: &Trajectory,
+    time_limit_ms: Option<f64>,
+    observer: &mut dyn Observer,
+) -> SolveResult {
+    let mut driver = Driver::new(method, guess).with_time_limit(time_limit_ms);
     let want = observer.wants_trajectories();
     while let Some(report) = driver.step(ocp, want) {
         if !observer.on_iteration(&report) {
@@ -175,7 +205,7 @@ mod tests {
     use super::*;
     use crate::presets::preset;
     use crate::solver::pd::pd_guess;
-    use crate::solver::{method, Settings, SolverKind};
+    use crate::solver::{method, solve, Session, Settings, Silent, SolverKind};
 
     #[test]
     fn a_non_finite_guess_is_diverged_for_every_solver_naming_the_entry() {
@@ -189,6 +219,38 @@ mod tests {
                 Some(Status::Diverged(why)) => assert!(why.contains("us[7]"), "{kind:?}: {why}"),
                 s => panic!("{kind:?}: {s:?}"),
             }
+        }
+    }
+
+    /// A solve past its time limit ends as `time-limit` with its current
+    /// iterate, finite, after fewer iterations than it needs unlimited.
+    /// (1 µs is spent by evaluating the guess alone; no timing is asserted.)
+    #[test]
+    fn a_time_limit_ends_the_solve_with_its_current_iterate() {
+        let ocp = preset("seed").unwrap().discretise().unwrap();
+        let guess = pd_guess(&ocp, ocp.pd);
+        let limited = Settings::from_json(r#"{"time_limit_ms": 0.001}"#).unwrap();
+        for kind in SolverKind::ALL {
+            let full = solve(kind, &ocp, &guess, &Settings::default(), &mut Silent);
+            assert!(full.status.is_converged(), "{kind:?}");
+            let r = solve(kind, &ocp, &guess, &limited, &mut Silent);
+            assert_eq!(r.status, Status::TimeLimit, "{kind:?}");
+            assert!(r.iterations < full.iterations, "{kind:?}: {}", r.iterations);
+            assert_eq!(r.history.len(), r.iterations + 1);
+            assert!(
+                r.cost.is_finite() && r.violation.is_finite() && r.kkt.is_finite(),
+                "{kind:?}: {:?}",
+                r.summary
+            );
+            assert!(r.trajectory.is_finite());
+            // The same through a session, as the page's worker steps it.
+            let mut s = Session::new(ocp.clone(), kind, &limited);
+            let mut steps = 0;
+            while s.step() {
+                steps += 1;
+            }
+            assert_eq!(s.summary().status, Status::TimeLimit, "{kind:?}");
+            assert!(steps < full.iterations + 1, "{kind:?}: {steps}");
         }
     }
 }

@@ -79,8 +79,9 @@ impl Trajectory {
 
 /// Where a solve stands: running, or how it ended. Serialised as
 /// `{"status": "stalled", "reason": "…"}`; the reason is present for
-/// `stalled` and `diverged` only. A [`Method`] that cannot go on returns
-/// `Stalled` or `Diverged` as its error.
+/// `stalled` and `diverged` (a sentence) and for `converged-at-floor` (the
+/// first-order measure, a number) only. A [`Method`] that cannot go on
+/// returns `Stalled` or `Diverged` as its error.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 #[serde(tag = "status", content = "reason", rename_all = "kebab-case")]
@@ -89,8 +90,16 @@ pub enum Status {
     Running,
     /// The KKT measure and the constraint violation are within tolerance.
     Converged,
+    /// Optimal to the precision the solver's merit resolves: no step length
+    /// decreases it, the violation is within tolerance, and the first-order
+    /// measure (carried) is above the solver's tolerance but within its
+    /// acceptable one (DDP and iLQR's second exit, docs/solvers.md). A
+    /// success, like `Converged`.
+    ConvergedAtFloor(f64),
     /// `max_iterations` reached first.
     IterationLimit,
+    /// The settings' `time_limit_ms` was spent first.
+    TimeLimit,
     /// No step could make progress.
     Stalled(String),
     /// The iterate became non-finite or blew up.
@@ -104,11 +113,19 @@ impl Status {
         match self {
             Status::Running => "running",
             Status::Converged => "converged",
+            Status::ConvergedAtFloor(_) => "converged-at-floor",
             Status::IterationLimit => "iteration-limit",
+            Status::TimeLimit => "time-limit",
             Status::Stalled(_) => "stalled",
             Status::Diverged(_) => "diverged",
             Status::Cancelled => "cancelled",
         }
+    }
+
+    /// Whether the solve ended with an answer: `converged` or
+    /// `converged-at-floor`.
+    pub fn is_converged(&self) -> bool {
+        matches!(self, Status::Converged | Status::ConvergedAtFloor(_))
     }
 }
 
@@ -242,6 +259,11 @@ pub trait Method {
     fn try_step(&mut self, ocp: &Ocp) -> Result<f64, Status>;
     /// The stopping criterion.
     fn converged(&self, ocp: &Ocp) -> bool;
+    /// How a solve that [`converged`](Self::converged) ended: `Converged`,
+    /// or `ConvergedAtFloor` for a method whose second exit decided it.
+    fn converged_status(&self) -> Status {
+        Status::Converged
+    }
     fn measures(&self) -> Measures;
     /// The solver's own current trajectory.
     fn trajectory(&self) -> &Trajectory;
@@ -256,5 +278,48 @@ pub trait Method {
     /// The solver's multiplier estimates at the current iterate, if it keeps them.
     fn multipliers(&self, _ocp: &Ocp) -> Option<Multipliers> {
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every status serialises as its name, with the reason beside it where
+    /// it has one: the form the CLI's JSON and the page read.
+    #[test]
+    fn statuses_serialise_as_their_names() {
+        let cases = [
+            (
+                Status::Converged,
+                serde_json::json!({"status": "converged"}),
+            ),
+            (
+                Status::ConvergedAtFloor(2.5e-7),
+                serde_json::json!({"status": "converged-at-floor", "reason": 2.5e-7}),
+            ),
+            (
+                Status::TimeLimit,
+                serde_json::json!({"status": "time-limit"}),
+            ),
+            (
+                Status::IterationLimit,
+                serde_json::json!({"status": "iteration-limit"}),
+            ),
+            (
+                Status::Stalled("why".into()),
+                serde_json::json!({"status": "stalled", "reason": "why"}),
+            ),
+        ];
+        for (status, json) in cases {
+            assert_eq!(serde_json::to_value(&status).unwrap(), json);
+            assert_eq!(json["status"], status.name());
+            let back: Status = serde_json::from_value(json).unwrap();
+            assert_eq!(back, status);
+        }
+        assert!(Status::ConvergedAtFloor(1e-7).is_converged());
+        assert!(Status::Converged.is_converged());
+        assert!(!Status::TimeLimit.is_converged());
+        assert!(!Status::Stalled(String::new()).is_converged());
     }
 }

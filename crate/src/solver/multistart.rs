@@ -12,7 +12,7 @@
 //! SplitMix64 seeded by k, so start k is the same natively (where starts run
 //! in parallel with rayon) and in wasm (where they run one after another).
 
-use super::method::{Silent, SolveResult, Status, Summary, Trajectory};
+use super::method::{Silent, SolveResult, Summary, Trajectory};
 use super::pd::{pd_guess, pd_tracking};
 use super::registry::{solve, Settings, SolverKind};
 use crate::error::ProblemError;
@@ -126,7 +126,7 @@ pub fn multistart(
     let best = results
         .iter()
         .enumerate()
-        .filter(|(_, r)| r.status == Status::Converged)
+        .filter(|(_, r)| r.status.is_converged())
         .min_by(|a, b| a.1.cost.total_cmp(&b.1.cost))
         .map(|(i, _)| i);
     Ok(MultiStart { results, best })

@@ -12,6 +12,7 @@
 //! Under torque limits each u_t is clamped into the box before the step.
 
 use super::method::Trajectory;
+use crate::error::ProblemError;
 use crate::model::dynamics::inverse_dynamics;
 use crate::model::MAX_LINKS;
 use crate::problem::{Ocp, PdGains};
@@ -61,10 +62,56 @@ pub fn pd_tracking<'a>(
     traj
 }
 
+/// Refuses a guess that is not finite, naming the first torque, state or
+/// J that is not: gains far too high (K_p = 1e300) overflow the rollout,
+/// and no figure computed from it (J, the terminal error) would mean
+/// anything.
+pub fn check_guess(ocp: &Ocp, g: &Trajectory) -> Result<(), ProblemError> {
+    let first = |v: &[f64], row: usize, name: &str| {
+        v.iter()
+            .position(|x| !x.is_finite())
+            .map(|k| (format!("{name}[{k}]"), v[k], k / row))
+    };
+    let bad = first(&g.us, g.nu.max(1), "us")
+        .or_else(|| first(&g.xs, g.nx.max(1), "xs"))
+        .or_else(|| {
+            let j = ocp.cost(&g.xs, &g.us);
+            (!j.is_finite()).then(|| ("J".to_string(), j, ocp.steps))
+        });
+    match bad {
+        None => Ok(()),
+        Some((what, value, step)) => Err(ProblemError::GuessNotFinite { what, value, step }),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::presets::preset;
+
+    #[test]
+    fn an_overflowing_guess_is_refused_naming_the_first_value() {
+        let mut p = preset("seed").unwrap();
+        let ocp = p.discretise().unwrap();
+        check_guess(&ocp, &pd_guess(&ocp, ocp.pd)).unwrap();
+        p.pd.kp = 1e300;
+        let ocp = p.discretise().unwrap();
+        let e = check_guess(&ocp, &pd_guess(&ocp, ocp.pd)).unwrap_err();
+        assert_eq!(e.field(), "pd");
+        assert!(
+            matches!(&e, ProblemError::GuessNotFinite { what, .. } if what.starts_with("us[")),
+            "{e}"
+        );
+        // Finite torques whose squares overflow: J is named.
+        let mut g = pd_guess(&preset("seed").unwrap().discretise().unwrap(), ocp.pd);
+        g.us.fill(1e200);
+        g.xs.fill(0.0);
+        let e = check_guess(&ocp, &g).unwrap_err();
+        assert!(
+            matches!(&e, ProblemError::GuessNotFinite { what, .. } if what == "J"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn pd_guess_reaches_near_goal_on_seed() {

@@ -1,7 +1,8 @@
 //! The solvers by name, their settings, and the factory that builds one.
 
-use super::driver::run;
+use super::driver::run_within;
 use super::method::{Method, Observer, SolveResult, Trajectory};
+use super::settings_check::Check;
 use super::{adjoint, ddp, sqp};
 use crate::error::{FieldError, ProblemError};
 use crate::json::overlay_defaults;
@@ -56,7 +57,8 @@ impl FromStr for SolverKind {
     }
 }
 
-/// Settings of every solver, each with documented defaults.
+/// Settings of every solver, each with documented defaults, and of the
+/// driver loop that runs them.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 #[serde(default)]
@@ -64,6 +66,11 @@ pub struct Settings {
     pub ddp: ddp::DdpSettings,
     pub adjoint: adjoint::AdjointSettings,
     pub sqp: sqp::SqpSettings,
+    /// Wall-clock limit of a solve, ms: no iteration is started once it is
+    /// spent, and the solve ends as `time-limit` with its current iterate.
+    /// Default none (null in JSON): only `max_iterations` bounds a solve.
+    /// Positive when given.
+    pub time_limit_ms: Option<f64>,
 }
 
 impl Settings {
@@ -80,7 +87,11 @@ impl Settings {
     pub fn validate(&self) -> Result<(), crate::error::SettingsError> {
         self.ddp.validate()?;
         self.adjoint.validate()?;
-        self.sqp.validate()
+        self.sqp.validate()?;
+        if let Some(ms) = self.time_limit_ms {
+            Check { prefix: "" }.threshold_positive("time_limit_ms", ms)?;
+        }
+        Ok(())
     }
 }
 
@@ -94,7 +105,8 @@ pub fn method(kind: SolverKind, ocp: &Ocp, settings: &Settings) -> Box<dyn Metho
     }
 }
 
-/// Solves `ocp` with solver `kind` from `guess`.
+/// Solves `ocp` with solver `kind` from `guess`, within the settings' time
+/// limit.
 pub fn solve(
     kind: SolverKind,
     ocp: &Ocp,
@@ -102,5 +114,11 @@ pub fn solve(
     settings: &Settings,
     observer: &mut dyn Observer,
 ) -> SolveResult {
-    run(method(kind, ocp, settings), ocp, guess, observer)
+    run_within(
+        method(kind, ocp, settings),
+        ocp,
+        guess,
+        settings.time_limit_ms,
+        observer,
+    )
 }

@@ -22,7 +22,8 @@ impl Session {
 
     /// Solver `kind` on `ocp`, started from `guess`.
     pub fn from_guess(ocp: Ocp, kind: SolverKind, settings: &Settings, guess: &Trajectory) -> Self {
-        let driver = Driver::new(method(kind, &ocp, settings), guess);
+        let driver = Driver::new(method(kind, &ocp, settings), guess)
+            .with_time_limit(settings.time_limit_ms);
         Session {
             ocp,
             driver,

@@ -8,7 +8,7 @@ use crate::error::SettingsError;
 /// one would call an iterate that misses the goal by degrees converged.
 pub const MAX_TOLERANCE: f64 = 1e-2;
 
-/// Largest `max_iterations` of any solver. The
+/// Largest `max_iterations` of any solver (and DDP's `stall_window`). The
 /// driver keeps one iteration report, some 120 bytes, per iteration, so
 /// this bounds a solve's history at about 120 MB; the presets need at most
 /// a few thousand.
@@ -73,6 +73,10 @@ impl Check {
     /// ≥ 0, +∞ allowed (a threshold that may be switched off).
     pub fn threshold(&self, field: &str, v: f64) -> Result<(), SettingsError> {
         self.holds(v >= 0.0, field, v, "non-negative (+inf allowed)")
+    }
+    /// > 0, +∞ allowed (a limit that may be switched off).
+    pub fn threshold_positive(&self, field: &str, v: f64) -> Result<(), SettingsError> {
+        self.holds(v > 0.0, field, v, "positive (+inf allowed)")
     }
     /// In (0, 1): Armijo constants, backtracking and shrinking factors.
     pub fn fraction(&self, field: &str, v: f64) -> Result<(), SettingsError> {
@@ -190,6 +194,8 @@ mod tests {
             ("ddp.box_qp_iterations", |s| {
                 s.ddp.box_qp_iterations = 1 << 40
             }),
+            ("ddp.stall_window", |s| s.ddp.stall_window = 0),
+            ("ddp.stall_window", |s| s.ddp.stall_window = usize::MAX),
             ("adjoint.max_backtracks", |s| {
                 s.adjoint.max_backtracks = 1 << 30
             }),
@@ -199,6 +205,9 @@ mod tests {
             ("sqp.max_qp_iterations", |s| {
                 s.sqp.max_qp_iterations = 1_000_000
             }),
+            ("time_limit_ms", |s| s.time_limit_ms = Some(0.0)),
+            ("time_limit_ms", |s| s.time_limit_ms = Some(-5.0)),
+            ("time_limit_ms", |s| s.time_limit_ms = Some(f64::NAN)),
         ];
         for (field, set) in cases {
             let mut s = Settings::default();
@@ -236,9 +245,11 @@ mod tests {
         s.adjoint.max_iterations = MAX_ITERATIONS;
         s.sqp.max_iterations = MAX_ITERATIONS;
         s.adjoint.memory = MAX_LBFGS_MEMORY;
+        s.ddp.stall_window = MAX_ITERATIONS;
         s.ddp.box_qp_iterations = MAX_INNER_ITERATIONS;
         s.adjoint.max_backtracks = MAX_INNER_ITERATIONS;
         s.sqp.max_qp_iterations = MAX_INNER_ITERATIONS;
+        s.time_limit_ms = Some(f64::INFINITY);
         s.validate().unwrap();
         assert_eq!((MAX_ITERATIONS, MAX_LBFGS_MEMORY), (1_000_000, 100));
         assert_eq!(MAX_INNER_ITERATIONS, 1000);
@@ -280,6 +291,11 @@ mod tests {
                 "setting adjoint.memory = 1e8 is invalid: it must be a whole number in 1..=100",
             ),
             (
+                r#"{"time_limit_ms":-1}"#,
+                "time_limit_ms",
+                "setting time_limit_ms = -1 is invalid: it must be positive (+inf allowed)",
+            ),
+            (
                 "[1]",
                 "settings",
                 "settings must be a JSON object, got an array",
@@ -289,5 +305,8 @@ mod tests {
             let e = Settings::from_json(text).unwrap_err();
             assert_eq!((e.field.as_str(), e.message.as_str()), (field, message));
         }
+        let s = Settings::from_json(r#"{"time_limit_ms": 250}"#).unwrap();
+        assert_eq!(s.time_limit_ms, Some(250.0));
+        assert_eq!(Settings::from_json("{}").unwrap().time_limit_ms, None);
     }
 }

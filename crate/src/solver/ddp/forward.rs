@@ -231,6 +231,7 @@ impl Ddp {
             if self.rollout(ocp, alpha) {
                 let dphi = self.merit_change(ocp);
                 if dphi.is_finite() && dphi <= self.settings.armijo * alpha * self.slope + eps {
+                    self.accepted_change = dphi;
                     return alpha;
                 }
             }

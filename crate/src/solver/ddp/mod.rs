@@ -141,6 +141,7 @@ mod tests;
 pub use settings::DdpSettings;
 
 use super::method::{Measures, Method, Status, Trajectory};
+use crate::error::Short;
 use crate::problem::Ocp;
 use box_qp::BoxQp;
 use nalgebra::{DMatrix, DVector};
@@ -233,6 +234,13 @@ pub struct Ddp {
     /// decrease is below the merit's rounding and whose measure is at most
     /// `acceptable_tolerance`: optimal to attainable precision.
     at_floor: bool,
+    /// φ(trial) − φ(current) of the step the line search accepted last.
+    accepted_change: f64,
+    /// The lowest violation of any iterate so far, and the iterations since
+    /// the last one that lowered it or took a step that lowered the merit
+    /// (`stall_window`).
+    best_violation: f64,
+    idle: usize,
     /// Q_u,t (flat N·nu) and Q_uν,t (nu × m) of the last backward pass.
     qu_all: Vec<f64>,
     quv_all: Vec<DMatrix<f64>>,
@@ -311,6 +319,9 @@ impl Ddp {
             last_alpha: 0.0,
             ready: false,
             at_floor: false,
+            accepted_change: 0.0,
+            best_violation: f64::INFINITY,
+            idle: 0,
             qu_all: vec![0.0; steps * nu],
             quv_all: vec![DMatrix::zeros(nu, m); steps],
             vx_all: vec![0.0; (steps + 1) * nx],
@@ -405,6 +416,31 @@ impl Ddp {
         Ok(())
     }
 
+    /// Counts the iterations without progress: none took a step that
+    /// lowered the merit (at the multipliers and penalty of that step), and
+    /// none lowered the violation below its lowest so far. After
+    /// `stall_window` of them the solve has stalled: steps accepted with no
+    /// change at all (every torque clamped at an infeasible limit) would
+    /// otherwise run to `max_iterations`.
+    fn watch_progress(&mut self, alpha: f64) -> Result<(), Status> {
+        let lower_merit = alpha > 0.0 && self.accepted_change < 0.0;
+        let lower_violation = self.violation < self.best_violation;
+        self.best_violation = self.best_violation.min(self.violation);
+        if lower_merit || lower_violation {
+            self.idle = 0;
+            return Ok(());
+        }
+        self.idle += 1;
+        if self.idle >= self.settings.stall_window {
+            return Err(Status::Stalled(format!(
+                "neither the merit nor the violation (lowest {}) decreased in {} iterations",
+                Short(self.best_violation),
+                self.idle
+            )));
+        }
+        Ok(())
+    }
+
     /// ν ← ν + ρ c(x) for every constraint row.
     fn multiplier_update(&mut self, ocp: &Ocp) {
         let nx = self.nx;
@@ -486,6 +522,8 @@ impl Method for Ddp {
         self.last_alpha = 0.0;
         self.at_floor = false;
         self.evaluate(ocp)?;
+        self.best_violation = self.violation;
+        self.idle = 0;
         self.prepare(ocp)
     }
 
@@ -518,7 +556,10 @@ impl Method for Ddp {
             self.prepare(ocp)?;
         } else {
             let noise = self.settings.merit_noise * (1.0 + self.cost.abs());
-            if -self.slope <= noise
+            // A positive slope predicts ascent: the direction, not the
+            // merit's rounding, is at fault, and μ is raised below.
+            if self.slope <= 0.0
+                && -self.slope <= noise
                 && self.kkt <= self.settings.acceptable_tolerance
                 && self.violation <= self.settings.terminal_tolerance
             {
@@ -536,12 +577,21 @@ impl Method for Ddp {
                 )));
             }
         }
+        self.watch_progress(alpha)?;
         Ok(alpha)
     }
 
     fn converged(&self, _: &Ocp) -> bool {
         self.violation <= self.settings.terminal_tolerance
             && (self.kkt <= self.settings.tolerance || self.at_floor)
+    }
+
+    fn converged_status(&self) -> Status {
+        if self.kkt <= self.settings.tolerance {
+            Status::Converged
+        } else {
+            Status::ConvergedAtFloor(self.kkt)
+        }
     }
 
     fn measures(&self) -> Measures {

@@ -116,6 +116,17 @@ pub struct DdpSettings {
     /// Todorov 2014) for torque limits. Default 100 (it needs a handful);
     /// at most 1000 ([`MAX_INNER_ITERATIONS`]).
     pub box_qp_iterations: usize,
+    /// The solve ends as `stalled` after this many consecutive iterations
+    /// in which no accepted step lowered the merit and the violation did
+    /// not fall below its lowest so far. Default 50: a run of rejected
+    /// steps reaches `mu_max` after about 13 (μ's schedule grows
+    /// super-geometrically), and on the presets, with every integrator,
+    /// the longest run without progress is 8 (rejected steps while μ
+    /// grows, on seed_limited). With every torque clamped at an infeasible
+    /// limit (1e-9) the steps are accepted with no change at all, and
+    /// would otherwise run to `max_iterations`. In 1..=1e6
+    /// ([`MAX_ITERATIONS`]).
+    pub stall_window: usize,
 }
 
 impl Default for DdpSettings {
@@ -140,6 +151,7 @@ impl Default for DdpSettings {
             box_qp_iterations: 100,
             merit_noise: 1e-12,
             acceptable_tolerance: 1e-6,
+            stall_window: 50,
         }
     }
 }
@@ -172,6 +184,7 @@ impl DdpSettings {
             self.box_qp_iterations,
             1,
             MAX_INNER_ITERATIONS,
-        )
+        )?;
+        c.count_in("stall_window", self.stall_window, 1, MAX_ITERATIONS)
     }
 }

@@ -33,7 +33,14 @@ fn check(name: &str, variant: Variant, open_loop_ok: bool) -> crate::solver::Sol
         r.max_torque,
         r.solve_ms
     );
-    assert_eq!(r.status, Status::Converged, "{name} {variant:?}");
+    // Above `tolerance` the solve can only have stopped at the merit's
+    // rounding floor, and says so.
+    let expected = if r.kkt <= DdpSettings::default().tolerance {
+        Status::Converged
+    } else {
+        Status::ConvergedAtFloor(r.kkt)
+    };
+    assert_eq!(r.status, expected, "{name} {variant:?}");
     assert!(r.terminal_error <= 1e-8, "{name}: {}", r.terminal_error);
     assert!(ocp.constraint_violation(&r.trajectory.xs) <= 1e-8);
     assert!(ocp.bound_violation(&r.trajectory.us) <= 1e-9);
@@ -97,7 +104,12 @@ fn chain5_ddp() {
 /// (`acceptable_tolerance`), the certificate below 1e-6.
 #[test]
 fn chain5_ilqr() {
-    check("chain5", Variant::Ilqr, false);
+    let r = check("chain5", Variant::Ilqr, false);
+    assert!(
+        matches!(r.status, Status::ConvergedAtFloor(_)),
+        "{:?}",
+        r.status
+    );
 }
 #[test]
 fn seed_limited_ddp() {
@@ -107,6 +119,81 @@ fn seed_limited_ddp() {
 #[test]
 fn seed_limited_ilqr() {
     check("seed_limited", Variant::Ilqr, true);
+}
+
+/// With a torque limit far too small to reach the goal (1e-9 N·m), every
+/// torque sits clamped at it, and the steps are accepted without changing
+/// anything; the solve must say it stalled after `stall_window` iterations,
+/// not run to `max_iterations`.
+#[test]
+fn an_infeasible_torque_limit_stalls_after_the_window() {
+    let mut p = preset("seed").unwrap();
+    p.torque_limit = Some(vec![1e-9, 1e-9]);
+    let ocp = p.discretise().unwrap();
+    let guess = pd_guess(&ocp, ocp.pd);
+    let settings = DdpSettings::default();
+    for variant in [Variant::Ddp, Variant::Ilqr] {
+        let r = run(
+            Box::new(Ddp::new(&ocp, settings, variant)),
+            &ocp,
+            &guess,
+            &mut Silent,
+        );
+        match &r.status {
+            Status::Stalled(why) => assert!(
+                why.contains("neither the merit nor the violation"),
+                "{variant:?}: {why}"
+            ),
+            s => panic!("{variant:?}: {s:?} after {} iterations", r.iterations),
+        }
+        assert!(
+            r.iterations <= settings.stall_window + 1,
+            "{variant:?}: {} iterations",
+            r.iterations
+        );
+        assert!(r.terminal_error > 10.0, "{variant:?}: {}", r.terminal_error);
+        assert!(r.cost.is_finite() && r.kkt.is_finite());
+    }
+}
+
+/// The second exit requires a non-positive predicted slope: a step that
+/// predicts ascent is a poor direction, however small, and μ is raised.
+/// A stop at the floor reports its measure as `converged-at-floor`.
+#[test]
+fn the_rounding_floor_needs_a_descent_direction_and_is_reported_as_such() {
+    let ocp = preset("seed").unwrap().discretise().unwrap();
+    let guess = pd_guess(&ocp, ocp.pd);
+    let mut d = Ddp::new(&ocp, DdpSettings::default(), Variant::Ilqr);
+    d.start(&ocp, &guess).unwrap();
+    // An iterate at the floor but for the slope's sign: measure between
+    // `tolerance` and `acceptable_tolerance`, feasible, and a slope within
+    // the merit's noise that the line search refuses at once (above its ε).
+    let noise = d.settings.merit_noise * (1.0 + d.cost.abs());
+    let eps = 1e-15 * (1.0 + d.cost.abs());
+    let (mu, kkt) = (d.mu, 1e-7);
+    d.kkt = kkt;
+    d.violation = 0.0;
+    d.slope = 0.5 * noise;
+    assert!(d.slope > eps);
+    assert_eq!(d.try_step(&ocp), Ok(0.0));
+    assert!(!d.at_floor);
+    assert!(d.mu > mu, "μ not raised");
+    assert!(!d.converged(&ocp));
+    // The same with a descent slope below the noise is the floor: with no
+    // feedforward the trial is the iterate itself, so the merit does not
+    // fall by the predicted amount and the one step length tried fails.
+    d.kkt = kkt;
+    d.violation = 0.0;
+    d.slope = -0.5 * noise;
+    d.ff.fill(0.0);
+    d.settings.min_step = 1.0;
+    d.settings.armijo = 0.999;
+    assert_eq!(d.try_step(&ocp), Ok(0.0));
+    assert!(d.at_floor);
+    assert!(d.converged(&ocp));
+    assert_eq!(d.converged_status(), Status::ConvergedAtFloor(kkt));
+    d.kkt = 1e-9;
+    assert_eq!(d.converged_status(), Status::Converged);
 }
 
 /// Via-points (an end-effector position and a joint configuration) are
