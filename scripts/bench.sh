@@ -20,5 +20,5 @@ if [ "${1:-all}" != wasm ]; then
     cargo bench -p spacetime --bench speed
 fi
 cargo build --release -p spacetime --bin spacetime
-wasm_env wasm-pack build crate --target web --release --out-dir ../web/pkg
+wasm_env wasm-pack build crate --target web --release --weak-refs --out-dir ../web/pkg
 node tests/page/bench.mjs "${REPEATS:-5}"

@@ -16,7 +16,7 @@ if ! declare -F wasm_env >/dev/null; then
     # shellcheck source=scripts/env.sh
     source "$ROOT/scripts/env.sh"
 fi
-wasm_env wasm-pack build crate --target web --release --out-dir ../web/pkg-live \
+wasm_env wasm-pack build crate --target web --release --weak-refs --out-dir ../web/pkg-live \
     --out-name spacetime_live -- --features rapier
 for f in spacetime_live.js spacetime_live_bg.wasm spacetime_live.d.ts; do
     [ -s "web/pkg-live/$f" ] || { echo "build_live.sh: web/pkg-live/$f missing after wasm-pack build" >&2; exit 1; }

@@ -13,7 +13,7 @@ source "$ROOT/scripts/env.sh"
 if [ $# -gt 0 ]; then
     exec cargo run --release -q -p spacetime --bin spacetime -- "$@"
 fi
-wasm_env wasm-pack build crate --target web --release --out-dir ../web/pkg
+wasm_env wasm-pack build crate --target web --release --weak-refs --out-dir ../web/pkg
 "$ROOT/scripts/build_live.sh"
 npm run build --prefix web
 exec npm run serve --prefix web

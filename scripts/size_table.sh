@@ -17,7 +17,7 @@ if [ -z "${SIZE_TABLE_NO_BUILD:-}" ]; then
     # shellcheck source=scripts/env.sh
     source "$ROOT/scripts/env.sh"
     cargo build --release -p spacetime --bin spacetime >&2
-    wasm_env wasm-pack build crate --target web --release --out-dir ../web/pkg >&2
+    wasm_env wasm-pack build crate --target web --release --weak-refs --out-dir ../web/pkg >&2
 else
     # shellcheck source=scripts/env.sh
     source "$ROOT/scripts/env.sh"

@@ -92,7 +92,7 @@ fi
 if want wasm-build; then
     step wasm-build
     # The page imports the package from web/pkg (--out-dir is relative to crate/).
-    wasm_env wasm-pack build crate --target web --release --out-dir ../web/pkg
+    wasm_env wasm-pack build crate --target web --release --weak-refs --out-dir ../web/pkg
     for f in spacetime.js spacetime_bg.wasm spacetime.d.ts; do
         [ -s "web/pkg/$f" ] || { echo "test.sh: web/pkg/$f missing after wasm-pack build" >&2; exit 1; }
     done

@@ -8,8 +8,13 @@ use wasm_bindgen::JsValue;
 use wasm_bindgen_test::*;
 wasm_bindgen_test_configure!(run_in_browser);
 
-fn seed_json() -> String {
-    serde_json::to_string(&spacetime::presets::preset("seed").unwrap()).unwrap()
+fn seed_json() -> JsValue {
+    js(&serde_json::to_string(&spacetime::presets::preset("seed").unwrap()).unwrap())
+}
+
+/// A string as JS passes it.
+fn js(s: &str) -> JsValue {
+    JsValue::from_str(s)
 }
 
 fn field(v: &JsValue, name: &str) -> JsValue {
@@ -39,7 +44,8 @@ fn version_and_presets_are_reported() {
 #[wasm_bindgen_test]
 fn each_solver_converges_on_seed_in_the_browser() {
     for solver in ["ddp", "ilqr", "adjoint", "sqp"] {
-        let mut s = Session::new(&seed_json(), solver, "").unwrap_or_else(|_| panic!("{solver}"));
+        let mut s =
+            Session::new(seed_json(), js(solver), js("")).unwrap_or_else(|_| panic!("{solver}"));
         let mut first = true;
         while s.step() {
             if first {
@@ -62,7 +68,7 @@ fn each_solver_converges_on_seed_in_the_browser() {
 #[wasm_bindgen_test]
 fn ddp_and_ilqr_hand_out_their_feedback_gains_the_others_none() {
     for (solver, len) in [("ddp", 200 * 2 * 4), ("ilqr", 200 * 2 * 4), ("sqp", 0)] {
-        let mut s = Session::new(&seed_json(), solver, "").unwrap();
+        let mut s = Session::new(seed_json(), js(solver), js("")).unwrap();
         while s.step() {}
         let k = s.feedback_gains();
         assert_eq!(k.len(), len, "{solver}");
@@ -83,31 +89,34 @@ fn field_of<T>(r: Result<T, spacetime::error::FieldError>) -> String {
 
 #[wasm_bindgen_test]
 fn bad_input_is_an_error_naming_its_field_not_a_panic() {
-    assert_eq!(field_of(validate_problem("{not json")), "problem");
+    assert_eq!(field_of(validate_problem(js("{not json"))), "problem");
     let mut p = spacetime::presets::preset("seed").unwrap();
     p.steps = 0;
     let bad = serde_json::to_string(&p).unwrap();
-    assert_eq!(field_of(validate_problem(&bad)), "steps");
-    assert_eq!(field_of(Session::new(&bad, "ddp", "")), "steps");
+    assert_eq!(field_of(validate_problem(js(&bad))), "steps");
+    assert_eq!(field_of(Session::new(js(&bad), js("ddp"), js(""))), "steps");
     p.steps = 200;
     p.chain.links[1].mass = -1.0;
     let bad = serde_json::to_string(&p).unwrap();
-    assert_eq!(field_of(validate_problem(&bad)), "chain.links[1].mass");
-    assert_eq!(field_of(Session::new(&seed_json(), "newton", "")), "solver");
+    assert_eq!(field_of(validate_problem(js(&bad))), "chain.links[1].mass");
+    assert_eq!(
+        field_of(Session::new(seed_json(), js("newton"), js(""))),
+        "solver"
+    );
     // A backtracking factor above 1 would lengthen the line search's step forever.
     let backtrack = r#"{"sqp":{"backtrack":1.5}}"#;
     assert_eq!(
-        field_of(Session::new(&seed_json(), "sqp", backtrack)),
+        field_of(Session::new(seed_json(), js("sqp"), js(backtrack))),
         "sqp.backtrack"
     );
     assert_eq!(
-        field_of(Session::new(&seed_json(), "sqp", "{not json")),
+        field_of(Session::new(seed_json(), js("sqp"), js("{not json"))),
         "settings"
     );
     // A start count of 0 or in the millions is an error, not an empty or
     // hours-long solve, and so is one that is not a whole number.
     for k in [0.0, 1e6, -1.0, 1.5, f64::NAN] {
-        let r = solve_multistart(&seed_json(), "ddp", k);
+        let r = solve_multistart(seed_json(), js("ddp"), k);
         assert_eq!(field_of(r), "multistart", "{k}");
     }
     let (xs, us) = (vec![0.0; 3 * 4], vec![0.0; 2 * 2]);
@@ -118,18 +127,71 @@ fn bad_input_is_an_error_naming_its_field_not_a_panic() {
         .unwrap()
         .starts_with("t,q1,q2,"));
     let chain = serde_json::to_string(&spacetime::model::Chain::uniform(2, 1.0, 1.0)).unwrap();
-    assert_eq!(field_of(inverse_kinematics(&chain, &[0.0], 1.0, 0.0)), "q0");
     assert_eq!(
-        field_of(inverse_kinematics(&chain, &[0.0, 0.0], f64::NAN, 0.0)),
+        field_of(inverse_kinematics(js(&chain), &[0.0], 1.0, 0.0)),
+        "q0"
+    );
+    assert_eq!(
+        field_of(inverse_kinematics(js(&chain), &[0.0, 0.0], f64::NAN, 0.0)),
         "target"
     );
-    let q = inverse_kinematics(&chain, &[0.1, 0.2], 1.0, 1.0).unwrap();
+    let q = inverse_kinematics(js(&chain), &[0.1, 0.2], 1.0, 1.0).unwrap();
     assert_eq!(q.len(), 2);
+    assert_eq!(
+        field_of(inverse_kinematics(js(&chain), &[f64::NAN, 0.0], 1.0, 0.0)),
+        "q0"
+    );
+    // Far beyond reach, at the edge of f64's range: the arm stretches
+    // toward it, with finite angles.
+    let q = inverse_kinematics(js(&chain), &[0.1, 0.2], 1e308, 0.0).unwrap();
+    assert!(q.iter().all(|v| v.is_finite()), "{q:?}");
+}
+
+/// A number, null or undefined where JS should pass a string is a
+/// `{field, message}` error, and the instance goes on working.
+#[wasm_bindgen_test]
+fn non_string_arguments_are_errors_and_the_instance_survives() {
+    assert_eq!(
+        field_of(validate_problem(JsValue::from_f64(123.0))),
+        "problem"
+    );
+    assert_eq!(field_of(validate_problem(JsValue::UNDEFINED)), "problem");
+    assert_eq!(
+        field_of(Session::new(seed_json(), JsValue::NULL, js(""))),
+        "solver"
+    );
+    assert_eq!(
+        field_of(Session::new(seed_json(), js("sqp"), JsValue::from_f64(1.0))),
+        "settings"
+    );
+    assert_eq!(
+        field_of(inverse_kinematics(JsValue::TRUE, &[0.0, 0.0], 1.0, 0.0)),
+        "chain"
+    );
+    match validate_problem(JsValue::from_f64(123.0)) {
+        Err(e) => assert_eq!(e.message, "problem must be a string, got number"),
+        Ok(_) => panic!("accepted"),
+    }
+    validate_problem(seed_json()).unwrap();
+}
+
+/// A time limit from the settings JSON ends the session's solve as
+/// `time-limit` with finite figures, long before it would converge (DDP
+/// needs 187 iterations on chain5; 1 µs is spent by evaluating the guess).
+#[wasm_bindgen_test]
+fn a_time_limit_ends_the_session_as_time_limit() {
+    let chain5 = serde_json::to_string(&spacetime::presets::preset("chain5").unwrap()).unwrap();
+    let mut s = Session::new(js(&chain5), js("ddp"), js(r#"{"time_limit_ms": 0.001}"#)).unwrap();
+    while s.step() {}
+    let r = s.result();
+    assert_eq!(field(&r, "status").as_string().unwrap(), "time-limit");
+    assert!(field(&r, "iterations").as_f64().unwrap() < 187.0);
+    assert!(field(&r, "cost").as_f64().unwrap().is_finite());
 }
 
 #[wasm_bindgen_test]
 fn errors_cross_to_js_as_field_and_message() {
-    let e = match Session::new(&seed_json(), "newton", "") {
+    let e = match Session::new(seed_json(), js("newton"), js("")) {
         Ok(_) => panic!("accepted"),
         Err(e) => JsValue::from(e),
     };

@@ -14,7 +14,7 @@ const wasm = join(here, 'pkg', 'spacetime_bg.wasm');
 const liveWasm = join(here, 'pkg-live', 'spacetime_live_bg.wasm');
 
 for (const [file, how] of [
-  [wasm, 'wasm_env wasm-pack build crate --target web --release --out-dir ../web/pkg'],
+  [wasm, 'wasm_env wasm-pack build crate --target web --release --weak-refs --out-dir ../web/pkg'],
   [liveWasm, 'scripts/build_live.sh'],
 ]) {
   try {

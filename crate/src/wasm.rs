@@ -11,6 +11,13 @@
 //! panic is logged by `console_error_panic_hook` and surfaces in JS as a
 //! thrown `RuntimeError`; the page's worker reports it and is restarted.
 //!
+//! String arguments arrive as `JsValue`s (typed `string` in the `.d.ts`)
+//! and are checked here: wasm-bindgen's own `&str` conversion of a number
+//! or `undefined` traps the instance instead of throwing.
+//!
+//! The packages are built with `--weak-refs`, so a `Session` that JS drops
+//! without `free()` is released by the garbage collector.
+//!
 //! With `--features rapier`, [`online`] adds the live mode and "play in the
 //! engine" (a second package: the engine would double the page's wasm).
 
@@ -47,6 +54,19 @@ fn to_js<T: Serialize>(v: &T) -> JsValue {
     // Plain data (numbers, strings, arrays); maps become plain objects.
     v.serialize(&serde_wasm_bindgen::Serializer::json_compatible())
         .unwrap_or(JsValue::NULL)
+}
+
+/// A string argument from JS, or a [`FieldError`] naming `field` if it is
+/// anything else.
+fn text(field: &str, v: &JsValue) -> Result<String, FieldError> {
+    v.as_string().ok_or_else(|| {
+        let got = if v.is_null() {
+            "null".to_string()
+        } else {
+            v.js_typeof().as_string().unwrap_or_default()
+        };
+        FieldError::new(field, format!("{field} must be a string, got {got}"))
+    })
 }
 
 fn parse_problem(json: &str) -> Result<(Problem, Ocp), FieldError> {
@@ -98,20 +118,23 @@ pub fn presets() -> JsValue {
 
 /// Throws a [`FieldError`] if the problem JSON is malformed or invalid.
 #[wasm_bindgen]
-pub fn validate_problem(problem_json: &str) -> Result<(), FieldError> {
-    parse_problem(problem_json).map(|_| ())
+pub fn validate_problem(
+    #[wasm_bindgen(unchecked_param_type = "string")] problem_json: JsValue,
+) -> Result<(), FieldError> {
+    parse_problem(&text("problem", &problem_json)?).map(|_| ())
 }
 
-/// Joint angles putting the end effector at (x, y), starting from `q0`.
+/// Joint angles putting the end effector at (x, y), starting from `q0`;
+/// non-finite input, or angles that would not be finite, throw.
 #[wasm_bindgen]
 pub fn inverse_kinematics(
-    chain_json: &str,
+    #[wasm_bindgen(unchecked_param_type = "string")] chain_json: JsValue,
     q0: &[f64],
     x: f64,
     y: f64,
 ) -> Result<Vec<f64>, FieldError> {
-    let chain = Chain::from_json(chain_json)?;
-    Ok(kinematics::inverse_kinematics_checked(&chain, q0, [x, y])?)
+    let chain = Chain::from_json(&text("chain", &chain_json)?)?;
+    kinematics::inverse_kinematics_checked(&chain, q0, [x, y])
 }
 
 fn flat(xs: &[f64], us: &[f64], nx: f64, nu: f64) -> Result<Trajectory, FieldError> {
@@ -150,13 +173,13 @@ impl Session {
     /// from the PD guess; `settings_json` may be "" for defaults.
     #[wasm_bindgen(constructor)]
     pub fn new(
-        problem_json: &str,
-        solver: &str,
-        settings_json: &str,
+        #[wasm_bindgen(unchecked_param_type = "string")] problem_json: JsValue,
+        #[wasm_bindgen(unchecked_param_type = "string")] solver: JsValue,
+        #[wasm_bindgen(unchecked_param_type = "string")] settings_json: JsValue,
     ) -> Result<Session, FieldError> {
-        let (_, ocp) = parse_problem(problem_json)?;
-        let kind: SolverKind = solver.parse().map_err(err)?;
-        let settings = Settings::from_json(settings_json)?;
+        let (_, ocp) = parse_problem(&text("problem", &problem_json)?)?;
+        let kind: SolverKind = text("solver", &solver)?.parse().map_err(err)?;
+        let settings = Settings::from_json(&text("settings", &settings_json)?)?;
         Ok(Session {
             inner: Solve::new(ocp, kind, &settings),
         })
@@ -224,9 +247,13 @@ impl Session {
 /// K-start solve, one start after another (`best` is null when no start
 /// converged).
 #[wasm_bindgen(unchecked_return_type = "MultiStartReport")]
-pub fn solve_multistart(problem_json: &str, solver: &str, k: f64) -> Result<JsValue, FieldError> {
-    let (_, ocp) = parse_problem(problem_json)?;
-    let kind: SolverKind = solver.parse().map_err(err)?;
+pub fn solve_multistart(
+    #[wasm_bindgen(unchecked_param_type = "string")] problem_json: JsValue,
+    #[wasm_bindgen(unchecked_param_type = "string")] solver: JsValue,
+    k: f64,
+) -> Result<JsValue, FieldError> {
+    let (_, ocp) = parse_problem(&text("problem", &problem_json)?)?;
+    let kind: SolverKind = text("solver", &solver)?.parse().map_err(err)?;
     let k = whole("multistart", k, 1, MAX_STARTS)?;
     let ms = multistart(&ocp, kind, &Settings::default(), k).map_err(err)?;
     Ok(to_js(&ms.report()))

@@ -8,11 +8,12 @@
 
 use super::chain::{Chain, MAX_LINKS};
 use super::dynamics::end_effector;
-use crate::error::FieldError;
+use crate::error::{FieldError, Short};
 use crate::numeric::dual::Dual;
 
-/// [`inverse_kinematics`] after checking its input: one finite angle per
-/// link in `q0`, and a finite target.
+/// [`inverse_kinematics`] after checking its input (one finite angle per
+/// link in `q0`, and a finite target) and its output: joint angles that
+/// are not all finite are refused rather than returned.
 pub fn inverse_kinematics_checked(
     chain: &Chain,
     q0: &[f64],
@@ -27,10 +28,25 @@ pub fn inverse_kinematics_checked(
     if !(target[0].is_finite() && target[1].is_finite()) {
         return Err(FieldError::new(
             "target",
-            format!("the target ({}, {}) must be finite", target[0], target[1]),
+            format!(
+                "the target ({}, {}) must be finite",
+                Short(target[0]),
+                Short(target[1])
+            ),
         ));
     }
-    Ok(inverse_kinematics(chain, q0, target))
+    let q = inverse_kinematics(chain, q0, target);
+    if !q.iter().all(|v| v.is_finite()) {
+        return Err(FieldError::new(
+            "target",
+            format!(
+                "no finite joint angles put the end effector at ({}, {}) from q0",
+                Short(target[0]),
+                Short(target[1])
+            ),
+        ));
+    }
+    Ok(q)
 }
 
 /// Joint angles whose end effector is as close as possible to `target`,
@@ -43,10 +59,16 @@ pub fn inverse_kinematics(chain: &Chain, q0: &[f64], target: [f64; 2]) -> Vec<f6
     // singular pose where damped steps would otherwise crawl.
     let r = target[0].hypot(target[1]);
     let max_r = 0.9999 * chain.reach();
-    let target = if r > max_r {
+    let target = if r <= max_r {
+        target
+    } else if r.is_finite() && (target[0] * max_r).is_finite() && (target[1] * max_r).is_finite() {
         [target[0] * max_r / r, target[1] * max_r / r]
     } else {
-        target
+        // Near f64's range the radius or the products overflow; scaled
+        // down by a power of two first (exactly), they do not.
+        let (x, y) = (target[0] * 2f64.powi(-600), target[1] * 2f64.powi(-600));
+        let r = x.hypot(y);
+        [x / r * max_r, y / r * max_r]
     };
     for _ in 0..200 {
         let mut qd = [Dual::<f64, MAX_LINKS>::constant(0.0); MAX_LINKS];
@@ -103,5 +125,33 @@ mod tests {
         let q = inverse_kinematics(&chain, &q0, [0.0, 10.0]);
         let p = end_effector(&chain, &q);
         assert!((p[1] - 1.5).abs() < 1e-3 && p[0].abs() < 1e-2, "{p:?}");
+    }
+
+    /// Targets near f64's range stretch the arm toward them like any far
+    /// target; non-finite input is refused naming it.
+    #[test]
+    fn huge_targets_stretch_the_arm_and_bad_input_is_refused() {
+        let chain = Chain::uniform(3, 1.0, 0.5);
+        let q0 = [0.3, 0.4, 0.5];
+        for (target, toward) in [
+            ([0.0, 1e308], [0.0, 1.0]),
+            ([f64::MAX, f64::MAX], [0.5f64.sqrt(), 0.5f64.sqrt()]),
+            ([-1e308, 0.0], [-1.0, 0.0]),
+        ] {
+            let q = inverse_kinematics_checked(&chain, &q0, target).unwrap();
+            let p = end_effector(&chain, &q);
+            let r = p[0].hypot(p[1]);
+            assert!(
+                (r - 1.5).abs() < 1e-3
+                    && (p[0] / r - toward[0]).abs() < 1e-2
+                    && (p[1] / r - toward[1]).abs() < 1e-2,
+                "{target:?}: {p:?}"
+            );
+        }
+        let e = inverse_kinematics_checked(&chain, &[f64::NAN, 0.0, 0.0], [1.0, 0.0]).unwrap_err();
+        assert_eq!(e.field, "q0");
+        let e = inverse_kinematics_checked(&chain, &q0, [f64::INFINITY, 0.0]).unwrap_err();
+        assert_eq!(e.field, "target");
+        assert_eq!(e.message, "the target (inf, 0) must be finite");
     }
 }

@@ -4,7 +4,7 @@
 //! Conversion only; the checks that turn bad input into typed errors live
 //! in [`crate::online::OnlineSession`] and [`crate::world::play_plan`].
 
-use super::{err, parse_problem};
+use super::{err, parse_problem, text};
 use crate::error::{whole, FieldError};
 use crate::model::{Chain, MAX_LINKS};
 use crate::online::{OnlineSession, OnlineSettings};
@@ -28,13 +28,13 @@ impl LiveSession {
     /// (both [q; q̇]); `settings_json` ({mpc, world, max_tick}) may be "".
     #[wasm_bindgen(constructor)]
     pub fn new(
-        chain_json: &str,
+        #[wasm_bindgen(unchecked_param_type = "string")] chain_json: JsValue,
         x0: &[f64],
         goal: &[f64],
-        settings_json: &str,
+        #[wasm_bindgen(unchecked_param_type = "string")] settings_json: JsValue,
     ) -> Result<LiveSession, FieldError> {
-        let chain = Chain::from_json(chain_json)?;
-        let settings = OnlineSettings::from_json(settings_json)?;
+        let chain = Chain::from_json(&text("chain", &chain_json)?)?;
+        let settings = OnlineSettings::from_json(&text("settings", &settings_json)?)?;
         let inner = OnlineSession::new(&chain, x0, goal, settings).map_err(err)?;
         Ok(LiveSession { inner })
     }
@@ -42,11 +42,11 @@ impl LiveSession {
     /// The same for a problem's chain, start and goal (its horizon, steps
     /// and costs are the offline solve's, not the controller's).
     pub fn from_problem(
-        problem_json: &str,
-        settings_json: &str,
+        #[wasm_bindgen(unchecked_param_type = "string")] problem_json: JsValue,
+        #[wasm_bindgen(unchecked_param_type = "string")] settings_json: JsValue,
     ) -> Result<LiveSession, FieldError> {
-        let (p, _) = parse_problem(problem_json)?;
-        let settings = OnlineSettings::from_json(settings_json)?;
+        let (p, _) = parse_problem(&text("problem", &problem_json)?)?;
+        let settings = OnlineSettings::from_json(&text("settings", &settings_json)?)?;
         let inner = OnlineSession::new(&p.chain, &p.start, &p.goal, settings).map_err(err)?;
         Ok(LiveSession { inner })
     }
@@ -158,12 +158,12 @@ impl EnginePlayback {
 /// for none) in the engine.
 #[wasm_bindgen]
 pub fn play_in_engine(
-    problem_json: &str,
+    #[wasm_bindgen(unchecked_param_type = "string")] problem_json: JsValue,
     xs: &[f64],
     us: &[f64],
     gains: &[f64],
 ) -> Result<EnginePlayback, FieldError> {
-    let (_, ocp) = parse_problem(problem_json)?;
+    let (_, ocp) = parse_problem(&text("problem", &problem_json)?)?;
     let gains = (!gains.is_empty()).then_some(gains);
     let inner = play_plan(&ocp, xs, us, gains).map_err(err)?;
     Ok(EnginePlayback { inner })
