@@ -26,7 +26,11 @@ fn leaves(v: &Value, path: &str, pointer: &str, out: &mut Vec<(String, String)>)
     match v {
         Value::Object(m) => {
             for (k, x) in m {
-                let p = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
                 leaves(x, &p, &format!("{pointer}/{k}"), out);
             }
         }
@@ -64,7 +68,15 @@ fn hostile() -> impl Strategy<Value = Value> {
 /// Top-level keys a rejection of a mutation of `top` may name.
 fn related(top: &str) -> &'static [&'static str] {
     match top {
-        "chain" => &["chain", "start", "goal", "torque_limit", "via_points", "control_weight", "state_weight"],
+        "chain" => &[
+            "chain",
+            "start",
+            "goal",
+            "torque_limit",
+            "via_points",
+            "control_weight",
+            "state_weight",
+        ],
         "horizon" | "steps" => &["horizon", "steps", "via_points"],
         "via_points" => &["via_points"],
         "terminal" => &["terminal"],
@@ -105,14 +117,16 @@ fn check_solves(p: &Problem) -> Result<(), TestCaseError> {
     for kind in SolverKind::ALL {
         let r = solve(kind, &ocp, &guess, &settings, &mut Silent);
         prop_assert!(r.iterations <= 25, "{kind:?}: {} iterations", r.iterations);
-        if r.status == Status::Converged {
+        if r.status.is_converged() {
             prop_assert!(
                 r.cost.is_finite() && r.violation.is_finite() && r.kkt.is_finite(),
                 "{kind:?} converged with non-finite measures: {:?}",
                 r.summary
             );
-            prop_assert!(r.kkt <= r.kkt_tolerance, "{kind:?}: {:?}", r.summary);
             prop_assert!(r.trajectory.is_finite(), "{kind:?}: non-finite trajectory");
+        }
+        if r.status == Status::Converged {
+            prop_assert!(r.kkt <= r.kkt_tolerance, "{kind:?}: {:?}", r.summary);
         }
         prop_assert!(r.status != Status::Running);
     }

@@ -11,7 +11,7 @@
 use spacetime::presets::preset;
 use spacetime::solver::kkt::kkt;
 use spacetime::solver::multistart::multistart;
-use spacetime::solver::{Settings, SolverKind, Status};
+use spacetime::solver::{Settings, SolverKind};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let arg = std::env::args()
@@ -28,7 +28,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let mut optima: Vec<(f64, usize, usize)> = Vec::new(); // (J, count, first start)
             let mut converged = 0;
             for (i, r) in ms.results.iter().enumerate() {
-                if r.status != Status::Converged {
+                if !r.status.is_converged() {
                     continue;
                 }
                 converged += 1;

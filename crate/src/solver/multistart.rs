@@ -26,7 +26,7 @@
 //! same bits natively (where starts run in parallel with rayon) and in wasm
 //! (where they run one after another).
 
-use super::method::{Silent, SolveResult, Status, Summary, Trajectory};
+use super::method::{Silent, SolveResult, Summary, Trajectory};
 use super::pd::{pd_guess, pd_perturbed, pd_tracking};
 use super::registry::{solve, Settings, SolverKind};
 use crate::error::ProblemError;
@@ -198,7 +198,7 @@ pub fn multistart(
     let best = results
         .iter()
         .enumerate()
-        .filter(|(_, r)| r.status == Status::Converged)
+        .filter(|(_, r)| r.status.is_converged())
         .min_by(|a, b| a.1.cost.total_cmp(&b.1.cost))
         .map(|(i, _)| i);
     Ok(MultiStart { results, best })
