@@ -209,11 +209,19 @@ proptest! {
         let (path, pointer) = &paths[pick.index(paths.len())];
         *v.pointer_mut(pointer).unwrap() = value;
         if let Err(e) = Settings::from_json(&v.to_string()) {
-            // The solver's section at least, and for a leaf its own path.
+            // The solver's section at least: a value may be refused against
+            // a sibling it bounds (`sqp.reg_max` ≥ `sqp.reg_min`).
             prop_assert!(
-                path.starts_with(&e.field) || e.field.starts_with(path.as_str()),
+                first_part(&e.field) == first_part(path) && e.field.contains('.'),
                 "mutated {path}: the error names {:?} ({})", e.field, e.message
             );
+            if e.field != *path {
+                let parent = path.rsplit_once('.').map_or("", |p| p.0);
+                prop_assert!(
+                    e.field.starts_with(parent) && e.message.contains(path.as_str()),
+                    "mutated {path}: the error names {:?} ({})", e.field, e.message
+                );
+            }
         }
     }
 }

@@ -198,3 +198,68 @@ fn errors_cross_to_js_as_field_and_message() {
     assert_eq!(field(&e, "field").as_string().unwrap(), "solver");
     assert!(field(&e, "message").as_string().unwrap().contains("newton"));
 }
+
+/// A fixed set of hostile problems (one field of seed's replaced each), the
+/// cases the native property tests (tests/hostile_input.rs) draw from,
+/// through the wasm `Session`: each is refused with a `{field, message}`
+/// object naming a field, or solved to a status whose measures are finite
+/// when it says converged; none traps the instance.
+#[wasm_bindgen_test]
+fn hostile_problems_through_the_session_are_refused_or_solved() {
+    let base: serde_json::Value =
+        serde_json::to_value(spacetime::presets::preset("seed").unwrap()).unwrap();
+    let values = [
+        serde_json::json!(0),
+        serde_json::json!(-1),
+        serde_json::json!(1.5),
+        serde_json::json!(1e300),
+        serde_json::json!(-1e300),
+        serde_json::json!(1e-300),
+        serde_json::json!("NaN"),
+        serde_json::json!(null),
+        serde_json::json!([]),
+        serde_json::json!({}),
+    ];
+    let pointers = [
+        "/steps",
+        "/horizon",
+        "/chain/links/0/mass",
+        "/chain/links/1/length",
+        "/chain/gravity",
+        "/start/0",
+        "/goal/3",
+        "/pd/kp",
+        "/integrator",
+        "/terminal",
+    ];
+    let settings = js(
+        r#"{"ddp":{"max_iterations":20},"adjoint":{"max_iterations":20},"sqp":{"max_iterations":20}}"#,
+    );
+    for pointer in pointers {
+        for value in &values {
+            let mut v = base.clone();
+            *v.pointer_mut(pointer).unwrap() = value.clone();
+            let text = js(&v.to_string());
+            match Session::new(text, js("ddp"), settings.clone()) {
+                Err(e) => assert!(
+                    !e.field.is_empty() && e.field != "problem",
+                    "{pointer} = {value}: {} ({})",
+                    e.field,
+                    e.message
+                ),
+                Ok(mut s) => {
+                    while s.step() {}
+                    let r = s.result();
+                    let status = field(&r, "status").as_string().unwrap();
+                    if status == "converged" {
+                        for m in ["cost", "violation", "kkt", "terminal_error"] {
+                            let x = field(&r, m).as_f64().unwrap_or(f64::NAN);
+                            assert!(x.is_finite(), "{pointer} = {value}: {m} = {x}");
+                        }
+                    }
+                    assert!(field(&r, "iterations").as_f64().unwrap() <= 20.0);
+                }
+            }
+        }
+    }
+}

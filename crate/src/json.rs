@@ -46,8 +46,8 @@ where
     Ok(value)
 }
 
-/// `T` from `text`, every field it leaves out taken from `T::default()`;
-/// "" (or blanks) gives the default. Errors as in [`parse`], paths from the
+/// `T` from `text`, every field it leaves out (or gives as null) taken from
+/// `T::default()`; "" (or blanks) gives the default. Errors as in [`parse`], paths from the
 /// top.
 pub fn overlay_defaults<T>(text: &str, what: &str) -> Result<T, FieldError>
 where
@@ -60,7 +60,11 @@ where
     let mut merged = serde_json::to_value(T::default())
         .map_err(|e| FieldError::new(what, format!("{what}: {e}")))?;
     drop_nulls(&mut merged);
-    merge(&mut merged, given.clone());
+    // A null given is the default too, so that the JSON of any settings
+    // (where an infinite value is written as null) reads back as them.
+    let mut overlay = given.clone();
+    drop_nulls(&mut overlay);
+    merge(&mut merged, overlay);
     let value: T = tracked(&merged, what, "")?;
     refuse_unknown(&given, &value, what, "")?;
     Ok(value)

@@ -122,3 +122,20 @@ pub fn solve(
         observer,
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The JSON of any settings reads back as them, though JSON writes the
+    /// infinite default of `sqp.exact_hessian_kkt` as null.
+    #[test]
+    fn settings_round_trip_through_their_json() {
+        let mut s = Settings::default();
+        s.sqp.tolerance = 1e-7;
+        s.ddp.max_iterations = 321;
+        let text = serde_json::to_string(&s).unwrap();
+        assert!(text.contains("null"), "{text}");
+        assert_eq!(Settings::from_json(&text).unwrap(), s);
+    }
+}
