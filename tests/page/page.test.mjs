@@ -279,6 +279,19 @@ describe('page', () => {
     await page.close();
   });
 
+  test('a URL with more via-points than a problem may have is refused at the via field; the page stays usable', async () => {
+    const via = Array.from({ length: 40 }, (_, i) => `ee,${(0.04 * (i + 1)).toFixed(2)},0.5,1.2`).join(';');
+    const { page, problems } = await open(`?preset=seed&via=${encodeURIComponent(via)}`);
+    const h = await finished(page);
+    const err = await page.locator('[data-error-for="via"]').innerText();
+    assert.match(err, /40 via-points are more than the 16 allowed/);
+    const p = JSON.parse(h.problem);
+    assert.equal(p.via_points.length, 0);
+    assert.equal(h.status, 'converged', JSON.stringify(h.results));
+    assert.deepEqual(problems, []);
+    await page.close();
+  });
+
   test('via-points: a click on the canvas adds one at the scrubber time, a click on it removes it', async () => {
     const { page, problems } = await open('');
     const h = await finished(page);
