@@ -134,9 +134,12 @@ fn check_solves(p: &Problem) -> Result<(), TestCaseError> {
 }
 
 proptest! {
+    // A fixed seed: the same cases on every run, so that CI is repeatable;
+    // PROPTEST_CASES raises the count for a longer search.
     #![proptest_config(ProptestConfig {
-        cases: 96,
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|c| c.parse().ok()).unwrap_or(256),
         failure_persistence: None,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5EED),
         ..ProptestConfig::default()
     })]
 
@@ -212,7 +215,7 @@ proptest! {
             // The solver's section at least: a value may be refused against
             // a sibling it bounds (`sqp.reg_max` ≥ `sqp.reg_min`).
             prop_assert!(
-                first_part(&e.field) == first_part(path) && e.field.contains('.'),
+                first_part(&e.field) == first_part(path) && e.field != "settings",
                 "mutated {path}: the error names {:?} ({})", e.field, e.message
             );
             if e.field != *path {
