@@ -16,7 +16,7 @@ use proptest::prelude::*;
 use serde_json::{json, Value};
 use spacetime::error::FieldError;
 use spacetime::presets::preset;
-use spacetime::problem::Problem;
+use spacetime::problem::{Ocp, Problem};
 use spacetime::solver::pd::pd_guess;
 use spacetime::solver::{solve, Settings, Silent, SolverKind, Status};
 
@@ -99,12 +99,9 @@ fn problem_json(task: &str) -> Value {
     serde_json::to_value(preset(task).unwrap()).unwrap()
 }
 
-/// A short solve of every solver on `p`: ends within the limit, and its
+/// A short solve of every solver on `ocp`: ends within the limit, and its
 /// status agrees with its measures.
-fn check_solves(p: &Problem) -> Result<(), TestCaseError> {
-    let Ok(ocp) = p.discretise() else {
-        return Ok(());
-    };
+fn check_solves(ocp: &Ocp) -> Result<(), TestCaseError> {
     // Bounded work per case: long horizons are valid but slow to fuzz.
     if ocp.steps > 2000 {
         return Ok(());
@@ -113,9 +110,9 @@ fn check_solves(p: &Problem) -> Result<(), TestCaseError> {
         r#"{"ddp":{"max_iterations":25},"adjoint":{"max_iterations":25},"sqp":{"max_iterations":25}}"#,
     )
     .unwrap();
-    let guess = pd_guess(&ocp, ocp.pd);
+    let guess = pd_guess(ocp, ocp.pd);
     for kind in SolverKind::ALL {
-        let r = solve(kind, &ocp, &guess, &settings, &mut Silent);
+        let r = solve(kind, ocp, &guess, &settings, &mut Silent);
         prop_assert!(r.iterations <= 25, "{kind:?}: {} iterations", r.iterations);
         if r.status.is_converged() {
             prop_assert!(
@@ -131,6 +128,25 @@ fn check_solves(p: &Problem) -> Result<(), TestCaseError> {
         prop_assert!(r.status != Status::Running);
     }
     Ok(())
+}
+
+/// The problem `v` (with `what` done to `path`): refused naming a field
+/// related to `path`, or accepted and solved as [`check_solves`] asks.
+fn check_problem(v: &Value, path: &str, what: &str) -> Result<(), TestCaseError> {
+    let ocp =
+        Problem::from_json(&v.to_string()).and_then(|p| p.discretise().map_err(FieldError::from));
+    match ocp {
+        Err(e) => {
+            prop_assert!(
+                related(first_part(path)).contains(&first_part(&e.field)),
+                "{what} {path}: the error names {:?} ({})",
+                e.field,
+                e.message
+            );
+            Ok(())
+        }
+        Ok(ocp) => check_solves(&ocp),
+    }
 }
 
 proptest! {
@@ -154,19 +170,7 @@ proptest! {
         leaves(&v, "", "", &mut paths);
         let (path, pointer) = &paths[pick.index(paths.len())];
         *v.pointer_mut(pointer).unwrap() = value;
-        let text = v.to_string();
-        let parsed: Result<Problem, FieldError> = Problem::from_json(&text)
-            .and_then(|p| p.discretise().map(|_| p).map_err(FieldError::from));
-        match parsed {
-            Err(e) => {
-                let top = first_part(path);
-                prop_assert!(
-                    related(top).contains(&first_part(&e.field)),
-                    "mutated {path}: the error names {:?} ({})", e.field, e.message
-                );
-            }
-            Ok(p) => check_solves(&p)?,
-        }
+        check_problem(&v, path, "mutated")?;
     }
 
     #[test]
@@ -187,18 +191,7 @@ proptest! {
         let a = v.pointer_mut(pointer).unwrap().as_array_mut().unwrap();
         let fill = a.first().cloned().unwrap_or(json!(1.0));
         a.resize(len, fill);
-        let parsed: Result<Problem, FieldError> = Problem::from_json(&v.to_string())
-            .and_then(|p| p.discretise().map(|_| p).map_err(FieldError::from));
-        match parsed {
-            Err(e) => {
-                let top = first_part(path);
-                prop_assert!(
-                    related(top).contains(&first_part(&e.field)),
-                    "resized {path}: the error names {:?} ({})", e.field, e.message
-                );
-            }
-            Ok(p) => check_solves(&p)?,
-        }
+        check_problem(&v, path, "resized")?;
     }
 
     #[test]

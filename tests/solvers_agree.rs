@@ -160,13 +160,13 @@ fn restore_feasibility(ocp: &Ocp, traj: &mut Trajectory) {
             }
             for (j, c) in ocp.constraints.iter().enumerate() {
                 let r = lq.cons[j];
-                let x = traj.x(c.step).to_vec();
+                let x = traj.x(c.step);
                 c.eval(
                     &ocp.model.chain,
-                    &x,
+                    x,
                     &mut lq.c_val[r.offset..r.offset + r.dim],
                 );
-                c.jacobian(&ocp.model.chain, &x, &mut lq.c_jac[j]);
+                c.jacobian(&ocp.model.chain, x, &mut lq.c_jac[j]);
                 for v in &lq.c_val[r.offset..r.offset + r.dim] {
                     worst = worst.max(v.abs());
                 }

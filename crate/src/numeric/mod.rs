@@ -1,8 +1,8 @@
 //! The numeric ground floor: the scalar trait and its forward-mode duals,
 //! the two-lane vector, sin and cos with one argument reduction, the small
-//! dense kernels, NaN-propagating maxima for measures, and the one map from a run-time link count to the
-//! compile-time sizes of every fixed-size kernel. Nothing here imports
-//! anything else of the crate.
+//! dense kernels, NaN-propagating maxima for measures, and the one map from
+//! a run-time link count to the compile-time sizes of every fixed-size
+//! kernel. Nothing here imports anything else of the crate.
 
 pub mod dense;
 pub mod dual;

@@ -144,6 +144,7 @@ impl Driver {
     pub fn summary(&self, ocp: &Ocp) -> Summary {
         let traj = self.method.trajectory();
         let m = self.method.measures();
+        let (kkt_measure, kkt_tolerance) = self.method.kkt_measure();
         Summary {
             solver: self.method.name().to_string(),
             status: self.status.clone().unwrap_or(Status::Running),
@@ -152,8 +153,8 @@ impl Driver {
             terminal_error: ocp.terminal_error(&traj.xs),
             violation: m.violation,
             kkt: m.kkt,
-            kkt_measure: self.method.kkt_measure().0.to_string(),
-            kkt_tolerance: self.method.kkt_measure().1,
+            kkt_measure: kkt_measure.to_string(),
+            kkt_tolerance,
             max_torque: traj.max_torque(),
             solve_ms: self.history.last().map_or(0.0, |r| r.elapsed_ms),
         }

@@ -54,7 +54,7 @@ fn pose_offset(ocp: &Ocp, rng: &mut ChaCha8Rng, amplitude: f64) -> (Vec<f64>, us
     let offset = (0..n)
         .map(|_| amplitude * std::f64::consts::PI * rng.gen_range(-1.0..=1.0))
         .collect();
-    let switch = rng.gen_range(ocp.steps / 4..=(3 * ocp.steps / 4).max(ocp.steps / 4));
+    let switch = rng.gen_range(ocp.steps / 4..=3 * ocp.steps / 4);
     (offset, switch)
 }
 
