@@ -292,6 +292,47 @@ describe('page', () => {
     await page.close();
   });
 
+  test('a long solve shows its progress; Cancel (and Esc) stop it with its newest iterate, ↺ solves again', async () => {
+    const { page, problems } = await open('?preset=seed&n=8&N=2000&solver=sqp');
+    await page.waitForFunction(() => window.__spacetime.iterationsReceived >= 3, null, { timeout: SOLVE_TIMEOUT });
+    const running = await page.evaluate(() => JSON.parse(JSON.stringify(window.__spacetime)));
+    assert.equal(running.status, 'running', JSON.stringify(running.results));
+    const line = await page.locator('#status').innerText();
+    assert.match(line, /SQP\s+running/);
+    assert.match(line, /\d+ iterations?/);
+    assert.match(line, /J = [-0-9.e+]+/);
+    assert.match(line, /violation \d\.\de[-+]\d+/);
+    assert.equal(await page.locator('#cancel-solve').isDisabled(), false);
+
+    await page.evaluate(() => {
+      document.getElementById('cancel-solve').addEventListener('click', () => (window.__cancelAt = performance.now()), { once: true });
+    });
+    await page.click('#cancel-solve');
+    const h = await finished(page, running.solveId);
+    const latency = await page.evaluate(() => performance.now() - window.__cancelAt);
+    metric(`cancel_ms=${latency.toFixed(0)} (Cancel's click to the cancelled status seen by the test, n = 8, N = 2000, SQP; ${h.results.sqp.iterations} iterations in ${h.results.sqp.solve_ms.toFixed(0)} ms)`);
+    assert.equal(h.solveId, running.solveId);
+    assert.equal(h.status, 'cancelled', JSON.stringify(h.results));
+    const r = h.results.sqp;
+    assert.ok(r.iterations >= running.results.sqp.iterations, `${r.iterations} < ${running.results.sqp.iterations}`);
+    assert.ok(Number.isFinite(r.cost) && Number.isFinite(r.violation), JSON.stringify(r));
+    assert.match(await page.locator('#status').innerText(), /SQP\s+cancelled/);
+    assert.equal(await page.locator('#cancel-solve').isDisabled(), true);
+
+    // A cancelled tour is not replayed: ↺ solves again, and Esc cancels that solve.
+    await page.click('#tour');
+    await page.waitForFunction((id) => window.__spacetime.solveId > id && window.__spacetime.iterationsReceived > 0, h.solveId, { timeout: SOLVE_TIMEOUT });
+    const again = await page.evaluate(() => ({ id: window.__spacetime.solveId, status: window.__spacetime.status }));
+    assert.equal(again.status, 'running');
+    await page.locator('#arm').focus();
+    await page.keyboard.press('Escape');
+    const h2 = await finished(page, again.id);
+    assert.equal(h2.solveId, again.id);
+    assert.equal(h2.status, 'cancelled', JSON.stringify(h2.results));
+    assert.deepEqual(problems, []);
+    await page.close();
+  });
+
   test('via-points: a click on the canvas adds one at the scrubber time, a click on it removes it', async () => {
     const { page, problems } = await open('');
     const h = await finished(page);

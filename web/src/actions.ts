@@ -65,10 +65,16 @@ export class Actions implements ControlsHost {
     this.commit(p.problem, 'preset');
   }
 
-  /** ↺: the finished, error-free tour again; otherwise a new solve. */
+  /** Stops the running solve at its next iteration boundary; the worker replies 'cancelled'. */
+  cancel(): void {
+    const runs = this.page.runs;
+    if (runs && this.page.solving()) this.solver.cancel(runs.id);
+  }
+
+  /** ↺: the finished, error-free, uncancelled tour again; otherwise a new solve. */
   replay(): void {
     const runs = this.page.runs;
-    if (runs && runs.allDone() && runs.list().every((r) => !r.error)) this.page.replay();
+    if (runs && runs.allDone() && !runs.cancelled && runs.list().every((r) => !r.error)) this.page.replay();
     else this.solve('tour');
   }
 
@@ -76,8 +82,7 @@ export class Actions implements ControlsHost {
     const page = this.page;
     if (on === this.live.active) return;
     if (on) {
-      const runs = page.runs;
-      if (runs && !runs.allDone()) this.solver.cancel(runs.id);
+      this.cancel();
       this.live.enter(normalise(page.settings.problem));
     } else {
       this.live.exit();

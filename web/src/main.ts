@@ -101,6 +101,10 @@ async function main(): Promise<void> {
   const liveToggle = el<HTMLButtonElement>('live-toggle');
   liveToggle.addEventListener('click', () => actions.setLive(!live.active));
   el<HTMLButtonElement>('engine-play').addEventListener('click', () => actions.playInEngine());
+  el<HTMLButtonElement>('cancel-solve').addEventListener('click', () => actions.cancel());
+  document.addEventListener('keydown', (e) => {
+    if (e.key === 'Escape' && page.solving()) actions.cancel();
+  });
 
   exposeTestHooks({ page, version, canvas, view, solver, engine, live, enginePlay });
   page.ready = true;

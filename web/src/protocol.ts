@@ -28,6 +28,12 @@ export type FromSolver =
     }
   /** `gains`: the DDP/iLQR feedback K_t of the final trajectory (empty for the other solvers). */
   | { type: 'done'; id: number; solver: Solver; result: SolveResult; gains: Float64Array }
+  /**
+   * Solve `id` was cancelled by a 'cancel' or superseded by a newer 'solve':
+   * `solver`'s run stopped with `result` (status "cancelled", the figures of
+   * its newest iterate); null when no run had started. No reply follows.
+   */
+  | { type: 'cancelled'; id: number; solver: Solver | null; result: SolveResult | null }
   | { type: 'finished'; id: number }
   | { type: 'error'; id: number; solver: Solver | null; message: string; fatal: boolean };
 

@@ -34,6 +34,8 @@ export class RunSet {
   readonly problem: string;
   readonly runs = new Map<Solver, Run>();
   finished = false;
+  /** The solve was cancelled: the runs not yet started never will be. */
+  cancelled = false;
 
   constructor(id: number, solvers: Solver[], problem: string) {
     this.id = id;
@@ -105,6 +107,16 @@ export class RunSet {
           r.done = true;
         }
         if (m.fatal) this.finished = true;
+        return true;
+      }
+      case 'cancelled': {
+        const r = m.solver ? this.runs.get(m.solver) : undefined;
+        if (r && m.result) {
+          r.result = m.result;
+          r.done = true;
+        }
+        this.cancelled = true;
+        this.finished = true;
         return true;
       }
       case 'finished':

@@ -3,7 +3,8 @@
 // every iteration's report with its states and controls as transferable
 // Float64Arrays. Between iterations it yields to the event loop (a
 // MessageChannel round trip), so a newer 'solve' or a 'cancel' arriving
-// mid-solve stops the old one at the next iteration boundary. A panic is
+// mid-solve stops the old one at the next iteration boundary, which replies
+// 'cancelled' with the figures of its newest iterate. A panic is
 // posted as a fatal error carrying the panic message; 'panic-for-test'
 // panics on purpose, so that the page tests can prove that path.
 
@@ -66,6 +67,7 @@ async function runOne(id: number, problem: string, solver: Solver): Promise<Outc
     for (;;) {
       if (active !== id) {
         session.cancel();
+        worker.post({ type: 'cancelled', id, solver, result: session.result() });
         return 'cancelled';
       }
       if (!session.step()) break;
@@ -93,7 +95,10 @@ async function solve(id: number, problem: string, solvers: Solver[]): Promise<vo
   // Let a burst of messages (a drag) settle on the newest one.
   await yieldToEvents();
   for (const s of solvers) {
-    if (active !== id) return;
+    if (active !== id) {
+      worker.post({ type: 'cancelled', id, solver: null, result: null });
+      return;
+    }
     const outcome = await runOne(id, problem, s);
     if (outcome === 'cancelled' || outcome === 'fatal') return;
   }

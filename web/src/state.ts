@@ -155,11 +155,11 @@ export class Page {
     return this.runs?.runs.get(this.focus) ?? this.runs?.list()[0] ?? null;
   }
 
-  /** The focused run's status: "idle" before any solve, then "running" … "converged", or "error". */
+  /** The focused run's status: "idle" before any solve, then "running" … "converged", "cancelled", or "error". */
   status(): string {
     if (!this.runs) return 'idle';
     const fr = this.focusRun();
-    return !fr ? 'running' : fr.error ? 'error' : fr.done ? (fr.result?.status ?? 'error') : 'running';
+    return !fr ? (this.runs.cancelled ? 'cancelled' : 'running') : fr.error ? 'error' : fr.done ? (fr.result?.status ?? 'error') : 'running';
   }
 
   /** Every run's result with its state, by solver. */
@@ -182,10 +182,15 @@ export class Page {
     return this.settings.solver === 'all' ? [...SOLVERS] : [this.settings.solver];
   }
 
-  /** The current solve is finished, and of the problem and solvers now set. */
+  /** The current solve is finished, not cancelled, and of the problem and solvers now set. */
   solvedAsSet(): boolean {
     const r = this.runs;
-    return !!r && r.problem === problemJson(this.settings.problem) && r.solvers.join() === this.solvers().join() && r.allDone();
+    return !!r && r.problem === problemJson(this.settings.problem) && r.solvers.join() === this.solvers().join() && r.allDone() && !r.cancelled;
+  }
+
+  /** A solve is running (and can be cancelled). */
+  solving(): boolean {
+    return !!this.runs && !this.runs.allDone();
   }
 
   // ---- playback -----------------------------------------------------------

@@ -1,6 +1,7 @@
 // The status line: one line per solver of the current solve (its state,
-// iterations, J, terminal error, time and the solver's reason), and whether
-// "play in the engine" has a converged answer to play.
+// iterations, J, terminal error, constraint violation, time and the
+// solver's reason), whether the solve can be cancelled, and whether "play in
+// the engine" has a converged answer to play.
 
 import { el, span, swatch } from './dom';
 import type { Page } from './state';
@@ -12,6 +13,7 @@ const fmtE = (v: number) => (Number.isFinite(v) ? v.toExponential(1) : String(v)
 export class StatusLine {
   private readonly out = el('status');
   private readonly enginePlay = el<HTMLButtonElement>('engine-play');
+  private readonly cancel = el<HTMLButtonElement>('cancel-solve');
 
   render(page: Page): void {
     const runs = page.runs;
@@ -26,7 +28,8 @@ export class StatusLine {
       if (solvers.length > 1) name.prepend(swatch(SOLVER_COLOUR[s]));
       line.append(name);
       if (!r) {
-        add('state running', 'waiting');
+        if (runs!.cancelled) add('state cancelled', 'cancelled');
+        else add('state running', 'waiting');
       } else if (r.error) {
         add('state error', 'error');
         add('reason', r.error);
@@ -38,6 +41,7 @@ export class StatusLine {
           add('fig', `${res.iterations} iteration${res.iterations === 1 ? '' : 's'}`);
           add('fig', `J = ${fmtJ(res.cost)}`);
           add('fig', `terminal error ${fmtE(res.terminal_error)}`);
+          add('fig', `violation ${fmtE(res.violation)}`);
           if (r.done) add('fig', `${res.solve_ms.toFixed(1)} ms`);
           if (reasonOf(res)) add('reason', reasonOf(res));
         }
@@ -52,5 +56,6 @@ export class StatusLine {
     this.out.replaceChildren(...lines);
     this.out.dataset.status = page.status();
     this.enginePlay.disabled = !page.canPlayInEngine();
+    this.cancel.disabled = !page.solving();
   }
 }
