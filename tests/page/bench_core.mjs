@@ -4,14 +4,14 @@
 // V8 runs wasm from its baseline compiler (Liftoff) first and recompiles hot
 // functions with TurboFan in the background, so timings from a cold module
 // measure the tier-up: seed/euler/ddp, the first case, took 28.9 ms median
-// of 5 in Chromium, against 4.6 ms for the next seed case once warm
-// (2026-12-13). `warmUp` therefore runs every solver untimed on seed (both
+// of 5 in Chromium, against 4.6 ms for the next seed case once warm.
+// `warmUp` therefore runs every solver untimed on seed (both
 // Euler schemes) and on chain5 at N = 100 (the n = 5 code), round after
 // round, for at least `WARMUP_MS` and until a probe solve (seed/euler/ddp)
-// has not become 2 % faster for three rounds (at most `WARMUP_MAX_MS`): a
-// fixed 3 s was not always enough in Chromium, where the recompilation runs
-// on the second of this machine's two cores (seed/euler/ddp 4.7 ms in one
-// run, 7.1 ms in the next). The cold first answer is the page tests'
+// has not become 2 % faster for three rounds (at most `WARMUP_MAX_MS`): in
+// Chromium the recompilation runs on the second of this machine's two cores,
+// so a fixed warm-up time leaves some runs cold (seed/euler/ddp 4.7 ms in
+// one run, 7.1 ms in the next after 3 s). The cold first answer is the page tests'
 // metric (time to the first converged seed answer after load).
 const WARMUP_MS = 3000;
 const WARMUP_MAX_MS = 30000;
