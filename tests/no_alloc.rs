@@ -46,7 +46,7 @@ fn ddp_and_ilqr_iterations_do_not_allocate() {
         let guess = pd_guess(&ocp, ocp.pd);
         for kind in [SolverKind::Ddp, SolverKind::Ilqr] {
             let mut m = method(kind, &ocp, &Settings::default());
-            m.start(&ocp, &guess).unwrap();
+            m.start(&ocp, &guess, None).unwrap();
             m.compute_direction(&ocp).unwrap();
             m.try_step(&ocp).unwrap();
             let before = allocations();

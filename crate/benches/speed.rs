@@ -96,7 +96,7 @@ fn iterations(c: &mut Criterion) {
         let guess = pd_guess(&ocp, ocp.pd);
         for kind in SolverKind::ALL {
             let mut m = method(kind, &ocp, &Settings::default());
-            if m.start(&ocp, &guess).is_err() {
+            if m.start(&ocp, &guess, None).is_err() {
                 continue;
             }
             g.bench_function(BenchmarkId::new(kind.name(), task), |b| {
@@ -171,7 +171,7 @@ fn scaling(c: &mut Criterion) {
                 b.iter_batched_ref(
                     || {
                         let mut m = method(kind, ocp, &Settings::default());
-                        let _ = m.start(ocp, &guess);
+                        let _ = m.start(ocp, &guess, None);
                         m
                     },
                     |m| {

@@ -347,7 +347,7 @@ impl Mpc {
             self.settings.iterations_per_tick.max(1)
         };
         let mut stats = TickStats::default();
-        let mut ok = self.method.start(&self.ocp, &guess).is_ok();
+        let mut ok = self.method.start(&self.ocp, &guess, None).is_ok();
         let mut moved = false;
         while ok && stats.iterations < max_it {
             if stats.iterations > 0 && now_ms() - t0 > self.settings.budget_ms && !self.cold {

@@ -1,7 +1,9 @@
 //! The driver loop, written once for every solver: timing, iteration and
 //! time limits, NaN guards and the per-iteration callback.
 
-use super::method::{IterationReport, Method, Observer, SolveResult, Status, Summary, Trajectory};
+use super::method::{
+    IterationReport, Method, Multipliers, Observer, SolveResult, Status, Summary, Trajectory,
+};
 use crate::clock::now_ms;
 use crate::problem::Ocp;
 
@@ -10,6 +12,8 @@ use crate::problem::Ocp;
 pub struct Driver {
     method: Box<dyn Method>,
     guess: Option<Trajectory>,
+    /// A warm start's multipliers, handed to the method with the guess.
+    multipliers: Option<Multipliers>,
     t0: f64,
     iterations: usize,
     status: Option<Status>,
@@ -25,6 +29,7 @@ impl Driver {
         Driver {
             method,
             guess: Some(guess.clone()),
+            multipliers: None,
             t0: now_ms(),
             iterations: 0,
             status: None,
@@ -39,6 +44,14 @@ impl Driver {
     /// the guess is always evaluated.
     pub fn with_time_limit(mut self, time_limit_ms: Option<f64>) -> Self {
         self.time_limit_ms = time_limit_ms.unwrap_or(f64::INFINITY);
+        self
+    }
+
+    /// The same driver warm-started with the multipliers of the answer its
+    /// guess comes from (`None`: the method's own initial ones). They are
+    /// checked against the problem when the guess is evaluated.
+    pub fn with_multipliers(mut self, multipliers: Option<Multipliers>) -> Self {
+        self.multipliers = multipliers;
         self
     }
 
@@ -78,7 +91,12 @@ impl Driver {
                 )));
                 return None;
             }
-            if let Err(s) = self.method.start(ocp, &guess) {
+            let multipliers = self.multipliers.take();
+            if let Some(Err(e)) = multipliers.as_ref().map(|m| m.check(ocp, "multipliers")) {
+                self.status = Some(Status::Diverged(format!("{}: {}", e.field, e.message)));
+                return None;
+            }
+            if let Err(s) = self.method.start(ocp, &guess, multipliers.as_ref()) {
                 self.status = Some(s);
                 return None;
             }
@@ -179,19 +197,11 @@ pub fn run(
     guess: &Trajectory,
     observer: &mut dyn Observer,
 ) -> SolveResult {
-    run_within(method, ocp, guess, None, observer)
+    drive(Driver::new(method, guess), ocp, observer)
 }
 
-/// [`run`] with a wall-clock limit in ms (`None`: none); see
-/// [`Driver::with_time_limit`].
-pub fn run_within(
-    method: Box<dyn Method>,
-    ocp: &Ocp,
-    guess: &Trajectory,
-    time_limit_ms: Option<f64>,
-    observer: &mut dyn Observer,
-) -> SolveResult {
-    let mut driver = Driver::new(method, guess).with_time_limit(time_limit_ms);
+/// Runs `driver` to its end, reporting every iteration to `observer`.
+pub fn drive(mut driver: Driver, ocp: &Ocp, observer: &mut dyn Observer) -> SolveResult {
     let want = observer.wants_trajectories();
     while let Some(report) = driver.step(ocp, want) {
         if !observer.on_iteration(&report) {

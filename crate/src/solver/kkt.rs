@@ -474,7 +474,7 @@ mod tests {
         // or every measure it reports is NaN, never a finite figure.
         for kind in crate::solver::SolverKind::ALL {
             let mut m = crate::solver::method(kind, &ocp, &crate::solver::Settings::default());
-            if m.start(&ocp, &traj).is_ok() {
+            if m.start(&ocp, &traj, None).is_ok() {
                 let ms = m.measures();
                 assert!(
                     !(ms.cost.is_finite() && ms.violation.is_finite() && ms.kkt.is_finite()),

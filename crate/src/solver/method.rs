@@ -252,12 +252,45 @@ pub struct Multipliers {
     pub constraints: Vec<f64>,
 }
 
+impl Multipliers {
+    /// Whether these fit `ocp` (N · nx costates, one ν per constraint row)
+    /// and are finite; the error names the field under `field`.
+    pub fn check(&self, ocp: &Ocp, field: &str) -> Result<(), FieldError> {
+        for (name, v, want) in [
+            ("costates", &self.costates, ocp.steps * ocp.nx()),
+            ("constraints", &self.constraints, ocp.constraint_rows()),
+        ] {
+            if v.len() != want {
+                return Err(FieldError::new(
+                    format!("{field}.{name}"),
+                    format!("expected {want} values, got {}", v.len()),
+                ));
+            }
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return Err(FieldError::new(
+                    format!("{field}.{name}[{i}]"),
+                    format!("expected a finite number, got {}", v[i]),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The small interface the driver loop ([`super::driver::Driver`]) needs
 /// from a solver. Errors are [`Status::Stalled`] or [`Status::Diverged`].
 pub trait Method {
     fn name(&self) -> &'static str;
     /// Evaluates the initial guess (x₀ and u are given; xs may be ignored).
-    fn start(&mut self, ocp: &Ocp, guess: &Trajectory) -> Result<(), Status>;
+    /// `multipliers`, a warm start's (those of the answer the guess comes
+    /// from, of the lengths the driver has checked), replace the solver's
+    /// initial ones where it keeps any; without them it starts from zero.
+    fn start(
+        &mut self,
+        ocp: &Ocp,
+        guess: &Trajectory,
+        multipliers: Option<&Multipliers>,
+    ) -> Result<(), Status>;
     /// Computes a search direction at the current iterate.
     fn compute_direction(&mut self, ocp: &Ocp) -> Result<(), Status>;
     /// Tries a step along it; returns the accepted step length (0 if the

@@ -29,5 +29,5 @@ pub use method::{
     IterationReport, Measures, Method, Multipliers, Observer, Silent, SolveResult, Status, Summary,
     Trajectory,
 };
-pub use registry::{method, solve, Settings, SolverKind};
+pub use registry::{method, solve, solve_warm, Settings, SolverKind};
 pub use session::Session;

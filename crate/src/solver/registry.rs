@@ -1,7 +1,7 @@
 //! The solvers by name, their settings, and the factory that builds one.
 
-use super::driver::run_within;
-use super::method::{Method, Observer, SolveResult, Trajectory};
+use super::driver::{drive, Driver};
+use super::method::{Method, Multipliers, Observer, SolveResult, Trajectory};
 use super::settings_check::Check;
 use super::{adjoint, ddp, sqp};
 use crate::error::{FieldError, ProblemError};
@@ -114,13 +114,24 @@ pub fn solve(
     settings: &Settings,
     observer: &mut dyn Observer,
 ) -> SolveResult {
-    run_within(
-        method(kind, ocp, settings),
-        ocp,
-        guess,
-        settings.time_limit_ms,
-        observer,
-    )
+    solve_warm(kind, ocp, guess, None, settings, observer)
+}
+
+/// [`solve`] warm-started: from `guess` and, where given, the multipliers of
+/// the answer it comes from (a solver that keeps multipliers starts from
+/// them instead of zero).
+pub fn solve_warm(
+    kind: SolverKind,
+    ocp: &Ocp,
+    guess: &Trajectory,
+    multipliers: Option<Multipliers>,
+    settings: &Settings,
+    observer: &mut dyn Observer,
+) -> SolveResult {
+    let driver = Driver::new(method(kind, ocp, settings), guess)
+        .with_time_limit(settings.time_limit_ms)
+        .with_multipliers(multipliers);
+    drive(driver, ocp, observer)
 }
 
 #[cfg(test)]

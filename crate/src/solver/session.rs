@@ -2,7 +2,7 @@
 //! page's worker and the wasm `Session` hold between iterations.
 
 use super::driver::Driver;
-use super::method::{IterationReport, Method, Summary, Trajectory};
+use super::method::{IterationReport, Method, Multipliers, Summary, Trajectory};
 use super::pd::pd_guess;
 use super::registry::{method, Settings, SolverKind};
 use crate::problem::Ocp;
@@ -17,13 +17,21 @@ impl Session {
     /// Solver `kind` on `ocp`, started from the problem's PD guess.
     pub fn new(ocp: Ocp, kind: SolverKind, settings: &Settings) -> Self {
         let guess = pd_guess(&ocp, ocp.pd);
-        Self::from_guess(ocp, kind, settings, &guess)
+        Self::from_guess(ocp, kind, settings, &guess, None)
     }
 
-    /// Solver `kind` on `ocp`, started from `guess`.
-    pub fn from_guess(ocp: Ocp, kind: SolverKind, settings: &Settings, guess: &Trajectory) -> Self {
+    /// Solver `kind` on `ocp`, started from `guess` and, for a warm start,
+    /// the multipliers of the answer it comes from.
+    pub fn from_guess(
+        ocp: Ocp,
+        kind: SolverKind,
+        settings: &Settings,
+        guess: &Trajectory,
+        multipliers: Option<Multipliers>,
+    ) -> Self {
         let driver = Driver::new(method(kind, &ocp, settings), guess)
-            .with_time_limit(settings.time_limit_ms);
+            .with_time_limit(settings.time_limit_ms)
+            .with_multipliers(multipliers);
         Session {
             ocp,
             driver,

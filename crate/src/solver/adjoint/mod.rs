@@ -452,7 +452,12 @@ impl Method for Adjoint {
         "adjoint"
     }
 
-    fn start(&mut self, ocp: &Ocp, guess: &Trajectory) -> Result<(), Status> {
+    fn start(
+        &mut self,
+        ocp: &Ocp,
+        guess: &Trajectory,
+        multipliers: Option<&super::Multipliers>,
+    ) -> Result<(), Status> {
         if guess.us.len() != self.v.len() {
             return Err(Status::Diverged(format!(
                 "guess has {} controls, expected {}",
@@ -471,6 +476,9 @@ impl Method for Adjoint {
         self.jac.start(ocp, &self.traj.us, &mut self.traj.xs);
         self.lbfgs.clear();
         self.al = AugmentedLagrangian::new(ocp, self.settings.al);
+        if let Some(m) = multipliers {
+            self.al.nu.copy_from_slice(&m.constraints);
+        }
         if self.settings.rho0_relative > 0.0 {
             let j = ocp.cost(&self.traj.xs, &self.traj.us);
             if j.is_finite() {

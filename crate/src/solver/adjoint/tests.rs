@@ -370,7 +370,7 @@ fn trace() {
         set.feedback_gains.kv = 2.0 * set.feedback_gains.kp.sqrt();
     }
     let mut m = Adjoint::new(&ocp, set);
-    m.start(&ocp, &guess).unwrap();
+    m.start(&ocp, &guess, None).unwrap();
     let iters: usize = std::env::var("ITERS")
         .map(|v| v.parse().unwrap())
         .unwrap_or(20000);

@@ -141,7 +141,7 @@ mod tests;
 
 pub use settings::DdpSettings;
 
-use super::method::{Measures, Method, Status, Trajectory};
+use super::method::{Measures, Method, Multipliers, Status, Trajectory};
 use crate::error::Short;
 use crate::numeric::maxima::max_nan;
 use crate::problem::Ocp;
@@ -501,7 +501,12 @@ impl Method for Ddp {
         }
     }
 
-    fn start(&mut self, ocp: &Ocp, guess: &Trajectory) -> Result<(), Status> {
+    fn start(
+        &mut self,
+        ocp: &Ocp,
+        guess: &Trajectory,
+        multipliers: Option<&Multipliers>,
+    ) -> Result<(), Status> {
         if guess.us.len() != self.traj.us.len() {
             return Err(Status::Diverged(format!(
                 "guess has {} controls, expected {}",
@@ -513,8 +518,9 @@ impl Method for Ddp {
         ocp.project_controls(&mut self.traj.us);
         // The iterate must satisfy the dynamics exactly: roll the guess out.
         ocp.model.rollout(&ocp.x0, &self.traj.us, &mut self.traj.xs);
-        for v in self.mult.iter_mut() {
-            *v = 0.0;
+        match multipliers {
+            Some(m) => self.mult.copy_from_slice(&m.constraints),
+            None => self.mult.fill(0.0),
         }
         for v in self.k.iter_mut() {
             *v = 0.0;

@@ -147,7 +147,7 @@ fn the_rounding_floor_needs_a_descent_direction_and_is_reported_as_such() {
     let ocp = preset("seed").unwrap().discretise().unwrap();
     let guess = pd_guess(&ocp, ocp.pd);
     let mut d = Ddp::new(&ocp, DdpSettings::default(), Variant::Ilqr);
-    d.start(&ocp, &guess).unwrap();
+    d.start(&ocp, &guess, None).unwrap();
     // An iterate at the floor but for the slope's sign: measure between
     // `tolerance` and `acceptable_tolerance`, feasible, and a slope within
     // the merit's noise that the line search refuses at once (above its ε).
@@ -258,7 +258,7 @@ fn predicted_slope_matches_forward_pass_differences() {
         let ocp = p.discretise().unwrap();
         let guess = pd_guess(&ocp, ocp.pd);
         let mut d = Ddp::new(&ocp, DdpSettings::default(), Variant::Ilqr);
-        d.start(&ocp, &guess).unwrap();
+        d.start(&ocp, &guess, None).unwrap();
         for it in 0..3 {
             d.compute_direction(&ocp).unwrap();
             // Δφ(α)/α = Dφ + O(α): the gap to the prediction shrinks with α,
@@ -327,7 +327,7 @@ fn value_and_q_gradients_match_finite_differences_of_the_closed_loop_cost() {
     };
     for variant in [Variant::Ddp, Variant::Ilqr] {
         let mut d = Ddp::new(&ocp, DdpSettings::default(), variant);
-        d.start(&ocp, &guess).unwrap();
+        d.start(&ocp, &guess, None).unwrap();
         for it in 0..4 {
             d.compute_direction(&ocp).unwrap();
             if d.mu == 0.0 {

@@ -617,7 +617,12 @@ impl Method for Sqp {
         "sqp"
     }
 
-    fn start(&mut self, ocp: &Ocp, guess: &Trajectory) -> Result<(), Status> {
+    fn start(
+        &mut self,
+        ocp: &Ocp,
+        guess: &Trajectory,
+        multipliers: Option<&super::Multipliers>,
+    ) -> Result<(), Status> {
         let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
         if guess.us.len() != n * nu || !guess.us.iter().all(|v| v.is_finite()) {
             return Err(Status::Stalled(format!(
@@ -634,8 +639,16 @@ impl Method for Sqp {
         } else {
             self.traj.rollout(ocp);
         }
-        self.lam.fill(0.0);
-        self.nu.fill(0.0);
+        match multipliers {
+            Some(m) => {
+                self.lam.copy_from_slice(&m.costates);
+                self.nu.copy_from_slice(&m.constraints);
+            }
+            None => {
+                self.lam.fill(0.0);
+                self.nu.fill(0.0);
+            }
+        }
         self.delta = 0.0;
         self.merit = Merit::new(self.settings.merit);
         self.soc_steps = 0;
