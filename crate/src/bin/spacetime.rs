@@ -6,6 +6,13 @@
 //!                 [--settings JSON] [--time-limit-ms MS]
 //! spacetime presets
 //! ```
+//!
+//! Exit status: 0 on success; 1 when an argument's value is refused (the
+//! message starts with its flag, `--task: …`, `--problem FILE: …`) or the
+//! (last) solve does not converge; 2 for a command line clap cannot parse
+//! (an unknown flag, a missing or unparsable value, a repeated flag). Every
+//! failure is one line on stderr, control characters in echoed values
+//! escaped; only a bare `spacetime` prints its whole help there (status 2).
 
 #[cfg(not(target_arch = "wasm32"))]
 mod cli {
@@ -25,7 +32,9 @@ mod cli {
         }};
     }
 
-    use clap::{Parser, Subcommand};
+    use clap::builder::{OsStringValueParser, TypedValueParser};
+    use clap::error::{ContextKind, ContextValue, ErrorKind};
+    use clap::{CommandFactory, Parser, Subcommand};
     use serde_json::json;
     use spacetime::export;
     use spacetime::presets::{catalogue, preset, PRESETS};
@@ -33,6 +42,7 @@ mod cli {
     use spacetime::solver::multistart::multistart;
     use spacetime::solver::pd::{check_guess, pd_guess};
     use spacetime::solver::{solve, IterationReport, Settings, SolveResult, SolverKind, Status};
+    use std::ffi::OsString;
     use std::path::{Path, PathBuf};
     use std::process::ExitCode;
 
@@ -47,16 +57,32 @@ mod cli {
         command: Command,
     }
 
+    /// A `T` parsed from an argument's text. Invalid UTF-8 is refused as an
+    /// invalid value of its flag (clap's own `String` and number parsers
+    /// report it without naming the flag).
+    fn parsed<T>() -> impl TypedValueParser<Value = T>
+    where
+        T: std::str::FromStr + Clone + Send + Sync + 'static,
+        T::Err: Into<Box<dyn std::error::Error + Send + Sync>>,
+    {
+        OsStringValueParser::new().try_map(
+            |s| -> Result<T, Box<dyn std::error::Error + Send + Sync>> {
+                let s = s.into_string().map_err(|_| "not valid UTF-8")?;
+                s.parse::<T>().map_err(Into::into)
+            },
+        )
+    }
+
     #[derive(clap::Args)]
     struct ProblemArgs {
         /// Task preset (see `spacetime presets`).
-        #[arg(long, default_value = "seed")]
+        #[arg(long, default_value = "seed", value_parser = parsed::<String>())]
         task: String,
         /// A problem as JSON (the serde form of `Problem`); overrides --task.
         #[arg(long)]
         problem: Option<std::path::PathBuf>,
         /// Integrator: euler, semi-implicit or rk4 (default: the task's, euler).
-        #[arg(long)]
+        #[arg(long, value_parser = parsed::<String>())]
         integrator: Option<String>,
         /// Print one JSON object instead of text.
         #[arg(long)]
@@ -75,21 +101,21 @@ mod cli {
             #[command(flatten)]
             p: ProblemArgs,
             /// ddp, ilqr, adjoint, sqp, or all.
-            #[arg(long, default_value = "ddp")]
+            #[arg(long, default_value = "ddp", value_parser = parsed::<String>())]
             solver: String,
             /// Write the trajectory (t, q, q̇, u) to FILE: .csv or .json (any
             /// case); with --solver all, one file per solver, FILE.ddp.json, ….
             #[arg(long)]
             out: Option<std::path::PathBuf>,
             /// Solve from K perturbed initial guesses (in parallel) and keep the best.
-            #[arg(long)]
+            #[arg(long, value_parser = parsed::<usize>())]
             multistart: Option<usize>,
             /// Solver settings as JSON (the serde form of `Settings`).
-            #[arg(long)]
+            #[arg(long, value_parser = parsed::<String>())]
             settings: Option<String>,
             /// Wall-clock limit of each solve, ms (overrides the settings'
             /// `time_limit_ms`); past it the solve ends as `time-limit`.
-            #[arg(long)]
+            #[arg(long, value_parser = parsed::<f64>())]
             time_limit_ms: Option<f64>,
         },
         /// List the task presets (with --json: each with its full problem).
@@ -99,24 +125,30 @@ mod cli {
         },
     }
 
-    fn load(p: &ProblemArgs) -> Result<(String, Problem, Ocp), String> {
-        let (name, mut problem) = match &p.problem {
+    /// The problem of `--problem` or `--task`: its name, the discretised
+    /// problem, and the flag it came from with its value (`--task seed`,
+    /// `--problem p.json`), which begins any error about its content.
+    fn load(p: &ProblemArgs) -> Result<(String, Ocp, String), String> {
+        let (name, mut problem, from) = match &p.problem {
             Some(path) => {
+                let from = format!("--problem {}", path.display());
                 let text = std::fs::read_to_string(path)
-                    .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-                let prob =
-                    Problem::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-                (path.display().to_string(), prob)
+                    .map_err(|e| format!("{from}: cannot read: {e}"))?;
+                let prob = Problem::from_json(&text).map_err(|e| format!("{from}: {e}"))?;
+                (path.display().to_string(), prob, from)
             }
-            None => (p.task.clone(), preset(&p.task).map_err(|e| e.to_string())?),
+            None => {
+                let prob = preset(&p.task).map_err(|e| format!("--task: {e}"))?;
+                (p.task.clone(), prob, format!("--task {}", p.task))
+            }
         };
         if let Some(i) = &p.integrator {
             problem.integrator = i
                 .parse()
-                .map_err(|e: spacetime::error::ProblemError| e.to_string())?;
+                .map_err(|e: spacetime::error::ProblemError| format!("--integrator: {e}"))?;
         }
-        let ocp = problem.discretise().map_err(|e| e.to_string())?;
-        Ok((name, problem, ocp))
+        let ocp = problem.discretise().map_err(|e| format!("{from}: {e}"))?;
+        Ok((name, ocp, from))
     }
 
     /// Terminal error when the solver's controls are re-simulated open loop
@@ -193,8 +225,9 @@ mod cli {
         } else {
             export::json(&r.trajectory, dt)
         }
-        .map_err(|e| e.to_string())?;
-        std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+        .map_err(|e| format!("--out {}: {e}", path.display()))?;
+        std::fs::write(path, text)
+            .map_err(|e| format!("--out {}: cannot write: {e}", path.display()))
     }
 
     fn run(cli: Cli) -> Result<(), String> {
@@ -212,9 +245,9 @@ mod cli {
                 }
             }
             Command::Simulate { p } => {
-                let (task, _, ocp) = load(&p)?;
+                let (task, ocp, from) = load(&p)?;
                 let g = pd_guess(&ocp, ocp.pd);
-                check_guess(&ocp, &g).map_err(|e| e.to_string())?;
+                check_guess(&ocp, &g).map_err(|e| format!("{from}: {e}"))?;
                 let cost = ocp.cost(&g.xs, &g.us);
                 let err = ocp.terminal_error(&g.xs);
                 if p.json {
@@ -247,7 +280,7 @@ mod cli {
                 settings,
                 time_limit_ms,
             } => {
-                let (task, _, ocp) = load(&p)?;
+                let (task, ocp, _) = load(&p)?;
                 let mut settings = Settings::from_json(settings.as_deref().unwrap_or(""))
                     .map_err(|e| format!("--settings: {e}"))?;
                 if time_limit_ms.is_some() {
@@ -261,7 +294,7 @@ mod cli {
                 } else {
                     vec![solver
                         .parse()
-                        .map_err(|e: spacetime::error::ProblemError| e.to_string())?]
+                        .map_err(|e: spacetime::error::ProblemError| format!("--solver: {e}"))?]
                 };
                 if let Some(path) = &out {
                     is_csv(path)?;
@@ -270,7 +303,8 @@ mod cli {
                 let mut last = None;
                 for kind in kinds {
                     let result = if let Some(k) = starts {
-                        let ms = multistart(&ocp, kind, &settings, k).map_err(|e| e.to_string())?;
+                        let ms = multistart(&ocp, kind, &settings, k)
+                            .map_err(|e| format!("--multistart: {e}"))?;
                         if !p.json {
                             for (i, r) in ms.results.iter().enumerate() {
                                 out!("start {i:>3}: {:<16} J = {:.6e}  iterations {}  terminal error {:.2e}", r.status.name(), r.cost, r.iterations, r.terminal_error);
@@ -335,11 +369,119 @@ mod cli {
         Ok(())
     }
 
+    /// `s` with its control characters escaped (`\n`, `\u{1b}`), so that a
+    /// value echoed in a message keeps it on one line.
+    fn one_line(s: &str) -> String {
+        s.chars()
+            .map(|c| {
+                if c.is_control() {
+                    c.escape_default().to_string()
+                } else {
+                    c.to_string()
+                }
+            })
+            .collect()
+    }
+
+    /// A command line clap cannot parse, as one line on stderr and status 2:
+    /// clap's message with the values it quotes escaped and its tips joined
+    /// on, without the usage and the `--help` hint. Help and version go to
+    /// stdout with status 0, and a bare `spacetime` prints its help on
+    /// stderr (status 2), as clap does.
+    fn usage_error(mut e: clap::Error) -> ExitCode {
+        if matches!(
+            e.kind(),
+            ErrorKind::DisplayHelp
+                | ErrorKind::DisplayVersion
+                | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+        ) {
+            e.exit();
+        }
+        e.remove(ContextKind::Usage);
+        let escaped: Vec<(ContextKind, ContextValue)> = e
+            .context()
+            .filter_map(|(kind, value)| match value {
+                ContextValue::String(s) => Some((kind, ContextValue::String(one_line(s)))),
+                ContextValue::Strings(v) => Some((
+                    kind,
+                    ContextValue::Strings(v.iter().map(|s| one_line(s)).collect()),
+                )),
+                _ => None,
+            })
+            .collect();
+        for (kind, value) in escaped {
+            e.insert(kind, value);
+        }
+        let text = e.render().to_string();
+        let parts: Vec<&str> = text
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty() && !l.starts_with("For more information"))
+            .collect();
+        eprintln!("{}", parts.join("; "));
+        ExitCode::from(2)
+    }
+
+    /// The command line with `--flag WORD` joined into `--flag=WORD` where
+    /// `--flag` takes a value and WORD starts with `-` but is none of the
+    /// tool's flags (`--time-limit-ms -inf`, `--task -x`): clap would read
+    /// WORD as an unknown short flag (`-i`) and report that instead of the
+    /// value at its flag. A flag as WORD stays a flag, so that `--task
+    /// --json` is a missing value; nothing after `--` is changed.
+    fn hyphen_values(args: Vec<OsString>) -> Vec<OsString> {
+        let cmd = Cli::command();
+        let options: Vec<_> = cmd
+            .get_subcommands()
+            .flat_map(|c| c.get_arguments())
+            .filter_map(|a| Some((a.get_long()?, a.get_action().takes_values())))
+            .collect();
+        let takes_value = |w: &str| {
+            w.strip_prefix("--")
+                .is_some_and(|name| options.iter().any(|&(l, v)| v && l == name))
+        };
+        let is_flag = |w: &str| {
+            matches!(w, "-h" | "-V" | "--help" | "--version")
+                || w.strip_prefix("--").is_some_and(|rest| {
+                    let name = rest.split('=').next().unwrap_or(rest);
+                    options.iter().any(|&(l, _)| l == name)
+                })
+        };
+        let mut out: Vec<OsString> = Vec::with_capacity(args.len());
+        let mut words = args.into_iter();
+        while let Some(w) = words.next() {
+            if w == "--" {
+                out.push(w);
+                out.extend(words);
+                break;
+            }
+            let joined = match (w.to_str(), words.as_slice().first()) {
+                (Some(flag), Some(next)) if takes_value(flag) => {
+                    let next_is_value = next.to_str().map_or_else(
+                        || next.as_encoded_bytes().starts_with(b"-"),
+                        |n| n.starts_with('-') && n != "--" && !is_flag(n),
+                    );
+                    next_is_value.then(|| {
+                        let mut j = OsString::from(format!("{flag}="));
+                        j.push(words.next().expect("a next word"));
+                        j
+                    })
+                }
+                _ => None,
+            };
+            out.push(joined.unwrap_or(w));
+        }
+        out
+    }
+
     pub fn main() -> ExitCode {
-        match run(Cli::parse()) {
+        let cli = match Cli::try_parse_from(hyphen_values(std::env::args_os().collect())) {
+            Ok(cli) => cli,
+            Err(e) => return usage_error(e),
+        };
+        match run(cli) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
-                eprintln!("error: {e}");
+                eprintln!("error: {}", one_line(&e));
                 ExitCode::FAILURE
             }
         }
