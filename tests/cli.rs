@@ -298,3 +298,100 @@ fn converged_at_floor_is_a_success() {
     assert!(kkt > 1e-8 && kkt <= 1e-6, "{kkt}");
     assert!(v["terminal_error"].as_f64().unwrap() <= 1e-8);
 }
+
+/// `--init` takes what `--out` wrote: from its own answer every solver stops
+/// within two iterations at the same J; on a problem whose goal moved it
+/// needs fewer iterations than the PD start; a file that does not fit the
+/// problem is refused at its field, and `--init` with `--multistart` at the
+/// command line.
+#[test]
+fn init_warm_starts_from_an_out_file() {
+    let dir = std::env::temp_dir().join(format!("spacetime-cli-init-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let json_of = |o: &Output| -> serde_json::Value {
+        assert!(o.status.success(), "{o:?}");
+        serde_json::from_slice(&o.stdout).expect("one JSON object")
+    };
+    for solver in ["ddp", "ilqr", "adjoint", "sqp"] {
+        let out = dir.join(format!("{solver}.json"));
+        let cold = json_of(&solve_seed_to(solver, &out));
+        let out = out.to_str().unwrap();
+        let warm = json_of(&spacetime(&[
+            "solve", "--task", "seed", "--solver", solver, "--json", "--init", out,
+        ]));
+        assert!(
+            warm["iterations"].as_u64().unwrap() <= 2,
+            "{solver}: {warm}"
+        );
+        let (jc, jw) = (
+            cold["cost"].as_f64().unwrap(),
+            warm["cost"].as_f64().unwrap(),
+        );
+        assert!((jc - jw).abs() <= 1e-8 * jc, "{solver}: {jw} from {jc}");
+    }
+    // The seed problem with the goal's first angle 5° further.
+    let o = spacetime(&["presets", "--json"]);
+    let presets: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let seed = presets
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "seed")
+        .unwrap();
+    let mut moved = seed["problem"].clone();
+    let g0 = moved["goal"][0].as_f64().unwrap();
+    moved["goal"][0] = serde_json::json!(g0 + 5f64.to_radians());
+    let moved_path = dir.join("moved.json");
+    std::fs::write(&moved_path, moved.to_string()).unwrap();
+    let moved_path = moved_path.to_str().unwrap();
+    let init = dir.join("sqp.json");
+    let init = init.to_str().unwrap();
+    let cold = json_of(&spacetime(&[
+        "solve",
+        "--problem",
+        moved_path,
+        "--solver",
+        "sqp",
+        "--json",
+    ]));
+    let warm = json_of(&spacetime(&[
+        "solve",
+        "--problem",
+        moved_path,
+        "--solver",
+        "sqp",
+        "--json",
+        "--init",
+        init,
+    ]));
+    let (ic, iw) = (
+        cold["iterations"].as_u64().unwrap(),
+        warm["iterations"].as_u64().unwrap(),
+    );
+    assert!(2 * iw <= ic, "warm {iw} against the PD start's {ic}");
+
+    // A file of another problem (chain5 has five links) names its field.
+    let o = spacetime(&["solve", "--task", "chain5", "--init", init]);
+    assert_eq!(o.status.code(), Some(1), "{o:?}");
+    no_panic(&o);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.starts_with(&format!("error: --init {init}: q")),
+        "{err}"
+    );
+    let o = spacetime(&["solve", "--task", "seed", "--init", "no/such/file.json"]);
+    assert_eq!(o.status.code(), Some(1), "{o:?}");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--init no/such/file.json: cannot read"));
+    let o = spacetime(&[
+        "solve",
+        "--task",
+        "seed",
+        "--init",
+        init,
+        "--multistart",
+        "4",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{o:?}");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--multistart"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -263,3 +263,66 @@ fn hostile_problems_through_the_session_are_refused_or_solved() {
         }
     }
 }
+
+/// A Session started from another's answer and multipliers stops within two
+/// iterations at the same J; multipliers of the wrong size, or controls for
+/// another step count, are refused naming the field.
+#[wasm_bindgen_test]
+fn a_session_from_an_answer_warm_starts() {
+    for solver in ["ddp", "ilqr", "adjoint", "sqp"] {
+        let mut cold = Session::new(seed_json(), js(solver), js("")).unwrap();
+        while cold.step() {}
+        let (xs, us, m) = (cold.states(), cold.controls(), cold.multipliers());
+        assert!(!m.is_null(), "{solver} keeps multipliers");
+        let mut warm = Session::from_guess(seed_json(), js(solver), js(""), &xs, &us, m).unwrap();
+        while warm.step() {}
+        let (rc, rw) = (cold.result(), warm.result());
+        let its = field(&rw, "iterations").as_f64().unwrap();
+        assert!(its <= 2.0, "{solver}: {its} iterations from its own answer");
+        let (jc, jw) = (
+            field(&rc, "cost").as_f64().unwrap(),
+            field(&rw, "cost").as_f64().unwrap(),
+        );
+        assert!((jc - jw).abs() <= 1e-8 * jc, "{solver}: J {jw} from {jc}");
+    }
+    let mut cold = Session::new(seed_json(), js("sqp"), js("")).unwrap();
+    while cold.step() {}
+    let (xs, us, m) = (cold.states(), cold.controls(), cold.multipliers());
+    // Array.from copies: the shortened copy replaces the field.
+    let costates = js_sys::Array::from(&field(&m, "costates"));
+    costates.pop();
+    js_sys::Reflect::set(&m, &js("costates"), &costates).unwrap();
+    assert_eq!(
+        field_of(Session::from_guess(
+            seed_json(),
+            js("sqp"),
+            js(""),
+            &xs,
+            &us,
+            m
+        )),
+        "multipliers.costates"
+    );
+    assert_eq!(
+        field_of(Session::from_guess(
+            seed_json(),
+            js("sqp"),
+            js(""),
+            &xs,
+            &us,
+            js("x")
+        )),
+        "multipliers"
+    );
+    assert_eq!(
+        field_of(Session::from_guess(
+            seed_json(),
+            js("ddp"),
+            js(""),
+            &xs[..101 * 4],
+            &us[..100 * 2],
+            JsValue::NULL
+        )),
+        "us"
+    );
+}

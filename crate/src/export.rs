@@ -1,8 +1,12 @@
-//! Trajectory export: CSV with one row per step (t, q, q̇, u), or JSON.
+//! Trajectory files: CSV with one row per step (t, q, q̇, u), or JSON, which
+//! also carries the solver's multipliers where it has them and reads back
+//! as the start of a warm-started solve (`spacetime solve --init`).
 
 use crate::error::{FieldError, Short};
-use crate::solver::Trajectory;
-use serde::Serialize;
+use crate::json;
+use crate::problem::Ocp;
+use crate::solver::{Multipliers, Trajectory};
+use serde::{Deserialize, Serialize};
 
 /// Refuses a step that would make the times non-finite or go backwards.
 fn check_dt(dt: f64) -> Result<(), FieldError> {
@@ -45,28 +49,114 @@ pub fn csv(traj: &Trajectory, dt: f64) -> Result<String, FieldError> {
     Ok(s)
 }
 
-#[derive(Serialize)]
-struct Rows<'a> {
+/// The JSON trajectory file: one row per time t_k = k·dt of q and q̇
+/// (k = 0 … N) and of u (k = 0 … N − 1).
+#[derive(Serialize, Deserialize)]
+struct TrajectoryFile {
     dt: f64,
     t: Vec<f64>,
-    q: Vec<&'a [f64]>,
-    qd: Vec<&'a [f64]>,
-    u: Vec<&'a [f64]>,
+    q: Vec<Vec<f64>>,
+    qd: Vec<Vec<f64>>,
+    u: Vec<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    multipliers: Option<MultiplierRows>,
 }
 
-/// JSON object `{dt, t: [...], q: [[...]], qd: [[...]], u: [[...]]}`.
-pub fn json(traj: &Trajectory, dt: f64) -> Result<String, FieldError> {
+/// [`Multipliers`] by rows: `costates[t]` is λ_{t+1} (t = 0 … N − 1).
+#[derive(Serialize, Deserialize)]
+struct MultiplierRows {
+    costates: Vec<Vec<f64>>,
+    constraints: Vec<f64>,
+}
+
+/// JSON object `{dt, t: [...], q: [[...]], qd: [[...]], u: [[...]]}`, with
+/// `multipliers: {costates: [[...]], constraints: [...]}` when given.
+pub fn json(
+    traj: &Trajectory,
+    dt: f64,
+    multipliers: Option<&Multipliers>,
+) -> Result<String, FieldError> {
     check_dt(dt)?;
     let n = traj.nu;
     let steps = traj.steps();
-    let rows = Rows {
+    let file = TrajectoryFile {
         dt,
         t: (0..=steps).map(|t| t as f64 * dt).collect(),
-        q: (0..=steps).map(|t| &traj.x(t)[..n]).collect(),
-        qd: (0..=steps).map(|t| &traj.x(t)[n..]).collect(),
-        u: (0..steps).map(|t| traj.u(t)).collect(),
+        q: (0..=steps).map(|t| traj.x(t)[..n].to_vec()).collect(),
+        qd: (0..=steps).map(|t| traj.x(t)[n..].to_vec()).collect(),
+        u: (0..steps).map(|t| traj.u(t).to_vec()).collect(),
+        multipliers: multipliers.map(|m| MultiplierRows {
+            costates: m.costates.chunks(traj.nx).map(<[f64]>::to_vec).collect(),
+            constraints: m.constraints.clone(),
+        }),
     };
-    Ok(serde_json::to_string(&rows).expect("plain numbers serialise"))
+    Ok(serde_json::to_string(&file).expect("plain numbers serialise"))
+}
+
+/// `rows` as N · `width` values, each row checked for its length and every
+/// value for being finite (`field[t]`, `field[t][i]`).
+fn flatten(
+    rows: &[Vec<f64>],
+    want: usize,
+    width: usize,
+    field: &str,
+) -> Result<Vec<f64>, FieldError> {
+    if rows.len() != want {
+        return Err(FieldError::new(
+            field,
+            format!(
+                "expected {want} rows for the problem's steps, got {}",
+                rows.len()
+            ),
+        ));
+    }
+    let mut out = Vec::with_capacity(want * width);
+    for (t, row) in rows.iter().enumerate() {
+        if row.len() != width {
+            return Err(FieldError::new(
+                format!("{field}[{t}]"),
+                format!("expected {width} values, got {}", row.len()),
+            ));
+        }
+        if let Some(i) = row.iter().position(|v| !v.is_finite()) {
+            return Err(FieldError::new(
+                format!("{field}[{t}][{i}]"),
+                format!("expected a finite number, got {}", Short(row[i])),
+            ));
+        }
+        out.extend_from_slice(row);
+    }
+    Ok(out)
+}
+
+/// A JSON trajectory file read as the start of a solve of `ocp`: its
+/// trajectory and, if it has them, its multipliers. The file must have the
+/// problem's link count and steps; its `dt` and `t` are not used (a guess
+/// may come from another horizon), and the states it gives only seed the
+/// SQP (the other solvers roll their controls out from the problem's x₀).
+pub fn read_json(text: &str, ocp: &Ocp) -> Result<(Trajectory, Option<Multipliers>), FieldError> {
+    let file: TrajectoryFile = json::parse(text, "trajectory", "")?;
+    let (n, steps, nx) = (ocp.nu(), ocp.steps, ocp.nx());
+    let q = flatten(&file.q, steps + 1, n, "q")?;
+    let qd = flatten(&file.qd, steps + 1, n, "qd")?;
+    let us = flatten(&file.u, steps, n, "u")?;
+    let mut xs = Vec::with_capacity((steps + 1) * nx);
+    for t in 0..=steps {
+        xs.extend_from_slice(&q[t * n..(t + 1) * n]);
+        xs.extend_from_slice(&qd[t * n..(t + 1) * n]);
+    }
+    let multipliers = match file.multipliers {
+        Some(m) => {
+            let m = Multipliers {
+                costates: flatten(&m.costates, steps, nx, "multipliers.costates")?,
+                constraints: m.constraints,
+            };
+            m.check(ocp, "multipliers")?;
+            Some(m)
+        }
+        None => None,
+    };
+    Ok((Trajectory { nx, nu: n, xs, us }, multipliers))
 }
 
 #[cfg(test)]
@@ -83,7 +173,7 @@ mod tests {
         assert_eq!(lines.len(), 5);
         assert_eq!(lines[2], "0.5,0,0,2");
         assert!(lines[4].ends_with(','));
-        let j: serde_json::Value = serde_json::from_str(&json(&t, 0.5).unwrap()).unwrap();
+        let j: serde_json::Value = serde_json::from_str(&json(&t, 0.5, None).unwrap()).unwrap();
         assert_eq!(j["u"].as_array().unwrap().len(), 3);
         assert_eq!(j["q"].as_array().unwrap().len(), 4);
     }
@@ -93,7 +183,88 @@ mod tests {
         let t = Trajectory::zeros(2, 1, 3);
         for dt in [f64::NAN, -0.1, 0.0, f64::INFINITY] {
             assert_eq!(csv(&t, dt).unwrap_err().field, "dt");
-            assert_eq!(json(&t, dt).unwrap_err().field, "dt");
+            assert_eq!(json(&t, dt, None).unwrap_err().field, "dt");
         }
+    }
+
+    fn seed_answer() -> (Ocp, crate::solver::SolveResult) {
+        use crate::solver::{pd::pd_guess, solve, Settings, Silent, SolverKind};
+        let ocp = crate::presets::preset("seed")
+            .unwrap()
+            .discretise()
+            .unwrap();
+        let r = solve(
+            SolverKind::Sqp,
+            &ocp,
+            &pd_guess(&ocp, ocp.pd),
+            &Settings::default(),
+            &mut Silent,
+        );
+        (ocp, r)
+    }
+
+    #[test]
+    fn a_written_file_reads_back_with_its_multipliers() {
+        let (ocp, r) = seed_answer();
+        let text = json(&r.trajectory, ocp.dt(), r.multipliers.as_ref()).unwrap();
+        let (traj, m) = read_json(&text, &ocp).unwrap();
+        // To the bit: a warm start from a file starts where the answer was.
+        assert!(
+            traj == r.trajectory,
+            "the trajectory does not read back exactly"
+        );
+        assert!(
+            m == r.multipliers,
+            "the multipliers do not read back exactly"
+        );
+        let plain = json(&r.trajectory, ocp.dt(), None).unwrap();
+        assert_eq!(read_json(&plain, &ocp).unwrap().1, None);
+    }
+
+    #[test]
+    fn a_file_that_does_not_fit_the_problem_is_refused_at_its_field() {
+        let (ocp, r) = seed_answer();
+        let text = json(&r.trajectory, ocp.dt(), r.multipliers.as_ref()).unwrap();
+        let edit = |f: &dyn Fn(&mut serde_json::Value)| {
+            let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+            f(&mut v);
+            read_json(&v.to_string(), &ocp).unwrap_err().field
+        };
+        assert_eq!(
+            edit(&|v| {
+                v["u"].as_array_mut().unwrap().pop();
+            }),
+            "u"
+        );
+        assert_eq!(
+            edit(&|v| {
+                v["q"][7].as_array_mut().unwrap().pop();
+            }),
+            "q[7]"
+        );
+        assert_eq!(
+            edit(&|v| v["qd"][3][1] = serde_json::json!(null)),
+            "qd[3][1]"
+        );
+        assert_eq!(edit(&|v| v["u"][2][0] = serde_json::json!("x")), "u[2][0]");
+        assert_eq!(
+            edit(&|v| {
+                v["multipliers"]["constraints"]
+                    .as_array_mut()
+                    .unwrap()
+                    .pop();
+            }),
+            "multipliers.constraints"
+        );
+        assert_eq!(
+            edit(&|v| {
+                v["multipliers"]["costates"][4]
+                    .as_array_mut()
+                    .unwrap()
+                    .pop();
+            }),
+            "multipliers.costates[4]"
+        );
+        assert_eq!(edit(&|v| v["torques"] = serde_json::json!([])), "torques");
     }
 }

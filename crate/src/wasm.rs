@@ -27,7 +27,7 @@ use crate::model::{kinematics, Chain, MAX_LINKS, MAX_STATE};
 use crate::presets::catalogue;
 use crate::problem::{Ocp, Problem, MAX_DT, MAX_STEPS};
 use crate::solver::multistart::{multistart, MAX_STARTS};
-use crate::solver::{Session as Solve, Settings, SolverKind, Trajectory};
+use crate::solver::{Multipliers, Session as Solve, Settings, SolverKind, Trajectory};
 use serde::Serialize;
 use wasm_bindgen::prelude::*;
 
@@ -158,7 +158,7 @@ pub fn export_json(
     nu: f64,
     dt: f64,
 ) -> Result<String, FieldError> {
-    export::json(&flat(xs, us, nx, nu)?, dt)
+    export::json(&flat(xs, us, nx, nu)?, dt, None)
 }
 
 /// A problem and a running solver.
@@ -182,6 +182,45 @@ impl Session {
         let settings = Settings::from_json(&text("settings", &settings_json)?)?;
         Ok(Session {
             inner: Solve::new(ocp, kind, &settings),
+        })
+    }
+
+    /// As the constructor, but started from a trajectory (flat states and
+    /// controls, as `states()` and `controls()` give them) and, for a warm
+    /// start, the multipliers that `multipliers()` gave (or null).
+    pub fn from_guess(
+        #[wasm_bindgen(unchecked_param_type = "string")] problem_json: JsValue,
+        #[wasm_bindgen(unchecked_param_type = "string")] solver: JsValue,
+        #[wasm_bindgen(unchecked_param_type = "string")] settings_json: JsValue,
+        xs: &[f64],
+        us: &[f64],
+        #[wasm_bindgen(unchecked_param_type = "Multipliers | null")] multipliers: JsValue,
+    ) -> Result<Session, FieldError> {
+        let (_, ocp) = parse_problem(&text("problem", &problem_json)?)?;
+        let kind: SolverKind = text("solver", &solver)?.parse().map_err(err)?;
+        let settings = Settings::from_json(&text("settings", &settings_json)?)?;
+        let guess = Trajectory::from_flat(xs, us, ocp.nx(), ocp.nu())?;
+        if guess.steps() != ocp.steps {
+            return Err(FieldError::new(
+                "us",
+                format!(
+                    "{} controls for {} steps of {} torques",
+                    us.len(),
+                    ocp.steps,
+                    ocp.nu()
+                ),
+            ));
+        }
+        let multipliers = if multipliers.is_null() || multipliers.is_undefined() {
+            None
+        } else {
+            let m: Multipliers = serde_wasm_bindgen::from_value(multipliers)
+                .map_err(|e| FieldError::new("multipliers", e))?;
+            m.check(&ocp, "multipliers")?;
+            Some(m)
+        };
+        Ok(Session {
+            inner: Solve::from_guess(ocp, kind, &settings, &guess, multipliers),
         })
     }
 
@@ -228,6 +267,13 @@ impl Session {
     /// solvers that keep none (adjoint, SQP).
     pub fn feedback_gains(&self) -> Vec<f64> {
         self.inner.method().feedback().unwrap_or_default().to_vec()
+    }
+
+    /// The solver's multipliers at the current iterate, for a warm start
+    /// (null for a solver that keeps none).
+    #[wasm_bindgen(unchecked_return_type = "Multipliers | null")]
+    pub fn multipliers(&self) -> JsValue {
+        to_js(&self.inner.method().multipliers(self.inner.ocp()))
     }
 
     pub fn nx(&self) -> usize {

@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! spacetime simulate --task seed [--integrator rk4] [--json]
-//! spacetime solve --task seed --solver ddp [--json] [--out traj.csv] [--multistart 8]
+//! spacetime solve --task seed --solver ddp [--json] [--out traj.csv] [--multistart 8 | --init traj.json]
 //!                 [--settings JSON] [--time-limit-ms MS]
 //! spacetime presets
 //! ```
@@ -41,7 +41,9 @@ mod cli {
     use spacetime::problem::{Ocp, Problem};
     use spacetime::solver::multistart::multistart;
     use spacetime::solver::pd::{check_guess, pd_guess};
-    use spacetime::solver::{solve, IterationReport, Settings, SolveResult, SolverKind, Status};
+    use spacetime::solver::{
+        solve_warm, IterationReport, Settings, SolveResult, SolverKind, Status,
+    };
     use std::ffi::OsString;
     use std::path::{Path, PathBuf};
     use std::process::ExitCode;
@@ -108,8 +110,12 @@ mod cli {
             #[arg(long)]
             out: Option<std::path::PathBuf>,
             /// Solve from K perturbed initial guesses (in parallel) and keep the best.
-            #[arg(long, value_parser = parsed::<usize>())]
+            #[arg(long, value_parser = parsed::<usize>(), conflicts_with = "init")]
             multistart: Option<usize>,
+            /// Start from a trajectory file that --out wrote (JSON; its
+            /// controls, states and multipliers) instead of the PD guess.
+            #[arg(long)]
+            init: Option<std::path::PathBuf>,
             /// Solver settings as JSON (the serde form of `Settings`).
             #[arg(long, value_parser = parsed::<String>())]
             settings: Option<String>,
@@ -223,7 +229,7 @@ mod cli {
         let text = if is_csv(path)? {
             export::csv(&r.trajectory, dt)
         } else {
-            export::json(&r.trajectory, dt)
+            export::json(&r.trajectory, dt, r.multipliers.as_ref())
         }
         .map_err(|e| format!("--out {}: {e}", path.display()))?;
         std::fs::write(path, text)
@@ -277,10 +283,22 @@ mod cli {
                 solver,
                 out,
                 multistart: starts,
+                init,
                 settings,
                 time_limit_ms,
             } => {
                 let (task, ocp, _) = load(&p)?;
+                let start = match &init {
+                    Some(path) => {
+                        let name = path.display();
+                        let text = std::fs::read_to_string(path)
+                            .map_err(|e| format!("--init {name}: cannot read: {e}"))?;
+                        let (traj, m) = export::read_json(&text, &ocp)
+                            .map_err(|e| format!("--init {name}: {}: {}", e.field, e.message))?;
+                        (traj, m)
+                    }
+                    None => (pd_guess(&ocp, ocp.pd), None),
+                };
                 let mut settings = Settings::from_json(settings.as_deref().unwrap_or(""))
                     .map_err(|e| format!("--settings: {e}"))?;
                 if time_limit_ms.is_some() {
@@ -316,7 +334,6 @@ mod cli {
                             .nth(best)
                             .expect("at least one start")
                     } else {
-                        let guess = pd_guess(&ocp, ocp.pd);
                         if !p.json {
                             out!("{kind:?} on {task}");
                             out!(
@@ -337,7 +354,7 @@ mod cli {
                             }
                             true
                         };
-                        solve(kind, &ocp, &guess, &settings, &mut obs)
+                        solve_warm(kind, &ocp, &start.0, start.1.clone(), &settings, &mut obs)
                     };
                     let s = summary(&task, &ocp, &result);
                     if p.json {

@@ -244,6 +244,7 @@ pub struct Measures {
 /// Lagrange multipliers of a solution: a solver's own, or the least-squares
 /// ones of the independent check (`kkt::kkt`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 pub struct Multipliers {
     /// λ_{t+1} at row t (flat N · nx): multipliers of x_{t+1} = F(x_t, u_t)
     /// in ℒ = J + Σ_t λ_{t+1}ᵀ (F(x_t, u_t) − x_{t+1}) + Σ_j ν_jᵀ c_j.
