@@ -201,6 +201,56 @@ describe('page', () => {
     await page.close();
   });
 
+  test('a drag re-solves from the last answer; "Restart from PD guess" and the PD setting start cold', async () => {
+    const { page, problems } = await open('?preset=seed&solver=sqp');
+    const first = await finished(page);
+    assert.deepEqual(first.warm, []);
+    const h = await page.evaluate(() => window.__spacetime.handle(0));
+    const o = await page.evaluate(() => window.__spacetime.client(0, 0));
+    const r = Math.hypot(h.x - o.x, h.y - o.y);
+    let phi = Math.atan2(h.y - o.y, h.x - o.x);
+    await page.mouse.move(h.x, h.y);
+    await page.mouse.down();
+    const warmIterations = [];
+    let last = first;
+    for (let i = 0; i < 4; i++) {
+      phi -= (2 * Math.PI) / 180;
+      await page.mouse.move(o.x + r * Math.cos(phi), o.y + r * Math.sin(phi));
+      last = await finished(page, last.solveId + 1);
+      assert.deepEqual(last.warm, ['sqp'], `move ${i}: ${JSON.stringify(last.warm)}`);
+      assert.equal(last.status, 'converged', JSON.stringify(last.results));
+      warmIterations.push(last.results.sqp.iterations);
+    }
+    await page.mouse.up();
+    const released = await finished(page, await lastSolve(page, last.solveId));
+    assert.equal(released.status, 'converged');
+    await page.click('#final');
+    assert.match(await page.locator('#iter-label').innerText(), /iteration \d+ \/ \d+/);
+    await page.keyboard.press('Home');
+    assert.match(await page.locator('#iter-label').innerText(), /\(warm start\)/);
+
+    // The same problem from the PD guess takes more iterations than any warm move.
+    await page.click('#restart-pd');
+    const cold = await finished(page, released.solveId + 1);
+    assert.deepEqual(cold.warm, []);
+    assert.equal(cold.status, 'converged', JSON.stringify(cold.results));
+    assert.ok(Math.max(...warmIterations) < cold.results.sqp.iterations, `warm ${warmIterations} against cold ${cold.results.sqp.iterations}`);
+    metric(`drag_warm_iterations=${warmIterations.join(',')} cold=${cold.results.sqp.iterations} (seed, SQP, 2° moves of the first link's goal)`);
+
+    // With "the PD guess" chosen, a drag starts cold.
+    await page.selectOption('#drag-start', 'pd');
+    const j = await page.evaluate(() => window.__spacetime.handle(0));
+    await page.mouse.move(j.x, j.y);
+    await page.mouse.down();
+    await page.mouse.move(j.x + 8, j.y + 8);
+    await page.mouse.up();
+    const pd = await finished(page, await lastSolve(page, cold.solveId + 1));
+    assert.deepEqual(pd.warm, []);
+    assert.equal(pd.status, 'converged', JSON.stringify(pd.results));
+    assert.deepEqual(problems, []);
+    await page.close();
+  });
+
   test('a URL with parameters reproduces the problem and J to 1e-9', async () => {
     // Edit through the form, then open the page's own URL in a fresh page.
     const { page, problems } = await open('');

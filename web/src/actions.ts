@@ -11,6 +11,7 @@ import type { Mode } from './player';
 import { normalise, problemJson } from './problem';
 import type { SolverClient } from './solver_client';
 import type { Page } from './state';
+import type { WarmStart } from './protocol';
 import type { FieldError, Preset, Problem, Solver, SolverChoice } from './types';
 import { toSearch, type FieldKey } from './url';
 
@@ -25,26 +26,52 @@ export class Actions implements ControlsHost {
     private readonly validate: (p: Problem) => FieldError | null,
   ) {}
 
-  /** Solves the problem now set with the solvers now chosen, shown from the start of `mode`. */
-  solve(mode: Mode): void {
+  /**
+   * Solves the problem now set with the solvers now chosen, shown from the
+   * start of `mode`; `warm`: each solver from its newest iterate of the
+   * current solve (Cohen's interactive spacetime control), where it has one
+   * of this problem's size, else from the PD guess.
+   */
+  solve(mode: Mode, warm = false): void {
     const page = this.page;
     const solvers = page.solvers();
-    const json = problemJson(page.settings.problem);
-    const id = this.solver.solve(json, solvers);
-    page.startSolve(id, solvers, json, mode);
+    const p = page.settings.problem;
+    const json = problemJson(p);
+    const starts: Partial<Record<Solver, WarmStart>> = {};
+    if (warm && page.runs) {
+      for (const s of solvers) {
+        const w = page.runs.warmStart(s, p.steps, p.chain.links.length);
+        if (w) starts[s] = w;
+      }
+    }
+    const id = this.solver.solve(json, solvers, starts);
+    page.startSolve(id, solvers, json, mode, Object.keys(starts) as Solver[]);
     this.enginePlay.clear();
   }
 
-  /** Validates and applies a candidate problem; returns an error message or null. */
-  commit(p: Problem, _field: FieldKey, mode: Mode = 'tour'): string | null {
+  /**
+   * Validates and applies a candidate problem; returns an error message or
+   * null. `drag`: the edit comes from dragging a handle, so the solve starts
+   * where the drag start setting says.
+   */
+  commit(p: Problem, _field: FieldKey, mode: Mode = 'tour', drag = false): string | null {
     const err = this.validate(p);
     if (err !== null) return err.message;
     this.page.setProblem(normalise(p));
     this.writeUrl();
     // Live mode steers the engine instead; leaving it solves what changed.
     if (this.live.active) this.live.update(this.page.settings.problem);
-    else this.solve(mode);
+    else this.solve(mode, drag && this.page.dragStart === 'answer');
     return null;
+  }
+
+  /** A fresh solve from the PD guess (a warm-started answer may be another local optimum). */
+  restartFromPd(): void {
+    if (!this.live.active) this.solve('tour');
+  }
+
+  setDragStart(start: 'answer' | 'pd'): void {
+    this.page.dragStart = start;
   }
 
   setSolver(s: SolverChoice): void {

@@ -102,6 +102,9 @@ async function main(): Promise<void> {
   liveToggle.addEventListener('click', () => actions.setLive(!live.active));
   el<HTMLButtonElement>('engine-play').addEventListener('click', () => actions.playInEngine());
   el<HTMLButtonElement>('cancel-solve').addEventListener('click', () => actions.cancel());
+  el<HTMLButtonElement>('restart-pd').addEventListener('click', () => actions.restartFromPd());
+  const dragStart = el<HTMLSelectElement>('drag-start');
+  dragStart.addEventListener('change', () => actions.setDragStart(dragStart.value === 'pd' ? 'pd' : 'answer'));
   document.addEventListener('keydown', (e) => {
     if (e.key === 'Escape' && page.solving()) actions.cancel();
   });

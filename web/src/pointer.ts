@@ -151,7 +151,7 @@ export class CanvasPointer {
     const p = this.pendingGoal;
     this.pendingGoal = null;
     if (!p) return;
-    const err = this.actions.commit(p, 'goal', 'follow');
+    const err = this.actions.commit(p, 'goal', 'follow', true);
     if (err) this.page.setNotice([err]);
   }
 

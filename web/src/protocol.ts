@@ -4,12 +4,20 @@
 // of the request it answers, so that the page drops replies of superseded
 // ones.
 
-import type { IterationReport, Solver, SolveResult } from './types';
+import type { IterationReport, Multipliers, Solver, SolveResult } from './types';
 
 // The solver worker.
 
+/** A warm start: the trajectory (and multipliers, where known) a solver starts from instead of the PD guess. */
+export interface WarmStart {
+  xs: Float64Array;
+  us: Float64Array;
+  multipliers: Multipliers | null;
+}
+
 export type ToSolver =
-  | { type: 'solve'; id: number; problem: string; solvers: Solver[] }
+  /** `starts`: each solver's warm start; a solver without one starts from the PD guess. */
+  | { type: 'solve'; id: number; problem: string; solvers: Solver[]; starts: Partial<Record<Solver, WarmStart>> }
   | { type: 'cancel'; id: number }
   /** Test hook: the worker calls the wasm `panic_for_test(message)`. */
   | { type: 'panic-for-test'; message: string };
@@ -26,14 +34,17 @@ export type FromSolver =
       xs: Float64Array;
       us: Float64Array;
     }
-  /** `gains`: the DDP/iLQR feedback K_t of the final trajectory (empty for the other solvers). */
-  | { type: 'done'; id: number; solver: Solver; result: SolveResult; gains: Float64Array }
+  /**
+   * `gains`: the DDP/iLQR feedback K_t of the final trajectory (empty for the
+   * other solvers); `multipliers`: the solver's, for the next warm start.
+   */
+  | { type: 'done'; id: number; solver: Solver; result: SolveResult; gains: Float64Array; multipliers: Multipliers | null }
   /**
    * Solve `id` was cancelled by a 'cancel' or superseded by a newer 'solve':
    * `solver`'s run stopped with `result` (status "cancelled", the figures of
    * its newest iterate); null when no run had started. No reply follows.
    */
-  | { type: 'cancelled'; id: number; solver: Solver | null; result: SolveResult | null }
+  | { type: 'cancelled'; id: number; solver: Solver | null; result: SolveResult | null; multipliers: Multipliers | null }
   | { type: 'finished'; id: number }
   | { type: 'error'; id: number; solver: Solver | null; message: string; fatal: boolean };
 

@@ -1,8 +1,8 @@
 // What the solver worker sent for the current solve: one run per solver,
 // with its stored iterates, its convergence history and its result.
 
-import type { FromSolver } from './protocol';
-import type { Solver, SolveResult } from './types';
+import type { FromSolver, WarmStart } from './protocol';
+import type { Multipliers, Solver, SolveResult } from './types';
 
 export interface Iterate {
   iteration: number;
@@ -24,6 +24,8 @@ export interface Run {
   error: string | null;
   /** Feedback gains K_t of the final trajectory (DDP, iLQR), for "play in the engine". */
   gains: Float64Array | null;
+  /** The solver's multipliers once it ended (done or cancelled), for a warm start. */
+  multipliers: Multipliers | null;
 }
 
 const MAX_STORED = 240;
@@ -33,14 +35,33 @@ export class RunSet {
   readonly solvers: Solver[];
   readonly problem: string;
   readonly runs = new Map<Solver, Run>();
+  /** The solvers that started from a warm start rather than the PD guess. */
+  readonly warm: ReadonlySet<Solver>;
   finished = false;
+  /** performance.now() when a run of this solve last converged. */
+  convergedAt: number | null = null;
   /** The solve was cancelled: the runs not yet started never will be. */
   cancelled = false;
 
-  constructor(id: number, solvers: Solver[], problem: string) {
+  constructor(id: number, solvers: Solver[], problem: string, warm: Iterable<Solver> = []) {
     this.id = id;
     this.solvers = solvers;
     this.problem = problem;
+    this.warm = new Set(warm);
+  }
+
+  /**
+   * Where `solver` would warm-start a problem of `steps` steps and `nu`
+   * torques: its newest iterate (a running solve's too, which the new one
+   * supersedes) with its multipliers if it has ended; null if it has none of
+   * that size, failed, or its newest iterate is not finite.
+   */
+  warmStart(solver: Solver, steps: number, nu: number): WarmStart | null {
+    const r = this.runs.get(solver);
+    const last = r?.iterates[r.iterates.length - 1];
+    if (!r || !last || r.error || r.steps !== steps || r.nu !== nu) return null;
+    if (!last.us.every(Number.isFinite) || !last.xs.every(Number.isFinite)) return null;
+    return { xs: last.xs, us: last.us, multipliers: r.multipliers };
   }
 
   /** Applies a worker message of this solve; returns true if anything changed. */
@@ -60,6 +81,7 @@ export class RunSet {
           done: false,
           error: null,
           gains: null,
+          multipliers: null,
         });
         return true;
       case 'iteration': {
@@ -82,6 +104,7 @@ export class RunSet {
         r.result = m.result;
         r.done = true;
         r.gains = m.gains.length > 0 ? m.gains : null;
+        r.multipliers = m.multipliers;
         return true;
       }
       case 'error': {
@@ -99,6 +122,7 @@ export class RunSet {
             done: true,
             error: m.message,
             gains: null,
+            multipliers: null,
           };
           this.runs.set(m.solver, r);
         }
@@ -113,6 +137,7 @@ export class RunSet {
         const r = m.solver ? this.runs.get(m.solver) : undefined;
         if (r && m.result) {
           r.result = m.result;
+          r.multipliers = m.multipliers;
           r.done = true;
         }
         this.cancelled = true;

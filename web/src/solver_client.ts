@@ -5,7 +5,7 @@
 // wasm code, or the worker itself dying) a new worker starts at once, so the
 // next solve finds its wasm loaded.
 
-import type { FromSolver, ToSolver } from './protocol';
+import type { FromSolver, ToSolver, WarmStart } from './protocol';
 import type { Solver } from './types';
 import { WorkerClient } from './worker_client';
 
@@ -46,10 +46,10 @@ export class SolverClient {
     return this.worker.restarts;
   }
 
-  /** Starts solving `problem` (JSON) with `solvers` in turn; returns the solve's id. */
-  solve(problem: string, solvers: Solver[]): number {
+  /** Starts solving `problem` (JSON) with `solvers` in turn, each from its warm start in `starts` or the PD guess; returns the solve's id. */
+  solve(problem: string, solvers: Solver[], starts: Partial<Record<Solver, WarmStart>> = {}): number {
     const id = ++this.lastId;
-    this.post({ type: 'solve', id, problem, solvers });
+    this.post({ type: 'solve', id, problem, solvers, starts });
     return id;
   }
 

@@ -1,5 +1,6 @@
 // The solver worker: owns the wasm Session. For each 'solve' it runs the
-// requested solvers one after another, one iteration at a time, and posts
+// requested solvers one after another, each from its warm start if the page
+// sent one (else from the PD guess), one iteration at a time, and posts
 // every iteration's report with its states and controls as transferable
 // Float64Arrays. Between iterations it yields to the event loop (a
 // MessageChannel round trip), so a newer 'solve' or a 'cancel' arriving
@@ -9,8 +10,8 @@
 // panics on purpose, so that the page tests can prove that path.
 
 import init, { panic_for_test, Session, version } from '../pkg/spacetime.js';
-import type { FromSolver, ToSolver } from './protocol';
-import type { Solver } from './types';
+import type { FromSolver, ToSolver, WarmStart } from './protocol';
+import { fieldErrorOf, type Solver } from './types';
 import { errorText, serveWasm } from './wasm_worker';
 
 /** The id of the solve that should be running; older loops stop themselves. */
@@ -24,7 +25,7 @@ const worker = serveWasm<ToSolver, FromSolver>({
     switch (m.type) {
       case 'solve':
         active = m.id;
-        return solve(m.id, m.problem, m.solvers);
+        return solve(m.id, m.problem, m.solvers, m.starts);
       case 'cancel':
         if (active === m.id) active = -1;
         return;
@@ -48,6 +49,20 @@ function yieldToEvents(): Promise<void> {
 
 type Outcome = 'ok' | 'cancelled' | 'error' | 'fatal';
 
+/**
+ * A Session from `start`. Multipliers of another constraint count (a
+ * via-point added since) are refused by the crate; a warm start is only a
+ * guess, so the trajectory is then used without them.
+ */
+function warmSession(problem: string, solver: Solver, start: WarmStart): Session {
+  try {
+    return Session.from_guess(problem, solver, '', start.xs, start.us, start.multipliers);
+  } catch (e) {
+    if (start.multipliers === null || fieldErrorOf(e)?.field.startsWith('multipliers') !== true) throw e;
+    return Session.from_guess(problem, solver, '', start.xs, start.us, null);
+  }
+}
+
 /** Posts an exception of `solver`'s run: readable if it is a JsError, fatal if a crash. */
 function fail(id: number, solver: Solver, e: unknown): Outcome {
   const crash = worker.crash(e);
@@ -55,10 +70,10 @@ function fail(id: number, solver: Solver, e: unknown): Outcome {
   return crash === null ? 'error' : 'fatal';
 }
 
-async function runOne(id: number, problem: string, solver: Solver): Promise<Outcome> {
+async function runOne(id: number, problem: string, solver: Solver, start: WarmStart | undefined): Promise<Outcome> {
   let session: Session;
   try {
-    session = new Session(problem, solver, '');
+    session = start ? warmSession(problem, solver, start) : new Session(problem, solver, '');
   } catch (e) {
     return fail(id, solver, e);
   }
@@ -67,7 +82,7 @@ async function runOne(id: number, problem: string, solver: Solver): Promise<Outc
     for (;;) {
       if (active !== id) {
         session.cancel();
-        worker.post({ type: 'cancelled', id, solver, result: session.result() });
+        worker.post({ type: 'cancelled', id, solver, result: session.result(), multipliers: session.multipliers() });
         return 'cancelled';
       }
       if (!session.step()) break;
@@ -78,7 +93,7 @@ async function runOne(id: number, problem: string, solver: Solver): Promise<Outc
       await yieldToEvents();
     }
     const gains = session.feedback_gains();
-    worker.post({ type: 'done', id, solver, result: session.result(), gains }, [gains.buffer]);
+    worker.post({ type: 'done', id, solver, result: session.result(), gains, multipliers: session.multipliers() }, [gains.buffer]);
     return 'ok';
   } catch (e) {
     return fail(id, solver, e);
@@ -91,15 +106,15 @@ async function runOne(id: number, problem: string, solver: Solver): Promise<Outc
   }
 }
 
-async function solve(id: number, problem: string, solvers: Solver[]): Promise<void> {
+async function solve(id: number, problem: string, solvers: Solver[], starts: Partial<Record<Solver, WarmStart>>): Promise<void> {
   // Let a burst of messages (a drag) settle on the newest one.
   await yieldToEvents();
   for (const s of solvers) {
     if (active !== id) {
-      worker.post({ type: 'cancelled', id, solver: null, result: null });
+      worker.post({ type: 'cancelled', id, solver: null, result: null, multipliers: null });
       return;
     }
-    const outcome = await runOne(id, problem, s);
+    const outcome = await runOne(id, problem, s, starts[s]);
     if (outcome === 'cancelled' || outcome === 'fatal') return;
   }
   if (active === id) worker.post({ type: 'finished', id });

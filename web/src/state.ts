@@ -27,6 +27,8 @@ export class Page {
   readonly settings: PageState;
   /** The solver whose run the plots, the status figures and the exports follow. */
   focus: Solver;
+  /** Where a solve started by a drag begins: each solver's last answer, or the PD guess. */
+  dragStart: 'answer' | 'pd' = 'answer';
   /** The newest solve: what the worker sent for it. */
   runs: RunSet | null = null;
   readonly player = new Player();
@@ -127,9 +129,9 @@ export class Page {
 
   // ---- the solve ----------------------------------------------------------
 
-  /** A new solve `id` of `problem` (JSON) by `solvers` started; shown from the start of `mode`. */
-  startSolve(id: number, solvers: Solver[], problem: string, mode: Mode): void {
-    this.runs = new RunSet(id, solvers, problem);
+  /** A new solve `id` of `problem` (JSON) by `solvers` started, `warm` of them from a warm start; shown from the start of `mode`. */
+  startSolve(id: number, solvers: Solver[], problem: string, mode: Mode, warm: Solver[] = []): void {
+    this.runs = new RunSet(id, solvers, problem, warm);
     this.player.reset(mode);
     this.solveCount++;
     this.invalidate('arm', 'plots', 'status');
@@ -140,7 +142,10 @@ export class Page {
     const runs = this.runs;
     if (!runs || !runs.apply(m)) return;
     if (m.type === 'iteration') this.iterationsReceived++;
-    if (m.type === 'done' && isConverged(m.result.status) && this.firstConvergedMs === null) this.firstConvergedMs = performance.now();
+    if (m.type === 'done' && isConverged(m.result.status)) {
+      runs.convergedAt = performance.now();
+      if (this.firstConvergedMs === null) this.firstConvergedMs = runs.convergedAt;
+    }
     if (this.player.mode === 'follow') this.player.k = runs.maxIteration();
     this.invalidate('arm', 'plots', 'status');
   }

@@ -26,6 +26,10 @@ export interface TestHooks {
   readonly results: Record<string, unknown>;
   readonly finished: boolean;
   readonly firstConvergedMs: number | null;
+  /** performance.now() when a run of the current solve last converged (null before). */
+  readonly convergedAt: number | null;
+  /** The solvers of the current solve that started from a warm start. */
+  readonly warm: string[];
   readonly frames: number;
   readonly errors: string[];
   readonly workerRestarts: number;
@@ -33,6 +37,8 @@ export interface TestHooks {
   readonly embed: boolean;
   /** Client coordinates of a goal handle ('ee' or joint link index), for pointer tests. */
   handle(which: 'ee' | number): { x: number; y: number } | null;
+  /** Client coordinates of the world point (x, y) m on the arm canvas. */
+  client(x: number, y: number): { x: number; y: number };
   /**
    * Makes the solver worker's wasm code panic with `message`, so that tests
    * can check the panic path: the message shows in #notice (and `errors`),
@@ -111,6 +117,12 @@ export function exposeTestHooks(s: HookSources): void {
     get firstConvergedMs() {
       return page.firstConvergedMs;
     },
+    get convergedAt() {
+      return page.runs?.convergedAt ?? null;
+    },
+    get warm() {
+      return [...(page.runs?.warm ?? [])];
+    },
     get frames() {
       return page.frames;
     },
@@ -130,6 +142,7 @@ export function exposeTestHooks(s: HookSources): void {
         .find((x) => (which === 'ee' ? x.handle.kind === 'ee' : x.handle.kind === 'joint' && x.handle.link === which));
       return h ? client(h.at) : null;
     },
+    client: (x, y) => client(view.toScreen([x, y])),
     panicForTest: (message) => solver.panicForTest(message),
     get live() {
       return live.report();

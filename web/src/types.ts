@@ -19,6 +19,7 @@ export type {
   IterationReport,
   Limits,
   Link,
+  Multipliers,
   Terminal,
   ViaPoint,
 } from '../pkg/spacetime.js';
