@@ -67,6 +67,51 @@ pub enum ModelError {
     },
     #[error("gravity must be finite, got {}", Short(*.0))]
     Gravity(f64),
+    // The planar tree (`model::tree`). Bodies and contacts are numbered
+    // from 0 in messages as in paths, since parents refer to bodies by
+    // those indices.
+    #[error("body count {got} is outside 1..={max}")]
+    TreeBodyCount { got: usize, max: usize },
+    /// Body 0 is the root and has no parent; every other body's parent is
+    /// an earlier body, which also rules out cycles.
+    #[error("{}", parent_message(*.body, *.parent))]
+    TreeParent { body: usize, parent: Option<usize> },
+    /// `field` is `mass`, `length`, `com`, `inertia` or `attach[k]`;
+    /// `expected` the rule it broke.
+    #[error("{field} of body {body} must be {expected}, got {}", Short(*.value))]
+    TreeBody {
+        body: usize,
+        field: &'static str,
+        value: f64,
+        expected: &'static str,
+    },
+    #[error("tree gravity must be finite, got {}", Short(*.0))]
+    TreeGravity(f64),
+    #[error("contact count {got} is above the {max} allowed")]
+    ContactCount { got: usize, max: usize },
+    #[error("contact {contact} is on body {body}, but the tree has {bodies} bodies (0..{bodies})")]
+    ContactBody {
+        contact: usize,
+        body: usize,
+        bodies: usize,
+    },
+    /// `field` is `along` or `across`.
+    #[error("{field} of contact {contact} must be finite, got {}", Short(*.value))]
+    ContactValue {
+        contact: usize,
+        field: &'static str,
+        value: f64,
+    },
+    #[error("contact {contact} is named '{name}', as an earlier contact is")]
+    ContactName { contact: usize, name: String },
+}
+
+fn parent_message(body: usize, parent: Option<usize>) -> String {
+    match (body, parent) {
+        (0, Some(p)) => format!("body 0 is the root and has no parent, got parent {p}"),
+        (b, None) => format!("body {b} has no parent: only body 0 is the root"),
+        (b, Some(p)) => format!("parent {p} of body {b} is not an earlier body (0..{b})"),
+    }
 }
 
 impl ModelError {
@@ -81,8 +126,42 @@ impl ModelError {
                 format!("links[{}].{name}", link - 1)
             }
             ModelError::ComOutsideLink { link, .. } => format!("links[{}].com", link - 1),
-            ModelError::Gravity(_) => "gravity".into(),
+            ModelError::Gravity(_) | ModelError::TreeGravity(_) => "gravity".into(),
+            ModelError::TreeBodyCount { .. } => "bodies".into(),
+            ModelError::TreeParent { body, .. } => format!("bodies[{body}].parent"),
+            ModelError::TreeBody { body, field, .. } => format!("bodies[{body}].{field}"),
+            ModelError::ContactCount { .. } => "contacts".into(),
+            ModelError::ContactBody { contact, .. } => format!("contacts[{contact}].body"),
+            ModelError::ContactValue { contact, field, .. } => {
+                format!("contacts[{contact}].{field}")
+            }
+            ModelError::ContactName { contact, .. } => format!("contacts[{contact}].name"),
         }
+    }
+
+    /// The input the field belongs to: `chain` or `tree`.
+    pub fn input(&self) -> &'static str {
+        match self {
+            ModelError::LinkCount { .. }
+            | ModelError::NonPositive { .. }
+            | ModelError::Negative { .. }
+            | ModelError::ComOutsideLink { .. }
+            | ModelError::Gravity(_) => "chain",
+            ModelError::TreeBodyCount { .. }
+            | ModelError::TreeParent { .. }
+            | ModelError::TreeBody { .. }
+            | ModelError::TreeGravity(_)
+            | ModelError::ContactCount { .. }
+            | ModelError::ContactBody { .. }
+            | ModelError::ContactValue { .. }
+            | ModelError::ContactName { .. } => "tree",
+        }
+    }
+
+    /// [`field`](Self::field) under its input: `chain.links[1].mass`,
+    /// `tree.bodies[2].parent`.
+    pub fn path(&self) -> String {
+        format!("{}.{}", self.input(), self.field())
     }
 }
 
@@ -174,7 +253,7 @@ impl ProblemError {
     /// The path of the offending field inside a problem.
     pub fn field(&self) -> String {
         match self {
-            ProblemError::Model(e) => format!("chain.{}", e.field()),
+            ProblemError::Model(e) => e.path(),
             ProblemError::Settings(e) => e.field.clone(),
             ProblemError::Length { field, .. }
             | ProblemError::NonPositive { field, .. }
@@ -254,7 +333,7 @@ impl std::error::Error for FieldError {}
 
 impl From<ModelError> for FieldError {
     fn from(e: ModelError) -> Self {
-        FieldError::new(format!("chain.{}", e.field()), e)
+        FieldError::new(e.path(), e)
     }
 }
 

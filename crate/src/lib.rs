@@ -2,7 +2,8 @@
 //! that drive a planar chain from a start state to a goal state with the
 //! least effort J = Σ u_tᵀ u_t.
 //!
-//! * [`model`]: the chain, its recursive dynamics and integrators;
+//! * [`model`]: the chain, its recursive dynamics and integrators, and the
+//!   kinematic tree of articulated characters (contacts, impacts);
 //! * [`numeric`]: scalars, duals, lanes, trig, the dense kernels and the
 //!   one map from a link count to the kernels' sizes;
 //! * [`diff`]: derivatives by forward-mode automatic differentiation;

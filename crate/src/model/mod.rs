@@ -1,7 +1,8 @@
 //! The planar chain: parameters, its dynamics in absolute angles (the
 //! production step of the Euler schemes) and recursively (composite inertia
 //! and Newton–Euler), the two-link closed form as an oracle, and time
-//! discretisations.
+//! discretisations; and [`tree`], the kinematic tree of articulated
+//! characters on a fixed or floating root, with contacts and impacts.
 
 pub mod chain;
 pub mod discrete;
@@ -9,6 +10,7 @@ pub mod dynamics;
 pub mod integrator;
 pub mod kinematics;
 pub mod pair_terms;
+pub mod tree;
 pub mod two_link;
 
 pub use chain::{Chain, Link, MAX_LINKS};
