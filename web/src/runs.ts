@@ -38,6 +38,8 @@ export class RunSet {
   /** The solvers that started from a warm start rather than the PD guess. */
   readonly warm: ReadonlySet<Solver>;
   finished = false;
+  /** performance.now() when the page sent this solve to the worker. */
+  readonly startedAt = performance.now();
   /** performance.now() when a run of this solve last converged. */
   convergedAt: number | null = null;
   /** The solve was cancelled: the runs not yet started never will be. */

@@ -26,6 +26,8 @@ export interface TestHooks {
   readonly results: Record<string, unknown>;
   readonly finished: boolean;
   readonly firstConvergedMs: number | null;
+  /** performance.now() when the current solve was sent to the worker (null before any). */
+  readonly startedAt: number | null;
   /** performance.now() when a run of the current solve last converged (null before). */
   readonly convergedAt: number | null;
   /** The solvers of the current solve that started from a warm start. */
@@ -116,6 +118,9 @@ export function exposeTestHooks(s: HookSources): void {
     },
     get firstConvergedMs() {
       return page.firstConvergedMs;
+    },
+    get startedAt() {
+      return page.runs?.startedAt ?? null;
     },
     get convergedAt() {
       return page.runs?.convergedAt ?? null;
