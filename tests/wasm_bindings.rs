@@ -1,8 +1,8 @@
 //! wasm-bindgen tests of the bindings, run in headless Chromium.
 #![cfg(target_arch = "wasm32")]
 use spacetime::wasm::{
-    export_csv, export_json, inverse_kinematics, limits, presets, solve_multistart,
-    validate_problem, version, Session,
+    export_csv, export_json, inverse_kinematics, limits, multistart_guess, presets,
+    solve_multistart, validate_problem, version, Session,
 };
 use wasm_bindgen::JsValue;
 use wasm_bindgen_test::*;
@@ -325,4 +325,34 @@ fn a_session_from_an_answer_warm_starts() {
         )),
         "us"
     );
+}
+
+/// Start k of a multi-start, solved by a Session of its own (as one worker
+/// of a pool would), gives the bits `solve_multistart` gives for it.
+#[wasm_bindgen_test]
+fn a_session_from_a_multistart_guess_is_that_start_to_the_bit() {
+    let report = solve_multistart(seed_json(), js("ddp"), 4.0).unwrap();
+    let starts = js_sys::Array::from(&field(&report, "starts"));
+    let floats = |v: JsValue| js_sys::Float64Array::new(&v).to_vec();
+    for k in 0..4 {
+        let g = multistart_guess(seed_json(), k as f64).unwrap();
+        let (xs, us) = (floats(field(&g, "xs")), floats(field(&g, "us")));
+        let mut s =
+            Session::from_guess(seed_json(), js("ddp"), js(""), &xs, &us, JsValue::NULL).unwrap();
+        while s.step() {}
+        let want = starts.get(k);
+        let cost = field(&s.result(), "cost").as_f64().unwrap();
+        assert_eq!(
+            cost.to_bits(),
+            field(&want, "cost").as_f64().unwrap().to_bits(),
+            "start {k}"
+        );
+        assert_eq!(
+            s.controls(),
+            floats(field(&want, "us")),
+            "start {k}: controls"
+        );
+    }
+    assert_eq!(field_of(multistart_guess(seed_json(), 64.0)), "k");
+    assert_eq!(field_of(multistart_guess(seed_json(), 1.5)), "k");
 }

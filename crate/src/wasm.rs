@@ -26,7 +26,7 @@ use crate::export;
 use crate::model::{kinematics, Chain, MAX_LINKS, MAX_STATE};
 use crate::presets::catalogue;
 use crate::problem::{Ocp, Problem, MAX_DT, MAX_STEPS};
-use crate::solver::multistart::{multistart, MAX_STARTS};
+use crate::solver::multistart::{multistart, start_guess, DEFAULT_AMPLITUDE, MAX_STARTS};
 use crate::solver::{Multipliers, Session as Solve, Settings, SolverKind, Trajectory};
 use serde::Serialize;
 use wasm_bindgen::prelude::*;
@@ -288,6 +288,20 @@ impl Session {
     pub fn dt(&self) -> f64 {
         self.inner.ocp().dt()
     }
+}
+
+/// Start k of a multi-start (0: the PD guess), as a trajectory to hand to
+/// `Session.from_guess` with null multipliers: a pool of workers can run the
+/// starts of `solve_multistart` (and of the CLI's `--multistart`) one each,
+/// to the same bits.
+#[wasm_bindgen(unchecked_return_type = "Trajectory")]
+pub fn multistart_guess(
+    #[wasm_bindgen(unchecked_param_type = "string")] problem_json: JsValue,
+    k: f64,
+) -> Result<JsValue, FieldError> {
+    let (_, ocp) = parse_problem(&text("problem", &problem_json)?)?;
+    let k = whole("k", k, 0, MAX_STARTS - 1)?;
+    Ok(to_js(&start_guess(&ocp, k, DEFAULT_AMPLITUDE)))
 }
 
 /// K-start solve, one start after another (`best` is null when no start
