@@ -59,10 +59,11 @@ async function drag(preset, solver, start) {
   await page.goto(`${base}?preset=${preset}&solver=${solver}`);
   await page.waitForFunction(() => window.__spacetime?.ready === true && window.__spacetime.finished, null, { timeout: 120_000 });
   await page.selectOption('#drag-start', start);
-  // The page-side time of each pointer move on the canvas.
+  // The page-side time of each pointer move, taken in the capture phase at
+  // the window, before the page's own handler on the canvas runs.
   await page.evaluate(() => {
     window.__moves = [];
-    document.getElementById('arm').addEventListener('pointermove', () => window.__moves.push(performance.now()));
+    window.addEventListener('pointermove', () => window.__moves.push(performance.now()), { capture: true });
   });
   const h = await page.evaluate(() => window.__spacetime.handle(0));
   const o = await page.evaluate(() => window.__spacetime.client(0, 0));

@@ -11,7 +11,6 @@ import type { ArmView, Handle } from './draw';
 import type { LiveMode } from './live';
 import { jointPositions, links, normalise, reach, round, wrapAngle } from './problem';
 import type { Page } from './state';
-import type { Problem } from './types';
 
 interface Press {
   x: number;
@@ -23,8 +22,6 @@ interface Press {
 export class CanvasPointer {
   private press: Press | null = null;
   /** The newest goal of a drag, not yet solved. */
-  private pendingGoal: Problem | null = null;
-  private dragFrame = 0;
 
   constructor(
     private readonly canvas: HTMLCanvasElement,
@@ -108,8 +105,7 @@ export class CanvasPointer {
     const dragged = page.dragging;
     if (dragged) {
       page.setDragging(null);
-      if (!cancelled && pr?.moved) this.dragTo(dragged, e.clientX, e.clientY, true);
-      else this.flushGoal();
+      if (!cancelled && pr?.moved) this.dragTo(dragged, e.clientX, e.clientY);
       this.setCursor(page.hover);
       return;
     }
@@ -118,7 +114,14 @@ export class CanvasPointer {
     else this.addVia(e.clientX, e.clientY);
   }
 
-  private dragTo(h: Handle, clientX: number, clientY: number, immediate = false): void {
+  /**
+   * Sets the goal the pointer points at and solves for it at once: browsers
+   * deliver pointer moves once per frame, and the worker lets a burst of
+   * solves settle on the newest, so waiting for the next frame here would
+   * only add to the drag's latency (7 ms of a 31 ms median on seed, measured
+   * by tests/page/bench_drag.mjs).
+   */
+  private dragTo(h: Handle, clientX: number, clientY: number): void {
     const p = normalise(this.page.settings.problem);
     const n = links(p);
     const [x, y] = this.view.toWorld(clientX, clientY);
@@ -138,19 +141,6 @@ export class CanvasPointer {
     } else {
       return;
     }
-    this.pendingGoal = p;
-    // While dragging, one new solve per animation frame at most (the worker
-    // cancels the previous one); on release, at once.
-    if (immediate) this.flushGoal();
-    else if (!this.dragFrame) this.dragFrame = requestAnimationFrame(() => this.flushGoal());
-  }
-
-  private flushGoal(): void {
-    if (this.dragFrame) cancelAnimationFrame(this.dragFrame);
-    this.dragFrame = 0;
-    const p = this.pendingGoal;
-    this.pendingGoal = null;
-    if (!p) return;
     const err = this.actions.commit(p, 'goal', 'follow', true);
     if (err) this.page.setNotice([err]);
   }
