@@ -161,6 +161,18 @@ pub fn export_json(
     export::json(&flat(xs, us, nx, nu)?, dt, None)
 }
 
+/// The problem, solver and settings a `Session` is made from.
+fn session_inputs(
+    problem_json: &JsValue,
+    solver: &JsValue,
+    settings_json: &JsValue,
+) -> Result<(Ocp, SolverKind, Settings), FieldError> {
+    let (_, ocp) = parse_problem(&text("problem", problem_json)?)?;
+    let kind = text("solver", solver)?.parse().map_err(err)?;
+    let settings = Settings::from_json(&text("settings", settings_json)?)?;
+    Ok((ocp, kind, settings))
+}
+
 /// A problem and a running solver.
 #[wasm_bindgen]
 pub struct Session {
@@ -177,9 +189,7 @@ impl Session {
         #[wasm_bindgen(unchecked_param_type = "string")] solver: JsValue,
         #[wasm_bindgen(unchecked_param_type = "string")] settings_json: JsValue,
     ) -> Result<Session, FieldError> {
-        let (_, ocp) = parse_problem(&text("problem", &problem_json)?)?;
-        let kind: SolverKind = text("solver", &solver)?.parse().map_err(err)?;
-        let settings = Settings::from_json(&text("settings", &settings_json)?)?;
+        let (ocp, kind, settings) = session_inputs(&problem_json, &solver, &settings_json)?;
         Ok(Session {
             inner: Solve::new(ocp, kind, &settings),
         })
@@ -196,9 +206,7 @@ impl Session {
         us: &[f64],
         #[wasm_bindgen(unchecked_param_type = "Multipliers | null")] multipliers: JsValue,
     ) -> Result<Session, FieldError> {
-        let (_, ocp) = parse_problem(&text("problem", &problem_json)?)?;
-        let kind: SolverKind = text("solver", &solver)?.parse().map_err(err)?;
-        let settings = Settings::from_json(&text("settings", &settings_json)?)?;
+        let (ocp, kind, settings) = session_inputs(&problem_json, &solver, &settings_json)?;
         let guess = Trajectory::from_flat(xs, us, ocp.nx(), ocp.nu())?;
         if guess.steps() != ocp.steps {
             return Err(FieldError::new(

@@ -56,7 +56,9 @@ export class RunSet {
    * Where `solver` would warm-start a problem of `steps` steps and `nu`
    * torques: its newest iterate (a running solve's too, which the new one
    * supersedes) with its multipliers if it has ended; null if it has none of
-   * that size, failed, or its newest iterate is not finite.
+   * that size, failed, or its newest iterate is not finite. Only a drag asks,
+   * and a drag moves the goal alone, so the multipliers fit the new problem's
+   * constraints (the crate refuses, naming the field, any that do not).
    */
   warmStart(solver: Solver, steps: number, nu: number): WarmStart | null {
     const r = this.runs.get(solver);

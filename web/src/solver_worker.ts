@@ -11,7 +11,7 @@
 
 import init, { panic_for_test, Session, version } from '../pkg/spacetime.js';
 import type { FromSolver, ToSolver, WarmStart } from './protocol';
-import { fieldErrorOf, type Solver } from './types';
+import type { Solver } from './types';
 import { errorText, serveWasm } from './wasm_worker';
 
 /** The id of the solve that should be running; older loops stop themselves. */
@@ -49,20 +49,6 @@ function yieldToEvents(): Promise<void> {
 
 type Outcome = 'ok' | 'cancelled' | 'error' | 'fatal';
 
-/**
- * A Session from `start`. Multipliers of another constraint count (a
- * via-point added since) are refused by the crate; a warm start is only a
- * guess, so the trajectory is then used without them.
- */
-function warmSession(problem: string, solver: Solver, start: WarmStart): Session {
-  try {
-    return Session.from_guess(problem, solver, '', start.xs, start.us, start.multipliers);
-  } catch (e) {
-    if (start.multipliers === null || fieldErrorOf(e)?.field.startsWith('multipliers') !== true) throw e;
-    return Session.from_guess(problem, solver, '', start.xs, start.us, null);
-  }
-}
-
 /** Posts an exception of `solver`'s run: readable if it is a JsError, fatal if a crash. */
 function fail(id: number, solver: Solver, e: unknown): Outcome {
   const crash = worker.crash(e);
@@ -73,7 +59,9 @@ function fail(id: number, solver: Solver, e: unknown): Outcome {
 async function runOne(id: number, problem: string, solver: Solver, start: WarmStart | undefined): Promise<Outcome> {
   let session: Session;
   try {
-    session = start ? warmSession(problem, solver, start) : new Session(problem, solver, '');
+    session = start
+      ? Session.from_guess(problem, solver, '', start.xs, start.us, start.multipliers)
+      : new Session(problem, solver, '');
   } catch (e) {
     return fail(id, solver, e);
   }

@@ -293,9 +293,8 @@ mod cli {
                         let name = path.display();
                         let text = std::fs::read_to_string(path)
                             .map_err(|e| format!("--init {name}: cannot read: {e}"))?;
-                        let (traj, m) = export::read_json(&text, &ocp)
-                            .map_err(|e| format!("--init {name}: {}: {}", e.field, e.message))?;
-                        (traj, m)
+                        export::read_json(&text, &ocp)
+                            .map_err(|e| format!("--init {name}: {}: {}", e.field, e.message))?
                     }
                     None => (pd_guess(&ocp, ocp.pd), None),
                 };
