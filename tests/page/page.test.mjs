@@ -1,97 +1,18 @@
-// Page tests: the built static page (web/dist, built beforehand by
-// `npm run build --prefix web`) served by web/serve.mjs on a free port and
-// driven in Debian's Chromium (/usr/bin/chromium) through playwright-core.
-// Never downloads a browser. Screenshots and metrics go to tests/artifacts/.
+// Page tests of the full page (index.html) in Chromium; the browser and the
+// static server come from harness.mjs.
 //
 //   npm test --prefix tests/page
 //   CHROMIUM=/path/to/chrome npm test --prefix tests/page   (another browser binary)
 
-import { after, before, describe, test } from 'node:test';
+import { before, describe, test } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawn } from 'node:child_process';
-import { mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync, appendFileSync, existsSync } from 'node:fs';
-import { tmpdir } from 'node:os';
-import { dirname, join } from 'node:path';
-import { fileURLToPath } from 'node:url';
+import { readFileSync, writeFileSync } from 'node:fs';
+import { join } from 'node:path';
 import { gzipSync } from 'node:zlib';
-import { chromium } from 'playwright-core';
+import { artifacts, browser, dist, finished, lastSolve, metric, open, SOLVE_TIMEOUT } from './harness.mjs';
 
-const here = dirname(fileURLToPath(import.meta.url));
-const root = join(here, '..', '..');
-const dist = join(root, 'web', 'dist');
-const artifacts = join(root, 'tests', 'artifacts');
-const SOLVE_TIMEOUT = 90_000;
-
-let server;
-let base;
-let context;
-let profile;
-
-function metric(line) {
-  console.log(`PAGE-METRIC ${line}`);
-  appendFileSync(join(artifacts, 'metrics.txt'), `${line}\n`);
-}
-
-before(async () => {
-  assert.ok(existsSync(join(dist, 'index.html')), 'web/dist is missing: run `npm run build --prefix web` first');
-  mkdirSync(artifacts, { recursive: true });
-  writeFileSync(join(artifacts, 'metrics.txt'), '');
-  server = spawn(process.execPath, [join(root, 'web', 'serve.mjs')], { env: { ...process.env, PORT: '0' }, stdio: ['ignore', 'pipe', 'inherit'] });
-  base = await new Promise((resolve, reject) => {
-    let out = '';
-    server.stdout.on('data', (d) => {
-      out += d;
-      const m = out.match(/http:\/\/127\.0\.0\.1:\d+\//);
-      if (m) resolve(m[0]);
-    });
-    server.on('exit', (code) => reject(new Error(`static server exited (${code})`)));
-  });
-  profile = mkdtempSync(join(tmpdir(), 'spacetime-chromium-'));
-  context = await chromium.launchPersistentContext(profile, {
-    executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
-    headless: true,
-    args: [
-      '--headless=new', '--no-sandbox', '--disable-gpu', '--disable-dev-shm-usage', '--disable-background-networking',
-      '--disable-component-update', '--disable-sync', '--no-first-run',
-    ],
-    viewport: { width: 1400, height: 1000 },
-    deviceScaleFactor: 1,
-    acceptDownloads: true,
-  });
-});
-
-after(async () => {
-  await context?.close();
-  server?.kill();
-  if (profile) rmSync(profile, { recursive: true, force: true });
-});
-
-/** Opens the page at `query`; collects console errors and page errors. */
-async function open(query = '', opts = {}) {
-  const page = await context.newPage();
-  if (opts.viewport) await page.setViewportSize(opts.viewport);
-  const problems = [];
-  page.on('console', (m) => {
-    if (m.type() === 'error') problems.push(`console.error: ${m.text()}`);
-  });
-  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
-  await page.goto(base + query);
-  await page.waitForFunction(() => window.__spacetime?.ready === true, null, { timeout: 30_000 });
-  return { page, problems };
-}
-
-/** Waits until the solve with id ≥ `minId` has finished; returns the hooks. */
-async function finished(page, minId = 1) {
-  await page.waitForFunction((id) => window.__spacetime.solveId >= id && window.__spacetime.finished, minId, { timeout: SOLVE_TIMEOUT });
-  return page.evaluate(() => JSON.parse(JSON.stringify(window.__spacetime)));
-}
-
-/** The id of the newest solve once input has settled (at least `min`). */
-async function lastSolve(page, min) {
-  await page.waitForFunction((m) => window.__spacetime.solveId >= m, min, { timeout: 10_000 });
-  await page.waitForTimeout(150);
-  return page.evaluate(() => window.__spacetime.solveId);
-}
+// This file runs first (package.json): it starts tests/artifacts/metrics.txt afresh.
+before(() => writeFileSync(join(artifacts, 'metrics.txt'), ''));
 
 const setScrub = (page, value) =>
   page.evaluate((v) => {
@@ -188,7 +109,7 @@ describe('page', () => {
     // A joint handle, dragged by touch (pointerType "touch") through CDP.
     const j = await page.evaluate(() => window.__spacetime.handle(0));
     assert.ok(j, 'no joint handle');
-    const cdp = await context.newCDPSession(page);
+    const cdp = await browser.context.newCDPSession(page);
     const touch = (type, x, y) => cdp.send('Input.dispatchTouchEvent', { type, touchPoints: type === 'touchEnd' ? [] : [{ x, y }] });
     await touch('touchStart', j.x, j.y);
     for (let i = 1; i <= 6; i++) await touch('touchMove', j.x + 4 * i, j.y + 6 * i);
@@ -266,7 +187,7 @@ describe('page', () => {
     const href = page.url();
     assert.match(href, /N=150/);
     assert.match(href, /int=rk4/);
-    const b = await open(href.slice(base.length));
+    const b = await open(href.slice(browser.base.length));
     const hb = await finished(b.page);
     assert.equal(hb.problem, a.problem, 'the URL did not reproduce the problem');
     assert.equal(hb.status, 'converged');
@@ -478,10 +399,10 @@ describe('page', () => {
     const live = readFileSync(join(dist, 'spacetime_live_bg.wasm'));
     metric(`live_wasm_bytes=${live.length}`);
     metric(`live_wasm_gzip_bytes=${gzipSync(live, { level: 9 }).length}`);
-    const page = await context.newPage();
+    const page = await browser.context.newPage();
     const fetched = [];
     page.on('request', (r) => fetched.push(new URL(r.url()).pathname));
-    await page.goto(base);
+    await page.goto(browser.base);
     await page.waitForFunction(() => window.__spacetime?.ready === true, null, { timeout: 30_000 });
     await finished(page);
     assert.ok(fetched.includes('/spacetime_bg.wasm'), `requests: ${fetched.join(' ')}`);
