@@ -395,3 +395,63 @@ fn init_warm_starts_from_an_out_file() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("--multistart"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `--multistart K --json` lists every start with the fingerprints of its
+/// start and answer; the best is the lowest converged J among them, and its
+/// figures are the top-level ones. Start k does not depend on K.
+#[test]
+fn multistart_json_lists_every_start_with_fingerprints() {
+    let run = |k: &str| {
+        let o = spacetime(&[
+            "solve",
+            "--task",
+            "seed",
+            "--solver",
+            "sqp",
+            "--multistart",
+            k,
+            "--json",
+        ]);
+        assert!(o.status.success(), "{o:?}");
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let v = run("5");
+    let starts = v["starts"].as_array().unwrap();
+    assert_eq!(starts.len(), 5);
+    let hex = |s: &serde_json::Value| {
+        let s = s.as_str().unwrap();
+        s.len() == 16 && s.bytes().all(|b| b.is_ascii_hexdigit())
+    };
+    for s in starts {
+        assert!(
+            hex(&s["start_fingerprint"]) && hex(&s["answer_fingerprint"]),
+            "{s}"
+        );
+    }
+    let distinct: std::collections::HashSet<_> = starts
+        .iter()
+        .map(|s| s["start_fingerprint"].as_str().unwrap())
+        .collect();
+    assert_eq!(distinct.len(), 5, "every start is another guess");
+    let best = v["best"].as_u64().unwrap() as usize;
+    let lowest = starts
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s["status"].as_str().unwrap().starts_with("converged"))
+        .min_by(|a, b| {
+            a.1["cost"]
+                .as_f64()
+                .unwrap()
+                .total_cmp(&b.1["cost"].as_f64().unwrap())
+        })
+        .unwrap()
+        .0;
+    assert_eq!(best, lowest);
+    assert_eq!(v["cost"], starts[best]["cost"]);
+    let fewer = run("2");
+    assert_eq!(fewer["starts"][1], {
+        let mut s = starts[1].clone();
+        s["solve_ms"] = fewer["starts"][1]["solve_ms"].clone();
+        s
+    });
+}

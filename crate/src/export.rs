@@ -20,6 +20,22 @@ fn check_dt(dt: f64) -> Result<(), FieldError> {
     }
 }
 
+/// A trajectory's fingerprint: FNV-1a (64 bit) over the little-endian bytes
+/// of every state, then every control, as 16 hex digits. Two runs with
+/// equal fingerprints computed the same bits, so a page or a script can
+/// check a solve against the CLI's without carrying the whole trajectory.
+pub fn fingerprint(traj: &Trajectory) -> String {
+    const OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+    const PRIME: u64 = 0x0000_0100_0000_01b3;
+    let h = traj
+        .xs
+        .iter()
+        .chain(&traj.us)
+        .flat_map(|v| v.to_le_bytes())
+        .fold(OFFSET, |h, b| (h ^ u64::from(b)).wrapping_mul(PRIME));
+    format!("{h:016x}")
+}
+
 /// CSV with header `t,q1..qn,qd1..qdn,u1..un`; the last row (t = T) has no torque.
 pub fn csv(traj: &Trajectory, dt: f64) -> Result<String, FieldError> {
     check_dt(dt)?;
@@ -176,6 +192,30 @@ mod tests {
         let j: serde_json::Value = serde_json::from_str(&json(&t, 0.5, None).unwrap()).unwrap();
         assert_eq!(j["u"].as_array().unwrap().len(), 3);
         assert_eq!(j["q"].as_array().unwrap().len(), 4);
+    }
+
+    #[test]
+    fn the_fingerprint_is_fnv1a_and_sees_the_last_bit() {
+        // FNV-1a of no bytes is its offset basis.
+        assert_eq!(fingerprint(&Trajectory::zeros(0, 0, 0)), "cbf29ce484222325");
+        // The bytes of 1.0 (00 … 00 f0 3f), one state of one entry, no control.
+        let mut one = Trajectory::zeros(1, 0, 0);
+        one.xs = vec![1.0];
+        let want = [0u8, 0, 0, 0, 0, 0, 0xf0, 0x3f]
+            .iter()
+            .fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+                (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
+            });
+        assert_eq!(fingerprint(&one), format!("{want:016x}"));
+        let mut t = Trajectory::zeros(2, 1, 3);
+        t.us = vec![1.0, 2.0, 3.0];
+        let a = fingerprint(&t);
+        t.us[2] = f64::from_bits(3.0f64.to_bits() + 1);
+        assert_ne!(fingerprint(&t), a);
+        // A state and a control swapped differ too: states come first.
+        let mut u = Trajectory::zeros(2, 1, 3);
+        u.xs[0] = 1.0;
+        assert_ne!(fingerprint(&u), fingerprint(&Trajectory::zeros(2, 1, 3)));
     }
 
     #[test]

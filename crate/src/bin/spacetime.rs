@@ -39,7 +39,7 @@ mod cli {
     use spacetime::export;
     use spacetime::presets::{catalogue, preset, PRESETS};
     use spacetime::problem::{Ocp, Problem};
-    use spacetime::solver::multistart::multistart;
+    use spacetime::solver::multistart::{multistart, start_guess, DEFAULT_AMPLITUDE};
     use spacetime::solver::pd::{check_guess, pd_guess};
     use spacetime::solver::{
         solve_warm, IterationReport, Settings, SolveResult, SolverKind, Status,
@@ -319,10 +319,30 @@ mod cli {
                 let several = kinds.len() > 1;
                 let mut last = None;
                 for kind in kinds {
+                    // With --multistart, --json adds each start's summary and
+                    // the fingerprints of its start and answer (the page's
+                    // search checks its bits against these).
+                    let mut each_start = None;
                     let result = if let Some(k) = starts {
                         let ms = multistart(&ocp, kind, &settings, k)
                             .map_err(|e| format!("--multistart: {e}"))?;
-                        if !p.json {
+                        if p.json {
+                            let list: Vec<serde_json::Value> = ms
+                                .results
+                                .iter()
+                                .enumerate()
+                                .map(|(i, r)| {
+                                    let start = start_guess(&ocp, i, DEFAULT_AMPLITUDE);
+                                    let mut v = serde_json::to_value(&r.summary)
+                                        .expect("a summary is plain data");
+                                    v["start_fingerprint"] = export::fingerprint(&start).into();
+                                    v["answer_fingerprint"] =
+                                        export::fingerprint(&r.trajectory).into();
+                                    v
+                                })
+                                .collect();
+                            each_start = Some(json!({ "best": ms.best, "starts": list }));
+                        } else {
                             for (i, r) in ms.results.iter().enumerate() {
                                 out!("start {i:>3}: {:<16} J = {:.6e}  iterations {}  terminal error {:.2e}", r.status.name(), r.cost, r.iterations, r.terminal_error);
                             }
@@ -355,7 +375,12 @@ mod cli {
                         };
                         solve_warm(kind, &ocp, &start.0, start.1.clone(), &settings, &mut obs)
                     };
-                    let s = summary(&task, &ocp, &result);
+                    let mut s = summary(&task, &ocp, &result);
+                    if let (Some(v), Some(serde_json::Value::Object(extra))) =
+                        (s.as_object_mut(), each_start)
+                    {
+                        v.extend(extra);
+                    }
                     if p.json {
                         out!("{s}");
                     } else {
