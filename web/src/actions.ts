@@ -7,6 +7,9 @@
 import type { ControlsHost } from './controls';
 import type { EnginePlay } from './engine_play';
 import type { LiveMode } from './live';
+import { Search } from './search';
+import type { SearchPool } from './search_pool';
+import type { SearchHost } from './search_panel';
 import type { Mode } from './player';
 import { normalise, problemJson } from './problem';
 import type { SolverClient } from './solver_client';
@@ -15,7 +18,9 @@ import type { WarmStart } from './protocol';
 import type { FieldError, Preset, Problem, Solver, SolverChoice } from './types';
 import { toSearch, type FieldKey } from './url';
 
-export class Actions implements ControlsHost {
+export class Actions implements ControlsHost, SearchHost {
+  private searches = 0;
+
   constructor(
     private readonly page: Page,
     private readonly solver: SolverClient,
@@ -24,6 +29,7 @@ export class Actions implements ControlsHost {
     private readonly presets: Preset[],
     /** The wasm validator: an error message, or null. */
     private readonly validate: (p: Problem) => FieldError | null,
+    private readonly pool: SearchPool | null = null,
   ) {}
 
   /**
@@ -59,6 +65,8 @@ export class Actions implements ControlsHost {
     if (err !== null) return err.message;
     this.page.setProblem(normalise(p));
     this.writeUrl();
+    // A search belongs to its problem: the rest of its starts would be wasted.
+    this.stopSearch();
     // Live mode steers the engine instead; leaving it solves what changed.
     if (this.live.active) this.live.update(this.page.settings.problem);
     else this.solve(mode, drag && this.page.dragStart === 'answer');
@@ -68,6 +76,43 @@ export class Actions implements ControlsHost {
   /** A fresh solve from the PD guess (a warm-started answer may be another local optimum). */
   restartFromPd(): void {
     if (!this.live.active) this.solve('tour');
+  }
+
+  /** Searches `k` starts of the problem now set with the focused solver, on `workers` workers. */
+  search(k: number, workers: number): void {
+    if (!this.pool) return;
+    const page = this.page;
+    const s = new Search(++this.searches, problemJson(page.settings.problem), page.focus, k, workers);
+    page.setSearch(s);
+    this.pool.run(s);
+  }
+
+  stopSearch(): void {
+    this.pool?.cancel();
+    this.page.invalidate('search');
+  }
+
+  /**
+   * Shows the optimum that start `k` of the current search reached: the
+   * page's worker solves again from that start, to the same bits, so that
+   * its iterations play and plot like any solve's.
+   */
+  showStart(k: number): void {
+    const page = this.page;
+    const s = page.currentSearch();
+    const start = s?.starts.get(k);
+    if (!s || !start || this.live.active) return;
+    if (page.settings.solver !== s.solver) {
+      page.setSolver(s.solver);
+      this.writeUrl();
+    }
+    s.shown = k;
+    // Start 0 is the PD guess itself.
+    const starts = k === 0 ? {} : { [s.solver]: start };
+    const id = this.solver.solve(s.problem, [s.solver], starts);
+    page.startSolve(id, [s.solver], s.problem, 'tour', Object.keys(starts) as Solver[], `start ${k} of the search`);
+    page.invalidate('search');
+    this.enginePlay.clear();
   }
 
   setDragStart(start: 'answer' | 'pd'): void {

@@ -23,6 +23,8 @@ export interface TrailEntry {
   nx: number;
   alpha: number;
   colour: string;
+  /** Line width, px (default 1.5). */
+  width?: number;
 }
 
 export type Handle = { kind: 'ee' } | { kind: 'joint'; link: number } | { kind: 'via'; index: number };
@@ -177,7 +179,7 @@ export class ArmView {
     this.label(endEffector(s.chain, s.goal), 'goal', GOAL);
 
     // Trail of earlier iterations, then the shown paths.
-    for (const t of s.trail) this.path(t.xs, t.nx, s.chain, t.colour, t.alpha, 1.5);
+    for (const t of s.trail) this.path(t.xs, t.nx, s.chain, t.colour, t.alpha, t.width ?? 1.5);
     for (const a of s.arms) this.path(a.xs, a.nx, s.chain, a.colour, 0.9, 2.25);
 
     // Via-points.

@@ -1,8 +1,9 @@
-// Wiring: loads the wasm package (presets, validation, inverse kinematics and
-// export on the page), reads the page state from the URL, and connects the
-// state to its views, the solver and engine workers to the state, and the
-// form, the canvas, the transport and the keyboard to the actions. The
-// engine worker (live mode, "play in the engine") starts only on first use.
+// Wiring: loads the wasm package (presets, validation, inverse kinematics,
+// search starts and export on the page), reads the page state from the URL,
+// and connects the state to its views, the solver and engine workers and the
+// search pool to the state, and the form, the canvas, the transport and the
+// keyboard to the actions. The engine worker (live mode, "play in the
+// engine") and the search pool start only on first use.
 
 import init, * as wasm from '../pkg/spacetime.js';
 import { Actions } from './actions';
@@ -16,6 +17,8 @@ import { LiveMode } from './live';
 import { CanvasPointer } from './pointer';
 import { normalise, problemJson } from './problem';
 import { drawArm } from './scene';
+import { SearchPanel } from './search_panel';
+import { SearchPool } from './search_pool';
 import { connectSharing } from './sharing';
 import { SolvePlots } from './solve_plots';
 import { SolverClient } from './solver_client';
@@ -70,7 +73,14 @@ async function main(): Promise<void> {
   );
   const live = new LiveMode(engine);
   const enginePlay = new EnginePlay(engine, el('engine-result'));
-  const actions = new Actions(page, solver, live, enginePlay, presets, validate);
+  const pool = new SearchPool(
+    (problem, k) => {
+      const g = wasm.multistart_guess(problem, k);
+      return { xs: Float64Array.from(g.xs), us: Float64Array.from(g.us), multipliers: null };
+    },
+    (s) => page.setSearch(s),
+  );
+  const actions = new Actions(page, solver, live, enginePlay, presets, validate, pool);
 
   // ---- views --------------------------------------------------------------
   const canvas = el<HTMLCanvasElement>('arm');
@@ -78,6 +88,7 @@ async function main(): Promise<void> {
   const controls = new Controls(actions, presets);
   const status = new StatusLine();
   const plots = new SolvePlots();
+  const search = new SearchPanel(actions);
   const transport = new Transport(page, () => actions.replay());
   const notice = el('notice');
   page.show('form', () => controls.render(page.settings, page.focus));
@@ -92,6 +103,7 @@ async function main(): Promise<void> {
     if (!live.active) transport.render();
   });
   page.show('plots', () => plots.render(page));
+  page.show('search', () => search.render(page));
   controls.showErrors(parsed.errors);
   page.setNotice(parsed.errors.map((e) => e.message));
 
@@ -109,7 +121,7 @@ async function main(): Promise<void> {
     if (e.key === 'Escape' && page.solving()) actions.cancel();
   });
 
-  exposeTestHooks({ page, version, canvas, view, solver, engine, live, enginePlay });
+  exposeTestHooks({ page, version, canvas, view, solver, engine, live, enginePlay, actions, pool });
   page.ready = true;
   actions.solve('tour');
   page.invalidate();

@@ -18,6 +18,12 @@ export interface WarmStart {
 export type ToSolver =
   /** `starts`: each solver's warm start; a solver without one starts from the PD guess. */
   | { type: 'solve'; id: number; problem: string; solvers: Solver[]; starts: Partial<Record<Solver, WarmStart>> }
+  /**
+   * Start `k` of search `id`: `solver` from `start` (the crate's
+   * multistart_guess), run to its end without reporting iterations, replied
+   * to by 'searched'. A 'cancel' of `id` stops it without a reply.
+   */
+  | { type: 'search'; id: number; k: number; problem: string; solver: Solver; start: WarmStart }
   | { type: 'cancel'; id: number }
   /** Test hook: the worker calls the wasm `panic_for_test(message)`. */
   | { type: 'panic-for-test'; message: string };
@@ -46,6 +52,8 @@ export type FromSolver =
    */
   | { type: 'cancelled'; id: number; solver: Solver | null; result: SolveResult | null; multipliers: Multipliers | null }
   | { type: 'finished'; id: number }
+  /** Start `k` of search `id` ended with `result` at states `xs` and controls `us`. */
+  | { type: 'searched'; id: number; k: number; result: SolveResult; xs: Float64Array; us: Float64Array }
   | { type: 'error'; id: number; solver: Solver | null; message: string; fatal: boolean };
 
 // The engine worker (live mode and "play in the engine").

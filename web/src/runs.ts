@@ -45,11 +45,15 @@ export class RunSet {
   /** The solve was cancelled: the runs not yet started never will be. */
   cancelled = false;
 
-  constructor(id: number, solvers: Solver[], problem: string, warm: Iterable<Solver> = []) {
+  /** What the warm solvers started from, as the iteration label names it. */
+  readonly startName: string;
+
+  constructor(id: number, solvers: Solver[], problem: string, warm: Iterable<Solver> = [], startName = 'warm start') {
     this.id = id;
     this.solvers = solvers;
     this.problem = problem;
     this.warm = new Set(warm);
+    this.startName = startName;
   }
 
   /**

@@ -1,7 +1,8 @@
 // What the arm canvas shows, built from the page state: the shown iterate of
 // every run at the player's time (one arm, or one per solver overlaid), a
-// fading trail of earlier iterations, the engine's playbacks of the focused
-// run, and a banner when the focused run failed. Live mode shows the world
+// fading trail of earlier iterations, every answer of a search of this
+// problem (faint, its best optimum highlighted), the engine's playbacks of
+// the focused run, and a banner when the focused run failed. Live mode shows the world
 // instead.
 
 import type { ArmView, Scene, TrailEntry } from './draw';
@@ -9,7 +10,7 @@ import type { EnginePlay } from './engine_play';
 import type { LiveMode } from './live';
 import { iterateAt } from './runs';
 import type { Page } from './state';
-import { isConverged, reasonOf, SOLVER_COLOUR, SOLVER_LABEL } from './types';
+import { isConverged, reasonOf, SEARCH_BEST, SEARCH_FAINT, SOLVER_COLOUR, SOLVER_LABEL } from './types';
 
 export function drawArm(view: ArmView, page: Page, live: LiveMode, enginePlay: EnginePlay): void {
   const p = page.settings.problem;
@@ -34,6 +35,7 @@ export function drawArm(view: ArmView, page: Page, live: LiveMode, enginePlay: E
       earlier.forEach((x, i) => trail.push({ xs: x.xs, nx: r.nx, alpha: 0.12 + (0.45 * (i + 1)) / earlier.length, colour: '#64748b' }));
     }
   }
+  trail.unshift(...searchPaths(page));
   const fr = page.focusRun();
   if (fr && runs) arms.push(...enginePlay.arms(`${runs.id}/${fr.solver}`, t / fr.dt));
   let banner: string | null = null;
@@ -42,4 +44,19 @@ export function drawArm(view: ArmView, page: Page, live: LiveMode, enginePlay: E
     banner = `${SOLVER_LABEL[fr.solver]} ${fr.result.status}${reasonOf(fr.result) ? `: ${reasonOf(fr.result)}` : ''} (showing its last iterate)`;
   }
   view.draw({ chain: p.chain, start: p.start, goal: p.goal, via: p.via_points, dt: p.horizon / p.steps, arms, trail, editable: !page.settings.embed, banner, ...pointer });
+}
+
+/** Each ended start of the current search, faint, and the starts that reached its best optimum, bold. */
+function searchPaths(page: Page): TrailEntry[] {
+  const s = page.currentSearch();
+  if (!s) return [];
+  const best = new Set(s.optima()[0]?.starts ?? []);
+  const nx = 2 * page.settings.problem.chain.links.length;
+  const out: TrailEntry[] = [];
+  for (const a of s.answers.values()) {
+    if (a.xs.length === 0) continue;
+    if (best.has(a.k)) out.push({ xs: a.xs, nx, alpha: 0.85, colour: SEARCH_BEST, width: 3 });
+    else out.unshift({ xs: a.xs, nx, alpha: 0.2, colour: SEARCH_FAINT, width: 1.25 });
+  }
+  return out;
 }

@@ -1,13 +1,17 @@
-// The solver worker: owns the wasm Session. For each 'solve' it runs the
-// requested solvers one after another, each from its warm start if the page
-// sent one (else from the PD guess), one iteration at a time, and posts
-// every iteration's report with its states and controls as transferable
-// Float64Arrays. Between iterations it yields to the event loop (a
-// MessageChannel round trip), so a newer 'solve' or a 'cancel' arriving
-// mid-solve stops the old one at the next iteration boundary, which replies
-// 'cancelled' with the figures of its newest iterate. A panic is
-// posted as a fatal error carrying the panic message; 'panic-for-test'
-// panics on purpose, so that the page tests can prove that path.
+// The solver worker: owns the wasm Session. The page's solver worker and
+// every worker of the multi-start search pool run this module.
+//
+// For each 'solve' it runs the requested solvers one after another, each
+// from its warm start if the page sent one (else from the PD guess), one
+// iteration at a time, and posts every iteration's report with its states
+// and controls as transferable Float64Arrays. Between iterations it yields
+// to the event loop (a MessageChannel round trip), so a newer 'solve' or a
+// 'cancel' arriving mid-solve stops the old one at the next iteration
+// boundary, which replies 'cancelled' with the figures of its newest
+// iterate. A 'search' runs one start to its end and posts only its answer,
+// yielding now and then so that a 'cancel' still stops it. A panic is posted
+// as a fatal error carrying the panic message; 'panic-for-test' panics on
+// purpose, so that the page tests can prove that path.
 
 import init, { panic_for_test, Session, version } from '../pkg/spacetime.js';
 import type { FromSolver, ToSolver, WarmStart } from './protocol';
@@ -26,6 +30,9 @@ const worker = serveWasm<ToSolver, FromSolver>({
       case 'solve':
         active = m.id;
         return solve(m.id, m.problem, m.solvers, m.starts);
+      case 'search':
+        active = m.id;
+        return search(m);
       case 'cancel':
         if (active === m.id) active = -1;
         return;
@@ -106,4 +113,37 @@ async function solve(id: number, problem: string, solvers: Solver[], starts: Par
     if (outcome === 'cancelled' || outcome === 'fatal') return;
   }
   if (active === id) worker.post({ type: 'finished', id });
+}
+
+/** Longest a search start runs between yields to the event loop, ms: a 'cancel' waits at most this. */
+const SEARCH_SLICE_MS = 25;
+
+async function search(m: Extract<ToSolver, { type: 'search' }>): Promise<void> {
+  let session: Session;
+  try {
+    session = Session.from_guess(m.problem, m.solver, '', m.start.xs, m.start.us, null);
+  } catch (e) {
+    fail(m.id, m.solver, e);
+    return;
+  }
+  try {
+    let slice = performance.now();
+    while (session.step()) {
+      if (performance.now() - slice < SEARCH_SLICE_MS) continue;
+      await yieldToEvents();
+      if (active !== m.id) return;
+      slice = performance.now();
+    }
+    const xs = session.states();
+    const us = session.controls();
+    worker.post({ type: 'searched', id: m.id, k: m.k, result: session.result(), xs, us }, [xs.buffer, us.buffer]);
+  } catch (e) {
+    fail(m.id, m.solver, e);
+  } finally {
+    try {
+      session.free();
+    } catch {
+      // after a panic the instance may be unusable; the pool replaces this worker
+    }
+  }
 }

@@ -13,13 +13,14 @@ import type { Handle } from './draw';
 import { Player, type Mode } from './player';
 import type { FromSolver } from './protocol';
 import { RunSet, type Run } from './runs';
+import type { Search } from './search';
 import { problemJson } from './problem';
 import { isConverged, SOLVERS, type Problem, type Solver, type SolverChoice } from './types';
 import type { PageState } from './url';
 
-export type View = 'form' | 'status' | 'notice' | 'arm' | 'plots';
+export type View = 'form' | 'status' | 'notice' | 'search' | 'arm' | 'plots';
 
-const VIEWS: readonly View[] = ['form', 'status', 'notice', 'arm', 'plots'];
+const VIEWS: readonly View[] = ['form', 'status', 'notice', 'search', 'arm', 'plots'];
 const CANVASES: ReadonlySet<View> = new Set<View>(['arm', 'plots']);
 
 export class Page {
@@ -31,6 +32,8 @@ export class Page {
   dragStart: 'answer' | 'pd' = 'answer';
   /** The newest solve: what the worker sent for it. */
   runs: RunSet | null = null;
+  /** The newest multi-start search, of this problem or an earlier one. */
+  search: Search | null = null;
   readonly player = new Player();
   /** The goal or via-point handle under the pointer, and the one being dragged. */
   hover: Handle | null = null;
@@ -129,9 +132,13 @@ export class Page {
 
   // ---- the solve ----------------------------------------------------------
 
-  /** A new solve `id` of `problem` (JSON) by `solvers` started, `warm` of them from a warm start; shown from the start of `mode`. */
-  startSolve(id: number, solvers: Solver[], problem: string, mode: Mode, warm: Solver[] = []): void {
-    this.runs = new RunSet(id, solvers, problem, warm);
+  /**
+   * A new solve `id` of `problem` (JSON) by `solvers` started, `warm` of
+   * them from `startName` (a warm start, a start of the search) rather than
+   * the PD guess; shown from the start of `mode`.
+   */
+  startSolve(id: number, solvers: Solver[], problem: string, mode: Mode, warm: Solver[] = [], startName = 'warm start'): void {
+    this.runs = new RunSet(id, solvers, problem, warm, startName);
     this.player.reset(mode);
     this.solveCount++;
     this.invalidate('arm', 'plots', 'status');
@@ -148,6 +155,18 @@ export class Page {
     }
     if (this.player.mode === 'follow') this.player.k = runs.maxIteration();
     this.invalidate('arm', 'plots', 'status');
+  }
+
+  /** A multi-start search started, or one of its starts ended. */
+  setSearch(s: Search): void {
+    this.search = s;
+    this.invalidate('search', 'arm');
+  }
+
+  /** The newest search if it searched the problem now set, else null. */
+  currentSearch(): Search | null {
+    const s = this.search;
+    return s && s.problem === problemJson(this.settings.problem) ? s : null;
   }
 
   /** The solver worker died without a reply: the current solve will not go on. */

@@ -3,10 +3,12 @@
 // disagree with what the page shows; the functions compute client
 // coordinates for synthetic pointers, and one makes the solver panic.
 
+import type { Actions } from './actions';
 import type { ArmView } from './draw';
 import type { Engine } from './engine';
 import type { EnginePlay, EngineReport } from './engine_play';
 import type { LiveMode, LiveReport } from './live';
+import type { SearchPool } from './search_pool';
 import type { SolverClient } from './solver_client';
 import type { Page } from './state';
 import type { SolverChoice } from './types';
@@ -56,6 +58,31 @@ export interface TestHooks {
   readonly engineRestarts: number;
   /** Client coordinates of link `i`'s centre of mass in live mode, for pointer tests. */
   liveCom(link: number): { x: number; y: number } | null;
+  /** The newest multi-start search (null before any), as the panel shows it. */
+  readonly search: SearchReport | null;
+  /** Searches `k` starts on `workers` workers, as the panel's button does with its own count. */
+  searchStarts(k: number, workers: number): void;
+  /** Start `k` of the newest search: its guess and its answer, as plain arrays (null if it has not ended). */
+  searchTrajectories(k: number): { start: { xs: number[]; us: number[] }; answer: { xs: number[]; us: number[] } } | null;
+}
+
+export interface SearchReport {
+  id: number;
+  k: number;
+  workers: number;
+  /** Workers the pool has ever started. */
+  poolSize: number;
+  solver: string;
+  /** Whether it searched the problem now set. */
+  current: boolean;
+  finished: boolean;
+  cancelled: boolean;
+  /** From the request to the last start's end, ms (null while running). */
+  wallMs: number | null;
+  answers: { k: number; status: string; cost: number | null; iterations: number | null; terminal_error: number | null; error: string | null }[];
+  optima: { cost: number; starts: number[] }[];
+  unconverged: number[];
+  shown: number | null;
 }
 
 /** What a page that could not start exposes. */
@@ -79,6 +106,8 @@ export interface HookSources {
   engine: Engine;
   live: LiveMode;
   enginePlay: EnginePlay;
+  actions: Actions;
+  pool: SearchPool;
 }
 
 export function exposeTestHooks(s: HookSources): void {
@@ -162,6 +191,41 @@ export function exposeTestHooks(s: HookSources): void {
     liveCom: (link) => {
       const c = live.comOf(link);
       return c ? client(view.toScreen(c)) : null;
+    },
+    get search() {
+      const r = page.search;
+      if (!r) return null;
+      return {
+        id: r.id,
+        k: r.k,
+        workers: r.workers,
+        poolSize: s.pool.size,
+        solver: r.solver,
+        current: page.currentSearch() === r,
+        finished: r.finished(),
+        cancelled: r.cancelled,
+        wallMs: r.finishedAt === null ? null : r.finishedAt - r.startedAt,
+        answers: [...r.answers.values()]
+          .sort((a, b) => a.k - b.k)
+          .map((a) => ({
+            k: a.k,
+            status: a.result?.status ?? 'error',
+            cost: a.result?.cost ?? null,
+            iterations: a.result?.iterations ?? null,
+            terminal_error: a.result?.terminal_error ?? null,
+            error: a.error,
+          })),
+        optima: r.optima(),
+        unconverged: r.unconverged(),
+        shown: r.shown,
+      };
+    },
+    searchStarts: (k, workers) => s.actions.search(k, workers),
+    searchTrajectories: (k) => {
+      const start = page.search?.starts.get(k);
+      const answer = page.search?.answers.get(k);
+      if (!start || !answer) return null;
+      return { start: { xs: [...start.xs], us: [...start.us] }, answer: { xs: [...answer.xs], us: [...answer.us] } };
     },
   };
   window.__spacetime = hooks;

@@ -57,7 +57,7 @@ export class Transport {
     this.scrub.value = String(Math.round((t / T) * 1000));
     this.timeLabel.textContent = `t = ${t.toFixed(2)} s`;
     const maxK = runs?.maxIteration() ?? 0;
-    const start = runs && runs.warm.has(page.focus) ? 'warm start' : 'PD guess';
+    const start = runs && runs.warm.has(page.focus) ? runs.startName : 'PD guess';
     this.iterLabel.textContent = runs && runs.list().some((r) => r.iterates.length) ? `iteration ${k} / ${maxK}${k === 0 ? ` (${start})` : ''}` : 'iteration –';
     this.play.textContent = page.player.playing ? '❚❚' : '▶';
   }

@@ -58,6 +58,10 @@ export const SOLVER_COLOUR: Record<Solver, string> = {
   sqp: '#059669',
 };
 
+/** A search's answers on the arm canvas: every start's, and its best optimum's. */
+export const SEARCH_FAINT = '#7c3aed';
+export const SEARCH_BEST = '#e11d48';
+
 /** Session.result(): the current iterate's figures and the solve status. */
 export type SolveResult = Summary;
 export type Status = Summary['status'];

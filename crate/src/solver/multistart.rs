@@ -54,7 +54,9 @@ fn pose_offset(ocp: &Ocp, rng: &mut ChaCha8Rng, amplitude: f64) -> (Vec<f64>, us
     let offset = (0..n)
         .map(|_| amplitude * std::f64::consts::PI * rng.gen_range(-1.0..=1.0))
         .collect();
-    let switch = rng.gen_range(ocp.steps / 4..=3 * ocp.steps / 4);
+    // Drawn as u64: a usize draw takes other bits of the stream where usize
+    // is 32 bits (wasm32), and start k must be the same bits everywhere.
+    let switch = rng.gen_range(ocp.steps as u64 / 4..=3 * ocp.steps as u64 / 4) as usize;
     (offset, switch)
 }
 
