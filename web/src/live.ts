@@ -346,9 +346,9 @@ export class LiveMode {
     const x0 = this.status.ticks - y.length;
     const x = Float64Array.from(y, (_, i) => x0 + i);
     this.plot.draw({
-      series: [{ x, y, colour: LIVE_ARM, width: 1.5 }],
+      series: [{ x, y, colour: LIVE_ARM, width: 1.5, label: 'per tick' }],
       hlines: [
-        { y: FRAME_BUDGET_MS, colour: '#ef4444' },
+        { y: FRAME_BUDGET_MS, colour: '#ef4444', label: '16.7 ms frame' },
         { y: 0, colour: '#cbd5e1', dash: [1, 3] },
       ],
       legend: [

@@ -109,7 +109,7 @@ async function main(): Promise<void> {
     if (e.key === 'Escape' && page.solving()) actions.cancel();
   });
 
-  exposeTestHooks({ page, version, canvas, view, solver, engine, live, enginePlay });
+  exposeTestHooks({ page, version, canvas, view, solver, engine, live, enginePlay, plots });
   page.ready = true;
   actions.solve('tour');
   page.invalidate();

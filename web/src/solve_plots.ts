@@ -1,20 +1,35 @@
 // The four plots under the canvas: J and the constraint violation per
 // iteration (every run, with the shown iteration marked), and the torques
 // u(t) and joint angles q(t) of the focused run's shown iterate (with the
-// torque limits, the goal angles and the player's time marked).
+// torque limits, the goal angles and the player's time marked). The two
+// iteration plots zoom, since a long solve's tail is flat at full width.
 
 import { el } from './dom';
-import { JOINT_COLOURS, Plot, type Series } from './plots';
+import { JOINT_COLOURS, Plot, type PlotReport, type Series } from './plots';
 import { links } from './problem';
 import { iterateAt, type Run } from './runs';
 import type { Page } from './state';
 import { SOLVER_COLOUR, SOLVER_LABEL } from './types';
 
+export type PlotName = 'cost' | 'violation' | 'u' | 'q';
+
+const atTime = (t: number) => `t = ${t.toFixed(3)} s`;
+// Two iterations is the narrowest range in which a line still has a slope.
+const ITERATION_ZOOM = { minSpan: 2 };
+
 export class SolvePlots {
-  private readonly cost = new Plot(el('plot-cost'), { title: 'Cost J (log scale)', log: true, xLabel: 'iteration' });
-  private readonly violation = new Plot(el('plot-violation'), { title: 'Constraint violation (log)', log: true, xLabel: 'iteration' });
-  private readonly u = new Plot(el('plot-u'), { title: 'Torques u(t)', xLabel: 't (s)' });
-  private readonly q = new Plot(el('plot-q'), { title: 'Joint angles q(t)', xLabel: 't (s)' });
+  private readonly cost = new Plot(el('plot-cost'), { title: 'Cost J (log scale)', log: true, xLabel: 'iteration', zoom: ITERATION_ZOOM });
+  private readonly violation = new Plot(el('plot-violation'), { title: 'Constraint violation (log)', log: true, xLabel: 'iteration', zoom: ITERATION_ZOOM });
+  private readonly u = new Plot(el('plot-u'), { title: 'Torques u(t)', xLabel: 't (s)', xText: atTime });
+  private readonly q = new Plot(el('plot-q'), { title: 'Joint angles q(t)', xLabel: 't (s)', xText: atTime });
+
+  plot(name: PlotName): Plot {
+    return this[name];
+  }
+
+  report(): Record<PlotName, PlotReport> {
+    return { cost: this.cost.report(), violation: this.violation.report(), u: this.u.report(), q: this.q.report() };
+  }
 
   render(page: Page): void {
     const runs = page.runs;
@@ -23,7 +38,7 @@ export class SolvePlots {
     const k = page.shownIteration();
     const t = page.player.t;
     const conv = (pick: (r: Run) => number[]): Series[] =>
-      list.map((r) => ({ x: r.history.iteration, y: pick(r), colour: multi ? SOLVER_COLOUR[r.solver] : '#2563eb', width: 1.75 }));
+      list.map((r) => ({ x: r.history.iteration, y: pick(r), colour: multi ? SOLVER_COLOUR[r.solver] : '#2563eb', width: 1.75, label: SOLVER_LABEL[r.solver] }));
     const legend = multi ? list.map((r) => ({ label: SOLVER_LABEL[r.solver], colour: SOLVER_COLOUR[r.solver] })) : undefined;
     this.cost.draw({ series: conv((r) => r.history.cost), marker: k, legend });
     this.violation.draw({ series: conv((r) => r.history.violation), marker: k, legend });
@@ -47,11 +62,12 @@ export class SolvePlots {
     const us: Series[] = [];
     const qs: Series[] = [];
     for (let j = 0; j < n; j++) {
-      us.push({ x: tU, y: Float64Array.from({ length: N }, (_, i) => it.us[i * fr.nu + j]), colour: JOINT_COLOURS[j] });
-      qs.push({ x: tQ, y: Float64Array.from({ length: N + 1 }, (_, i) => it.xs[i * fr.nx + j]), colour: JOINT_COLOURS[j] });
+      const label = jl[j].label;
+      us.push({ x: tU, y: Float64Array.from({ length: N }, (_, i) => it.us[i * fr.nu + j]), colour: JOINT_COLOURS[j], label });
+      qs.push({ x: tQ, y: Float64Array.from({ length: N + 1 }, (_, i) => it.xs[i * fr.nx + j]), colour: JOINT_COLOURS[j], label });
     }
     const limits = p.torque_limit ? [...new Set(p.torque_limit)].flatMap((u) => [{ y: u, colour: '#ef4444' }, { y: -u, colour: '#ef4444' }]) : [];
     this.u.draw({ series: us, hlines: limits, marker: t, xRange: [0, T], legend: jl });
-    this.q.draw({ series: qs, hlines: p.goal.slice(0, n).map((g, j) => ({ y: g, colour: JOINT_COLOURS[j], dash: [2, 4] })), marker: t, xRange: [0, T], legend: jl });
+    this.q.draw({ series: qs, hlines: p.goal.slice(0, n).map((g, j) => ({ y: g, colour: JOINT_COLOURS[j], dash: [2, 4], label: jl[j].label })), marker: t, xRange: [0, T], legend: jl });
   }
 }

@@ -7,6 +7,8 @@ import type { ArmView } from './draw';
 import type { Engine } from './engine';
 import type { EnginePlay, EngineReport } from './engine_play';
 import type { LiveMode, LiveReport } from './live';
+import type { PlotReport } from './plots';
+import type { PlotName, SolvePlots } from './solve_plots';
 import type { SolverClient } from './solver_client';
 import type { Page } from './state';
 import type { SolverChoice } from './types';
@@ -56,6 +58,13 @@ export interface TestHooks {
   readonly engineRestarts: number;
   /** Client coordinates of link `i`'s centre of mass in live mode, for pointer tests. */
   liveCom(link: number): { x: number; y: number } | null;
+  /** Each plot under the canvas: its read-out under the pointer, hidden series, drawn and full x range. */
+  readonly plots: Record<PlotName, PlotReport>;
+  /**
+   * Client coordinates on plot `name`: of data x at mid height, or of the
+   * legend entry `legend`, for pointer tests.
+   */
+  plotClient(name: PlotName, at: { x: number } | { legend: string }): { x: number; y: number } | null;
 }
 
 /** What a page that could not start exposes. */
@@ -79,10 +88,11 @@ export interface HookSources {
   engine: Engine;
   live: LiveMode;
   enginePlay: EnginePlay;
+  plots: SolvePlots;
 }
 
 export function exposeTestHooks(s: HookSources): void {
-  const { page, canvas, view, solver, engine, live, enginePlay } = s;
+  const { page, canvas, view, solver, engine, live, enginePlay, plots } = s;
   const client = (at: [number, number]) => {
     const r = canvas.getBoundingClientRect();
     return { x: r.left + at[0], y: r.top + at[1] };
@@ -162,6 +172,13 @@ export function exposeTestHooks(s: HookSources): void {
     liveCom: (link) => {
       const c = live.comOf(link);
       return c ? client(view.toScreen(c)) : null;
+    },
+    get plots() {
+      return plots.report();
+    },
+    plotClient: (name, at) => {
+      const p = plots.plot(name);
+      return 'legend' in at ? p.clientOfLegend(at.legend) : p.clientAt(at.x);
     },
   };
   window.__spacetime = hooks;
