@@ -121,7 +121,7 @@ async function main(): Promise<void> {
     if (e.key === 'Escape' && page.solving()) actions.cancel();
   });
 
-  exposeTestHooks({ page, version, canvas, view, solver, engine, live, enginePlay, actions, pool });
+  exposeTestHooks({ page, version, canvas, view, solver, engine, live, enginePlay, plots, actions, pool });
   page.ready = true;
   actions.solve('tour');
   page.invalidate();

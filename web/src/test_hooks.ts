@@ -9,6 +9,8 @@ import type { Engine } from './engine';
 import type { EnginePlay, EngineReport } from './engine_play';
 import type { LiveMode, LiveReport } from './live';
 import type { SearchPool } from './search_pool';
+import type { PlotReport } from './plots';
+import type { PlotName, SolvePlots } from './solve_plots';
 import type { SolverClient } from './solver_client';
 import type { Page } from './state';
 import type { SolverChoice } from './types';
@@ -64,6 +66,13 @@ export interface TestHooks {
   searchStarts(k: number, workers: number): void;
   /** Start `k` of the newest search: its guess and its answer, as plain arrays (null if it has not ended). */
   searchTrajectories(k: number): { start: { xs: number[]; us: number[] }; answer: { xs: number[]; us: number[] } } | null;
+  /** Each plot under the canvas: its read-out under the pointer, hidden series, drawn and full x range. */
+  readonly plots: Record<PlotName, PlotReport>;
+  /**
+   * Client coordinates on plot `name`: of data x at mid height, or of the
+   * legend entry `legend`, for pointer tests.
+   */
+  plotClient(name: PlotName, at: { x: number } | { legend: string }): { x: number; y: number } | null;
 }
 
 export interface SearchReport {
@@ -108,10 +117,11 @@ export interface HookSources {
   enginePlay: EnginePlay;
   actions: Actions;
   pool: SearchPool;
+  plots: SolvePlots;
 }
 
 export function exposeTestHooks(s: HookSources): void {
-  const { page, canvas, view, solver, engine, live, enginePlay } = s;
+  const { page, canvas, view, solver, engine, live, enginePlay, plots } = s;
   const client = (at: [number, number]) => {
     const r = canvas.getBoundingClientRect();
     return { x: r.left + at[0], y: r.top + at[1] };
@@ -226,6 +236,13 @@ export function exposeTestHooks(s: HookSources): void {
       const answer = page.search?.answers.get(k);
       if (!start || !answer) return null;
       return { start: { xs: [...start.xs], us: [...start.us] }, answer: { xs: [...answer.xs], us: [...answer.us] } };
+    },
+    get plots() {
+      return plots.report();
+    },
+    plotClient: (name, at) => {
+      const p = plots.plot(name);
+      return 'legend' in at ? p.clientOfLegend(at.legend) : p.clientAt(at.x);
     },
   };
   window.__spacetime = hooks;
