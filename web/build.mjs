@@ -1,5 +1,7 @@
-// Bundles src/main.ts, src/solver_worker.ts and src/live_worker.ts with esbuild into
-// dist/, and copies index.html, style.css and the two wasm-pack outputs
+// Bundles src/main.ts, src/solver_worker.ts, src/live_worker.ts and the
+// <spacetime-demo> element (src/element/spacetime_demo.ts, which takes its
+// stylesheets as text) with esbuild into dist/, and copies index.html,
+// embed-example.html, style.css and the two wasm-pack outputs
 // (pkg/spacetime_bg.wasm, the solvers; pkg-live/spacetime_live_bg.wasm, the
 // solvers plus the engine, fetched only by the engine worker) next to them.
 // dist/ is a static folder: any static file server can serve it.
@@ -28,7 +30,13 @@ for (const [file, how] of [
 await rm(dist, { recursive: true, force: true });
 await mkdir(dist, { recursive: true });
 await build({
-  entryPoints: { main: join(here, 'src/main.ts'), solver_worker: join(here, 'src/solver_worker.ts'), live_worker: join(here, 'src/live_worker.ts') },
+  entryPoints: {
+    main: join(here, 'src/main.ts'),
+    solver_worker: join(here, 'src/solver_worker.ts'),
+    live_worker: join(here, 'src/live_worker.ts'),
+    'spacetime-demo': join(here, 'src/element/spacetime_demo.ts'),
+  },
+  loader: { '.css': 'text' },
   outdir: dist,
   bundle: true,
   format: 'esm',
@@ -38,7 +46,7 @@ await build({
   legalComments: 'none',
   logLevel: 'info',
 });
-for (const f of ['index.html', 'style.css']) await copyFile(join(here, f), join(dist, f));
+for (const f of ['index.html', 'embed-example.html', 'style.css']) await copyFile(join(here, f), join(dist, f));
 await copyFile(wasm, join(dist, 'spacetime_bg.wasm'));
 await copyFile(liveWasm, join(dist, 'spacetime_live_bg.wasm'));
 console.log(`built ${dist}`);

@@ -19,11 +19,13 @@ export class Actions implements ControlsHost {
   constructor(
     private readonly page: Page,
     private readonly solver: SolverClient,
-    private readonly live: LiveMode,
-    private readonly enginePlay: EnginePlay,
+    private readonly live: Pick<LiveMode, 'active' | 'update' | 'enter' | 'exit'>,
+    private readonly enginePlay: Pick<EnginePlay, 'clear' | 'play'>,
     private readonly presets: Preset[],
     /** The wasm validator: an error message, or null. */
     private readonly validate: (p: Problem) => FieldError | null,
+    /** The problem goes into the address bar (false for an element on someone else's page). */
+    private readonly ownsUrl = true,
   ) {}
 
   /**
@@ -128,7 +130,7 @@ export class Actions implements ControlsHost {
 
   private writeUrl(): void {
     const s = this.page.settings;
-    if (s.embed) return;
+    if (s.embed || !this.ownsUrl) return;
     history.replaceState(null, '', `${location.pathname}?${toSearch(s)}${location.hash}`);
   }
 }

@@ -9,7 +9,7 @@ import type { Page } from './state';
 const MAX_WALL = 0.1;
 const PLOT_INTERVAL_MS = 33;
 
-export function animate(page: Page, live: LiveMode): void {
+export function animate(page: Page, live: Pick<LiveMode, 'active' | 'frame'>): void {
   let last = performance.now();
   let lastPlot = 0;
   const loop = (now: number) => {

@@ -1,9 +1,12 @@
 // Element look-ups and the small element builders the page's views share.
 // Text goes in through textContent only, never as HTML.
 
+/** Where `el` looks: the page, or the shadow root of a <spacetime-demo>. */
+export type Root = Document | ShadowRoot;
+
 /** The element with `id`; a missing one is a bug in index.html, so it throws. */
-export function el<T extends HTMLElement = HTMLElement>(id: string): T {
-  const e = document.getElementById(id);
+export function el<T extends HTMLElement = HTMLElement>(id: string, root: Root = document): T {
+  const e = root.getElementById(id);
   if (!e) throw new Error(`missing #${id}`);
   return e as T;
 }

@@ -13,17 +13,17 @@ import { ArmView } from './draw';
 import { Engine } from './engine';
 import { EnginePlay } from './engine_play';
 import { LiveMode } from './live';
+import { pageSolver } from './page_solver';
 import { CanvasPointer } from './pointer';
-import { normalise, problemJson } from './problem';
+import { normalise, validateProblem } from './problem';
 import { drawArm } from './scene';
 import { connectSharing } from './sharing';
 import { SolvePlots } from './solve_plots';
-import { SolverClient } from './solver_client';
 import { Page } from './state';
 import { StatusLine } from './status';
 import { exposeStartupFailure, exposeTestHooks } from './test_hooks';
 import { Transport } from './transport';
-import { fieldErrorOf, type FieldError, type Preset, type Problem } from './types';
+import type { Preset } from './types';
 import { parseSearch, type PageState } from './url';
 
 async function main(): Promise<void> {
@@ -32,14 +32,7 @@ async function main(): Promise<void> {
   el('version').textContent = `spacetime ${version} (wasm)`;
   // Written by the crate, so every field is present (see types.ts, Problem).
   const presets = wasm.presets() as Preset[];
-  const validate = (p: Problem): FieldError | null => {
-    try {
-      wasm.validate_problem(problemJson(p));
-      return null;
-    } catch (e) {
-      return fieldErrorOf(e) ?? { field: 'problem', message: e instanceof Error ? e.message : String(e) };
-    }
-  };
+  const validate = validateProblem;
 
   const defaults: PageState = { preset: 'seed', solver: 'ddp', problem: normalise(presets.find((p) => p.name === 'seed')!.problem), embed: false };
   const parsed = parseSearch(location.search, presets, validate, defaults);
@@ -47,15 +40,7 @@ async function main(): Promise<void> {
   if (page.settings.embed) document.body.classList.add('embed');
 
   // ---- workers ------------------------------------------------------------
-  const solver = new SolverClient({
-    reply: (m) => page.receive(m),
-    crashed: (message) =>
-      page.setNotice([`The solver failed: ${message}. The solver worker was restarted; change the problem or press ↺ to solve again.`]),
-    stopped: (message) => {
-      page.setNotice([`The solver worker stopped (${message}) and was restarted.`]);
-      page.solveAbandoned();
-    },
-  });
+  const solver = pageSolver(page);
   const engine = new Engine(
     (m) => {
       live.onMessage(m);

@@ -28,7 +28,7 @@ export class CanvasPointer {
     private readonly view: ArmView,
     private readonly page: Page,
     private readonly actions: Actions,
-    private readonly live: LiveMode,
+    private readonly live: Pick<LiveMode, 'active' | 'pushing' | 'linkAt' | 'startPush' | 'movePush' | 'endPush'>,
   ) {
     canvas.addEventListener('pointerdown', (e) => this.down(e));
     canvas.addEventListener('pointermove', (e) => this.move(e));

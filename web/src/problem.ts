@@ -3,14 +3,24 @@
 // origin, its angle measured from +x, every further angle relative to its
 // parent link, gravity along −y).
 
-import { limits as packageLimits } from '../pkg/spacetime.js';
-import type { Chain, Limits, Link, Problem, ViaPoint } from './types';
+import { limits as packageLimits, validate_problem } from '../pkg/spacetime.js';
+import { fieldErrorOf, type Chain, type FieldError, type Limits, type Link, type Problem, type ViaPoint } from './types';
 
 let cachedLimits: Limits | null = null;
 
 /** The bounds the crate's validation enforces, read from the package (after its init). */
 export function limits(): Limits {
   return (cachedLimits ??= packageLimits());
+}
+
+/** The wasm validator's verdict on `p`: the `{field, message}` it throws, or null. */
+export function validateProblem(p: Problem): FieldError | null {
+  try {
+    validate_problem(problemJson(p));
+    return null;
+  } catch (e) {
+    return fieldErrorOf(e) ?? { field: 'problem', message: e instanceof Error ? e.message : String(e) };
+  }
 }
 
 export function rod(mass: number, length: number): Link {

@@ -11,7 +11,7 @@ import { iterateAt } from './runs';
 import type { Page } from './state';
 import { isConverged, reasonOf, SOLVER_COLOUR, SOLVER_LABEL } from './types';
 
-export function drawArm(view: ArmView, page: Page, live: LiveMode, enginePlay: EnginePlay): void {
+export function drawArm(view: ArmView, page: Page, live: Pick<LiveMode, 'active' | 'scene'>, enginePlay: Pick<EnginePlay, 'arms'>): void {
   const p = page.settings.problem;
   const pointer = { hover: page.hover, active: page.dragging };
   if (live.active) {

@@ -3,7 +3,7 @@
 // solver's reason), whether the solve can be cancelled, and whether "play in
 // the engine" has a converged answer to play.
 
-import { el, span, swatch } from './dom';
+import { el, span, swatch, type Root } from './dom';
 import type { Page } from './state';
 import { reasonOf, SOLVER_COLOUR, SOLVER_LABEL } from './types';
 
@@ -11,9 +11,16 @@ const fmtJ = (v: number) => (Number.isFinite(v) ? (Math.abs(v) >= 1e5 || Math.ab
 const fmtE = (v: number) => (Number.isFinite(v) ? v.toExponential(1) : String(v));
 
 export class StatusLine {
-  private readonly out = el('status');
-  private readonly enginePlay = el<HTMLButtonElement>('engine-play');
-  private readonly cancel = el<HTMLButtonElement>('cancel-solve');
+  private readonly out: HTMLElement;
+  /** Absent where there is no engine (the <spacetime-demo> element). */
+  private readonly enginePlay: HTMLButtonElement | null;
+  private readonly cancel: HTMLButtonElement;
+
+  constructor(root: Root = document) {
+    this.out = el('status', root);
+    this.enginePlay = root.getElementById('engine-play') as HTMLButtonElement | null;
+    this.cancel = el<HTMLButtonElement>('cancel-solve', root);
+  }
 
   render(page: Page): void {
     const runs = page.runs;
@@ -55,7 +62,7 @@ export class StatusLine {
     }
     this.out.replaceChildren(...lines);
     this.out.dataset.status = page.status();
-    this.enginePlay.disabled = !page.canPlayInEngine();
+    if (this.enginePlay) this.enginePlay.disabled = !page.canPlayInEngine();
     this.cancel.disabled = !page.solving();
   }
 }

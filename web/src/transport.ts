@@ -2,27 +2,31 @@
 // "Final", the time scrubber and the speed; and its labels, redrawn with the
 // arm (the scrubber's position, the time, the shown iteration).
 
-import { el } from './dom';
+import { el, type Root } from './dom';
 import type { Page } from './state';
 
 export class Transport {
-  private readonly scrub = el<HTMLInputElement>('scrub');
-  private readonly timeLabel = el('time-label');
-  private readonly iterLabel = el('iter-label');
-  private readonly play = el<HTMLButtonElement>('play');
+  private readonly scrub: HTMLInputElement;
+  private readonly timeLabel: HTMLElement;
+  private readonly iterLabel: HTMLElement;
+  private readonly play: HTMLButtonElement;
   private readonly page: Page;
 
-  /** `replay`: ↺, which shows the finished tour again or solves again. */
-  constructor(page: Page, replay: () => void) {
+  /** `replay`: ↺, which shows the finished tour again or solves again; `root` holds the strip and hears its keys. */
+  constructor(page: Page, replay: () => void, root: Root = document) {
+    this.scrub = el<HTMLInputElement>('scrub', root);
+    this.timeLabel = el('time-label', root);
+    this.iterLabel = el('iter-label', root);
+    this.play = el<HTMLButtonElement>('play', root);
     this.page = page;
     this.play.addEventListener('click', () => page.togglePlay());
-    el('tour').addEventListener('click', replay);
-    el('iter-prev').addEventListener('click', () => page.stepIteration(-1));
-    el('iter-next').addEventListener('click', () => page.stepIteration(1));
-    el('final').addEventListener('click', () => page.toFinal());
+    el('tour', root).addEventListener('click', replay);
+    el('iter-prev', root).addEventListener('click', () => page.stepIteration(-1));
+    el('iter-next', root).addEventListener('click', () => page.stepIteration(1));
+    el('final', root).addEventListener('click', () => page.toFinal());
     this.scrub.addEventListener('input', () => page.seek((Number(this.scrub.value) / 1000) * page.settings.problem.horizon));
-    el<HTMLSelectElement>('speed').addEventListener('change', (e) => page.setSpeed(Number((e.target as HTMLSelectElement).value) || 1));
-    document.addEventListener('keydown', (e) => this.key(e));
+    el<HTMLSelectElement>('speed', root).addEventListener('change', (e) => page.setSpeed(Number((e.target as HTMLSelectElement).value) || 1));
+    root.addEventListener('keydown', (e) => this.key(e as KeyboardEvent));
   }
 
   private key(e: KeyboardEvent): void {

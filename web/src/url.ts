@@ -162,7 +162,8 @@ function parseVia(text: string, p: Problem): ViaPoint[] {
   });
 }
 
-const KNOWN = new Set([
+/** The URL parameters parseSearch reads. */
+export const KNOWN = new Set([
   'preset', 'solver', 'n', 'm', 'l', 'com', 'I', 'g', 'T', 'N', 'int', 'q0', 'qd0', 'qg', 'qdg',
   'umax', 'via', 'R', 'Q', 'term', 'kp', 'kv', 'embed',
 ]);
