@@ -14,40 +14,15 @@
 // the solve (validation, the URL, the frame a drag waits for), and the
 // median iterations per move.
 
-import { spawn } from 'node:child_process';
-import { existsSync, mkdtempSync, rmSync } from 'node:fs';
-import { tmpdir } from 'node:os';
-import { dirname, join } from 'node:path';
-import { fileURLToPath } from 'node:url';
-import { chromium } from 'playwright-core';
+import { launch } from './browser.mjs';
 
-const here = dirname(fileURLToPath(import.meta.url));
-const root = join(here, '..', '..');
 const MOVES = Number(process.argv[2] ?? 30);
 const STEP = (Number(process.argv[3] ?? 2) * Math.PI) / 180;
 const PRESETS = process.argv[4] ? process.argv[4].split(',') : ['seed', 'swingup2', 'chain5'];
 const SOLVERS = ['ddp', 'sqp'];
 const STARTS = ['answer', 'pd'];
 
-if (!existsSync(join(root, 'web', 'dist', 'index.html'))) throw new Error('web/dist is missing: run `npm run build --prefix web` first');
-const server = spawn(process.execPath, [join(root, 'web', 'serve.mjs')], { env: { ...process.env, PORT: '0' }, stdio: ['ignore', 'pipe', 'inherit'] });
-const base = await new Promise((resolve, reject) => {
-  let out = '';
-  server.stdout.on('data', (d) => {
-    out += d;
-    const m = out.match(/http:\/\/127\.0\.0\.1:\d+\//);
-    if (m) resolve(m[0]);
-  });
-  server.on('exit', (code) => reject(new Error(`static server exited (${code})`)));
-});
-const profile = mkdtempSync(join(tmpdir(), 'spacetime-bench-drag-'));
-const context = await chromium.launchPersistentContext(profile, {
-  executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
-  headless: true,
-  args: ['--headless=new', '--no-sandbox', '--disable-gpu', '--disable-dev-shm-usage', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--no-first-run'],
-  viewport: { width: 1400, height: 1000 },
-  deviceScaleFactor: 1,
-});
+const { base, context, close } = await launch();
 
 const quantile = (xs, q) => {
   const s = [...xs].sort((a, b) => a - b);
@@ -111,7 +86,5 @@ try {
     }
   }
 } finally {
-  await context.close();
-  server.kill();
-  rmSync(profile, { recursive: true, force: true });
+  await close();
 }

@@ -223,4 +223,45 @@ describe('<spacetime-demo>', () => {
     assert.deepEqual(problems, []);
     await page.close();
   });
+
+  test('a removed element stops its worker; put back, it solves again and converges', async () => {
+    const { page, problems } = await openExample();
+    await convergedResult(page, 'ddp');
+    await convergedResult(page, 'sqp');
+    // Each element's solver worker (the engine never starts here).
+    assert.equal(page.workers().length, 2, page.workers().map((w) => w.url()).join());
+    // A long solve, removed while it runs.
+    await page.evaluate(() => {
+      const e = document.getElementById('sqp');
+      e.setAttribute('n', '8');
+      e.setAttribute('steps', '2000');
+    });
+    await page.waitForFunction(() => document.getElementById('sqp').status === 'running', null, { timeout: 10_000 });
+    await page.evaluate(() => {
+      const e = document.getElementById('sqp');
+      window.__parked = e;
+      e.remove();
+    });
+    await page.waitForFunction(() => true, null, { timeout: 1000 });
+    await page.waitForTimeout(300);
+    assert.equal(page.workers().length, 1, 'the removed element\'s worker is still running');
+    assert.equal(await page.evaluate(() => window.__parked.status), 'cancelled');
+    // Back in the document with a quick problem: it solves and converges.
+    const back = page.evaluate(
+      () =>
+        new Promise((resolve) => {
+          const e = window.__parked;
+          e.addEventListener('converged', (ev) => resolve(ev.detail), { once: true });
+          e.setAttribute('n', '2');
+          e.removeAttribute('steps');
+          document.body.append(e);
+        }),
+    );
+    const d = await back;
+    assert.equal(d.solver, 'sqp');
+    assert.ok(Number.isFinite(d.J));
+    assert.equal(page.workers().length, 2);
+    assert.deepEqual(problems, []);
+    await page.close();
+  });
 });

@@ -1,28 +1,19 @@
-// What every page test file shares: the built static page (web/dist, built
-// beforehand by `npm run build --prefix web`) served by web/serve.mjs on a
-// free port, Debian's Chromium (/usr/bin/chromium, or $CHROMIUM) driven
-// through playwright-core (never a downloaded browser), and the waits on
-// the page's test hooks. Screenshots and metrics go to tests/artifacts/.
+// What every page test file shares: the page and the browser (browser.mjs),
+// opened before the file's tests and closed after them, and the waits on the
+// page's test hooks. Screenshots and metrics go to tests/artifacts/.
 
 import { after, before } from 'node:test';
-import assert from 'node:assert/strict';
-import { spawn } from 'node:child_process';
-import { appendFileSync, existsSync, mkdirSync, mkdtempSync, rmSync } from 'node:fs';
-import { tmpdir } from 'node:os';
-import { dirname, join } from 'node:path';
-import { fileURLToPath } from 'node:url';
-import { chromium } from 'playwright-core';
+import { appendFileSync, mkdirSync } from 'node:fs';
+import { join } from 'node:path';
+import { dist, launch, root } from './browser.mjs';
 
-const here = dirname(fileURLToPath(import.meta.url));
-export const root = join(here, '..', '..');
-export const dist = join(root, 'web', 'dist');
+export { dist, root };
 export const artifacts = join(root, 'tests', 'artifacts');
 export const SOLVE_TIMEOUT = 90_000;
 
 /** The served page's address, and the browser, once `before` has run. */
 export const browser = { base: '', context: null };
-let server;
-let profile;
+let close = null;
 
 /** Prints a measured figure and appends it to tests/artifacts/metrics.txt. */
 export function metric(line) {
@@ -31,36 +22,12 @@ export function metric(line) {
 }
 
 before(async () => {
-  assert.ok(existsSync(join(dist, 'index.html')), 'web/dist is missing: run `npm run build --prefix web` first');
   mkdirSync(artifacts, { recursive: true });
-  server = spawn(process.execPath, [join(root, 'web', 'serve.mjs')], { env: { ...process.env, PORT: '0' }, stdio: ['ignore', 'pipe', 'inherit'] });
-  browser.base = await new Promise((resolve, reject) => {
-    let out = '';
-    server.stdout.on('data', (d) => {
-      out += d;
-      const m = out.match(/http:\/\/127\.0\.0\.1:\d+\//);
-      if (m) resolve(m[0]);
-    });
-    server.on('exit', (code) => reject(new Error(`static server exited (${code})`)));
-  });
-  profile = mkdtempSync(join(tmpdir(), 'spacetime-chromium-'));
-  browser.context = await chromium.launchPersistentContext(profile, {
-    executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
-    headless: true,
-    args: [
-      '--headless=new', '--no-sandbox', '--disable-gpu', '--disable-dev-shm-usage', '--disable-background-networking',
-      '--disable-component-update', '--disable-sync', '--no-first-run',
-    ],
-    viewport: { width: 1400, height: 1000 },
-    deviceScaleFactor: 1,
-    acceptDownloads: true,
-  });
+  ({ base: browser.base, context: browser.context, close } = await launch());
 });
 
 after(async () => {
-  await browser.context?.close();
-  server?.kill();
-  if (profile) rmSync(profile, { recursive: true, force: true });
+  await close?.();
 });
 
 /** Opens `path` (default: the page) at `query`, collecting console and page errors; `ready` waits for the page's hooks. */

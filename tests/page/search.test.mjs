@@ -33,7 +33,7 @@ describe('search', () => {
     assert.notEqual(fingerprint({ xs: [1, 2], us: [next[0]] }), a);
   });
 
-  for (const [task, solver, k] of [['seed', 'sqp', 12], ['chain5', 'ddp', 4]]) {
+  for (const [task, solver, k] of [['seed', 'sqp', 12], ['chain5', 'sqp', 6]]) {
     test(`${task}/${solver}: ${k} starts across the pool; every start and answer is the CLI's --multistart ${k} to the bit`, async () => {
       assert.ok(existsSync(cli), `${cli} is missing: run the native step first`);
       const native = JSON.parse(execFileSync(cli, ['solve', '--task', task, '--solver', solver, '--multistart', String(k), '--json'], { encoding: 'utf8' }));

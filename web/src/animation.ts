@@ -9,7 +9,9 @@ import type { Page } from './state';
 const MAX_WALL = 0.1;
 const PLOT_INTERVAL_MS = 33;
 
-export function animate(page: Page, live: Pick<LiveMode, 'active' | 'frame'>): void {
+/** Runs the loop until the returned function is called. */
+export function animate(page: Page, live: Pick<LiveMode, 'active' | 'frame'>): () => void {
+  let running = true;
   let last = performance.now();
   let lastPlot = 0;
   const loop = (now: number) => {
@@ -24,7 +26,10 @@ export function animate(page: Page, live: Pick<LiveMode, 'active' | 'frame'>): v
       if (page.player.playing && now - lastPlot > PLOT_INTERVAL_MS) page.invalidate('plots');
       if (page.drawCanvases().includes('plots')) lastPlot = now;
     }
-    requestAnimationFrame(loop);
+    if (running) requestAnimationFrame(loop);
   };
   requestAnimationFrame(loop);
+  return () => {
+    running = false;
+  };
 }

@@ -58,6 +58,11 @@ export class SolverClient {
     this.post({ type: 'cancel', id });
   }
 
+  /** Stops the worker and whatever it runs; the next solve starts a fresh one. */
+  terminate(): void {
+    this.worker.terminate();
+  }
+
   /** Makes the worker's wasm code panic with `message` (the page tests' proof of the crash path). */
   panicForTest(message: string): void {
     this.post({ type: 'panic-for-test', message });

@@ -35,6 +35,12 @@ export class WorkerClient<To, From> {
     this.ensure();
   }
 
+  /** Stops the worker without a crash report; the next request starts a fresh one. */
+  terminate(): void {
+    this.worker?.terminate();
+    this.worker = null;
+  }
+
   post(m: To, transfer: Transferable[] = []): void {
     this.ensure().postMessage(m, transfer);
   }

@@ -30,6 +30,9 @@ use super::method::{Silent, SolveResult, Summary, Trajectory};
 use super::pd::{pd_guess, pd_perturbed, pd_tracking};
 use super::registry::{solve, Settings, SolverKind};
 use crate::error::ProblemError;
+// The crate's sine, not the platform's: start k must be the same bits in
+// wasm as natively (the page's search is checked against the CLI's).
+use crate::numeric::trig::sin_cos;
 use crate::problem::Ocp;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -115,7 +118,7 @@ pub fn start_guess(ocp: &Ocp, k: usize, amplitude: f64) -> Trajectory {
                 |t, i| {
                     let phase = std::f64::consts::PI * (t as f64 + 0.5) / n;
                     a * (0..3)
-                        .map(|j| c[i][j] * ((j + 1) as f64 * phase).sin())
+                        .map(|j| c[i][j] * sin_cos((j + 1) as f64 * phase).0)
                         .sum::<f64>()
                 },
             )

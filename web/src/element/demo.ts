@@ -13,6 +13,7 @@ import { pageSolver } from '../page_solver';
 import { CanvasPointer } from '../pointer';
 import { normalise, problemJson, validateProblem } from '../problem';
 import type { FromSolver } from '../protocol';
+import type { SolverClient } from '../solver_client';
 import { drawArm } from '../scene';
 import { Page } from '../state';
 import { StatusLine } from '../status';
@@ -40,6 +41,8 @@ export class Demo {
   readonly page: Page;
   private readonly actions: Actions;
   private readonly frame: HTMLElement;
+  private readonly solver: SolverClient;
+  private stopAnimation: (() => void) | null;
 
   constructor(
     root: ShadowRoot,
@@ -49,6 +52,7 @@ export class Demo {
     const page = new Page(pkg.defaults());
     this.page = page;
     const solver = pageSolver(page, (m) => this.announce(m));
+    this.solver = solver;
     const actions = new Actions(page, solver, noLive, noEnginePlay, pkg.presets, validateProblem, false);
     this.actions = actions;
     this.frame = root.querySelector<HTMLElement>('.demo')!;
@@ -80,7 +84,25 @@ export class Demo {
       if ((e as KeyboardEvent).key === 'Escape' && page.solving()) actions.cancel();
     });
     page.ready = true;
-    animate(page, noLive);
+    this.stopAnimation = animate(page, noLive);
+  }
+
+  /** The element left the document: its worker and its animation loop stop (a course page may swap many in and out). */
+  suspend(): void {
+    this.stopAnimation?.();
+    this.stopAnimation = null;
+    this.solver.terminate();
+    // A solve cut short is not an answer: resume() solves it again.
+    const runs = this.page.runs;
+    if (runs && !runs.allDone()) runs.cancelled = true;
+    this.page.solveAbandoned();
+  }
+
+  /** The element came back: the loop runs again, and a solve cut short by suspend() starts afresh. */
+  resume(): void {
+    if (this.stopAnimation) return;
+    this.stopAnimation = animate(this.page, noLive);
+    if (!this.page.solvedAsSet()) this.actions.solve('tour');
   }
 
   /**
@@ -100,12 +122,18 @@ export class Demo {
     page.setProblem(normalise(state.problem));
     page.setNotice([...extraErrors, ...errors.map((e) => attributeMessage(e.param, e.message))]);
     page.invalidate();
-    if (!same) this.actions.solve('tour');
+    // Out of the document nothing runs: resume() solves what is set.
+    if (!same && this.stopAnimation) this.actions.solve('tour');
   }
 
   /** Solves `p` as set by the host page's script; an invalid one is named in the notice and changes nothing. */
   setProblem(p: Problem): void {
-    const err = this.actions.commit(p, 'general');
+    let err: string | null;
+    if (this.stopAnimation) err = this.actions.commit(p, 'general');
+    else {
+      err = validateProblem(p)?.message ?? null;
+      if (err === null) this.page.setProblem(normalise(p));
+    }
     this.page.setNotice(err ? [`problem rejected: ${err}`] : []);
   }
 

@@ -48,6 +48,7 @@ export class SpacetimeDemo extends HTMLElement {
   }
 
   connectedCallback(): void {
+    this.demo?.resume();
     if (this.started) return;
     this.started = true;
     loadPackage()
@@ -65,6 +66,10 @@ export class SpacetimeDemo extends HTMLElement {
         }
         console.error(e);
       });
+  }
+
+  disconnectedCallback(): void {
+    this.demo?.suspend();
   }
 
   /** Attributes set together (as by a script setting several) make one solve. */
