@@ -228,8 +228,9 @@ describe('<spacetime-demo>', () => {
     const { page, problems } = await openExample();
     await convergedResult(page, 'ddp');
     await convergedResult(page, 'sqp');
-    // Each element's solver worker (the engine never starts here).
-    assert.equal(page.workers().length, 2, page.workers().map((w) => w.url()).join());
+    // Each element's solver worker, and the iframe's page's (the engine never starts here).
+    const workers = page.workers().length;
+    assert.ok(workers >= 2, page.workers().map((w) => w.url()).join());
     // A long solve, removed while it runs.
     await page.evaluate(() => {
       const e = document.getElementById('sqp');
@@ -242,9 +243,8 @@ describe('<spacetime-demo>', () => {
       window.__parked = e;
       e.remove();
     });
-    await page.waitForFunction(() => true, null, { timeout: 1000 });
     await page.waitForTimeout(300);
-    assert.equal(page.workers().length, 1, 'the removed element\'s worker is still running');
+    assert.equal(page.workers().length, workers - 1, 'the removed element\'s worker is still running');
     assert.equal(await page.evaluate(() => window.__parked.status), 'cancelled');
     // Back in the document with a quick problem: it solves and converges.
     const back = page.evaluate(
@@ -260,7 +260,7 @@ describe('<spacetime-demo>', () => {
     const d = await back;
     assert.equal(d.solver, 'sqp');
     assert.ok(Number.isFinite(d.J));
-    assert.equal(page.workers().length, 2);
+    assert.equal(page.workers().length, workers);
     assert.deepEqual(problems, []);
     await page.close();
   });
