@@ -6,6 +6,7 @@
 // machine.
 //
 //   npm run build --prefix web && node tests/page/bench_search.mjs [K] [ROUNDS] [PRESET/SOLVER,…]
+//   PAUSED=1 node tests/page/bench_search.mjs …   (playback paused: the page draws nothing meanwhile)
 //
 // Prints one table row per preset and solver: the median wall time on 1 and
 // on 2 workers, s, their ratio (the speedup), and the distinct optima found.
@@ -45,6 +46,8 @@ try {
     await page.goto(`${base}?preset=${preset}&solver=${solver}`);
     await page.waitForFunction(() => window.__spacetime?.ready === true && window.__spacetime.finished, null, { timeout: 120_000 });
     await search(page, 2, 2);
+    // ❚❚ on the button: playing.
+    if (process.env.PAUSED) await page.evaluate(() => document.getElementById('play').textContent.includes('❚') && document.getElementById('play').click());
     const wall = { 1: [], 2: [] };
     let last;
     for (let r = 0; r < ROUNDS; r++) {
