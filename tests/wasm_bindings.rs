@@ -121,8 +121,14 @@ fn bad_input_is_an_error_naming_its_field_not_a_panic() {
     }
     let (xs, us) = (vec![0.0; 3 * 4], vec![0.0; 2 * 2]);
     assert_eq!(field_of(export_csv(&xs, &us, 4.0, 2.0, f64::NAN)), "dt");
-    assert_eq!(field_of(export_json(&xs, &us, 4.0, 2.0, -0.1)), "dt");
-    assert_eq!(field_of(export_json(&xs, &us, -1.0, 2.0, 0.1)), "nx");
+    assert_eq!(
+        field_of(export_json(seed_json(), &xs, &us, JsValue::NULL)),
+        "trajectory"
+    );
+    assert_eq!(
+        field_of(export_json(js("{"), &xs, &us, JsValue::NULL)),
+        "problem"
+    );
     assert!(export_csv(&xs, &us, 4.0, 2.0, 0.1)
         .unwrap()
         .starts_with("t,q1,q2,"));

@@ -4,6 +4,8 @@
 
 use crate::error::{FieldError, Short};
 use crate::json;
+use crate::model::Chain;
+use crate::numeric::trig::sin_cos;
 use crate::problem::Ocp;
 use crate::solver::{Multipliers, Trajectory};
 use serde::{Deserialize, Serialize};
@@ -65,8 +67,11 @@ pub fn csv(traj: &Trajectory, dt: f64) -> Result<String, FieldError> {
     Ok(s)
 }
 
-/// The JSON trajectory file: one row per time t_k = k·dt of q and q̇
-/// (k = 0 … N) and of u (k = 0 … N − 1).
+/// The JSON trajectory file (docs/trajectory-file.md). `--init` reads back
+/// its q, q̇, u and multipliers; the rest states the problem's constants
+/// and, per state, the bodies' poses, so that a script can check the
+/// physics from the file alone (scripts/check_trajectory.mjs). States are
+/// rows k = 0 … N (t_k = k·dt), steps rows k = 0 … N − 1.
 #[derive(Serialize, Deserialize)]
 struct TrajectoryFile {
     dt: f64,
@@ -76,6 +81,63 @@ struct TrajectoryFile {
     u: Vec<Vec<f64>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     multipliers: Option<MultiplierRows>,
+    /// The rest is written for readers of the file and ignored on reading.
+    #[serde(default)]
+    integrator: Option<String>,
+    #[serde(default)]
+    gravity: Option<f64>,
+    /// Coulomb friction μ of the ground contacts; null without contacts.
+    #[serde(default)]
+    friction: Option<f64>,
+    #[serde(default)]
+    x0: Vec<f64>,
+    #[serde(default)]
+    goal: Vec<f64>,
+    /// The phase of each step; a problem without a contact schedule has one, `all`.
+    #[serde(default)]
+    phase: Vec<String>,
+    #[serde(default)]
+    bodies: Vec<Body>,
+    /// Per state, each body's centre of mass [x, y], m.
+    #[serde(default)]
+    body_com: Vec<Vec<[f64; 2]>>,
+    /// Per state, each body's absolute angle from the +x axis, rad.
+    #[serde(default)]
+    body_angle: Vec<Vec<f64>>,
+    #[serde(default)]
+    contacts: Vec<Contact>,
+    /// Per step, each contact's ground force [fx, fy], N (zero when inactive).
+    #[serde(default)]
+    contact_force: Vec<Vec<[f64; 2]>>,
+    #[serde(default)]
+    obstacles: Vec<Obstacle>,
+}
+
+/// A body of the file: its parent (null for the root) and its inertia.
+#[derive(Serialize, Deserialize)]
+struct Body {
+    name: String,
+    parent: Option<usize>,
+    mass: f64,
+    inertia: f64,
+    length: f64,
+    com: f64,
+}
+
+/// A named contact point on a body, at `point` (along, across) the body, m.
+#[derive(Serialize, Deserialize)]
+struct Contact {
+    name: String,
+    body: usize,
+    point: [f64; 2],
+}
+
+/// A keep-out shape: `kind` circle (centre, radius) or box (centre, half sizes).
+#[derive(Serialize, Deserialize)]
+struct Obstacle {
+    kind: String,
+    centre: [f64; 2],
+    size: Vec<f64>,
 }
 
 /// [`Multipliers`] by rows: `costates[t]` is λ_{t+1} (t = 0 … N − 1).
@@ -85,16 +147,63 @@ struct MultiplierRows {
     constraints: Vec<f64>,
 }
 
-/// JSON object `{dt, t: [...], q: [[...]], qd: [[...]], u: [[...]]}`, with
-/// `multipliers: {costates: [[...]], constraints: [...]}` when given.
+/// The chain's links as bodies, each the child of the one before.
+fn bodies(chain: &Chain) -> Vec<Body> {
+    chain
+        .links
+        .iter()
+        .enumerate()
+        .map(|(i, l)| Body {
+            name: format!("link{}", i + 1),
+            parent: i.checked_sub(1),
+            mass: l.mass,
+            inertia: l.inertia,
+            length: l.length,
+            com: l.com,
+        })
+        .collect()
+}
+
+/// Each link's absolute angle φ_i = q_1 + … + q_i and centre of mass
+/// p_i + c_i (cos φ_i, sin φ_i), p_i its proximal joint, the base at the origin.
+fn poses(chain: &Chain, q: &[f64]) -> (Vec<[f64; 2]>, Vec<f64>) {
+    let (mut phi, mut joint) = (0.0, [0.0, 0.0]);
+    let mut com = Vec::with_capacity(q.len());
+    let mut angle = Vec::with_capacity(q.len());
+    for (l, qi) in chain.links.iter().zip(q) {
+        phi += qi;
+        let (s, c) = sin_cos(phi);
+        com.push([joint[0] + l.com * c, joint[1] + l.com * s]);
+        angle.push(phi);
+        joint = [joint[0] + l.length * c, joint[1] + l.length * s];
+    }
+    (com, angle)
+}
+
+/// The JSON trajectory file of `traj`, a trajectory of `ocp`, with
+/// `multipliers` when given.
 pub fn json(
+    ocp: &Ocp,
     traj: &Trajectory,
-    dt: f64,
     multipliers: Option<&Multipliers>,
 ) -> Result<String, FieldError> {
+    let dt = ocp.dt();
     check_dt(dt)?;
-    let n = traj.nu;
-    let steps = traj.steps();
+    let (n, steps, nx) = (ocp.nu(), ocp.steps, ocp.nx());
+    if traj.nx != nx || traj.nu != n || traj.steps() != steps {
+        return Err(FieldError::new(
+            "trajectory",
+            format!(
+                "{} states of {} and {} controls of {} do not fit the problem's {steps} steps of {n} links",
+                traj.xs.len() / traj.nx.max(1),
+                traj.nx,
+                traj.us.len() / traj.nu.max(1),
+                traj.nu
+            ),
+        ));
+    }
+    let chain = &ocp.model.chain;
+    let (body_com, body_angle) = (0..=steps).map(|t| poses(chain, &traj.x(t)[..n])).unzip();
     let file = TrajectoryFile {
         dt,
         t: (0..=steps).map(|t| t as f64 * dt).collect(),
@@ -105,6 +214,18 @@ pub fn json(
             costates: m.costates.chunks(traj.nx).map(<[f64]>::to_vec).collect(),
             constraints: m.constraints.clone(),
         }),
+        integrator: Some(ocp.model.integrator.name().to_string()),
+        gravity: Some(chain.gravity),
+        friction: None,
+        x0: ocp.x0.clone(),
+        goal: ocp.goal.clone(),
+        phase: vec!["all".to_string(); steps],
+        bodies: bodies(chain),
+        body_com,
+        body_angle,
+        contacts: Vec::new(),
+        contact_force: vec![Vec::new(); steps],
+        obstacles: Vec::new(),
     };
     Ok(serde_json::to_string(&file).expect("plain numbers serialise"))
 }
@@ -189,9 +310,49 @@ mod tests {
         assert_eq!(lines.len(), 5);
         assert_eq!(lines[2], "0.5,0,0,2");
         assert!(lines[4].ends_with(','));
-        let j: serde_json::Value = serde_json::from_str(&json(&t, 0.5, None).unwrap()).unwrap();
-        assert_eq!(j["u"].as_array().unwrap().len(), 3);
-        assert_eq!(j["q"].as_array().unwrap().len(), 4);
+    }
+
+    #[test]
+    fn the_json_file_states_the_problem_and_the_bodies_poses() {
+        let (ocp, r) = seed_answer();
+        let j: serde_json::Value =
+            serde_json::from_str(&json(&ocp, &r.trajectory, None).unwrap()).unwrap();
+        let steps = ocp.steps;
+        assert_eq!(j["u"].as_array().unwrap().len(), steps);
+        assert_eq!(j["q"].as_array().unwrap().len(), steps + 1);
+        assert_eq!(j["phase"].as_array().unwrap().len(), steps);
+        assert_eq!(j["contact_force"].as_array().unwrap().len(), steps);
+        assert_eq!(j["integrator"], "euler");
+        assert_eq!(j["bodies"][0]["parent"], serde_json::Value::Null);
+        assert_eq!(j["bodies"][1]["parent"], 0);
+        // The last state's end effector, from the file's poses, is the model's.
+        let q: Vec<f64> = serde_json::from_value(j["q"][steps].clone()).unwrap();
+        let (com, angle): (Vec<[f64; 2]>, Vec<f64>) = (
+            serde_json::from_value(j["body_com"][steps].clone()).unwrap(),
+            serde_json::from_value(j["body_angle"][steps].clone()).unwrap(),
+        );
+        let links = &ocp.model.chain.links;
+        let ee = [
+            com[1][0] + (links[1].length - links[1].com) * angle[1].cos(),
+            com[1][1] + (links[1].length - links[1].com) * angle[1].sin(),
+        ];
+        let want = crate::model::dynamics::end_effector(&ocp.model.chain, &q);
+        assert!(
+            (ee[0] - want[0]).abs() < 1e-12 && (ee[1] - want[1]).abs() < 1e-12,
+            "{ee:?} against {want:?}"
+        );
+        assert!((angle[1] - (q[0] + q[1])).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_json_file_of_another_size_is_refused() {
+        let (ocp, _) = seed_answer();
+        assert_eq!(
+            json(&ocp, &Trajectory::zeros(4, 2, 3), None)
+                .unwrap_err()
+                .field,
+            "trajectory"
+        );
     }
 
     #[test]
@@ -223,7 +384,6 @@ mod tests {
         let t = Trajectory::zeros(2, 1, 3);
         for dt in [f64::NAN, -0.1, 0.0, f64::INFINITY] {
             assert_eq!(csv(&t, dt).unwrap_err().field, "dt");
-            assert_eq!(json(&t, dt, None).unwrap_err().field, "dt");
         }
     }
 
@@ -246,7 +406,7 @@ mod tests {
     #[test]
     fn a_written_file_reads_back_with_its_multipliers() {
         let (ocp, r) = seed_answer();
-        let text = json(&r.trajectory, ocp.dt(), r.multipliers.as_ref()).unwrap();
+        let text = json(&ocp, &r.trajectory, r.multipliers.as_ref()).unwrap();
         let (traj, m) = read_json(&text, &ocp).unwrap();
         // To the bit: a warm start from a file starts where the answer was.
         assert!(
@@ -257,14 +417,14 @@ mod tests {
             m == r.multipliers,
             "the multipliers do not read back exactly"
         );
-        let plain = json(&r.trajectory, ocp.dt(), None).unwrap();
+        let plain = json(&ocp, &r.trajectory, None).unwrap();
         assert_eq!(read_json(&plain, &ocp).unwrap().1, None);
     }
 
     #[test]
     fn a_file_that_does_not_fit_the_problem_is_refused_at_its_field() {
         let (ocp, r) = seed_answer();
-        let text = json(&r.trajectory, ocp.dt(), r.multipliers.as_ref()).unwrap();
+        let text = json(&ocp, &r.trajectory, r.multipliers.as_ref()).unwrap();
         let edit = |f: &dyn Fn(&mut serde_json::Value)| {
             let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
             f(&mut v);

@@ -149,16 +149,30 @@ pub fn export_csv(xs: &[f64], us: &[f64], nx: f64, nu: f64, dt: f64) -> Result<S
     export::csv(&flat(xs, us, nx, nu)?, dt)
 }
 
-/// JSON {dt, t, q, qd, u} of a trajectory.
+/// The JSON trajectory file (docs/trajectory-file.md) of a trajectory of
+/// the problem, with the multipliers (or null) a `Session` gave.
 #[wasm_bindgen]
 pub fn export_json(
+    #[wasm_bindgen(unchecked_param_type = "string")] problem_json: JsValue,
     xs: &[f64],
     us: &[f64],
-    nx: f64,
-    nu: f64,
-    dt: f64,
+    #[wasm_bindgen(unchecked_param_type = "Multipliers | null")] multipliers: JsValue,
 ) -> Result<String, FieldError> {
-    export::json(&flat(xs, us, nx, nu)?, dt, None)
+    let (_, ocp) = parse_problem(&text("problem", &problem_json)?)?;
+    let traj = Trajectory::from_flat(xs, us, ocp.nx(), ocp.nu())?;
+    let multipliers = multipliers_of(&multipliers, &ocp)?;
+    export::json(&ocp, &traj, multipliers.as_ref())
+}
+
+/// Multipliers from JS (null or undefined: none), checked against `ocp`.
+fn multipliers_of(js: &JsValue, ocp: &Ocp) -> Result<Option<Multipliers>, FieldError> {
+    if js.is_null() || js.is_undefined() {
+        return Ok(None);
+    }
+    let m: Multipliers = serde_wasm_bindgen::from_value(js.clone())
+        .map_err(|e| FieldError::new("multipliers", e))?;
+    m.check(ocp, "multipliers")?;
+    Ok(Some(m))
 }
 
 /// The problem, solver and settings a `Session` is made from.
@@ -219,14 +233,7 @@ impl Session {
                 ),
             ));
         }
-        let multipliers = if multipliers.is_null() || multipliers.is_undefined() {
-            None
-        } else {
-            let m: Multipliers = serde_wasm_bindgen::from_value(multipliers)
-                .map_err(|e| FieldError::new("multipliers", e))?;
-            m.check(&ocp, "multipliers")?;
-            Some(m)
-        };
+        let multipliers = multipliers_of(&multipliers, &ocp)?;
         Ok(Session {
             inner: Solve::from_guess(ocp, kind, &settings, &guess, multipliers),
         })

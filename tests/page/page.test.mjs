@@ -9,6 +9,7 @@ import assert from 'node:assert/strict';
 import { readFileSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { gzipSync } from 'node:zlib';
+import { check } from '../../scripts/check_trajectory.mjs';
 import { artifacts, browser, dist, finished, lastSolve, metric, open, SOLVE_TIMEOUT } from './harness.mjs';
 
 // This file runs first (package.json): it starts tests/artifacts/metrics.txt afresh.
@@ -142,6 +143,7 @@ describe('page', () => {
       assert.equal(last.status, 'converged', JSON.stringify(last.results));
       warmIterations.push(last.results.sqp.iterations);
     }
+    await page.screenshot({ path: join(artifacts, 'warm-drag.png') });
     await page.mouse.up();
     const released = await finished(page, await lastSolve(page, last.solveId));
     assert.equal(released.status, 'converged');
@@ -358,6 +360,10 @@ describe('page', () => {
     assert.match(json.name, /\.json$/);
     const j = JSON.parse(json.data.toString());
     assert.ok(j.dt > 0 && Array.isArray(j.t), `unexpected JSON export keys ${Object.keys(j)}`);
+    // The page's file is the CLI's: the independent physics check accepts it, multipliers and all.
+    assert.deepEqual(check(j).failures, []);
+    assert.equal(j.bodies.length, 2);
+    assert.ok(Array.isArray(j.multipliers?.costates), 'the final iterate\'s multipliers are missing');
     const csv = await read('#export-csv');
     assert.match(csv.name, /\.csv$/);
     assert.ok(csv.data.toString().trim().split('\n').length >= 201);

@@ -27,8 +27,12 @@ export function connectSharing(page: Page, canvas: HTMLCanvasElement, controls: 
       controls.showErrors([{ field: 'general', param: '', message: 'Nothing to export yet.' }]);
       return;
     }
-    const f = kind === 'json' ? export_json : export_csv;
-    const text = f(it.xs, it.us, fr.nx, fr.nu, fr.dt);
+    // The multipliers belong to the run's last iterate only.
+    const last = fr.done && it === fr.iterates[fr.iterates.length - 1];
+    const text =
+      kind === 'json'
+        ? export_json(page.runs!.problem, it.xs, it.us, last ? fr.multipliers : null)
+        : export_csv(it.xs, it.us, fr.nx, fr.nu, fr.dt);
     download(new Blob([text], { type: kind === 'json' ? 'application/json' : 'text/csv' }), `spacetime-${fr.solver}-iteration${it.iteration}.${kind}`);
   };
   el('export-json').addEventListener('click', () => exportTrajectory('json'));

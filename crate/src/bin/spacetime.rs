@@ -225,11 +225,11 @@ mod cli {
         path.with_file_name(format!("{stem}.{solver}.{ext}"))
     }
 
-    fn write_out(path: &Path, r: &SolveResult, dt: f64) -> Result<(), String> {
+    fn write_out(path: &Path, r: &SolveResult, ocp: &Ocp) -> Result<(), String> {
         let text = if is_csv(path)? {
-            export::csv(&r.trajectory, dt)
+            export::csv(&r.trajectory, ocp.dt())
         } else {
-            export::json(&r.trajectory, dt, r.multipliers.as_ref())
+            export::json(ocp, &r.trajectory, r.multipliers.as_ref())
         }
         .map_err(|e| format!("--out {}: {e}", path.display()))?;
         std::fs::write(path, text)
@@ -395,7 +395,7 @@ mod cli {
                         }
                     }
                     if let Some(path) = &out {
-                        write_out(&out_path(path, kind.name(), several), &result, ocp.dt())?;
+                        write_out(&out_path(path, kind.name(), several), &result, &ocp)?;
                     }
                     last = Some(result);
                 }
