@@ -71,7 +71,7 @@ export class SearchPanel {
       tr.tabIndex = 0;
       if (i === 0) tr.className = 'best';
       tr.setAttribute('aria-selected', String(s.shown !== null && o.starts.includes(s.shown)));
-      tr.append(cell(fmtOptimum(o.cost)), cell(String(o.starts.length)), cell(list(o.starts)));
+      tr.append(cell(fmtOptimum(o.cost)), cell(String(o.starts.length)), cell(list([...o.starts].sort((a, b) => a - b))));
       return tr;
     });
     const failed = s.unconverged();

@@ -52,21 +52,35 @@ impl Integrator {
         u: &[T],
         out: &mut [T],
     ) {
-        let n = chain.n();
-        let nx = 2 * n;
+        self.advance::<T, S>(dt, x, out, |x, k| derivative::<T, L>(chain, x, u, k));
+    }
+
+    /// One step of length `dt` of ẋ = f(x) = [q̇; q̈] from `x` (2n entries)
+    /// into `out`: the scheme alone, for any model's `f` (the chain's, a
+    /// tree's contact dynamics). The semi-implicit scheme uses the q̈ half
+    /// of f. `S` ≥ 2n sizes the scratch.
+    pub fn advance<T: Real, const S: usize>(
+        self,
+        dt: f64,
+        x: &[T],
+        out: &mut [T],
+        f: impl Fn(&[T], &mut [T]),
+    ) {
+        let nx = x.len();
+        let n = nx / 2;
         match self {
             Integrator::Euler => {
                 let mut k = [T::zero(); S];
-                derivative::<T, L>(chain, x, u, &mut k[..nx]);
+                f(x, &mut k[..nx]);
                 for i in 0..nx {
                     out[i] = x[i] + k[i] * dt;
                 }
             }
             Integrator::SemiImplicit => {
-                let mut qdd = [T::zero(); L];
-                forward_dynamics::<T, L>(chain, &x[..n], &x[n..nx], u, &mut qdd[..n]);
+                let mut k = [T::zero(); S];
+                f(x, &mut k[..nx]);
                 for i in 0..n {
-                    let v = x[n + i] + qdd[i] * dt;
+                    let v = x[n + i] + k[n + i] * dt;
                     out[n + i] = v;
                     out[i] = x[i] + v * dt;
                 }
@@ -77,19 +91,19 @@ impl Integrator {
                 let mut k3 = [T::zero(); S];
                 let mut k4 = [T::zero(); S];
                 let mut tmp = [T::zero(); S];
-                derivative::<T, L>(chain, x, u, &mut k1[..nx]);
+                f(x, &mut k1[..nx]);
                 for i in 0..nx {
                     tmp[i] = x[i] + k1[i] * (0.5 * dt);
                 }
-                derivative::<T, L>(chain, &tmp[..nx], u, &mut k2[..nx]);
+                f(&tmp[..nx], &mut k2[..nx]);
                 for i in 0..nx {
                     tmp[i] = x[i] + k2[i] * (0.5 * dt);
                 }
-                derivative::<T, L>(chain, &tmp[..nx], u, &mut k3[..nx]);
+                f(&tmp[..nx], &mut k3[..nx]);
                 for i in 0..nx {
                     tmp[i] = x[i] + k3[i] * dt;
                 }
-                derivative::<T, L>(chain, &tmp[..nx], u, &mut k4[..nx]);
+                f(&tmp[..nx], &mut k4[..nx]);
                 for i in 0..nx {
                     out[i] = x[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * (dt / 6.0);
                 }

@@ -40,13 +40,16 @@
 //! * [`energy`]: kinetic and potential energy, linear and angular momentum;
 //! * [`contact`]: forward dynamics with rigid point contacts (the KKT
 //!   system), [`impact`]: the plastic impact map; both solve in constraint
-//!   space through `schur`, the pseudo-inverse of J M⁻¹ Jᵀ.
+//!   space through `schur`, the pseudo-inverse of J M⁻¹ Jᵀ;
+//! * [`phases`]: contact schedules and the discrete step they make of the
+//!   dynamics, impacts at touchdown included.
 
 pub mod contact;
 pub mod dynamics;
 pub mod energy;
 pub mod impact;
 pub mod kinematics;
+pub mod phases;
 mod schur;
 
 #[cfg(test)]
