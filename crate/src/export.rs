@@ -4,6 +4,7 @@
 
 use crate::error::{FieldError, Short};
 use crate::json;
+use crate::model::obstacle::Obstacle;
 use crate::model::Chain;
 use crate::numeric::trig::sin_cos;
 use crate::problem::Ocp;
@@ -130,14 +131,6 @@ struct Contact {
     name: String,
     body: usize,
     point: [f64; 2],
-}
-
-/// A keep-out shape: `kind` circle (centre, radius) or box (centre, half sizes).
-#[derive(Serialize, Deserialize)]
-struct Obstacle {
-    kind: String,
-    centre: [f64; 2],
-    size: Vec<f64>,
 }
 
 /// [`Multipliers`] by rows: `costates[t]` is λ_{t+1} (t = 0 … N − 1).

@@ -9,6 +9,7 @@ pub mod discrete;
 pub mod dynamics;
 pub mod integrator;
 pub mod kinematics;
+pub mod obstacle;
 pub mod pair_terms;
 pub mod tree;
 pub mod two_link;

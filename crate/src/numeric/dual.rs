@@ -160,6 +160,11 @@ impl<T: Real, const K: usize> Real for Dual<T, K> {
         self.chain(s, c)
     }
     #[inline]
+    fn sqrt(self) -> Self {
+        let r = self.re.sqrt();
+        self.chain(r, T::cst(0.5) / r)
+    }
+    #[inline]
     fn cos(self) -> Self {
         let (s, c) = self.re.sin_cos();
         self.chain(c, -s)

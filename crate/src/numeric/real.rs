@@ -28,6 +28,8 @@ pub trait Real:
     fn re(&self) -> f64;
     fn sin(self) -> Self;
     fn cos(self) -> Self;
+    /// √x for x > 0 (at 0 its derivative is infinite).
+    fn sqrt(self) -> Self;
     /// `(sin x, cos x)`; one call so duals share the work.
     fn sin_cos(self) -> (Self, Self) {
         (self.sin(), self.cos())
@@ -58,6 +60,10 @@ impl Real for f64 {
     #[inline]
     fn cos(self) -> Self {
         f64::cos(self)
+    }
+    #[inline]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
     }
     #[inline]
     fn sin_cos(self) -> (Self, Self) {
