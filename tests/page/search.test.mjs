@@ -138,4 +138,36 @@ describe('search', () => {
     assert.deepEqual(problems, []);
     await page.close();
   });
+
+  test('a crash in a pool worker fails that start alone: the worker is replaced and the search ends', async () => {
+    const native = JSON.parse(execFileSync(cli, ['solve', '--task', 'chain5', '--solver', 'sqp', '--multistart', '4', '--json'], { encoding: 'utf8' }));
+    const { page, problems } = await open('?preset=chain5&solver=sqp');
+    await finished(page);
+    await page.evaluate(() => window.__spacetime.searchStarts(4, 1));
+    await page.waitForFunction(() => window.__spacetime.search?.answers.length >= 1, null, { timeout: SOLVE_TIMEOUT });
+    const why = 'deliberate pool panic 51c2';
+    const hit = await page.evaluate((m) => {
+      const k = window.__spacetime.search.answers.length;
+      return window.__spacetime.searchPanicForTest(k, m) ? k : null;
+    }, why);
+    assert.notEqual(hit, null, 'no worker was running the next start');
+    await searchDone(page, 1);
+    const s = await page.evaluate(() => window.__spacetime.search);
+    assert.equal(s.answers.length, 4);
+    assert.equal(s.poolRestarts, 1);
+    assert.equal(s.poolSize, 1, 'the crashed worker was replaced, not added to');
+    const failed = s.answers.filter((a) => a.status === 'error');
+    assert.deepEqual(failed.map((a) => a.k), [hit]);
+    assert.match(failed[0].error, /deliberate pool panic 51c2/);
+    assert.ok(s.unconverged.includes(hit));
+    assert.match(await page.locator('#notice').innerText(), new RegExp(`Start ${hit} of the search failed: .*${why}`));
+    // The starts after the crash ran on the new worker, to the CLI's bits.
+    for (const a of s.answers.filter((a) => a.k !== hit)) {
+      assert.ok(Object.is(a.cost, native.starts[a.k].cost), `start ${a.k}: J ${a.cost} against ${native.starts[a.k].cost}`);
+      const t = await page.evaluate((i) => window.__spacetime.searchTrajectories(i), a.k);
+      assert.equal(fingerprint(t.answer), native.starts[a.k].answer_fingerprint, `start ${a.k}`);
+    }
+    for (const p of problems) assert.match(p, new RegExp(`^console\\.error: panicked at .*${why}`, 's'), `unexpected: ${p}`);
+    await page.close();
+  });
 });

@@ -63,7 +63,10 @@ async function main(): Promise<void> {
       const g = wasm.multistart_guess(problem, k);
       return { xs: Float64Array.from(g.xs), us: Float64Array.from(g.us), multipliers: null };
     },
-    (s) => page.setSearch(s),
+    (s, a) => {
+      page.setSearch(s);
+      if (a.error) page.setNotice([`Start ${a.k} of the search failed: ${a.error}. Its worker was replaced; the search goes on.`]);
+    },
   );
   const actions = new Actions(page, solver, live, enginePlay, presets, validate, true, pool);
 

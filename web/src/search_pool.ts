@@ -32,6 +32,11 @@ export class SearchPool {
     return this.workers.length;
   }
 
+  /** Times a worker was replaced after a crash. */
+  get restarts(): number {
+    return this.workers.reduce((n, w) => n + w.restarts, 0);
+  }
+
   /** Runs `search`, stopping the search before it. */
   run(search: Search): void {
     this.cancel();
@@ -39,6 +44,17 @@ export class SearchPool {
     this.next = 0;
     while (this.workers.length < search.workers) this.workers.push(this.spawn(this.workers.length));
     for (let w = 0; w < Math.min(search.workers, search.k); w++) this.dispatch(w);
+  }
+
+  /** Makes the worker running start `k` panic with `message` (the page tests' proof of the crash path); false if none runs it. */
+  panicForTest(k: number, message: string): boolean {
+    for (const [w, running] of this.running) {
+      if (running === k) {
+        this.workers[w].post({ type: 'panic-for-test', message });
+        return true;
+      }
+    }
+    return false;
   }
 
   /** Stops the running search at its workers' next yield; its answers so far stay. */

@@ -64,6 +64,8 @@ export interface TestHooks {
   readonly search: SearchReport | null;
   /** Searches `k` starts on `workers` workers, as the panel's button does with its own count. */
   searchStarts(k: number, workers: number): void;
+  /** Makes the pool worker running start `k` panic with `message`; false if no worker runs it. */
+  searchPanicForTest(k: number, message: string): boolean;
   /** Start `k` of the newest search: its guess and its answer, as plain arrays (null if it has not ended). */
   searchTrajectories(k: number): { start: { xs: number[]; us: number[] }; answer: { xs: number[]; us: number[] } } | null;
   /** Each plot under the canvas: its read-out under the pointer, hidden series, drawn and full x range. */
@@ -79,8 +81,9 @@ export interface SearchReport {
   id: number;
   k: number;
   workers: number;
-  /** Workers the pool has ever started. */
+  /** Workers the pool has ever started, and how often one was replaced after a crash. */
   poolSize: number;
+  poolRestarts: number;
   solver: string;
   /** Whether it searched the problem now set. */
   current: boolean;
@@ -210,6 +213,7 @@ export function exposeTestHooks(s: HookSources): void {
         k: r.k,
         workers: r.workers,
         poolSize: s.pool.size,
+        poolRestarts: s.pool.restarts,
         solver: r.solver,
         current: page.currentSearch() === r,
         finished: r.finished(),
@@ -231,6 +235,7 @@ export function exposeTestHooks(s: HookSources): void {
       };
     },
     searchStarts: (k, workers) => s.actions.search(k, workers),
+    searchPanicForTest: (k, message) => s.pool.panicForTest(k, message),
     searchTrajectories: (k) => {
       const start = page.search?.starts.get(k);
       const answer = page.search?.answers.get(k);
