@@ -455,3 +455,21 @@ fn multistart_json_lists_every_start_with_fingerprints() {
         s
     });
 }
+
+/// `--json` states the phases (one, `all`, for a chain) and the largest
+/// excess over an inequality (the torque bounds): the SQP's answers meet
+/// them to 1e-8, seed_limited's with its torques at the bound.
+#[test]
+fn json_states_phases_and_inequality_violation() {
+    for task in ["seed", "seed_limited"] {
+        let o = spacetime(&["solve", "--task", task, "--solver", "sqp", "--json"]);
+        assert!(o.status.success(), "{o:?}");
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(
+            v["phases"],
+            serde_json::json!([{ "name": "all", "steps": 200 }])
+        );
+        let excess = v["inequality_violation"].as_f64().unwrap();
+        assert!((0.0..=1e-8).contains(&excess), "{task}: {excess}");
+    }
+}

@@ -168,14 +168,18 @@ mod cli {
     }
 
     /// The result's [`Summary`](spacetime::solver::Summary) with what only
-    /// the CLI knows: the task, the integrator, the open-loop error and the
-    /// iteration rate.
+    /// the CLI knows: the task, the integrator, the open-loop error, the
+    /// phases, the inequality violation and the iteration rate.
     fn summary(task: &str, ocp: &Ocp, r: &SolveResult) -> serde_json::Value {
         let mut v = serde_json::to_value(&r.summary).expect("a summary is plain data");
         let extra = json!({
             "task": task,
             "integrator": ocp.model.integrator.name(),
             "open_loop_terminal_error": open_loop_error(ocp, r),
+            // The contact schedule (one phase for a chain) and the largest
+            // excess over an inequality: the torque bounds for a chain.
+            "phases": [{ "name": "all", "steps": ocp.steps }],
+            "inequality_violation": ocp.bound_violation(&r.trajectory.us),
             "iterations_per_s": if r.solve_ms > 0.0 { r.iterations as f64 / (r.solve_ms * 1e-3) } else { 0.0 },
         });
         if let (Some(v), serde_json::Value::Object(extra)) = (v.as_object_mut(), extra) {
