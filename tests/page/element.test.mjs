@@ -237,7 +237,11 @@ describe('<spacetime-demo>', () => {
       e.setAttribute('n', '8');
       e.setAttribute('steps', '2000');
     });
-    await page.waitForFunction(() => document.getElementById('sqp').status === 'running', null, { timeout: 10_000 });
+    // Removed mid-run, after its first iteration has arrived.
+    await page.waitForFunction(() => {
+      const e = document.getElementById('sqp');
+      return e.status === 'running' && e.result() !== null && e.result().iterations >= 1;
+    }, null, { timeout: 30_000 });
     await page.evaluate(() => {
       const e = document.getElementById('sqp');
       window.__parked = e;

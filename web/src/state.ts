@@ -183,7 +183,8 @@ export class Page {
   status(): string {
     if (!this.runs) return 'idle';
     const fr = this.focusRun();
-    return !fr ? (this.runs.cancelled ? 'cancelled' : 'running') : fr.error ? 'error' : fr.done ? (fr.result?.status ?? 'error') : 'running';
+    const stopped = this.runs.cancelled ? 'cancelled' : 'running';
+    return !fr ? stopped : fr.error ? 'error' : fr.done ? (fr.result?.status ?? 'error') : stopped;
   }
 
   /** Every run's result with its state, by solver. */
