@@ -4,9 +4,9 @@
 
 use crate::error::{FieldError, Short};
 use crate::json;
+use crate::model::dynamics::joint_positions;
 use crate::model::obstacle::Obstacle;
-use crate::model::Chain;
-use crate::numeric::trig::sin_cos;
+use crate::model::{Chain, MAX_LINKS};
 use crate::problem::Ocp;
 use crate::solver::{Multipliers, Trajectory};
 use serde::{Deserialize, Serialize};
@@ -157,20 +157,23 @@ fn bodies(chain: &Chain) -> Vec<Body> {
         .collect()
 }
 
-/// Each link's absolute angle φ_i = q_1 + … + q_i and centre of mass
-/// p_i + c_i (cos φ_i, sin φ_i), p_i its proximal joint, the base at the origin.
+/// Each link's absolute angle φ_i = q_1 + … + q_i and centre of mass, l_c
+/// along the link from its proximal joint (the base at the origin).
 fn poses(chain: &Chain, q: &[f64]) -> (Vec<[f64; 2]>, Vec<f64>) {
-    let (mut phi, mut joint) = (0.0, [0.0, 0.0]);
-    let mut com = Vec::with_capacity(q.len());
-    let mut angle = Vec::with_capacity(q.len());
-    for (l, qi) in chain.links.iter().zip(q) {
-        phi += qi;
-        let (s, c) = sin_cos(phi);
-        com.push([joint[0] + l.com * c, joint[1] + l.com * s]);
-        angle.push(phi);
-        joint = [joint[0] + l.length * c, joint[1] + l.length * s];
-    }
-    (com, angle)
+    let mut joints = [[0.0; 2]; MAX_LINKS + 1];
+    joint_positions(chain, q, &mut joints);
+    let mut phi = 0.0;
+    chain
+        .links
+        .iter()
+        .zip(q)
+        .enumerate()
+        .map(|(i, (l, qi))| {
+            phi += qi;
+            let (a, b, f) = (joints[i], joints[i + 1], l.com / l.length);
+            ([a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])], phi)
+        })
+        .unzip()
 }
 
 /// The JSON trajectory file of `traj`, a trajectory of `ocp`, with

@@ -21,7 +21,8 @@
 //! right across one is deepest where two depths are equal: a kink, where
 //! the derivative is one face's (a subgradient).
 
-use super::chain::Chain;
+use super::chain::{Chain, MAX_LINKS};
+use super::dynamics::joint_positions;
 use crate::numeric::real::Real;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -195,15 +196,12 @@ impl Obstacle {
 /// obstacle, link-major: `out[i · obstacles.len() + k]` is link i's from
 /// obstacle k. Link i is the segment from its joint to the next.
 pub fn link_clearances<T: Real>(chain: &Chain, q: &[T], obstacles: &[Obstacle], out: &mut [T]) {
-    let (mut phi, mut joint) = (T::zero(), [T::zero(), T::zero()]);
-    for (i, l) in chain.links.iter().enumerate() {
-        phi += q[i];
-        let (s, c) = phi.sin_cos();
-        let end = [joint[0] + c * l.length, joint[1] + s * l.length];
+    let mut joints = [[T::zero(); 2]; MAX_LINKS + 1];
+    joint_positions(chain, q, &mut joints);
+    for i in 0..chain.n() {
         for (k, o) in obstacles.iter().enumerate() {
-            out[i * obstacles.len() + k] = o.clearance(joint, end);
+            out[i * obstacles.len() + k] = o.clearance(joints[i], joints[i + 1]);
         }
-        joint = end;
     }
 }
 
