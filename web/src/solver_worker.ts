@@ -56,6 +56,15 @@ function yieldToEvents(): Promise<void> {
 
 type Outcome = 'ok' | 'cancelled' | 'error' | 'fatal';
 
+/** Frees `session`; after a panic the instance may be unusable, and the page or the pool replaces this worker. */
+function release(session: Session): void {
+  try {
+    session.free();
+  } catch {
+    // nothing to free in a poisoned instance
+  }
+}
+
 /** Posts an exception of `solver`'s run: readable if it is a JsError, fatal if a crash. */
 function fail(id: number, solver: Solver, e: unknown): Outcome {
   const crash = worker.crash(e);
@@ -93,11 +102,7 @@ async function runOne(id: number, problem: string, solver: Solver, start: WarmSt
   } catch (e) {
     return fail(id, solver, e);
   } finally {
-    try {
-      session.free();
-    } catch {
-      // after a panic the instance may be unusable; the page replaces this worker
-    }
+    release(session);
   }
 }
 
@@ -140,10 +145,6 @@ async function search(m: Extract<ToSolver, { type: 'search' }>): Promise<void> {
   } catch (e) {
     fail(m.id, m.solver, e);
   } finally {
-    try {
-      session.free();
-    } catch {
-      // after a panic the instance may be unusable; the pool replaces this worker
-    }
+    release(session);
   }
 }
