@@ -44,10 +44,11 @@ describe('page', () => {
   test('solves the default problem: the status line reports convergence', async () => {
     const { page, problems } = await open('');
     const h = await finished(page);
-    metric(`time_to_first_converged_ms=${h.firstConvergedMs === null ? 'never' : h.firstConvergedMs.toFixed(0)} (page load to the first converged seed/ddp answer)`);
+    metric(`time_to_first_converged_ms=${h.firstConvergedMs === null ? 'never' : h.firstConvergedMs.toFixed(0)} (page load to the first converged seed/sqp answer)`);
     assert.equal(h.status, 'converged', `status ${h.status}: ${JSON.stringify(h.results)}`);
-    assert.ok(h.results.ddp.terminal_error <= 1e-8, `terminal error ${h.results.ddp.terminal_error}`);
-    assert.match(await page.locator('#status').innerText(), /DDP\s+converged/);
+    assert.deepEqual(Object.keys(h.results), ['sqp']);
+    assert.ok(h.results.sqp.terminal_error <= 1e-8, `terminal error ${h.results.sqp.terminal_error}`);
+    assert.match(await page.locator('#status').innerText(), /SQP\s+converged/);
     // Let the tour reach the final answer, then keep a screenshot of the default view.
     await page.click('#final');
     await page.waitForTimeout(600);
@@ -132,6 +133,7 @@ describe('page', () => {
     const r = Math.hypot(h.x - o.x, h.y - o.y);
     let phi = Math.atan2(h.y - o.y, h.x - o.x);
     await page.mouse.move(h.x, h.y);
+    const urlBefore = page.url();
     await page.mouse.down();
     const warmIterations = [];
     let last = first;
@@ -144,9 +146,14 @@ describe('page', () => {
       warmIterations.push(last.results.sqp.iterations);
     }
     await page.screenshot({ path: join(artifacts, 'warm-drag.png') });
+    // The address bar is written once, at the release, not at every move.
+    assert.equal(page.url(), urlBefore);
     await page.mouse.up();
     const released = await finished(page, await lastSolve(page, last.solveId));
     assert.equal(released.status, 'converged');
+    const qg = new URL(page.url()).searchParams.get('qg').split(',').map(Number);
+    const goal = JSON.parse(released.problem).goal;
+    assert.ok(qg.every((v, i) => Math.abs(v - goal[i]) < 1e-9), `URL qg ${qg} against the goal ${goal}`);
     await page.click('#final');
     assert.match(await page.locator('#iter-label').innerText(), /iteration \d+ \/ \d+/);
     await page.keyboard.press('Home');
@@ -498,7 +505,7 @@ describe('page', () => {
   });
 
   test('play in the engine: open loop drifts, DDP feedback reaches the goal; both terminal errors shown', async () => {
-    const { page, problems } = await open('');
+    const { page, problems } = await open('?solver=ddp');
     const h = await finished(page);
     assert.equal(h.status, 'converged');
     assert.equal(await page.locator('#engine-play').isDisabled(), false);

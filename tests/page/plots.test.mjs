@@ -38,7 +38,7 @@ async function settle(page) {
 
 describe('plots', () => {
   test('hovering the J plot reads out J at the iteration under the pointer; leaving clears it', async () => {
-    const { page, problems } = await open('');
+    const { page, problems } = await open('?solver=ddp');
     const h = await finished(page);
     await settle(page);
     const last = h.results.ddp.iterations;

@@ -20,6 +20,8 @@ import { toSearch, type FieldKey } from './url';
 
 export class Actions implements ControlsHost, SearchHost {
   private searches = 0;
+  /** The address bar lags the problem (a drag is under way). */
+  private urlStale = false;
 
   constructor(
     private readonly page: Page,
@@ -173,9 +175,27 @@ export class Actions implements ControlsHost, SearchHost {
     this.enginePlay.play(fr, page.runs.problem, `${page.runs.id}/${fr.solver}`);
   }
 
+  /**
+   * Writes the problem into the address bar. While a handle is dragged it
+   * only marks the address stale and `endDrag` writes it once: a
+   * `history.replaceState` per pointer move costs the browser process about
+   * as much CPU as the solve (a Chromium trace of a 30-move drag on seed),
+   * and Chromium ignores the history API past a couple of hundred calls in
+   * ten seconds.
+   */
   private writeUrl(): void {
     const s = this.page.settings;
     if (s.embed || !this.ownsUrl) return;
+    if (this.page.dragging) {
+      this.urlStale = true;
+      return;
+    }
+    this.urlStale = false;
     history.replaceState(null, '', `${location.pathname}?${toSearch(s)}${location.hash}`);
+  }
+
+  /** A drag of a handle ended (released or cancelled): the address bar gets the problem it left. */
+  endDrag(): void {
+    if (this.urlStale) this.writeUrl();
   }
 }

@@ -26,7 +26,7 @@ import { Page } from './state';
 import { StatusLine } from './status';
 import { exposeStartupFailure, exposeTestHooks } from './test_hooks';
 import { Transport } from './transport';
-import type { Preset } from './types';
+import { DEFAULT_SOLVER, type Preset } from './types';
 import { parseSearch, type PageState } from './url';
 
 async function main(): Promise<void> {
@@ -37,7 +37,7 @@ async function main(): Promise<void> {
   const presets = wasm.presets() as Preset[];
   const validate = validateProblem;
 
-  const defaults: PageState = { preset: 'seed', solver: 'ddp', problem: normalise(presets.find((p) => p.name === 'seed')!.problem), embed: false };
+  const defaults: PageState = { preset: 'seed', solver: DEFAULT_SOLVER, problem: normalise(presets.find((p) => p.name === 'seed')!.problem), embed: false };
   const parsed = parseSearch(location.search, presets, validate, defaults);
   const page = new Page(parsed.state);
   if (page.settings.embed) document.body.classList.add('embed');

@@ -106,6 +106,7 @@ export class CanvasPointer {
     if (dragged) {
       page.setDragging(null);
       if (!cancelled && pr?.moved) this.dragTo(dragged, e.clientX, e.clientY);
+      this.actions.endDrag();
       this.setCursor(page.hover);
       return;
     }

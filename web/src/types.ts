@@ -41,6 +41,15 @@ export const INTEGRATORS: readonly Integrator[] = ['euler', 'semi-implicit', 'rk
 export type Solver = SolverKind;
 export const SOLVERS: readonly Solver[] = ['ddp', 'ilqr', 'adjoint', 'sqp'];
 export type SolverChoice = Solver | 'all';
+/**
+ * The page's and the element's solver when the URL or the attributes name
+ * none: the SQP, because a drag re-solves from the last answer and there the
+ * SQP needs 3–4 iterations a move where DDP needs 8–19, and from the PD
+ * guess it takes chain5 in 131 iterations where DDP takes 673
+ * (docs/performance.md, drag latency). The CLI's default stays DDP, the
+ * surer of the two across many starts (docs/solvers.md).
+ */
+export const DEFAULT_SOLVER: Solver = 'sqp';
 export const SOLVER_CHOICES: readonly SolverChoice[] = [...SOLVERS, 'all'];
 
 export const SOLVER_LABEL: Record<Solver, string> = {

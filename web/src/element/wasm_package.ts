@@ -4,7 +4,7 @@
 
 import init, { presets as packagePresets } from '../../pkg/spacetime.js';
 import { normalise } from '../problem';
-import type { Preset } from '../types';
+import { DEFAULT_SOLVER, type Preset } from '../types';
 import type { PageState } from '../url';
 
 export interface Package {
@@ -20,7 +20,7 @@ export function loadPackage(): Promise<Package> {
     // Written by the crate, so every field is present (see types.ts, Problem).
     const presets = packagePresets() as Preset[];
     const seed = presets.find((p) => p.name === 'seed')!.problem;
-    return { presets, defaults: () => ({ preset: 'seed', solver: 'ddp', problem: normalise(seed), embed: false }) };
+    return { presets, defaults: () => ({ preset: 'seed', solver: DEFAULT_SOLVER, problem: normalise(seed), embed: false }) };
   });
   return loading;
 }
