@@ -87,6 +87,7 @@ fn related(top: &str) -> &'static [&'static str] {
         "integrator" => &["integrator"],
         "control_weight" => &["control_weight"],
         "state_weight" => &["state_weight"],
+        "free_terminal" => &["free_terminal"],
         _ => &[],
     }
 }

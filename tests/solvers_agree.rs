@@ -25,8 +25,14 @@ fn run(ocp: &Ocp, kind: SolverKind) -> SolveResult {
     solve(kind, ocp, &guess, &Settings::default(), &mut Silent)
 }
 
-fn check_preset(task: &str) {
-    let ocp = preset(task).unwrap().discretise().unwrap();
+fn check_preset(task: &str) -> Vec<SolveResult> {
+    check(task, &preset(task).unwrap().discretise().unwrap())
+}
+
+/// Every solver on `ocp` converges to a point that passes the check; the
+/// answers, in `SolverKind::ALL`'s order.
+fn check(task: &str, ocp: &Ocp) -> Vec<SolveResult> {
+    let ocp = ocp.clone();
     let results: Vec<SolveResult> = SolverKind::ALL.iter().map(|&k| run(&ocp, k)).collect();
     for r in &results {
         // Every solver's default terminal tolerance.
@@ -97,6 +103,7 @@ fn check_preset(task: &str) {
     if optima.len() > 1 {
         println!("{task}: {} distinct verified optima", optima.len());
     }
+    results
 }
 
 /// Minimum-norm feasibility restoration: the SQP's QP with the cost's
@@ -248,6 +255,47 @@ fn a_feasible_non_optimal_trajectory_fails_the_check() {
 #[test]
 fn seed() {
     check_preset("seed");
+}
+
+/// seed with the final velocities left free (`free_terminal` = [2, 3]):
+/// every solver reaches the goal angles and passes the check, whose
+/// transversality rows λ_N,i = 0 on the free components are what the
+/// answer's costates must meet; the arm then does not stop at T, since
+/// stopping costs effort. The optimum of seed itself (at rest at T) is
+/// feasible here but fails the same check.
+#[test]
+fn seed_with_free_final_velocities() {
+    let mut p = preset("seed").unwrap();
+    p.free_terminal = vec![3, 2];
+    let ocp = p.discretise().unwrap();
+    assert_eq!(ocp.free_terminal, [2, 3]);
+    let results = check("seed/free q̇_N", &ocp);
+    let nx = ocp.nx();
+    for r in &results {
+        let xn = &r.trajectory.xs[ocp.steps * nx..];
+        assert!(
+            xn[2].hypot(xn[3]) > 0.1,
+            "{}: q̇_N = {:?}, the free velocities unused",
+            r.solver,
+            &xn[2..]
+        );
+    }
+    let full = run(
+        &preset("seed").unwrap().discretise().unwrap(),
+        SolverKind::Sqp,
+    );
+    assert_eq!(full.status, Status::Converged);
+    let rep = kkt(&ocp, &full.trajectory);
+    assert!(
+        rep.violation <= 1e-8,
+        "seed's optimum is feasible here: {}",
+        rep.violation
+    );
+    assert!(
+        rep.stationarity > 1e-2,
+        "seed's optimum passes the free-velocity check: {:e}",
+        rep.stationarity
+    );
 }
 
 #[test]

@@ -33,6 +33,7 @@ fn problem(chain: Chain, start: Vec<f64>, goal: Vec<f64>, horizon: f64, steps: u
         control_weight: vec![],
         state_weight: vec![],
         terminal: Terminal::Hard,
+        free_terminal: vec![],
         torque_limit: None,
         via_points: vec![],
         pd: PdGains::default(),

@@ -108,6 +108,14 @@ pub struct Problem {
     pub state_weight: Vec<f64>,
     #[serde(default)]
     pub terminal: Terminal,
+    /// The components of x_N = [q; q̇] that the hard terminal condition
+    /// leaves free, as indices 0 … 2n − 1 into the state: `[2, 3]` on two
+    /// links arrives at the goal angles at any velocity. Empty (the
+    /// default): x_N = x_g in every component. Only with the hard terminal:
+    /// a soft terminal weighs every component.
+    #[serde(default)]
+    #[cfg_attr(target_arch = "wasm32", tsify(optional))]
+    pub free_terminal: Vec<usize>,
     /// |u_i| ≤ torque_limit[i] (length n), or none.
     #[serde(default)]
     pub torque_limit: Option<Vec<f64>>,
@@ -126,8 +134,9 @@ pub struct StateConstraint {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum ConstraintKind {
-    /// x_t − target = 0 (the hard terminal condition).
-    State(Vec<f64>),
+    /// x_t[index[r]] − target[r] = 0 for every r (the hard terminal
+    /// condition on the components it fixes).
+    State { index: Vec<usize>, target: Vec<f64> },
     /// q_t − target = 0.
     Joints(Vec<f64>),
     /// p_ee(q_t) − target = 0.
@@ -148,6 +157,8 @@ pub struct Ocp {
     pub q: Vec<f64>,
     /// Soft terminal weight w, or `None` for the hard terminal constraint.
     pub terminal_weight: Option<f64>,
+    /// The components of x_N the terminal condition leaves free (sorted).
+    pub free_terminal: Vec<usize>,
     pub umax: Option<Vec<f64>>,
     /// Equality constraints, sorted by step; the hard terminal one is last.
     pub constraints: Vec<StateConstraint>,
@@ -318,10 +329,39 @@ impl Problem {
             constraints.push(StateConstraint { step, kind });
         }
         constraints.sort_by_key(|c| c.step);
-        if terminal_weight.is_none() {
+        for (k, &i) in self.free_terminal.iter().enumerate() {
+            if i >= nx || self.free_terminal[..k].contains(&i) {
+                return Err(ProblemError::Invalid {
+                    field: format!("free_terminal[{k}]"),
+                    value: i as f64,
+                    expected: format!("a state index below 2n = {nx}, listed once"),
+                });
+            }
+        }
+        if terminal_weight.is_some() && !self.free_terminal.is_empty() {
+            return Err(ProblemError::Invalid {
+                field: "free_terminal".into(),
+                value: self.free_terminal.len() as f64,
+                expected: "empty with a soft terminal (it weighs every component)".into(),
+            });
+        }
+        // In increasing order: the fixed components, and the free ones.
+        let (mut index, mut free_terminal) = (Vec::new(), Vec::new());
+        for i in 0..nx {
+            if self.free_terminal.contains(&i) {
+                free_terminal.push(i);
+            } else {
+                index.push(i);
+            }
+        }
+        if terminal_weight.is_none() && !index.is_empty() {
+            let mut target = Vec::with_capacity(index.len());
+            for &i in &index {
+                target.push(self.goal[i]);
+            }
             constraints.push(StateConstraint {
                 step: self.steps,
-                kind: ConstraintKind::State(self.goal.clone()),
+                kind: ConstraintKind::State { index, target },
             });
         }
         Ok(Ocp {
@@ -336,6 +376,7 @@ impl Problem {
             r,
             q,
             terminal_weight,
+            free_terminal,
             umax: self.torque_limit.clone(),
             constraints,
             pd: self.pd,
@@ -346,7 +387,8 @@ impl Problem {
 impl StateConstraint {
     pub fn dim(&self) -> usize {
         match &self.kind {
-            ConstraintKind::State(v) | ConstraintKind::Joints(v) => v.len(),
+            ConstraintKind::State { index, .. } => index.len(),
+            ConstraintKind::Joints(v) => v.len(),
             ConstraintKind::EndEffector(_) => 2,
         }
     }
@@ -354,7 +396,12 @@ impl StateConstraint {
     /// c(x) into `out` (length [`dim`](Self::dim)).
     pub fn eval(&self, chain: &Chain, x: &[f64], out: &mut [f64]) {
         match &self.kind {
-            ConstraintKind::State(g) | ConstraintKind::Joints(g) => {
+            ConstraintKind::State { index, target } => {
+                for (r, (&i, g)) in index.iter().zip(target).enumerate() {
+                    out[r] = x[i] - g;
+                }
+            }
+            ConstraintKind::Joints(g) => {
                 for (i, gi) in g.iter().enumerate() {
                     out[i] = x[i] - gi;
                 }
@@ -376,7 +423,12 @@ impl StateConstraint {
             }
         }
         match &self.kind {
-            ConstraintKind::State(g) | ConstraintKind::Joints(g) => {
+            ConstraintKind::State { index, .. } => {
+                for (r, &i) in index.iter().enumerate() {
+                    jac[(r, i)] = 1.0;
+                }
+            }
+            ConstraintKind::Joints(g) => {
                 for i in 0..g.len() {
                     jac[(i, i)] = 1.0;
                 }
@@ -499,14 +551,17 @@ impl Ocp {
         j + self.terminal_cost(&xs[self.steps * nx..])
     }
 
-    /// max-abs of x_N − x_g.
+    /// max-abs of x_N − x_g over the components the terminal condition
+    /// fixes.
     pub fn terminal_error(&self, xs: &[f64]) -> f64 {
         let nx = self.nx();
-        xs[self.steps * nx..]
-            .iter()
-            .zip(&self.goal)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, max_nan)
+        let mut worst = 0.0;
+        for (i, (a, b)) in xs[self.steps * nx..].iter().zip(&self.goal).enumerate() {
+            if !self.free_terminal.contains(&i) {
+                worst = max_nan(worst, (a - b).abs());
+            }
+        }
+        worst
     }
 
     /// max-abs of all equality-constraint residuals (terminal and via-points).
@@ -628,6 +683,65 @@ mod tests {
         let mut p = good;
         p.torque_limit = Some(vec![1.0, 0.0]);
         assert!(p.discretise().is_err());
+    }
+
+    /// A free terminal component is an index into the state, listed once,
+    /// with the hard terminal only; the terminal constraint and the
+    /// terminal error then leave it out, and an empty list changes nothing.
+    #[test]
+    fn free_terminal_components_are_checked_and_left_out() {
+        let good = presets::preset("seed").unwrap();
+        for (free, field) in [
+            (vec![4], "free_terminal[0]"),
+            (vec![1, usize::MAX], "free_terminal[1]"),
+            (vec![2, 3, 2], "free_terminal[2]"),
+        ] {
+            let mut p = good.clone();
+            p.free_terminal = free;
+            let e = p.discretise().unwrap_err();
+            assert_eq!(e.field(), field, "{e}");
+        }
+        let mut p = good.clone();
+        p.free_terminal = vec![3];
+        p.terminal = Terminal::Soft { weight: 10.0 };
+        assert_eq!(p.discretise().unwrap_err().field(), "free_terminal");
+
+        let full = good.discretise().unwrap();
+        let mut p = good.clone();
+        p.free_terminal = vec![3, 1];
+        let ocp = p.discretise().unwrap();
+        let last = ocp.constraints.last().unwrap();
+        assert_eq!(
+            last.kind,
+            ConstraintKind::State {
+                index: vec![0, 2],
+                target: vec![good.goal[0], good.goal[2]],
+            }
+        );
+        let mut xs = vec![0.0; (ocp.steps + 1) * 4];
+        xs[ocp.steps * 4..].copy_from_slice(&[good.goal[0], 5.0, good.goal[2] + 1e-3, -7.0]);
+        assert_eq!(ocp.terminal_error(&xs), 1e-3);
+        assert_eq!(ocp.constraint_violation(&xs), 1e-3);
+        assert_eq!(full.terminal_error(&xs), 7.0);
+
+        p.free_terminal = vec![0, 1, 2, 3];
+        let ocp = p.discretise().unwrap();
+        assert!(ocp.constraints.is_empty());
+        assert_eq!(ocp.terminal_error(&xs), 0.0);
+
+        // Written even when empty (the JSON reader takes the fields a
+        // problem writes as the fields it knows), and optional to read.
+        let json = serde_json::to_string(&good).unwrap();
+        assert!(json.contains(r#""free_terminal":[]"#), "{json}");
+        let mut v: serde_json::Value = serde_json::from_str(&json).unwrap();
+        v.as_object_mut().unwrap().remove("free_terminal");
+        let back: Problem = crate::json::parse(&v.to_string(), "problem", "").unwrap();
+        assert!(back.free_terminal.is_empty());
+        let mut p = good;
+        p.free_terminal = vec![2];
+        let back: Problem =
+            crate::json::parse(&serde_json::to_string(&p).unwrap(), "problem", "").unwrap();
+        assert_eq!(back.free_terminal, [2]);
     }
 
     /// The minimum-effort shortcut of `Ocp::cost` gives the bits of the sum
@@ -764,8 +878,8 @@ mod tests {
                 |v| v["colour"] = serde_json::json!("red"),
                 "colour",
                 "unknown field `colour` (the fields of problem are: chain, control_weight, \
-                 goal, horizon, integrator, pd, start, state_weight, steps, terminal, \
-                 torque_limit, via_points)",
+                 free_terminal, goal, horizon, integrator, pd, start, state_weight, steps, \
+                 terminal, torque_limit, via_points)",
             ),
         ];
         for (edit, field, message) in cases {

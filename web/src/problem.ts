@@ -51,6 +51,7 @@ export function normalise(p: Problem): Problem {
     control_weight: [...p.control_weight],
     state_weight: [...p.state_weight],
     terminal: p.terminal.kind === 'soft' ? { kind: 'soft', weight: p.terminal.weight } : { kind: 'hard' },
+    free_terminal: [...(p.free_terminal ?? [])],
     torque_limit: p.torque_limit ? [...p.torque_limit] : null,
     via_points: p.via_points.map(
       (v): ViaPoint =>

@@ -136,6 +136,7 @@ impl Mpc {
                 settings.state_weight.clone()
             },
             terminal: settings.terminal,
+            free_terminal: vec![],
             torque_limit: settings.torque_limit.clone(),
             via_points: vec![],
             pd: PdGains::default(),
@@ -281,8 +282,10 @@ impl Mpc {
         }
         let shifted = self.ocp.goal.clone();
         for c in &mut self.ocp.constraints {
-            if let ConstraintKind::State(v) = &mut c.kind {
-                v.copy_from_slice(&shifted);
+            if let ConstraintKind::State { index, target } = &mut c.kind {
+                for (g, &i) in target.iter_mut().zip(index.iter()) {
+                    *g = shifted[i];
+                }
             }
         }
     }

@@ -403,10 +403,14 @@ mod tests {
             r: vec![1.0],
             q: vec![0.0, 0.0],
             terminal_weight: None,
+            free_terminal: vec![],
             umax: None,
             constraints: vec![StateConstraint {
                 step: steps,
-                kind: ConstraintKind::State(vec![1.0, 0.0]),
+                kind: ConstraintKind::State {
+                    index: vec![0, 1],
+                    target: vec![1.0, 0.0],
+                },
             }],
             pd: PdGains::default(),
         };

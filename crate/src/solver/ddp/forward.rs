@@ -163,8 +163,12 @@ impl Ddp {
             c.eval(chain, &a.xs[t * nx..(t + 1) * nx], &mut self.cval[..m]);
             match &c.kind {
                 // Linear: ĉ − c = x̂ − x exactly, without the offset.
-                crate::problem::ConstraintKind::State(_)
-                | crate::problem::ConstraintKind::Joints(_) => {
+                crate::problem::ConstraintKind::State { index, .. } => {
+                    for (r, &i) in index.iter().enumerate() {
+                        cb[r] = a.xs[t * nx + i] - b.xs[t * nx + i];
+                    }
+                }
+                crate::problem::ConstraintKind::Joints(_) => {
                     for r in 0..m {
                         cb[r] = a.xs[t * nx + r] - b.xs[t * nx + r];
                     }
