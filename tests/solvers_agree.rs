@@ -32,12 +32,11 @@ fn check_preset(task: &str) -> Vec<SolveResult> {
 /// Every solver on `ocp` converges to a point that passes the check; the
 /// answers, in `SolverKind::ALL`'s order.
 fn check(task: &str, ocp: &Ocp) -> Vec<SolveResult> {
-    let ocp = ocp.clone();
-    let results: Vec<SolveResult> = SolverKind::ALL.iter().map(|&k| run(&ocp, k)).collect();
+    let results: Vec<SolveResult> = SolverKind::ALL.iter().map(|&k| run(ocp, k)).collect();
     for r in &results {
         // Every solver's default terminal tolerance.
         let tol = 1e-8;
-        let rep = kkt(&ocp, &r.trajectory);
+        let rep = kkt(ocp, &r.trajectory);
         println!(
             "{task:<13} {:<8} {:<10} J = {:.10e}  iterations {:>5}  terminal error {:.2e}  \
              KKT: u {:.2e} x {:.2e} (abs) / |2Ru| {:.3e} = {:.2e}, violation {:.2e}  {:.1} ms",

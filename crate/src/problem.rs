@@ -134,11 +134,10 @@ pub struct StateConstraint {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum ConstraintKind {
-    /// x_t[index[r]] − target[r] = 0 for every r (the hard terminal
-    /// condition on the components it fixes).
+    /// x_t[index[r]] − target[r] = 0 for every r: the hard terminal
+    /// condition on the components it fixes, and a joint-angle via-point
+    /// (index 0 … n − 1).
     State { index: Vec<usize>, target: Vec<f64> },
-    /// q_t − target = 0.
-    Joints(Vec<f64>),
     /// p_ee(q_t) − target = 0.
     EndEffector([f64; 2]),
 }
@@ -309,7 +308,10 @@ impl Problem {
             let kind = match &v.target {
                 ViaTarget::Joints { q } => {
                     check_len(&format!("via_points[{index}].q"), q, n)?;
-                    ConstraintKind::Joints(q.clone())
+                    ConstraintKind::State {
+                        index: (0..n).collect(),
+                        target: q.clone(),
+                    }
                 }
                 ViaTarget::EndEffector { x, y } => {
                     check_finite_value(&format!("via_points[{index}].x"), *x)?;
@@ -388,7 +390,6 @@ impl StateConstraint {
     pub fn dim(&self) -> usize {
         match &self.kind {
             ConstraintKind::State { index, .. } => index.len(),
-            ConstraintKind::Joints(v) => v.len(),
             ConstraintKind::EndEffector(_) => 2,
         }
     }
@@ -399,11 +400,6 @@ impl StateConstraint {
             ConstraintKind::State { index, target } => {
                 for (r, (&i, g)) in index.iter().zip(target).enumerate() {
                     out[r] = x[i] - g;
-                }
-            }
-            ConstraintKind::Joints(g) => {
-                for (i, gi) in g.iter().enumerate() {
-                    out[i] = x[i] - gi;
                 }
             }
             ConstraintKind::EndEffector(p) => {
@@ -426,11 +422,6 @@ impl StateConstraint {
             ConstraintKind::State { index, .. } => {
                 for (r, &i) in index.iter().enumerate() {
                     jac[(r, i)] = 1.0;
-                }
-            }
-            ConstraintKind::Joints(g) => {
-                for i in 0..g.len() {
-                    jac[(i, i)] = 1.0;
                 }
             }
             ConstraintKind::EndEffector(_) => {

@@ -281,7 +281,8 @@ impl Mpc {
             self.ocp.goal[i] = g[i] + self.goal_offset[i];
         }
         let shifted = self.ocp.goal.clone();
-        for c in &mut self.ocp.constraints {
+        let steps = self.ocp.steps;
+        for c in self.ocp.constraints.iter_mut().filter(|c| c.step == steps) {
             if let ConstraintKind::State { index, target } = &mut c.kind {
                 for (g, &i) in target.iter_mut().zip(index.iter()) {
                     *g = shifted[i];

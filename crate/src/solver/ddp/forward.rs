@@ -168,11 +168,6 @@ impl Ddp {
                         cb[r] = a.xs[t * nx + i] - b.xs[t * nx + i];
                     }
                 }
-                crate::problem::ConstraintKind::Joints(_) => {
-                    for r in 0..m {
-                        cb[r] = a.xs[t * nx + r] - b.xs[t * nx + r];
-                    }
-                }
                 crate::problem::ConstraintKind::EndEffector(_) => {
                     let mut cc = [0.0; 2];
                     c.eval(chain, &b.xs[t * nx..(t + 1) * nx], &mut cc);
