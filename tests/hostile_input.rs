@@ -7,7 +7,8 @@
 //! - a rejection names a field: a path into the input whose first part is
 //!   the mutated top-level key or one it is checked against (the chain's link
 //!   count sets the lengths of start, goal and torque_limit; horizon and steps
-//!   make dt), never the input as a whole;
+//!   make dt; the start and goal poses must clear the obstacles), never the
+//!   input as a whole;
 //! - an accepted problem's solve ends within its iteration limit, with a
 //!   status that matches its measures, and nothing non-finite is reported as
 //!   converged.
@@ -76,18 +77,23 @@ fn related(top: &str) -> &'static [&'static str] {
             "via_points",
             "control_weight",
             "state_weight",
+            "obstacles",
         ],
         "horizon" | "steps" => &["horizon", "steps", "via_points"],
         "via_points" => &["via_points"],
-        "terminal" => &["terminal"],
-        "start" => &["start"],
-        "goal" => &["goal"],
+        // The goal pose is checked against the obstacles only where the
+        // terminal condition fixes it.
+        "terminal" => &["terminal", "obstacles"],
+        "start" => &["start", "obstacles"],
+        "goal" => &["goal", "obstacles"],
+        "obstacles" => &["obstacles"],
+        "obstacle_margin" => &["obstacle_margin", "obstacles"],
         "torque_limit" => &["torque_limit"],
         "pd" => &["pd"],
         "integrator" => &["integrator"],
         "control_weight" => &["control_weight"],
         "state_weight" => &["state_weight"],
-        "free_terminal" => &["free_terminal"],
+        "free_terminal" => &["free_terminal", "obstacles"],
         _ => &[],
     }
 }
@@ -162,7 +168,7 @@ proptest! {
 
     #[test]
     fn a_problem_with_one_hostile_field(
-        task in prop::sample::select(vec!["seed", "swingup2", "seed_limited"]),
+        task in prop::sample::select(vec!["seed", "swingup2", "seed_limited", "arm_obstacle"]),
         pick in any::<prop::sample::Index>(),
         value in hostile(),
     ) {
@@ -176,7 +182,7 @@ proptest! {
 
     #[test]
     fn a_problem_with_one_array_resized(
-        task in prop::sample::select(vec!["seed", "swingup2", "seed_limited"]),
+        task in prop::sample::select(vec!["seed", "swingup2", "seed_limited", "arm_obstacle"]),
         pick in any::<prop::sample::Index>(),
         len in 0usize..12,
     ) {

@@ -297,6 +297,65 @@ fn seed_with_free_final_velocities() {
     );
 }
 
+/// seed around a disc its own optimum passes through: every solver keeps
+/// each link 2 cm clear at every step, touching the margin where the path
+/// bends round the disc, and passes the check with non-negative path
+/// multipliers. The detour costs effort, and seed's optimum, feasible for
+/// the dynamics and the goal, enters the disc; the detour's answer, feasible
+/// for seed, fails seed's check, where nothing holds it off the disc.
+#[test]
+fn arm_obstacle() {
+    let ocp = preset("arm_obstacle").unwrap().discretise().unwrap();
+    let results = check_preset("arm_obstacle");
+    let free = preset("seed").unwrap().discretise().unwrap();
+    let seed = run(&free, SolverKind::Sqp);
+    assert_eq!(seed.status, Status::Converged);
+    let entered = ocp.path_violation(&seed.trajectory.xs);
+    assert!(entered > 0.05, "seed's optimum keeps clear: {entered}");
+    let (nx, p) = (ocp.nx(), ocp.path_rows());
+    for r in &results {
+        assert!(
+            r.cost > seed.cost,
+            "{}: J {} ≤ seed's {}",
+            r.solver,
+            r.cost,
+            seed.cost
+        );
+        let mut closest = f64::INFINITY;
+        let mut g = vec![0.0; p];
+        for t in 1..=ocp.steps {
+            ocp.path_eval(&r.trajectory.xs[t * nx..(t + 1) * nx], &mut g);
+            closest = g.iter().fold(closest, |a, &b| a.min(b));
+        }
+        assert!(
+            closest.abs() <= 1e-8,
+            "{}: closest approach {closest:e}",
+            r.solver
+        );
+        let rep = kkt(&ocp, &r.trajectory);
+        let mu = &rep.multipliers.path;
+        assert!(
+            mu.iter().any(|&m| m > 1.0),
+            "{}: no path multiplier",
+            r.solver
+        );
+        let worst = mu.iter().fold(0.0f64, |a, &b| a.min(b));
+        assert!(
+            worst >= -1e-6 * rep.effort_scale,
+            "{}: μ = {worst:e}",
+            r.solver
+        );
+        let against_seed = kkt(&free, &r.trajectory);
+        assert!(against_seed.violation <= 1e-8, "{}", r.solver);
+        assert!(
+            against_seed.stationarity > 1e-2,
+            "{}: the detour passes seed's check: {:e}",
+            r.solver,
+            against_seed.stationarity
+        );
+    }
+}
+
 #[test]
 fn swingup2() {
     check_preset("swingup2");

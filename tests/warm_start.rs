@@ -1,6 +1,6 @@
 //! Warm starts: a solve started from an answer (its controls, for the SQP
-//! its states too, and the multipliers of every solver that keeps them)
-//! instead of the PD guess.
+//! its states too, and the multipliers of every solver that keeps them,
+//! the path rows' included) instead of the PD guess.
 
 use spacetime::presets::preset;
 use spacetime::solver::pd::pd_guess;
@@ -16,7 +16,7 @@ const PRESETS: [&str; 4] = ["seed", "swingup2", "chain5", "seed_limited"];
 #[test]
 fn a_warm_start_from_an_optimum_stops_at_once() {
     let settings = Settings::default();
-    for name in PRESETS {
+    for name in PRESETS.into_iter().chain(["arm_obstacle"]) {
         let ocp = preset(name).unwrap().discretise().unwrap();
         for kind in SolverKind::ALL {
             let cold = solve(kind, &ocp, &pd_guess(&ocp, ocp.pd), &settings, &mut Silent);

@@ -165,6 +165,46 @@ impl ModelError {
     }
 }
 
+/// An obstacle that is not a shape; `field` paths are those of a problem's
+/// `obstacles`.
+#[derive(Debug, Clone, PartialEq, Error, serde::Serialize)]
+pub enum ObstacleError {
+    #[error("obstacle {obstacle}: centre[{axis}] must be finite, got {value}")]
+    Centre {
+        obstacle: usize,
+        axis: usize,
+        value: f64,
+    },
+    #[error("obstacle {obstacle}: a {kind} takes {want} size values, got {got}")]
+    SizeCount {
+        obstacle: usize,
+        kind: &'static str,
+        want: usize,
+        got: usize,
+    },
+    #[error("obstacle {obstacle}: size[{index}] must be finite and positive, got {value}")]
+    Size {
+        obstacle: usize,
+        index: usize,
+        value: f64,
+    },
+}
+
+impl ObstacleError {
+    /// The path of the offending field: `obstacles[1].size[0]`.
+    pub fn field(&self) -> String {
+        match self {
+            ObstacleError::Centre { obstacle, axis, .. } => {
+                format!("obstacles[{obstacle}].centre[{axis}]")
+            }
+            ObstacleError::SizeCount { obstacle, .. } => format!("obstacles[{obstacle}].size"),
+            ObstacleError::Size {
+                obstacle, index, ..
+            } => format!("obstacles[{obstacle}].size[{index}]"),
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Error, serde::Serialize)]
 pub enum ProblemError {
     #[error(transparent)]
@@ -231,6 +271,24 @@ pub enum ProblemError {
     },
     #[error("link index {index} is out of range: the chain has {n} links (indices 0..{n})")]
     NoSuchLink { index: usize, n: usize },
+    #[error(transparent)]
+    Obstacle(#[from] ObstacleError),
+    #[error("{got} obstacles are more than the {max} allowed")]
+    Obstacles { got: usize, max: usize },
+    /// The start or the goal pose already comes closer to an obstacle than
+    /// the margin: no trajectory can keep every step clear.
+    #[error(
+        "obstacle {obstacle} blocks the {pose}: link {link} is {} m from it, the margin is {} m",
+        Short(*.clearance),
+        Short(*.margin)
+    )]
+    Blocked {
+        obstacle: usize,
+        link: usize,
+        pose: &'static str,
+        clearance: f64,
+        margin: f64,
+    },
     /// `what` is `us[k]`, `xs[k]` or `J`.
     #[error(
         "the PD guess is not finite: {what} = {} at step {step} (lower gains pd.kp, pd.kv keep it finite)",
@@ -268,6 +326,9 @@ impl ProblemError {
             }
             ProblemError::Unreachable { index, .. } => format!("via_points[{index}]"),
             ProblemError::NoSuchLink { .. } => "link".into(),
+            ProblemError::Obstacle(e) => e.field(),
+            ProblemError::Obstacles { .. } => "obstacles".into(),
+            ProblemError::Blocked { obstacle, .. } => format!("obstacles[{obstacle}]"),
             ProblemError::GuessNotFinite { .. } => "pd".into(),
             ProblemError::UnknownName { kind, .. } => (*kind).into(),
         }

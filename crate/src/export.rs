@@ -138,6 +138,8 @@ struct Contact {
 struct MultiplierRows {
     costates: Vec<Vec<f64>>,
     constraints: Vec<f64>,
+    #[serde(default)]
+    path: Vec<f64>,
 }
 
 /// The chain's links as bodies, each the child of the one before.
@@ -209,6 +211,7 @@ pub fn json(
         multipliers: multipliers.map(|m| MultiplierRows {
             costates: m.costates.chunks(traj.nx).map(<[f64]>::to_vec).collect(),
             constraints: m.constraints.clone(),
+            path: m.path.clone(),
         }),
         integrator: Some(ocp.model.integrator.name().to_string()),
         gravity: Some(chain.gravity),
@@ -221,7 +224,7 @@ pub fn json(
         body_angle,
         contacts: Vec::new(),
         contact_force: vec![Vec::new(); steps],
-        obstacles: Vec::new(),
+        obstacles: ocp.obstacles.clone(),
     };
     Ok(serde_json::to_string(&file).expect("plain numbers serialise"))
 }
@@ -283,6 +286,7 @@ pub fn read_json(text: &str, ocp: &Ocp) -> Result<(Trajectory, Option<Multiplier
             let m = Multipliers {
                 costates: flatten(&m.costates, steps, nx, "multipliers.costates")?,
                 constraints: m.constraints,
+                path: m.path,
             };
             m.check(ocp, "multipliers")?;
             Some(m)

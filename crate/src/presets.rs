@@ -1,6 +1,7 @@
 //! Named task presets shared by the CLI, the tests and the page.
 
 use crate::error::ProblemError;
+use crate::model::obstacle::Obstacle;
 use crate::model::Chain;
 use crate::problem::{PdGains, Problem, Terminal};
 use std::f64::consts::PI;
@@ -20,6 +21,10 @@ pub const PRESETS: &[(&str, &str)] = &[
         "5 links of 1 kg, 0.5 m, hanging to upright, T = 4 s, N = 400",
     ),
     ("seed_limited", "seed with |u_i| ≤ 15 N·m"),
+    (
+        "arm_obstacle",
+        "seed around a disc of radius 0.15 m at (−0.62, 1.15) m that seed's path crosses, every link 2 cm clear of it",
+    ),
 ];
 
 fn problem(chain: Chain, start: Vec<f64>, goal: Vec<f64>, horizon: f64, steps: usize) -> Problem {
@@ -36,6 +41,8 @@ fn problem(chain: Chain, start: Vec<f64>, goal: Vec<f64>, horizon: f64, steps: u
         free_terminal: vec![],
         torque_limit: None,
         via_points: vec![],
+        obstacles: vec![],
+        obstacle_margin: 0.0,
         pd: PdGains::default(),
     }
 }
@@ -68,6 +75,12 @@ pub fn preset(name: &str) -> Result<Problem, ProblemError> {
         "seed_limited" => {
             let mut p = preset("seed")?;
             p.torque_limit = Some(vec![15.0; 2]);
+            p
+        }
+        "arm_obstacle" => {
+            let mut p = preset("seed")?;
+            p.obstacles = vec![Obstacle::circle([-0.62, 1.15], 0.15)];
+            p.obstacle_margin = 0.02;
             p
         }
         _ => {

@@ -25,7 +25,7 @@ use crate::error::{whole, FieldError};
 use crate::export;
 use crate::model::{kinematics, Chain, MAX_LINKS, MAX_STATE};
 use crate::presets::catalogue;
-use crate::problem::{Ocp, Problem, MAX_DT, MAX_STEPS};
+use crate::problem::{Ocp, Problem, MAX_DT, MAX_OBSTACLES, MAX_STEPS};
 use crate::solver::multistart::{multistart, start_guess, DEFAULT_AMPLITUDE, MAX_STARTS};
 use crate::solver::{Multipliers, Session as Solve, Settings, SolverKind, Trajectory};
 use serde::Serialize;
@@ -98,6 +98,7 @@ pub struct Limits {
     /// Largest time step T/N, s.
     pub max_dt: f64,
     pub max_starts: usize,
+    pub max_obstacles: usize,
 }
 
 #[wasm_bindgen(unchecked_return_type = "Limits")]
@@ -107,6 +108,7 @@ pub fn limits() -> JsValue {
         max_steps: MAX_STEPS,
         max_dt: MAX_DT,
         max_starts: MAX_STARTS,
+        max_obstacles: MAX_OBSTACLES,
     })
 }
 

@@ -272,6 +272,50 @@ describe('page', () => {
     await page.close();
   });
 
+  test('arm_obstacle: the arm reaches round the disc; the URL carries the obstacles; hostile ones leave a usable page', async () => {
+    const { page, problems } = await open('?preset=arm_obstacle');
+    const h = await finished(page);
+    assert.equal(h.status, 'converged', JSON.stringify(h.results));
+    const p = JSON.parse(h.problem);
+    assert.deepEqual(p.obstacles, [{ kind: 'circle', centre: [-0.62, 1.15], size: [0.15] }]);
+    assert.equal(p.obstacle_margin, 0.02);
+    await page.click('#final');
+    await page.waitForTimeout(600);
+    await page.screenshot({ path: join(artifacts, 'arm-obstacle.png'), fullPage: true });
+    // An edit writes the whole problem into the URL, obstacles included,
+    // and that URL reproduces it; then a box added by hand.
+    await page.fill('#steps', '180');
+    await page.press('#steps', 'Enter');
+    const a = await finished(page, h.solveId + 1);
+    assert.equal(a.status, 'converged', JSON.stringify(a.results));
+    assert.match(page.url(), /obs=c,-0\.62,1\.15,0\.15/);
+    assert.match(page.url(), /margin=0\.02/);
+    const b = await open(page.url().slice(browser.base.length));
+    const hb = await finished(b.page);
+    assert.equal(hb.problem, a.problem);
+    assert.ok(Math.abs(hb.cost - a.cost) <= 1e-9, `J ${a.cost} vs ${hb.cost}`);
+    const c = await open('?preset=seed&obs=c,-0.62,1.15,0.15;b,1.5,-1,0.1,0.1&margin=0.02');
+    const hc = await finished(c.page);
+    assert.equal(hc.status, 'converged', JSON.stringify(hc.results));
+    assert.equal(JSON.parse(hc.problem).obstacles.length, 2);
+    // Malformed shapes, and one that blocks the start: messages at the
+    // obstacles' field, the last valid problem kept and solved.
+    const err = (x) => x.locator('[data-error-for="obstacles"]').innerText();
+    const d = await open('?preset=seed&obs=c,NaN,1,0.1;q,1,1&margin=-1');
+    const hd = await finished(d.page);
+    assert.match(await err(d.page), /obstacle 1 x/);
+    assert.match(await err(d.page), /margin/);
+    assert.equal(hd.status, 'converged', JSON.stringify(hd.results));
+    assert.deepEqual(JSON.parse(hd.problem).obstacles, []);
+    const e = await open('?preset=seed&obs=c,1,0.05,0.1');
+    const he = await finished(e.page);
+    assert.match(await err(e.page), /obstacle 0 blocks the start/);
+    assert.deepEqual(JSON.parse(he.problem).obstacles, []);
+    assert.equal(he.status, 'converged', JSON.stringify(he.results));
+    assert.deepEqual([...problems, ...b.problems, ...c.problems, ...d.problems, ...e.problems], []);
+    for (const x of [page, b.page, c.page, d.page, e.page]) await x.close();
+  });
+
   test('a long solve shows its progress; Cancel (and Esc) stop it with its newest iterate, ↺ solves again', async () => {
     const { page, problems } = await open('?preset=seed&n=8&N=2000&solver=sqp');
     await page.waitForFunction(() => window.__spacetime.iterationsReceived >= 3, null, { timeout: SOLVE_TIMEOUT });

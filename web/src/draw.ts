@@ -2,12 +2,12 @@
 // devicePixelRatio and the element's size through a ResizeObserver), world
 // coordinates in metres with y up and the first joint at the centre.
 // Draws the start and goal poses as ghosts (the goal one with drag handles),
-// the via-points, the end effector's path of the shown trajectory, a fading
+// the via-points, the obstacles with their margin, the end effector's path of the shown trajectory, a fading
 // trail of earlier iterations, and the arm itself: links, joints and centres
 // of mass.
 
 import { comPositions, endEffector, jointPositions, reach, type Pt } from './problem';
-import type { Chain, ViaPoint } from './types';
+import type { Chain, Obstacle, ViaPoint } from './types';
 
 export interface ArmTrajectory {
   xs: Float64Array;
@@ -34,6 +34,9 @@ export interface Scene {
   start: number[];
   goal: number[];
   via: ViaPoint[];
+  /** Keep-out shapes and the clearance every link keeps from them, m. */
+  obstacles?: Obstacle[];
+  margin?: number;
   dt: number;
   arms: ArmTrajectory[];
   trail: TrailEntry[];
@@ -60,6 +63,7 @@ const INK = '#1e293b';
 const GOAL = '#16a34a';
 const START = '#64748b';
 const VIA = '#db2777';
+const OBSTACLE = '#b45309';
 
 export class ArmView {
   readonly canvas: HTMLCanvasElement;
@@ -169,6 +173,8 @@ export class ArmView {
     ctx.arc(o[0], o[1], reach(s.chain) * this.scale, 0, 2 * Math.PI);
     ctx.stroke();
     ctx.restore();
+
+    for (const o of s.obstacles ?? []) this.obstacle(o, s.margin ?? 0);
 
     // Ghosts.
     if (s.showStart ?? true) {
@@ -387,6 +393,39 @@ export class ArmView {
     const e = this.toScreen(endEffector(chain, xs, (count - 1) * nx));
     ctx.lineTo(e[0], e[1]);
     ctx.stroke();
+    ctx.restore();
+  }
+
+  /** A keep-out shape, filled, and the margin about it as a faint dashed outline. */
+  private obstacle(o: Obstacle, margin: number): void {
+    const ctx = this.ctx;
+    const trace = (grow: number) => {
+      ctx.beginPath();
+      const c = this.toScreen([o.centre[0], o.centre[1]]);
+      if (o.kind === 'circle') {
+        ctx.arc(c[0], c[1], (o.size[0] + grow) * this.scale, 0, 2 * Math.PI);
+      } else {
+        const [w, h] = [(o.size[0] + grow) * this.scale, (o.size[1] + grow) * this.scale];
+        if (grow > 0) ctx.roundRect(c[0] - w, c[1] - h, 2 * w, 2 * h, grow * this.scale);
+        else ctx.rect(c[0] - w, c[1] - h, 2 * w, 2 * h);
+      }
+    };
+    ctx.save();
+    ctx.fillStyle = OBSTACLE;
+    ctx.globalAlpha = 0.35;
+    trace(0);
+    ctx.fill();
+    ctx.globalAlpha = 0.9;
+    ctx.strokeStyle = OBSTACLE;
+    ctx.lineWidth = 1.5;
+    ctx.stroke();
+    if (margin > 0) {
+      ctx.globalAlpha = 0.45;
+      ctx.setLineDash([3, 4]);
+      ctx.lineWidth = 1;
+      trace(margin);
+      ctx.stroke();
+    }
     ctx.restore();
   }
 

@@ -57,6 +57,8 @@ export function normalise(p: Problem): Problem {
       (v): ViaPoint =>
         v.kind === 'joints' ? { time: v.time, kind: 'joints', q: [...v.q] } : { time: v.time, kind: 'end-effector', x: v.x, y: v.y },
     ),
+    obstacles: (p.obstacles ?? []).map((o) => ({ kind: o.kind, centre: [o.centre[0], o.centre[1]], size: [...o.size] })),
+    obstacle_margin: p.obstacle_margin ?? 0,
     pd: { kp: p.pd.kp, kv: p.pd.kv },
   };
 }

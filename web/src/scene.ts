@@ -43,7 +43,20 @@ export function drawArm(view: ArmView, page: Page, live: Pick<LiveMode, 'active'
   else if (fr?.done && fr.result && !isConverged(fr.result.status) && k >= (runs?.maxIteration() ?? 0)) {
     banner = `${SOLVER_LABEL[fr.solver]} ${fr.result.status}${reasonOf(fr.result) ? `: ${reasonOf(fr.result)}` : ''} (showing its last iterate)`;
   }
-  view.draw({ chain: p.chain, start: p.start, goal: p.goal, via: p.via_points, dt: p.horizon / p.steps, arms, trail, editable: !page.settings.embed, banner, ...pointer });
+  view.draw({
+    chain: p.chain,
+    start: p.start,
+    goal: p.goal,
+    via: p.via_points,
+    obstacles: p.obstacles,
+    margin: p.obstacle_margin,
+    dt: p.horizon / p.steps,
+    arms,
+    trail,
+    editable: !page.settings.embed,
+    banner,
+    ...pointer,
+  });
 }
 
 /** Each ended start of the current search, faint, and the starts that reached its best optimum, bold. */

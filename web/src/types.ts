@@ -20,6 +20,7 @@ export type {
   Limits,
   Link,
   Multipliers,
+  Obstacle,
   Terminal,
   ViaPoint,
 } from '../pkg/spacetime.js';

@@ -5,7 +5,7 @@
 // query string. Nothing parsed here is ever inserted into the page as HTML.
 //
 // Parameters (lists are comma-separated, angles in radians, SI units):
-//   preset   seed | swingup2 | chain5 | seed_limited   base problem
+//   preset   seed | swingup2 | chain5 | seed_limited | arm_obstacle   base problem
 //   solver   ddp | ilqr | adjoint | sqp | all
 //   n        link count 1–8
 //   m, l     masses (kg) and lengths (m), one per link (or one for all)
@@ -17,13 +17,16 @@
 //   umax     torque limits (N·m), one per joint or one for all; absent = none
 //   via      via-points separated by ';': "ee,t,x,y" (end effector at time t)
 //            or "q,t,q1,…,qn" (joint angles at time t)
+//   obs      keep-out shapes separated by ';': "c,x,y,r" (disc) or
+//            "b,x,y,hw,hh" (box of half width and height); empty = none
+//   margin   how far every link keeps from them (m), default 0
 //   R, Q     diagonal control weights (n) and state weights (2n)
 //   term     hard | soft,W
 //   kp, kv   gains of the PD initial guess
 //   embed    1 = only the canvas and a minimal control strip
 
 import { limits, isRod, links, normalise, reach, rod, withLinkCount } from './problem';
-import type { FieldError as WasmFieldError, Preset, Problem, SolverChoice, ViaPoint } from './types';
+import type { FieldError as WasmFieldError, Obstacle, Preset, Problem, SolverChoice, ViaPoint } from './types';
 import { INTEGRATORS, SOLVER_CHOICES } from './types';
 
 /** The form fields an error message can be attached to. */
@@ -39,6 +42,7 @@ export type FieldKey =
   | 'goal'
   | 'torque'
   | 'via'
+  | 'obstacles'
   | 'weights'
   | 'terminal'
   | 'pd'
@@ -120,6 +124,9 @@ export function fieldKeyOf(path: string): FieldKey {
       return path.startsWith('chain.gravity') ? 'gravity' : 'links';
     case 'via_points':
       return 'via';
+    case 'obstacles':
+    case 'obstacle_margin':
+      return 'obstacles';
     case 'torque_limit':
       return 'torque';
     case 'control_weight':
@@ -162,10 +169,29 @@ function parseVia(text: string, p: Problem): ViaPoint[] {
   });
 }
 
+const PLACE: Range = { min: -100, max: 100 };
+const SIZE: Range = { above: 0, max: 100 };
+
+function parseObstacles(text: string): Obstacle[] {
+  const shapes = text.split(';');
+  if (shapes.length > limits().max_obstacles) throw new InputError(`at most ${limits().max_obstacles} obstacles, got ${shapes.length}`);
+  return shapes.map((entry, i) => {
+    const what = `obstacle ${i + 1}`;
+    const parts = entry.split(',');
+    const kind = parts[0].trim();
+    const want = kind === 'c' ? 4 : kind === 'b' ? 5 : 0;
+    if (want === 0) throw new InputError(`${what}: kind must be "c" or "b", got “${clip(kind)}”`);
+    if (parts.length !== want) throw new InputError(`${what}: "${kind === 'c' ? 'c,x,y,r' : 'b,x,y,hw,hh'}" needs ${want} entries, got ${parts.length}`);
+    const centre: [number, number] = [parseRanged(parts[1], `${what} x`, PLACE), parseRanged(parts[2], `${what} y`, PLACE)];
+    const size = parts.slice(3).map((s, j) => parseRanged(s, `${what} size ${j + 1}`, SIZE));
+    return { kind: kind === 'c' ? 'circle' : 'box', centre, size };
+  });
+}
+
 /** The URL parameters parseSearch reads. */
 export const KNOWN = new Set([
   'preset', 'solver', 'n', 'm', 'l', 'com', 'I', 'g', 'T', 'N', 'int', 'q0', 'qd0', 'qg', 'qdg',
-  'umax', 'via', 'R', 'Q', 'term', 'kp', 'kv', 'embed',
+  'umax', 'via', 'obs', 'margin', 'R', 'Q', 'term', 'kp', 'kv', 'embed',
 ]);
 
 /**
@@ -271,6 +297,12 @@ export function parseSearch(
   attempt('via', 'via', (t) => {
     p.via_points = t === '' ? [] : parseVia(t, p);
   });
+  attempt('obs', 'obstacles', (t) => {
+    p.obstacles = t === '' ? [] : parseObstacles(t);
+  });
+  attempt('margin', 'obstacles', (t) => {
+    p.obstacle_margin = parseRanged(t, 'obstacle margin', { min: 0, max: 10 });
+  });
   attempt('R', 'weights', (t) => {
     p.control_weight = parseList(t, 'control weights R', n, { above: 0, max: 1e9 });
   });
@@ -332,6 +364,10 @@ export function toSearch(s: PageState): string {
         .join(';'),
     ]);
   }
+  if (p.obstacles.length) {
+    out.push(['obs', p.obstacles.map((o) => `${o.kind === 'circle' ? 'c' : 'b'},${num(o.centre[0])},${num(o.centre[1])},${list(o.size)}`).join(';')]);
+  }
+  if (p.obstacles.length || p.obstacle_margin !== 0) out.push(['margin', num(p.obstacle_margin)]);
   if (p.control_weight.length) out.push(['R', list(p.control_weight)]);
   if (p.state_weight.length) out.push(['Q', list(p.state_weight)]);
   if (p.terminal.kind === 'soft') out.push(['term', `soft,${num(p.terminal.weight)}`]);

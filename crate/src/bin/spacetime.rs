@@ -177,9 +177,13 @@ mod cli {
             "integrator": ocp.model.integrator.name(),
             "open_loop_terminal_error": open_loop_error(ocp, r),
             // The contact schedule (one phase for a chain) and the largest
-            // excess over an inequality: the torque bounds for a chain.
+            // excess over an inequality: the torque bounds and the
+            // obstacles' margins for a chain.
             "phases": [{ "name": "all", "steps": ocp.steps }],
-            "inequality_violation": ocp.bound_violation(&r.trajectory.us),
+            "inequality_violation": spacetime::numeric::maxima::max_nan(
+                ocp.bound_violation(&r.trajectory.us),
+                ocp.path_violation(&r.trajectory.xs),
+            ),
             "iterations_per_s": if r.solve_ms > 0.0 { r.iterations as f64 / (r.solve_ms * 1e-3) } else { 0.0 },
         });
         if let (Some(v), serde_json::Value::Object(extra)) = (v.as_object_mut(), extra) {

@@ -7,14 +7,13 @@ use crate::model::discrete::Discrete;
 use crate::model::Integrator;
 use crate::numeric::lanes::{Lane, Sink};
 
-/// The link count n as the compile-time `N` of the fixed-size kernels,
-/// which `crate::links!` instantiates with N = n exactly: every loop over
-/// the links then has a constant trip count, so the loops unroll and the
-/// small arrays stay in registers.
+/// The loop bound over the links of a kernel that `crate::links!`
+/// instantiated with capacity `N` ([`crate::numeric::trip`]): natively
+/// N = n, so every loop has a constant trip count, unrolls and keeps the
+/// small arrays in registers.
 #[inline(always)]
 pub(super) fn link_count<const N: usize>(d: &Discrete) -> usize {
-    debug_assert_eq!(d.n(), N);
-    N
+    crate::numeric::trip::<N>(d.n())
 }
 
 /// F, F_x and F_u of an Euler scheme from q̈ and [A B] = ∂q̈/∂(x, u) by rows

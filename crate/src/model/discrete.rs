@@ -56,8 +56,7 @@ impl Discrete {
         qdd: &[S; N],
         next: &mut O,
     ) {
-        debug_assert_eq!(self.n(), N);
-        let (n, dt) = (N, S::splat(self.dt));
+        let (n, dt) = (crate::numeric::trip::<N>(self.n()), S::splat(self.dt));
         match self.integrator {
             Integrator::SemiImplicit => {
                 for i in 0..n {

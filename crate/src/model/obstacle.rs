@@ -14,21 +14,26 @@
 //! disc the minimiser has a closed form (the projection of the centre); for
 //! the box it is found by golden-section search on the plain values. At the
 //! minimiser s* the clearance is evaluated in the scalar type T (dual
-//! numbers included), with s* held fixed: by the envelope theorem its first
-//! derivatives are exact wherever s* is unique, since ∂d/∂s = 0 there or s*
-//! is an end of the segment, where the end's own derivatives apply. Inside
+//! numbers included). By the envelope theorem its first derivatives are
+//! exact with s* held fixed wherever s* is unique, since ∂d/∂s = 0 there or
+//! s* is an end of the segment, where the end's own derivatives apply.
+//! Second derivatives also need how s* moves; where s* is inside the
+//! segment and the distance smooth (the disc, a box corner passed outside)
+//! s* is the projection of that centre or corner onto the segment, and is
+//! evaluated so in T. Inside
 //! a box the distance is the largest of the faces' depths, so a segment
 //! right across one is deepest where two depths are equal: a kink, where
 //! the derivative is one face's (a subgradient).
 
 use super::chain::{Chain, MAX_LINKS};
 use super::dynamics::joint_positions;
+use crate::error::ObstacleError;
 use crate::numeric::real::Real;
 use serde::{Deserialize, Serialize};
-use thiserror::Error;
 
 /// The kind of a keep-out shape.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 #[serde(rename_all = "kebab-case")]
 pub enum Kind {
     /// A disc; `size` is [radius].
@@ -39,50 +44,11 @@ pub enum Kind {
 
 /// A keep-out shape of the plane, m (the trajectory file's `obstacles`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 pub struct Obstacle {
     pub kind: Kind,
     pub centre: [f64; 2],
     pub size: Vec<f64>,
-}
-
-/// An obstacle that is not a shape; `field` paths are those of a problem's
-/// `obstacles`.
-#[derive(Debug, Clone, PartialEq, Error)]
-pub enum ObstacleError {
-    #[error("obstacle {obstacle}: centre[{axis}] must be finite, got {value}")]
-    Centre {
-        obstacle: usize,
-        axis: usize,
-        value: f64,
-    },
-    #[error("obstacle {obstacle}: a {kind} takes {want} size values, got {got}")]
-    SizeCount {
-        obstacle: usize,
-        kind: &'static str,
-        want: usize,
-        got: usize,
-    },
-    #[error("obstacle {obstacle}: size[{index}] must be finite and positive, got {value}")]
-    Size {
-        obstacle: usize,
-        index: usize,
-        value: f64,
-    },
-}
-
-impl ObstacleError {
-    /// The path of the offending field: `obstacles[1].size[0]`.
-    pub fn field(&self) -> String {
-        match self {
-            ObstacleError::Centre { obstacle, axis, .. } => {
-                format!("obstacles[{obstacle}].centre[{axis}]")
-            }
-            ObstacleError::SizeCount { obstacle, .. } => format!("obstacles[{obstacle}].size"),
-            ObstacleError::Size {
-                obstacle, index, ..
-            } => format!("obstacles[{obstacle}].size[{index}]"),
-        }
-    }
 }
 
 impl Obstacle {
@@ -168,8 +134,51 @@ impl Obstacle {
     /// of its points to the shape (see the module doc for its derivatives).
     pub fn clearance<T: Real>(&self, a: [T; 2], b: [T; 2]) -> T {
         let s = self.nearest([a[0].re(), a[1].re()], [b[0].re(), b[1].re()]);
-        let p = [a[0] + (b[0] - a[0]) * s, a[1] + (b[1] - a[1]) * s];
+        let d = [b[0] - a[0], b[1] - a[1]];
+        let s = match self.focus(a, b, s) {
+            // s*(a, b) as the projection of the nearest feature onto the
+            // segment: the same value, carrying its derivatives, so that
+            // second derivatives see how s* moves (the envelope theorem
+            // covers the first only).
+            Some(f) => {
+                let len2 = d[0] * d[0] + d[1] * d[1];
+                ((a[0] * -1.0 + f[0]) * d[0] + (a[1] * -1.0 + f[1]) * d[1]) / len2
+            }
+            None => T::cst(s),
+        };
+        let p = [a[0] + d[0] * s, a[1] + d[1] * s];
         self.distance(p)
+    }
+
+    /// The point whose projection onto the segment is its nearest point,
+    /// where that nearest point is inside the segment and the distance
+    /// smooth there: the disc's centre, or the box corner the segment passes
+    /// outside. None at an end of the segment, or where a box face or the
+    /// inside of a box is nearest (there s* stays fixed).
+    fn focus<T: Real>(&self, a: [T; 2], b: [T; 2], s: f64) -> Option<[f64; 2]> {
+        if !(s > 0.0 && s < 1.0) {
+            return None;
+        }
+        let c = self.centre;
+        match self.kind {
+            Kind::Circle => Some(c),
+            Kind::Box => {
+                let p = [
+                    a[0].re() + (b[0].re() - a[0].re()) * s,
+                    a[1].re() + (b[1].re() - a[1].re()) * s,
+                ];
+                let (qx, qy) = (
+                    (p[0] - c[0]).abs() - self.size[0],
+                    (p[1] - c[1]).abs() - self.size[1],
+                );
+                (qx > 0.0 && qy > 0.0).then(|| {
+                    [
+                        c[0] + self.size[0].copysign(p[0] - c[0]),
+                        c[1] + self.size[1].copysign(p[1] - c[1]),
+                    ]
+                })
+            }
+        }
     }
 
     /// The parameter s ∈ [0, 1] of the segment's point nearest the shape.

@@ -95,8 +95,7 @@ impl<S: Lane, const N: usize> PairTerms<S, N> {
 /// compiled code).
 #[inline(always)]
 pub(crate) fn pair_terms<S: Lane, const N: usize>(chain: &Chain, x: &[S], p: &mut PairTerms<S, N>) {
-    debug_assert_eq!(chain.n(), N);
-    let n = N;
+    let n = crate::numeric::trip::<N>(chain.n());
     let links = &chain.links;
     let PairTerms {
         a,
@@ -181,8 +180,7 @@ pub(crate) fn factored_acceleration<S: Lane, const N: usize>(
     u: &[S],
     pair: &mut PairTerms<S, N>,
 ) -> [S; N] {
-    debug_assert_eq!(chain.n(), N);
-    let n = N;
+    let n = crate::numeric::trip::<N>(chain.n());
     pair_terms::<S, N>(chain, x, pair);
     ldl_factor(n, &mut pair.m);
     let mut rhs = [[S::splat(0.0); 1]; N];

@@ -139,6 +139,8 @@ impl Mpc {
             free_terminal: vec![],
             torque_limit: settings.torque_limit.clone(),
             via_points: vec![],
+            obstacles: vec![],
+            obstacle_margin: 0.0,
             pd: PdGains::default(),
         };
         settings.validate("")?;

@@ -13,8 +13,16 @@
 //! the violation did not fall below `shrink` times its previous value. At a
 //! converged inner solve, ∇J + Σ Cᵀ(ν + ρc) = 0, so ν + ρc are the KKT
 //! multipliers of the constrained problem.
+//!
+//! The path rows g(x_t) ≥ 0 (t = 1 … N) add Rockafellar's (1973) term
+//! ψ = (1/2ρ)[max(0, μ − ρg)² − μ²] each, with ∇ψ = −w∇g and
+//! ∇²ψ = ρ∇g∇gᵀ − w∇²g where w = max(0, μ − ρg) > 0 (constant elsewhere),
+//! and the update μ ← w. Their share of the violation is |min(g, μ/ρ)|,
+//! zero exactly at g ≥ 0, μ ≥ 0, μg = 0 (LANCELOT's measure).
 
 use crate::model::MAX_STATE;
+use crate::numeric::maxima::{max_nan, positive_part};
+use crate::problem::path::MAX_PATH_ROWS;
 use crate::problem::Ocp;
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
@@ -50,6 +58,10 @@ pub struct AugmentedLagrangian {
     /// ν, one entry per constraint row in the order of `ocp.constraints`.
     pub nu: Vec<f64>,
     pub rho: f64,
+    /// μ ≥ 0 of the path rows, flat (N + 1) · P (step 0's unused).
+    pub mu: Vec<f64>,
+    /// Path rows per step P.
+    p: usize,
     /// Row offset of each constraint in `nu`.
     offset: Vec<usize>,
     last_violation: f64,
@@ -69,6 +81,8 @@ impl AugmentedLagrangian {
         AugmentedLagrangian {
             settings,
             nu: vec![0.0; o],
+            mu: vec![0.0; (ocp.steps + 1) * ocp.path_rows()],
+            p: ocp.path_rows(),
             rho: settings.rho0,
             offset,
             last_violation: f64::INFINITY,
@@ -77,9 +91,14 @@ impl AugmentedLagrangian {
         }
     }
 
-    /// Whether any constraint sits at step `t`.
+    /// Whether any constraint or path row sits at step `t`.
     pub fn active_at(&self, ocp: &Ocp, t: usize) -> bool {
-        ocp.constraints.iter().any(|c| c.step == t)
+        (self.p > 0 && t >= 1) || ocp.constraints.iter().any(|c| c.step == t)
+    }
+
+    /// w = max(0, μ − ρg) of step t's path rows at g.
+    fn path_weight(&self, t: usize, r: usize, g: f64) -> f64 {
+        positive_part(self.mu[t * self.p + r] - self.rho * g)
     }
 
     /// Σ_j [ν_jᵀ c_j + ½ ρ ‖c_j‖²] over constraints at step `t`, state `x`.
@@ -96,24 +115,66 @@ impl AugmentedLagrangian {
                 s += self.nu[self.offset[k] + r] * buf[r] + 0.5 * self.rho * buf[r] * buf[r];
             }
         }
+        if self.p > 0 && t >= 1 {
+            let mut g = [0.0; MAX_PATH_ROWS];
+            ocp.path_eval(x, &mut g);
+            for (r, &g) in g[..self.p].iter().enumerate() {
+                let (w, mu) = (self.path_weight(t, r, g), self.mu[t * self.p + r]);
+                s += (w * w - mu * mu) / (2.0 * self.rho);
+            }
+        }
         s
     }
 
-    /// Σ over all steps with constraints.
+    /// Σ over all steps with constraints or path rows, in step order.
     pub fn penalty(&self, ocp: &Ocp, xs: &[f64]) -> f64 {
         let nx = ocp.nx();
-        ocp.constraints
-            .iter()
-            .map(|c| c.step)
-            .fold(Vec::<usize>::new(), |mut v, t| {
-                if v.last() != Some(&t) {
-                    v.push(t);
-                }
-                v
-            })
-            .into_iter()
-            .map(|t| self.stage_penalty(ocp, t, &xs[t * nx..(t + 1) * nx]))
-            .sum()
+        let mut s = 0.0;
+        for t in 0..=ocp.steps {
+            if self.active_at(ocp, t) {
+                s += self.stage_penalty(ocp, t, &xs[t * nx..(t + 1) * nx]);
+            }
+        }
+        s
+    }
+
+    /// max over the path rows of |min(g, μ/ρ)| at the states `xs`.
+    pub fn path_residual(&self, ocp: &Ocp, xs: &[f64]) -> f64 {
+        let (nx, p) = (ocp.nx(), self.p);
+        let mut g = [0.0; MAX_PATH_ROWS];
+        let mut worst: f64 = 0.0;
+        for t in 1..=ocp.steps {
+            if p == 0 {
+                break;
+            }
+            ocp.path_eval(&xs[t * nx..(t + 1) * nx], &mut g);
+            for r in 0..p {
+                let v = if g[r].is_nan() {
+                    g[r]
+                } else {
+                    g[r].min(self.mu[t * p + r] / self.rho)
+                };
+                worst = max_nan(worst, v.abs());
+            }
+        }
+        worst
+    }
+
+    /// The path multipliers the penalty acts with at `xs`: w per row.
+    pub fn path_multipliers(&self, ocp: &Ocp, xs: &[f64]) -> Vec<f64> {
+        let (nx, p) = (ocp.nx(), self.p);
+        let mut out = vec![0.0; self.mu.len()];
+        let mut g = [0.0; MAX_PATH_ROWS];
+        for t in 1..=ocp.steps {
+            if p == 0 {
+                break;
+            }
+            ocp.path_eval(&xs[t * nx..(t + 1) * nx], &mut g);
+            for r in 0..p {
+                out[t * p + r] = self.path_weight(t, r, g[r]);
+            }
+        }
+        out
     }
 
     /// Adds the gradient Cᵀ(ν + ρc) and Hessian ρ CᵀC + Σ_r (ν + ρc)_r ∇²c_r
@@ -161,6 +222,36 @@ impl AugmentedLagrangian {
                 }
             }
         }
+        if self.p == 0 || t == 0 {
+            return;
+        }
+        let (mut g, mut gj) = ([0.0; MAX_PATH_ROWS], [0.0; MAX_PATH_ROWS * MAX_STATE]);
+        ocp.path_jacobian(x, &mut g, &mut gj);
+        let mut w = [0.0; MAX_PATH_ROWS];
+        for r in 0..self.p {
+            w[r] = self.path_weight(t, r, g[r]);
+            if w[r] == 0.0 {
+                continue;
+            }
+            let gr = &gj[r * nx..(r + 1) * nx];
+            for a in 0..nx {
+                lx[a] -= w[r] * gr[a];
+                for b in 0..nx {
+                    lxx[(a, b)] += self.rho * gr[a] * gr[b];
+                }
+            }
+        }
+        if w[..self.p].iter().any(|&v| v > 0.0) {
+            for v in &mut w[..self.p] {
+                *v = -*v;
+            }
+            ocp.path_weighted_hessian(x, &w[..self.p], &mut self.hess);
+            for a in 0..nx {
+                for b in 0..nx {
+                    lxx[(a, b)] += self.hess[(a, b)];
+                }
+            }
+        }
     }
 
     /// Outer update after an inner solve ending at states `xs`:
@@ -180,6 +271,17 @@ impl AugmentedLagrangian {
             for r in 0..m {
                 self.nu[self.offset[k] + r] += self.rho * buf[r];
                 viol = viol.max(buf[r].abs());
+            }
+        }
+        viol = viol.max(self.path_residual(ocp, xs));
+        let mut g = [0.0; MAX_PATH_ROWS];
+        for t in 1..=ocp.steps {
+            if self.p == 0 {
+                break;
+            }
+            ocp.path_eval(&xs[t * nx..(t + 1) * nx], &mut g);
+            for r in 0..self.p {
+                self.mu[t * self.p + r] = self.path_weight(t, r, g[r]);
             }
         }
         if viol > self.settings.shrink * self.last_violation {

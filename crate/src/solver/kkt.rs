@@ -10,9 +10,16 @@
 //!
 //! ```text
 //!   u-stationarity  2R u_t + F_u,tᵀ λ_{t+1} = 0          (t = 0 … N−1, free u_t,i)
-//!   x-stationarity  2Q(x_t − x_g) + F_x,tᵀ λ_{t+1} − λ_t + C_tᵀ ν_t = 0   (1 ≤ t < N)
-//!                   Φ_x − λ_N + C_Nᵀ ν_N = 0
+//!   x-stationarity  2Q(x_t − x_g) + F_x,tᵀ λ_{t+1} − λ_t + C_tᵀ ν_t − G_tᵀ μ_t = 0   (1 ≤ t < N)
+//!                   Φ_x − λ_N + C_Nᵀ ν_N − G_Nᵀ μ_N = 0
 //! ```
+//!
+//! with μ_t ≥ 0 the multipliers of the path rows g(x_t) ≥ 0 that are
+//! active (g ≤ [`ACTIVE_TOL`] m); an inactive row has μ = 0 and no column.
+//! The least-squares μ is not constrained in sign: the residuals are taken
+//! with max(μ, 0), so a row whose multiplier comes out negative (the
+//! solution would improve by leaving the obstacle) leaves its share in the
+//! x residual.
 //!
 //! where a u_t,i at a torque limit has its own bound multiplier, so that its
 //! row only asks the sign that pushes against the limit
@@ -92,7 +99,7 @@ fn linearise(ocp: &Ocp, traj: &Trajectory) -> Linearisation {
     }
     let violation = max_nan(
         max_nan(ocp.constraint_violation(&traj.xs), defect),
-        ocp.bound_violation(&traj.us),
+        max_nan(ocp.bound_violation(&traj.us), ocp.path_violation(&traj.xs)),
     );
     Linearisation { fx, fu, violation }
 }
@@ -210,7 +217,24 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
             at_step[c.step].push((k, j));
         }
     }
-    let dim = |t: usize| nx + at_step[t].iter().map(|(_, j)| j.nrows()).sum::<usize>();
+    // The active path rows of each step: (row index, −∂g/∂x).
+    let p = ocp.path_rows();
+    let mut path_at: Vec<Vec<(usize, Vec<f64>)>> = vec![Vec::new(); n_steps + 1];
+    let (mut g, mut gj) = (vec![0.0; p], vec![0.0; p * nx]);
+    for t in 1..=n_steps {
+        if p == 0 {
+            break;
+        }
+        ocp.path_jacobian(traj.x(t), &mut g, &mut gj);
+        for r in 0..p {
+            if g[r] <= ACTIVE_TOL {
+                let col = gj[r * nx..(r + 1) * nx].iter().map(|v| -v).collect();
+                path_at[t].push((t * p + r, col));
+            }
+        }
+    }
+    let dim =
+        |t: usize| nx + at_step[t].iter().map(|(_, j)| j.nrows()).sum::<usize>() + path_at[t].len();
     // Forward: stage t's rows (the carry from t − 1, the u-rows of step
     // t − 1 and the x-rows of step t), reduced on y_t.
     let mut factors: Vec<Rows> = Vec::with_capacity(n_steps);
@@ -245,6 +269,10 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
                     row[col + r] = j[(r, a)];
                 }
                 col += j.nrows();
+            }
+            for (_, gcol) in &path_at[t] {
+                row[col] = gcol[a];
+                col += 1;
             }
             if t < n_steps {
                 for b in 0..nx {
@@ -319,6 +347,7 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
     let mut x_res = 0.0f64;
     let mut costates = vec![0.0; n_steps * nx];
     let mut constraints = vec![0.0; ocp.constraint_rows()];
+    let mut path = vec![0.0; (n_steps + 1) * p];
     for t in 1..=n_steps {
         let x = traj.x(t);
         let mut r: Vec<f64> = (0..nx)
@@ -350,6 +379,15 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
             }
             col += j.nrows();
         }
+        for (i, gcol) in &path_at[t] {
+            let v = y[t][col];
+            path[*i] = v;
+            let v = if v.is_nan() { v } else { v.max(0.0) };
+            for a in 0..nx {
+                r[a] += gcol[a] * v;
+            }
+            col += 1;
+        }
         x_res = max_nan(x_res, max_abs(&r));
         costates[(t - 1) * nx..t * nx].copy_from_slice(lam(t));
     }
@@ -367,6 +405,7 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
         multipliers: Multipliers {
             costates,
             constraints,
+            path: if p == 0 { Vec::new() } else { path },
         },
     }
 }
@@ -412,6 +451,8 @@ mod tests {
                     target: vec![1.0, 0.0],
                 },
             }],
+            obstacles: vec![],
+            margin: 0.0,
             pd: PdGains::default(),
         };
         let ij = chain.links[0].inertia + chain.links[0].mass * 0.25;

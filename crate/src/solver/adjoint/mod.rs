@@ -170,7 +170,7 @@ use crate::numeric::maxima::max_nan;
 use crate::problem::Ocp;
 use feedback::Gains;
 use lbfgs::Lbfgs;
-use sweep::{penalty, rollout, Jacobians};
+use sweep::{rollout, Jacobians};
 
 pub struct Adjoint {
     settings: AdjointSettings,
@@ -312,7 +312,7 @@ impl Adjoint {
 
     fn objective(&self, ocp: &Ocp, xs: &[f64], us: &[f64]) -> (f64, f64) {
         let j = ocp.cost(xs, us);
-        (j + penalty(ocp, &self.al, xs), j)
+        (j + self.al.penalty(ocp, xs), j)
     }
 
     /// The open-loop first-order measure max |P(∂J_A/∂u)| / max(1, max |2Ru|)
@@ -335,7 +335,10 @@ impl Adjoint {
     fn measure(&mut self, ocp: &Ocp) -> Result<(), Status> {
         self.cost = ocp.cost(&self.traj.xs, &self.traj.us);
         self.violation = max_nan(
-            ocp.constraint_violation(&self.traj.xs),
+            max_nan(
+                ocp.constraint_violation(&self.traj.xs),
+                self.al.path_residual(ocp, &self.traj.xs),
+            ),
             ocp.bound_violation(&self.traj.us),
         );
         self.kkt = projected_measure(ocp, &self.grad, &self.traj.us, Some(&mut self.free_grad));
@@ -373,7 +376,7 @@ impl Adjoint {
     /// tightens, and the gradient is recomputed for the new J_A (a backward
     /// sweep only: the states and Jacobians do not change).
     fn maybe_update_multipliers(&mut self, ocp: &Ocp) -> Result<(), Status> {
-        if ocp.constraints.is_empty()
+        if (ocp.constraints.is_empty() && ocp.path_rows() == 0)
             || self.kkt > self.inner_tol
             || self.violation <= self.settings.constraint_tolerance
         {
@@ -478,6 +481,9 @@ impl Method for Adjoint {
         self.al = AugmentedLagrangian::new(ocp, self.settings.al);
         if let Some(m) = multipliers {
             self.al.nu.copy_from_slice(&m.constraints);
+            if m.path.len() == self.al.mu.len() {
+                self.al.mu.copy_from_slice(&m.path);
+            }
         }
         if self.settings.rho0_relative > 0.0 {
             let j = ocp.cost(&self.traj.xs, &self.traj.us);
@@ -738,6 +744,7 @@ impl Method for Adjoint {
         Some(super::Multipliers {
             costates: jac.lam_all,
             constraints,
+            path: al.path_multipliers(ocp, &traj.xs),
         })
     }
 }

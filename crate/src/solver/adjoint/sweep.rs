@@ -191,18 +191,3 @@ pub fn rollout(ocp: &Ocp, gains: Option<&Gains>, v: &[f64], xs: &mut [f64], us: 
         ocp.model.step(x, u, &mut rest[..nx]);
     }
 }
-
-/// Σ_j P_j = Σ_j [ν_jᵀc_j + ½ρ‖c_j‖²] at the states `xs`, visiting each
-/// constrained step once (the constraints are sorted by step).
-pub fn penalty(ocp: &Ocp, al: &AugmentedLagrangian, xs: &[f64]) -> f64 {
-    let nx = ocp.nx();
-    let mut s = 0.0;
-    let mut last = usize::MAX;
-    for c in &ocp.constraints {
-        if c.step != last {
-            last = c.step;
-            s += al.stage_penalty(ocp, c.step, &xs[c.step * nx..(c.step + 1) * nx]);
-        }
-    }
-    s
-}

@@ -1,6 +1,6 @@
 use super::feedback::Gains;
 use super::report_update::{report_iteration, CostateSign};
-use super::sweep::{penalty, rollout, Jacobians};
+use super::sweep::{rollout, Jacobians};
 use super::*;
 use crate::presets::preset;
 use crate::problem::{ViaPoint, ViaTarget};
@@ -14,7 +14,7 @@ fn objective(ocp: &Ocp, al: &AugmentedLagrangian, gains: Option<&Gains>, v: &[f6
     let mut xs = vec![0.0; (ocp.steps + 1) * ocp.nx()];
     let mut us = vec![0.0; v.len()];
     rollout(ocp, gains, v, &mut xs, &mut us);
-    ocp.cost(&xs, &us) + penalty(ocp, al, &xs)
+    ocp.cost(&xs, &us) + al.penalty(ocp, &xs)
 }
 
 /// The costate sweep's H_u = 2Ru_t + F_uᵀλ_{t+1} against central differences

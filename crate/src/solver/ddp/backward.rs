@@ -54,6 +54,7 @@ impl Ddp {
                 }
             }
         }
+        self.add_path(ocp, t);
     }
 
     /// Q_z, Q_u, Q_zz, Q_zu, Q_uu at step t from V' = (vz, vzz). Only the

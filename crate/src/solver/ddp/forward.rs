@@ -82,6 +82,11 @@ impl Ddp {
                 s1 += a;
                 s2 += b;
             }
+            if self.p > 0 {
+                let mut dxt = [0.0; crate::model::MAX_STATE];
+                dxt[..nx].copy_from_slice(&self.dx);
+                s1 += self.path_merit(ocp, t, &xbuf[..nx], Some(&dxt[..nx])).1;
+            }
             if t == n_steps {
                 if let Some(w) = ocp.terminal_weight {
                     for i in 0..nx {
@@ -180,6 +185,15 @@ impl Ddp {
                 let dc = cb[r];
                 let ch = self.cval[r];
                 d += self.mult_plus[o + r] * dc + 0.5 * self.rho * dc * (2.0 * ch - dc);
+            }
+        }
+        if self.p > 0 {
+            let mut x = [0.0; crate::model::MAX_STATE];
+            for t in 1..=n {
+                x[..nx].copy_from_slice(&self.trial.xs[t * nx..(t + 1) * nx]);
+                d += self.path_merit(ocp, t, &x[..nx], None).0;
+                x[..nx].copy_from_slice(&self.traj.xs[t * nx..(t + 1) * nx]);
+                d -= self.path_merit(ocp, t, &x[..nx], None).0;
             }
         }
         d

@@ -135,6 +135,7 @@ mod backward;
 mod box_qp;
 mod forward;
 mod measure;
+mod path;
 mod settings;
 #[cfg(test)]
 mod tests;
@@ -259,6 +260,13 @@ pub struct Ddp {
     cost: f64,
     violation: f64,
     kkt: f64,
+    /// Path rows per step P, their multipliers μ ≥ 0 (flat (N + 1) · P,
+    /// step 0's unused) and one step's g, ∂g/∂x and weights (path.rs).
+    p: usize,
+    pmult: Vec<f64>,
+    pval: Vec<f64>,
+    pjac: Vec<f64>,
+    pw: Vec<f64>,
 }
 
 impl Ddp {
@@ -335,6 +343,11 @@ impl Ddp {
             cost: f64::NAN,
             violation: f64::NAN,
             kkt: f64::NAN,
+            p: ocp.path_rows(),
+            pmult: vec![0.0; (steps + 1) * ocp.path_rows()],
+            pval: vec![0.0; ocp.path_rows()],
+            pjac: vec![0.0; ocp.path_rows() * nx],
+            pw: vec![0.0; ocp.path_rows()],
         }
     }
 
@@ -366,11 +379,19 @@ impl Ddp {
     /// retries, then the slope of the step and the stopping measure.
     fn prepare(&mut self, ocp: &Ocp) -> Result<(), Status> {
         self.direction(ocp)?;
-        if !self.newton && self.m > 0 && self.kkt <= self.settings.al_tolerance {
-            // The fixed-ν subproblem is solved: first-order multiplier
-            // update (Hestenes–Powell), then the direction anew (once: the
-            // new ν changes the measure, and the next step does the rest).
-            self.multiplier_update(ocp);
+        // The path multipliers are updated in either phase: δν covers ν only.
+        let equalities = !self.newton && self.m > 0;
+        let path = self.p > 0 && self.path_residual(ocp) > self.settings.terminal_tolerance;
+        if (equalities || path) && self.kkt <= self.settings.al_tolerance {
+            // The fixed-multiplier subproblem is solved: first-order
+            // multiplier update (Hestenes–Powell, Rockafellar for the path
+            // rows), then the direction anew (once: the new multipliers
+            // change the measure, and the next step does the rest).
+            if equalities {
+                self.multiplier_update(ocp);
+            }
+            self.path_update(ocp);
+            self.evaluate_violation(ocp);
             self.direction(ocp)?;
         }
         self.ready = true;
@@ -460,6 +481,18 @@ impl Ddp {
         }
     }
 
+    /// The violation of the current iterate: equality residuals, bound
+    /// excess and the path rows' residual (path.rs).
+    fn evaluate_violation(&mut self, ocp: &Ocp) {
+        self.violation = max_nan(
+            max_nan(
+                ocp.constraint_violation(&self.traj.xs),
+                ocp.bound_violation(&self.traj.us),
+            ),
+            self.path_residual(ocp),
+        );
+    }
+
     /// F_x, F_u along the current iterate, then J and the violation there.
     fn evaluate(&mut self, ocp: &Ocp) -> Result<(), Status> {
         let (nx, nu) = (self.nx, self.nu);
@@ -479,10 +512,7 @@ impl Ddp {
             );
         }
         self.cost = ocp.cost(&self.traj.xs, &self.traj.us);
-        self.violation = max_nan(
-            ocp.constraint_violation(&self.traj.xs),
-            ocp.bound_violation(&self.traj.us),
-        );
+        self.evaluate_violation(ocp);
         if !(self.cost.is_finite() && self.violation.is_finite()) {
             return Err(Status::Diverged(format!(
                 "non-finite iterate (J = {}, violation = {})",
@@ -521,6 +551,10 @@ impl Method for Ddp {
         match multipliers {
             Some(m) => self.mult.copy_from_slice(&m.constraints),
             None => self.mult.fill(0.0),
+        }
+        self.pmult.fill(0.0);
+        if let Some(m) = multipliers.filter(|m| m.path.len() == self.pmult.len()) {
+            self.pmult.copy_from_slice(&m.path);
         }
         for v in self.k.iter_mut() {
             *v = 0.0;
@@ -626,7 +660,7 @@ impl Method for Ddp {
     fn kkt_measure(&self) -> (&'static str, f64) {
         ("closed_loop_control_gradient", self.settings.tolerance)
     }
-    fn multipliers(&self, _: &Ocp) -> Option<super::Multipliers> {
+    fn multipliers(&self, ocp: &Ocp) -> Option<super::Multipliers> {
         // try_step ends with the backward pass at the current iterate, so V
         // is expanded at the current ν and the pending step δν completes the
         // multipliers: λ_t = V_x,t + V_xν,t δν, ν + δν (first order in δν).
@@ -649,6 +683,7 @@ impl Method for Ddp {
                 .zip(&self.dmult)
                 .map(|(a, b)| a + b)
                 .collect(),
+            path: self.path_multipliers(ocp),
         })
     }
 }

@@ -100,9 +100,25 @@ fn regularised_solve(
     }
 }
 
-/// Solves the QP with the box by the primal-dual active-set loop, starting
-/// from and updating the working set `side`. Returns α_max, the largest step
-/// in (0, 1] along the final step that keeps u in the box.
+/// Puts each path row in the piece of its augmented term that the last
+/// solve's step lands in (μ − ρ(g + Gδx) > 0: quadratic), the path rows'
+/// share of the semismooth Newton loop; returns how many moved.
+fn settle_path(lq: &mut LqProblem, dx: &[f64], rho: f64) -> usize {
+    let mut changes = 0;
+    for i in lq.path..lq.path_on.len() {
+        let on = lq.path_ref[i] - rho * lq.path_step(i, dx) > 0.0;
+        if on != lq.path_on[i] {
+            lq.path_on[i] = on;
+            changes += 1;
+        }
+    }
+    changes
+}
+
+/// Solves the QP with the box and the path rows by the primal-dual
+/// active-set loop, starting from and updating the working set `side` and
+/// `lq.path_on`. Returns α_max, the largest step in (0, 1] along the final
+/// step that keeps u in the box.
 pub fn solve(
     ocp: &Ocp,
     settings: &SqpSettings,
@@ -114,7 +130,12 @@ pub fn solve(
 ) -> Result<f64, Status> {
     let Some(lim) = &ocp.umax else {
         lq.fixed.fill(false);
-        regularised_solve(settings, lq, ric, delta)?;
+        for _ in 0..settings.max_qp_iterations.max(1) {
+            regularised_solve(settings, lq, ric, delta)?;
+            if settle_path(lq, &ric.dx, settings.qp_penalty) == 0 {
+                break;
+            }
+        }
         return Ok(1.0);
     };
     let nu = ocp.nu();
@@ -146,6 +167,7 @@ pub fn solve(
                 changes += 1;
             }
         }
+        changes += settle_path(lq, &ric.dx, settings.qp_penalty);
         if changes == 0 {
             return Ok(1.0);
         }

@@ -1,5 +1,11 @@
 //! Merit functions for the line search, with c = (defects c_t, via-point
-//! and terminal residuals h_j) and y = (λ, ν) their multipliers.
+//! and terminal residuals h_j, path residuals s − g) and y = (λ, ν, μ) their
+//! multipliers. A path row g ≥ 0 enters with a slack s ≥ 0 as g − s = 0
+//! (Gill, Murray, Saunders & Wright 1986; SNOPT's merit): s is reset at
+//! each iteration to the merit's minimiser max(0, g − μ/ρ) (max(0, g)
+//! while ρ = 0) and moves to the QP's max(0, g + Gδx) along the step, so
+//! that ∇(s − g) p = −(s − g) as for the equalities and every formula
+//! below holds for the residual s − g with multiplier μ.
 //!
 //! * [`MeritKind::AugmentedLagrangian`] (the default; Schittkowski 1981,
 //!   1983, the line search of NLPQL; Gill, Murray, Saunders & Wright 1986 in
@@ -49,8 +55,10 @@ pub struct Merit {
 pub struct Multipliers<'a> {
     pub lam: &'a [f64],
     pub nu: &'a [f64],
+    pub mu: &'a [f64],
     pub lam_qp: &'a [f64],
     pub nu_qp: &'a [f64],
+    pub mu_qp: &'a [f64],
 }
 
 impl Multipliers<'_> {
@@ -58,10 +66,12 @@ impl Multipliers<'_> {
         self.lam_qp
             .iter()
             .chain(self.nu_qp)
+            .chain(self.mu_qp)
             .fold(0.0f64, |a, b| a.max(b.abs()))
     }
-    /// Σ (a y + b y⁺)ᵀ c over defects d and constraint values c.
-    fn dot(&self, a: f64, b: f64, d: &[f64], c: &[f64]) -> f64 {
+    /// Σ (a y + b y⁺)ᵀ c over defects d, constraint values c and path
+    /// residuals e.
+    fn dot(&self, a: f64, b: f64, d: &[f64], c: &[f64], e: &[f64]) -> f64 {
         let mut s = 0.0;
         for i in 0..d.len() {
             s += (a * self.lam[i] + b * self.lam_qp[i]) * d[i];
@@ -69,13 +79,16 @@ impl Multipliers<'_> {
         for i in 0..c.len() {
             s += (a * self.nu[i] + b * self.nu_qp[i]) * c[i];
         }
+        for i in 0..e.len() {
+            s += (a * self.mu[i] + b * self.mu_qp[i]) * e[i];
+        }
         s
     }
 }
 
-fn norms(d: &[f64], c: &[f64]) -> (f64, f64) {
-    let l1 = d.iter().chain(c).map(|v| v.abs()).sum();
-    let l2sq = d.iter().chain(c).map(|v| v * v).sum();
+fn norms(d: &[f64], c: &[f64], e: &[f64]) -> (f64, f64) {
+    let l1 = d.iter().chain(c).chain(e).map(|v| v.abs()).sum();
+    let l2sq = d.iter().chain(c).chain(e).map(|v| v * v).sum();
     (l1, l2sq)
 }
 
@@ -84,20 +97,21 @@ impl Merit {
         Merit { kind, penalty: 0.0 }
     }
 
-    /// φ at a point of cost `j`, defects `d` and constraint values `c`, with
-    /// the multipliers at step length `alpha`.
-    pub fn value(&self, j: f64, d: &[f64], c: &[f64], y: &Multipliers, alpha: f64) -> f64 {
-        let (l1, l2sq) = norms(d, c);
+    /// φ at a point of cost `j`, defects `d`, constraint values `c` and path
+    /// residuals `e`, with the multipliers at step length `alpha`.
+    pub fn value(&self, j: f64, r: [&[f64]; 3], y: &Multipliers, alpha: f64) -> f64 {
+        let [d, c, e] = r;
+        let (l1, l2sq) = norms(d, c, e);
         match self.kind {
             MeritKind::L1 => j + self.penalty * l1,
             MeritKind::AugmentedLagrangian => {
-                j + y.dot(1.0 - alpha, alpha, d, c) + 0.5 * self.penalty * l2sq
+                j + y.dot(1.0 - alpha, alpha, d, c, e) + 0.5 * self.penalty * l2sq
             }
         }
     }
 
     /// Raises the penalty as needed and returns the slope Dφ along the QP step
-    /// p = (dx, du) at the linearisation `lq` (its c = (d, c_val)), with the
+    /// p = (dx, du) at the linearisation `lq` (its c = (d, c_val, path_res)), with the
     /// QP's Hessian including the regularisation `delta`.
     pub fn slope(
         &mut self,
@@ -108,7 +122,7 @@ impl Merit {
         delta: f64,
     ) -> f64 {
         let (grad, curv) = model_terms(lq, dx, du, delta);
-        let (l1, l2sq) = norms(&lq.d, &lq.c_val);
+        let (l1, l2sq) = norms(&lq.d, &lq.c_val, &lq.path_res);
         match self.kind {
             MeritKind::L1 => {
                 let mut mu = self.penalty.max(1.1 * y.max_qp());
@@ -122,7 +136,7 @@ impl Merit {
                 grad - mu * l1
             }
             MeritKind::AugmentedLagrangian => {
-                let x = grad + y.dot(-2.0, 1.0, &lq.d, &lq.c_val);
+                let x = grad + y.dot(-2.0, 1.0, &lq.d, &lq.c_val, &lq.path_res);
                 if l2sq > 0.0 {
                     let need = 2.0 * (x + 0.5 * curv.max(0.0)) / l2sq;
                     if need > self.penalty {
@@ -162,7 +176,11 @@ fn model_terms(lq: &LqProblem, dx: &[f64], du: &[f64], delta: f64) -> (f64, f64)
 #[inline(always)]
 fn stage_terms<const K: usize>(lq: &LqProblem, dx: &[f64], du: &[f64], delta: f64) -> (f64, f64) {
     let (n, nx, nu) = (lq.steps, lq.nx, lq.nu);
-    let k = if K == 0 { nx + nu } else { K };
+    let k = if K == 0 {
+        nx + nu
+    } else {
+        crate::numeric::trip::<K>(nx + nu)
+    };
     let mut grad = 0.0;
     let mut curv = 0.0;
     let mut z = [0.0; 3 * crate::model::MAX_LINKS];

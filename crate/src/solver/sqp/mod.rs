@@ -6,8 +6,14 @@
 //! ```text
 //!   min J(x, u)  s.t.  c_t = F(x_t, u_t) − x_{t+1} = 0   (defects, t = 0 … N−1)
 //!                      h_j(x_{t_j}) = 0                  (via-points, hard terminal)
+//!                      g(x_t) ≥ 0                        (path rows: obstacles, t ≥ 1)
 //!                      −u_max ≤ u_t ≤ u_max              (torque box)
 //! ```
+//!
+//! The path rows enter the QP through their augmented term (riccati.rs,
+//! `LqProblem::set_path_rows`), settled by the same active-set loop as the
+//! torque box, with multipliers μ ≥ 0 in ℒ's −Σ μ_tᵀg(x_t) and in the merit
+//! through slacks (merit.rs).
 //!
 //! with Lagrangian ℒ = J + Σ_t λ_{t+1}ᵀ c_t + Σ_j ν_jᵀ h_j (+ bound terms).
 //! Each iteration (Nocedal & Wright 2006, ch. 18; Betts 2010, ch. 2):
@@ -94,7 +100,7 @@ use crate::diff::step::{
 };
 use crate::model::{Integrator, MAX_STATE};
 use crate::numeric::dense::all_finite;
-use crate::numeric::maxima::{max_abs, max_nan};
+use crate::numeric::maxima::{max_abs, max_nan, positive_part};
 use crate::problem::Ocp;
 use merit::{Merit, Multipliers};
 use nalgebra::DMatrix;
@@ -115,11 +121,20 @@ pub struct Sqp {
     du: Vec<f64>,
     lam_qp: Vec<f64>,
     nu_qp: Vec<f64>,
+    /// μ ≥ 0, the path multipliers (flat (N + 1) · P, step 0's unused), the
+    /// QP's, and the merit's slacks s and the QP's s⁺ = max(0, g + Gδx).
+    mu: Vec<f64>,
+    mu_qp: Vec<f64>,
+    slack: Vec<f64>,
+    slack_qp: Vec<f64>,
     /// Working set of the torque box: +1 upper, −1 lower, 0 free (N · n_u).
     side: Vec<i8>,
     /// Defects and constraint residuals of the trial point.
     trial_d: Vec<f64>,
     trial_c: Vec<f64>,
+    /// g and the merit's path residuals s(α) − g of the trial point.
+    trial_g: Vec<f64>,
+    trial_e: Vec<f64>,
     /// F(x_t, u_t) of one stage, or of two in the stage-pair kernels.
     next: Vec<f64>,
     chess: DMatrix<f64>,
@@ -169,6 +184,8 @@ impl Sqp {
             Integrator::Rk4 => Blocks::Full,
         };
         lq.exact_constraints = settings.exact_qp_constraints;
+        lq.set_path_rows(ocp.path_rows());
+        let rows = lq.path_val.len();
         let ric = Riccati::new(&lq);
         let m = lq.m;
         Sqp {
@@ -183,6 +200,12 @@ impl Sqp {
             du: vec![0.0; n * nu],
             lam_qp: vec![0.0; n * nx],
             nu_qp: vec![0.0; m],
+            mu: vec![0.0; rows],
+            mu_qp: vec![0.0; rows],
+            slack: vec![0.0; rows],
+            slack_qp: vec![0.0; rows],
+            trial_g: vec![0.0; rows],
+            trial_e: vec![0.0; rows],
             side: vec![0; n * nu],
             trial_d: vec![0.0; n * nx],
             trial_c: vec![0.0; m],
@@ -309,6 +332,20 @@ impl Sqp {
                 viol = max_nan(viol, v.abs());
             }
         }
+        let p = lq.path;
+        for t in 1..=n {
+            if p == 0 {
+                break;
+            }
+            ocp.path_jacobian(
+                traj.x(t),
+                &mut lq.path_val[t * p..(t + 1) * p],
+                &mut lq.path_jac[t * p * nx..(t + 1) * p * nx],
+            );
+            for v in &lq.path_val[t * p..(t + 1) * p] {
+                viol = max_nan(viol, positive_part(-v));
+            }
+        }
         self.hessians_ready = with_hessians;
         self.violation = max_nan(viol, ocp.bound_violation(&traj.us));
         self.cost = ocp.cost(&traj.xs, &traj.us);
@@ -364,6 +401,15 @@ impl Sqp {
                         rx[i] += lq.c_jac[j][(r, i)] * self.nu[c.offset + r];
                     }
                 }
+            }
+            // −Gᵀμ, and complementarity: μ_r g_r = 0 (g_r ≥ 0 is in the
+            // violation).
+            for r in t * lq.path..(t + 1) * lq.path {
+                let (mu, g) = (self.mu[r], &lq.path_jac[r * nx..(r + 1) * nx]);
+                for i in 0..nx {
+                    rx[i] -= g[i] * mu;
+                }
+                worst = max_nan(worst, mu * positive_part(lq.path_val[r]));
             }
             worst = max_nan(worst, max_abs(&rx[..nx]));
         }
@@ -426,6 +472,25 @@ impl Sqp {
                 }
             }
         }
+        // −Σ μ_r ∇²g_r, from ℒ's −μᵀg.
+        let p = lq.path;
+        let mut w = [0.0; crate::problem::path::MAX_PATH_ROWS];
+        for t in 1..=n {
+            let mu = &self.mu[t * p..(t + 1) * p];
+            if mu.iter().all(|&v| v == 0.0) {
+                continue;
+            }
+            for (w, m) in w.iter_mut().zip(mu) {
+                *w = -m;
+            }
+            ocp.path_weighted_hessian(self.traj.x(t), &w[..p], &mut self.chess);
+            let h = if t == n { &mut lq.h_n } else { &mut lq.h[t] };
+            for a in 0..nx {
+                for b in 0..nx {
+                    h[(a, b)] += self.chess[(a, b)];
+                }
+            }
+        }
     }
 
     /// J of `trial`, with its defects and constraint residuals written to
@@ -456,6 +521,13 @@ impl Sqp {
                 &mut self.trial_c[r.offset..r.offset + r.dim],
             );
         }
+        let p = self.lq.path;
+        for t in 1..=n {
+            if p == 0 {
+                break;
+            }
+            ocp.path_eval(traj.x(t), &mut self.trial_g[t * p..(t + 1) * p]);
+        }
         ocp.cost(&traj.xs, &traj.us)
     }
 
@@ -463,22 +535,23 @@ impl Sqp {
     /// violation exceeds θ_max. `rolled_out`: see [`Self::evaluate_trial`].
     fn trial_merit(&mut self, ocp: &Ocp, alpha: f64, rolled_out: bool) -> f64 {
         let j = self.evaluate_trial(ocp, rolled_out);
+        for i in self.lq.path..self.trial_e.len() {
+            let s = self.slack[i] + alpha * (self.slack_qp[i] - self.slack[i]);
+            self.trial_e[i] = s - self.trial_g[i];
+        }
         let theta: f64 = self
             .trial_d
             .iter()
             .chain(&self.trial_c)
             .map(|v| v.abs())
-            .sum();
+            .sum::<f64>()
+            + path_l1(self.lq.path, &self.trial_g);
         if theta.is_nan() || theta > self.theta_max {
             return f64::INFINITY;
         }
-        let y = Multipliers {
-            lam: &self.lam,
-            nu: &self.nu,
-            lam_qp: &self.lam_qp,
-            nu_qp: &self.nu_qp,
-        };
-        self.merit.value(j, &self.trial_d, &self.trial_c, &y, alpha)
+        let y = self.multipliers_along();
+        let r = [&self.trial_d[..], &self.trial_c, &self.trial_e];
+        self.merit.value(j, r, &y, alpha)
     }
 
     /// The feedback trial: the QP policy closed around the nonlinear
@@ -518,6 +591,39 @@ impl Sqp {
                     debug_assert!((self.trial.us[r] - f64::from(*s) * lim[r % nu]).abs() < 1e-9);
                 }
             }
+        }
+    }
+
+    /// The multipliers of the merit, with the QP's.
+    fn multipliers_along(&self) -> Multipliers<'_> {
+        Multipliers {
+            lam: &self.lam,
+            nu: &self.nu,
+            mu: &self.mu,
+            lam_qp: &self.lam_qp,
+            nu_qp: &self.nu_qp,
+            mu_qp: &self.mu_qp,
+        }
+    }
+
+    /// The path rows after a QP solve: μ⁺ = max(0, μ − ρ(g + Gδx)), the
+    /// QP's s⁺ = max(0, g + Gδx), and the merit's current slack
+    /// s = max(0, g − μ/ρ_φ) (max(0, g) while ρ_φ = 0) with its residual
+    /// s − g (merit.rs).
+    fn path_step(&mut self) {
+        let (lq, rho) = (&mut self.lq, self.settings.qp_penalty);
+        let penalty = self.merit.penalty;
+        for i in lq.path..self.mu.len() {
+            let c = lq.path_step(i, &self.dx);
+            self.mu_qp[i] = positive_part(lq.path_ref[i] - rho * c);
+            self.slack_qp[i] = positive_part(c);
+            let g = lq.path_val[i];
+            self.slack[i] = if penalty > 0.0 {
+                positive_part(g - self.mu[i] / penalty)
+            } else {
+                positive_part(g)
+            };
+            lq.path_res[i] = self.slack[i] - g;
         }
     }
 
@@ -608,6 +714,11 @@ fn stage_terms(
     }
 }
 
+/// Σ (−g)₊ over the path rows of steps 1 … N (flat, P per step).
+fn path_l1(p: usize, g: &[f64]) -> f64 {
+    g.iter().skip(p).map(|v| positive_part(-v)).sum()
+}
+
 fn non_finite(what: &str) -> Status {
     Status::Diverged(format!("non-finite {what}"))
 }
@@ -643,10 +754,15 @@ impl Method for Sqp {
             Some(m) => {
                 self.lam.copy_from_slice(&m.costates);
                 self.nu.copy_from_slice(&m.constraints);
+                self.mu.fill(0.0);
+                if m.path.len() == self.mu.len() {
+                    self.mu.copy_from_slice(&m.path);
+                }
             }
             None => {
                 self.lam.fill(0.0);
                 self.nu.fill(0.0);
+                self.mu.fill(0.0);
             }
         }
         self.delta = 0.0;
@@ -657,13 +773,20 @@ impl Method for Sqp {
         self.history_next = 0;
         active_set::initial_side(ocp, &self.traj.us, &mut self.side);
         self.linearize(ocp);
+        // Each path row starts in the piece its multiplier and value put it
+        // in (with μ = 0: where it is violated).
+        for i in self.lq.path..self.mu.len() {
+            let g = self.lq.path_val[i];
+            self.lq.path_on[i] = self.mu[i] - self.settings.qp_penalty * g > 0.0;
+        }
         let theta0: f64 = self
             .lq
             .d
             .iter()
             .chain(&self.lq.c_val)
             .map(|v| v.abs())
-            .sum();
+            .sum::<f64>()
+            + path_l1(self.lq.path, &self.lq.path_val);
         self.theta_max = self.settings.violation_cap * theta0.max(1.0);
         if !(self.cost.is_finite() && self.violation.is_finite()) {
             return Err(non_finite("initial guess (cost or defects)"));
@@ -674,6 +797,7 @@ impl Method for Sqp {
     fn compute_direction(&mut self, ocp: &Ocp) -> Result<(), Status> {
         self.build_hessians(ocp);
         self.lq.nu_ref.copy_from_slice(&self.nu);
+        self.lq.path_ref.copy_from_slice(&self.mu);
         // Over the slices: nalgebra's element iterator cost 3.5 % of a
         // chain5 solve here (callgrind).
         if !self.lq.h.iter().all(|h| all_finite(h.as_slice())) {
@@ -698,11 +822,14 @@ impl Method for Sqp {
         {
             return Err(non_finite("QP step"));
         }
+        self.path_step();
         let y = Multipliers {
             lam: &self.lam,
             nu: &self.nu,
+            mu: &self.mu,
             lam_qp: &self.lam_qp,
             nu_qp: &self.nu_qp,
+            mu_qp: &self.mu_qp,
         };
         self.dphi = self
             .merit
@@ -712,15 +839,9 @@ impl Method for Sqp {
 
     fn try_step(&mut self, ocp: &Ocp) -> Result<f64, Status> {
         let s = self.settings;
-        let y = Multipliers {
-            lam: &self.lam,
-            nu: &self.nu,
-            lam_qp: &self.lam_qp,
-            nu_qp: &self.nu_qp,
-        };
-        let phi0 = self
-            .merit
-            .value(self.cost, &self.lq.d, &self.lq.c_val, &y, 0.0);
+        let y = self.multipliers_along();
+        let r = [&self.lq.d[..], &self.lq.c_val, &self.lq.path_res];
+        let phi0 = self.merit.value(self.cost, r, &y, 0.0);
         // Rounding of a sum of N terms; below it φ cannot tell steps apart.
         let rounding = 1e-12 * (1.0 + phi0.abs());
         let slack = rounding + self.nonmonotone_allowance(phi0);
@@ -798,6 +919,9 @@ impl Method for Sqp {
         for (l, q) in self.nu.iter_mut().zip(&self.nu_qp) {
             *l += alpha * (q - *l);
         }
+        for (l, q) in self.mu.iter_mut().zip(&self.mu_qp) {
+            *l += alpha * (q - *l);
+        }
         self.linearize(ocp);
         Ok(alpha)
     }
@@ -829,6 +953,7 @@ impl Method for Sqp {
         Some(super::Multipliers {
             costates: self.lam.clone(),
             constraints: self.nu.clone(),
+            path: self.mu.clone(),
         })
     }
 }

@@ -138,6 +138,19 @@ pub struct LqProblem {
     /// ν of the augmented term when `exact_constraints` is false: the SQP's
     /// current multipliers.
     pub nu_ref: Vec<f64>,
+    /// Path rows per step, P: inequalities g(x_t) ≥ 0 at t = 1 … N, each
+    /// entering through its augmented term (see [`Self::set_path_rows`]).
+    pub path: usize,
+    /// g_t, flat (N + 1) · P (step 0's rows unused).
+    pub path_val: Vec<f64>,
+    /// ∂g/∂x_t, flat (N + 1) · P · n_x, each row contiguous.
+    pub path_jac: Vec<f64>,
+    /// μ of the augmented term: the SQP's current path multipliers (≥ 0).
+    pub path_ref: Vec<f64>,
+    /// Whether a row's augmented term is in its quadratic piece.
+    pub path_on: Vec<bool>,
+    /// s − g per row, the merit's residual with the slack s (merit.rs).
+    pub path_res: Vec<f64>,
 }
 
 impl LqProblem {
@@ -164,7 +177,46 @@ impl LqProblem {
             blocks: Blocks::Full,
             exact_constraints: true,
             nu_ref: vec![0.0; m],
+            path: 0,
+            path_val: Vec::new(),
+            path_jac: Vec::new(),
+            path_ref: Vec::new(),
+            path_on: Vec::new(),
+            path_res: Vec::new(),
         }
+    }
+
+    /// P inequality rows g(x_t) ≥ 0 per step t = 1 … N. A row enters the
+    /// QP through the augmented term of Rockafellar's (1973) inequality
+    /// form at its reference multiplier μ ≥ 0, with c = g + G δx:
+    ///
+    /// ```text
+    ///     (1/2ρ) [ max(0, μ − ρc)² − μ² ]
+    /// ```
+    ///
+    /// which is −μc + ½ρc² where μ − ρc > 0 (`path_on`) and constant
+    /// elsewhere; its multiplier at the step is max(0, μ − ρc). The SQP's
+    /// active-set loop settles which piece each row is in.
+    pub fn set_path_rows(&mut self, p: usize) {
+        let rows = (self.steps + 1) * p;
+        self.path = p;
+        self.path_val = vec![0.0; rows];
+        self.path_jac = vec![0.0; rows * self.nx];
+        self.path_ref = vec![0.0; rows];
+        self.path_on = vec![false; rows];
+        self.path_res = vec![0.0; rows];
+    }
+
+    /// c = g + G δx_t of path row `i` (at step i / P).
+    pub fn path_step(&self, i: usize, dx: &[f64]) -> f64 {
+        let (nx, t) = (self.nx, i / self.path);
+        let g = &self.path_jac[i * nx..(i + 1) * nx];
+        let d = &dx[t * nx..(t + 1) * nx];
+        let mut c = self.path_val[i];
+        for a in 0..nx {
+            c += g[a] * d[a];
+        }
+        c
     }
 
     /// Right-hand sides the sweep carries: the affine one, plus the m
@@ -307,6 +359,23 @@ impl Riccati {
                             p[(a, b)] += rho * cj[(r, a)] * cj[(r, b)];
                         }
                     }
+                }
+            }
+        }
+        if lq.path == 0 || t == 0 {
+            return;
+        }
+        // The path rows in their quadratic piece: −μc + ½ρc², c = g + Gδx.
+        for i in t * lq.path..(t + 1) * lq.path {
+            if !lq.path_on[i] {
+                continue;
+            }
+            let g = &lq.path_jac[i * nx..(i + 1) * nx];
+            let w = rho * lq.path_val[i] - lq.path_ref[i];
+            for a in 0..nx {
+                pv[(a, 0)] += g[a] * w;
+                for b in 0..nx {
+                    p[(a, b)] += rho * g[a] * g[b];
                 }
             }
         }

@@ -8,8 +8,9 @@
 //! ```
 //!
 //! subject to x_{t+1} = F(x_t, u_t), x_N = x_g (hard terminal, the default),
-//! via-points c_j(x_{t_j}) = 0 (Cohen 1992, Liu 1996 keyframes) and torque
-//! limits |u_t,i| ≤ u_max,i. R = I and Q = 0 by default: the report's Σ uᵀu,
+//! via-points c_j(x_{t_j}) = 0 (Cohen 1992, Liu 1996 keyframes), torque
+//! limits |u_t,i| ≤ u_max,i and path constraints g(x_t) ≥ 0 that keep every
+//! link clear of the obstacles ([`path`]). R = I and Q = 0 by default: the report's Σ uᵀu,
 //! with no dt factor.
 //!
 //! [`Problem`] is the serde type that the CLI, tests and page share;
@@ -18,6 +19,7 @@
 use crate::diff::{Dual, Real};
 use crate::error::{FieldError, ProblemError};
 use crate::model::dynamics::end_effector;
+use crate::model::obstacle::Obstacle;
 use crate::model::{Chain, Discrete, Integrator, MAX_STATE};
 use crate::numeric::maxima::{max_abs, max_nan, positive_part};
 use nalgebra::DMatrix;
@@ -36,6 +38,11 @@ pub const MAX_DT: f64 = 0.1;
 /// joint-angle via-points take about 0.7 GB, the terminal condition alone
 /// 80 MB.
 pub const MAX_VIA_POINTS: usize = 16;
+
+/// Most obstacles. Each adds n rows per step to the path constraints.
+pub const MAX_OBSTACLES: usize = 16;
+
+pub mod path;
 
 /// Gains of the computed-torque PD initial guess (report §III.b, App. B).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -121,6 +128,15 @@ pub struct Problem {
     pub torque_limit: Option<Vec<f64>>,
     #[serde(default)]
     pub via_points: Vec<ViaPoint>,
+    /// Keep-out shapes, m: at every step t = 1 … N each link keeps at least
+    /// `obstacle_margin` from each of them (see [`path`]). Empty by default.
+    #[serde(default)]
+    #[cfg_attr(target_arch = "wasm32", tsify(optional))]
+    pub obstacles: Vec<Obstacle>,
+    /// The least clearance between a link and an obstacle, m. Default 0.
+    #[serde(default)]
+    #[cfg_attr(target_arch = "wasm32", tsify(optional))]
+    pub obstacle_margin: f64,
     #[serde(default)]
     pub pd: PdGains,
 }
@@ -161,6 +177,9 @@ pub struct Ocp {
     pub umax: Option<Vec<f64>>,
     /// Equality constraints, sorted by step; the hard terminal one is last.
     pub constraints: Vec<StateConstraint>,
+    /// The keep-out shapes and margin of the path constraints ([`path`]).
+    pub obstacles: Vec<Obstacle>,
+    pub margin: f64,
     pub pd: PdGains,
 }
 
@@ -277,6 +296,22 @@ impl Problem {
                 check_positive(&format!("torque_limit[{i}]"), v)?;
             }
         }
+        if self.obstacles.len() > MAX_OBSTACLES {
+            return Err(ProblemError::Obstacles {
+                got: self.obstacles.len(),
+                max: MAX_OBSTACLES,
+            });
+        }
+        for (k, o) in self.obstacles.iter().enumerate() {
+            o.validate(k)?;
+        }
+        if !(self.obstacle_margin.is_finite() && self.obstacle_margin >= 0.0) {
+            return Err(ProblemError::Invalid {
+                field: "obstacle_margin".into(),
+                value: self.obstacle_margin,
+                expected: "finite and non-negative".into(),
+            });
+        }
         check_positive("pd.kp", self.pd.kp)?;
         check_finite_value("pd.kv", self.pd.kv)?;
         if self.via_points.len() > MAX_VIA_POINTS {
@@ -381,7 +416,14 @@ impl Problem {
             free_terminal,
             umax: self.torque_limit.clone(),
             constraints,
+            obstacles: self.obstacles.clone(),
+            margin: self.obstacle_margin,
             pd: self.pd,
+        })
+        .and_then(|ocp| {
+            let goal_fixed =
+                ocp.terminal_weight.is_none() && ocp.free_terminal.iter().all(|&i| i >= n);
+            ocp.check_clear(goal_fixed).map(|()| ocp)
         })
     }
 }
@@ -869,8 +911,8 @@ mod tests {
                 |v| v["colour"] = serde_json::json!("red"),
                 "colour",
                 "unknown field `colour` (the fields of problem are: chain, control_weight, \
-                 free_terminal, goal, horizon, integrator, pd, start, state_weight, steps, \
-                 terminal, torque_limit, via_points)",
+                 free_terminal, goal, horizon, integrator, obstacle_margin, obstacles, pd, \
+                 start, state_weight, steps, terminal, torque_limit, via_points)",
             ),
         ];
         for (edit, field, message) in cases {
