@@ -26,7 +26,10 @@ fn version_and_presets_are_reported() {
     assert!(!version().is_empty());
     let p = presets();
     assert!(js_sys::Array::is_array(&p));
-    assert_eq!(js_sys::Array::from(&p).length(), 4);
+    assert_eq!(
+        js_sys::Array::from(&p).length() as usize,
+        spacetime::presets::PRESETS.len()
+    );
     let first = js_sys::Array::from(&p).get(0);
     assert_eq!(field(&first, "name").as_string().unwrap(), "seed");
     assert!(field(&field(&first, "problem"), "chain").is_object());
@@ -34,6 +37,10 @@ fn version_and_presets_are_reported() {
     assert_eq!(
         field(&l, "max_links").as_f64(),
         Some(spacetime::model::MAX_LINKS as f64)
+    );
+    assert_eq!(
+        field(&l, "max_obstacles").as_f64(),
+        Some(spacetime::problem::MAX_OBSTACLES as f64)
     );
     assert_eq!(
         field(&l, "max_steps").as_f64(),
