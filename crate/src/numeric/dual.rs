@@ -43,6 +43,22 @@ impl<T: Real, const K: usize> Dual<T, K> {
     }
 }
 
+impl<const K: usize> Dual<Dual<f64, 1>, K> {
+    /// The variables x seeded for column j of a Hessian: outer direction i
+    /// on x_i for every i, the inner one on x_j alone, so that a function's
+    /// `eps[i].eps[0]` is ∂²f/∂x_i∂x_j. Entries of `out` beyond x are left.
+    pub fn hessian_column(x: &[f64], j: usize, out: &mut [Self]) {
+        for (i, (o, &v)) in out.iter_mut().zip(x).enumerate() {
+            let inner = if i == j {
+                Dual::var(v, 0)
+            } else {
+                Dual::constant(v)
+            };
+            *o = Dual::var(inner, i);
+        }
+    }
+}
+
 impl<T: Real, const K: usize> Add for Dual<T, K> {
     type Output = Self;
     #[inline]

@@ -401,7 +401,7 @@ impl Problem {
                 kind: ConstraintKind::State { index, target },
             });
         }
-        Ok(Ocp {
+        let ocp = Ocp {
             model: Discrete {
                 chain: self.chain.clone(),
                 integrator: self.integrator,
@@ -419,12 +419,10 @@ impl Problem {
             obstacles: self.obstacles.clone(),
             margin: self.obstacle_margin,
             pd: self.pd,
-        })
-        .and_then(|ocp| {
-            let goal_fixed =
-                ocp.terminal_weight.is_none() && ocp.free_terminal.iter().all(|&i| i >= n);
-            ocp.check_clear(goal_fixed).map(|()| ocp)
-        })
+        };
+        let goal_fixed = ocp.terminal_weight.is_none() && ocp.free_terminal.iter().all(|&i| i >= n);
+        ocp.check_clear(goal_fixed)?;
+        Ok(ocp)
     }
 }
 
@@ -493,14 +491,7 @@ impl StateConstraint {
             type D1 = Dual<f64, 1>;
             for j in 0..n {
                 let mut qd = [Dual::<D1, 8>::constant(D1::constant(0.0)); 8];
-                for i in 0..n {
-                    let inner = if i == j {
-                        D1::var(x[i], 0)
-                    } else {
-                        D1::constant(x[i])
-                    };
-                    qd[i] = Dual::var(inner, i);
-                }
+                Dual::hessian_column(&x[..n], j, &mut qd);
                 let e = end_effector(chain, &qd[..n]);
                 for i in 0..n {
                     h[(i, j)] = w[0] * e[0].eps[i].eps[0] + w[1] * e[1].eps[i].eps[0];

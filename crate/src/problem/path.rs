@@ -114,33 +114,34 @@ impl Ocp {
     fn nested_clearances(&self, x: &[f64], inner: usize, out: &mut [Nested]) {
         let n = self.model.chain.n();
         let mut q = [Nested::constant(D1::constant(0.0)); MAX_LINKS];
-        for i in 0..n {
-            let v = if i == inner {
-                D1::var(x[i], 0)
-            } else {
-                D1::constant(x[i])
-            };
-            q[i] = Dual::var(v, i);
-        }
+        Nested::hessian_column(&x[..n], inner, &mut q);
         link_clearances(&self.model.chain, &q[..n], &self.obstacles, out);
     }
 
     /// max over t = 1 … N and every row of (−g)₊: how far a trajectory
     /// enters the margin. NaN if any state is.
     pub fn path_violation(&self, xs: &[f64]) -> f64 {
-        let (nx, p) = (self.nx(), self.path_rows());
-        let mut g = [0.0; MAX_PATH_ROWS];
         let mut worst: f64 = 0.0;
-        for t in 1..=self.steps {
-            if p == 0 {
-                break;
-            }
-            self.path_eval(&xs[t * nx..(t + 1) * nx], &mut g);
-            for &v in &g[..p] {
+        self.each_path_step(xs, |_, g| {
+            for &v in g {
                 worst = max_nan(worst, positive_part(-v));
             }
-        }
+        });
         worst
+    }
+
+    /// `f(t, g(x_t))` for t = 1 … N of the states `xs` (flat, (N + 1) · 2n),
+    /// nothing without path rows.
+    pub fn each_path_step(&self, xs: &[f64], mut f: impl FnMut(usize, &[f64])) {
+        let (nx, p) = (self.nx(), self.path_rows());
+        if p == 0 {
+            return;
+        }
+        let mut g = [0.0; MAX_PATH_ROWS];
+        for t in 1..=self.steps {
+            self.path_eval(&xs[t * nx..(t + 1) * nx], &mut g);
+            f(t, &g[..p]);
+        }
     }
 
     /// Refuses a start pose, and (`goal_fixed`: every angle of x_N is

@@ -140,41 +140,14 @@ impl AugmentedLagrangian {
 
     /// max over the path rows of |min(g, μ/ρ)| at the states `xs`.
     pub fn path_residual(&self, ocp: &Ocp, xs: &[f64]) -> f64 {
-        let (nx, p) = (ocp.nx(), self.p);
-        let mut g = [0.0; MAX_PATH_ROWS];
-        let mut worst: f64 = 0.0;
-        for t in 1..=ocp.steps {
-            if p == 0 {
-                break;
-            }
-            ocp.path_eval(&xs[t * nx..(t + 1) * nx], &mut g);
-            for r in 0..p {
-                let v = if g[r].is_nan() {
-                    g[r]
-                } else {
-                    g[r].min(self.mu[t * p + r] / self.rho)
-                };
-                worst = max_nan(worst, v.abs());
-            }
-        }
-        worst
+        path_residual(ocp, xs, &self.mu, self.rho)
     }
 
     /// The path multipliers the penalty acts with at `xs`: w per row.
     pub fn path_multipliers(&self, ocp: &Ocp, xs: &[f64]) -> Vec<f64> {
-        let (nx, p) = (ocp.nx(), self.p);
-        let mut out = vec![0.0; self.mu.len()];
-        let mut g = [0.0; MAX_PATH_ROWS];
-        for t in 1..=ocp.steps {
-            if p == 0 {
-                break;
-            }
-            ocp.path_eval(&xs[t * nx..(t + 1) * nx], &mut g);
-            for r in 0..p {
-                out[t * p + r] = self.path_weight(t, r, g[r]);
-            }
-        }
-        out
+        let mut w = self.mu.clone();
+        path_update(ocp, xs, self.rho, &mut w);
+        w
     }
 
     /// Adds the gradient Cᵀ(ν + ρc) and Hessian ρ CᵀC + Σ_r (ν + ρc)_r ∇²c_r
@@ -274,22 +247,42 @@ impl AugmentedLagrangian {
             }
         }
         viol = viol.max(self.path_residual(ocp, xs));
-        let mut g = [0.0; MAX_PATH_ROWS];
-        for t in 1..=ocp.steps {
-            if self.p == 0 {
-                break;
-            }
-            ocp.path_eval(&xs[t * nx..(t + 1) * nx], &mut g);
-            for r in 0..self.p {
-                self.mu[t * self.p + r] = self.path_weight(t, r, g[r]);
-            }
-        }
+        path_update(ocp, xs, self.rho, &mut self.mu);
         if viol > self.settings.shrink * self.last_violation {
             self.rho = (self.rho * self.settings.growth).min(self.settings.rho_max);
         }
         self.last_violation = viol;
         viol
     }
+}
+
+/// max over the path rows of |min(g, μ/ρ)| at the states `xs`, μ flat
+/// (N + 1) · P: the rows' share of an augmented-Lagrangian violation (module
+/// doc). NaN if any g is.
+pub fn path_residual(ocp: &Ocp, xs: &[f64], mu: &[f64], rho: f64) -> f64 {
+    let p = ocp.path_rows();
+    let mut worst: f64 = 0.0;
+    ocp.each_path_step(xs, |t, g| {
+        for (r, &g) in g.iter().enumerate() {
+            let v = if g.is_nan() {
+                g
+            } else {
+                g.min(mu[t * p + r] / rho)
+            };
+            worst = max_nan(worst, v.abs());
+        }
+    });
+    worst
+}
+
+/// μ ← max(0, μ − ρg) at every path row of the states `xs`.
+pub fn path_update(ocp: &Ocp, xs: &[f64], rho: f64, mu: &mut [f64]) {
+    let p = ocp.path_rows();
+    ocp.each_path_step(xs, |t, g| {
+        for (m, &g) in mu[t * p..(t + 1) * p].iter_mut().zip(g) {
+            *m = positive_part(*m - rho * g);
+        }
+    });
 }
 
 #[cfg(test)]

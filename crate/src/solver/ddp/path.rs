@@ -17,8 +17,9 @@
 //! yet converged.
 
 use super::Ddp;
-use crate::numeric::maxima::{max_nan, positive_part};
+use crate::numeric::maxima::positive_part;
 use crate::problem::Ocp;
+use crate::solver::augmented;
 
 impl Ddp {
     /// g, ∂g/∂x and w = max(0, μ − ρg) of step t's rows into `pval`,
@@ -111,56 +112,19 @@ impl Ddp {
 
     /// μ ← max(0, μ − ρg) at every step's rows.
     pub(super) fn path_update(&mut self, ocp: &Ocp) {
-        let nx = self.nx;
-        for t in 1..=self.steps {
-            if self.p == 0 {
-                break;
-            }
-            ocp.path_eval(&self.traj.xs[t * nx..(t + 1) * nx], &mut self.pval);
-            for r in 0..self.p {
-                let mu = &mut self.pmult[t * self.p + r];
-                *mu = positive_part(*mu - self.rho * self.pval[r]);
-            }
-        }
+        augmented::path_update(ocp, &self.traj.xs, self.rho, &mut self.pmult);
     }
 
     /// max over the rows of |min(g, μ/ρ)| at the current iterate.
-    pub(super) fn path_residual(&mut self, ocp: &Ocp) -> f64 {
-        let nx = self.nx;
-        let mut worst: f64 = 0.0;
-        for t in 1..=self.steps {
-            if self.p == 0 {
-                break;
-            }
-            ocp.path_eval(&self.traj.xs[t * nx..(t + 1) * nx], &mut self.pval);
-            for r in 0..self.p {
-                let g = self.pval[r];
-                let v = if g.is_nan() {
-                    g
-                } else {
-                    g.min(self.pmult[t * self.p + r] / self.rho)
-                };
-                worst = max_nan(worst, v.abs());
-            }
-        }
-        worst
+    pub(super) fn path_residual(&self, ocp: &Ocp) -> f64 {
+        augmented::path_residual(ocp, &self.traj.xs, &self.pmult, self.rho)
     }
 
     /// The multipliers the current iterate's stationarity holds with:
     /// w = max(0, μ − ρg) per row (flat (N + 1) · P).
     pub(super) fn path_multipliers(&self, ocp: &Ocp) -> Vec<f64> {
-        let (nx, p) = (self.nx, self.p);
-        let mut out = vec![0.0; self.pmult.len()];
-        let mut g = vec![0.0; p];
-        for t in 1..=self.steps {
-            if p == 0 {
-                break;
-            }
-            ocp.path_eval(&self.traj.xs[t * nx..(t + 1) * nx], &mut g);
-            for r in 0..p {
-                out[t * p + r] = positive_part(self.pmult[t * p + r] - self.rho * g[r]);
-            }
-        }
-        out
+        let mut w = self.pmult.clone();
+        augmented::path_update(ocp, &self.traj.xs, self.rho, &mut w);
+        w
     }
 }

@@ -610,7 +610,7 @@ impl Sqp {
     /// QP's s⁺ = max(0, g + Gδx), and the merit's current slack
     /// s = max(0, g − μ/ρ_φ) (max(0, g) while ρ_φ = 0) with its residual
     /// s − g (merit.rs).
-    fn path_step(&mut self) {
+    fn path_after_qp(&mut self) {
         let (lq, rho) = (&mut self.lq, self.settings.qp_penalty);
         let penalty = self.merit.penalty;
         for i in lq.path..self.mu.len() {
@@ -822,18 +822,18 @@ impl Method for Sqp {
         {
             return Err(non_finite("QP step"));
         }
-        self.path_step();
-        let y = Multipliers {
-            lam: &self.lam,
-            nu: &self.nu,
-            mu: &self.mu,
-            lam_qp: &self.lam_qp,
-            nu_qp: &self.nu_qp,
-            mu_qp: &self.mu_qp,
-        };
-        self.dphi = self
-            .merit
-            .slope(&self.lq, &self.dx, &self.du, &y, self.delta);
+        self.path_after_qp();
+        // A copy of the merit (plain data), so that `multipliers_along` may
+        // borrow the rest of `self`.
+        let mut merit = self.merit;
+        self.dphi = merit.slope(
+            &self.lq,
+            &self.dx,
+            &self.du,
+            &self.multipliers_along(),
+            self.delta,
+        );
+        self.merit = merit;
         Ok(())
     }
 
