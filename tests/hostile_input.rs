@@ -69,22 +69,29 @@ fn hostile() -> impl Strategy<Value = Value> {
 /// Top-level keys a rejection of a mutation of `top` may name.
 fn related(top: &str) -> &'static [&'static str] {
     match top {
-        "chain" => &[
+        // The plant (an arm's chain, a character's tree) sets every size,
+        // and a tree's contacts are its phases' names.
+        "chain" | "tree" => &[
             "chain",
+            "tree",
+            "phases",
             "start",
             "goal",
             "torque_limit",
             "via_points",
             "control_weight",
             "state_weight",
+            "free_terminal",
             "obstacles",
         ],
-        "horizon" | "steps" => &["horizon", "steps", "via_points"],
+        // A character's phases must add up to N.
+        "horizon" | "steps" => &["horizon", "steps", "via_points", "phases"],
         "via_points" => &["via_points"],
         // The goal pose is checked against the obstacles only where the
-        // terminal condition fixes it.
-        "terminal" => &["terminal", "obstacles"],
-        "start" => &["start", "obstacles"],
+        // terminal condition fixes it, and a soft terminal frees nothing.
+        "terminal" => &["terminal", "obstacles", "free_terminal"],
+        // A character's start must fit its first phase.
+        "start" => &["start", "obstacles", "phases"],
         "goal" => &["goal", "obstacles"],
         "obstacles" => &["obstacles"],
         "obstacle_margin" => &["obstacle_margin", "obstacles"],
@@ -94,6 +101,8 @@ fn related(top: &str) -> &'static [&'static str] {
         "control_weight" => &["control_weight"],
         "state_weight" => &["state_weight"],
         "free_terminal" => &["free_terminal", "obstacles"],
+        "phases" => &["phases"],
+        "friction" => &["friction"],
         _ => &[],
     }
 }
@@ -168,7 +177,7 @@ proptest! {
 
     #[test]
     fn a_problem_with_one_hostile_field(
-        task in prop::sample::select(vec!["seed", "swingup2", "seed_limited", "arm_obstacle"]),
+        task in prop::sample::select(vec!["seed", "swingup2", "seed_limited", "arm_obstacle", "luxo_hop"]),
         pick in any::<prop::sample::Index>(),
         value in hostile(),
     ) {
@@ -182,7 +191,7 @@ proptest! {
 
     #[test]
     fn a_problem_with_one_array_resized(
-        task in prop::sample::select(vec!["seed", "swingup2", "seed_limited", "arm_obstacle"]),
+        task in prop::sample::select(vec!["seed", "swingup2", "seed_limited", "arm_obstacle", "luxo_hop"]),
         pick in any::<prop::sample::Index>(),
         len in 0usize..12,
     ) {

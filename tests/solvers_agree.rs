@@ -5,7 +5,7 @@
 //! optima, each verified on its own. A feasible trajectory that is not
 //! optimal must fail the same check by orders of magnitude.
 
-use spacetime::diff::step::jacobian;
+use spacetime::diff::plant::jacobian;
 use spacetime::presets::preset;
 use spacetime::problem::Ocp;
 use spacetime::solver::kkt::kkt;
@@ -152,6 +152,7 @@ fn restore_feasibility(ocp: &Ocp, traj: &mut Trajectory) {
             for t in 0..n {
                 jacobian(
                     &ocp.model,
+                    t,
                     traj.x(t),
                     traj.u(t),
                     &mut next,
@@ -167,12 +168,8 @@ fn restore_feasibility(ocp: &Ocp, traj: &mut Trajectory) {
             for (j, c) in ocp.constraints.iter().enumerate() {
                 let r = lq.cons[j];
                 let x = traj.x(c.step);
-                c.eval(
-                    &ocp.model.chain,
-                    x,
-                    &mut lq.c_val[r.offset..r.offset + r.dim],
-                );
-                c.jacobian(&ocp.model.chain, x, &mut lq.c_jac[j]);
+                c.eval(&ocp.model, x, &mut lq.c_val[r.offset..r.offset + r.dim]);
+                c.jacobian(&ocp.model, x, &mut lq.c_jac[j]);
                 for v in &lq.c_val[r.offset..r.offset + r.dim] {
                     worst = worst.max(v.abs());
                 }
@@ -324,7 +321,7 @@ fn arm_obstacle() {
         let mut closest = f64::INFINITY;
         let mut g = vec![0.0; p];
         for t in 1..=ocp.steps {
-            ocp.path_eval(&r.trajectory.xs[t * nx..(t + 1) * nx], &mut g);
+            ocp.path_eval(t, &r.trajectory.xs[t * nx..(t + 1) * nx], &mut g);
             closest = g.iter().fold(closest, |a, &b| a.min(b));
         }
         assert!(

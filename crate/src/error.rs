@@ -273,6 +273,9 @@ pub enum ProblemError {
     NoSuchLink { index: usize, n: usize },
     #[error(transparent)]
     Obstacle(#[from] ObstacleError),
+    /// A contact schedule that does not fit its tree, N or the start.
+    #[error(transparent)]
+    Schedule(#[from] crate::model::tree::phases::ScheduleError),
     #[error("{got} obstacles are more than the {max} allowed")]
     Obstacles { got: usize, max: usize },
     /// The start or the goal pose already comes closer to an obstacle than
@@ -327,6 +330,7 @@ impl ProblemError {
             ProblemError::Unreachable { index, .. } => format!("via_points[{index}]"),
             ProblemError::NoSuchLink { .. } => "link".into(),
             ProblemError::Obstacle(e) => e.field(),
+            ProblemError::Schedule(e) => e.field(),
             ProblemError::Obstacles { .. } => "obstacles".into(),
             ProblemError::Blocked { obstacle, .. } => format!("obstacles[{obstacle}]"),
             ProblemError::GuessNotFinite { .. } => "pd".into(),

@@ -6,7 +6,10 @@ use crate::error::{FieldError, Short};
 use crate::json;
 use crate::model::dynamics::joint_positions;
 use crate::model::obstacle::Obstacle;
-use crate::model::{Chain, MAX_LINKS};
+use crate::model::tree::character::Character;
+use crate::model::tree::kinematics::Frames;
+use crate::model::tree::MAX_ROWS;
+use crate::model::{Chain, Plant, MAX_LINKS};
 use crate::problem::Ocp;
 use crate::solver::{Multipliers, Trajectory};
 use serde::{Deserialize, Serialize};
@@ -142,6 +145,53 @@ struct MultiplierRows {
     path: Vec<f64>,
 }
 
+/// A character's rows: its bodies and their poses, its phases, contact
+/// points and ground forces.
+fn character_rows(c: &Character, friction: f64, traj: &Trajectory, file: &mut TrajectoryFile) {
+    let (tree, nq, steps) = (&c.tree, c.nq(), traj.steps());
+    file.gravity = Some(tree.gravity);
+    file.friction = Some(friction);
+    file.phase = (0..steps).map(|t| c.schedule.name(t).to_string()).collect();
+    file.bodies = tree
+        .bodies
+        .iter()
+        .enumerate()
+        .map(|(i, b)| Body {
+            name: format!("body{i}"),
+            parent: b.parent,
+            mass: b.mass,
+            inertia: b.inertia,
+            length: b.length,
+            com: b.com,
+        })
+        .collect();
+    for t in 0..=steps {
+        let q = &traj.x(t)[..nq];
+        let f = Frames::<f64, MAX_LINKS>::new(tree, q);
+        file.body_com.push(f.com[..tree.n()].to_vec());
+        file.body_angle.push(c.body_angles(q));
+    }
+    file.contacts = tree
+        .contacts
+        .iter()
+        .map(|p| Contact {
+            name: p.name.clone(),
+            body: p.body,
+            point: [p.along, p.across],
+        })
+        .collect();
+    let mut force = [0.0; MAX_ROWS];
+    for t in 0..steps {
+        let active = c.schedule.active(t);
+        c.contact_forces(t, traj.x(t), traj.u(t), &mut force);
+        let mut row = vec![[0.0; 2]; tree.contacts.len()];
+        for (a, &k) in active.iter().enumerate() {
+            row[k] = [force[2 * a], force[2 * a + 1]];
+        }
+        file.contact_force[t] = row;
+    }
+}
+
 /// The chain's links as bodies, each the child of the one before.
 fn bodies(chain: &Chain) -> Vec<Body> {
     chain
@@ -192,7 +242,7 @@ pub fn json(
         return Err(FieldError::new(
             "trajectory",
             format!(
-                "{} states of {} and {} controls of {} do not fit the problem's {steps} steps of {n} links",
+                "{} states of {} and {} controls of {} do not fit the problem's {steps} steps of nx = {nx}, nu = {n}",
                 traj.xs.len() / traj.nx.max(1),
                 traj.nx,
                 traj.us.len() / traj.nu.max(1),
@@ -200,32 +250,41 @@ pub fn json(
             ),
         ));
     }
-    let chain = &ocp.model.chain;
-    let (body_com, body_angle) = (0..=steps).map(|t| poses(chain, &traj.x(t)[..n])).unzip();
-    let file = TrajectoryFile {
+    let nq = nx / 2;
+    let mut file = TrajectoryFile {
         dt,
         t: (0..=steps).map(|t| t as f64 * dt).collect(),
-        q: (0..=steps).map(|t| traj.x(t)[..n].to_vec()).collect(),
-        qd: (0..=steps).map(|t| traj.x(t)[n..].to_vec()).collect(),
+        q: (0..=steps).map(|t| traj.x(t)[..nq].to_vec()).collect(),
+        qd: (0..=steps).map(|t| traj.x(t)[nq..].to_vec()).collect(),
         u: (0..steps).map(|t| traj.u(t).to_vec()).collect(),
         multipliers: multipliers.map(|m| MultiplierRows {
             costates: m.costates.chunks(traj.nx).map(<[f64]>::to_vec).collect(),
             constraints: m.constraints.clone(),
             path: m.path.clone(),
         }),
-        integrator: Some(ocp.model.integrator.name().to_string()),
-        gravity: Some(chain.gravity),
+        integrator: Some(ocp.model.integrator().name().to_string()),
+        gravity: None,
         friction: None,
         x0: ocp.x0.clone(),
         goal: ocp.goal.clone(),
         phase: vec!["all".to_string(); steps],
-        bodies: bodies(chain),
-        body_com,
-        body_angle,
+        bodies: Vec::new(),
+        body_com: Vec::new(),
+        body_angle: Vec::new(),
         contacts: Vec::new(),
         contact_force: vec![Vec::new(); steps],
         obstacles: ocp.obstacles.clone(),
     };
+    match &ocp.model {
+        Plant::Chain(d) => {
+            let chain = &d.chain;
+            (file.body_com, file.body_angle) =
+                (0..=steps).map(|t| poses(chain, &traj.x(t)[..nq])).unzip();
+            file.gravity = Some(chain.gravity);
+            file.bodies = bodies(chain);
+        }
+        Plant::Character(c) => character_rows(c, ocp.friction, traj, &mut file),
+    }
     Ok(serde_json::to_string(&file).expect("plain numbers serialise"))
 }
 
@@ -331,12 +390,13 @@ mod tests {
             serde_json::from_value(j["body_com"][steps].clone()).unwrap(),
             serde_json::from_value(j["body_angle"][steps].clone()).unwrap(),
         );
-        let links = &ocp.model.chain.links;
+        let chain = &ocp.model.chain().unwrap().chain;
+        let links = &chain.links;
         let ee = [
             com[1][0] + (links[1].length - links[1].com) * angle[1].cos(),
             com[1][1] + (links[1].length - links[1].com) * angle[1].sin(),
         ];
-        let want = crate::model::dynamics::end_effector(&ocp.model.chain, &q);
+        let want = crate::model::dynamics::end_effector(chain, &q);
         assert!(
             (ee[0] - want[0]).abs() < 1e-12 && (ee[1] - want[1]).abs() < 1e-12,
             "{ee:?} against {want:?}"

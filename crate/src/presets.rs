@@ -2,7 +2,9 @@
 
 use crate::error::ProblemError;
 use crate::model::obstacle::Obstacle;
-use crate::model::Chain;
+use crate::model::tree::phases::Phase;
+use crate::model::tree::{Body, Contact, Root, Tree};
+use crate::model::{Chain, Integrator};
 use crate::problem::{PdGains, Problem, Terminal};
 use std::f64::consts::PI;
 
@@ -25,10 +27,17 @@ pub const PRESETS: &[(&str, &str)] = &[
         "arm_obstacle",
         "seed around a disc of radius 0.15 m at (−0.62, 1.15) m that seed's path crosses, every link 2 cm clear of it",
     ),
+    (
+        "luxo_hop",
+        "a lamp (foot, two arm links, head; floating) hops 0.6 m: stance 0.4 s, flight 0.4 s, landing 0.4 s, N = 120",
+    ),
 ];
 
 fn problem(chain: Chain, start: Vec<f64>, goal: Vec<f64>, horizon: f64, steps: usize) -> Problem {
     Problem {
+        tree: None,
+        phases: Vec::new(),
+        friction: 1.0,
         chain,
         start,
         goal,
@@ -83,6 +92,7 @@ pub fn preset(name: &str) -> Result<Problem, ProblemError> {
             p.obstacle_margin = 0.02;
             p
         }
+        "luxo_hop" => luxo_hop(),
         _ => {
             return Err(ProblemError::UnknownName {
                 kind: "task",
@@ -95,6 +105,66 @@ pub fn preset(name: &str) -> Result<Problem, ProblemError> {
             })
         }
     })
+}
+
+/// Witkin & Kass's lamp (1988): a foot (the floating root, heel at its
+/// joint end, toe at its far end) carrying a lower and an upper arm link
+/// and a head, three actuated hinges; 1.8 kg, 0.45 m tall standing.
+pub fn lamp() -> Tree {
+    Tree {
+        bodies: vec![
+            Body::rod(None, 0.8, 0.16),
+            Body::rod(Some(0), 0.3, 0.2).at(0.08, 0.0),
+            Body::rod(Some(1), 0.3, 0.2),
+            Body {
+                com: 0.04,
+                ..Body::rod(Some(2), 0.4, 0.12)
+            },
+        ],
+        root: Root::Floating,
+        contacts: vec![
+            Contact::new("heel", 0, 0.0, 0.0),
+            Contact::new("toe", 0, 0.16, 0.0),
+        ],
+        gravity: 9.81,
+    }
+}
+
+/// The lamp's crouch, foot flat with its heel at x: q = [x, 0, 0, 1.9, −2.0, 1.2].
+fn crouch(x: f64) -> Vec<f64> {
+    vec![x, 0.0, 0.0, 1.9, -2.0, 1.2]
+}
+
+fn phase(name: &str, steps: usize, contacts: &[&str]) -> Phase {
+    Phase {
+        name: name.into(),
+        steps,
+        contacts: contacts.iter().map(|c| c.to_string()).collect(),
+    }
+}
+
+/// The lamp hops 0.6 m from a crouch at rest to the same crouch at rest:
+/// stance on heel and toe, flight, landing on both. The terminal condition
+/// fixes the heel's x, the joints and their rates; the foot's height, angle
+/// and rates follow from the landing, which holds both points.
+fn luxo_hop() -> Problem {
+    let (start, goal) = (crouch(0.0), crouch(0.6));
+    let mut p = problem(
+        Chain::default(),
+        [start, vec![0.0; 6]].concat(),
+        [goal, vec![0.0; 6]].concat(),
+        1.2,
+        120,
+    );
+    p.tree = Some(lamp());
+    p.phases = vec![
+        phase("stance", 40, &["heel", "toe"]),
+        phase("flight", 40, &[]),
+        phase("landing", 40, &["heel", "toe"]),
+    ];
+    p.integrator = Integrator::SemiImplicit;
+    p.free_terminal = vec![1, 2, 6, 7, 8];
+    p
 }
 
 /// A preset with its name, description and full problem: the form in which

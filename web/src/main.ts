@@ -27,6 +27,7 @@ import { StatusLine } from './status';
 import { exposeStartupFailure, exposeTestHooks } from './test_hooks';
 import { Transport } from './transport';
 import { DEFAULT_SOLVER, type Preset } from './types';
+import type { PresetInfo } from '../pkg/spacetime.js';
 import { parseSearch, type PageState } from './url';
 
 async function main(): Promise<void> {
@@ -34,7 +35,9 @@ async function main(): Promise<void> {
   const version = wasm.version();
   el('version').textContent = `spacetime ${version} (wasm)`;
   // Written by the crate, so every field is present (see types.ts, Problem).
-  const presets = wasm.presets() as Preset[];
+  // The canvas draws arms: the character presets (with a tree) are the CLI's
+  // and the package's, not the page's menu.
+  const presets = (wasm.presets() as PresetInfo[]).filter((p) => p.problem.tree == null) as Preset[];
   const validate = validateProblem;
 
   const defaults: PageState = { preset: 'seed', solver: DEFAULT_SOLVER, problem: normalise(presets.find((p) => p.name === 'seed')!.problem), embed: false };

@@ -26,11 +26,13 @@ export type {
 } from '../pkg/spacetime.js';
 
 /**
- * A problem in the form the crate writes it. The declarations are those of
- * its input, where fields with defaults may be absent; written, every field
- * is present, and no torque limit is `null`.
+ * An arm's problem in the form the crate writes it. The declarations are
+ * those of its input, where fields with defaults may be absent; written,
+ * every field is present, and no torque limit is `null`. The page's canvas
+ * draws arms, so a character's fields (`tree`, `phases`, `friction`) are
+ * not part of it.
  */
-export type Problem = Required<Omit<ProblemInput, 'chain' | 'torque_limit' | 'pd'>> & {
+export type Problem = Required<Omit<ProblemInput, 'chain' | 'torque_limit' | 'pd' | 'tree' | 'phases' | 'friction'>> & {
   chain: Chain;
   torque_limit: number[] | null;
   pd: Required<PdGains>;

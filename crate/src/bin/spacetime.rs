@@ -174,16 +174,13 @@ mod cli {
         let mut v = serde_json::to_value(&r.summary).expect("a summary is plain data");
         let extra = json!({
             "task": task,
-            "integrator": ocp.model.integrator.name(),
+            "integrator": ocp.model.integrator().name(),
             "open_loop_terminal_error": open_loop_error(ocp, r),
-            // The contact schedule (one phase for a chain) and the largest
-            // excess over an inequality: the torque bounds and the
-            // obstacles' margins for a chain.
-            "phases": [{ "name": "all", "steps": ocp.steps }],
-            "inequality_violation": spacetime::numeric::maxima::max_nan(
-                ocp.bound_violation(&r.trajectory.us),
-                ocp.path_violation(&r.trajectory.xs),
-            ),
+            // The contact schedule (one phase for an arm) and the largest
+            // excess over an inequality: torque bounds, obstacle margins,
+            // ground clearance and contact forces.
+            "phases": ocp.phases().iter().map(|(name, steps)| json!({ "name": name, "steps": steps })).collect::<Vec<_>>(),
+            "inequality_violation": ocp.inequality_violation(&r.trajectory.xs, &r.trajectory.us),
             "iterations_per_s": if r.solve_ms > 0.0 { r.iterations as f64 / (r.solve_ms * 1e-3) } else { 0.0 },
         });
         if let (Some(v), serde_json::Value::Object(extra)) = (v.as_object_mut(), extra) {
@@ -267,7 +264,7 @@ mod cli {
                 if p.json {
                     out!(
                         "{}",
-                        json!({"task": task, "integrator": ocp.model.integrator.name(),
+                        json!({"task": task, "integrator": ocp.model.integrator().name(),
                            "cost": cost, "terminal_error": err, "max_torque": g.max_torque(),
                            "steps": ocp.steps, "dt": ocp.dt()})
                     );
@@ -278,7 +275,7 @@ mod cli {
                         ocp.pd.kv,
                         ocp.steps,
                         ocp.dt(),
-                        ocp.model.integrator.name()
+                        ocp.model.integrator().name()
                     );
                     out!(
                         "J = {cost:.6e}   terminal error = {err:.3e}   max |u| = {:.3}",

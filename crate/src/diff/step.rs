@@ -3,8 +3,8 @@
 //! With z = (x, u) ∈ R^K, K = 3n:
 //! * [`jacobian`] returns F_x = ∂F/∂x (2n × 2n) and F_u = ∂F/∂u (2n × n):
 //!   for the Euler schemes in closed form ([`super::planar`]), for RK4 by
-//!   seeding all K directions at once in a `Dual<f64, K>` through
-//!   [`Discrete::step_in`]; [`jacobian_dual`] is the automatic-differentiation
+//!   one-direction duals through [`Discrete::step_in`] (the engine of
+//!   [`super::tree`]); [`jacobian_dual`] is the automatic-differentiation
 //!   form for every scheme, the second formulation the tests hold the
 //!   closed form to;
 //! * [`weighted_hessian`] returns Σ_i w_i ∇²_zz F_i, the contraction of the
@@ -23,22 +23,24 @@
 //! ([`super::planar`]; no automatic differentiation at all).
 //!
 //! RK4 is not affine in u and takes the general path
-//! [`weighted_hessian_nested`]: K evaluations in `Dual<Dual<f64, 1>, K>`,
-//! pass j seeding z_j in the inner dual, so that the outer-ε_k, inner-ε part
-//! of F_i is ∂²F_i/∂z_k∂z_j.
+//! [`weighted_hessian_nested`]: one hyper-dual pass per pair j ≤ k, z_j
+//! seeded in the inner dual and z_k in the outer, whose mixed part is
+//! ∂²F_i/∂z_j∂z_k ([`super::tree::second_order`]).
 //!
-//! K is a compile-time constant so the duals live on the stack; [`dispatch`]
-//! picks it from the run-time link count.
+//! The closed form's sizes are compile-time constants so that its arrays
+//! live on the stack; `crate::links!` picks them from the link count.
 
 use super::euler::{assemble_affine, link_count};
 use super::planar::weighted_hessian_euler;
 #[cfg(not(target_arch = "wasm32"))]
 use super::planar::weighted_hessian_euler2;
 pub use super::planar::PairOut;
+use super::tree::{second_order, split_jacobian, StageFunction};
 use crate::model::discrete::Discrete;
 use crate::model::dynamics::{forward_dynamics_factored, inverse_dynamics, ldl_substitute_rows};
 use crate::model::{Integrator, MAX_LINKS};
 use crate::numeric::dual::Dual;
+use crate::numeric::real::Real;
 use nalgebra::DMatrix;
 
 /// F(x, u), F_x and F_u at (x, u). `fx` must be 2n × 2n and `fu` 2n × n.
@@ -70,8 +72,23 @@ pub fn jacobian(
     }
 }
 
-/// RK4's Jacobian by duals in all directions, one capacity (the largest)
-/// for every link count: RK4 is rare in a solve.
+/// An arm's recursive step ([`Discrete::step_in`]) as a function of
+/// (x, u) for the one-direction duals of [`super::tree`], which RK4 takes
+/// its derivatives by: RK4 is rare in a solve, and those duals are the
+/// instances a character's step uses already.
+struct ChainStep<'a>(&'a Discrete);
+
+impl StageFunction for ChainStep<'_> {
+    fn dims(&self) -> (usize, usize, usize) {
+        (self.0.nx(), self.0.nu(), self.0.nx())
+    }
+    fn eval<T: Real>(&self, x: &[T], u: &[T], out: &mut [T]) {
+        self.0.step_in::<T, MAX_LINKS, { 2 * MAX_LINKS }>(x, u, out)
+    }
+}
+
+/// RK4's Jacobian by one-direction duals through the whole step; `next` is
+/// their real parts.
 fn jacobian_rk4(
     d: &Discrete,
     x: &[f64],
@@ -80,7 +97,7 @@ fn jacobian_rk4(
     fx: &mut DMatrix<f64>,
     fu: &mut DMatrix<f64>,
 ) {
-    jacobian_k::<{ 3 * MAX_LINKS }, { MAX_LINKS }, { 2 * MAX_LINKS }>(d, x, u, next, fx, fu)
+    split_jacobian(&ChainStep(d), x, u, next, fx, fu)
 }
 
 /// [`jacobian`] by automatic differentiation through [`Discrete::step`]:
@@ -202,7 +219,8 @@ fn jacobian_affine_k<const K: usize, const N: usize, const X: usize>(
 }
 
 /// [`jacobian`] for any integrator: all K = 3n directions seeded in one
-/// `Dual<f64, K>` through the whole step.
+/// `Dual<f64, K>` through the whole step (the tests' third formulation).
+#[cfg(test)]
 fn jacobian_k<const K: usize, const N: usize, const X: usize>(
     d: &Discrete,
     x: &[f64],
@@ -337,12 +355,10 @@ fn euler_pair(
     })
 }
 
-/// [`weighted_hessian`] by 3n nested-dual passes through the whole step, for
-/// any integrator; the reference the closed form is tested against.
-///
-/// Only RK4 needs it in a solve, so it is compiled for one capacity, the
-/// largest (unused directions stay zero), rather than for every n: each
-/// instance inlines the whole integrator in `Dual<Dual<f64, 1>, K>`.
+/// [`weighted_hessian`] by one hyper-dual pass per pair of directions
+/// through the whole step ([`super::tree::second_order`]), for any
+/// integrator; the reference the closed form is tested against, and RK4's
+/// Hessian in a solve.
 pub fn weighted_hessian_nested(
     d: &Discrete,
     x: &[f64],
@@ -350,55 +366,7 @@ pub fn weighted_hessian_nested(
     w: &[f64],
     h: &mut DMatrix<f64>,
 ) {
-    weighted_hessian_k::<{ 3 * MAX_LINKS }, { MAX_LINKS }, { 2 * MAX_LINKS }>(d, x, u, w, h)
-}
-
-fn weighted_hessian_k<const K: usize, const N: usize, const X: usize>(
-    d: &Discrete,
-    x: &[f64],
-    u: &[f64],
-    w: &[f64],
-    h: &mut DMatrix<f64>,
-) {
-    type D1 = Dual<f64, 1>;
-    let (nx, nu) = (d.nx(), d.nu());
-    debug_assert!(nx + nu <= K && nu <= N && nx <= X);
-    let z = |k: usize| if k < nx { x[k] } else { u[k - nx] };
-    for j in 0..nx + nu {
-        let seed = |k: usize| {
-            if k == j {
-                D1::var(z(k), 0)
-            } else {
-                D1::constant(z(k))
-            }
-        };
-        let mut zx = [Dual::<D1, K>::constant(D1::constant(0.0)); X];
-        let mut zu = [Dual::<D1, K>::constant(D1::constant(0.0)); N];
-        for i in 0..nx {
-            zx[i] = Dual::var(seed(i), i);
-        }
-        for i in 0..nu {
-            zu[i] = Dual::var(seed(nx + i), nx + i);
-        }
-        let mut out = [Dual::<D1, K>::constant(D1::constant(0.0)); X];
-        d.step_in::<_, N, X>(&zx[..nx], &zu[..nu], &mut out[..nx]);
-        for k in 0..nx + nu {
-            let mut s = 0.0;
-            for i in 0..nx {
-                s += w[i] * out[i].eps[k].eps[0];
-            }
-            h[(k, j)] = s;
-        }
-    }
-    // Symmetric in exact arithmetic; exactly so in floating point, as the
-    // closed form is by construction, so that callers need not symmetrise.
-    for a in 0..nx + nu {
-        for b in 0..a {
-            let s = 0.5 * (h[(a, b)] + h[(b, a)]);
-            h[(a, b)] = s;
-            h[(b, a)] = s;
-        }
-    }
+    second_order(&ChainStep(d), x, u, w, h)
 }
 
 #[cfg(test)]

@@ -48,6 +48,16 @@ pub fn default_gravity() -> f64 {
     9.81
 }
 
+/// No links: the `chain` of a problem whose plant is a tree.
+impl Default for Chain {
+    fn default() -> Self {
+        Chain {
+            links: Vec::new(),
+            gravity: default_gravity(),
+        }
+    }
+}
+
 impl Chain {
     /// A chain from its JSON form, validated. Errors name their field as
     /// in a problem (`chain.links[1].mass`).

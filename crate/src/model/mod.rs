@@ -1,8 +1,9 @@
 //! The planar chain: parameters, its dynamics in absolute angles (the
 //! production step of the Euler schemes) and recursively (composite inertia
 //! and Newton–Euler), the two-link closed form as an oracle, and time
-//! discretisations; and [`tree`], the kinematic tree of articulated
-//! characters on a fixed or floating root, with contacts and impacts.
+//! discretisations; [`tree`], the kinematic tree of articulated
+//! characters on a fixed or floating root, with contacts and impacts; and
+//! [`plant`], the one of the two a problem steps.
 
 pub mod chain;
 pub mod discrete;
@@ -11,9 +12,11 @@ pub mod integrator;
 pub mod kinematics;
 pub mod obstacle;
 pub mod pair_terms;
+pub mod plant;
 pub mod tree;
 pub mod two_link;
 
 pub use chain::{Chain, Link, MAX_LINKS};
 pub use discrete::Discrete;
 pub use integrator::{Integrator, MAX_STATE};
+pub use plant::Plant;

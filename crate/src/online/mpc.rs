@@ -116,6 +116,9 @@ impl Mpc {
     ) -> Result<Self, ProblemError> {
         let problem = Problem {
             chain: chain.clone(),
+            tree: None,
+            phases: Vec::new(),
+            friction: 1.0,
             start: x0.to_vec(),
             goal: goal.to_vec(),
             horizon: settings.horizon_steps as f64 * settings.control_dt,
@@ -244,11 +247,13 @@ impl Mpc {
         if beta == 0.0 {
             return;
         }
-        let n = self.ocp.model.n();
+        // An arm's step is the same at every t.
+        let chain = &self.problem.chain;
+        let n = chain.n();
         let mut pred = vec![0.0; 2 * n];
-        self.ocp.model.step(&x_prev, &v_prev, &mut pred);
+        self.ocp.model.step(0, &x_prev, &v_prev, &mut pred);
         let mut m = [[0.0; MAX_LINKS]; MAX_LINKS];
-        mass_matrix(&self.ocp.model.chain, &x_prev[..n], &mut m);
+        mass_matrix(chain, &x_prev[..n], &mut m);
         let dt = self.ocp.dt();
         let worst = (0..n)
             .map(|i| (x[n + i] - pred[n + i]).abs())
@@ -326,6 +331,7 @@ impl Mpc {
             g.us[t * nu..(t + 1) * nu].copy_from_slice(&u);
             let (done, rest) = g.xs.split_at_mut((t + 1) * nx);
             self.ocp.model.step(
+                t,
                 &done[t * nx..],
                 &g.us[t * nu..(t + 1) * nu],
                 &mut rest[..nx],

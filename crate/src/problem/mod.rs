@@ -18,9 +18,12 @@
 
 use crate::diff::{Dual, Real};
 use crate::error::{FieldError, ProblemError};
-use crate::model::dynamics::end_effector;
 use crate::model::obstacle::Obstacle;
-use crate::model::{Chain, Discrete, Integrator, MAX_STATE};
+use crate::model::tree::character::{Character, MAX_CHARACTER_DOF};
+use crate::model::tree::kinematics::contact_position;
+use crate::model::tree::phases::{Phase, Schedule};
+use crate::model::tree::{Tree, MAX_CONTACTS};
+use crate::model::{Chain, Discrete, Integrator, Plant, MAX_LINKS, MAX_STATE};
 use crate::numeric::maxima::{max_abs, max_nan, positive_part};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
@@ -42,6 +45,7 @@ pub const MAX_VIA_POINTS: usize = 16;
 /// Most obstacles. Each adds n rows per step to the path constraints.
 pub const MAX_OBSTACLES: usize = 16;
 
+pub mod contact_force;
 pub mod path;
 
 /// Gains of the computed-torque PD initial guess (report §III.b, App. B).
@@ -96,10 +100,30 @@ pub struct ViaPoint {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 pub struct Problem {
+    /// The arm; empty (no links, the default) when the problem has a `tree`.
+    #[serde(default)]
     pub chain: Chain,
-    /// x₀ = [q; q̇], length 2n.
+    /// An articulated character in place of the arm: a planar tree on a
+    /// fixed or floating root with its contact points ([`Tree`]). Its
+    /// state is x = [q; q̇] over its generalised coordinates, and u drives
+    /// its actuated joints.
+    #[serde(default)]
+    #[cfg_attr(target_arch = "wasm32", tsify(optional))]
+    pub tree: Option<Tree>,
+    /// The tree's contact schedule: phases in order, each a step count and
+    /// the contact points held on the ground (y = 0) during it. They add up
+    /// to `steps`. Empty means one phase without contact (only with a tree).
+    #[serde(default)]
+    #[cfg_attr(target_arch = "wasm32", tsify(optional))]
+    pub phases: Vec<Phase>,
+    /// The ground's Coulomb friction coefficient μ: a held point's force
+    /// keeps |f_x| ≤ μ f_y. Default 1; an arm has no contacts.
+    #[serde(default = "default_friction")]
+    #[cfg_attr(target_arch = "wasm32", tsify(optional))]
+    pub friction: f64,
+    /// x₀ = [q; q̇], length nx (2n for an arm).
     pub start: Vec<f64>,
-    /// x_g = [q; q̇], length 2n.
+    /// x_g = [q; q̇], length nx.
     pub goal: Vec<f64>,
     /// T, seconds.
     pub horizon: f64,
@@ -107,10 +131,10 @@ pub struct Problem {
     pub steps: usize,
     #[serde(default)]
     pub integrator: Integrator,
-    /// Diagonal of R (length n); empty means R = I.
+    /// Diagonal of R (length nu, n for an arm); empty means R = I.
     #[serde(default)]
     pub control_weight: Vec<f64>,
-    /// Diagonal of Q (length 2n); empty means Q = 0.
+    /// Diagonal of Q (length nx); empty means Q = 0.
     #[serde(default)]
     pub state_weight: Vec<f64>,
     #[serde(default)]
@@ -123,7 +147,7 @@ pub struct Problem {
     #[serde(default)]
     #[cfg_attr(target_arch = "wasm32", tsify(optional))]
     pub free_terminal: Vec<usize>,
-    /// |u_i| ≤ torque_limit[i] (length n), or none.
+    /// |u_i| ≤ torque_limit[i] (length nu), or none.
     #[serde(default)]
     pub torque_limit: Option<Vec<f64>>,
     #[serde(default)]
@@ -141,6 +165,10 @@ pub struct Problem {
     pub pd: PdGains,
 }
 
+fn default_friction() -> f64 {
+    1.0
+}
+
 /// An equality constraint c(x_t) = 0 on the state at one step.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StateConstraint {
@@ -156,12 +184,16 @@ pub enum ConstraintKind {
     State { index: Vec<usize>, target: Vec<f64> },
     /// p_ee(q_t) − target = 0.
     EndEffector([f64; 2]),
+    /// y_c(q_t) = 0 for each listed contact point of a character: the
+    /// points that touch down at step t are on the ground there, before
+    /// the impact of that step stops them.
+    Ground(Vec<usize>),
 }
 
 /// A validated, discretised problem: what solvers see.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ocp {
-    pub model: Discrete,
+    pub model: Plant,
     pub x0: Vec<f64>,
     pub goal: Vec<f64>,
     /// N.
@@ -180,6 +212,8 @@ pub struct Ocp {
     /// The keep-out shapes and margin of the path constraints ([`path`]).
     pub obstacles: Vec<Obstacle>,
     pub margin: f64,
+    /// The ground's friction coefficient μ.
+    pub friction: f64,
     pub pd: PdGains,
 }
 
@@ -240,9 +274,40 @@ impl Problem {
 
     /// Validates every field and builds the discretised problem.
     pub fn discretise(&self) -> Result<Ocp, ProblemError> {
-        self.chain.validate()?;
-        let n = self.chain.n();
-        let nx = 2 * n;
+        if let Some(tree) = &self.tree {
+            tree.validate()?;
+            if !self.chain.links.is_empty() {
+                return Err(ProblemError::Invalid {
+                    field: "chain".into(),
+                    value: self.chain.links.len() as f64,
+                    expected: "no links in a problem with a tree".into(),
+                });
+            }
+            if tree.dof() > MAX_CHARACTER_DOF {
+                return Err(ProblemError::Invalid {
+                    field: "tree.bodies".into(),
+                    value: tree.n() as f64,
+                    expected: format!(
+                        "at most {MAX_CHARACTER_DOF} generalised coordinates ({} bodies on a floating root)",
+                        MAX_CHARACTER_DOF - 2
+                    ),
+                });
+            }
+        } else {
+            self.chain.validate()?;
+            if !self.phases.is_empty() {
+                return Err(ProblemError::Invalid {
+                    field: "phases".into(),
+                    value: self.phases.len() as f64,
+                    expected: "none for an arm (contact phases need a tree)".into(),
+                });
+            }
+        }
+        let (nq, nu) = match &self.tree {
+            Some(tree) => (tree.dof(), tree.nu()),
+            None => (self.chain.n(), self.chain.n()),
+        };
+        let nx = 2 * nq;
         check_len("start", &self.start, nx)?;
         check_len("goal", &self.goal, nx)?;
         check_positive("horizon", self.horizon)?;
@@ -259,10 +324,31 @@ impl Problem {
                 max: MAX_DT,
             });
         }
+        let model = match &self.tree {
+            Some(tree) => {
+                let schedule = if self.phases.is_empty() {
+                    Schedule::free(self.steps)
+                } else {
+                    Schedule::new(tree, &self.phases, self.steps)?
+                };
+                schedule.check_start(tree, &self.start[..nq])?;
+                Plant::Character(Character {
+                    tree: tree.clone(),
+                    schedule,
+                    integrator: self.integrator,
+                    dt,
+                })
+            }
+            None => Plant::Chain(Discrete {
+                chain: self.chain.clone(),
+                integrator: self.integrator,
+                dt,
+            }),
+        };
         let r = if self.control_weight.is_empty() {
-            vec![1.0; n]
+            vec![1.0; nu]
         } else {
-            check_len("control_weight", &self.control_weight, n)?;
+            check_len("control_weight", &self.control_weight, nu)?;
             for (i, &w) in self.control_weight.iter().enumerate() {
                 check_positive(&format!("control_weight[{i}]"), w)?;
             }
@@ -291,7 +377,7 @@ impl Problem {
             }
         };
         if let Some(u) = &self.torque_limit {
-            check_len("torque_limit", u, n)?;
+            check_len("torque_limit", u, nu)?;
             for (i, &v) in u.iter().enumerate() {
                 check_positive(&format!("torque_limit[{i}]"), v)?;
             }
@@ -305,10 +391,24 @@ impl Problem {
         for (k, o) in self.obstacles.iter().enumerate() {
             o.validate(k)?;
         }
+        if self.tree.is_some() && !self.obstacles.is_empty() {
+            return Err(ProblemError::Invalid {
+                field: "obstacles".into(),
+                value: self.obstacles.len() as f64,
+                expected: "none with a tree (obstacles keep an arm's links clear)".into(),
+            });
+        }
         if !(self.obstacle_margin.is_finite() && self.obstacle_margin >= 0.0) {
             return Err(ProblemError::Invalid {
                 field: "obstacle_margin".into(),
                 value: self.obstacle_margin,
+                expected: "finite and non-negative".into(),
+            });
+        }
+        if !(self.friction.is_finite() && self.friction >= 0.0) {
+            return Err(ProblemError::Invalid {
+                field: "friction".into(),
+                value: self.friction,
                 expected: "finite and non-negative".into(),
             });
         }
@@ -342,16 +442,20 @@ impl Problem {
             let step = step as usize;
             let kind = match &v.target {
                 ViaTarget::Joints { q } => {
-                    check_len(&format!("via_points[{index}].q"), q, n)?;
+                    check_len(&format!("via_points[{index}].q"), q, nq)?;
                     ConstraintKind::State {
-                        index: (0..n).collect(),
+                        index: (0..nq).collect(),
                         target: q.clone(),
                     }
                 }
                 ViaTarget::EndEffector { x, y } => {
                     check_finite_value(&format!("via_points[{index}].x"), *x)?;
                     check_finite_value(&format!("via_points[{index}].y"), *y)?;
-                    let reach = self.chain.reach();
+                    // A floating root reaches anywhere.
+                    let reach = match &self.tree {
+                        Some(_) => f64::INFINITY,
+                        None => self.chain.reach(),
+                    };
                     if x.hypot(*y) > reach {
                         return Err(ProblemError::Unreachable {
                             index,
@@ -365,13 +469,24 @@ impl Problem {
             };
             constraints.push(StateConstraint { step, kind });
         }
+        if let Plant::Character(c) = &model {
+            let s = &c.schedule;
+            for t in (1..self.steps).filter(|&t| s.touchdown(t)) {
+                let before = s.active(t - 1);
+                let points = s.active(t).iter().filter(|k| !before.contains(k));
+                constraints.push(StateConstraint {
+                    step: t,
+                    kind: ConstraintKind::Ground(points.copied().collect()),
+                });
+            }
+        }
         constraints.sort_by_key(|c| c.step);
         for (k, &i) in self.free_terminal.iter().enumerate() {
             if i >= nx || self.free_terminal[..k].contains(&i) {
                 return Err(ProblemError::Invalid {
                     field: format!("free_terminal[{k}]"),
                     value: i as f64,
-                    expected: format!("a state index below 2n = {nx}, listed once"),
+                    expected: format!("a state index below nx = {nx}, listed once"),
                 });
             }
         }
@@ -402,11 +517,7 @@ impl Problem {
             });
         }
         let ocp = Ocp {
-            model: Discrete {
-                chain: self.chain.clone(),
-                integrator: self.integrator,
-                dt,
-            },
+            model,
             x0: self.start.clone(),
             goal: self.goal.clone(),
             steps: self.steps,
@@ -418,9 +529,11 @@ impl Problem {
             constraints,
             obstacles: self.obstacles.clone(),
             margin: self.obstacle_margin,
+            friction: self.friction,
             pd: self.pd,
         };
-        let goal_fixed = ocp.terminal_weight.is_none() && ocp.free_terminal.iter().all(|&i| i >= n);
+        let goal_fixed =
+            ocp.terminal_weight.is_none() && ocp.free_terminal.iter().all(|&i| i >= nq);
         ocp.check_clear(goal_fixed)?;
         Ok(ocp)
     }
@@ -431,29 +544,47 @@ impl StateConstraint {
         match &self.kind {
             ConstraintKind::State { index, .. } => index.len(),
             ConstraintKind::EndEffector(_) => 2,
+            ConstraintKind::Ground(points) => points.len(),
+        }
+    }
+
+    /// The rows of a kind that depends on q alone, generic over the scalar
+    /// so that duals give their derivatives.
+    fn pose_rows<T: Real>(&self, plant: &Plant, q: &[T], out: &mut [T]) {
+        match &self.kind {
+            ConstraintKind::State { .. } => unreachable!("state rows are linear in x"),
+            ConstraintKind::EndEffector(p) => {
+                let e = plant.end_effector(q);
+                out[0] = e[0] - T::cst(p[0]);
+                out[1] = e[1] - T::cst(p[1]);
+            }
+            ConstraintKind::Ground(points) => {
+                let Plant::Character(c) = plant else {
+                    unreachable!("ground rows are built for characters only")
+                };
+                for (o, &k) in out.iter_mut().zip(points) {
+                    *o = contact_position(&c.tree, q, k)[1];
+                }
+            }
         }
     }
 
     /// c(x) into `out` (length [`dim`](Self::dim)).
-    pub fn eval(&self, chain: &Chain, x: &[f64], out: &mut [f64]) {
+    pub fn eval(&self, plant: &Plant, x: &[f64], out: &mut [f64]) {
         match &self.kind {
             ConstraintKind::State { index, target } => {
                 for (r, (&i, g)) in index.iter().zip(target).enumerate() {
                     out[r] = x[i] - g;
                 }
             }
-            ConstraintKind::EndEffector(p) => {
-                let e = end_effector(chain, &x[..chain.n()]);
-                out[0] = e[0] - p[0];
-                out[1] = e[1] - p[1];
-            }
+            _ => self.pose_rows(plant, &x[..plant.nq()], &mut out[..self.dim()]),
         }
     }
 
-    /// ∂c/∂x, a dim × 2n matrix written into the top-left of `jac`.
-    pub fn jacobian(&self, chain: &Chain, x: &[f64], jac: &mut DMatrix<f64>) {
-        let n = chain.n();
-        for r in 0..self.dim() {
+    /// ∂c/∂x, a dim × nx matrix written into the top-left of `jac`.
+    pub fn jacobian(&self, plant: &Plant, x: &[f64], jac: &mut DMatrix<f64>) {
+        let (n, d) = (plant.nq(), self.dim());
+        for r in 0..d {
             for c in 0..2 * n {
                 jac[(r, c)] = 0.0;
             }
@@ -464,38 +595,43 @@ impl StateConstraint {
                     jac[(r, i)] = 1.0;
                 }
             }
-            ConstraintKind::EndEffector(_) => {
-                let mut qd = [Dual::<f64, 8>::constant(0.0); 8];
+            _ => {
+                let mut qd = [Dual::<f64, MAX_LINKS>::constant(0.0); MAX_LINKS];
                 for i in 0..n {
                     qd[i] = Dual::var(x[i], i);
                 }
-                let e = end_effector(chain, &qd[..n]);
-                for i in 0..n {
-                    jac[(0, i)] = e[0].eps[i];
-                    jac[(1, i)] = e[1].eps[i];
+                let mut e = [Dual::<f64, MAX_LINKS>::constant(0.0); MAX_CONTACTS];
+                self.pose_rows(plant, &qd[..n], &mut e[..d]);
+                for r in 0..d {
+                    for i in 0..n {
+                        jac[(r, i)] = e[r].eps[i];
+                    }
                 }
             }
         }
     }
 
-    /// Σ_r w_r ∇²c_r(x), written into the top-left 2n × 2n of `h`
+    /// Σ_r w_r ∇²c_r(x), written into the top-left nx × nx of `h`
     /// (zero for the linear constraints).
-    pub fn weighted_hessian(&self, chain: &Chain, x: &[f64], w: &[f64], h: &mut DMatrix<f64>) {
-        let n = chain.n();
+    pub fn weighted_hessian(&self, plant: &Plant, x: &[f64], w: &[f64], h: &mut DMatrix<f64>) {
+        let (n, d) = (plant.nq(), self.dim());
         for r in 0..2 * n {
             for c in 0..2 * n {
                 h[(r, c)] = 0.0;
             }
         }
-        if let ConstraintKind::EndEffector(_) = self.kind {
-            type D1 = Dual<f64, 1>;
-            for j in 0..n {
-                let mut qd = [Dual::<D1, 8>::constant(D1::constant(0.0)); 8];
-                Dual::hessian_column(&x[..n], j, &mut qd);
-                let e = end_effector(chain, &qd[..n]);
-                for i in 0..n {
-                    h[(i, j)] = w[0] * e[0].eps[i].eps[0] + w[1] * e[1].eps[i].eps[0];
-                }
+        if let ConstraintKind::State { .. } = self.kind {
+            return;
+        }
+        type D1 = Dual<f64, 1>;
+        type Nested = Dual<D1, MAX_LINKS>;
+        for j in 0..n {
+            let mut qd = [Nested::constant(D1::constant(0.0)); MAX_LINKS];
+            Dual::hessian_column(&x[..n], j, &mut qd);
+            let mut e = [Nested::constant(D1::constant(0.0)); MAX_CONTACTS];
+            self.pose_rows(plant, &qd[..n], &mut e[..d]);
+            for i in 0..n {
+                h[(i, j)] = (0..d).map(|r| w[r] * e[r].eps[i].eps[0]).sum();
             }
         }
     }
@@ -508,8 +644,11 @@ impl Ocp {
     pub fn nu(&self) -> usize {
         self.model.nu()
     }
+    pub fn nq(&self) -> usize {
+        self.model.nq()
+    }
     pub fn dt(&self) -> f64 {
-        self.model.dt
+        self.model.dt()
     }
     pub fn has_state_cost(&self) -> bool {
         self.q.iter().any(|&w| w != 0.0)
@@ -596,7 +735,7 @@ impl Ocp {
         for c in &self.constraints {
             let m = c.dim();
             c.eval(
-                &self.model.chain,
+                &self.model,
                 &xs[c.step * nx..(c.step + 1) * nx],
                 &mut buf[..m],
             );
@@ -613,6 +752,23 @@ impl Ocp {
                 .chunks_exact(self.nu())
                 .flat_map(|u| u.iter().zip(lim).map(|(a, l)| positive_part(a.abs() - l)))
                 .fold(0.0, max_nan),
+        }
+    }
+
+    /// The largest excess over an inequality: the torque bounds, the path
+    /// rows and the stage rows. NaN if any value is.
+    pub fn inequality_violation(&self, xs: &[f64], us: &[f64]) -> f64 {
+        max_nan(
+            max_nan(self.bound_violation(us), self.path_violation(xs)),
+            self.stage_violation(xs, us),
+        )
+    }
+
+    /// The contact schedule's phases, (name, steps); an arm's one, `all`.
+    pub fn phases(&self) -> Vec<(String, usize)> {
+        match &self.model {
+            Plant::Chain(_) => vec![("all".into(), self.steps)],
+            Plant::Character(c) => c.schedule.spans().map(|(n, k)| (n.into(), k)).collect(),
         }
     }
 
@@ -902,8 +1058,8 @@ mod tests {
                 |v| v["colour"] = serde_json::json!("red"),
                 "colour",
                 "unknown field `colour` (the fields of problem are: chain, control_weight, \
-                 free_terminal, goal, horizon, integrator, obstacle_margin, obstacles, pd, \
-                 start, state_weight, steps, terminal, torque_limit, via_points)",
+                 free_terminal, friction, goal, horizon, integrator, obstacle_margin, obstacles, \
+                 pd, phases, start, state_weight, steps, terminal, torque_limit, tree, via_points)",
             ),
         ];
         for (edit, field, message) in cases {
@@ -1000,7 +1156,11 @@ mod tests {
 
     #[test]
     fn end_effector_constraint_derivatives_match_differences() {
-        let chain = Chain::uniform(3, 1.0, 0.7);
+        let chain = Plant::Chain(Discrete {
+            chain: Chain::uniform(3, 1.0, 0.7),
+            integrator: Integrator::Euler,
+            dt: 0.01,
+        });
         let c = StateConstraint {
             step: 1,
             kind: ConstraintKind::EndEffector([0.3, 0.2]),

@@ -1,7 +1,7 @@
-//! Path constraints: inequalities g(x_t) ≥ 0 on the state at every step
+//! Path constraints: inequalities g_t(x_t) ≥ 0 on the state at every step
 //! t = 1 … N (x_0 is given, and checked once when the problem is made).
 //!
-//! A step's rows are the clearances of every link from every obstacle less
+//! An arm's rows are the clearances of every link from every obstacle less
 //! the margin, link-major (row i·K + k is link i against obstacle k):
 //!
 //! ```text
@@ -9,7 +9,17 @@
 //! ```
 //!
 //! with d_k the signed clearance of [`crate::model::obstacle`] (Witkin &
-//! Kass 1988 keep their lamp clear of the hurdle the same way). Every
+//! Kass 1988 keep their lamp clear of the hurdle the same way).
+//!
+//! A character's rows keep its contact points off the ground while they
+//! fly, one per contact point c: g_c(x_t) = y_c(q_t) ≥ 0. The row is live
+//! at step t when the schedule holds c neither during step t nor during
+//! step t − 1: a held point stays on the ground by the contact dynamics,
+//! and ends its last held step there, so a row on it would only repeat the
+//! dynamics (and make its multiplier ambiguous). A row that is not live
+//! reads 1 with zero derivatives, so every step keeps the same row count.
+//!
+//! Every
 //! solver and the KKT check see the rows through the functions here: their
 //! count, values, Jacobian and multiplier-weighted Hessian. The derivatives
 //! are forward-mode dual numbers through the very function that gives the
@@ -18,16 +28,27 @@
 //! are exact where the nearest point of a segment is unique.
 
 use super::Ocp;
-use crate::diff::Dual;
+use crate::diff::{Dual, Real};
 use crate::error::ProblemError;
 use crate::model::dynamics::joint_positions;
 use crate::model::obstacle::link_clearances;
-use crate::model::MAX_LINKS;
+use crate::model::tree::character::Character;
+use crate::model::tree::kinematics::contact_position;
+use crate::model::tree::MAX_CONTACTS;
+use crate::model::{Plant, MAX_LINKS};
 use crate::numeric::maxima::{max_nan, positive_part};
 use nalgebra::DMatrix;
 
-/// Most rows of one step: every link against every obstacle.
-pub const MAX_PATH_ROWS: usize = MAX_LINKS * super::MAX_OBSTACLES;
+/// Most rows of one step: every link against every obstacle (an arm), or
+/// every contact point (a character).
+pub const MAX_PATH_ROWS: usize = {
+    let arm = MAX_LINKS * super::MAX_OBSTACLES;
+    if arm > MAX_CONTACTS {
+        arm
+    } else {
+        MAX_CONTACTS
+    }
+};
 
 type D1 = Dual<f64, 1>;
 /// Derivatives in the four coordinates of a segment's ends.
@@ -37,29 +58,43 @@ type D4 = Dual<f64, 4>;
 type Nested = Dual<D1, MAX_LINKS>;
 
 impl Ocp {
-    /// Rows of g per step, n · (number of obstacles).
+    /// Rows of g per step: an arm's n · (number of obstacles), a
+    /// character's one per contact point.
     pub fn path_rows(&self) -> usize {
-        self.model.chain.n() * self.obstacles.len()
-    }
-
-    /// g(x) into `out` (length [`path_rows`](Self::path_rows)).
-    pub fn path_eval(&self, x: &[f64], out: &mut [f64]) {
-        let (n, p) = (self.model.chain.n(), self.path_rows());
-        link_clearances(&self.model.chain, &x[..n], &self.obstacles, &mut out[..p]);
-        for g in &mut out[..p] {
-            *g -= self.margin;
+        match &self.model {
+            Plant::Chain(d) => d.n() * self.obstacles.len(),
+            Plant::Character(c) => c.tree.contacts.len(),
         }
     }
 
-    /// g(x) into `out` and ∂g/∂x into `jac`, row-major: row r is
-    /// `jac[r·2n .. (r+1)·2n]`, zero in the q̇ columns.
+    /// g_t(x) into `out` (length [`path_rows`](Self::path_rows)).
+    pub fn path_eval(&self, t: usize, x: &[f64], out: &mut [f64]) {
+        let p = self.path_rows();
+        match &self.model {
+            Plant::Chain(d) => {
+                let n = d.n();
+                link_clearances(&d.chain, &x[..n], &self.obstacles, &mut out[..p]);
+                for g in &mut out[..p] {
+                    *g -= self.margin;
+                }
+            }
+            Plant::Character(c) => ground_rows(c, t, &x[..c.nq()], &mut out[..p]),
+        }
+    }
+
+    /// g_t(x) into `out` and ∂g_t/∂x into `jac`, row-major: row r is
+    /// `jac[r·nx .. (r+1)·nx]`, zero in the q̇ columns.
     ///
-    /// By the chain rule through the segment's ends: ∂d/∂a and ∂d/∂b from
-    /// duals over the four end coordinates, and ∂p_j/∂q_m = R(p_j − p_m)
-    /// for the joint positions (m < j, R the quarter turn; zero otherwise),
-    /// since q_m turns everything beyond joint m about it.
-    pub fn path_jacobian(&self, x: &[f64], out: &mut [f64], jac: &mut [f64]) {
-        let chain = &self.model.chain;
+    /// For an arm by the chain rule through the segment's ends: ∂d/∂a and
+    /// ∂d/∂b from duals over the four end coordinates, and ∂p_j/∂q_m =
+    /// R(p_j − p_m) for the joint positions (m < j, R the quarter turn; zero
+    /// otherwise), since q_m turns everything beyond joint m about it. For a
+    /// character by duals over q through the rows' values.
+    pub fn path_jacobian(&self, t: usize, x: &[f64], out: &mut [f64], jac: &mut [f64]) {
+        let chain = match &self.model {
+            Plant::Chain(d) => &d.chain,
+            Plant::Character(c) => return ground_jacobian(c, t, x, out, jac),
+        };
         let (n, k) = (chain.n(), self.obstacles.len());
         let mut p = [[0.0; 2]; MAX_LINKS + 1];
         joint_positions(chain, &x[..n], &mut p);
@@ -88,9 +123,9 @@ impl Ocp {
         }
     }
 
-    /// Σ_r w_r ∇²g_r(x), written into the top-left 2n × 2n of `h`.
-    pub fn path_weighted_hessian(&self, x: &[f64], w: &[f64], h: &mut DMatrix<f64>) {
-        let (n, p) = (self.model.chain.n(), self.path_rows());
+    /// Σ_r w_r ∇²g_t,r(x), written into the top-left nx × nx of `h`.
+    pub fn path_weighted_hessian(&self, t: usize, x: &[f64], w: &[f64], h: &mut DMatrix<f64>) {
+        let (n, p) = (self.model.nq(), self.path_rows());
         for c in 0..2 * n {
             for r in 0..2 * n {
                 h[(r, c)] = 0.0;
@@ -98,7 +133,7 @@ impl Ocp {
         }
         let mut g = [Nested::constant(D1::constant(0.0)); MAX_PATH_ROWS];
         for j in 0..n {
-            self.nested_clearances(x, j, &mut g[..p]);
+            self.nested_rows(t, x, j, &mut g[..p]);
             for i in 0..n {
                 let mut s = 0.0;
                 for r in 0..p {
@@ -109,13 +144,16 @@ impl Ocp {
         }
     }
 
-    /// The clearances in nested duals: the outer directions seeded with
-    /// every joint angle, the inner one with angle `inner`.
-    fn nested_clearances(&self, x: &[f64], inner: usize, out: &mut [Nested]) {
-        let n = self.model.chain.n();
+    /// The rows in nested duals: the outer directions seeded with every
+    /// coordinate of q, the inner one with coordinate `inner`.
+    fn nested_rows(&self, t: usize, x: &[f64], inner: usize, out: &mut [Nested]) {
+        let n = self.model.nq();
         let mut q = [Nested::constant(D1::constant(0.0)); MAX_LINKS];
         Nested::hessian_column(&x[..n], inner, &mut q);
-        link_clearances(&self.model.chain, &q[..n], &self.obstacles, out);
+        match &self.model {
+            Plant::Chain(d) => link_clearances(&d.chain, &q[..n], &self.obstacles, out),
+            Plant::Character(c) => ground_rows(c, t, &q[..n], out),
+        }
     }
 
     /// max over t = 1 … N and every row of (−g)₊: how far a trajectory
@@ -139,7 +177,7 @@ impl Ocp {
         }
         let mut g = [0.0; MAX_PATH_ROWS];
         for t in 1..=self.steps {
-            self.path_eval(&xs[t * nx..(t + 1) * nx], &mut g);
+            self.path_eval(t, &xs[t * nx..(t + 1) * nx], &mut g);
             f(t, &g[..p]);
         }
     }
@@ -155,8 +193,12 @@ impl Ocp {
         } else {
             &[("start", &self.x0)]
         };
+        if self.model.chain().is_none() {
+            // A character's start is checked against its schedule.
+            return Ok(());
+        }
         for &(pose, x) in poses {
-            self.path_eval(x, &mut g);
+            self.path_eval(0, x, &mut g);
             for (r, &v) in g[..p].iter().enumerate() {
                 if v < 0.0 {
                     let k = self.obstacles.len();
@@ -171,6 +213,43 @@ impl Ocp {
             }
         }
         Ok(())
+    }
+}
+
+/// Whether contact point c's ground row is live at step t (module doc).
+fn live(c: &Character, t: usize, point: usize) -> bool {
+    let s = &c.schedule;
+    let held = |k: usize| k < s.steps() && s.active(k).contains(&point);
+    t >= 1 && !held(t) && !held(t - 1)
+}
+
+/// A character's rows at step t: each contact point's height where live,
+/// 1 elsewhere.
+fn ground_rows<T: Real>(c: &Character, t: usize, q: &[T], out: &mut [T]) {
+    for (k, g) in out.iter_mut().enumerate() {
+        *g = if live(c, t, k) {
+            contact_position(&c.tree, q, k)[1]
+        } else {
+            T::cst(1.0)
+        };
+    }
+}
+
+/// [`ground_rows`] and their Jacobian (row-major, nx columns) by duals over q.
+fn ground_jacobian(c: &Character, t: usize, x: &[f64], out: &mut [f64], jac: &mut [f64]) {
+    type Dq = Dual<f64, MAX_LINKS>;
+    let (nq, p) = (c.nq(), c.tree.contacts.len());
+    let mut q = [Dq::constant(0.0); MAX_LINKS];
+    for i in 0..nq {
+        q[i] = Dq::var(x[i], i);
+    }
+    let mut g = [Dq::constant(0.0); MAX_CONTACTS];
+    ground_rows(c, t, &q[..nq], &mut g[..p]);
+    for r in 0..p {
+        out[r] = g[r].re;
+        let row = &mut jac[r * 2 * nq..(r + 1) * 2 * nq];
+        row.fill(0.0);
+        row[..nq].copy_from_slice(&g[r].eps[..nq]);
     }
 }
 
@@ -203,9 +282,9 @@ mod tests {
             [2.4, 0.9, 0.0, 0.0],
         ] {
             let (mut g, mut jac) = ([0.0; 4], [0.0; 16]);
-            ocp.path_jacobian(&x, &mut g, &mut jac);
+            ocp.path_jacobian(1, &x, &mut g, &mut jac);
             let mut h = DMatrix::zeros(nx, nx);
-            ocp.path_weighted_hessian(&x, &w, &mut h);
+            ocp.path_weighted_hessian(1, &x, &w, &mut h);
             let eps = 1e-6;
             for i in 0..nx {
                 let (mut xp, mut xm) = (x, x);
@@ -213,8 +292,8 @@ mod tests {
                 xm[i] -= eps;
                 let (mut gp, mut gm) = ([0.0; 4], [0.0; 4]);
                 let (mut jp, mut jm) = ([0.0; 16], [0.0; 16]);
-                ocp.path_jacobian(&xp, &mut gp, &mut jp);
-                ocp.path_jacobian(&xm, &mut gm, &mut jm);
+                ocp.path_jacobian(1, &xp, &mut gp, &mut jp);
+                ocp.path_jacobian(1, &xm, &mut gm, &mut jm);
                 for r in 0..p {
                     let fd = (gp[r] - gm[r]) / (2.0 * eps);
                     assert!(

@@ -110,14 +110,14 @@ impl AugmentedLagrangian {
                 continue;
             }
             let m = c.dim();
-            c.eval(&ocp.model.chain, x, &mut buf[..m]);
+            c.eval(&ocp.model, x, &mut buf[..m]);
             for r in 0..m {
                 s += self.nu[self.offset[k] + r] * buf[r] + 0.5 * self.rho * buf[r] * buf[r];
             }
         }
         if self.p > 0 && t >= 1 {
             let mut g = [0.0; MAX_PATH_ROWS];
-            ocp.path_eval(x, &mut g);
+            ocp.path_eval(t, x, &mut g);
             for (r, &g) in g[..self.p].iter().enumerate() {
                 let (w, mu) = (self.path_weight(t, r, g), self.mu[t * self.p + r]);
                 s += (w * w - mu * mu) / (2.0 * self.rho);
@@ -161,7 +161,7 @@ impl AugmentedLagrangian {
         lxx: &mut DMatrix<f64>,
     ) {
         let nx = ocp.nx();
-        let chain = &ocp.model.chain;
+        let plant = &ocp.model;
         let mut c_val = [0.0; MAX_STATE];
         let mut w = [0.0; MAX_STATE];
         for (k, c) in ocp.constraints.iter().enumerate() {
@@ -169,8 +169,8 @@ impl AugmentedLagrangian {
                 continue;
             }
             let m = c.dim();
-            c.eval(chain, x, &mut c_val[..m]);
-            c.jacobian(chain, x, &mut self.jac);
+            c.eval(plant, x, &mut c_val[..m]);
+            c.jacobian(plant, x, &mut self.jac);
             for r in 0..m {
                 w[r] = self.nu[self.offset[k] + r] + self.rho * c_val[r];
             }
@@ -188,7 +188,7 @@ impl AugmentedLagrangian {
                     lxx[(a, b)] += self.rho * h;
                 }
             }
-            c.weighted_hessian(chain, x, &w[..m], &mut self.hess);
+            c.weighted_hessian(plant, x, &w[..m], &mut self.hess);
             for a in 0..nx {
                 for b in 0..nx {
                     lxx[(a, b)] += self.hess[(a, b)];
@@ -199,7 +199,7 @@ impl AugmentedLagrangian {
             return;
         }
         let (mut g, mut gj) = ([0.0; MAX_PATH_ROWS], [0.0; MAX_PATH_ROWS * MAX_STATE]);
-        ocp.path_jacobian(x, &mut g, &mut gj);
+        ocp.path_jacobian(t, x, &mut g, &mut gj);
         let mut w = [0.0; MAX_PATH_ROWS];
         for r in 0..self.p {
             w[r] = self.path_weight(t, r, g[r]);
@@ -218,7 +218,7 @@ impl AugmentedLagrangian {
             for v in &mut w[..self.p] {
                 *v = -*v;
             }
-            ocp.path_weighted_hessian(x, &w[..self.p], &mut self.hess);
+            ocp.path_weighted_hessian(t, x, &w[..self.p], &mut self.hess);
             for a in 0..nx {
                 for b in 0..nx {
                     lxx[(a, b)] += self.hess[(a, b)];
@@ -237,7 +237,7 @@ impl AugmentedLagrangian {
         for (k, c) in ocp.constraints.iter().enumerate() {
             let m = c.dim();
             c.eval(
-                &ocp.model.chain,
+                &ocp.model,
                 &xs[c.step * nx..(c.step + 1) * nx],
                 &mut buf[..m],
             );

@@ -40,7 +40,7 @@
 //! any use, while here ‖y‖ is the size of the costates (≈ 1e4).
 
 use super::method::{Multipliers, Trajectory};
-use crate::diff::step::jacobian;
+use crate::diff::plant::jacobian;
 use crate::numeric::maxima::{max_abs, max_nan, positive_part};
 use crate::problem::Ocp;
 use nalgebra::DMatrix;
@@ -87,6 +87,7 @@ fn linearise(ocp: &Ocp, traj: &Trajectory) -> Linearisation {
     for t in 0..n_steps {
         jacobian(
             &ocp.model,
+            t,
             traj.x(t),
             traj.u(t),
             &mut next,
@@ -99,7 +100,7 @@ fn linearise(ocp: &Ocp, traj: &Trajectory) -> Linearisation {
     }
     let violation = max_nan(
         max_nan(ocp.constraint_violation(&traj.xs), defect),
-        max_nan(ocp.bound_violation(&traj.us), ocp.path_violation(&traj.xs)),
+        ocp.inequality_violation(&traj.xs, &traj.us),
     );
     Linearisation { fx, fu, violation }
 }
@@ -201,7 +202,7 @@ impl Rows {
 /// The KKT check of the module doc at (x, u).
 pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
     let (nx, nu, n_steps) = (ocp.nx(), ocp.nu(), ocp.steps);
-    let chain = &ocp.model.chain;
+    let plant = &ocp.model;
     let lin = linearise(ocp, traj);
     // The constraints of each step, with their Jacobians; those at step 0
     // act on the fixed x_0 and enter no stationarity row.
@@ -213,7 +214,7 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
         o += c.dim();
         if c.step >= 1 && c.step <= n_steps {
             let mut j = DMatrix::zeros(c.dim(), nx);
-            c.jacobian(chain, traj.x(c.step), &mut j);
+            c.jacobian(plant, traj.x(c.step), &mut j);
             at_step[c.step].push((k, j));
         }
     }
@@ -225,7 +226,7 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
         if p == 0 {
             break;
         }
-        ocp.path_jacobian(traj.x(t), &mut g, &mut gj);
+        ocp.path_jacobian(t, traj.x(t), &mut g, &mut gj);
         for r in 0..p {
             if g[r] <= ACTIVE_TOL {
                 let col = gj[r * nx..(r + 1) * nx].iter().map(|v| -v).collect();
@@ -233,8 +234,25 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
             }
         }
     }
-    let dim =
+    // The active stage rows of each step t = 0 … N − 1: (row index in the
+    // multipliers, −∂h/∂(x, u)). Their multipliers join y_{t+1}, beside
+    // λ_{t+1}: they enter step t's u-rows (in stage t + 1) and its x-rows.
+    let (s, nz) = (ocp.stage_rows(), nx + nu);
+    let base = (n_steps + 1) * p;
+    let mut stage_at: Vec<Vec<(usize, Vec<f64>)>> = vec![Vec::new(); n_steps + 1];
+    let (mut h, mut hj) = (vec![0.0; s], vec![0.0; s * nz]);
+    for t in (0..n_steps).filter(|_| s > 0) {
+        ocp.stage_jacobian(t, traj.x(t), traj.u(t), &mut h, &mut hj);
+        for r in 0..s {
+            if h[r] <= ACTIVE_TOL {
+                let col = hj[r * nz..(r + 1) * nz].iter().map(|v| -v).collect();
+                stage_at[t].push((base + t * s + r, col));
+            }
+        }
+    }
+    let own =
         |t: usize| nx + at_step[t].iter().map(|(_, j)| j.nrows()).sum::<usize>() + path_at[t].len();
+    let dim = |t: usize| own(t) + stage_at[t - 1].len();
     // Forward: stage t's rows (the carry from t − 1, the u-rows of step
     // t − 1 and the x-rows of step t), reduced on y_t.
     let mut factors: Vec<Rows> = Vec::with_capacity(n_steps);
@@ -255,6 +273,9 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
                 let row = rows.push();
                 for a in 0..nx {
                     row[a] = fu[(a, i)];
+                }
+                for (j, (_, hcol)) in stage_at[t - 1].iter().enumerate() {
+                    row[own(t) + j] = hcol[nx + i];
                 }
                 row[w - 1] = -2.0 * ocp.r[i] * u[i];
             }
@@ -277,6 +298,9 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
             if t < n_steps {
                 for b in 0..nx {
                     row[d + b] = lin.fx[t][(b, a)];
+                }
+                for (j, (_, hcol)) in stage_at[t].iter().enumerate() {
+                    row[d + own(t + 1) + j] = hcol[a];
                 }
                 row[w - 1] = -2.0 * ocp.q[a] * (x[a] - ocp.goal[a]);
             } else {
@@ -332,13 +356,34 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
     }
     // The residuals, from the equations themselves.
     let lam = |t: usize| &y[t][..nx];
+    let mut path = vec![0.0; (n_steps + 1) * p + n_steps * s];
+    // Step t's stage multipliers, each taken as max(σ, 0).
+    let sigma = |t: usize| -> Vec<f64> {
+        (0..stage_at[t].len())
+            .map(|j| {
+                let v = y[t + 1][own(t + 1) + j];
+                if v.is_nan() {
+                    v
+                } else {
+                    v.max(0.0)
+                }
+            })
+            .collect()
+    };
     let (mut u_res, mut scale) = (0.0f64, 0.0f64);
     for t in 0..n_steps {
         let (fu, u, l1) = (&lin.fu[t], traj.u(t), lam(t + 1));
+        let sig = sigma(t);
+        for (j, (k, _)) in stage_at[t].iter().enumerate() {
+            path[*k] = y[t + 1][own(t + 1) + j];
+        }
         for i in 0..nu {
             let mut g = 2.0 * ocp.r[i] * u[i];
             for a in 0..nx {
                 g += fu[(a, i)] * l1[a];
+            }
+            for ((_, hcol), v) in stage_at[t].iter().zip(&sig) {
+                g += hcol[nx + i] * v;
             }
             u_res = max_nan(u_res, projected_residual(ocp, u[i], i, g));
             scale = max_nan(scale, (2.0 * ocp.r[i] * u[i]).abs());
@@ -347,7 +392,6 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
     let mut x_res = 0.0f64;
     let mut costates = vec![0.0; n_steps * nx];
     let mut constraints = vec![0.0; ocp.constraint_rows()];
-    let mut path = vec![0.0; (n_steps + 1) * p];
     for t in 1..=n_steps {
         let x = traj.x(t);
         let mut r: Vec<f64> = (0..nx)
@@ -365,6 +409,13 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
             if t < n_steps {
                 for b in 0..nx {
                     r[a] += lin.fx[t][(b, a)] * lam(t + 1)[b];
+                }
+            }
+        }
+        if t < n_steps {
+            for ((_, hcol), v) in stage_at[t].iter().zip(sigma(t)) {
+                for a in 0..nx {
+                    r[a] += hcol[a] * v;
                 }
             }
         }
@@ -405,7 +456,7 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
         multipliers: Multipliers {
             costates,
             constraints,
-            path: if p == 0 { Vec::new() } else { path },
+            path: if p + s == 0 { Vec::new() } else { path },
         },
     }
 }
@@ -413,7 +464,7 @@ pub fn kkt(ocp: &Ocp, traj: &Trajectory) -> KktReport {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{Chain, Discrete, Integrator};
+    use crate::model::{Chain, Discrete, Integrator, Plant};
     use crate::problem::{ConstraintKind, PdGains, StateConstraint};
 
     /// A 1-link problem linearised to a double integrator has a closed-form
@@ -431,11 +482,11 @@ mod tests {
         let steps = 20;
         let dt = 0.05;
         let ocp = Ocp {
-            model: Discrete {
+            model: Plant::Chain(Discrete {
                 chain: chain.clone(),
                 integrator: Integrator::Euler,
                 dt,
-            },
+            }),
             x0: vec![0.0, 0.0],
             goal: vec![1.0, 0.0],
             steps,
@@ -453,6 +504,7 @@ mod tests {
             }],
             obstacles: vec![],
             margin: 0.0,
+            friction: 1.0,
             pd: PdGains::default(),
         };
         let ij = chain.links[0].inertia + chain.links[0].mass * 0.25;

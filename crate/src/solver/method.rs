@@ -252,8 +252,9 @@ pub struct Multipliers {
     /// ν, in the order of `ocp.constraints`.
     pub constraints: Vec<f64>,
     /// μ ≥ 0 of the path rows g(x_t) ≥ 0 (ℒ's term −Σ_t μ_tᵀ g(x_t)), flat
-    /// (N + 1) · P with step 0's rows zero; empty for a problem without
-    /// path rows, or from a solver that keeps none.
+    /// (N + 1) · P with step 0's rows zero, then those of the stage rows
+    /// h(x_t, u_t) ≥ 0 (a character's contact forces), N · S; empty for a
+    /// problem without either, or from a solver that keeps none.
     #[serde(default)]
     #[cfg_attr(target_arch = "wasm32", tsify(optional))]
     pub path: Vec<f64>,
@@ -266,7 +267,11 @@ impl Multipliers {
         for (name, v, want) in [
             ("costates", &self.costates, ocp.steps * ocp.nx()),
             ("constraints", &self.constraints, ocp.constraint_rows()),
-            ("path", &self.path, (ocp.steps + 1) * ocp.path_rows()),
+            (
+                "path",
+                &self.path,
+                (ocp.steps + 1) * ocp.path_rows() + ocp.steps * ocp.stage_rows(),
+            ),
         ] {
             if v.len() != want && !(name == "path" && v.is_empty()) {
                 return Err(FieldError::new(

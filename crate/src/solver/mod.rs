@@ -7,7 +7,8 @@
 //! * the solvers, one folder each: [`ddp`] (DDP and iLQR), [`adjoint`] (the
 //!   indirect costate method), [`sqp`] (direct spacetime SQP);
 //! * [`session`]: a problem and its running solve, stepped by the caller;
-//! * [`pd`] (the initial guess), [`multistart`], [`augmented`] (the
+//! * [`pd`] (an arm's initial guess), [`keyframe`] (a character's),
+//!   [`multistart`], [`augmented`] (the
 //!   augmented Lagrangian shared by DDP and the adjoint method), [`kkt`]
 //!   (the optimality check) and [`settings_check`].
 
@@ -15,6 +16,7 @@ pub mod adjoint;
 pub mod augmented;
 pub mod ddp;
 pub mod driver;
+pub mod keyframe;
 pub mod kkt;
 pub mod method;
 pub mod multistart;

@@ -53,7 +53,7 @@ fn stream(k: usize) -> ChaCha8Rng {
 /// A random intermediate pose (its offset from the midpoint, to be added
 /// or, mirrored, subtracted) and a switch step in [N/4, 3N/4].
 fn pose_offset(ocp: &Ocp, rng: &mut ChaCha8Rng, amplitude: f64) -> (Vec<f64>, usize) {
-    let n = ocp.model.n();
+    let n = ocp.model.nq();
     let offset = (0..n)
         .map(|_| amplitude * std::f64::consts::PI * rng.gen_range(-1.0..=1.0))
         .collect();
@@ -107,7 +107,7 @@ pub fn start_guess(ocp: &Ocp, k: usize, amplitude: f64) -> Trajectory {
         }
         _ => {
             let a = ocp.pd.kp * amplitude * std::f64::consts::FRAC_PI_2;
-            let c: Vec<[f64; 3]> = (0..ocp.model.n())
+            let c: Vec<[f64; 3]> = (0..ocp.model.nq())
                 .map(|_| std::array::from_fn(|_| rng.gen_range(-1.0..=1.0)))
                 .collect();
             let n = ocp.steps as f64;

@@ -10,10 +10,15 @@
 //! Appendix B writes M: M is right, since the bracket is an acceleration and
 //! M maps accelerations to torques (with M⁻¹ the units do not even agree).
 //! Under torque limits each u_t is clamped into the box before the step.
+//!
+//! The law needs every coordinate actuated: a character gets the keyframe
+//! guess ([`super::keyframe`]) from every function here instead.
 
+use super::keyframe::keyframe_guess;
 use super::method::Trajectory;
 use crate::error::ProblemError;
 use crate::model::dynamics::inverse_dynamics;
+use crate::model::Plant;
 use crate::model::MAX_LINKS;
 use crate::problem::{Ocp, PdGains};
 
@@ -41,8 +46,11 @@ pub fn pd_perturbed<'a>(
     target: impl Fn(usize) -> &'a [f64],
     extra: impl Fn(usize, usize) -> f64,
 ) -> Trajectory {
-    let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.model.n());
-    let chain = &ocp.model.chain;
+    let d = match &ocp.model {
+        Plant::Chain(d) => d,
+        Plant::Character(c) => return keyframe_guess(ocp, c),
+    };
+    let (nx, nu, n, chain) = (ocp.nx(), ocp.nu(), d.n(), &d.chain);
     let mut traj = Trajectory::zeros(nx, nu, ocp.steps);
     traj.xs[..nx].copy_from_slice(&ocp.x0);
     let mut qdd = [0.0; MAX_LINKS];
@@ -67,6 +75,7 @@ pub fn pd_perturbed<'a>(
         ocp.project_controls(u);
         let (done, rest) = traj.xs.split_at_mut((t + 1) * nx);
         ocp.model.step(
+            t,
             &done[t * nx..],
             &traj.us[t * nu..(t + 1) * nu],
             &mut rest[..nx],

@@ -53,7 +53,14 @@ pub fn play_plan(
     if let Some(k) = gains {
         check_len("gains", k, steps * nu * nx)?;
     }
-    let chain = &ocp.model.chain;
+    let Some(d) = ocp.model.chain() else {
+        return Err(ProblemError::Invalid {
+            field: "tree".into(),
+            value: ocp.nq() as f64,
+            expected: "absent: the engine plays arms".into(),
+        });
+    };
+    let chain = &d.chain;
     let settings = engine_settings(ocp.dt());
     let open_loop = play(chain, &ocp.x0, ocp.dt(), us, None, settings);
     let feedback = gains.map(|k| play(chain, &ocp.x0, ocp.dt(), us, Some((xs, k)), settings));

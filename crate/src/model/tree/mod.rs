@@ -42,8 +42,10 @@
 //!   system), [`impact`]: the plastic impact map; both solve in constraint
 //!   space through `schur`, the pseudo-inverse of J M⁻¹ Jᵀ;
 //! * [`phases`]: contact schedules and the discrete step they make of the
-//!   dynamics, impacts at touchdown included.
+//!   dynamics, impacts at touchdown included; [`character`]: a tree, its
+//!   schedule, integrator and time step as a problem's discrete model.
 
+pub mod character;
 pub mod contact;
 pub mod dynamics;
 pub mod energy;
@@ -53,7 +55,7 @@ pub mod phases;
 mod schur;
 
 #[cfg(test)]
-mod fixtures;
+pub(crate) mod fixtures;
 
 use super::chain::{Chain, Link};
 use crate::error::ModelError;
@@ -71,6 +73,7 @@ pub const MAX_ROWS: usize = 2 * MAX_CONTACTS;
 /// One rigid body with the revolute joint at its proximal end; the inertial
 /// fields mirror [`Link`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 pub struct Body {
     /// The body it hangs from, an earlier one; `None` for the root, body 0.
     pub parent: Option<usize>,
@@ -118,6 +121,7 @@ impl Body {
 
 /// How the root body is held.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 #[serde(rename_all = "kebab-case")]
 pub enum Root {
     /// A revolute joint at the origin: the fixed-base chain's case.
@@ -129,6 +133,7 @@ pub enum Root {
 
 /// A named point fixed on a body, which may touch the ground (a heel, a toe).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 pub struct Contact {
     pub name: String,
     pub body: usize,
@@ -153,6 +158,7 @@ impl Contact {
 /// A planar kinematic tree: bodies in topological order, the root's kind,
 /// contact points and gravity (along −y).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 pub struct Tree {
     pub bodies: Vec<Body>,
     #[serde(default)]

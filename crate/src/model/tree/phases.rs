@@ -40,6 +40,7 @@ use thiserror::Error;
 /// One phase of a schedule: `steps` steps during which the named contact
 /// points touch the ground (none: flight).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 pub struct Phase {
     pub name: String,
     pub steps: usize,
@@ -49,7 +50,7 @@ pub struct Phase {
 
 /// A schedule that does not fit its tree, its step count or its start;
 /// `field` paths are those of a problem's `phases`.
-#[derive(Debug, Clone, PartialEq, Error)]
+#[derive(Debug, Clone, PartialEq, Error, Serialize)]
 pub enum ScheduleError {
     #[error("a schedule needs at least one phase")]
     Empty,
@@ -218,6 +219,11 @@ impl Schedule {
             }
         }
         Ok(())
+    }
+
+    /// Each phase's name and step count, in order.
+    pub fn spans(&self) -> impl Iterator<Item = (&str, usize)> {
+        self.phases.iter().map(|p| (p.name.as_str(), p.steps))
     }
 
     /// N, the steps the schedule covers.

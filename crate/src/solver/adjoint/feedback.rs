@@ -122,7 +122,7 @@ impl Gains {
         }
         for c in ocp.constraints.iter().filter(|c| c.step == t) {
             let m = c.dim();
-            c.jacobian(&ocp.model.chain, x, &mut ws.cjac);
+            c.jacobian(&ocp.model, x, &mut ws.cjac);
             for a in 0..nx {
                 for b in 0..nx {
                     let mut s = 0.0;
@@ -277,10 +277,16 @@ impl Gains {
     /// forward-mode AD through the inverse dynamics.
     pub fn linearise_pd(&mut self, ocp: &Ocp, gains: PdGains, xref: &[f64]) {
         type D = Dual<f64, MAX_STATE>;
-        let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.model.n());
-        let chain = &ocp.model.chain;
+        let (nx, nu) = (ocp.nx(), ocp.nu());
         self.xref.copy_from_slice(xref);
         self.has_hinv = false;
+        // The PD law drives every coordinate; a character's root is not
+        // actuated, so it has none and runs open loop.
+        let Some(d) = ocp.model.chain() else {
+            self.k.fill(0.0);
+            return;
+        };
+        let (n, chain) = (d.n(), &d.chain);
         for t in 0..ocp.steps {
             let x = &xref[t * nx..(t + 1) * nx];
             let mut q = [D::constant(0.0); MAX_LINKS];

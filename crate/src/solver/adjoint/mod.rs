@@ -461,6 +461,11 @@ impl Method for Adjoint {
         guess: &Trajectory,
         multipliers: Option<&super::Multipliers>,
     ) -> Result<(), Status> {
+        if ocp.stage_rows() > 0 {
+            return Err(Status::Stalled(
+                "the contact-force rows of a character's stance are the SQP's alone".into(),
+            ));
+        }
         if guess.us.len() != self.v.len() {
             return Err(Status::Diverged(format!(
                 "guess has {} controls, expected {}",
@@ -732,7 +737,7 @@ impl Method for Adjoint {
         for c in &ocp.constraints {
             let m = c.dim();
             c.eval(
-                &ocp.model.chain,
+                &ocp.model,
                 &traj.xs[c.step * nx..(c.step + 1) * nx],
                 &mut buf[..m],
             );

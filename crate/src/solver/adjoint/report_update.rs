@@ -20,7 +20,7 @@
 //! Derivatives here are the AD ones, so the failure below is the rule's
 //! alone, not the report's derivative slips.
 
-use crate::diff::step::jacobian;
+use crate::diff::plant::jacobian;
 use crate::problem::Ocp;
 use nalgebra::{DMatrix, DVector};
 
@@ -45,6 +45,7 @@ pub fn report_iteration(ocp: &Ocp, sign: CostateSign, us: &mut [f64], xs: &mut [
         let (done, rest) = xs.split_at_mut((t + 1) * nx);
         jacobian(
             &ocp.model,
+            t,
             &done[t * nx..],
             &us[t * nu..(t + 1) * nu],
             &mut rest[..nx],

@@ -19,7 +19,7 @@
 //! ([`crate::diff::step::jacobian`]), not from hand derivatives.
 
 use super::feedback::Gains;
-use crate::diff::step::jacobian;
+use crate::diff::plant::jacobian;
 use crate::model::MAX_STATE;
 use crate::problem::Ocp;
 use crate::solver::augmented::AugmentedLagrangian;
@@ -61,6 +61,7 @@ impl Jacobians {
             let x = &xs[t * nx..(t + 1) * nx];
             jacobian(
                 &ocp.model,
+                t,
                 x,
                 u,
                 &mut next[..nx],
@@ -95,6 +96,7 @@ impl Jacobians {
             }
             jacobian(
                 &ocp.model,
+                t,
                 x,
                 u,
                 &mut rest[..nx],
@@ -188,6 +190,6 @@ pub fn rollout(ocp: &Ocp, gains: Option<&Gains>, v: &[f64], xs: &mut [f64], us: 
             Some(k) => k.control(t, nx, x, &v[t * nu..(t + 1) * nu], u),
             None => u.copy_from_slice(&v[t * nu..(t + 1) * nu]),
         }
-        ocp.model.step(x, u, &mut rest[..nx]);
+        ocp.model.step(t, x, u, &mut rest[..nx]);
     }
 }

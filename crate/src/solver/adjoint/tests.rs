@@ -179,7 +179,7 @@ fn solve(name: &str) -> Outcome {
     let mut defect: f64 = 0.0;
     for t in 0..ocp.steps {
         ocp.model
-            .step(r.trajectory.x(t), r.trajectory.u(t), &mut next);
+            .step(t, r.trajectory.x(t), r.trajectory.u(t), &mut next);
         for (a, b) in next.iter().zip(r.trajectory.x(t + 1)) {
             defect = defect.max((a - b).abs());
         }

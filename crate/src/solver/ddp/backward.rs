@@ -3,7 +3,7 @@
 //! the module documentation of [`super`].
 
 use super::Ddp;
-use crate::diff::step::weighted_hessian;
+use crate::diff::plant::weighted_hessian;
 use crate::numeric::dense::{cholesky, cholesky_solve, nn, tn};
 use crate::problem::Ocp;
 
@@ -14,7 +14,7 @@ impl Ddp {
     /// Q_ν = c.
     fn add_constraints(&mut self, ocp: &Ocp, t: usize) {
         let nx = self.nx;
-        let chain = &ocp.model.chain;
+        let plant = &ocp.model;
         let x = &self.traj.xs[t * nx..(t + 1) * nx];
         let mut w = [0.0; crate::model::MAX_STATE];
         for (k, c) in ocp.constraints.iter().enumerate() {
@@ -22,12 +22,12 @@ impl Ddp {
                 continue;
             }
             let (o, d) = (self.offset[k], c.dim());
-            c.eval(chain, x, &mut self.cval[..d]);
-            c.jacobian(chain, x, &mut self.cjac);
+            c.eval(plant, x, &mut self.cval[..d]);
+            c.jacobian(plant, x, &mut self.cjac);
             for r in 0..d {
                 w[r] = self.mult[o + r] + self.rho * self.cval[r];
             }
-            c.weighted_hessian(chain, x, &w[..d], &mut self.chess);
+            c.weighted_hessian(plant, x, &w[..d], &mut self.chess);
             let (nz, coupled) = (self.nz, self.nz > nx);
             let qzz = self.qzz.as_mut_slice();
             for i in 0..nx {
@@ -112,7 +112,7 @@ impl Ddp {
             quu[i * nu + i] += 2.0 * ocp.r[i];
         }
         if self.tensor {
-            weighted_hessian(&ocp.model, x, u, &vz[..nx], &mut self.hess);
+            weighted_hessian(&ocp.model, t, x, u, &vz[..nx], &mut self.hess);
             let h = self.hess.as_slice();
             let nh = nx + nu;
             for j in 0..nx {
@@ -400,9 +400,9 @@ impl Ddp {
         // (`crate::links!`); the augmented size nz = nx + m, which depends on
         // the constraints, stays a run-time bound. In wasm the sweep is
         // generic: eight fixed-size instances do not fit the page's 400 KB
-        // (gzipped).
-        debug_assert_eq!(nx, 2 * nu);
-        if cfg!(target_arch = "wasm32") {
+        // (gzipped). The fixed sizes are an arm's (n_x = 2 n_u); a
+        // character's are generic.
+        if cfg!(target_arch = "wasm32") || nx != 2 * nu {
             self.sweep_back::<0, 0, 0>(ocp)?;
         } else {
             crate::links!(nu, |N, NX, _K, _NX2| self.sweep_back::<NX, N, 0>(ocp)?);

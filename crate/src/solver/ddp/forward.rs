@@ -15,16 +15,16 @@ impl Ddp {
         dx: Option<&[f64]>,
     ) -> (f64, f64, f64) {
         let nx = self.nx;
-        let chain = &ocp.model.chain;
+        let plant = &ocp.model;
         let (mut value, mut s1, mut s2) = (0.0, 0.0, 0.0);
         for (k, c) in ocp.constraints.iter().enumerate() {
             if c.step != t {
                 continue;
             }
             let (o, d) = (self.offset[k], c.dim());
-            c.eval(chain, x, &mut self.cval[..d]);
+            c.eval(plant, x, &mut self.cval[..d]);
             if let Some(dx) = dx {
-                c.jacobian(chain, x, &mut self.cjac);
+                c.jacobian(plant, x, &mut self.cjac);
                 for r in 0..d {
                     let mut cd = 0.0;
                     for i in 0..nx {
@@ -161,11 +161,11 @@ impl Ddp {
                 d += w * (p - q) * (p + q - 2.0 * ocp.goal[i]);
             }
         }
-        let chain = &ocp.model.chain;
+        let plant = &ocp.model;
         let mut cb = [0.0; crate::model::MAX_STATE];
         for (k, c) in ocp.constraints.iter().enumerate() {
             let (o, m, t) = (self.offset[k], c.dim(), c.step);
-            c.eval(chain, &a.xs[t * nx..(t + 1) * nx], &mut self.cval[..m]);
+            c.eval(plant, &a.xs[t * nx..(t + 1) * nx], &mut self.cval[..m]);
             match &c.kind {
                 // Linear: ĉ − c = x̂ − x exactly, without the offset.
                 crate::problem::ConstraintKind::State { index, .. } => {
@@ -173,11 +173,12 @@ impl Ddp {
                         cb[r] = a.xs[t * nx + i] - b.xs[t * nx + i];
                     }
                 }
-                crate::problem::ConstraintKind::EndEffector(_) => {
-                    let mut cc = [0.0; 2];
-                    c.eval(chain, &b.xs[t * nx..(t + 1) * nx], &mut cc);
-                    cb[0] = self.cval[0] - cc[0];
-                    cb[1] = self.cval[1] - cc[1];
+                _ => {
+                    let mut cc = [0.0; crate::model::MAX_STATE];
+                    c.eval(plant, &b.xs[t * nx..(t + 1) * nx], &mut cc[..m]);
+                    for r in 0..m {
+                        cb[r] = self.cval[r] - cc[r];
+                    }
                 }
             }
             for r in 0..m {
@@ -222,7 +223,7 @@ impl Ddp {
                 uh[i] = s;
             }
             let next = &mut rest[..nx];
-            ocp.model.step(xh, uh, next);
+            ocp.model.step(t, xh, uh, next);
             if !next.iter().all(|v| v.is_finite()) {
                 return false;
             }

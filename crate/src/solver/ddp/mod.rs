@@ -467,11 +467,11 @@ impl Ddp {
     /// ν ← ν + ρ c(x) for every constraint row.
     fn multiplier_update(&mut self, ocp: &Ocp) {
         let nx = self.nx;
-        let chain = &ocp.model.chain;
+        let plant = &ocp.model;
         for (k, c) in ocp.constraints.iter().enumerate() {
             let (o, d, t) = (self.offset[k], c.dim(), c.step);
             c.eval(
-                chain,
+                plant,
                 &self.traj.xs[t * nx..(t + 1) * nx],
                 &mut self.cval[..d],
             );
@@ -502,8 +502,9 @@ impl Ddp {
         for t in 0..self.steps {
             let x = &self.traj.xs[t * nx..(t + 1) * nx];
             let u = &self.traj.us[t * nu..(t + 1) * nu];
-            crate::diff::step::jacobian(
+            crate::diff::plant::jacobian(
                 &ocp.model,
+                t,
                 x,
                 u,
                 &mut self.dx_next,
@@ -537,6 +538,11 @@ impl Method for Ddp {
         guess: &Trajectory,
         multipliers: Option<&Multipliers>,
     ) -> Result<(), Status> {
+        if ocp.stage_rows() > 0 {
+            return Err(Status::Stalled(
+                "the contact-force rows of a character's stance are the SQP's alone".into(),
+            ));
+        }
         if guess.us.len() != self.traj.us.len() {
             return Err(Status::Diverged(format!(
                 "guess has {} controls, expected {}",

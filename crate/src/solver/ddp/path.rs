@@ -25,7 +25,7 @@ impl Ddp {
     /// g, ∂g/∂x and w = max(0, μ − ρg) of step t's rows into `pval`,
     /// `pjac`, `pw`; whether any w is positive.
     fn path_rows_at(&mut self, ocp: &Ocp, x: &[f64], t: usize) -> bool {
-        ocp.path_jacobian(x, &mut self.pval, &mut self.pjac);
+        ocp.path_jacobian(t, x, &mut self.pval, &mut self.pjac);
         let mut any = false;
         for r in 0..self.p {
             let w = positive_part(self.pmult[t * self.p + r] - self.rho * self.pval[r]);
@@ -68,7 +68,7 @@ impl Ddp {
             for w in self.pw.iter_mut() {
                 *w = -*w;
             }
-            ocp.path_weighted_hessian(x, &self.pw, &mut self.chess);
+            ocp.path_weighted_hessian(t, x, &self.pw, &mut self.chess);
             let qzz = self.qzz.as_mut_slice();
             for j in 0..nx {
                 for i in 0..nx {
@@ -100,7 +100,7 @@ impl Ddp {
                     slope -= self.pw[r] * g.iter().zip(dx).map(|(a, b)| a * b).sum::<f64>();
                 }
             }
-            None => ocp.path_eval(x, &mut self.pval),
+            None => ocp.path_eval(t, x, &mut self.pval),
         }
         for r in 0..self.p {
             let mu = self.pmult[t * self.p + r];

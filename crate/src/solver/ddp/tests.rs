@@ -318,6 +318,7 @@ fn value_and_q_gradients_match_finite_differences_of_the_closed_loop_cost() {
             }
             let (done, rest) = traj.xs.split_at_mut((s + 1) * nx);
             ocp.model.step(
+                t,
                 &done[s * nx..],
                 &traj.us[s * nu..(s + 1) * nu],
                 &mut rest[..nx],

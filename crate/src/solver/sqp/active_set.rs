@@ -103,10 +103,10 @@ fn regularised_solve(
 /// Puts each path row in the piece of its augmented term that the last
 /// solve's step lands in (μ − ρ(g + Gδx) > 0: quadratic), the path rows'
 /// share of the semismooth Newton loop; returns how many moved.
-fn settle_path(lq: &mut LqProblem, dx: &[f64], rho: f64) -> usize {
+fn settle_path(lq: &mut LqProblem, dx: &[f64], du: &[f64], rho: f64) -> usize {
     let mut changes = 0;
     for i in lq.path..lq.path_on.len() {
-        let on = lq.path_ref[i] - rho * lq.path_step(i, dx) > 0.0;
+        let on = lq.path_ref[i] - rho * lq.path_step(i, dx, du) > 0.0;
         if on != lq.path_on[i] {
             lq.path_on[i] = on;
             changes += 1;
@@ -132,7 +132,7 @@ pub fn solve(
         lq.fixed.fill(false);
         for _ in 0..settings.max_qp_iterations.max(1) {
             regularised_solve(settings, lq, ric, delta)?;
-            if settle_path(lq, &ric.dx, settings.qp_penalty) == 0 {
+            if settle_path(lq, &ric.dx, &ric.du, settings.qp_penalty) == 0 {
                 break;
             }
         }
@@ -167,7 +167,7 @@ pub fn solve(
                 changes += 1;
             }
         }
-        changes += settle_path(lq, &ric.dx, settings.qp_penalty);
+        changes += settle_path(lq, &ric.dx, &ric.du, settings.qp_penalty);
         if changes == 0 {
             return Ok(1.0);
         }

@@ -152,13 +152,16 @@ impl Merit {
 /// (∇Jᵀp, pᵀ(H + δI)p) of the QP model.
 fn model_terms(lq: &LqProblem, dx: &[f64], du: &[f64], delta: f64) -> (f64, f64) {
     let (n, nx) = (lq.steps, lq.nx);
-    // The stage sums with k = n_x + n_u = 3 · links fixed for every link
-    // count (`crate::links!`), so that their dot products unroll (the same
-    // sums in the same order).
-    debug_assert_eq!(nx, 2 * lq.nu);
-    let (mut grad, mut curv) = crate::links!(lq.nu, |_N, _NX, K, _NX2| stage_terms::<K>(
-        lq, dx, du, delta
-    ));
+    // An arm's stage sums with k = n_x + n_u = 3 · links fixed for every
+    // link count (`crate::links!`), so that their dot products unroll (the
+    // same sums in the same order); a character's sizes at run time.
+    let (mut grad, mut curv) = if nx == 2 * lq.nu {
+        crate::links!(lq.nu, |_N, _NX, K, _NX2| stage_terms::<K>(
+            lq, dx, du, delta
+        ))
+    } else {
+        stage_terms::<0>(lq, dx, du, delta)
+    };
     let xn = &dx[n * nx..];
     let h_n = lq.h_n.as_slice();
     for a in 0..nx {

@@ -94,11 +94,11 @@ pub use settings::SqpSettings;
 
 use super::kkt::projected_residual;
 use super::method::{Measures, Method, Status, Trajectory};
-use crate::diff::step::{
+use crate::diff::plant::{
     has_stage_pairs, jacobian, jacobian_and_weighted_hessian, jacobian_and_weighted_hessian2,
     weighted_hessian, PairOut,
 };
-use crate::model::{Integrator, MAX_STATE};
+use crate::model::{Integrator, Plant, MAX_STATE};
 use crate::numeric::dense::all_finite;
 use crate::numeric::maxima::{max_abs, max_nan, positive_part};
 use crate::problem::Ocp;
@@ -108,6 +108,8 @@ use riccati::{Blocks, ConRows, LqProblem, Riccati};
 
 pub struct Sqp {
     settings: SqpSettings,
+    /// `settings.exact_hessian_kkt`, or its default for the plant.
+    exact_kkt: f64,
     traj: Trajectory,
     trial: Trajectory,
     lq: LqProblem,
@@ -138,6 +140,8 @@ pub struct Sqp {
     /// F(x_t, u_t) of one stage, or of two in the stage-pair kernels.
     next: Vec<f64>,
     chess: DMatrix<f64>,
+    /// The stage rows' weighted Hessian, (n_x + n_u)².
+    shess: DMatrix<f64>,
     cost: f64,
     violation: f64,
     kkt: f64,
@@ -178,18 +182,25 @@ impl Sqp {
             offset += c.dim();
         }
         let mut lq = LqProblem::new(n, nx, nu, cons);
-        lq.blocks = match ocp.model.integrator {
-            Integrator::Euler => Blocks::Euler(ocp.dt()),
-            Integrator::SemiImplicit => Blocks::SemiImplicit(ocp.dt()),
-            Integrator::Rk4 => Blocks::Full,
+        // The Euler schemes' block structure of F_x holds for an arm; a
+        // character's impacts map q̇ at touchdowns, so its F_x is full.
+        lq.blocks = match (&ocp.model, ocp.model.integrator()) {
+            (Plant::Chain(_), Integrator::Euler) => Blocks::Euler(ocp.dt()),
+            (Plant::Chain(_), Integrator::SemiImplicit) => Blocks::SemiImplicit(ocp.dt()),
+            _ => Blocks::Full,
         };
         lq.exact_constraints = settings.exact_qp_constraints;
-        lq.set_path_rows(ocp.path_rows());
+        lq.set_path_rows(ocp.path_rows(), ocp.stage_rows());
         let rows = lq.path_val.len();
         let ric = Riccati::new(&lq);
         let m = lq.m;
+        let exact_kkt = settings.exact_hessian_kkt.unwrap_or(match ocp.model {
+            Plant::Chain(_) => f64::INFINITY,
+            Plant::Character(_) => settings::CHARACTER_EXACT_KKT,
+        });
         Sqp {
             settings,
+            exact_kkt,
             traj: Trajectory::zeros(nx, nu, n),
             trial: Trajectory::zeros(nx, nu, n),
             lq,
@@ -211,6 +222,7 @@ impl Sqp {
             trial_c: vec![0.0; m],
             next: vec![0.0; 2 * nx],
             chess: DMatrix::zeros(nx, nx),
+            shess: DMatrix::zeros(nx + nu, nx + nu),
             cost: 0.0,
             violation: 0.0,
             kkt: f64::INFINITY,
@@ -232,7 +244,7 @@ impl Sqp {
     /// and the KKT measure with the current multipliers.
     fn linearize(&mut self, ocp: &Ocp) {
         let (nx, n) = (ocp.nx(), ocp.steps);
-        let chain = &ocp.model.chain;
+        let plant = &ocp.model;
         let lq = &mut self.lq;
         let traj = &self.traj;
         let mut viol: f64 = 0.0;
@@ -240,8 +252,7 @@ impl Sqp {
         // curvature Σ λ_{t+1}ᵀ∇²F comes with the Jacobian from one
         // evaluation (diff::step::jacobian_and_weighted_hessian): the
         // multipliers were updated with the step.
-        let with_hessians =
-            self.settings.exact_hessian && self.settings.exact_hessian_kkt == f64::INFINITY;
+        let with_hessians = self.settings.exact_hessian && self.exact_kkt == f64::INFINITY;
         // Two stages at once where the lane kernels apply and both carry
         // curvature (every stage after the first iteration): diff::lanes,
         // the same bits. The rest, or all if a λ_{t+1} is zero, one by one.
@@ -268,6 +279,7 @@ impl Sqp {
                 };
                 jacobian_and_weighted_hessian2(
                     &ocp.model,
+                    t,
                     [traj.x(t), traj.x(t + 1)],
                     [traj.u(t), traj.u(t + 1)],
                     [lam, lam1],
@@ -289,6 +301,7 @@ impl Sqp {
             if with_hessians && nonzero(lam) {
                 jacobian_and_weighted_hessian(
                     &ocp.model,
+                    t,
                     traj.x(t),
                     traj.u(t),
                     lam,
@@ -300,6 +313,7 @@ impl Sqp {
             } else {
                 jacobian(
                     &ocp.model,
+                    t,
                     traj.x(t),
                     traj.u(t),
                     next,
@@ -326,8 +340,8 @@ impl Sqp {
         for (j, c) in ocp.constraints.iter().enumerate() {
             let r = lq.cons[j];
             let x = traj.x(c.step);
-            c.eval(chain, x, &mut lq.c_val[r.offset..r.offset + r.dim]);
-            c.jacobian(chain, x, &mut lq.c_jac[j]);
+            c.eval(plant, x, &mut lq.c_val[r.offset..r.offset + r.dim]);
+            c.jacobian(plant, x, &mut lq.c_jac[j]);
             for v in &lq.c_val[r.offset..r.offset + r.dim] {
                 viol = max_nan(viol, v.abs());
             }
@@ -338,11 +352,26 @@ impl Sqp {
                 break;
             }
             ocp.path_jacobian(
+                t,
                 traj.x(t),
                 &mut lq.path_val[t * p..(t + 1) * p],
                 &mut lq.path_jac[t * p * nx..(t + 1) * p * nx],
             );
             for v in &lq.path_val[t * p..(t + 1) * p] {
+                viol = max_nan(viol, positive_part(-v));
+            }
+        }
+        let (s, base, nz) = (lq.stage, lq.stage_base(), nx + ocp.nu());
+        for t in (0..n).filter(|_| s > 0) {
+            let (i, r) = (base + t * s, t * s);
+            ocp.stage_jacobian(
+                t,
+                traj.x(t),
+                traj.u(t),
+                &mut lq.path_val[i..i + s],
+                &mut lq.stage_jac[r * nz..(r + s) * nz],
+            );
+            for v in &lq.path_val[i..i + s] {
                 viol = max_nan(viol, positive_part(-v));
             }
         }
@@ -366,14 +395,22 @@ impl Sqp {
             let lam = &self.lam[t * nx..(t + 1) * nx];
             let u = self.traj.u(t);
             let b = lq.b[t].as_slice();
+            let first = lq.stage_base() + t * lq.stage;
             for i in 0..nu {
                 let mut g = lq.g[t * k + nx + i];
                 scale = max_nan(scale, g.abs());
                 for (bci, l) in b[i * nx..(i + 1) * nx].iter().zip(lam) {
                     g += bci * l;
                 }
+                // −H_uᵀμ of the stage rows.
+                for r in first..first + lq.stage {
+                    g -= lq.stage_jac[(r - lq.stage_base()) * k + nx + i] * self.mu[r];
+                }
                 let res = projected_residual(ocp, u[i], i, g);
                 worst = max_nan(worst, res);
+            }
+            for r in first..first + lq.stage {
+                worst = max_nan(worst, self.mu[r] * positive_part(lq.path_val[r]));
             }
         }
         let mut rx = [0.0; MAX_STATE];
@@ -411,6 +448,16 @@ impl Sqp {
                 }
                 worst = max_nan(worst, mu * positive_part(lq.path_val[r]));
             }
+            if t < n {
+                let first = lq.stage_base() + t * lq.stage;
+                for r in first..first + lq.stage {
+                    let mu = self.mu[r];
+                    let h = &lq.stage_jac[(r - lq.stage_base()) * k..];
+                    for i in 0..nx {
+                        rx[i] -= h[i] * mu;
+                    }
+                }
+            }
             worst = max_nan(worst, max_abs(&rx[..nx]));
         }
         worst / scale
@@ -420,9 +467,9 @@ impl Sqp {
     /// multipliers (or its Gauss–Newton part diag(2Q, 2R)).
     fn build_hessians(&mut self, ocp: &Ocp) {
         let (nx, nu, n) = (ocp.nx(), ocp.nu(), ocp.steps);
-        let chain = &ocp.model.chain;
+        let plant = &ocp.model;
         let lq = &mut self.lq;
-        let exact = self.settings.exact_hessian && self.kkt <= self.settings.exact_hessian_kkt;
+        let exact = self.settings.exact_hessian && self.kkt <= self.exact_kkt;
         let ready = std::mem::take(&mut self.hessians_ready);
         for t in 0..n {
             let h = &mut lq.h[t];
@@ -430,7 +477,7 @@ impl Sqp {
             if ready {
                 // Σ λᵀ∇²F from `linearize`.
             } else if exact && lam.iter().any(|&v| v != 0.0) {
-                weighted_hessian(&ocp.model, self.traj.x(t), self.traj.u(t), lam, h);
+                weighted_hessian(&ocp.model, t, self.traj.x(t), self.traj.u(t), lam, h);
             } else {
                 h.fill(0.0);
             }
@@ -460,7 +507,7 @@ impl Sqp {
             if nu_j.iter().all(|&v| v == 0.0) {
                 continue;
             }
-            c.weighted_hessian(chain, self.traj.x(c.step), nu_j, &mut self.chess);
+            c.weighted_hessian(plant, self.traj.x(c.step), nu_j, &mut self.chess);
             let h = if c.step == n {
                 &mut lq.h_n
             } else {
@@ -483,11 +530,31 @@ impl Sqp {
             for (w, m) in w.iter_mut().zip(mu) {
                 *w = -m;
             }
-            ocp.path_weighted_hessian(self.traj.x(t), &w[..p], &mut self.chess);
+            ocp.path_weighted_hessian(t, self.traj.x(t), &w[..p], &mut self.chess);
             let h = if t == n { &mut lq.h_n } else { &mut lq.h[t] };
             for a in 0..nx {
                 for b in 0..nx {
                     h[(a, b)] += self.chess[(a, b)];
+                }
+            }
+        }
+        // −Σ μ_r ∇²h_r of the stage rows, over (x, u).
+        let (s, nz) = (lq.stage, nx + nu);
+        let mut w = [0.0; crate::problem::contact_force::MAX_STAGE_ROWS];
+        for t in (0..n).filter(|_| s > 0) {
+            let first = lq.stage_base() + t * s;
+            let mu = &self.mu[first..first + s];
+            if mu.iter().all(|&v| v == 0.0) {
+                continue;
+            }
+            for (w, m) in w.iter_mut().zip(mu) {
+                *w = -m;
+            }
+            let (x, u) = (self.traj.x(t), self.traj.u(t));
+            ocp.stage_weighted_hessian(t, x, u, &w[..s], &mut self.shess);
+            for a in 0..nz {
+                for b in 0..nz {
+                    lq.h[t][(a, b)] += self.shess[(a, b)];
                 }
             }
         }
@@ -500,13 +567,14 @@ impl Sqp {
     /// rollout is skipped (a non-finite rollout still gives a non-finite J).
     fn evaluate_trial(&mut self, ocp: &Ocp, rolled_out: bool) -> f64 {
         let (nx, n) = (ocp.nx(), ocp.steps);
-        let chain = &ocp.model.chain;
+        let plant = &ocp.model;
         let traj = &self.trial;
         if rolled_out {
             self.trial_d.fill(0.0);
         } else {
             for t in 0..n {
-                ocp.model.step(traj.x(t), traj.u(t), &mut self.next[..nx]);
+                ocp.model
+                    .step(t, traj.x(t), traj.u(t), &mut self.next[..nx]);
                 let x1 = traj.x(t + 1);
                 for i in 0..nx {
                     self.trial_d[t * nx + i] = self.next[i] - x1[i];
@@ -516,7 +584,7 @@ impl Sqp {
         for (j, c) in ocp.constraints.iter().enumerate() {
             let r = self.lq.cons[j];
             c.eval(
-                chain,
+                plant,
                 traj.x(c.step),
                 &mut self.trial_c[r.offset..r.offset + r.dim],
             );
@@ -526,7 +594,12 @@ impl Sqp {
             if p == 0 {
                 break;
             }
-            ocp.path_eval(traj.x(t), &mut self.trial_g[t * p..(t + 1) * p]);
+            ocp.path_eval(t, traj.x(t), &mut self.trial_g[t * p..(t + 1) * p]);
+        }
+        let (s, base) = (self.lq.stage, self.lq.stage_base());
+        for t in (0..n).filter(|_| s > 0) {
+            let i = base + t * s;
+            ocp.stage_eval(t, traj.x(t), traj.u(t), &mut self.trial_g[i..i + s]);
         }
         ocp.cost(&traj.xs, &traj.us)
     }
@@ -579,6 +652,7 @@ impl Sqp {
             ocp.project_controls(&mut self.trial.us[t * nu..(t + 1) * nu]);
             let (done, rest) = self.trial.xs.split_at_mut((t + 1) * nx);
             ocp.model.step(
+                t,
                 &done[t * nx..],
                 &self.trial.us[t * nu..(t + 1) * nu],
                 &mut rest[..nx],
@@ -614,7 +688,7 @@ impl Sqp {
         let (lq, rho) = (&mut self.lq, self.settings.qp_penalty);
         let penalty = self.merit.penalty;
         for i in lq.path..self.mu.len() {
-            let c = lq.path_step(i, &self.dx);
+            let c = lq.path_step(i, &self.dx, &self.du);
             self.mu_qp[i] = positive_part(lq.path_ref[i] - rho * c);
             self.slack_qp[i] = positive_part(c);
             let g = lq.path_val[i];
@@ -714,7 +788,8 @@ fn stage_terms(
     }
 }
 
-/// Σ (−g)₊ over the path rows of steps 1 … N (flat, P per step).
+/// Σ (−g)₊ over the path rows of steps 1 … N (flat, P per step) and the
+/// stage rows after them.
 fn path_l1(p: usize, g: &[f64]) -> f64 {
     g.iter().skip(p).map(|v| positive_part(-v)).sum()
 }

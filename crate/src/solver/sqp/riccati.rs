@@ -151,6 +151,14 @@ pub struct LqProblem {
     pub path_on: Vec<bool>,
     /// s − g per row, the merit's residual with the slack s (merit.rs).
     pub path_res: Vec<f64>,
+    /// Stage rows per step, S: inequalities h(x_t, u_t) ≥ 0 at t = 0 … N − 1
+    /// (a character's contact forces), entering as the path rows do but
+    /// into the stage's Q. Their values, references, pieces and residuals
+    /// follow the path rows' in `path_val`, `path_ref`, `path_on` and
+    /// `path_res`, from index (N + 1) · P: row (N + 1)P + tS + r.
+    pub stage: usize,
+    /// ∂h/∂(x_t, u_t), flat N · S · (n_x + n_u), each row contiguous.
+    pub stage_jac: Vec<f64>,
 }
 
 impl LqProblem {
@@ -183,6 +191,8 @@ impl LqProblem {
             path_ref: Vec::new(),
             path_on: Vec::new(),
             path_res: Vec::new(),
+            stage: 0,
+            stage_jac: Vec::new(),
         }
     }
 
@@ -197,24 +207,46 @@ impl LqProblem {
     /// which is −μc + ½ρc² where μ − ρc > 0 (`path_on`) and constant
     /// elsewhere; its multiplier at the step is max(0, μ − ρc). The SQP's
     /// active-set loop settles which piece each row is in.
-    pub fn set_path_rows(&mut self, p: usize) {
-        let rows = (self.steps + 1) * p;
+    /// With S stage rows h(x_t, u_t) ≥ 0 per step t = 0 … N − 1 after them.
+    pub fn set_path_rows(&mut self, p: usize, stage: usize) {
+        let rows = (self.steps + 1) * p + self.steps * stage;
         self.path = p;
+        self.stage = stage;
         self.path_val = vec![0.0; rows];
-        self.path_jac = vec![0.0; rows * self.nx];
+        self.path_jac = vec![0.0; (self.steps + 1) * p * self.nx];
+        self.stage_jac = vec![0.0; self.steps * stage * (self.nx + self.nu)];
         self.path_ref = vec![0.0; rows];
         self.path_on = vec![false; rows];
         self.path_res = vec![0.0; rows];
     }
 
-    /// c = g + G δx_t of path row `i` (at step i / P).
-    pub fn path_step(&self, i: usize, dx: &[f64]) -> f64 {
-        let (nx, t) = (self.nx, i / self.path);
-        let g = &self.path_jac[i * nx..(i + 1) * nx];
-        let d = &dx[t * nx..(t + 1) * nx];
+    /// The index of the first stage row.
+    pub fn stage_base(&self) -> usize {
+        (self.steps + 1) * self.path
+    }
+
+    /// c = g + G δx_t of path row `i` (at step i / P), or, for a stage row,
+    /// c = h + H_x δx_t + H_u δu_t.
+    pub fn path_step(&self, i: usize, dx: &[f64], du: &[f64]) -> f64 {
+        let (nx, nu, base) = (self.nx, self.nu, self.stage_base());
         let mut c = self.path_val[i];
-        for a in 0..nx {
-            c += g[a] * d[a];
+        if i < base {
+            let t = i / self.path;
+            let g = &self.path_jac[i * nx..(i + 1) * nx];
+            let d = &dx[t * nx..(t + 1) * nx];
+            for a in 0..nx {
+                c += g[a] * d[a];
+            }
+        } else {
+            let (r, nz) = (i - base, nx + nu);
+            let t = r / self.stage;
+            let g = &self.stage_jac[r * nz..(r + 1) * nz];
+            for a in 0..nx {
+                c += g[a] * dx[t * nx + a];
+            }
+            for a in 0..nu {
+                c += g[nx + a] * du[t * nu + a];
+            }
         }
         c
     }
@@ -381,6 +413,45 @@ impl Riccati {
         }
     }
 
+    /// The stage rows of step t in their quadratic piece, −μc + ½ρc² with
+    /// c = h + H_x δx + H_u δu: ρ HᵀH into the Q blocks and Hᵀ(ρh − μ) into
+    /// the affine column of (q_x, q_u).
+    fn add_stage_rows(
+        lq: &LqProblem,
+        t: usize,
+        rho: f64,
+        (qxx, qux, quu): (&mut [f64], &mut [f64], &mut [f64]),
+        (qx, qu): (&mut [f64], &mut [f64]),
+    ) {
+        let (nx, nu) = (lq.nx, lq.nu);
+        let nz = nx + nu;
+        let first = lq.stage_base() + t * lq.stage;
+        for i in first..first + lq.stage {
+            if !lq.path_on[i] {
+                continue;
+            }
+            let r = i - lq.stage_base();
+            let g = &lq.stage_jac[r * nz..(r + 1) * nz];
+            let w = rho * lq.path_val[i] - lq.path_ref[i];
+            let (gx, gu) = g.split_at(nx);
+            for b in 0..nx {
+                qx[b] += gx[b] * w;
+                for a in 0..nx {
+                    qxx[b * nx + a] += rho * gx[a] * gx[b];
+                }
+                for a in 0..nu {
+                    qux[b * nu + a] += rho * gu[a] * gx[b];
+                }
+            }
+            for b in 0..nu {
+                qu[b] += gu[b] * w;
+                for a in 0..nu {
+                    quu[b * nu + a] += rho * gu[a] * gu[b];
+                }
+            }
+        }
+    }
+
     /// Solves the QP of `lq` with the AL term `rho` and the regularisation
     /// `delta` (see the module doc).
     pub fn solve(&mut self, lq: &LqProblem, rho: f64, delta: f64) -> Result<(), LqError> {
@@ -402,9 +473,9 @@ impl Riccati {
         // Fixed sizes for every link count (`crate::links!`) in the default
         // multiplier mode (one column) natively; the exact mode's
         // (1 + m)-column sweep, and in wasm every sweep, are generic: eight
-        // fixed-size instances do not fit the page's 400 KB (gzipped).
-        debug_assert_eq!(nx, 2 * nu);
-        if lq.columns() != 1 || cfg!(target_arch = "wasm32") {
+        // fixed-size instances do not fit the page's 400 KB (gzipped). The
+        // fixed sizes are an arm's (n_x = 2 n_u); a character's are generic.
+        if lq.columns() != 1 || cfg!(target_arch = "wasm32") || nx != 2 * nu {
             return self.solve_sized::<0, 0, 0>(lq, rho, delta);
         }
         crate::links!(nu, |N, NX, _K, _NX2| self
@@ -433,7 +504,7 @@ impl Riccati {
         // Without the exact columns the recovery reads only w[0].
         self.w[0] = 1.0;
         self.w[1..].copy_from_slice(&self.nu);
-        self.recover::<NX, NU, W>(lq, delta);
+        self.recover::<NX, NU, W>(lq, rho, delta);
         if !lq.exact_constraints {
             // ν = ν_ref + ρ (C δx + h): the multiplier the augmented term
             // stands for at the step (its gradient is Cᵀν).
@@ -461,6 +532,7 @@ impl Riccati {
     fn recover<const NX: usize, const NU: usize, const W: usize>(
         &mut self,
         lq: &LqProblem,
+        rho: f64,
         delta: f64,
     ) {
         let (nx, nu, w) = dims::<NX, NU, W>(lq);
@@ -508,6 +580,21 @@ impl Riccati {
             nn::<NX, NU, NX>((nu, nx, 1), 1.0, &h[nx..], k, dx, nx, gu, nu);
             nn::<NX, NU, NX>((nu, nu, 1), 1.0, &h[nx * k + nx..], k, du, nu, gu, nu);
             bt_x::<NX, NU>(lq.blocks, (nx, nu, 1), b, lam, 1.0, gu, nu);
+        }
+        // The stage rows' term: −Σ H_uᵀ max(0, μ − ρc) over the rows in
+        // their quadratic piece.
+        let base = lq.stage_base();
+        for i in base..lq.path_on.len() {
+            if !lq.path_on[i] {
+                continue;
+            }
+            let t = (i - base) / lq.stage;
+            let c = lq.path_step(i, &self.dx, &self.du);
+            let w = rho * c - lq.path_ref[i];
+            let g = &lq.stage_jac[(i - base) * k + nx..(i - base + 1) * k];
+            for (gu, gi) in self.gu[t * nu..(t + 1) * nu].iter_mut().zip(g) {
+                *gu += gi * w;
+            }
         }
     }
 
@@ -609,6 +696,9 @@ impl Riccati {
             }
             for i in 0..nu {
                 qu[i] += lq.g[t * k + nx + i];
+            }
+            if lq.stage > 0 {
+                Self::add_stage_rows(lq, t, rho, (qxx, qux, quu), (qx, qu));
             }
             // Policy: fixed components take their value, free ones minimise.
             let km = &mut self.k_mat[t];

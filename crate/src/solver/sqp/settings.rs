@@ -5,6 +5,9 @@ use crate::error::SettingsError;
 use crate::solver::settings_check::{Check, MAX_INNER_ITERATIONS, MAX_ITERATIONS};
 use serde::{Deserialize, Serialize};
 
+/// The default `exact_hessian_kkt` of a character's problem.
+pub const CHARACTER_EXACT_KKT: f64 = 1e-4;
+
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(target_arch = "wasm32", derive(tsify::Tsify))]
 #[serde(default)]
@@ -28,8 +31,13 @@ pub struct SqpSettings {
     pub exact_hessian: bool,
     /// With `exact_hessian`, use it only once the first-order measure `kkt`
     /// is at most this; above it the iteration is Gauss–Newton (like the
-    /// DDP's tensor threshold). Default +∞ (always exact).
-    pub exact_hessian_kkt: f64,
+    /// DDP's tensor threshold). Default none (null in JSON): +∞ (always
+    /// exact) for an arm, [`CHARACTER_EXACT_KKT`] for a character, whose
+    /// floating root makes the exact QP non-convex far from the optimum, so
+    /// that regularised exact steps crawl where Gauss–Newton's make way
+    /// (luxo_hop: no convergence in 1000 iterations always exact, 594
+    /// iterations with the threshold, docs/solvers.md).
+    pub exact_hessian_kkt: Option<f64>,
     /// ρ of the augmented term ½ ρ ‖C δx + h‖² inside the QP (riccati.rs).
     /// With `exact_qp_constraints` it does not change the QP's solution,
     /// only stabilises the sweep: by Finsler's lemma, for ρ large enough the
@@ -118,7 +126,7 @@ impl Default for SqpSettings {
             tolerance: 1e-6,
             terminal_tolerance: 1e-8,
             exact_hessian: true,
-            exact_hessian_kkt: f64::INFINITY,
+            exact_hessian_kkt: None,
             qp_penalty: 1e8,
             exact_qp_constraints: false,
             reg_min: 1e-2,
@@ -144,7 +152,9 @@ impl SqpSettings {
         c.at_most("max_iterations", self.max_iterations, MAX_ITERATIONS)?;
         c.tolerance("tolerance", self.tolerance)?;
         c.tolerance("terminal_tolerance", self.terminal_tolerance)?;
-        c.threshold("exact_hessian_kkt", self.exact_hessian_kkt)?;
+        if let Some(v) = self.exact_hessian_kkt {
+            c.threshold("exact_hessian_kkt", v)?;
+        }
         if self.exact_qp_constraints {
             c.non_negative("qp_penalty", self.qp_penalty)?;
         } else {

@@ -1,0 +1,95 @@
+//! The initial guess of a character: a pose sequence interpolated between
+//! the start and the goal, with the joint torques that hold each pose
+//! against gravity.
+//!
+//! The PD guess ([`super::pd`]) rolls a feedback law out through the
+//! dynamics, which needs every coordinate actuated; a floating root is not,
+//! and an open-loop rollout of a lamp falls over. So this guess is not a
+//! rollout: its states need not satisfy the dynamics, and a solver that
+//! keeps states as variables (the SQP, by multiple shooting) starts from it
+//! infeasibly, as Witkin & Kass (1988) start from a keyframed sketch. A
+//! single-shooting solver keeps only its controls and rolls them out.
+//!
+//! The keyframes:
+//! * q_t = q₀ + s_t (q_g − q₀) with s_t = t/N, plus on a floating root's
+//!   height, over each phase without contact from t₀ to t₁, the ballistic
+//!   arc (g/2)(t − t₀)(t₁ − t) dt² of that flight's duration;
+//! * q̇_t the forward difference (q_{t+1} − q_t)/dt, and q̇_N from the goal;
+//! * u_t the actuated part of h(q_t, 0): the torques that hold the pose if
+//!   its root is held.
+
+use super::method::Trajectory;
+use crate::model::tree::character::Character;
+use crate::model::tree::dynamics::bias;
+use crate::model::tree::Root;
+use crate::model::MAX_LINKS;
+use crate::problem::Ocp;
+
+/// The keyframe guess of `ocp`'s character `c` (module doc).
+pub fn keyframe_guess(ocp: &Ocp, c: &Character) -> Trajectory {
+    let (nx, nu, nq, n) = (ocp.nx(), ocp.nu(), c.nq(), ocp.steps);
+    let mut traj = Trajectory::zeros(nx, nu, n);
+    let flights = flights(c);
+    let pose = |t: usize, q: &mut [f64]| {
+        let s = t as f64 / n as f64;
+        for i in 0..nq {
+            q[i] = ocp.x0[i] + s * (ocp.goal[i] - ocp.x0[i]);
+        }
+        if c.tree.root == Root::Floating {
+            for &(t0, t1) in &flights {
+                if t0 <= t && t <= t1 {
+                    let arc = (t - t0) as f64 * (t1 - t) as f64 * c.dt * c.dt;
+                    q[1] += 0.5 * c.tree.gravity * arc;
+                }
+            }
+        }
+    };
+    for t in 0..=n {
+        let x = &mut traj.xs[t * nx..(t + 1) * nx];
+        pose(t, &mut x[..nq]);
+    }
+    for t in 0..=n {
+        for i in 0..nq {
+            traj.xs[t * nx + nq + i] = if t < n {
+                (traj.xs[(t + 1) * nx + i] - traj.xs[t * nx + i]) / c.dt
+            } else {
+                ocp.goal[nq + i]
+            };
+        }
+    }
+    traj.xs[nq..nx].copy_from_slice(&ocp.x0[nq..nx]);
+    let mut h = [0.0; MAX_LINKS];
+    let zero = [0.0; MAX_LINKS];
+    for t in 0..n {
+        bias::<f64, MAX_LINKS>(
+            &c.tree,
+            &traj.xs[t * nx..t * nx + nq],
+            &zero[..nq],
+            &mut h[..nq],
+        );
+        let u = &mut traj.us[t * nu..(t + 1) * nu];
+        u.copy_from_slice(&h[nq - nu..nq]);
+        ocp.project_controls(u);
+    }
+    traj
+}
+
+/// The flights (t₀, t₁): the states that begin and end each run of steps
+/// whose phase holds no point.
+fn flights(c: &Character) -> Vec<(usize, usize)> {
+    let s = &c.schedule;
+    let mut out = Vec::new();
+    let mut t = 0;
+    while t < s.steps() {
+        if s.active(t).is_empty() {
+            let t0 = t;
+            while t < s.steps() && s.active(t).is_empty() {
+                t += 1;
+            }
+            out.push((t0, t));
+        } else {
+            t += 1;
+        }
+    }
+    out
+}
