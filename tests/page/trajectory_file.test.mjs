@@ -28,9 +28,12 @@ function written(task, integrator, solver) {
   }
 }
 
-test('every preset\'s answer, under every integrator, passes the file\'s independent physics check', () => {
+test('every arm preset\'s answer, under every integrator, passes the file\'s independent physics check', () => {
   assert.ok(existsSync(cli), `${cli} is missing: run the native step first`);
-  const presets = JSON.parse(execFileSync(cli, ['presets', '--json'], { encoding: 'utf8' }));
+  // The check integrates an arm's dynamics; a character's contacts and
+  // impacts are not in it (docs/trajectory-file.md).
+  const presets = JSON.parse(execFileSync(cli, ['presets', '--json'], { encoding: 'utf8' }))
+    .filter((p) => p.problem.tree == null);
   for (const { name } of presets) {
     for (const integrator of ['euler', 'semi-implicit', 'rk4']) {
       const file = written(name, integrator, 'sqp');
