@@ -73,6 +73,14 @@ macro_rules! links {
     };
 }
 
+/// Whether a problem's sizes are an arm's, n_x = 2 n_u, which [`links!`]'s
+/// fixed-size kernels are instantiated for (by n_u); a character's
+/// (n_x = 2 · dof, n_u the hinges) run the generic loops.
+#[inline]
+pub fn arm_sizes(nx: usize, nu: usize) -> bool {
+    nx == 2 * nu
+}
+
 /// The trip count of a kernel instantiated by [`links!`] with capacity `N`
 /// for n links: the constant N where the capacity holds one link count
 /// (every native one; 1 and 2 in wasm), else n.

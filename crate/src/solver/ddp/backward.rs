@@ -402,7 +402,7 @@ impl Ddp {
         // generic: eight fixed-size instances do not fit the page's 400 KB
         // (gzipped). The fixed sizes are an arm's (n_x = 2 n_u); a
         // character's are generic.
-        if cfg!(target_arch = "wasm32") || nx != 2 * nu {
+        if cfg!(target_arch = "wasm32") || !crate::numeric::arm_sizes(nx, nu) {
             self.sweep_back::<0, 0, 0>(ocp)?;
         } else {
             crate::links!(nu, |N, NX, _K, _NX2| self.sweep_back::<NX, N, 0>(ocp)?);

@@ -155,7 +155,7 @@ fn model_terms(lq: &LqProblem, dx: &[f64], du: &[f64], delta: f64) -> (f64, f64)
     // An arm's stage sums with k = n_x + n_u = 3 · links fixed for every
     // link count (`crate::links!`), so that their dot products unroll (the
     // same sums in the same order); a character's sizes at run time.
-    let (mut grad, mut curv) = if nx == 2 * lq.nu {
+    let (mut grad, mut curv) = if crate::numeric::arm_sizes(nx, lq.nu) {
         crate::links!(lq.nu, |_N, _NX, K, _NX2| stage_terms::<K>(
             lq, dx, du, delta
         ))

@@ -475,7 +475,7 @@ impl Riccati {
         // (1 + m)-column sweep, and in wasm every sweep, are generic: eight
         // fixed-size instances do not fit the page's 400 KB (gzipped). The
         // fixed sizes are an arm's (n_x = 2 n_u); a character's are generic.
-        if lq.columns() != 1 || cfg!(target_arch = "wasm32") || nx != 2 * nu {
+        if lq.columns() != 1 || cfg!(target_arch = "wasm32") || !crate::numeric::arm_sizes(nx, nu) {
             return self.solve_sized::<0, 0, 0>(lq, rho, delta);
         }
         crate::links!(nu, |N, NX, _K, _NX2| self
