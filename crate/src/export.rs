@@ -8,7 +8,7 @@ use crate::model::dynamics::joint_positions;
 use crate::model::obstacle::Obstacle;
 use crate::model::tree::character::Character;
 use crate::model::tree::kinematics::Frames;
-use crate::model::tree::MAX_ROWS;
+use crate::model::tree::{Root, MAX_ROWS};
 use crate::model::{Chain, Plant, MAX_LINKS};
 use crate::problem::Ocp;
 use crate::solver::{Multipliers, Trajectory};
@@ -100,6 +100,10 @@ struct TrajectoryFile {
     /// The phase of each step; a problem without a contact schedule has one, `all`.
     #[serde(default)]
     phase: Vec<String>,
+    /// `fixed` (the root's joint at the origin, every coordinate an angle)
+    /// or `floating` (q starts with the root's x, y).
+    #[serde(default)]
+    root: Option<String>,
     #[serde(default)]
     bodies: Vec<Body>,
     /// Per state, each body's centre of mass [x, y], m.
@@ -113,6 +117,12 @@ struct TrajectoryFile {
     /// Per step, each contact's ground force [fx, fy], N (zero when inactive).
     #[serde(default)]
     contact_force: Vec<Vec<[f64; 2]>>,
+    /// Per step, the contacts the schedule holds on the ground.
+    #[serde(default)]
+    held: Vec<Vec<usize>>,
+    /// State entries the terminal condition leaves free.
+    #[serde(default)]
+    free_terminal: Vec<usize>,
     #[serde(default)]
     obstacles: Vec<Obstacle>,
 }
@@ -122,6 +132,9 @@ struct TrajectoryFile {
 struct Body {
     name: String,
     parent: Option<usize>,
+    /// Where its joint sits on the parent, (along, across) the parent, m;
+    /// null for the root.
+    attach: Option<[f64; 2]>,
     mass: f64,
     inertia: f64,
     length: f64,
@@ -152,6 +165,14 @@ fn character_rows(c: &Character, friction: f64, traj: &Trajectory, file: &mut Tr
     file.gravity = Some(tree.gravity);
     file.friction = Some(friction);
     file.phase = (0..steps).map(|t| c.schedule.name(t).to_string()).collect();
+    file.held = (0..steps).map(|t| c.schedule.active(t).to_vec()).collect();
+    file.root = Some(
+        match tree.root {
+            Root::Fixed => "fixed",
+            Root::Floating => "floating",
+        }
+        .to_string(),
+    );
     file.bodies = tree
         .bodies
         .iter()
@@ -159,6 +180,7 @@ fn character_rows(c: &Character, friction: f64, traj: &Trajectory, file: &mut Tr
         .map(|(i, b)| Body {
             name: format!("body{i}"),
             parent: b.parent,
+            attach: b.parent.map(|_| tree.attachment(i)),
             mass: b.mass,
             inertia: b.inertia,
             length: b.length,
@@ -201,6 +223,7 @@ fn bodies(chain: &Chain) -> Vec<Body> {
         .map(|(i, l)| Body {
             name: format!("link{}", i + 1),
             parent: i.checked_sub(1),
+            attach: i.checked_sub(1).map(|p| [chain.links[p].length, 0.0]),
             mass: l.mass,
             inertia: l.inertia,
             length: l.length,
@@ -265,6 +288,7 @@ pub fn json(
         integrator: Some(ocp.model.integrator().name().to_string()),
         gravity: None,
         friction: None,
+        root: None,
         x0: ocp.x0.clone(),
         goal: ocp.goal.clone(),
         phase: vec!["all".to_string(); steps],
@@ -273,6 +297,8 @@ pub fn json(
         body_angle: Vec::new(),
         contacts: Vec::new(),
         contact_force: vec![Vec::new(); steps],
+        held: vec![Vec::new(); steps],
+        free_terminal: ocp.free_terminal.clone(),
         obstacles: ocp.obstacles.clone(),
     };
     match &ocp.model {
@@ -281,6 +307,7 @@ pub fn json(
             (file.body_com, file.body_angle) =
                 (0..=steps).map(|t| poses(chain, &traj.x(t)[..nq])).unzip();
             file.gravity = Some(chain.gravity);
+            file.root = Some("fixed".to_string());
             file.bodies = bodies(chain);
         }
         Plant::Character(c) => character_rows(c, ocp.friction, traj, &mut file),
@@ -384,6 +411,15 @@ mod tests {
         assert_eq!(j["integrator"], "euler");
         assert_eq!(j["bodies"][0]["parent"], serde_json::Value::Null);
         assert_eq!(j["bodies"][1]["parent"], 0);
+        assert_eq!(j["root"], "fixed");
+        assert_eq!(j["bodies"][0]["attach"], serde_json::Value::Null);
+        let l1 = ocp.model.chain().unwrap().chain.links[0].length;
+        assert_eq!(j["bodies"][1]["attach"], serde_json::json!([l1, 0.0]));
+        assert!(j["held"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|h| h == &serde_json::json!([])));
         // The last state's end effector, from the file's poses, is the model's.
         let q: Vec<f64> = serde_json::from_value(j["q"][steps].clone()).unwrap();
         let (com, angle): (Vec<[f64; 2]>, Vec<f64>) = (

@@ -1,8 +1,10 @@
 // The JSON trajectory file (docs/trajectory-file.md) carries what an
 // independent check of the physics needs: scripts/check_trajectory.mjs
-// (Newton–Euler of its own, from the file alone) must accept every preset's
-// answer under every integrator, written by `spacetime solve --out`, and
-// must reject a file whose torque, pose, gravity or integrator is wrong.
+// (virtual work of its own, from the file alone) must accept every arm
+// preset's answer under every integrator and every character preset's
+// under its own, written by `spacetime solve --out`, and must reject a file
+// whose torque, pose, gravity, integrator, contact force, friction or
+// contact schedule is wrong.
 //
 //   node --test tests/page/trajectory_file.test.mjs   (after the native step)
 
@@ -28,13 +30,11 @@ function written(task, integrator, solver) {
   }
 }
 
+const presets = () => JSON.parse(execFileSync(cli, ['presets', '--json'], { encoding: 'utf8' }));
+
 test('every arm preset\'s answer, under every integrator, passes the file\'s independent physics check', () => {
   assert.ok(existsSync(cli), `${cli} is missing: run the native step first`);
-  // The check integrates an arm's dynamics; a character's contacts and
-  // impacts are not in it (docs/trajectory-file.md).
-  const presets = JSON.parse(execFileSync(cli, ['presets', '--json'], { encoding: 'utf8' }))
-    .filter((p) => p.problem.tree == null);
-  for (const { name } of presets) {
+  for (const { name } of presets().filter((p) => p.problem.tree == null)) {
     for (const integrator of ['euler', 'semi-implicit', 'rk4']) {
       const file = written(name, integrator, 'sqp');
       const { failures, maxima } = check(file);
@@ -66,4 +66,46 @@ test('the check rejects a wrong torque, pose, gravity or integrator', () => {
   assert.ok(wrong((f) => (f.bodies[0].mass *= 1 + 1e-6)).length > 0, 'another mass passed');
   assert.match(wrong((f) => (f.q[0][0] += 1e-12)).join(), /x_0 against x0/);
   assert.ok(wrong((f) => (f.u[3][0] = NaN)).length > 0, 'a NaN torque passed');
+});
+
+test('every character preset\'s answer passes the check: dynamics with contacts and impacts, forces, friction, ground', () => {
+  const characters = presets().filter((p) => p.problem.tree != null);
+  assert.ok(characters.length > 0, 'no character preset');
+  for (const { name, problem } of characters) {
+    const file = written(name, problem.integrator, 'sqp');
+    const { failures, maxima } = check(file);
+    assert.deepEqual(failures, [], name);
+    assert.equal(file.root, 'floating');
+    assert.equal(file.held.length, file.u.length);
+    assert.ok(file.held.some((h) => h.length === 0), `${name}: no flight`);
+    assert.ok(maxima.terminal <= 1e-8, `${name}: terminal error ${maxima.terminal}`);
+  }
+});
+
+test('the check rejects a character\'s wrong torque, force, friction, mass or schedule', () => {
+  const good = written('luxo_hop', 'semi-implicit', 'sqp');
+  assert.deepEqual(check(good).failures, []);
+  const wrong = (edit) => {
+    const f = structuredClone(good);
+    edit(f);
+    return check(f).failures;
+  };
+  const stance = good.held.findIndex((h) => h.length > 0);
+  const flight = good.held.findIndex((h) => h.length === 0);
+  const umax = Math.max(...good.u.flat().map(Math.abs));
+  // A torque off in stance moves the forces, not only the motion: the step fails.
+  assert.match(wrong((f) => (f.u[stance + 5][0] += 1e-4 * umax)).join(), new RegExp(`step ${stance + 5} \\(semi-implicit\\): defect`));
+  assert.match(wrong((f) => (f.u[flight + 5][1] += 1e-4 * umax)).join(), new RegExp(`step ${flight + 5} \\(semi-implicit\\): defect`));
+  // The ground's force off by a millinewton.
+  const c = good.held[stance][0];
+  assert.match(wrong((f) => (f.contact_force[stance][c][0] += 1e-3)).join(), new RegExp(`contact forces at step ${stance}`));
+  // The push-off uses the friction cone to its edge: a lower μ fails it.
+  assert.match(wrong((f) => (f.friction *= 0.9)).join(), /outside the friction cone/);
+  assert.ok(wrong((f) => (f.bodies[2].mass *= 1 + 1e-6)).length > 0, 'another mass passed');
+  assert.ok(wrong((f) => (f.bodies[1].attach[0] += 1e-6)).length > 0, 'another attachment passed');
+  // A stance step claimed as flight: the points would fall, so the replay misses.
+  assert.ok(wrong((f) => (f.held[stance + 3] = [])).length > 0, 'a dropped contact passed');
+  // A touchdown one step late: the impact falls elsewhere.
+  const land = good.held.findIndex((h, t) => t > flight && h.length > 0);
+  assert.ok(wrong((f) => (f.held[land] = [])).length > 0, 'a moved touchdown passed');
 });
