@@ -30,6 +30,11 @@ for (const task of ["seed", "swingup2", "chain5", "seed_limited"]) {
 for (const solver of solvers) cases.push({ task: "seed", solver, integrator: "semi-implicit" });
 cases.push({ task: "chain5", solver: "ddp", steps: 100 });
 cases.push({ task: "chain5", solver: "ilqr", steps: 100 });
+// Every character preset by the SQP, the solver that takes their contact-force rows.
+const cli = path.join(root, "target/release/spacetime");
+for (const p of JSON.parse(execFileSync(cli, ["presets", "--json"]).toString())) {
+  if (p.problem.tree != null) cases.push({ task: p.name, solver: "sqp" });
+}
 const only = process.env.BENCH_ONLY?.split(",");
 if (only) {
   const keep = cases.filter((c) => only.includes(c.task) || only.includes(`${c.task}/${c.solver}`));
@@ -39,8 +44,6 @@ if (only) {
 function median(v) {
   return [...v].sort((a, b) => a - b)[Math.floor(v.length / 2)];
 }
-
-const cli = path.join(root, "target/release/spacetime");
 
 // The CLI's arguments for case c (and the problem file to delete after).
 function nativeArgs(c) {
