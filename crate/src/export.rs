@@ -331,14 +331,16 @@ fn flatten(
 /// SQP (the other solvers roll their controls out from the problem's x₀).
 pub fn read_json(text: &str, ocp: &Ocp) -> Result<(Trajectory, Option<Multipliers>), FieldError> {
     let file: TrajectoryFile = json::parse(text, "trajectory", "")?;
-    let (n, steps, nx) = (ocp.nu(), ocp.steps, ocp.nx());
-    let q = flatten(&file.q, steps + 1, n, "q")?;
-    let qd = flatten(&file.qd, steps + 1, n, "qd")?;
-    let us = flatten(&file.u, steps, n, "u")?;
+    // A character's q has its floating root's coordinates besides the
+    // actuated joints: nq = nx / 2 need not be nu.
+    let (nq, nu, steps, nx) = (ocp.model.nq(), ocp.nu(), ocp.steps, ocp.nx());
+    let q = flatten(&file.q, steps + 1, nq, "q")?;
+    let qd = flatten(&file.qd, steps + 1, nq, "qd")?;
+    let us = flatten(&file.u, steps, nu, "u")?;
     let mut xs = Vec::with_capacity((steps + 1) * nx);
     for t in 0..=steps {
-        xs.extend_from_slice(&q[t * n..(t + 1) * n]);
-        xs.extend_from_slice(&qd[t * n..(t + 1) * n]);
+        xs.extend_from_slice(&q[t * nq..(t + 1) * nq]);
+        xs.extend_from_slice(&qd[t * nq..(t + 1) * nq]);
     }
     let multipliers = match file.multipliers {
         Some(m) => {
@@ -352,7 +354,7 @@ pub fn read_json(text: &str, ocp: &Ocp) -> Result<(Trajectory, Option<Multiplier
         }
         None => None,
     };
-    Ok((Trajectory { nx, nu: n, xs, us }, multipliers))
+    Ok((Trajectory { nx, nu, xs, us }, multipliers))
 }
 
 #[cfg(test)]

@@ -1,6 +1,6 @@
 //! The initial guess of a character: a pose sequence interpolated between
 //! the start and the goal, with the joint torques that hold each pose
-//! against gravity.
+//! against gravity on the points its phase holds.
 //!
 //! The PD guess ([`super::pd`]) rolls a feedback law out through the
 //! dynamics, which needs every coordinate actuated; a floating root is not,
@@ -15,15 +15,27 @@
 //!   height, over each phase without contact from t₀ to t₁, the ballistic
 //!   arc (g/2)(t − t₀)(t₁ − t) dt² of that flight's duration;
 //! * q̇_t the forward difference (q_{t+1} − q_t)/dt, and q̇_N from the goal;
-//! * u_t the actuated part of h(q_t, 0): the torques that hold the pose if
-//!   its root is held.
+//! * u_t the torques that hold the pose still, M q̈ + h = S u + Jᵀ λ at
+//!   q̇ = q̈ = 0, with the ground forces λ of the points step t's phase
+//!   holds: [`holding_torques`]. In flight nothing holds the body, and u_t
+//!   is the actuated part of h(q_t, 0), the torques that would hold the
+//!   pose if its root were held (a leg hanging from a torso).
+//!
+//! The ground forces matter when the root is not what stands on the
+//! ground. The lamp's root is its foot: its points do not move with the
+//! joints (J_a = 0), so its torques are the root-held ones either way. A
+//! hopper's or a biped's root is the torso: a root-held guess would give
+//! its stance leg the torques of a leg hanging from the hip, and the leg
+//! would fold under the body's weight at every stance step of the guess.
 
 use super::method::Trajectory;
 use crate::model::tree::character::Character;
 use crate::model::tree::dynamics::bias;
-use crate::model::tree::Root;
+use crate::model::tree::kinematics::contact_jacobian;
+use crate::model::tree::{Root, Tree};
 use crate::model::MAX_LINKS;
 use crate::problem::Ocp;
+use nalgebra::{DMatrix, DVector};
 
 /// The keyframe guess of `ocp`'s character `c` (module doc).
 pub fn keyframe_guess(ocp: &Ocp, c: &Character) -> Trajectory {
@@ -58,20 +70,73 @@ pub fn keyframe_guess(ocp: &Ocp, c: &Character) -> Trajectory {
         }
     }
     traj.xs[nq..nx].copy_from_slice(&ocp.x0[nq..nx]);
-    let mut h = [0.0; MAX_LINKS];
-    let zero = [0.0; MAX_LINKS];
     for t in 0..n {
-        bias::<f64, MAX_LINKS>(
-            &c.tree,
-            &traj.xs[t * nx..t * nx + nq],
-            &zero[..nq],
-            &mut h[..nq],
-        );
+        let q = &traj.xs[t * nx..t * nx + nq];
         let u = &mut traj.us[t * nu..(t + 1) * nu];
-        u.copy_from_slice(&h[nq - nu..nq]);
+        holding_torques(&c.tree, q, c.schedule.active(t), u);
         ocp.project_controls(u);
     }
     traj
+}
+
+/// The joint torques u (`tree.nu()` entries) that hold pose q still with
+/// the contact points `active` held: at q̇ = q̈ = 0 the equations of motion
+/// are g(q) = S u + Jᵀ λ, g = h(q, 0) the generalised gravity force and J
+/// the held points' Jacobian. Split into the root's unactuated rows r and
+/// the joints' rows a:
+///
+/// ```text
+///     g_r = J_rᵀ λ,      u = g_a − J_aᵀ λ.
+/// ```
+///
+/// The joints' rows are met by u for any λ, so λ is chosen on the root's
+/// rows: in the least-squares sense (exactly when the pose balances over
+/// its support; otherwise the residual is the pose's tipping, which no
+/// torque can hold), and among those solutions, λ_p + P w with P the
+/// projector onto null(J_rᵀ) (double support leaves the split of the
+/// weight between the feet free), the one that minimises |u|. Without held
+/// points u = g_a, the torques that hold the pose if the root is held.
+pub fn holding_torques(tree: &Tree, q: &[f64], active: &[usize], u: &mut [f64]) {
+    let (nq, nu) = (tree.dof(), tree.nu());
+    let nr = nq - nu;
+    let mut g = [0.0; MAX_LINKS];
+    bias::<f64, MAX_LINKS>(tree, q, &[0.0; MAX_LINKS][..nq], &mut g[..nq]);
+    u.copy_from_slice(&g[nr..nq]);
+    if active.is_empty() {
+        return;
+    }
+    let k = 2 * active.len();
+    let mut jt = DMatrix::<f64>::zeros(nq, k);
+    let mut cols = [[0.0; 2]; MAX_LINKS];
+    for (a, &c) in active.iter().enumerate() {
+        contact_jacobian(tree, q, c, &mut cols[..nq]);
+        for (i, col) in cols[..nq].iter().enumerate() {
+            jt[(i, 2 * a)] = col[0];
+            jt[(i, 2 * a + 1)] = col[1];
+        }
+    }
+    let (jr, ja) = (jt.rows(0, nr).into_owned(), jt.rows(nr, nu).into_owned());
+    let gr = DVector::from_column_slice(&g[..nr]);
+    let ga = DVector::from_column_slice(&g[nr..nq]);
+    // Singular values below this are the rank deficiency of redundant
+    // points (heel and toe on one rigid foot), not lever arms: J's entries
+    // are lengths of the body's scale.
+    let eps = |m: &DMatrix<f64>| 1e-10 * (1.0 + m.amax());
+    let pinv = |m: DMatrix<f64>| {
+        let e = eps(&m);
+        m.pseudo_inverse(e)
+            .expect("a non-negative tolerance is accepted")
+    };
+    let (lambda_p, p) = if nr == 0 {
+        (DVector::zeros(k), DMatrix::identity(k, k))
+    } else {
+        let jr_pinv = pinv(jr.clone());
+        (&jr_pinv * &gr, DMatrix::identity(k, k) - &jr_pinv * &jr)
+    };
+    let rest = &ga - &ja * &lambda_p;
+    let w = pinv(&ja * &p) * &rest;
+    let hold = rest - &ja * (&p * w);
+    u.copy_from_slice(hold.as_slice());
 }
 
 /// The flights (t₀, t₁): the states that begin and end each run of steps
