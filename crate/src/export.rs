@@ -483,6 +483,23 @@ mod tests {
         assert_eq!(read_json(&plain, &ocp).unwrap().1, None);
     }
 
+    /// A character's rows: q and q̇ have its nq coordinates, u its nu
+    /// joints (the hopper: 6 against 3).
+    #[test]
+    fn a_characters_file_reads_back() {
+        use crate::solver::pd::pd_guess;
+        let ocp = crate::presets::preset("hopper")
+            .unwrap()
+            .discretise()
+            .unwrap();
+        assert_ne!(ocp.model.nq(), ocp.nu());
+        let guess = pd_guess(&ocp, ocp.pd);
+        let text = json(&ocp, &guess, None).unwrap();
+        let (traj, m) = read_json(&text, &ocp).unwrap();
+        assert!(traj == guess, "the trajectory does not read back exactly");
+        assert_eq!(m, None);
+    }
+
     #[test]
     fn a_file_that_does_not_fit_the_problem_is_refused_at_its_field() {
         let (ocp, r) = seed_answer();

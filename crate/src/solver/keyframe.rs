@@ -22,10 +22,10 @@
 //!   pose if its root were held (a leg hanging from a torso).
 //!
 //! The ground forces matter when the root is not what stands on the
-//! ground. The lamp's root is its foot: its points do not move with the
-//! joints (J_a = 0), so its torques are the root-held ones either way. A
-//! hopper's or a biped's root is the torso: a root-held guess would give
-//! its stance leg the torques of a leg hanging from the hip, and the leg
+//! ground. The lamp's and the hopper's root is a foot: its points do not
+//! move with the joints (J_a = 0), so their torques are the root-held ones
+//! either way. The biped's root is its torso: a root-held guess would give
+//! its stance legs the torques of legs hanging from the hip, and they
 //! would fold under the body's weight at every stance step of the guess.
 
 use super::method::Trajectory;
@@ -157,4 +157,71 @@ fn flights(c: &Character) -> Vec<(usize, usize)> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::tree::contact::contact_dynamics;
+    use crate::model::tree::MAX_ROWS;
+    use crate::presets::preset;
+    use crate::problem::Problem;
+
+    fn start_and_tree(name: &str) -> (Vec<f64>, Tree) {
+        let Problem { start, tree, .. } = preset(name).unwrap();
+        let tree = tree.unwrap();
+        (start[..tree.dof()].to_vec(), tree)
+    }
+
+    /// q̈ under u at rest with `active` held.
+    fn acceleration(tree: &Tree, q: &[f64], u: &[f64], active: &[usize]) -> Vec<f64> {
+        let nq = tree.dof();
+        let mut qdd = vec![0.0; nq];
+        let mut force = [0.0; MAX_ROWS];
+        contact_dynamics::<f64, MAX_LINKS, MAX_ROWS>(
+            tree,
+            q,
+            &vec![0.0; nq],
+            u,
+            active,
+            &mut qdd,
+            &mut force[..2 * active.len()],
+        );
+        qdd
+    }
+
+    /// Poses that balance over their support are held exactly: the biped
+    /// on both feet (its hip midway, the legs mirror images), the hopper
+    /// and the lamp on heel and toe. The biped's torques are not those of
+    /// legs hanging from a held torso.
+    #[test]
+    fn balanced_poses_are_held_still() {
+        for (name, points) in [
+            ("biped_step", vec!["left foot", "right foot"]),
+            ("hopper", vec!["heel", "toe"]),
+            ("luxo_hop", vec!["heel", "toe"]),
+        ] {
+            let (q, tree) = start_and_tree(name);
+            let active: Vec<usize> = points.iter().map(|p| tree.contact(p).unwrap()).collect();
+            let mut u = vec![0.0; tree.nu()];
+            holding_torques(&tree, &q, &active, &mut u);
+            let qdd = acceleration(&tree, &q, &u, &active);
+            let worst = qdd.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+            assert!(worst <= 1e-9, "{name}: q̈ = {qdd:?} under {u:?}");
+            let mut hanging = vec![0.0; tree.nu()];
+            holding_torques(&tree, &q, &[], &mut hanging);
+            let apart = u
+                .iter()
+                .zip(&hanging)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            // Points on the root do not move with the joints (J_a = 0), so
+            // the joints carry the same held or not; a torso-rooted leg
+            // carries the body's weight only when its foot is held.
+            if active.iter().all(|&c| tree.contacts[c].body == 0) {
+                assert!(apart <= 1e-12, "{name}: {u:?} against {hanging:?}");
+            } else {
+                assert!(apart > 0.1, "{name}: {u:?} against {hanging:?}");
+            }
+        }
+    }
 }
