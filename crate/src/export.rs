@@ -358,14 +358,16 @@ fn flatten(
 /// SQP (the other solvers roll their controls out from the problem's x₀).
 pub fn read_json(text: &str, ocp: &Ocp) -> Result<(Trajectory, Option<Multipliers>), FieldError> {
     let file: TrajectoryFile = json::parse(text, "trajectory", "")?;
-    let (n, steps, nx) = (ocp.nu(), ocp.steps, ocp.nx());
-    let q = flatten(&file.q, steps + 1, n, "q")?;
-    let qd = flatten(&file.qd, steps + 1, n, "qd")?;
-    let us = flatten(&file.u, steps, n, "u")?;
+    // A character's q has its floating root's coordinates besides the
+    // actuated joints: nq = nx / 2 need not be nu.
+    let (nq, nu, steps, nx) = (ocp.model.nq(), ocp.nu(), ocp.steps, ocp.nx());
+    let q = flatten(&file.q, steps + 1, nq, "q")?;
+    let qd = flatten(&file.qd, steps + 1, nq, "qd")?;
+    let us = flatten(&file.u, steps, nu, "u")?;
     let mut xs = Vec::with_capacity((steps + 1) * nx);
     for t in 0..=steps {
-        xs.extend_from_slice(&q[t * n..(t + 1) * n]);
-        xs.extend_from_slice(&qd[t * n..(t + 1) * n]);
+        xs.extend_from_slice(&q[t * nq..(t + 1) * nq]);
+        xs.extend_from_slice(&qd[t * nq..(t + 1) * nq]);
     }
     let multipliers = match file.multipliers {
         Some(m) => {
@@ -379,7 +381,7 @@ pub fn read_json(text: &str, ocp: &Ocp) -> Result<(Trajectory, Option<Multiplier
         }
         None => None,
     };
-    Ok((Trajectory { nx, nu: n, xs, us }, multipliers))
+    Ok((Trajectory { nx, nu, xs, us }, multipliers))
 }
 
 #[cfg(test)]
@@ -515,6 +517,23 @@ mod tests {
         );
         let plain = json(&ocp, &r.trajectory, None).unwrap();
         assert_eq!(read_json(&plain, &ocp).unwrap().1, None);
+    }
+
+    /// A character's rows: q and q̇ have its nq coordinates, u its nu
+    /// joints (the hopper: 6 against 3).
+    #[test]
+    fn a_characters_file_reads_back() {
+        use crate::solver::pd::pd_guess;
+        let ocp = crate::presets::preset("hopper")
+            .unwrap()
+            .discretise()
+            .unwrap();
+        assert_ne!(ocp.model.nq(), ocp.nu());
+        let guess = pd_guess(&ocp, ocp.pd);
+        let text = json(&ocp, &guess, None).unwrap();
+        let (traj, m) = read_json(&text, &ocp).unwrap();
+        assert!(traj == guess, "the trajectory does not read back exactly");
+        assert_eq!(m, None);
     }
 
     #[test]
