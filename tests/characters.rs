@@ -1,7 +1,8 @@
 //! Articulated characters through the whole stack: the lamp's hop as a
-//! problem, solved by the SQP from the keyframe guess, its answer held to
-//! the problem's constraints and to the solver-independent first-order
-//! check, and that check shown to reject the answer of another problem.
+//! problem, and its hop over a hurdle, solved by the SQP from the keyframe
+//! guess, the answers held to the problem's constraints and to the
+//! solver-independent first-order check, and that check shown to reject
+//! the answer of another problem.
 
 use spacetime::model::tree::kinematics::contact_position;
 use spacetime::model::Plant;
@@ -96,6 +97,154 @@ fn luxo_hop_by_the_sqp() {
         "stationarity {:e}",
         rep.stationarity
     );
+}
+
+/// The lamp hops 0.6 m over a box standing midway: the SQP converges from
+/// the keyframe guess with every defect, terminal row and inequality
+/// (ground, obstacle and contact-force rows) within 1e-8, the answer passes
+/// the independent check, and every body, rebuilt from the trajectory
+/// file's poses, keeps the margin from the box by a segment–box distance
+/// computed here, not by the problem's rows.
+#[test]
+fn luxo_hurdle_by_the_sqp() {
+    let ocp = preset("luxo_hurdle").unwrap().discretise().unwrap();
+    let Plant::Character(c) = &ocp.model else {
+        panic!("luxo_hurdle is a character")
+    };
+    assert_eq!(ocp.obstacles.len(), 1);
+    assert_eq!(
+        ocp.path_rows(),
+        c.tree.contacts.len() + c.tree.n(),
+        "ground rows, then one row per body"
+    );
+    let t0 = std::time::Instant::now();
+    let r = run(&ocp, SolverKind::Sqp);
+    let ms = t0.elapsed().as_secs_f64() * 1e3;
+    assert_eq!(r.status, Status::Converged, "{:?}", r.status);
+    let (xs, us) = (&r.trajectory.xs, &r.trajectory.us);
+    let defect = guess_defect(&ocp, xs, us);
+    assert!(defect <= 1e-8, "dynamics defect {defect:e}");
+    let terminal = ocp.terminal_error(xs);
+    assert!(terminal <= 1e-8, "terminal {terminal:e}");
+    let touchdown = ocp.constraint_violation(xs);
+    assert!(
+        touchdown <= 1e-8,
+        "touchdown and terminal rows {touchdown:e}"
+    );
+    let inequality = ocp.inequality_violation(xs, us);
+    assert!(inequality <= 1e-8, "inequality rows {inequality:e}");
+    assert!(
+        inequality >= ocp.path_violation(xs),
+        "the inequality violation covers the obstacle rows"
+    );
+    let nx = ocp.nx();
+    let q = |t: usize| &xs[t * nx..t * nx + c.nq()];
+    assert!(
+        (q(120)[0] - 0.6).abs() <= 1e-8,
+        "the heel lands at {}",
+        q(120)[0]
+    );
+    for t in 80..=120 {
+        for k in 0..c.tree.contacts.len() {
+            let y = contact_position(&c.tree, q(t), k)[1];
+            assert!(
+                y.abs() <= 1e-8,
+                "point {k} at step {t} is {y:e} off the ground"
+            );
+        }
+    }
+    // The trajectory file's bodies: the centre of mass and the angle of
+    // each, so the joint is c − l_c e and the far end the joint + l e.
+    let file: serde_json::Value =
+        serde_json::from_str(&spacetime::export::json(&ocp, &r.trajectory, None).unwrap()).unwrap();
+    let obstacle = &file["obstacles"][0];
+    assert_eq!(obstacle["kind"], "box");
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    let (centre, half) = (
+        [f(&obstacle["centre"][0]), f(&obstacle["centre"][1])],
+        [f(&obstacle["size"][0]), f(&obstacle["size"][1])],
+    );
+    assert_eq!((centre, half), ([0.3, 0.05], [0.02, 0.05]));
+    let bodies = file["bodies"].as_array().unwrap();
+    let mut least = (f64::INFINITY, 0, 0);
+    for t in 1..=ocp.steps {
+        for (i, body) in bodies.iter().enumerate() {
+            let (l, lc) = (f(&body["length"]), f(&body["com"]));
+            let com = &file["body_com"][t][i];
+            let phi = f(&file["body_angle"][t][i]);
+            let e = [phi.cos(), phi.sin()];
+            let a = [f(&com[0]) - lc * e[0], f(&com[1]) - lc * e[1]];
+            let b = [a[0] + l * e[0], a[1] + l * e[1]];
+            let d = segment_box_distance(a, b, centre, half);
+            if d < least.0 {
+                least = (d, t, i);
+            }
+        }
+    }
+    assert!(
+        least.0 >= ocp.margin - 1e-8,
+        "body {} at step {} is {} m from the box, the margin {} m",
+        least.2,
+        least.1,
+        least.0,
+        ocp.margin
+    );
+    let rep = kkt(&ocp, &r.trajectory);
+    eprintln!(
+        "luxo_hurdle sqp: J {:.6} in {} iterations, {ms:.0} ms; defect {defect:.1e}, terminal {terminal:.1e}, touchdown and terminal rows {touchdown:.1e}, inequalities {inequality:.1e}; least clearance {:.6} m (body {}, step {}); check: stationarity {:.1e}, violation {:.1e}",
+        r.cost, r.iterations, least.0, least.2, least.1, rep.stationarity, rep.violation
+    );
+    assert!(
+        rep.violation <= 1e-8,
+        "check's violation {:e}",
+        rep.violation
+    );
+    assert!(
+        rep.stationarity <= 1e-6,
+        "stationarity {:e}",
+        rep.stationarity
+    );
+}
+
+/// The distance between the segment [a, b] and the box of centre c and half
+/// sizes h, 0 if they meet: for a segment and a convex polygon apart, the
+/// least of the ends' distances to the box and the corners' distances to
+/// the segment.
+fn segment_box_distance(a: [f64; 2], b: [f64; 2], c: [f64; 2], h: [f64; 2]) -> f64 {
+    let (lo, hi) = ([c[0] - h[0], c[1] - h[1]], [c[0] + h[0], c[1] + h[1]]);
+    // Liang–Barsky: the part of the segment inside the box, if any.
+    let d = [b[0] - a[0], b[1] - a[1]];
+    let (mut s0, mut s1) = (0.0f64, 1.0f64);
+    for k in 0..2 {
+        if d[k] == 0.0 {
+            if a[k] < lo[k] || a[k] > hi[k] {
+                s0 = 2.0;
+            }
+        } else {
+            let (u, v) = ((lo[k] - a[k]) / d[k], (hi[k] - a[k]) / d[k]);
+            s0 = s0.max(u.min(v));
+            s1 = s1.min(u.max(v));
+        }
+    }
+    if s0 <= s1 {
+        return 0.0;
+    }
+    let to_box = |p: [f64; 2]| {
+        let dx = (lo[0] - p[0]).max(p[0] - hi[0]).max(0.0);
+        let dy = (lo[1] - p[1]).max(p[1] - hi[1]).max(0.0);
+        dx.hypot(dy)
+    };
+    let to_segment = |p: [f64; 2]| {
+        let len2 = d[0] * d[0] + d[1] * d[1];
+        let s = (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1]) / len2).clamp(0.0, 1.0);
+        (a[0] + s * d[0] - p[0]).hypot(a[1] + s * d[1] - p[1])
+    };
+    let corners = [lo, [hi[0], lo[1]], hi, [lo[0], hi[1]]];
+    corners
+        .into_iter()
+        .map(to_segment)
+        .chain([to_box(a), to_box(b)])
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// The check rejects a feasible answer of another problem: the hop's

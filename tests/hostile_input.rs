@@ -177,7 +177,7 @@ proptest! {
 
     #[test]
     fn a_problem_with_one_hostile_field(
-        task in prop::sample::select(vec!["seed", "swingup2", "seed_limited", "arm_obstacle", "luxo_hop"]),
+        task in prop::sample::select(vec!["seed", "swingup2", "seed_limited", "arm_obstacle", "luxo_hop", "luxo_hurdle"]),
         pick in any::<prop::sample::Index>(),
         value in hostile(),
     ) {
@@ -191,7 +191,7 @@ proptest! {
 
     #[test]
     fn a_problem_with_one_array_resized(
-        task in prop::sample::select(vec!["seed", "swingup2", "seed_limited", "arm_obstacle", "luxo_hop"]),
+        task in prop::sample::select(vec!["seed", "swingup2", "seed_limited", "arm_obstacle", "luxo_hop", "luxo_hurdle"]),
         pick in any::<prop::sample::Index>(),
         len in 0usize..12,
     ) {

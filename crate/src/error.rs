@@ -279,7 +279,8 @@ pub enum ProblemError {
     #[error("{got} obstacles are more than the {max} allowed")]
     Obstacles { got: usize, max: usize },
     /// The start or the goal pose already comes closer to an obstacle than
-    /// the margin: no trajectory can keep every step clear.
+    /// the margin: no trajectory can keep every step clear. `link` numbers
+    /// an arm's link or a character's body.
     #[error(
         "obstacle {obstacle} blocks the {pose}: link {link} is {} m from it, the margin is {} m",
         Short(*.clearance),

@@ -31,6 +31,10 @@ pub const PRESETS: &[(&str, &str)] = &[
         "luxo_hop",
         "a lamp (foot, two arm links, head; floating) hops 0.6 m: stance 0.4 s, flight 0.4 s, landing 0.4 s, N = 120",
     ),
+    (
+        "luxo_hurdle",
+        "luxo_hop over a box 10 cm high and 4 cm wide standing midway, at x = 0.3 m, every body 1.5 cm clear of it",
+    ),
 ];
 
 fn problem(chain: Chain, start: Vec<f64>, goal: Vec<f64>, horizon: f64, steps: usize) -> Problem {
@@ -93,6 +97,22 @@ pub fn preset(name: &str) -> Result<Problem, ProblemError> {
             p
         }
         "luxo_hop" => luxo_hop(),
+        "luxo_hurdle" => {
+            // The margin is the clearance the optimum keeps, for the hop
+            // presses a body against the box (luxo_hop's own optimum dips
+            // its head 1 mm into it during stance). 1.5 cm is small against
+            // the box's 10 cm and the hop's 0.2 m rise, so the hop stays
+            // near luxo_hop's, and far above the solver's tolerances. The
+            // SQP's convergence from the keyframe guess is erratic in it:
+            // from that guess it converges at 0, 1.5 and 2 cm, and stalls
+            // at 0.5, 1 and 2.5 cm (a landing's contact-force multipliers
+            // blow up on the way); the preset takes a margin where it
+            // converges.
+            let mut p = luxo_hop();
+            p.obstacles = vec![Obstacle::rect([0.3, 0.05], [0.02, 0.05])];
+            p.obstacle_margin = 0.015;
+            p
+        }
         _ => {
             return Err(ProblemError::UnknownName {
                 kind: "task",

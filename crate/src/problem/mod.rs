@@ -10,7 +10,7 @@
 //! subject to x_{t+1} = F(x_t, u_t), x_N = x_g (hard terminal, the default),
 //! via-points c_j(x_{t_j}) = 0 (Cohen 1992, Liu 1996 keyframes), torque
 //! limits |u_t,i| ≤ u_max,i and path constraints g(x_t) ≥ 0 that keep every
-//! link clear of the obstacles ([`path`]). R = I and Q = 0 by default: the report's Σ uᵀu,
+//! link (or a character's every body) clear of the obstacles ([`path`]). R = I and Q = 0 by default: the report's Σ uᵀu,
 //! with no dt factor.
 //!
 //! [`Problem`] is the serde type that the CLI, tests and page share;
@@ -42,7 +42,8 @@ pub const MAX_DT: f64 = 0.1;
 /// 80 MB.
 pub const MAX_VIA_POINTS: usize = 16;
 
-/// Most obstacles. Each adds n rows per step to the path constraints.
+/// Most obstacles. Each adds n rows per step to the path constraints: one
+/// per link of an arm, one per body of a character.
 pub const MAX_OBSTACLES: usize = 16;
 
 pub mod contact_force;
@@ -152,12 +153,14 @@ pub struct Problem {
     pub torque_limit: Option<Vec<f64>>,
     #[serde(default)]
     pub via_points: Vec<ViaPoint>,
-    /// Keep-out shapes, m: at every step t = 1 … N each link keeps at least
-    /// `obstacle_margin` from each of them (see [`path`]). Empty by default.
+    /// Keep-out shapes, m: at every step t = 1 … N each link of an arm, or
+    /// each body of a tree, keeps at least `obstacle_margin` from each of
+    /// them (see [`path`]). Empty by default.
     #[serde(default)]
     #[cfg_attr(target_arch = "wasm32", tsify(optional))]
     pub obstacles: Vec<Obstacle>,
-    /// The least clearance between a link and an obstacle, m. Default 0.
+    /// The least clearance between a link (or body) and an obstacle, m.
+    /// Default 0.
     #[serde(default)]
     #[cfg_attr(target_arch = "wasm32", tsify(optional))]
     pub obstacle_margin: f64,
@@ -390,13 +393,6 @@ impl Problem {
         }
         for (k, o) in self.obstacles.iter().enumerate() {
             o.validate(k)?;
-        }
-        if self.tree.is_some() && !self.obstacles.is_empty() {
-            return Err(ProblemError::Invalid {
-                field: "obstacles".into(),
-                value: self.obstacles.len() as f64,
-                expected: "none with a tree (obstacles keep an arm's links clear)".into(),
-            });
         }
         if !(self.obstacle_margin.is_finite() && self.obstacle_margin >= 0.0) {
             return Err(ProblemError::Invalid {

@@ -11,13 +11,20 @@
 //! with d_k the signed clearance of [`crate::model::obstacle`] (Witkin &
 //! Kass 1988 keep their lamp clear of the hurdle the same way).
 //!
-//! A character's rows keep its contact points off the ground while they
-//! fly, one per contact point c: g_c(x_t) = y_c(q_t) ≥ 0. The row is live
-//! at step t when the schedule holds c neither during step t nor during
-//! step t − 1: a held point stays on the ground by the contact dynamics,
-//! and ends its last held step there, so a row on it would only repeat the
-//! dynamics (and make its multiplier ambiguous). A row that is not live
-//! reads 1 with zero derivatives, so every step keeps the same row count.
+//! A character's first rows keep its contact points off the ground while
+//! they fly, one per contact point c: g_c(x_t) = y_c(q_t) ≥ 0. The row is
+//! live at step t when the schedule holds c neither during step t nor
+//! during step t − 1: a held point stays on the ground by the contact
+//! dynamics, and ends its last held step there, so a row on it would only
+//! repeat the dynamics (and make its multiplier ambiguous). A row that is
+//! not live reads 1 with zero derivatives, so every step keeps the same row
+//! count. After them come the obstacle rows, body-major as an arm's: row
+//! C + i·K + k (C contact points) is body i's segment, from its joint o_i
+//! to its far end o_i + l_i e_i, against obstacle k, less the margin, live
+//! at every step (a body's extent along its axis is its length, and
+//! [`crate::model::tree`] puts its joint and far end on that axis; a point
+//! hung across a parent's axis is a joint of the child, not part of the
+//! parent's segment).
 //!
 //! Every
 //! solver and the KKT check see the rows through the functions here: their
@@ -33,22 +40,18 @@ use crate::error::ProblemError;
 use crate::model::dynamics::joint_positions;
 use crate::model::obstacle::link_clearances;
 use crate::model::tree::character::Character;
-use crate::model::tree::kinematics::contact_position;
-use crate::model::tree::MAX_CONTACTS;
+use crate::model::tree::kinematics::Frames;
+use crate::model::tree::{MAX_BODIES, MAX_CONTACTS};
 use crate::model::{Plant, MAX_LINKS};
 use crate::numeric::maxima::{max_nan, positive_part};
 use nalgebra::DMatrix;
 
-/// Most rows of one step: every link against every obstacle (an arm), or
-/// every contact point (a character).
-pub const MAX_PATH_ROWS: usize = {
-    let arm = MAX_LINKS * super::MAX_OBSTACLES;
-    if arm > MAX_CONTACTS {
-        arm
-    } else {
-        MAX_CONTACTS
-    }
-};
+/// Most rows of one step: an arm's every link against every obstacle, or a
+/// character's every contact point and then every body against every
+/// obstacle. A character has at most [`MAX_LINKS`] bodies (its coordinates
+/// are bounded so, and each body adds one), so the character's bound is the
+/// larger.
+pub const MAX_PATH_ROWS: usize = MAX_CONTACTS + MAX_LINKS * super::MAX_OBSTACLES;
 
 type D1 = Dual<f64, 1>;
 /// Derivatives in the four coordinates of a segment's ends.
@@ -59,11 +62,12 @@ type Nested = Dual<D1, MAX_LINKS>;
 
 impl Ocp {
     /// Rows of g per step: an arm's n · (number of obstacles), a
-    /// character's one per contact point.
+    /// character's one per contact point and (number of bodies) · (number
+    /// of obstacles).
     pub fn path_rows(&self) -> usize {
         match &self.model {
             Plant::Chain(d) => d.n() * self.obstacles.len(),
-            Plant::Character(c) => c.tree.contacts.len(),
+            Plant::Character(c) => c.tree.contacts.len() + c.tree.n() * self.obstacles.len(),
         }
     }
 
@@ -78,7 +82,7 @@ impl Ocp {
                     *g -= self.margin;
                 }
             }
-            Plant::Character(c) => ground_rows(c, t, &x[..c.nq()], &mut out[..p]),
+            Plant::Character(c) => self.character_rows(c, t, &x[..c.nq()], &mut out[..p]),
         }
     }
 
@@ -93,7 +97,7 @@ impl Ocp {
     pub fn path_jacobian(&self, t: usize, x: &[f64], out: &mut [f64], jac: &mut [f64]) {
         let chain = match &self.model {
             Plant::Chain(d) => &d.chain,
-            Plant::Character(c) => return ground_jacobian(c, t, x, out, jac),
+            Plant::Character(c) => return self.character_jacobian(c, t, x, out, jac),
         };
         let (n, k) = (chain.n(), self.obstacles.len());
         let mut p = [[0.0; 2]; MAX_LINKS + 1];
@@ -152,7 +156,7 @@ impl Ocp {
         Nested::hessian_column(&x[..n], inner, &mut q);
         match &self.model {
             Plant::Chain(d) => link_clearances(&d.chain, &q[..n], &self.obstacles, out),
-            Plant::Character(c) => ground_rows(c, t, &q[..n], out),
+            Plant::Character(c) => self.character_rows(c, t, &q[..n], out),
         }
     }
 
@@ -182,9 +186,10 @@ impl Ocp {
         }
     }
 
-    /// Refuses a start pose, and (`goal_fixed`: every angle of x_N is
-    /// prescribed) a goal pose, that comes closer to an obstacle than the
-    /// margin: no trajectory through them keeps every step clear.
+    /// Refuses a start pose, and (`goal_fixed`: every coordinate of q_N is
+    /// prescribed) a goal pose, where a link of an arm or a body of a
+    /// character comes closer to an obstacle than the margin: no trajectory
+    /// through them keeps every step clear.
     pub(super) fn check_clear(&self, goal_fixed: bool) -> Result<(), ProblemError> {
         let p = self.path_rows();
         let mut g = [0.0; MAX_PATH_ROWS];
@@ -193,13 +198,15 @@ impl Ocp {
         } else {
             &[("start", &self.x0)]
         };
-        if self.model.chain().is_none() {
-            // A character's start is checked against its schedule.
-            return Ok(());
-        }
+        // A character's ground rows come first, and its start is checked
+        // against its schedule; its obstacle rows follow, body-major.
+        let first = match &self.model {
+            Plant::Chain(_) => 0,
+            Plant::Character(c) => c.tree.contacts.len(),
+        };
         for &(pose, x) in poses {
             self.path_eval(0, x, &mut g);
-            for (r, &v) in g[..p].iter().enumerate() {
+            for (r, &v) in g[first..p].iter().enumerate() {
                 if v < 0.0 {
                     let k = self.obstacles.len();
                     return Err(ProblemError::Blocked {
@@ -216,41 +223,63 @@ impl Ocp {
     }
 }
 
+impl Ocp {
+    /// A character's rows at step t (module doc): each contact point's
+    /// height where live, 1 elsewhere, then every body's clearance from
+    /// every obstacle less the margin. One pass of the frames gives both,
+    /// in any scalar, so duals through it give exact derivatives.
+    fn character_rows<T: Real>(&self, c: &Character, t: usize, q: &[T], out: &mut [T]) {
+        let tree = &c.tree;
+        let f = Frames::<T, MAX_BODIES>::new(tree, q);
+        let nc = tree.contacts.len();
+        for (k, (g, point)) in out.iter_mut().zip(&tree.contacts).enumerate() {
+            *g = if live(c, t, k) {
+                f.point(point.body, point.along, point.across)[1]
+            } else {
+                T::cst(1.0)
+            };
+        }
+        let k = self.obstacles.len();
+        for (i, body) in tree.bodies.iter().enumerate() {
+            let (a, b) = (f.origin[i], f.point(i, body.length, 0.0));
+            for (o, obstacle) in self.obstacles.iter().enumerate() {
+                out[nc + i * k + o] = obstacle.clearance(a, b) + (-self.margin);
+            }
+        }
+    }
+
+    /// [`Self::character_rows`] and their Jacobian (row-major, nx columns)
+    /// by duals over q.
+    fn character_jacobian(
+        &self,
+        c: &Character,
+        t: usize,
+        x: &[f64],
+        out: &mut [f64],
+        jac: &mut [f64],
+    ) {
+        type Dq = Dual<f64, MAX_LINKS>;
+        let (nq, p) = (c.nq(), self.path_rows());
+        let mut q = [Dq::constant(0.0); MAX_LINKS];
+        for i in 0..nq {
+            q[i] = Dq::var(x[i], i);
+        }
+        let mut g = [Dq::constant(0.0); MAX_PATH_ROWS];
+        self.character_rows(c, t, &q[..nq], &mut g[..p]);
+        for r in 0..p {
+            out[r] = g[r].re;
+            let row = &mut jac[r * 2 * nq..(r + 1) * 2 * nq];
+            row.fill(0.0);
+            row[..nq].copy_from_slice(&g[r].eps[..nq]);
+        }
+    }
+}
+
 /// Whether contact point c's ground row is live at step t (module doc).
 fn live(c: &Character, t: usize, point: usize) -> bool {
     let s = &c.schedule;
     let held = |k: usize| k < s.steps() && s.active(k).contains(&point);
     t >= 1 && !held(t) && !held(t - 1)
-}
-
-/// A character's rows at step t: each contact point's height where live,
-/// 1 elsewhere.
-fn ground_rows<T: Real>(c: &Character, t: usize, q: &[T], out: &mut [T]) {
-    for (k, g) in out.iter_mut().enumerate() {
-        *g = if live(c, t, k) {
-            contact_position(&c.tree, q, k)[1]
-        } else {
-            T::cst(1.0)
-        };
-    }
-}
-
-/// [`ground_rows`] and their Jacobian (row-major, nx columns) by duals over q.
-fn ground_jacobian(c: &Character, t: usize, x: &[f64], out: &mut [f64], jac: &mut [f64]) {
-    type Dq = Dual<f64, MAX_LINKS>;
-    let (nq, p) = (c.nq(), c.tree.contacts.len());
-    let mut q = [Dq::constant(0.0); MAX_LINKS];
-    for i in 0..nq {
-        q[i] = Dq::var(x[i], i);
-    }
-    let mut g = [Dq::constant(0.0); MAX_CONTACTS];
-    ground_rows(c, t, &q[..nq], &mut g[..p]);
-    for r in 0..p {
-        out[r] = g[r].re;
-        let row = &mut jac[r * 2 * nq..(r + 1) * 2 * nq];
-        row.fill(0.0);
-        row[..nq].copy_from_slice(&g[r].eps[..nq]);
-    }
 }
 
 #[cfg(test)]
@@ -344,6 +373,157 @@ mod tests {
         assert!(e.to_string().contains("goal"), "{e}");
         p.free_terminal = vec![0, 1];
         assert!(p.discretise().is_ok(), "a free goal pose is not refused");
+    }
+
+    /// A character's problem on `tree` in flight throughout (every ground
+    /// row live from t = 1), started far from `obstacles`.
+    fn character_ocp(tree: crate::model::tree::Tree, obstacles: Vec<Obstacle>) -> Ocp {
+        let nq = tree.dof();
+        let mut p = crate::presets::preset("luxo_hop").unwrap();
+        let mut start = vec![0.0; 2 * nq];
+        (start[0], start[1]) = (10.0, 1.0);
+        p.goal = start.clone();
+        p.start = start;
+        p.tree = Some(tree);
+        p.phases = vec![];
+        p.free_terminal = vec![];
+        p.obstacles = obstacles;
+        p.obstacle_margin = 0.03;
+        p.discretise().unwrap()
+    }
+
+    /// The lamp and the biped against a disc and a box: the rows' Jacobian
+    /// and weighted Hessian against central differences, at random poses
+    /// about the obstacles, with bodies clear of them, within the margin
+    /// (negative rows) and inside the disc. Poses with a body inside the
+    /// box are skipped: a segment across a box is deepest where two faces'
+    /// depths are equal, a kink where the rows take one face's derivative
+    /// (obstacle.rs), which no difference quotient reproduces.
+    #[test]
+    fn character_obstacle_rows_match_central_differences() {
+        use crate::model::tree::fixtures::{biped, biped_pose, lamp, random_vec};
+        use rand::{rngs::StdRng, SeedableRng};
+        let obstacles = || {
+            vec![
+                Obstacle::circle([0.35, 0.3], 0.12),
+                Obstacle::rect([0.1, 0.5], [0.15, 0.08]),
+            ]
+        };
+        let mut rng = StdRng::seed_from_u64(17);
+        let mut worst = [0.0f64; 2];
+        let mut negative = 0;
+        for (tree, centre) in [
+            (lamp(), vec![0.0, 0.2, 0.4, 1.5, -1.0]),
+            (biped(), biped_pose()),
+        ] {
+            let nc = tree.contacts.len();
+            let ocp = character_ocp(tree, obstacles());
+            let (nq, nx, p) = (ocp.model.nq(), ocp.nx(), ocp.path_rows());
+            assert_eq!(p, nc + (nq - 2) * 2, "contacts, then bodies · obstacles");
+            let mut tested = 0;
+            while tested < 20 {
+                let dq = random_vec(&mut rng, nq, 0.4);
+                let mut x = vec![0.0; nx];
+                for i in 0..nq {
+                    x[i] = centre[i] + dq[i];
+                }
+                let w = random_vec(&mut rng, p, 2.0);
+                let (mut g, mut jac) = (vec![0.0; p], vec![0.0; p * nx]);
+                ocp.path_jacobian(1, &x, &mut g, &mut jac);
+                let mut values = vec![0.0; p];
+                ocp.path_eval(1, &x, &mut values);
+                for (a, b) in g.iter().zip(&values) {
+                    // The same function in duals and in f64, to rounding.
+                    assert!((a - b).abs() <= 1e-15, "{a} against {b}");
+                }
+                // Rows nc + 2i (the disc) and nc + 2i + 1 (the box).
+                if g[nc..].iter().skip(1).step_by(2).any(|&v| v < -ocp.margin) {
+                    continue;
+                }
+                tested += 1;
+                negative += g[nc..].iter().filter(|&&v| v < 0.0).count();
+                let mut h = DMatrix::zeros(nx, nx);
+                ocp.path_weighted_hessian(1, &x, &w, &mut h);
+                let eps = 1e-6;
+                for i in 0..nq {
+                    let (mut xp, mut xm) = (x.clone(), x.clone());
+                    xp[i] += eps;
+                    xm[i] -= eps;
+                    let (mut gp, mut gm) = (vec![0.0; p], vec![0.0; p]);
+                    let (mut jp, mut jm) = (vec![0.0; p * nx], vec![0.0; p * nx]);
+                    ocp.path_jacobian(1, &xp, &mut gp, &mut jp);
+                    ocp.path_jacobian(1, &xm, &mut gm, &mut jm);
+                    for r in 0..p {
+                        let fd = (gp[r] - gm[r]) / (2.0 * eps);
+                        worst[0] = worst[0].max((jac[r * nx + i] - fd).abs());
+                        assert_eq!(jac[r * nx + nq + i], 0.0, "no q̇ dependence");
+                    }
+                    for j in 0..nq {
+                        let fd: f64 = (0..p)
+                            .map(|r| w[r] * (jp[r * nx + j] - jm[r * nx + j]) / (2.0 * eps))
+                            .sum();
+                        worst[1] = worst[1].max((h[(j, i)] - fd).abs());
+                    }
+                }
+                for i in nq..nx {
+                    for j in 0..nx {
+                        assert_eq!(h[(i, j)], 0.0);
+                    }
+                }
+            }
+        }
+        println!(
+            "character obstacle rows: Jacobian {:.1e}, Hessian {:.1e}; {negative} negative rows",
+            worst[0], worst[1]
+        );
+        assert!(negative > 0, "some poses put a body within the margin");
+        assert!(worst[0] < 1e-7, "Jacobian {:e}", worst[0]);
+        assert!(worst[1] < 1e-6, "Hessian {:e}", worst[1]);
+    }
+
+    /// The lamp's foot, lying inside a box, gives its row the depth of its
+    /// middle below the box's top, negated, less the margin; a body far
+    /// above the box a positive row; and the rows follow the ground rows.
+    #[test]
+    fn a_body_inside_a_box_gives_a_negative_row() {
+        use crate::model::tree::fixtures::lamp;
+        // The foot (0.4 m) from (0, 0) along +x, inside [−0.1, 0.5] × [−0.1, 0.1].
+        let ocp = character_ocp(lamp(), vec![Obstacle::rect([0.2, 0.0], [0.3, 0.1])]);
+        let (nx, p) = (ocp.nx(), ocp.path_rows());
+        assert_eq!(p, 2 + 3);
+        let mut x = vec![0.0; nx];
+        // Leg and arm straight up from the foot's middle (0.2, 0).
+        x[3] = std::f64::consts::FRAC_PI_2;
+        let mut g = vec![0.0; p];
+        ocp.path_eval(1, &x, &mut g);
+        assert_eq!(&g[..2], &[0.0, 0.0], "heel and toe on the ground");
+        assert!((g[2] - (-0.1 - ocp.margin)).abs() < 1e-12, "foot {}", g[2]);
+        // The leg rises from (0.2, 0) through the box's top at y = 0.1.
+        assert!((g[3] - (-0.1 - ocp.margin)).abs() < 1e-9, "leg {}", g[3]);
+        // The arm starts 0.5 m up: 0.4 m above the box.
+        assert!((g[4] - (0.4 - ocp.margin)).abs() < 1e-12, "arm {}", g[4]);
+        let mut xs = vec![0.0; (ocp.steps + 1) * nx];
+        xs[..nx].copy_from_slice(&ocp.x0);
+        for t in 1..=ocp.steps {
+            xs[t * nx..(t + 1) * nx].copy_from_slice(&ocp.x0);
+        }
+        assert_eq!(ocp.path_violation(&xs), 0.0);
+        xs[5 * nx..6 * nx].copy_from_slice(&x);
+        assert!((ocp.path_violation(&xs) - (0.1 + ocp.margin)).abs() < 1e-9);
+        // A start inside the box is refused, naming the obstacle.
+        let mut q = ocp.x0.clone();
+        q[..nx / 2].copy_from_slice(&x[..nx / 2]);
+        q[1] = 0.05;
+        let mut bad = crate::presets::preset("luxo_hop").unwrap();
+        bad.tree = Some(lamp());
+        bad.phases = vec![];
+        bad.free_terminal = vec![];
+        bad.start = q;
+        bad.goal = ocp.goal.clone();
+        bad.obstacles = ocp.obstacles.clone();
+        let e = bad.discretise().unwrap_err();
+        assert_eq!(e.field(), "obstacles[0]", "{e}");
+        assert!(e.to_string().contains("start"), "{e}");
     }
 
     #[test]

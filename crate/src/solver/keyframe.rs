@@ -11,9 +11,17 @@
 //! single-shooting solver keeps only its controls and rolls them out.
 //!
 //! The keyframes:
-//! * q_t = q₀ + s_t (q_g − q₀) with s_t = t/N, plus on a floating root's
-//!   height, over each phase without contact from t₀ to t₁, the ballistic
-//!   arc (g/2)(t − t₀)(t₁ − t) dt² of that flight's duration;
+//! * q_t = q₀ + s_t (q_g − q₀) with s_t = t/N for the joints. A floating
+//!   root that both stands and flies moves only in the air: a held point
+//!   does not slide, so the ground the character covers it covers in
+//!   flight, and its root's (x, y, φ₀) take s_t = (flight steps before t) /
+//!   (all flight steps). A guess that slid the feet along the ground would
+//!   drag them through whatever stands between start and goal (a hurdle),
+//!   which a flight passes over. Otherwise (no flight, or no stance) the
+//!   root too takes t/N;
+//! * plus on a floating root's height, over each phase without contact
+//!   from t₀ to t₁, the ballistic arc (g/2)(t − t₀)(t₁ − t) dt² of that
+//!   flight's duration;
 //! * q̇_t the forward difference (q_{t+1} − q_t)/dt, and q̇_N from the goal;
 //! * u_t the actuated part of h(q_t, 0): the torques that hold the pose if
 //!   its root is held.
@@ -30,9 +38,21 @@ pub fn keyframe_guess(ocp: &Ocp, c: &Character) -> Trajectory {
     let (nx, nu, nq, n) = (ocp.nx(), ocp.nu(), c.nq(), ocp.steps);
     let mut traj = Trajectory::zeros(nx, nu, n);
     let flights = flights(c);
+    let flown: usize = flights.iter().map(|&(t0, t1)| t1 - t0).sum();
+    // The root's coordinates (x, y, φ₀) of a floating root that both
+    // stands and flies: the share of the flight steps done by state t.
+    let root = (c.tree.root == Root::Floating && flown > 0 && flown < n).then_some(3);
     let pose = |t: usize, q: &mut [f64]| {
         let s = t as f64 / n as f64;
+        let s_root = match root {
+            Some(_) => {
+                let done: usize = flights.iter().map(|&(t0, t1)| t.clamp(t0, t1) - t0).sum();
+                done as f64 / flown as f64
+            }
+            None => s,
+        };
         for i in 0..nq {
+            let s = if i < root.unwrap_or(0) { s_root } else { s };
             q[i] = ocp.x0[i] + s * (ocp.goal[i] - ocp.x0[i]);
         }
         if c.tree.root == Root::Floating {
