@@ -21,7 +21,8 @@ const root = join(here, '..', '..');
 const cli = join(root, 'target', 'release', 'spacetime');
 const pkg = join(root, 'web', 'pkg');
 
-// Every solver and scheme on the two quick 2-link tasks, arm_obstacle, luxo_hop's SQP, and the chain5
+// Every solver and scheme on the two quick 2-link tasks, arm_obstacle, the
+// SQP of luxo_hop and of luxo_hurdle, and the chain5
 // solves that finish in seconds (its explicit-Euler iLQR and semi-implicit
 // adjoint take thousands of iterations; they were checked by hand).
 const CASES = [];
@@ -39,6 +40,8 @@ for (const solver of ['sqp', 'ddp', 'adjoint']) CASES.push({ task: 'arm_obstacle
 // A character: the phased step and impacts, their dual-number derivatives,
 // the contact-force rows and the keyframe guess.
 CASES.push({ task: 'luxo_hop', integrator: 'semi-implicit', solver: 'sqp' });
+// A character's obstacle rows: every body against the hurdle.
+CASES.push({ task: 'luxo_hurdle', integrator: 'semi-implicit', solver: 'sqp' });
 
 test('the wasm package and the native CLI give the same bits on every checked solve', async () => {
   assert.ok(existsSync(cli), `${cli} is missing: run the native step (cargo test --release) first`);
