@@ -39,6 +39,10 @@ pub const PRESETS: &[(&str, &str)] = &[
         "biped_step",
         "a biped (torso, floating, and two two-link legs with point feet; 3.2 kg) takes a step, the right foot 0.3 m forward past the left: double support 0.3 s, swing 0.4 s, double support 0.3 s, RK4, N = 100",
     ),
+    (
+        "luxo_hurdle",
+        "luxo_hop over a box 10 cm high and 4 cm wide standing midway, at x = 0.3 m, every body 1.5 cm clear of it",
+    ),
 ];
 
 fn problem(chain: Chain, start: Vec<f64>, goal: Vec<f64>, horizon: f64, steps: usize) -> Problem {
@@ -103,6 +107,22 @@ pub fn preset(name: &str) -> Result<Problem, ProblemError> {
         "luxo_hop" => luxo_hop(),
         "hopper" => hopper(),
         "biped_step" => biped_step(),
+        "luxo_hurdle" => {
+            // The margin is the clearance the optimum keeps, for the hop
+            // presses a body against the box (luxo_hop's own optimum dips
+            // its head 1 mm into it during stance). 1.5 cm is small against
+            // the box's 10 cm and the hop's 0.2 m rise, so the hop stays
+            // near luxo_hop's, and far above the solver's tolerances. The
+            // SQP's convergence from the keyframe guess is erratic in it:
+            // from that guess it converges at 0, 1.5 and 2 cm, and stalls
+            // at 0.5, 1 and 2.5 cm (a landing's contact-force multipliers
+            // blow up on the way); the preset takes a margin where it
+            // converges.
+            let mut p = luxo_hop();
+            p.obstacles = vec![Obstacle::rect([0.3, 0.05], [0.02, 0.05])];
+            p.obstacle_margin = 0.015;
+            p
+        }
         _ => {
             return Err(ProblemError::UnknownName {
                 kind: "task",
