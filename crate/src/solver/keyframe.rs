@@ -219,12 +219,12 @@ fn flights(c: &Character) -> Vec<(usize, usize)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::obstacle::Obstacle;
     use crate::model::tree::contact::contact_dynamics;
     use crate::model::tree::MAX_ROWS;
+    use crate::model::Plant;
     use crate::presets::preset;
     use crate::problem::Problem;
-    use crate::model::obstacle::Obstacle;
-    use crate::model::Plant;
 
     fn start_and_tree(name: &str) -> (Vec<f64>, Tree) {
         let Problem { start, tree, .. } = preset(name).unwrap();

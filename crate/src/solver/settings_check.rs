@@ -155,7 +155,6 @@ mod tests {
         let cases: Vec<Case> = vec![
             ("sqp.backtrack", |s| s.sqp.backtrack = 1.5),
             ("sqp.reg_growth", |s| s.sqp.reg_growth = 0.0),
-            ("sqp.damping_growth", |s| s.sqp.damping_growth = 1.0),
             ("sqp.violation_cap", |s| s.sqp.violation_cap = -1.0),
             ("sqp.nonmonotone_memory", |s| {
                 s.sqp.nonmonotone_memory = 1 << 20

@@ -976,24 +976,15 @@ impl Method for Sqp {
         }
         // Levenberg–Marquardt-like control of δ: a full step means the model
         // is trusted, one cut below ¼ that it is not; α = ½ or ¼ says too
-        // little to move δ either way. In a Gauss–Newton iteration every
-        // stage is convex and δ is only that damping, moved by the gentler
-        // `damping_growth`; with the exact Hessian it is also what makes a
-        // stage convex, moved by `reg_growth`.
-        let gauss_newton = !(s.exact_hessian && self.kkt <= self.exact_kkt);
-        let growth = if gauss_newton {
-            s.damping_growth
-        } else {
-            s.reg_growth
-        };
+        // little to move δ either way.
         if alpha == 1.0 {
-            self.delta = if self.delta / growth >= s.reg_min {
-                self.delta / growth
+            self.delta = if self.delta / s.reg_growth >= s.reg_min {
+                self.delta / s.reg_growth
             } else {
                 0.0
             };
         } else if alpha < 0.25 {
-            self.delta = (self.delta * growth).max(s.reg_min);
+            self.delta = (self.delta * s.reg_growth).max(s.reg_min);
         }
         self.remember_merit(phi0);
         std::mem::swap(&mut self.traj, &mut self.trial);

@@ -35,8 +35,9 @@ pub struct SqpSettings {
     /// exact) for an arm, [`CHARACTER_EXACT_KKT`] for a character, whose
     /// floating root makes the exact QP non-convex far from the optimum, so
     /// that regularised exact steps crawl where Gauss–Newton's make way
-    /// (luxo_hop: no convergence in 1000 iterations always exact; 150
-    /// iterations with the threshold 1e-2, 329 with 1e-4; docs/solvers.md).
+    /// (luxo_hop: no convergence in 1000 iterations always exact; the four
+    /// character presets take 897 iterations in all with 1e-2, 1588 with
+    /// 1e-4, to the same optima; docs/solvers.md).
     pub exact_hessian_kkt: Option<f64>,
     /// ρ of the augmented term ½ ρ ‖C δx + h‖² inside the QP (riccati.rs).
     /// With `exact_qp_constraints` it does not change the QP's solution,
@@ -66,18 +67,9 @@ pub struct SqpSettings {
     /// optima on seed (23) and swingup2 (69), and 77 against 78 on chain5
     /// (measured with `--settings '{"sqp":{"reg_min":…}}'`).
     pub reg_min: f64,
-    /// Factor by which δ grows on failure and shrinks after success, in an
-    /// iteration with the exact Hessian. Default 10.
+    /// Factor by which δ grows on failure and shrinks after success.
+    /// Default 10.
     pub reg_growth: f64,
-    /// The same factor in a Gauss–Newton iteration, whose QP is convex, so
-    /// that δ is only Levenberg–Marquardt damping. Default 3: with 10 the
-    /// damping swings between 0 and `reg_min` on alternate iterations, a
-    /// full step then a cut one (luxo_hop 491 iterations against 150);
-    /// the factor also decides which local optimum a character reaches
-    /// (hopper: J = 84.3 with 10, 89.6 with 3, 148.7 with 2; the table in
-    /// docs/solvers.md). An arm's iterations are all exact unless
-    /// `exact_hessian_kkt` says otherwise.
-    pub damping_growth: f64,
     /// Largest δ. Default 1e10: by then the step is a tiny gradient step.
     pub reg_max: f64,
     /// Merit function of the line search. Default the augmented Lagrangian
@@ -140,7 +132,6 @@ impl Default for SqpSettings {
             exact_qp_constraints: false,
             reg_min: 1e-2,
             reg_growth: 10.0,
-            damping_growth: 3.0,
             reg_max: 1e10,
             merit: MeritKind::AugmentedLagrangian,
             armijo: 1e-4,
@@ -173,7 +164,6 @@ impl SqpSettings {
         }
         c.positive("reg_min", self.reg_min)?;
         c.growth("reg_growth", self.reg_growth)?;
-        c.growth("damping_growth", self.damping_growth)?;
         c.positive("reg_max", self.reg_max)?;
         c.at_least("reg_max", self.reg_max, "reg_min", self.reg_min)?;
         c.fraction("armijo", self.armijo)?;
