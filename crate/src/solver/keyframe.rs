@@ -43,12 +43,11 @@
 
 use super::method::Trajectory;
 use crate::model::tree::character::Character;
+use crate::model::tree::contact::contact_dynamics;
 use crate::model::tree::dynamics::bias;
-use crate::model::tree::kinematics::contact_jacobian;
-use crate::model::tree::{Root, Tree};
+use crate::model::tree::{schur, Root, Tree, MAX_ROWS};
 use crate::model::MAX_LINKS;
 use crate::problem::Ocp;
-use nalgebra::{DMatrix, DVector};
 
 /// The highest flight arc of the guess, in units of the ballistic one.
 /// Past it an obstacle the arc does not clear is not one to hop over (a
@@ -137,63 +136,74 @@ pub fn keyframe_guess(ocp: &Ocp, c: &Character) -> Trajectory {
 }
 
 /// The joint torques u (`tree.nu()` entries) that hold pose q still with
-/// the contact points `active` held: at q̇ = q̈ = 0 the equations of motion
-/// are g(q) = S u + Jᵀ λ, g = h(q, 0) the generalised gravity force and J
-/// the held points' Jacobian. Split into the root's unactuated rows r and
-/// the joints' rows a:
+/// the contact points `active` held: at q̇ = 0 the contact dynamics give
+/// q̈(u) = a₀ + A u, affine in u (the forces are linear in u), and u is
+/// the least-norm least-squares solution of A u = −a₀,
 ///
 /// ```text
-///     g_r = J_rᵀ λ,      u = g_a − J_aᵀ λ.
+///     u = −A⁺ a₀ = −(AᵀA)⁺ Aᵀ a₀,
 /// ```
 ///
-/// The joints' rows are met by u for any λ, so λ is chosen on the root's
-/// rows: in the least-squares sense (exactly when the pose balances over
-/// its support; otherwise the residual is the pose's tipping, which no
-/// torque can hold), and among those solutions, λ_p + P w with P the
-/// projector onto null(J_rᵀ) (double support leaves the split of the
-/// weight between the feet free), the one that minimises |u|. Without held
-/// points u = g_a, the torques that hold the pose if the root is held.
+/// with a₀ = q̈(0) and column i of A = q̈(e_i) − a₀, each from the very
+/// contact dynamics the step integrates. When the pose balances over its
+/// support, A u = −a₀ has solutions and u holds it exactly (q̈ = 0: the
+/// held points' forces carry the rest); otherwise the residual is the
+/// pose's tipping, which no torque can hold. Among the solutions the least
+/// |u|: double support leaves the split of the weight between the feet
+/// free. Without held points u is the actuated part of h(q, 0), the
+/// torques that hold the pose if the root is held.
 pub fn holding_torques(tree: &Tree, q: &[f64], active: &[usize], u: &mut [f64]) {
     let (nq, nu) = (tree.dof(), tree.nu());
-    let nr = nq - nu;
-    let mut g = [0.0; MAX_LINKS];
-    bias::<f64, MAX_LINKS>(tree, q, &[0.0; MAX_LINKS][..nq], &mut g[..nq]);
-    u.copy_from_slice(&g[nr..nq]);
     if active.is_empty() {
+        let mut g = [0.0; MAX_LINKS];
+        bias::<f64, MAX_LINKS>(tree, q, &[0.0; MAX_LINKS][..nq], &mut g[..nq]);
+        u.copy_from_slice(&g[nq - nu..nq]);
         return;
     }
-    let k = 2 * active.len();
-    let mut jt = DMatrix::<f64>::zeros(nq, k);
-    let mut cols = [[0.0; 2]; MAX_LINKS];
-    for (a, &c) in active.iter().enumerate() {
-        contact_jacobian(tree, q, c, &mut cols[..nq]);
-        for (i, col) in cols[..nq].iter().enumerate() {
-            jt[(i, 2 * a)] = col[0];
-            jt[(i, 2 * a + 1)] = col[1];
+    let rest = [0.0; MAX_LINKS];
+    let mut force = [0.0; MAX_ROWS];
+    let mut qdd = |u: &[f64], out: &mut [f64]| {
+        contact_dynamics::<f64, MAX_LINKS, MAX_ROWS>(
+            tree,
+            q,
+            &rest[..nq],
+            u,
+            active,
+            out,
+            &mut force[..2 * active.len()],
+        );
+    };
+    let mut a0 = [0.0; MAX_LINKS];
+    qdd(&rest[..nu], &mut a0[..nq]);
+    // Aᵀ by rows: row i is column i of A.
+    let mut at = [[0.0; MAX_LINKS]; MAX_ROWS];
+    let mut e = [0.0; MAX_LINKS];
+    for (i, row) in at.iter_mut().enumerate().take(nu) {
+        e[i] = 1.0;
+        qdd(&e[..nu], &mut row[..nq]);
+        e[i] = 0.0;
+        for (v, b) in row[..nq].iter_mut().zip(&a0) {
+            *v -= b;
         }
     }
-    let (jr, ja) = (jt.rows(0, nr).into_owned(), jt.rows(nr, nu).into_owned());
-    let gr = DVector::from_column_slice(&g[..nr]);
-    let ga = DVector::from_column_slice(&g[nr..nq]);
-    // Singular values below this are the rank deficiency of redundant
-    // points (heel and toe on one rigid foot), not lever arms: J's entries
-    // are lengths of the body's scale.
-    let eps = |m: &DMatrix<f64>| 1e-10 * (1.0 + m.amax());
-    let pinv = |m: DMatrix<f64>| {
-        let e = eps(&m);
-        m.pseudo_inverse(e)
-            .expect("a non-negative tolerance is accepted")
-    };
-    let (lambda_p, p) = if nr == 0 {
-        (DVector::zeros(k), DMatrix::identity(k, k))
-    } else {
-        let jr_pinv = pinv(jr.clone());
-        (&jr_pinv * &gr, DMatrix::identity(k, k) - &jr_pinv * &jr)
-    };
-    let rest = &ga - &ja * &lambda_p;
-    let w = pinv(&ja * &p) * &rest;
-    let hold = rest - &ja * (&p * w);
-    u.copy_from_slice(hold.as_slice());
+    let mut r = [0.0; MAX_ROWS];
+    for i in 0..nu {
+        r[i] = -(0..nq).map(|m| at[i][m] * a0[m]).sum::<f64>();
+    }
+    pseudo_solve(nq, nu, &at, &r[..nu], u);
+}
+
+/// x = (A Aᵀ)⁺ r for the k × n matrix A given by its rows, by the pivoted
+/// LDLᵀ pseudo-inverse of the contact dynamics (`model::tree::schur`), not
+/// inlined so that its one f64 instance serves both.
+#[inline(never)]
+fn pseudo_solve(n: usize, k: usize, a: &[[f64; MAX_LINKS]; MAX_ROWS], r: &[f64], x: &mut [f64]) {
+    let mut identity = [[0.0; MAX_LINKS]; MAX_LINKS];
+    for (i, row) in identity.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    let mut dq = [0.0; MAX_LINKS];
+    schur::solve::<f64, MAX_LINKS, MAX_ROWS>(n, k, &identity, a, r, x, &mut dq[..n]);
 }
 
 /// The flights (t₀, t₁): the states that begin and end each run of steps
@@ -220,8 +230,6 @@ fn flights(c: &Character) -> Vec<(usize, usize)> {
 mod tests {
     use super::*;
     use crate::model::obstacle::Obstacle;
-    use crate::model::tree::contact::contact_dynamics;
-    use crate::model::tree::MAX_ROWS;
     use crate::model::Plant;
     use crate::presets::preset;
     use crate::problem::Problem;

@@ -52,7 +52,7 @@ pub mod energy;
 pub mod impact;
 pub mod kinematics;
 pub mod phases;
-mod schur;
+pub(crate) mod schur;
 
 #[cfg(test)]
 pub(crate) mod fixtures;

@@ -76,7 +76,7 @@ pub const RANK_TOLERANCE: f64 = 1e-10;
 /// given by its LDLᵀ factors in `m`), and `dq` = M⁻¹ Jᵀ λ. Returns the
 /// numerical rank of A.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn solve<T: Real, const L: usize, const R: usize>(
+pub(crate) fn solve<T: Real, const L: usize, const R: usize>(
     nq: usize,
     k: usize,
     m: &[[T; L]; L],
