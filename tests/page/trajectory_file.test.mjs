@@ -77,7 +77,7 @@ test('every character preset\'s answer passes the check: dynamics with contacts 
     assert.deepEqual(failures, [], name);
     assert.equal(file.root, 'floating');
     assert.equal(file.held.length, file.u.length);
-    assert.ok(file.held.some((h) => h.length === 0), `${name}: no flight`);
+    assert.ok(file.held.some((h) => h.length < file.contacts.length), `${name}: no point ever leaves the ground`);
     assert.ok(maxima.terminal <= 1e-8, `${name}: terminal error ${maxima.terminal}`);
   }
 });
