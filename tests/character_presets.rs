@@ -4,6 +4,8 @@
 //! first-order check, and a property of the motion that a feasible answer
 //! need not have.
 
+mod common;
+
 use spacetime::model::tree::character::Character;
 use spacetime::model::tree::kinematics::contact_position;
 use spacetime::model::Plant;
@@ -28,7 +30,7 @@ fn solved(name: &str) -> (Ocp, SolveResult) {
     );
     assert_eq!(r.status, Status::Converged, "{name}: {:?}", r.status);
     let (xs, us) = (&r.trajectory.xs, &r.trajectory.us);
-    let defect = defect(&ocp, xs, us);
+    let defect = common::max_defect(&ocp, xs, us);
     let terminal = ocp.terminal_error(xs);
     let equality = ocp.constraint_violation(xs);
     let inequality = ocp.inequality_violation(xs, us);
@@ -174,23 +176,4 @@ fn biped_steps_by_the_sqp() {
         "the swing foot lands {} m ahead of the left",
         to - stood[0]
     );
-}
-
-/// max over t of |F_t(x_t, u_t) − x_{t+1}|.
-fn defect(ocp: &Ocp, xs: &[f64], us: &[f64]) -> f64 {
-    let (nx, nu) = (ocp.nx(), ocp.nu());
-    let mut next = vec![0.0; nx];
-    let mut worst: f64 = 0.0;
-    for t in 0..ocp.steps {
-        ocp.model.step(
-            t,
-            &xs[t * nx..(t + 1) * nx],
-            &us[t * nu..(t + 1) * nu],
-            &mut next,
-        );
-        for (a, b) in next.iter().zip(&xs[(t + 1) * nx..(t + 2) * nx]) {
-            worst = worst.max((a - b).abs());
-        }
-    }
-    worst
 }

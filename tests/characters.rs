@@ -4,6 +4,8 @@
 //! solver-independent first-order check, and that check shown to reject
 //! the answer of another problem.
 
+mod common;
+
 use spacetime::model::tree::kinematics::contact_position;
 use spacetime::model::Plant;
 use spacetime::presets::preset;
@@ -35,13 +37,14 @@ fn luxo_hop_by_the_sqp() {
     };
     let guess = pd_guess(&ocp, ocp.pd);
     assert!(
-        ocp.constraint_violation(&guess.xs) > 0.1 || guess_defect(&ocp, &guess.xs, &guess.us) > 0.1,
+        ocp.constraint_violation(&guess.xs) > 0.1
+            || common::max_defect(&ocp, &guess.xs, &guess.us) > 0.1,
         "the keyframe guess is far from feasible"
     );
     let r = run(&ocp, SolverKind::Sqp);
     assert_eq!(r.status, Status::Converged, "{:?}", r.status);
     let (xs, us) = (&r.trajectory.xs, &r.trajectory.us);
-    let defect = guess_defect(&ocp, xs, us);
+    let defect = common::max_defect(&ocp, xs, us);
     assert!(defect <= 1e-8, "dynamics defect {defect:e}");
     assert!(
         ocp.terminal_error(xs) <= 1e-8,
@@ -122,7 +125,7 @@ fn luxo_hurdle_by_the_sqp() {
     let ms = t0.elapsed().as_secs_f64() * 1e3;
     assert_eq!(r.status, Status::Converged, "{:?}", r.status);
     let (xs, us) = (&r.trajectory.xs, &r.trajectory.us);
-    let defect = guess_defect(&ocp, xs, us);
+    let defect = common::max_defect(&ocp, xs, us);
     assert!(defect <= 1e-8, "dynamics defect {defect:e}");
     let terminal = ocp.terminal_error(xs);
     assert!(terminal <= 1e-8, "terminal {terminal:e}");
@@ -324,23 +327,4 @@ fn character_errors_name_their_field() {
     let mut arm = preset("seed").unwrap();
     arm.phases = preset("luxo_hop").unwrap().phases;
     assert_eq!(arm.discretise().unwrap_err().field(), "phases");
-}
-
-/// max over t of |F_t(x_t, u_t) − x_{t+1}|.
-fn guess_defect(ocp: &Ocp, xs: &[f64], us: &[f64]) -> f64 {
-    let (nx, nu) = (ocp.nx(), ocp.nu());
-    let mut next = vec![0.0; nx];
-    let mut worst: f64 = 0.0;
-    for t in 0..ocp.steps {
-        ocp.model.step(
-            t,
-            &xs[t * nx..(t + 1) * nx],
-            &us[t * nu..(t + 1) * nu],
-            &mut next,
-        );
-        for (a, b) in next.iter().zip(&xs[(t + 1) * nx..(t + 2) * nx]) {
-            worst = worst.max((a - b).abs());
-        }
-    }
-    worst
 }
