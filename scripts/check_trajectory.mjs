@@ -288,7 +288,10 @@ export function impact(tree, q, qd, held) {
   return qd.map((v, k) => v + MinvJt.reduce((s, c, i) => s + c[k] * impulse[i], 0));
 }
 
-const kinetic = (M, qd) => 0.5 * qd.reduce((s, v, i) => s + v * matVec(M, qd)[i], 0);
+const kinetic = (M, qd) => {
+  const p = matVec(M, qd);
+  return 0.5 * qd.reduce((s, v, i) => s + v * p[i], 0);
+};
 
 /** One step of `integrator` from (q, q̇) under u with `held` points, as docs/model.md states the three schemes. */
 export function step(integrator, tree, q, qd, u, held, dt) {
