@@ -247,7 +247,9 @@ describe('<spacetime-demo>', () => {
       window.__parked = e;
       e.remove();
     });
-    await page.waitForTimeout(300);
+    // The worker's close reaches Playwright asynchronously: seconds later on a loaded machine.
+    const deadline = Date.now() + 10_000;
+    while (page.workers().length !== workers - 1 && Date.now() < deadline) await page.waitForTimeout(50);
     assert.equal(page.workers().length, workers - 1, 'the removed element\'s worker is still running');
     assert.equal(await page.evaluate(() => window.__parked.status), 'cancelled');
     // Back in the document with a quick problem: it solves and converges.
