@@ -57,8 +57,7 @@ where
         return Ok(T::default());
     }
     let given = syntax(text, what)?;
-    let mut merged = serde_json::to_value(T::default())
-        .map_err(|e| FieldError::new(what, format!("{what}: {e}")))?;
+    let mut merged = as_value(&T::default(), what)?;
     drop_nulls(&mut merged);
     // A null given is the default too, so that the JSON of any settings
     // (where an infinite value is written as null) reads back as them.
@@ -68,6 +67,16 @@ where
     let value: T = tracked(&merged, what, "")?;
     refuse_unknown(&given, &value, what, "")?;
     Ok(value)
+}
+
+/// `value` as a JSON value, through its text: `serde_json::to_value`
+/// would add a second serializer of every input type to the page's wasm
+/// (4.7 KB of its gzipped size) beside the one to text that exports need, for the
+/// same value (the text is written to round-trip every f64).
+fn as_value<T: Serialize>(value: &T, what: &str) -> Result<Value, FieldError> {
+    let text =
+        serde_json::to_string(value).map_err(|e| FieldError::new(what, format!("{what}: {e}")))?;
+    serde_json::from_str(&text).map_err(|e| FieldError::new(what, format!("{what}: {e}")))
 }
 
 /// The JSON object of `text`; a syntax error, or another value than an
@@ -216,8 +225,7 @@ fn refuse_unknown<T: Serialize>(
     what: &str,
     root: &str,
 ) -> Result<(), FieldError> {
-    let known =
-        serde_json::to_value(value).map_err(|e| FieldError::new(what, format!("{what}: {e}")))?;
+    let known = as_value(value, what)?;
     let mut path = String::from(root);
     match first_unknown(given, &known, &mut path) {
         None => Ok(()),
