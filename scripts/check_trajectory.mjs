@@ -27,8 +27,11 @@
 //     dynamics, zero on points not held; the ground only pushes, f_y ≥ 0,
 //     inside the friction cone |f_x| ≤ μ f_y;
 //   * the impacts: no kinetic energy is gained;
-//   * the ground: a contact point not held during a step is at y ≥ 0 at
-//     that step's end;
+//   * the ground (the floor y = 0 and the file's `ground` blocks, each
+//     [x0, x1] × [0, height]): a contact point not held during a step is
+//     inside neither at that step's end, and a point the schedule starts
+//     holding (at the start or at a touchdown) is on the surface there,
+//     y = the height of the block under it, or 0;
 //
 // and reports the terminal error |x_N − goal| over the entries the terminal
 // condition fixes (not `free_terminal`), and the drift of held points.
@@ -52,6 +55,17 @@ export const DEFECT = 1e-8;
 export const INEQUALITY = 1e-8;
 /** Largest mismatch of the file's Jᵀf with the dynamics', in units of the total weight. */
 export const FORCE = 1e-8;
+
+/** The height of the ground's surface over x: the top of a block [x0, x1] there (the higher of two), else 0. */
+export function surface(blocks, x) {
+  return blocks.reduce((h, b) => (b.x[0] <= x && x <= b.x[1] ? Math.max(h, b.height) : h), 0);
+}
+
+/** How deep p is inside the floor y ≤ 0 or a block (the least of its distances to the block's faces), ≤ 0 outside. */
+export function depth(blocks, p) {
+  const [x, y] = p;
+  return blocks.reduce((d, b) => Math.max(d, Math.min(x - b.x[0], b.x[1] - x, b.height - y)), -y);
+}
 
 /** The tree the file describes: bodies, root kind, coordinates. */
 export function treeOf(file) {
@@ -329,7 +343,8 @@ export function check(file) {
   const held = file.held ?? new Array(N).fill([]);
   const mu = file.friction;
   const weight = tree.g * bodies.reduce((s, b) => s + b.mass, 0);
-  const maxima = { dynamics: 0, poses: 0, start: 0, force: 0, friction: 0, ground: 0, impact_energy: 0, held_drift: 0 };
+  const blocks = file.ground ?? [];
+  const maxima = { dynamics: 0, poses: 0, start: 0, force: 0, friction: 0, ground: 0, landing: 0, impact_energy: 0, held_drift: 0 };
   const worst = (key, v, what, tol) => {
     if (!(v <= tol)) failures.push(`${what}: residual ${v} above ${tol}`);
     if (!(v <= maxima[key])) maxima[key] = Number.isFinite(v) ? Math.max(maxima[key], v) : v;
@@ -342,12 +357,16 @@ export function check(file) {
       const r = Math.max(Math.abs(s.phi[i] - file.body_angle[t][i]), Math.abs(s.c[i][0] - file.body_com[t][i][0]), Math.abs(s.c[i][1] - file.body_com[t][i][1]));
       worst('poses', r, `pose of body ${i} at state ${t}`, 1e-12);
     }
-    if (t === 0) continue;
-    // Ground clearance of the points that flew through step t − 1.
     tree.contacts.forEach((c, k) => {
-      if (held[t - 1].includes(k)) return;
-      const y = point(s, c.body, c.point[0], c.point[1]).p[1];
-      worst('ground', Math.max(0, -y), `contact ${c.name} below the ground at state ${t}`, INEQUALITY);
+      const p = point(s, c.body, c.point[0], c.point[1]).p;
+      // A point taken hold of at state t stands on the surface under it.
+      if (t < N && held[t].includes(k) && (t === 0 || !held[t - 1].includes(k))) {
+        worst('landing', Math.abs(p[1] - surface(blocks, p[0])), `contact ${c.name} held from state ${t} is off the surface`, INEQUALITY);
+      }
+      // The points that flew through step t − 1 are out of the ground.
+      if (t > 0 && !held[t - 1].includes(k)) {
+        worst('ground', Math.max(0, depth(blocks, p)), `contact ${c.name} inside the ground at state ${t}`, INEQUALITY);
+      }
     });
   }
   for (let t = 0; t < N; t++) {

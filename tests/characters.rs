@@ -1,11 +1,12 @@
 //! Articulated characters through the whole stack: the lamp's hop as a
-//! problem, and its hop over a hurdle, solved by the SQP from the keyframe
+//! problem, its hop over a hurdle and up onto a block, solved by the SQP from the keyframe
 //! guess, the answers held to the problem's constraints and to the
 //! solver-independent first-order check, and that check shown to reject
 //! the answer of another problem.
 
 mod common;
 
+use spacetime::model::ground::Block;
 use spacetime::model::tree::kinematics::contact_position;
 use spacetime::model::Plant;
 use spacetime::presets::preset;
@@ -323,8 +324,91 @@ fn character_errors_name_their_field() {
         let (got, message) = field(&*f);
         assert_eq!(got, want, "{message}");
     }
-    // An arm has no phases.
+    // An arm has no phases, and no ground blocks.
     let mut arm = preset("seed").unwrap();
     arm.phases = preset("luxo_hop").unwrap().phases;
     assert_eq!(arm.discretise().unwrap_err().field(), "phases");
+    let mut arm = preset("seed").unwrap();
+    arm.ground = vec![block(0.5, 0.9, 0.05)];
+    assert_eq!(arm.discretise().unwrap_err().field(), "ground");
+    // A block under the start's foot leaves it below the surface it stands on.
+    let mut sunk = preset("luxo_hop").unwrap();
+    sunk.ground = vec![block(-0.5, 0.5, 0.05)];
+    let e = sunk.discretise().unwrap_err();
+    assert_eq!(e.field(), "phases[0].contacts[0]", "{e}");
+}
+
+fn block(left: f64, right: f64, height: f64) -> Block {
+    Block {
+        x: [left, right],
+        height,
+    }
+}
+
+/// The lamp hops 0.6 m up onto a block 5 cm high: the SQP converges with
+/// every defect, terminal and touchdown row and inequality within 1e-8,
+/// the feet stand on the block's top from the touchdown, no contact point
+/// enters the block or the floor at any step (by the block's box, not the
+/// problem's rows), and the answer passes the independent check.
+#[test]
+fn luxo_hops_onto_a_block() {
+    let (left, right, h) = (0.45, 0.9, 0.05);
+    let mut p = preset("luxo_hop").unwrap();
+    p.ground = vec![block(left, right, h)];
+    p.goal[1] += h;
+    let ocp = p.discretise().unwrap();
+    let Plant::Character(c) = &ocp.model else {
+        panic!("luxo_hop is a character")
+    };
+    let r = run(&ocp, SolverKind::Sqp);
+    assert_eq!(r.status, Status::Converged, "{:?}", r.status);
+    let (xs, us) = (&r.trajectory.xs, &r.trajectory.us);
+    let defect = common::max_defect(&ocp, xs, us);
+    assert!(defect <= 1e-8, "dynamics defect {defect:e}");
+    let terminal = ocp.terminal_error(xs);
+    assert!(terminal <= 1e-8, "terminal {terminal:e}");
+    let touchdown = ocp.constraint_violation(xs);
+    assert!(
+        touchdown <= 1e-8,
+        "touchdown and terminal rows {touchdown:e}"
+    );
+    let inequality = ocp.inequality_violation(xs, us);
+    assert!(inequality <= 1e-8, "inequality rows {inequality:e}");
+    let nx = ocp.nx();
+    let q = |t: usize| &xs[t * nx..t * nx + c.nq()];
+    let landing = (0..ocp.steps).find(|&t| c.schedule.touchdown(t)).unwrap();
+    let mut deepest = f64::NEG_INFINITY;
+    for t in 0..=ocp.steps {
+        for k in 0..c.tree.contacts.len() {
+            let [x, y] = contact_position(&c.tree, q(t), k);
+            if t >= landing {
+                assert!(
+                    (y - h).abs() <= 1e-8 && (left..=right).contains(&x),
+                    "point {k} at step {t} stands at ({x}, {y}), not on the block's top"
+                );
+            }
+            // How deep inside the floor or the block the point is (≤ 0 outside).
+            let in_block = (x - left).min(right - x).min(h - y);
+            deepest = deepest.max((-y).max(in_block));
+        }
+    }
+    assert!(
+        deepest <= 1e-8,
+        "a contact point is {deepest:e} m inside the ground"
+    );
+    let rep = kkt(&ocp, &r.trajectory);
+    eprintln!(
+        "luxo onto a block: J {:.6} in {} iterations; defect {defect:.1e}, terminal {terminal:.1e}, touchdown {touchdown:.1e}, inequalities {inequality:.1e}, deepest point {deepest:.1e} m; check: stationarity {:.1e}, violation {:.1e}",
+        r.cost, r.iterations, rep.stationarity, rep.violation
+    );
+    assert!(
+        rep.violation <= 1e-8,
+        "check's violation {:e}",
+        rep.violation
+    );
+    assert!(
+        rep.stationarity <= 1e-6,
+        "stationarity {:e}",
+        rep.stationarity
+    );
 }

@@ -103,6 +103,8 @@ fn related(top: &str) -> &'static [&'static str] {
         "free_terminal" => &["free_terminal", "obstacles"],
         "phases" => &["phases"],
         "friction" => &["friction"],
+        // A block under the start's feet leaves them off its surface.
+        "ground" => &["ground", "phases"],
         _ => &[],
     }
 }

@@ -5,6 +5,7 @@
 use crate::error::{FieldError, Short};
 use crate::json;
 use crate::model::dynamics::joint_positions;
+use crate::model::ground::Block;
 use crate::model::obstacle::Obstacle;
 use crate::model::tree::character::Character;
 use crate::model::tree::kinematics::Frames;
@@ -125,6 +126,9 @@ struct TrajectoryFile {
     free_terminal: Vec<usize>,
     #[serde(default)]
     obstacles: Vec<Obstacle>,
+    /// Blocks on the floor y = 0 that contact points stand on and keep out of.
+    #[serde(default)]
+    ground: Vec<Block>,
 }
 
 /// A body of the file: its parent (null for the root) and its inertia.
@@ -166,6 +170,7 @@ fn character_rows(c: &Character, friction: f64, traj: &Trajectory, file: &mut Tr
     file.friction = Some(friction);
     file.phase = (0..steps).map(|t| c.schedule.name(t).to_string()).collect();
     file.held = (0..steps).map(|t| c.schedule.active(t).to_vec()).collect();
+    file.ground = c.ground.clone();
     file.root = Some(
         match tree.root {
             Root::Fixed => "fixed",
@@ -300,6 +305,7 @@ pub fn json(
         held: vec![Vec::new(); steps],
         free_terminal: ocp.free_terminal.clone(),
         obstacles: ocp.obstacles.clone(),
+        ground: Vec::new(),
     };
     match &ocp.model {
         Plant::Chain(d) => {

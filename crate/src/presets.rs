@@ -50,6 +50,7 @@ fn problem(chain: Chain, start: Vec<f64>, goal: Vec<f64>, horizon: f64, steps: u
         tree: None,
         phases: Vec::new(),
         friction: 1.0,
+        ground: Vec::new(),
         chain,
         start,
         goal,

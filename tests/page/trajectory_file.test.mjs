@@ -4,14 +4,14 @@
 // preset's answer under every integrator and every character preset's
 // under its own, written by `spacetime solve --out`, and must reject a file
 // whose torque, pose, gravity, integrator, contact force, friction or
-// contact schedule is wrong.
+// contact schedule is wrong, or whose ground is not the one it stood on.
 //
 //   node --test tests/page/trajectory_file.test.mjs   (after the native step)
 
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { execFileSync } from 'node:child_process';
-import { existsSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
+import { existsSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { check } from '../../scripts/check_trajectory.mjs';
@@ -108,4 +108,33 @@ test('the check rejects a character\'s wrong torque, force, friction, mass or sc
   // A touchdown one step late: the impact falls elsewhere.
   const land = good.held.findIndex((h, t) => t > flight && h.length > 0);
   assert.ok(wrong((f) => (f.held[land] = [])).length > 0, 'a moved touchdown passed');
+});
+
+test('a hop up onto a block passes the check; the check rejects it on flat ground and through a wider block', () => {
+  const hop = presets().find((p) => p.name === 'luxo_hop').problem;
+  const block = { x: [0.45, 0.9], height: 0.05 };
+  const problem = { ...hop, ground: [block], goal: hop.goal.map((v, i) => (i === 1 ? v + block.height : v)) };
+  const dir = mkdtempSync(join(tmpdir(), 'spacetime-block-'));
+  let good;
+  try {
+    const [input, out] = [join(dir, 'problem.json'), join(dir, 'answer.json')];
+    writeFileSync(input, JSON.stringify(problem));
+    execFileSync(cli, ['solve', '--problem', input, '--solver', 'sqp', '--json', '--out', out], { encoding: 'utf8' });
+    good = JSON.parse(readFileSync(out, 'utf8'));
+  } finally {
+    rmSync(dir, { recursive: true, force: true });
+  }
+  const { failures, maxima } = check(good);
+  assert.deepEqual(failures, []);
+  assert.deepEqual(good.ground, [block]);
+  assert.ok(maxima.terminal <= 1e-8, `terminal error ${maxima.terminal}`);
+  const wrong = (edit) => {
+    const f = structuredClone(good);
+    edit(f);
+    return check(f).failures.join('\n');
+  };
+  // Without the block the feet land 5 cm above the floor.
+  assert.match(wrong((f) => (f.ground = [])), /held from state \d+ is off the surface/);
+  // A block reaching back under the take-off: the foot starts inside it and flies through it.
+  assert.match(wrong((f) => (f.ground = [{ x: [-0.2, 0.9], height: 0.05 }])), /inside the ground|off the surface/);
 });

@@ -298,6 +298,7 @@ mod tests {
                 let c = Character {
                     tree: tree.clone(),
                     schedule: schedule.clone(),
+                    ground: Vec::new(),
                     integrator,
                     dt: 0.01,
                 };

@@ -119,6 +119,7 @@ impl Mpc {
             tree: None,
             phases: Vec::new(),
             friction: 1.0,
+            ground: Vec::new(),
             start: x0.to_vec(),
             goal: goal.to_vec(),
             horizon: settings.horizon_steps as f64 * settings.control_dt,

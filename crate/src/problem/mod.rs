@@ -18,6 +18,7 @@
 
 use crate::diff::{Dual, Real};
 use crate::error::{FieldError, ProblemError};
+use crate::model::ground::{self, Block};
 use crate::model::obstacle::Obstacle;
 use crate::model::tree::character::{Character, MAX_CHARACTER_DOF};
 use crate::model::tree::kinematics::contact_position;
@@ -112,8 +113,8 @@ pub struct Problem {
     #[cfg_attr(target_arch = "wasm32", tsify(optional))]
     pub tree: Option<Tree>,
     /// The tree's contact schedule: phases in order, each a step count and
-    /// the contact points held on the ground (y = 0) during it. They add up
-    /// to `steps`. Empty means one phase without contact (only with a tree).
+    /// the contact points held on the ground during it. They add up to
+    /// `steps`. Empty means one phase without contact (only with a tree).
     #[serde(default)]
     #[cfg_attr(target_arch = "wasm32", tsify(optional))]
     pub phases: Vec<Phase>,
@@ -122,6 +123,12 @@ pub struct Problem {
     #[serde(default = "default_friction")]
     #[cfg_attr(target_arch = "wasm32", tsify(optional))]
     pub friction: f64,
+    /// Blocks on the ground y = 0 (steps, platforms) that a tree's contact
+    /// points land on and keep out of ([`crate::model::ground`]). Empty by
+    /// default; only with a tree.
+    #[serde(default)]
+    #[cfg_attr(target_arch = "wasm32", tsify(optional))]
+    pub ground: Vec<Block>,
     /// x₀ = [q; q̇], length nx (2n for an arm).
     pub start: Vec<f64>,
     /// x_g = [q; q̇], length nx.
@@ -187,7 +194,8 @@ pub enum ConstraintKind {
     State { index: Vec<usize>, target: Vec<f64> },
     /// p_ee(q_t) − target = 0.
     EndEffector([f64; 2]),
-    /// y_c(q_t) = 0 for each listed contact point of a character: the
+    /// y_c(q_t) − h(x_c(q_t)) = 0 for each listed contact point of a
+    /// character, h the ground's surface height ([`ground::height`]): the
     /// points that touch down at step t are on the ground there, before
     /// the impact of that step stops them.
     Ground(Vec<usize>),
@@ -305,6 +313,13 @@ impl Problem {
                     expected: "none for an arm (contact phases need a tree)".into(),
                 });
             }
+            if !self.ground.is_empty() {
+                return Err(ProblemError::Invalid {
+                    field: "ground".into(),
+                    value: self.ground.len() as f64,
+                    expected: "none for an arm (blocks are ground for contact points)".into(),
+                });
+            }
         }
         let (nq, nu) = match &self.tree {
             Some(tree) => (tree.dof(), tree.nu()),
@@ -334,10 +349,12 @@ impl Problem {
                 } else {
                     Schedule::new(tree, &self.phases, self.steps)?
                 };
-                schedule.check_start(tree, &self.start[..nq])?;
+                ground::validate(&self.ground)?;
+                schedule.check_start(tree, &self.start[..nq], &self.ground)?;
                 Plant::Character(Character {
                     tree: tree.clone(),
                     schedule,
+                    ground: self.ground.clone(),
                     integrator: self.integrator,
                     dt,
                 })
@@ -559,7 +576,8 @@ impl StateConstraint {
                     unreachable!("ground rows are built for characters only")
                 };
                 for (o, &k) in out.iter_mut().zip(points) {
-                    *o = contact_position(&c.tree, q, k)[1];
+                    let p = contact_position(&c.tree, q, k);
+                    *o = p[1] + (-ground::height(&c.ground, p[0].re()));
                 }
             }
         }
@@ -1054,8 +1072,9 @@ mod tests {
                 |v| v["colour"] = serde_json::json!("red"),
                 "colour",
                 "unknown field `colour` (the fields of problem are: chain, control_weight, \
-                 free_terminal, friction, goal, horizon, integrator, obstacle_margin, obstacles, \
-                 pd, phases, start, state_weight, steps, terminal, torque_limit, tree, via_points)",
+                 free_terminal, friction, goal, ground, horizon, integrator, obstacle_margin, \
+                 obstacles, pd, phases, start, state_weight, steps, terminal, torque_limit, tree, \
+                 via_points)",
             ),
         ];
         for (edit, field, message) in cases {

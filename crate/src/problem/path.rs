@@ -12,7 +12,9 @@
 //! Kass 1988 keep their lamp clear of the hurdle the same way).
 //!
 //! A character's first rows keep its contact points off the ground while
-//! they fly, one per contact point c: g_c(x_t) = y_c(q_t) ≥ 0. The row is
+//! they fly, one per contact point c: g_c(x_t) = d(p_c(q_t)) ≥ 0, d the
+//! point's clearance from the floor y = 0 and the ground's blocks
+//! ([`crate::model::ground::clearance`]; y_c on a flat floor). The row is
 //! live at step t when the schedule holds c neither during step t nor
 //! during step t − 1: a held point stays on the ground by the contact
 //! dynamics, and ends its last held step there, so a row on it would only
@@ -38,6 +40,7 @@ use super::Ocp;
 use crate::diff::{Dual, Real};
 use crate::error::ProblemError;
 use crate::model::dynamics::joint_positions;
+use crate::model::ground;
 use crate::model::obstacle::link_clearances;
 use crate::model::tree::character::Character;
 use crate::model::tree::kinematics::Frames;
@@ -225,7 +228,7 @@ impl Ocp {
 
 impl Ocp {
     /// A character's rows at step t (module doc): each contact point's
-    /// height where live, 1 elsewhere, then every body's clearance from
+    /// clearance from the ground where live, 1 elsewhere, then every body's clearance from
     /// every obstacle less the margin. One pass of the frames gives both,
     /// in any scalar, so duals through it give exact derivatives.
     fn character_rows<T: Real>(&self, c: &Character, t: usize, q: &[T], out: &mut [T]) {
@@ -234,7 +237,7 @@ impl Ocp {
         let nc = tree.contacts.len();
         for (k, (g, point)) in out.iter_mut().zip(&tree.contacts).enumerate() {
             *g = if live(c, t, k) {
-                f.point(point.body, point.along, point.across)[1]
+                ground::clearance(&c.ground, f.point(point.body, point.along, point.across))
             } else {
                 T::cst(1.0)
             };
@@ -477,6 +480,97 @@ mod tests {
             worst[0], worst[1]
         );
         assert!(negative > 0, "some poses put a body within the margin");
+        assert!(worst[0] < 1e-7, "Jacobian {:e}", worst[0]);
+        assert!(worst[1] < 1e-6, "Hessian {:e}", worst[1]);
+    }
+
+    /// The ground rows on a floor with two blocks, for the lamp and the
+    /// biped: their Jacobian and weighted Hessian against central
+    /// differences at random poses about the blocks, where a block's top,
+    /// side or corner is what some point is nearest. Poses with a point
+    /// inside the ground are skipped (the depth's kinks, as in the box).
+    #[test]
+    fn character_ground_rows_on_blocks_match_central_differences() {
+        use crate::model::ground::Block;
+        use crate::model::tree::fixtures::{biped, biped_pose, lamp, random_vec};
+        use rand::{rngs::StdRng, SeedableRng};
+        let mut rng = StdRng::seed_from_u64(29);
+        let (mut worst, mut on_blocks) = ([0.0f64; 2], 0);
+        for (tree, centre) in [
+            (lamp(), vec![0.0, 0.12, 0.4, 1.5, -1.0]),
+            (biped(), biped_pose()),
+        ] {
+            let nc = tree.contacts.len();
+            let mut ocp = character_ocp(tree, vec![]);
+            let blocks = vec![
+                Block {
+                    x: [-0.3, 0.05],
+                    height: 0.1,
+                },
+                Block {
+                    x: [0.05, 0.4],
+                    height: 0.04,
+                },
+            ];
+            let Plant::Character(c) = &mut ocp.model else {
+                unreachable!()
+            };
+            c.ground = blocks;
+            let Plant::Character(c) = &ocp.model else {
+                unreachable!()
+            };
+            let (nq, nx) = (ocp.model.nq(), ocp.nx());
+            let mut tested = 0;
+            while tested < 20 {
+                let dq = random_vec(&mut rng, nq, 0.3);
+                let mut x = vec![0.0; nx];
+                for i in 0..nq {
+                    x[i] = centre[i] + dq[i];
+                }
+                let (mut g, mut jac) = (vec![0.0; nc], vec![0.0; nc * nx]);
+                ocp.path_jacobian(1, &x, &mut g, &mut jac);
+                if g.iter().any(|&v| v < 0.0) {
+                    continue;
+                }
+                tested += 1;
+                on_blocks += (0..nc)
+                    .filter(|&k| {
+                        let y =
+                            crate::model::tree::kinematics::contact_position(&c.tree, &x[..nq], k)
+                                [1];
+                        g[k] < y
+                    })
+                    .count();
+                let w = random_vec(&mut rng, nc, 2.0);
+                let mut h = DMatrix::zeros(nx, nx);
+                ocp.path_weighted_hessian(1, &x, &w, &mut h);
+                let eps = 1e-6;
+                for i in 0..nq {
+                    let (mut xp, mut xm) = (x.clone(), x.clone());
+                    xp[i] += eps;
+                    xm[i] -= eps;
+                    let (mut gp, mut gm) = (vec![0.0; nc], vec![0.0; nc]);
+                    let (mut jp, mut jm) = (vec![0.0; nc * nx], vec![0.0; nc * nx]);
+                    ocp.path_jacobian(1, &xp, &mut gp, &mut jp);
+                    ocp.path_jacobian(1, &xm, &mut gm, &mut jm);
+                    for r in 0..nc {
+                        let fd = (gp[r] - gm[r]) / (2.0 * eps);
+                        worst[0] = worst[0].max((jac[r * nx + i] - fd).abs());
+                    }
+                    for j in 0..nq {
+                        let fd: f64 = (0..nc)
+                            .map(|r| w[r] * (jp[r * nx + j] - jm[r * nx + j]) / (2.0 * eps))
+                            .sum();
+                        worst[1] = worst[1].max((h[(j, i)] - fd).abs());
+                    }
+                }
+            }
+        }
+        println!(
+            "ground rows on blocks: Jacobian {:.1e}, Hessian {:.1e}; {on_blocks} rows nearest a block",
+            worst[0], worst[1]
+        );
+        assert!(on_blocks > 0, "some point is nearest a block");
         assert!(worst[0] < 1e-7, "Jacobian {:e}", worst[0]);
         assert!(worst[1] < 1e-6, "Hessian {:e}", worst[1]);
     }

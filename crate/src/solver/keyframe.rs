@@ -22,8 +22,9 @@
 //! * plus on a floating root's height, over each phase without contact
 //!   from t₀ to t₁, the ballistic arc (g/2)(t − t₀)(t₁ − t) dt² of that
 //!   flight's duration, times a lift k ≥ 1: the least of 1, 1.25, …, 4
-//!   under which every body keeps the problem's margin from every
-//!   obstacle through the flight (1 if none does, or without obstacles).
+//!   under which, through the flight, every body keeps the problem's
+//!   margin from every obstacle and every flying contact point keeps clear
+//!   of the ground's blocks (1 if none does, or with neither).
 //!   A guess through a hurdle starts the solver on the wrong side of it;
 //!   an arc above the ballistic one only adds to the defects the solver
 //!   removes anyway;
@@ -86,17 +87,21 @@ pub fn keyframe_guess(ocp: &Ocp, c: &Character) -> Trajectory {
         }
     };
     // Each flight's lift: the first of 1, 1.25, … MAX_LIFT under which
-    // every body of every state of the flight keeps the margin from every
-    // obstacle (the path rows after the ground rows).
+    // every state of the flight keeps its path rows: the obstacle rows
+    // and, with blocks on the ground, the flying points' ground rows.
     let mut lift = vec![1.0; flights.len()];
-    if c.tree.root == Root::Floating && !ocp.obstacles.is_empty() {
-        let nc = c.tree.contacts.len();
+    if c.tree.root == Root::Floating && !(ocp.obstacles.is_empty() && c.ground.is_empty()) {
+        let first = if c.ground.is_empty() {
+            c.tree.contacts.len()
+        } else {
+            0
+        };
         let (mut x, mut g) = (vec![0.0; nx], vec![0.0; ocp.path_rows()]);
         let mut clear = |lift: &[f64], (t0, t1): (usize, usize)| {
             (t0..=t1).all(|t| {
                 pose(t, lift, &mut x[..nq]);
                 ocp.path_eval(t, &x, &mut g);
-                g[nc..].iter().all(|&v| v >= 0.0)
+                g[first..].iter().all(|&v| v >= 0.0)
             })
         };
         for j in 0..flights.len() {

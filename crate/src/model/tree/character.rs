@@ -1,5 +1,5 @@
-//! A character as a discrete model: a tree, its contact schedule, an
-//! integrator and a time step, so that x_{t+1} = F_t(x_t, u_t)
+//! A character as a discrete model: a tree, its contact schedule, the
+//! ground's blocks, an integrator and a time step, so that x_{t+1} = F_t(x_t, u_t)
 //! ([`super::phases::step`]) is the step every solver rolls out and
 //! linearises for a jumping lamp, as [`crate::model::Discrete`] is for an arm.
 //!
@@ -11,6 +11,7 @@ use super::contact::contact_dynamics;
 use super::impact::impact;
 use super::phases::{step, Schedule};
 use super::{Tree, MAX_ROWS};
+use crate::model::ground::Block;
 use crate::model::{Integrator, MAX_LINKS, MAX_STATE};
 use crate::numeric::real::Real;
 
@@ -21,6 +22,8 @@ pub const MAX_CHARACTER_DOF: usize = MAX_LINKS;
 pub struct Character {
     pub tree: Tree,
     pub schedule: Schedule,
+    /// The blocks on the floor y = 0 that its contact points stand on.
+    pub ground: Vec<Block>,
     pub integrator: Integrator,
     pub dt: f64,
 }

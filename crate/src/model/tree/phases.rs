@@ -32,6 +32,7 @@ use super::contact::contact_dynamics;
 use super::impact::impact;
 use super::kinematics::contact_position;
 use super::{Tree, MAX_ROWS};
+use crate::model::ground::Block;
 use crate::model::Integrator;
 use crate::numeric::real::Real;
 use serde::{Deserialize, Serialize};
@@ -72,10 +73,10 @@ pub enum ScheduleError {
         name: String,
     },
     #[error(
-        "the start has contact '{name}' on the ground (y = {y:.3e} m), but the first phase holds no point"
+        "the start has contact '{name}' on the ground ({y:.3e} m above it), but the first phase holds no point"
     )]
     StartsInFlight { name: String, y: f64 },
-    #[error("the first phase holds contact '{name}', which the start has at y = {y:.3e} m, off the ground")]
+    #[error("the first phase holds contact '{name}', which the start has {y:.3e} m above the ground, off it")]
     StartsOffGround {
         contact: usize,
         name: String,
@@ -193,9 +194,19 @@ impl Schedule {
     }
 
     /// Refuses a start pose `q` that the first phase does not fit: a point
-    /// on the ground while the first phase holds none, or a held point off it.
-    pub fn check_start(&self, tree: &Tree, q: &[f64]) -> Result<(), ScheduleError> {
-        let height = |c: usize| contact_position(tree, q, c)[1];
+    /// on the ground (the floor or the top of a block of `ground`) while the
+    /// first phase holds none, or a held point off it. The errors give a
+    /// point's height above the surface under it.
+    pub fn check_start(
+        &self,
+        tree: &Tree,
+        q: &[f64],
+        ground: &[Block],
+    ) -> Result<(), ScheduleError> {
+        let height = |c: usize| {
+            let p = contact_position(tree, q, c);
+            p[1] - crate::model::ground::height(ground, p[0])
+        };
         let first = &self.phases[0];
         if first.active.is_empty() {
             if let Some((c, y)) = (0..tree.contacts.len())
@@ -408,19 +419,19 @@ mod tests {
         );
         // The start must fit the first phase.
         let s = Schedule::new(&l, &hop([10, 5, 5]), 20).unwrap();
-        assert_eq!(s.check_start(&l, &standing()), Ok(()));
+        assert_eq!(s.check_start(&l, &standing(), &[]), Ok(()));
         let mut lifted = standing();
         lifted[2] = 0.3; // the toe comes off the ground
         assert_eq!(
-            s.check_start(&l, &lifted).unwrap_err().field(),
+            s.check_start(&l, &lifted, &[]).unwrap_err().field(),
             "phases[0].contacts[1]"
         );
         let flying = Schedule::new(&l, &[phase("flight", 20, &[])], 20).unwrap();
-        let e = flying.check_start(&l, &standing()).unwrap_err();
+        let e = flying.check_start(&l, &standing(), &[]).unwrap_err();
         assert_eq!(e.field(), "phases[0].contacts");
         assert!(e.to_string().contains("'heel'"), "{e}");
         lifted[1] = 0.5;
-        assert_eq!(flying.check_start(&l, &lifted), Ok(()));
+        assert_eq!(flying.check_start(&l, &lifted, &[]), Ok(()));
     }
 
     /// Runs `phases` from `x0` under the constant torque `u`; returns every state.
