@@ -11,7 +11,7 @@ import { Search } from './search';
 import type { SearchPool } from './search_pool';
 import type { SearchHost } from './search_panel';
 import type { Mode } from './player';
-import { normalise, problemJson } from './problem';
+import { controls, normalise, problemJson } from './problem';
 import type { SolverClient } from './solver_client';
 import type { Page } from './state';
 import type { WarmStart } from './protocol';
@@ -50,7 +50,7 @@ export class Actions implements ControlsHost, SearchHost {
     const starts: Partial<Record<Solver, WarmStart>> = {};
     if (warm && page.runs) {
       for (const s of solvers) {
-        const w = page.runs.warmStart(s, p.steps, p.chain.links.length);
+        const w = page.runs.warmStart(s, p.steps, controls(p));
         if (w) starts[s] = w;
       }
     }

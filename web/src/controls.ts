@@ -5,7 +5,7 @@
 // stays. Messages are set with textContent only.
 
 import { el } from './dom';
-import { limits, isRod, links, normalise, rod, withLinkCount } from './problem';
+import { controls, limits, isRod, links, normalise, rod, withLinkCount } from './problem';
 import type { FieldError, FieldKey, PageState } from './url';
 import { InputError, parseList, parseRanged } from './url';
 import type { Preset, Problem, Solver, SolverChoice } from './types';
@@ -20,6 +20,11 @@ export interface ControlsHost {
 }
 
 const DEG = 180 / Math.PI;
+
+const ARM_HINT =
+  "Drag the green goal handles (end effector: inverse kinematics; joints: one link). Click the canvas to add an end-effector via-point at the scrubber's time; click a via-point to remove it.";
+const CHARACTER_HINT =
+  "The character on the ground line: its contact points are the dots, the line its root's path; its goal is its preset's. Click the canvas to add a via-point for its last body's tip at the scrubber's time; click a via-point to remove it.";
 
 function fmtDeg(rad: number): string {
   return String(Math.round(rad * DEG * 100) / 100);
@@ -89,7 +94,7 @@ export class Controls {
     this.torque.addEventListener('change', () =>
       this.edit('torque', this.torque, (p) => {
         const t = this.torque.value.trim();
-        const lim = t === '' || t.toLowerCase() === 'none' ? null : parseList(t, 'torque limit', links(p), { above: 0, max: 1e6 }, true);
+        const lim = t === '' || t.toLowerCase() === 'none' ? null : parseList(t, 'torque limit', controls(p), { above: 0, max: 1e6 }, true);
         return { ...p, torque_limit: lim };
       }),
     );
@@ -168,6 +173,11 @@ export class Controls {
     const lim = p.torque_limit;
     this.torque.value = lim === null ? '' : lim.every((v) => v === lim[0]) ? String(lim[0]) : lim.join(', ');
     for (const i of [this.linkCount, this.horizon, this.steps, this.torque]) i.removeAttribute('aria-invalid');
+    // A character's bodies come from its preset; the form edits an arm's links.
+    el<HTMLElement>('arm-fields').hidden = p.tree !== null;
+    el<HTMLButtonElement>('live-toggle').disabled = p.tree !== null;
+    el<HTMLButtonElement>('search-run').disabled = p.tree !== null;
+    el<HTMLElement>('canvas-hint').textContent = p.tree === null ? ARM_HINT : CHARACTER_HINT;
     this.renderLinks(p);
     this.renderVia(p);
     for (const d of document.querySelectorAll<HTMLDetailsElement>('details.how')) {

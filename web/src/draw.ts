@@ -1,13 +1,16 @@
 // The arm canvas: crisp on high-DPI screens (the backing store follows
 // devicePixelRatio and the element's size through a ResizeObserver), world
-// coordinates in metres with y up and the first joint at the centre.
-// Draws the start and goal poses as ghosts (the goal one with drag handles),
-// the via-points, the obstacles with their margin, the end effector's path of the shown trajectory, a fading
-// trail of earlier iterations, and the arm itself: links, joints and centres
-// of mass.
+// coordinates in metres with y up: an arm's first joint at the centre, a
+// character's start and goal poses in view above the ground line.
+// Draws the start and goal poses as ghosts (an arm's goal with drag
+// handles), the via-points, the obstacles with their margin, the path of
+// the end effector (a character's root) of the shown trajectory, a fading
+// trail of earlier iterations, and the body itself: links, joints, centres
+// of mass and contact points.
 
-import { comPositions, endEffector, jointPositions, reach, type Pt } from './problem';
-import type { Chain, Obstacle, ViaPoint } from './types';
+import { extent, figure, type Figure, type Model } from './figure';
+import { jointPositions, reach, type Pt } from './problem';
+import type { Block, Chain, Obstacle, ViaPoint } from './types';
 
 export interface ArmTrajectory {
   xs: Float64Array;
@@ -30,17 +33,19 @@ export interface TrailEntry {
 export type Handle = { kind: 'ee' } | { kind: 'joint'; link: number } | { kind: 'via'; index: number };
 
 export interface Scene {
-  chain: Chain;
+  model: Model;
   start: number[];
   goal: number[];
   via: ViaPoint[];
+  /** A character's blocks on the ground. */
+  ground?: Block[];
   /** Keep-out shapes and the clearance every link keeps from them, m. */
   obstacles?: Obstacle[];
   margin?: number;
   dt: number;
   arms: ArmTrajectory[];
   trail: TrailEntry[];
-  /** Show the goal's drag handles. */
+  /** Show an arm's goal drag handles. */
   editable: boolean;
   hover: Handle | null;
   active: Handle | null;
@@ -72,6 +77,8 @@ export class ArmView {
   private cssH = 1;
   private dpr = 1;
   private scale = 100;
+  /** The world point at the canvas centre. */
+  private centre: Pt = [0, 0];
   private onResize: () => void;
   /** Scene geometry last drawn, for hit tests. */
   private last: Scene | null = null;
@@ -101,20 +108,25 @@ export class ArmView {
     this.onResize();
   }
 
-  private fit(chain: Chain): void {
-    const R = Math.max(reach(chain), 1e-3);
-    this.scale = Math.min(this.cssW, this.cssH) / (2 * R * 1.12);
+  private fit(s: Scene): void {
+    const [x0, y0, x1, y1] = extent(s.model, s.start, s.goal);
+    const w = Math.max(x1 - x0, 1e-3);
+    const h = Math.max(y1 - y0, 1e-3);
+    // An arm's box is its reach circle's; a character's poses get room to move.
+    const room = s.model.kind === 'arm' ? 1.12 : 1.5;
+    this.scale = Math.min(this.cssW / (w * room), this.cssH / (h * room));
+    this.centre = [(x0 + x1) / 2, (y0 + y1) / 2];
   }
 
   /** World point (metres) to CSS pixels. */
   toScreen(p: Pt): Pt {
-    return [this.cssW / 2 + p[0] * this.scale, this.cssH / 2 - p[1] * this.scale];
+    return [this.cssW / 2 + (p[0] - this.centre[0]) * this.scale, this.cssH / 2 - (p[1] - this.centre[1]) * this.scale];
   }
 
   /** Client coordinates of a pointer event to world metres. */
   toWorld(clientX: number, clientY: number): Pt {
     const r = this.canvas.getBoundingClientRect();
-    return [(clientX - r.left - this.cssW / 2) / this.scale, -(clientY - r.top - this.cssH / 2) / this.scale];
+    return [this.centre[0] + (clientX - r.left - this.cssW / 2) / this.scale, this.centre[1] - (clientY - r.top - this.cssH / 2) / this.scale];
   }
 
   /** Screen position of a handle of the last drawn scene. */
@@ -125,12 +137,18 @@ export class ArmView {
     s.via.forEach((v, index) => {
       if (v.kind === 'end-effector') out.push({ handle: { kind: 'via', index }, at: this.toScreen([v.x, v.y]), r: 10 });
     });
-    if (s.editable) {
-      const pts = jointPositions(s.chain, s.goal);
-      for (let i = 0; i + 1 < s.chain.links.length; i++) out.push({ handle: { kind: 'joint', link: i }, at: this.toScreen(pts[i + 1]), r: 11 });
+    if (s.editable && s.model.kind === 'arm') {
+      const pts = jointPositions(s.model.chain, s.goal);
+      for (let i = 0; i + 1 < s.model.chain.links.length; i++) out.push({ handle: { kind: 'joint', link: i }, at: this.toScreen(pts[i + 1]), r: 11 });
       out.push({ handle: { kind: 'ee' }, at: this.toScreen(pts[pts.length - 1]), r: 14 });
     }
     return out;
+  }
+
+  /** The pose of each trajectory the last scene showed, at its shown time. */
+  shownFigures(): Figure[] {
+    const s = this.last;
+    return s ? s.arms.map((a) => figure(s.model, stateAt(a.xs, a.nx, a.at))) : [];
   }
 
   /** The handle under a client point, goal handles first. */
@@ -154,39 +172,34 @@ export class ArmView {
   draw(s: Scene): void {
     this.last = s;
     const ctx = this.ctx;
-    this.fit(s.chain);
+    this.fit(s);
     ctx.setTransform(this.dpr, 0, 0, this.dpr, 0, 0);
     ctx.clearRect(0, 0, this.cssW, this.cssH);
     ctx.fillStyle = '#ffffff';
     ctx.fillRect(0, 0, this.cssW, this.cssH);
-    this.grid(s.chain);
-    const n = s.chain.links.length;
-    const lw = Math.max(3, Math.min(12, this.scale * 0.06 * (2 / Math.max(2, n)) ** 0.5));
+    const m = s.model;
+    const [x0, y0, x1, y1] = extent(m, s.start, s.goal);
+    this.grid(Math.max(x1 - x0, y1 - y0) / 2);
+    const n = m.kind === 'arm' ? m.chain.links.length : m.tree.bodies.length;
+    const size = m.kind === 'arm' ? 0.06 : 0.02;
+    const lw = Math.max(3, Math.min(12, this.scale * size * (2 / Math.max(2, n)) ** 0.5));
 
-    // Reach circle.
-    ctx.save();
-    ctx.strokeStyle = '#e2e8f0';
-    ctx.setLineDash([4, 6]);
-    ctx.lineWidth = 1;
-    ctx.beginPath();
-    const o = this.toScreen([0, 0]);
-    ctx.arc(o[0], o[1], reach(s.chain) * this.scale, 0, 2 * Math.PI);
-    ctx.stroke();
-    ctx.restore();
+    if (m.kind === 'arm') this.reachCircle(m.chain);
+    else this.ground(s.ground ?? []);
 
     for (const o of s.obstacles ?? []) this.obstacle(o, s.margin ?? 0);
 
     // Ghosts.
     if (s.showStart ?? true) {
-      this.arm(s.chain, s.start, 0, { colour: START, alpha: 0.28, width: lw, com: false });
-      this.label(endEffector(s.chain, s.start), 'start', START);
+      this.arm(m, s.start, 0, { colour: START, alpha: 0.28, width: lw, com: false });
+      this.label(figure(m, s.start).tip, 'start', START);
     }
-    this.arm(s.chain, s.goal, 0, { colour: GOAL, alpha: 0.35, width: lw, com: false });
-    this.label(endEffector(s.chain, s.goal), 'goal', GOAL);
+    this.arm(m, s.goal, 0, { colour: GOAL, alpha: 0.35, width: lw, com: false });
+    this.label(figure(m, s.goal).tip, 'goal', GOAL);
 
     // Trail of earlier iterations, then the shown paths.
-    for (const t of s.trail) this.path(t.xs, t.nx, s.chain, t.colour, t.alpha, t.width ?? 1.5);
-    for (const a of s.arms) this.path(a.xs, a.nx, s.chain, a.colour, 0.9, 2.25);
+    for (const t of s.trail) this.path(t.xs, t.nx, m, t.colour, t.alpha, t.width ?? 1.5);
+    for (const a of s.arms) this.path(a.xs, a.nx, m, a.colour, 0.9, 2.25);
 
     // Via-points.
     s.via.forEach((v, i) => this.via(s, v, i, lw));
@@ -194,7 +207,7 @@ export class ArmView {
     // The arms at the shown time.
     for (const a of s.arms) {
       const q = stateAt(a.xs, a.nx, a.at);
-      this.arm(s.chain, q, 0, { colour: a.colour, alpha: 1, width: lw, com: true });
+      this.arm(m, q, 0, { colour: a.colour, alpha: 1, width: lw, com: true });
     }
 
     for (const a of s.arrows ?? []) this.arrow(a);
@@ -252,29 +265,60 @@ export class ArmView {
     return best;
   }
 
-  private grid(chain: Chain): void {
+  private reachCircle(chain: Chain): void {
     const ctx = this.ctx;
-    const R = reach(chain);
-    const stepM = R > 4 ? 1 : R > 1.5 ? 0.5 : 0.25;
+    ctx.save();
+    ctx.strokeStyle = '#e2e8f0';
+    ctx.setLineDash([4, 6]);
+    ctx.lineWidth = 1;
+    ctx.beginPath();
+    const o = this.toScreen([0, 0]);
+    ctx.arc(o[0], o[1], reach(chain) * this.scale, 0, 2 * Math.PI);
+    ctx.stroke();
+    ctx.restore();
+  }
+
+  /** The ground y = 0 with the half plane below it shaded, and its blocks. */
+  private ground(blocks: Block[]): void {
+    const ctx = this.ctx;
+    const y = Math.round(this.toScreen([0, 0])[1]) + 0.5;
+    ctx.save();
+    ctx.fillStyle = '#f1f5f9';
+    ctx.fillRect(0, y, this.cssW, this.cssH - y);
+    ctx.strokeStyle = '#475569';
+    ctx.lineWidth = 1.5;
+    ctx.beginPath();
+    ctx.moveTo(0, y);
+    ctx.lineTo(this.cssW, y);
+    for (const b of blocks) {
+      const [l, top] = this.toScreen([b.x[0], b.height]);
+      const r = this.toScreen([b.x[1], 0])[0];
+      ctx.fillRect(l, top, r - l, y - top);
+      ctx.rect(l, top, r - l, y - top);
+    }
+    ctx.stroke();
+    ctx.restore();
+  }
+
+  /** Grid lines on round multiples of a step fit to a scene of half size R, metres. */
+  private grid(R: number): void {
+    const ctx = this.ctx;
+    const stepM = R > 4 ? 1 : R > 1.5 ? 0.5 : R > 0.4 ? 0.25 : 0.1;
     ctx.save();
     ctx.strokeStyle = '#f1f5f9';
     ctx.lineWidth = 1;
-    const maxX = this.cssW / 2 / this.scale;
-    const maxY = this.cssH / 2 / this.scale;
+    const [hw, hh] = [this.cssW / 2 / this.scale, this.cssH / 2 / this.scale];
+    const [wx0, wx1, wy0, wy1] = [this.centre[0] - hw, this.centre[0] + hw, this.centre[1] - hh, this.centre[1] + hh];
     ctx.beginPath();
-    for (let x = 0; x <= maxX; x += stepM) {
-      for (const sx of x === 0 ? [0] : [x, -x]) {
-        const p = this.toScreen([sx, 0]);
-        ctx.moveTo(Math.round(p[0]) + 0.5, 0);
-        ctx.lineTo(Math.round(p[0]) + 0.5, this.cssH);
-      }
+    for (let k = Math.ceil(wx0 / stepM); k * stepM <= wx1; k++) {
+      const p = this.toScreen([k * stepM, 0]);
+      ctx.moveTo(Math.round(p[0]) + 0.5, 0);
+      ctx.lineTo(Math.round(p[0]) + 0.5, this.cssH);
     }
-    for (let y = 0; y <= maxY; y += stepM) {
-      for (const sy of y === 0 ? [0] : [y, -y]) {
-        const p = this.toScreen([0, sy]);
-        ctx.moveTo(0, Math.round(p[1]) + 0.5);
-        ctx.lineTo(this.cssW, Math.round(p[1]) + 0.5);
-      }
+    for (let k = Math.ceil(wy0 / stepM); k * stepM <= wy1; k++) {
+      const p = this.toScreen([0, k * stepM]);
+      ctx.moveTo(0, Math.round(p[1]) + 0.5);
+      ctx.lineTo(this.cssW, Math.round(p[1]) + 0.5);
     }
     ctx.stroke();
     // Gravity arrow and scale bar.
@@ -307,9 +351,11 @@ export class ArmView {
     ctx.restore();
   }
 
-  private arm(chain: Chain, q: ArrayLike<number>, offset: number, o: { colour: string; alpha: number; width: number; com: boolean }): void {
+  /** The body at q = xs[offset …]: its segments, joints, tip (an arm's end effector), mount and contact points, and centres of mass if `o.com`. */
+  private arm(m: Model, q: ArrayLike<number>, offset: number, o: { colour: string; alpha: number; width: number; com: boolean }): void {
     const ctx = this.ctx;
-    const pts = jointPositions(chain, q, offset).map((p) => this.toScreen(p));
+    const f = figure(m, q, offset);
+    const screen = (ps: Pt[]) => ps.map((p) => this.toScreen(p));
     ctx.save();
     ctx.globalAlpha = o.alpha;
     ctx.lineCap = 'round';
@@ -317,32 +363,36 @@ export class ArmView {
     ctx.strokeStyle = o.colour;
     ctx.lineWidth = o.width;
     ctx.beginPath();
-    ctx.moveTo(pts[0][0], pts[0][1]);
-    for (const p of pts.slice(1)) ctx.lineTo(p[0], p[1]);
+    for (const [a, b] of f.segments.map(screen)) {
+      ctx.moveTo(a[0], a[1]);
+      ctx.lineTo(b[0], b[1]);
+    }
     ctx.stroke();
     // Joints.
     const jr = Math.max(2.5, o.width * 0.55);
     ctx.lineWidth = Math.max(1.5, o.width * 0.3);
-    for (let i = 0; i < pts.length - 1; i++) {
+    for (const j of screen(f.joints)) {
       ctx.beginPath();
-      ctx.arc(pts[i][0], pts[i][1], jr, 0, 2 * Math.PI);
+      ctx.arc(j[0], j[1], jr, 0, 2 * Math.PI);
       ctx.fillStyle = '#ffffff';
       ctx.fill();
       ctx.stroke();
     }
-    // End effector.
-    const e = pts[pts.length - 1];
-    ctx.beginPath();
-    ctx.arc(e[0], e[1], jr * 0.9, 0, 2 * Math.PI);
+    // An arm's end effector; a character's contact points.
     ctx.fillStyle = o.colour;
-    ctx.fill();
+    for (const e of screen(m.kind === 'arm' ? [f.tip] : f.contacts)) {
+      ctx.beginPath();
+      ctx.arc(e[0], e[1], jr * 0.9, 0, 2 * Math.PI);
+      ctx.fill();
+    }
     // Base mount.
-    if (o.alpha === 1) {
+    if (o.alpha === 1 && f.base) {
+      const b = this.toScreen(f.base);
       ctx.fillStyle = INK;
       ctx.beginPath();
-      ctx.moveTo(pts[0][0], pts[0][1]);
-      ctx.lineTo(pts[0][0] - 9, pts[0][1] + 14);
-      ctx.lineTo(pts[0][0] + 9, pts[0][1] + 14);
+      ctx.moveTo(b[0], b[1]);
+      ctx.lineTo(b[0] - 9, b[1] + 14);
+      ctx.lineTo(b[0] + 9, b[1] + 14);
       ctx.closePath();
       ctx.globalAlpha = 0.15;
       ctx.fill();
@@ -351,7 +401,7 @@ export class ArmView {
       // Centre-of-mass symbol: a circle with two opposite quadrants filled.
       ctx.globalAlpha = 1;
       const r = Math.max(3, o.width * 0.5);
-      for (const c of comPositions(chain, q, offset).map((p) => this.toScreen(p))) {
+      for (const c of screen(f.coms)) {
         ctx.beginPath();
         ctx.arc(c[0], c[1], r, 0, 2 * Math.PI);
         ctx.fillStyle = '#ffffff';
@@ -374,7 +424,8 @@ export class ArmView {
     ctx.restore();
   }
 
-  private path(xs: Float64Array, nx: number, chain: Chain, colour: string, alpha: number, width: number): void {
+  /** The path of the figure's tip (an arm's end effector, a character's root). */
+  private path(xs: Float64Array, nx: number, m: Model, colour: string, alpha: number, width: number): void {
     const ctx = this.ctx;
     const count = Math.floor(xs.length / nx);
     if (count < 2) return;
@@ -386,11 +437,11 @@ export class ArmView {
     ctx.lineJoin = 'round';
     ctx.beginPath();
     for (let k = 0; k < count; k += stride) {
-      const p = this.toScreen(endEffector(chain, xs, k * nx));
+      const p = this.toScreen(figure(m, xs, k * nx).tip);
       if (k === 0) ctx.moveTo(p[0], p[1]);
       else ctx.lineTo(p[0], p[1]);
     }
-    const e = this.toScreen(endEffector(chain, xs, (count - 1) * nx));
+    const e = this.toScreen(figure(m, xs, (count - 1) * nx).tip);
     ctx.lineTo(e[0], e[1]);
     ctx.stroke();
     ctx.restore();
@@ -433,8 +484,8 @@ export class ArmView {
     const ctx = this.ctx;
     const hovered = s.hover?.kind === 'via' && s.hover.index === i;
     if (v.kind === 'joints') {
-      this.arm(s.chain, v.q, 0, { colour: VIA, alpha: 0.3, width: lw * 0.8, com: false });
-      this.label(endEffector(s.chain, v.q), `q @ ${v.time.toFixed(2)} s`, VIA);
+      this.arm(s.model, v.q, 0, { colour: VIA, alpha: 0.3, width: lw * 0.8, com: false });
+      this.label(figure(s.model, v.q).tip, `q @ ${v.time.toFixed(2)} s`, VIA);
       return;
     }
     const p = this.toScreen([v.x, v.y]);

@@ -231,8 +231,9 @@ export class LiveMode {
 
   /** The scene to draw: the world's arm, the controller's plan, the goal and any push. */
   scene(base: Omit<Scene, 'arms' | 'trail' | 'via' | 'showStart' | 'arrows' | 'banner'>): Scene {
+    // Live mode runs arms only (the toggle is off for a character).
     const p = this.problem;
-    const chain = p?.chain ?? base.chain;
+    const chain = p?.chain ?? (base.model.kind === 'arm' ? base.model.chain : { links: [], gravity: 9.81 });
     const nx = 2 * chain.links.length;
     const arms: Scene['arms'] = [];
     const trail: Scene['trail'] = [];
@@ -249,7 +250,7 @@ export class LiveMode {
     } else {
       banner = this.status.loaded ? 'Starting the live session…' : 'Loading the engine…';
     }
-    return { ...base, chain, via: [], arms, trail, arrows, showStart: false, banner };
+    return { ...base, model: { kind: 'arm', chain }, via: [], arms, trail, arrows, showStart: false, banner };
   }
 
   /** The link under a client point of the drawn arm, if any. */

@@ -16,7 +16,7 @@ import { EnginePlay } from './engine_play';
 import { LiveMode } from './live';
 import { pageSolver } from './page_solver';
 import { CanvasPointer } from './pointer';
-import { normalise, validateProblem } from './problem';
+import { normalise, presets as packagePresets, validateProblem } from './problem';
 import { drawArm } from './scene';
 import { SearchPanel } from './search_panel';
 import { SearchPool } from './search_pool';
@@ -26,18 +26,14 @@ import { Page } from './state';
 import { StatusLine } from './status';
 import { exposeStartupFailure, exposeTestHooks } from './test_hooks';
 import { Transport } from './transport';
-import { DEFAULT_SOLVER, type Preset } from './types';
-import type { PresetInfo } from '../pkg/spacetime.js';
+import { DEFAULT_SOLVER } from './types';
 import { parseSearch, type PageState } from './url';
 
 async function main(): Promise<void> {
   await init({ module_or_path: new URL('./spacetime_bg.wasm', import.meta.url) });
   const version = wasm.version();
   el('version').textContent = `spacetime ${version} (wasm)`;
-  // Written by the crate, so every field is present (see types.ts, Problem).
-  // The canvas draws arms: the character presets (with a tree) are the CLI's
-  // and the package's, not the page's menu.
-  const presets = (wasm.presets() as PresetInfo[]).filter((p) => p.problem.tree == null) as Preset[];
+  const presets = packagePresets();
   const validate = validateProblem;
 
   const defaults: PageState = { preset: 'seed', solver: DEFAULT_SOLVER, problem: normalise(presets.find((p) => p.name === 'seed')!.problem), embed: false };

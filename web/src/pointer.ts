@@ -159,7 +159,8 @@ export class CanvasPointer {
     const page = this.page;
     const p = normalise(page.settings.problem);
     const [x, y] = this.view.toWorld(clientX, clientY);
-    const R = reach(p.chain);
+    // A character's end effector (its last body's far end) goes anywhere its floating root does.
+    const R = p.tree ? Infinity : reach(p.chain);
     if (Math.hypot(x, y) > R) {
       page.setNotice([`That point is out of reach (the arm reaches ${R.toFixed(2)} m); via-point not added.`]);
       return;

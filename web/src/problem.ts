@@ -3,14 +3,20 @@
 // origin, its angle measured from +x, every further angle relative to its
 // parent link, gravity along −y).
 
-import { limits as packageLimits, validate_problem } from '../pkg/spacetime.js';
-import { fieldErrorOf, type Chain, type FieldError, type Limits, type Link, type Problem, type ViaPoint } from './types';
+import { limits as packageLimits, presets as packagePresets, validate_problem, type PresetInfo } from '../pkg/spacetime.js';
+import { fieldErrorOf, type Chain, type FieldError, type Limits, type Link, type Preset, type Problem, type ViaPoint } from './types';
 
 let cachedLimits: Limits | null = null;
 
 /** The bounds the crate's validation enforces, read from the package (after its init). */
 export function limits(): Limits {
   return (cachedLimits ??= packageLimits());
+}
+
+/** The package's presets (after its init), each problem in normal form. */
+export function presets(): Preset[] {
+  // Written by the crate, so every field is present (see types.ts, Problem).
+  return (packagePresets() as PresetInfo[]).map((p) => ({ ...p, problem: normalise(p.problem as Problem) }));
 }
 
 /** The wasm validator's verdict on `p`: the `{field, message}` it throws, or null. */
@@ -36,6 +42,16 @@ export function links(p: Problem): number {
   return p.chain.links.length;
 }
 
+/** Generalised coordinates, nq = nx / 2: an arm's joints, or a tree's bodies and two more on a floating root. */
+export function dof(p: Problem): number {
+  return p.tree ? p.tree.bodies.length + (p.tree.root === 'floating' ? 2 : 0) : p.chain.links.length;
+}
+
+/** Controls nu: an arm's joints, a character's actuated hinges (the last nu coordinates). */
+export function controls(p: Problem): number {
+  return p.tree ? dof(p) - (p.tree.root === 'floating' ? 3 : 0) : p.chain.links.length;
+}
+
 /** A deep copy with a fixed key order, so JSON.stringify is canonical. */
 export function normalise(p: Problem): Problem {
   return {
@@ -43,6 +59,10 @@ export function normalise(p: Problem): Problem {
       links: p.chain.links.map((l) => ({ mass: l.mass, length: l.length, com: l.com, inertia: l.inertia })),
       gravity: p.chain.gravity,
     },
+    tree: p.tree ? structuredClone(p.tree) : null,
+    phases: (p.phases ?? []).map((ph) => ({ name: ph.name, steps: ph.steps, contacts: [...(ph.contacts ?? [])] })),
+    friction: p.friction ?? 1,
+    ground: (p.ground ?? []).map((b) => ({ x: [b.x[0], b.x[1]], height: b.height })),
     start: [...p.start],
     goal: [...p.goal],
     horizon: p.horizon,

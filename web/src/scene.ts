@@ -6,8 +6,10 @@
 // instead.
 
 import type { ArmView, Scene, TrailEntry } from './draw';
+import { modelOf } from './figure';
 import type { EnginePlay } from './engine_play';
 import type { LiveMode } from './live';
+import { dof } from './problem';
 import { iterateAt } from './runs';
 import type { Page } from './state';
 import { isConverged, reasonOf, SEARCH_BEST, SEARCH_FAINT, SOLVER_COLOUR, SOLVER_LABEL } from './types';
@@ -16,7 +18,7 @@ export function drawArm(view: ArmView, page: Page, live: Pick<LiveMode, 'active'
   const p = page.settings.problem;
   const pointer = { hover: page.hover, active: page.dragging };
   if (live.active) {
-    view.draw(live.scene({ chain: p.chain, start: p.start, goal: p.goal, dt: 0, editable: true, ...pointer }));
+    view.draw(live.scene({ model: modelOf(p), start: p.start, goal: p.goal, dt: 0, editable: true, ...pointer }));
     return;
   }
   const runs = page.runs;
@@ -44,16 +46,17 @@ export function drawArm(view: ArmView, page: Page, live: Pick<LiveMode, 'active'
     banner = `${SOLVER_LABEL[fr.solver]} ${fr.result.status}${reasonOf(fr.result) ? `: ${reasonOf(fr.result)}` : ''} (showing its last iterate)`;
   }
   view.draw({
-    chain: p.chain,
+    model: modelOf(p),
     start: p.start,
     goal: p.goal,
     via: p.via_points,
+    ground: p.ground,
     obstacles: p.obstacles,
     margin: p.obstacle_margin,
     dt: p.horizon / p.steps,
     arms,
     trail,
-    editable: !page.settings.embed,
+    editable: !page.settings.embed && p.tree === null,
     banner,
     ...pointer,
   });
@@ -64,7 +67,7 @@ function searchPaths(page: Page): TrailEntry[] {
   const s = page.currentSearch();
   if (!s) return [];
   const best = new Set(s.optima()[0]?.starts ?? []);
-  const nx = 2 * page.settings.problem.chain.links.length;
+  const nx = 2 * dof(page.settings.problem);
   const out: TrailEntry[] = [];
   for (const a of s.answers.values()) {
     if (a.xs.length === 0) continue;

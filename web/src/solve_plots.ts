@@ -6,7 +6,7 @@
 
 import { el } from './dom';
 import { JOINT_COLOURS, Plot, type PlotReport, type Series } from './plots';
-import { links } from './problem';
+import { controls, dof } from './problem';
 import { iterateAt, type Run } from './runs';
 import type { Page } from './state';
 import { SOLVER_COLOUR, SOLVER_LABEL } from './types';
@@ -45,7 +45,9 @@ export class SolvePlots {
     const fr = page.focusRun();
     const it = fr ? iterateAt(fr, k) : null;
     const p = page.settings.problem;
-    const n = links(p);
+    // The actuated joints: every joint of an arm, the last nu coordinates of a character.
+    const n = controls(p);
+    const first = dof(p) - n;
     const T = p.horizon;
     const jl = Array.from({ length: n }, (_, j) => ({ label: `${n > 4 ? '' : 'joint '}${j + 1}`, colour: JOINT_COLOURS[j] }));
     const suffix = multi && fr ? ` (${SOLVER_LABEL[fr.solver]})` : '';
@@ -64,10 +66,10 @@ export class SolvePlots {
     for (let j = 0; j < n; j++) {
       const label = jl[j].label;
       us.push({ x: tU, y: Float64Array.from({ length: N }, (_, i) => it.us[i * fr.nu + j]), colour: JOINT_COLOURS[j], label });
-      qs.push({ x: tQ, y: Float64Array.from({ length: N + 1 }, (_, i) => it.xs[i * fr.nx + j]), colour: JOINT_COLOURS[j], label });
+      qs.push({ x: tQ, y: Float64Array.from({ length: N + 1 }, (_, i) => it.xs[i * fr.nx + first + j]), colour: JOINT_COLOURS[j], label });
     }
     const limits = p.torque_limit ? [...new Set(p.torque_limit)].flatMap((u) => [{ y: u, colour: '#ef4444' }, { y: -u, colour: '#ef4444' }]) : [];
     this.u.draw({ series: us, hlines: limits, marker: t, xRange: [0, T], legend: jl });
-    this.q.draw({ series: qs, hlines: p.goal.slice(0, n).map((g, j) => ({ y: g, colour: JOINT_COLOURS[j], dash: [2, 4], label: jl[j].label })), marker: t, xRange: [0, T], legend: jl });
+    this.q.draw({ series: qs, hlines: p.goal.slice(first, first + n).map((g, j) => ({ y: g, colour: JOINT_COLOURS[j], dash: [2, 4], label: jl[j].label })), marker: t, xRange: [0, T], legend: jl });
   }
 }

@@ -5,6 +5,7 @@
 
 import type { Actions } from './actions';
 import type { ArmView } from './draw';
+import type { Figure } from './figure';
 import type { Engine } from './engine';
 import type { EnginePlay, EngineReport } from './engine_play';
 import type { LiveMode, LiveReport } from './live';
@@ -43,6 +44,8 @@ export interface TestHooks {
   readonly embed: boolean;
   /** Client coordinates of a goal handle ('ee' or joint link index), for pointer tests. */
   handle(which: 'ee' | number): { x: number; y: number } | null;
+  /** The poses the canvas last drew at the shown time, one per shown trajectory, in world metres. */
+  readonly figures: Figure[];
   /** Client coordinates of the world point (x, y) m on the arm canvas. */
   client(x: number, y: number): { x: number; y: number };
   /**
@@ -188,6 +191,9 @@ export function exposeTestHooks(s: HookSources): void {
         .handlePositions()
         .find((x) => (which === 'ee' ? x.handle.kind === 'ee' : x.handle.kind === 'joint' && x.handle.link === which));
       return h ? client(h.at) : null;
+    },
+    get figures() {
+      return view.shownFigures();
     },
     client: (x, y) => client(view.toScreen([x, y])),
     panicForTest: (message) => solver.panicForTest(message),

@@ -11,9 +11,11 @@ import type {
   Problem as ProblemInput,
   SolverKind,
   Summary,
+  Tree,
 } from '../pkg/spacetime.js';
 
 export type {
+  Block,
   FieldError,
   Integrator,
   IterationReport,
@@ -21,21 +23,24 @@ export type {
   Link,
   Multipliers,
   Obstacle,
+  Phase,
   Terminal,
+  Tree,
   ViaPoint,
 } from '../pkg/spacetime.js';
 
 /**
- * An arm's problem in the form the crate writes it. The declarations are
- * those of its input, where fields with defaults may be absent; written,
- * every field is present, and no torque limit is `null`. The page's canvas
- * draws arms, so a character's fields (`tree`, `phases`, `friction`) are
- * not part of it.
+ * A problem in the form the crate writes it. The declarations are those of
+ * its input, where fields with defaults may be absent; written, every field
+ * is present, no torque limit is `null`, and `tree` is null for an arm
+ * (whose `chain` then holds its links) or a character (whose `chain` is
+ * empty).
  */
-export type Problem = Required<Omit<ProblemInput, 'chain' | 'torque_limit' | 'pd' | 'tree' | 'phases' | 'friction'>> & {
+export type Problem = Required<Omit<ProblemInput, 'chain' | 'torque_limit' | 'pd' | 'tree'>> & {
   chain: Chain;
   torque_limit: number[] | null;
   pd: Required<PdGains>;
+  tree: Tree | null;
 };
 export type Chain = Required<ChainInput>;
 

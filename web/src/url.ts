@@ -5,27 +5,29 @@
 // query string. Nothing parsed here is ever inserted into the page as HTML.
 //
 // Parameters (lists are comma-separated, angles in radians, SI units):
-//   preset   seed | swingup2 | chain5 | seed_limited | arm_obstacle   base problem
+//   preset   seed | swingup2 | chain5 | seed_limited | arm_obstacle | luxo_hop |
+//            luxo_hurdle | hopper | biped_step   base problem; a character's
+//            (luxo_hop …) takes the parameters not marked "arm"
 //   solver   ddp | ilqr | adjoint | sqp | all
-//   n        link count 1–8
-//   m, l     masses (kg) and lengths (m), one per link (or one for all)
-//   com, I   centre-of-mass distances (m) and inertias (kg·m²); default: uniform rods
-//   g        gravity (m/s²), default 9.81
+//   n        arm: link count 1–8
+//   m, l     arm: masses (kg) and lengths (m), one per link (or one for all)
+//   com, I   arm: centre-of-mass distances (m) and inertias (kg·m²); default: uniform rods
+//   g        arm: gravity (m/s²), default 9.81
 //   T, N     horizon (s) and steps; T/N ≤ 0.1 s
 //   int      euler | semi-implicit | rk4
-//   q0, qd0  start angles and velocities; qg, qdg goal angles and velocities
+//   q0, qd0  arm: start angles and velocities; qg, qdg goal angles and velocities
 //   umax     torque limits (N·m), one per joint or one for all; absent = none
 //   via      via-points separated by ';': "ee,t,x,y" (end effector at time t)
-//            or "q,t,q1,…,qn" (joint angles at time t)
+//            or "q,t,q1,…,qn" (every coordinate at time t)
 //   obs      keep-out shapes separated by ';': "c,x,y,r" (disc) or
 //            "b,x,y,hw,hh" (box of half width and height); empty = none
 //   margin   how far every link keeps from them (m), default 0
-//   R, Q     diagonal control weights (n) and state weights (2n)
+//   R, Q     diagonal control weights (n) and, arm, state weights (2n)
 //   term     hard | soft,W
-//   kp, kv   gains of the PD initial guess
+//   kp, kv   arm: gains of the PD initial guess
 //   embed    1 = only the canvas and a minimal control strip
 
-import { limits, isRod, links, normalise, reach, rod, withLinkCount } from './problem';
+import { controls, dof, limits, isRod, links, normalise, reach, rod, withLinkCount } from './problem';
 import type { FieldError as WasmFieldError, Obstacle, Preset, Problem, SolverChoice, ViaPoint } from './types';
 import { INTEGRATORS, SOLVER_CHOICES } from './types';
 
@@ -129,6 +131,8 @@ export function fieldKeyOf(path: string): FieldKey {
       return 'obstacles';
     case 'torque_limit':
       return 'torque';
+    case 'phases':
+      return 'steps';
     case 'control_weight':
     case 'state_weight':
       return 'weights';
@@ -146,8 +150,9 @@ export function fieldKeyOf(path: string): FieldKey {
 }
 
 function parseVia(text: string, p: Problem): ViaPoint[] {
-  const n = links(p);
-  const r = reach(p.chain);
+  const n = dof(p);
+  // A character's floating root reaches anywhere.
+  const r = p.tree ? Infinity : reach(p.chain);
   return text.split(';').map((entry, i) => {
     const what = `via-point ${i + 1}`;
     const parts = entry.split(',');
@@ -234,40 +239,46 @@ export function parseSearch(
     if (!(SOLVER_CHOICES as readonly string[]).includes(t)) throw new InputError(`unknown solver “${clip(t)}” (one of ${SOLVER_CHOICES.join(', ')})`);
     solver = t as SolverChoice;
   });
+  // A character's bodies, start and goal are its preset's: the arm's parameters are refused.
+  const arm = p.tree === null;
+  const armAttempt = (param: string, field: FieldKey, f: (text: string) => void) => {
+    if (arm) attempt(param, field, f);
+    else if (q.get(param) !== null) errors.push({ field, param, message: `URL parameter ${param}: an arm's, not for the character ${preset}; ignored` });
+  };
   let embed = false;
   attempt('embed', 'embed', (t) => {
     if (t !== '0' && t !== '1') throw new InputError(`must be 0 or 1, got “${clip(t)}”`);
     embed = t === '1';
   });
 
-  attempt('n', 'links', (t) => {
+  armAttempt('n', 'links', (t) => {
     p = withLinkCount(p, parseRanged(t, 'link count n', { min: 1, max: limits().max_links, integer: true }));
   });
   const n = links(p);
   let masses = p.chain.links.map((l) => l.mass);
   let lengths = p.chain.links.map((l) => l.length);
   let changed = false;
-  attempt('m', 'links', (t) => {
+  armAttempt('m', 'links', (t) => {
     masses = parseList(t, 'masses m', n, { above: 0, max: 1000 }, true);
     changed = true;
   });
-  attempt('l', 'links', (t) => {
+  armAttempt('l', 'links', (t) => {
     lengths = parseList(t, 'lengths l', n, { above: 0, max: 100 }, true);
     changed = true;
   });
   if (changed) p.chain.links = p.chain.links.map((_, i) => rod(masses[i], lengths[i]));
-  attempt('com', 'links', (t) => {
+  armAttempt('com', 'links', (t) => {
     const c = parseList(t, 'centres of mass com', n, { min: 0 }, true);
     c.forEach((v, i) => {
       if (v > p.chain.links[i].length) throw new InputError(`centre of mass of link ${i + 1} (${v}) lies beyond its length ${p.chain.links[i].length}`);
     });
     c.forEach((v, i) => (p.chain.links[i].com = v));
   });
-  attempt('I', 'links', (t) => {
+  armAttempt('I', 'links', (t) => {
     const c = parseList(t, 'inertias I', n, { min: 0 }, true);
     c.forEach((v, i) => (p.chain.links[i].inertia = v));
   });
-  attempt('g', 'gravity', (t) => {
+  armAttempt('g', 'gravity', (t) => {
     p.chain.gravity = parseRanged(t, 'gravity g', { min: -100, max: 100 });
   });
   attempt('T', 'horizon', (t) => {
@@ -287,12 +298,13 @@ export function parseSearch(
     if (!(INTEGRATORS as readonly string[]).includes(t)) throw new InputError(`unknown integrator “${clip(t)}” (one of ${INTEGRATORS.join(', ')})`);
     p.integrator = t as Problem['integrator'];
   });
-  attempt('q0', 'start', (t) => p.start.splice(0, n, ...parseList(t, 'start angles q0', n, ANGLE)));
-  attempt('qd0', 'start', (t) => p.start.splice(n, n, ...parseList(t, 'start velocities qd0', n, SPEED)));
-  attempt('qg', 'goal', (t) => p.goal.splice(0, n, ...parseList(t, 'goal angles qg', n, ANGLE)));
-  attempt('qdg', 'goal', (t) => p.goal.splice(n, n, ...parseList(t, 'goal velocities qdg', n, SPEED)));
+  armAttempt('q0', 'start', (t) => p.start.splice(0, n, ...parseList(t, 'start angles q0', n, ANGLE)));
+  armAttempt('qd0', 'start', (t) => p.start.splice(n, n, ...parseList(t, 'start velocities qd0', n, SPEED)));
+  armAttempt('qg', 'goal', (t) => p.goal.splice(0, n, ...parseList(t, 'goal angles qg', n, ANGLE)));
+  armAttempt('qdg', 'goal', (t) => p.goal.splice(n, n, ...parseList(t, 'goal velocities qdg', n, SPEED)));
+  const nu = controls(p);
   attempt('umax', 'torque', (t) => {
-    p.torque_limit = t === 'none' ? null : parseList(t, 'torque limit umax', n, { above: 0, max: 1e6 }, true);
+    p.torque_limit = t === 'none' ? null : parseList(t, 'torque limit umax', nu, { above: 0, max: 1e6 }, true);
   });
   attempt('via', 'via', (t) => {
     p.via_points = t === '' ? [] : parseVia(t, p);
@@ -304,9 +316,9 @@ export function parseSearch(
     p.obstacle_margin = parseRanged(t, 'obstacle margin', { min: 0, max: 10 });
   });
   attempt('R', 'weights', (t) => {
-    p.control_weight = parseList(t, 'control weights R', n, { above: 0, max: 1e9 });
+    p.control_weight = parseList(t, 'control weights R', nu, { above: 0, max: 1e9 });
   });
-  attempt('Q', 'weights', (t) => {
+  armAttempt('Q', 'weights', (t) => {
     p.state_weight = parseList(t, 'state weights Q', 2 * n, { min: 0, max: 1e9 });
   });
   attempt('term', 'terminal', (t) => {
@@ -314,10 +326,10 @@ export function parseSearch(
     else if (t.startsWith('soft,')) p.terminal = { kind: 'soft', weight: parseRanged(t.slice(5), 'soft terminal weight', { above: 0, max: 1e12 }) };
     else throw new InputError(`must be "hard" or "soft,W", got “${clip(t)}”`);
   });
-  attempt('kp', 'pd', (t) => {
+  armAttempt('kp', 'pd', (t) => {
     p.pd.kp = parseRanged(t, 'PD gain kp', { above: 0, max: 1e6 });
   });
-  attempt('kv', 'pd', (t) => {
+  armAttempt('kv', 'pd', (t) => {
     p.pd.kv = parseRanged(t, 'PD gain kv', { min: 0, max: 1e6 });
   });
 
@@ -340,21 +352,25 @@ const list = (v: number[]) => v.map(num).join(',');
 export function toSearch(s: PageState): string {
   const p = s.problem;
   const n = links(p);
+  const arm = p.tree === null;
   const out: [string, string][] = [
     ['preset', s.preset],
     ['solver', s.solver],
-    ['n', String(n)],
-    ['m', list(p.chain.links.map((l) => l.mass))],
-    ['l', list(p.chain.links.map((l) => l.length))],
   ];
-  if (!p.chain.links.every(isRod)) {
-    out.push(['com', list(p.chain.links.map((l) => l.com))], ['I', list(p.chain.links.map((l) => l.inertia))]);
+  if (arm) {
+    out.push(['n', String(n)], ['m', list(p.chain.links.map((l) => l.mass))], ['l', list(p.chain.links.map((l) => l.length))]);
+    if (!p.chain.links.every(isRod)) {
+      out.push(['com', list(p.chain.links.map((l) => l.com))], ['I', list(p.chain.links.map((l) => l.inertia))]);
+    }
+    if (p.chain.gravity !== 9.81) out.push(['g', num(p.chain.gravity)]);
   }
-  if (p.chain.gravity !== 9.81) out.push(['g', num(p.chain.gravity)]);
-  out.push(['T', num(p.horizon)], ['N', String(p.steps)], ['int', p.integrator], ['q0', list(p.start.slice(0, n))]);
-  if (p.start.slice(n).some((v) => v !== 0)) out.push(['qd0', list(p.start.slice(n))]);
-  out.push(['qg', list(p.goal.slice(0, n))]);
-  if (p.goal.slice(n).some((v) => v !== 0)) out.push(['qdg', list(p.goal.slice(n))]);
+  out.push(['T', num(p.horizon)], ['N', String(p.steps)], ['int', p.integrator]);
+  if (arm) {
+    out.push(['q0', list(p.start.slice(0, n))]);
+    if (p.start.slice(n).some((v) => v !== 0)) out.push(['qd0', list(p.start.slice(n))]);
+    out.push(['qg', list(p.goal.slice(0, n))]);
+    if (p.goal.slice(n).some((v) => v !== 0)) out.push(['qdg', list(p.goal.slice(n))]);
+  }
   if (p.torque_limit) out.push(['umax', p.torque_limit.every((v) => v === p.torque_limit![0]) ? num(p.torque_limit[0]) : list(p.torque_limit)]);
   if (p.via_points.length) {
     out.push([
@@ -369,9 +385,9 @@ export function toSearch(s: PageState): string {
   }
   if (p.obstacles.length || p.obstacle_margin !== 0) out.push(['margin', num(p.obstacle_margin)]);
   if (p.control_weight.length) out.push(['R', list(p.control_weight)]);
-  if (p.state_weight.length) out.push(['Q', list(p.state_weight)]);
+  if (arm && p.state_weight.length) out.push(['Q', list(p.state_weight)]);
   if (p.terminal.kind === 'soft') out.push(['term', `soft,${num(p.terminal.weight)}`]);
-  if (p.pd.kp !== 25 || p.pd.kv !== 10) out.push(['kp', num(p.pd.kp)], ['kv', num(p.pd.kv)]);
+  if (arm && (p.pd.kp !== 25 || p.pd.kv !== 10)) out.push(['kp', num(p.pd.kp)], ['kv', num(p.pd.kv)]);
   if (s.embed) out.push(['embed', '1']);
   return out
     .map(([k, v]) => `${k}=${encodeURIComponent(v).replace(/%2C/g, ',').replace(/%3B/g, ';')}`)

@@ -2,8 +2,8 @@
 // elements: loaded once from beside the module, however many elements
 // there are, for the presets, validation and inverse kinematics they share.
 
-import init, { presets as packagePresets } from '../../pkg/spacetime.js';
-import { normalise } from '../problem';
+import init from '../../pkg/spacetime.js';
+import { normalise, presets as packagePresets } from '../problem';
 import { DEFAULT_SOLVER, type Preset } from '../types';
 import type { PageState } from '../url';
 
@@ -17,8 +17,7 @@ let loading: Promise<Package> | null = null;
 
 export function loadPackage(): Promise<Package> {
   loading ??= init({ module_or_path: new URL('./spacetime_bg.wasm', import.meta.url) }).then(() => {
-    // Written by the crate, so every field is present (see types.ts, Problem).
-    const presets = packagePresets() as Preset[];
+    const presets = packagePresets();
     const seed = presets.find((p) => p.name === 'seed')!.problem;
     return { presets, defaults: () => ({ preset: 'seed', solver: DEFAULT_SOLVER, problem: normalise(seed), embed: false }) };
   });

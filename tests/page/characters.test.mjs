@@ -1,0 +1,112 @@
+// Page tests of the character presets (a planar tree on a floating root,
+// with ground contact in phases): each loads from its URL, converges,
+// exports a trajectory file that scripts/check_trajectory.mjs accepts, and
+// is drawn where that file puts it; the URL reproduces it, and the arm's
+// parameters are refused for it.
+
+import { describe, test } from 'node:test';
+import assert from 'node:assert/strict';
+import { readFileSync } from 'node:fs';
+import { join } from 'node:path';
+import { check } from '../../scripts/check_trajectory.mjs';
+import { artifacts, browser, finished, metric, open } from './harness.mjs';
+
+const setScrub = (page, value) =>
+  page.evaluate((v) => {
+    const s = document.getElementById('scrub');
+    s.value = String(v);
+    s.dispatchEvent(new Event('input', { bubbles: true }));
+  }, value);
+
+/** The presets of the page's menu. */
+async function menuPresets() {
+  const { page } = await open('');
+  const names = await page.evaluate(() => [...document.querySelectorAll('#preset option')].map((o) => o.value));
+  await page.close();
+  return names;
+}
+
+describe('characters', () => {
+  test('every character preset loads from its URL, converges by the SQP, exports a file the physics check accepts, and is drawn where the file puts it', async () => {
+    const names = await menuPresets();
+    let characters = 0;
+    for (const name of names) {
+      const { page, problems } = await open(`?preset=${name}&solver=sqp`);
+      const h = await finished(page);
+      const p = JSON.parse(h.problem);
+      if (p.tree === null) {
+        await page.close();
+        continue;
+      }
+      characters++;
+      metric(`character_first_converged_ms preset=${name} ${h.firstConvergedMs === null ? 'never' : h.firstConvergedMs.toFixed(0)} (page load to the converged SQP answer)`);
+      assert.equal(h.status, 'converged', `${name}: ${JSON.stringify(h.results)}`);
+      assert.ok(await page.locator('#arm-fields').isHidden(), `${name}: the arm's fields are shown`);
+      assert.ok(await page.locator('#live-toggle').isDisabled(), `${name}: live mode is offered`);
+      await page.click('#final');
+      await setScrub(page, 1000);
+      await page.waitForTimeout(300);
+      const [f] = await page.evaluate(() => window.__spacetime.figures);
+      assert.ok(f, `${name}: no figure drawn`);
+      assert.equal(f.segments.length, p.tree.bodies.length, `${name}: bodies drawn`);
+      assert.equal(f.contacts.length, p.tree.contacts.length, `${name}: contact points drawn`);
+      // The fixed terminal components of the root are where the goal puts them.
+      for (const i of [0, 1]) {
+        if ((p.free_terminal ?? []).includes(i)) continue;
+        assert.ok(Math.abs(f.tip[i] - p.goal[i]) <= 1e-6, `${name}: root coordinate ${i} drawn at ${f.tip[i]}, goal ${p.goal[i]}`);
+      }
+      // The page's trajectory file passes the independent physics check,
+      // and every body is drawn where the file (the crate's kinematics)
+      // puts it: its joint at its centre of mass less l_c along its angle.
+      const [dl] = await Promise.all([page.waitForEvent('download'), page.click('#export-json')]);
+      const file = JSON.parse(readFileSync(await dl.path(), 'utf8'));
+      assert.deepEqual(check(file).failures, [], name);
+      const N = file.q.length - 1;
+      file.bodies.forEach((b, i) => {
+        const phi = file.body_angle[N][i];
+        const [cx, cy] = file.body_com[N][i];
+        const joint = [cx - b.com * Math.cos(phi), cy - b.com * Math.sin(phi)];
+        const drawn = f.joints[i];
+        assert.ok(Math.hypot(drawn[0] - joint[0], drawn[1] - joint[1]) <= 1e-9, `${name}: body ${i}'s joint drawn at ${drawn}, the file's ${joint}`);
+        assert.ok(Math.hypot(f.coms[i][0] - cx, f.coms[i][1] - cy) <= 1e-9, `${name}: body ${i}'s centre of mass`);
+      });
+      await page.screenshot({ path: join(artifacts, `character-${name}.png`), fullPage: true });
+      assert.deepEqual(problems, [], name);
+      await page.close();
+    }
+    assert.ok(characters >= 1, `no character preset among ${names.join(', ')}`);
+  });
+
+  test('a character URL carries no arm parameters and reproduces J to 1e-9; arm parameters and a bad N are refused by name', async () => {
+    const { page, problems } = await open('?preset=luxo_hurdle&solver=sqp');
+    const h = await finished(page);
+    assert.equal(h.status, 'converged', JSON.stringify(h.results));
+    // A change of solver writes the URL: T, N and the integrator, no links, angles or PD gains.
+    await page.selectOption('#solver', 'ilqr');
+    await page.selectOption('#solver', 'sqp');
+    const a = await finished(page, h.solveId + 2);
+    const href = page.url();
+    assert.match(href, /preset=luxo_hurdle/);
+    for (const arm of ['n', 'm', 'l', 'q0', 'qg', 'kp']) assert.doesNotMatch(href, new RegExp(`[?&]${arm}=`), `${arm} in ${href}`);
+    const b = await open(href.slice(browser.base.length));
+    const hb = await finished(b.page);
+    assert.equal(hb.problem, a.problem, 'the URL did not reproduce the problem');
+    assert.equal(hb.status, a.status);
+    assert.ok(Math.abs(hb.cost - a.cost) <= 1e-9, `J ${a.cost} vs ${hb.cost}`);
+
+    const err = (x, field) => x.locator(`[data-error-for="${field}"]`).innerText();
+    const c = await open('?preset=luxo_hurdle&solver=sqp&m=2&qg=1,2');
+    const hc = await finished(c.page);
+    assert.match(await err(c.page, 'links'), /m: an arm's, not for the character luxo_hurdle/);
+    assert.match(await err(c.page, 'goal'), /qg: an arm's/);
+    assert.equal(JSON.parse(hc.problem).tree.bodies.length, JSON.parse(h.problem).tree.bodies.length);
+    assert.equal(hc.status, 'converged', JSON.stringify(hc.results));
+    // N that the phases do not add up to: a message at N, the problem kept.
+    await c.page.fill('#steps', '57');
+    await c.page.press('#steps', 'Enter');
+    assert.match(await err(c.page, 'steps'), /phases add up to/);
+    assert.equal(JSON.parse(await c.page.evaluate(() => window.__spacetime.problem)).steps, JSON.parse(h.problem).steps);
+    assert.deepEqual([...problems, ...b.problems, ...c.problems], []);
+    for (const x of [page, b.page, c.page]) await x.close();
+  });
+});
