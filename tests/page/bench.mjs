@@ -33,7 +33,7 @@ cases.push({ task: "chain5", solver: "ilqr", steps: 100 });
 // Every character preset by the SQP, the solver that takes their contact-force rows.
 const cli = path.join(root, "target/release/spacetime");
 for (const p of JSON.parse(execFileSync(cli, ["presets", "--json"]).toString())) {
-  if (p.problem.tree != null) cases.push({ task: p.name, solver: "sqp" });
+  if (p.problem.tree != null) cases.push({ task: p.name, solver: "sqp", integrator: p.problem.integrator });
 }
 const only = process.env.BENCH_ONLY?.split(",");
 if (only) {
