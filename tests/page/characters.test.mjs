@@ -77,6 +77,35 @@ describe('characters', () => {
     assert.ok(characters >= 1, `no character preset among ${names.join(', ')}`);
   });
 
+  test('embed=1 shows the jump of a character; an element takes preset=luxo_hurdle and converges', async () => {
+    const { page, problems } = await open('?preset=luxo_hurdle&embed=1', { viewport: { width: 720, height: 520 } });
+    const h = await finished(page);
+    assert.equal(h.embed, true);
+    assert.equal(h.status, 'converged', JSON.stringify(h.results));
+    assert.ok(await page.locator('#arm').isVisible());
+    assert.equal(await page.locator('.panel').isVisible(), false);
+    await page.click('#final');
+    await setScrub(page, 500);
+    await page.waitForTimeout(300);
+    const [f] = await page.evaluate(() => window.__spacetime.figures);
+    assert.ok(Math.min(...f.contacts.map((c) => c[1])) > 0.05, `mid-jump the lamp's lowest point is at ${Math.min(...f.contacts.map((c) => c[1]))} m`);
+    await page.screenshot({ path: join(artifacts, 'character-embed.png') });
+    const e = await open('', { path: 'embed-example.html', ready: false });
+    await e.page.waitForFunction(() => document.getElementById('sqp')?.result?.()?.done === true, null, { timeout: 90_000 });
+    const d = await e.page.evaluate(
+      () =>
+        new Promise((resolve) => {
+          const el = document.getElementById('sqp');
+          el.addEventListener('converged', (ev) => resolve(ev.detail), { once: true });
+          el.setAttribute('preset', 'luxo_hurdle');
+        }),
+    );
+    assert.equal(d.solver, 'sqp');
+    assert.ok(Math.abs(d.J - h.cost) <= 1e-9, `the element's J ${d.J}, the page's ${h.cost}`);
+    assert.deepEqual([...problems, ...e.problems], []);
+    for (const x of [page, e.page]) await x.close();
+  });
+
   test('a character URL carries no arm parameters and reproduces J to 1e-9; arm parameters and a bad N are refused by name', async () => {
     const { page, problems } = await open('?preset=luxo_hurdle&solver=sqp');
     const h = await finished(page);
