@@ -43,6 +43,7 @@ describe('characters', () => {
       assert.equal(h.status, 'converged', `${name}: ${JSON.stringify(h.results)}`);
       assert.ok(await page.locator('#arm-fields').isHidden(), `${name}: the arm's fields are shown`);
       assert.ok(await page.locator('#live-toggle').isDisabled(), `${name}: live mode is offered`);
+      assert.equal(await page.locator('#restart-pd').innerText(), 'Restart from keyframe guess');
       await page.click('#final');
       await setScrub(page, 1000);
       await page.waitForTimeout(300);

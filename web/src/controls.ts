@@ -178,6 +178,10 @@ export class Controls {
     el<HTMLButtonElement>('live-toggle').disabled = p.tree !== null;
     el<HTMLButtonElement>('search-run').disabled = p.tree !== null;
     el<HTMLElement>('canvas-hint').textContent = p.tree === null ? ARM_HINT : CHARACTER_HINT;
+    // A character starts from its keyframe guess (solver/keyframe.rs), an arm from the PD rollout.
+    const restart = el<HTMLButtonElement>('restart-pd');
+    restart.textContent = p.tree === null ? 'Restart from PD guess' : 'Restart from keyframe guess';
+    restart.title = `Solve again from the ${p.tree === null ? 'PD' : 'keyframe'} guess (different starts can find different optima)`;
     this.renderLinks(p);
     this.renderVia(p);
     for (const d of document.querySelectorAll<HTMLDetailsElement>('details.how')) {
