@@ -36,8 +36,9 @@ pub struct SqpSettings {
     /// floating root makes the exact QP non-convex far from the optimum, so
     /// that regularised exact steps crawl where Gauss–Newton's make way
     /// (luxo_hop: no convergence in 1000 iterations always exact; the four
-    /// character presets take 897 iterations in all with 1e-2, 1588 with
-    /// 1e-4, to the same optima; docs/solvers.md).
+    /// character presets take 1018 iterations in all with 1e-2, and with
+    /// 1e-4 the first three take 1453 to the same optima while biped_step
+    /// does not converge in 1000; docs/solvers.md).
     pub exact_hessian_kkt: Option<f64>,
     /// ρ of the augmented term ½ ρ ‖C δx + h‖² inside the QP (riccati.rs).
     /// With `exact_qp_constraints` it does not change the QP's solution,
