@@ -11,52 +11,12 @@ use spacetime::model::tree::kinematics::contact_position;
 use spacetime::model::Plant;
 use spacetime::presets::preset;
 use spacetime::problem::Ocp;
-use spacetime::solver::kkt::kkt;
-use spacetime::solver::pd::pd_guess;
-use spacetime::solver::{solve, Settings, Silent, SolveResult, SolverKind, Status};
+use spacetime::solver::SolveResult;
 
-/// The preset `name` solved by the SQP from its keyframe guess, checked
-/// to converge with every residual within 1e-8 and the independent check
-/// within its tolerances.
+/// The preset `name` solved and checked ([`common::solve_checked`]).
 fn solved(name: &str) -> (Ocp, SolveResult) {
     let ocp = preset(name).unwrap().discretise().unwrap();
-    let guess = pd_guess(&ocp, ocp.pd);
-    let r = solve(
-        SolverKind::Sqp,
-        &ocp,
-        &guess,
-        &Settings::default(),
-        &mut Silent,
-    );
-    assert_eq!(r.status, Status::Converged, "{name}: {:?}", r.status);
-    let (xs, us) = (&r.trajectory.xs, &r.trajectory.us);
-    let defect = common::max_defect(&ocp, xs, us);
-    let terminal = ocp.terminal_error(xs);
-    let equality = ocp.constraint_violation(xs);
-    let inequality = ocp.inequality_violation(xs, us);
-    for (what, v) in [
-        ("dynamics defect", defect),
-        ("terminal", terminal),
-        ("touchdown, via-point and terminal rows", equality),
-        ("ground and contact-force rows", inequality),
-    ] {
-        assert!(v <= 1e-8, "{name}: {what} {v:e}");
-    }
-    let rep = kkt(&ocp, &r.trajectory);
-    eprintln!(
-        "{name} sqp: J {:.6} in {} iterations; defect {defect:.1e}, terminal {terminal:.1e}, equality rows {equality:.1e}, inequalities {inequality:.1e}; check: stationarity {:.1e}, violation {:.1e}",
-        r.cost, r.iterations, rep.stationarity, rep.violation
-    );
-    assert!(
-        rep.violation <= 1e-8,
-        "{name}: check's violation {:e}",
-        rep.violation
-    );
-    assert!(
-        rep.stationarity <= 1e-6,
-        "{name}: stationarity {:e}",
-        rep.stationarity
-    );
+    let r = common::solve_checked(name, &ocp);
     (ocp, r)
 }
 

@@ -10,20 +10,9 @@ use spacetime::model::ground::Block;
 use spacetime::model::tree::kinematics::contact_position;
 use spacetime::model::Plant;
 use spacetime::presets::preset;
-use spacetime::problem::{Ocp, Problem};
+use spacetime::problem::Problem;
 use spacetime::solver::kkt::kkt;
 use spacetime::solver::pd::pd_guess;
-use spacetime::solver::{solve, Settings, Silent, SolveResult, SolverKind, Status};
-
-fn run(ocp: &Ocp, kind: SolverKind) -> SolveResult {
-    solve(
-        kind,
-        ocp,
-        &pd_guess(ocp, ocp.pd),
-        &Settings::default(),
-        &mut Silent,
-    )
-}
 
 /// The lamp hops 0.6 m: the SQP converges from the infeasible keyframe
 /// guess with every defect, terminal and touchdown residual and ground
@@ -42,28 +31,8 @@ fn luxo_hop_by_the_sqp() {
             || common::max_defect(&ocp, &guess.xs, &guess.us) > 0.1,
         "the keyframe guess is far from feasible"
     );
-    let r = run(&ocp, SolverKind::Sqp);
-    assert_eq!(r.status, Status::Converged, "{:?}", r.status);
-    let (xs, us) = (&r.trajectory.xs, &r.trajectory.us);
-    let defect = common::max_defect(&ocp, xs, us);
-    assert!(defect <= 1e-8, "dynamics defect {defect:e}");
-    assert!(
-        ocp.terminal_error(xs) <= 1e-8,
-        "terminal {:e}",
-        ocp.terminal_error(xs)
-    );
-    let touchdown = ocp.constraint_violation(xs);
-    assert!(
-        touchdown <= 1e-8,
-        "touchdown and terminal rows {touchdown:e}"
-    );
-    let ground = ocp.path_violation(xs);
-    assert!(
-        ground <= 1e-8,
-        "a point below the ground in flight: {ground:e}"
-    );
-    let forces = ocp.stage_violation(xs, us);
-    assert!(forces <= 1e-8, "the ground pulls or slips by {forces:e} N");
+    let r = common::solve_checked("luxo_hop", &ocp);
+    let xs = &r.trajectory.xs;
     let nx = ocp.nx();
     let q = |t: usize| &xs[t * nx..t * nx + c.nq()];
     let heel = c.tree.contact("heel").unwrap();
@@ -86,21 +55,6 @@ fn luxo_hop_by_the_sqp() {
         "the heel lands at {}",
         q(120)[0]
     );
-    let rep = kkt(&ocp, &r.trajectory);
-    eprintln!(
-        "luxo_hop sqp: J {:.6} in {} iterations; defect {defect:.1e}, touchdown and terminal {touchdown:.1e}, ground {ground:.1e}, forces {forces:.1e}; check: stationarity {:.1e}, violation {:.1e}",
-        r.cost, r.iterations, rep.stationarity, rep.violation
-    );
-    assert!(
-        rep.violation <= 1e-8,
-        "check's violation {:e}",
-        rep.violation
-    );
-    assert!(
-        rep.stationarity <= 1e-6,
-        "stationarity {:e}",
-        rep.stationarity
-    );
 }
 
 /// The lamp hops 0.6 m over a box standing midway: the SQP converges from
@@ -121,24 +75,10 @@ fn luxo_hurdle_by_the_sqp() {
         c.tree.contacts.len() + c.tree.n(),
         "ground rows, then one row per body"
     );
-    let t0 = std::time::Instant::now();
-    let r = run(&ocp, SolverKind::Sqp);
-    let ms = t0.elapsed().as_secs_f64() * 1e3;
-    assert_eq!(r.status, Status::Converged, "{:?}", r.status);
+    let r = common::solve_checked("luxo_hurdle", &ocp);
     let (xs, us) = (&r.trajectory.xs, &r.trajectory.us);
-    let defect = common::max_defect(&ocp, xs, us);
-    assert!(defect <= 1e-8, "dynamics defect {defect:e}");
-    let terminal = ocp.terminal_error(xs);
-    assert!(terminal <= 1e-8, "terminal {terminal:e}");
-    let touchdown = ocp.constraint_violation(xs);
     assert!(
-        touchdown <= 1e-8,
-        "touchdown and terminal rows {touchdown:e}"
-    );
-    let inequality = ocp.inequality_violation(xs, us);
-    assert!(inequality <= 1e-8, "inequality rows {inequality:e}");
-    assert!(
-        inequality >= ocp.path_violation(xs),
+        ocp.inequality_violation(xs, us) >= ocp.path_violation(xs),
         "the inequality violation covers the obstacle rows"
     );
     let nx = ocp.nx();
@@ -193,20 +133,9 @@ fn luxo_hurdle_by_the_sqp() {
         least.0,
         ocp.margin
     );
-    let rep = kkt(&ocp, &r.trajectory);
     eprintln!(
-        "luxo_hurdle sqp: J {:.6} in {} iterations, {ms:.0} ms; defect {defect:.1e}, terminal {terminal:.1e}, touchdown and terminal rows {touchdown:.1e}, inequalities {inequality:.1e}; least clearance {:.6} m (body {}, step {}); check: stationarity {:.1e}, violation {:.1e}",
-        r.cost, r.iterations, least.0, least.2, least.1, rep.stationarity, rep.violation
-    );
-    assert!(
-        rep.violation <= 1e-8,
-        "check's violation {:e}",
-        rep.violation
-    );
-    assert!(
-        rep.stationarity <= 1e-6,
-        "stationarity {:e}",
-        rep.stationarity
+        "luxo_hurdle: least clearance {:.6} m (body {}, step {})",
+        least.0, least.2, least.1
     );
 }
 
@@ -257,8 +186,7 @@ fn segment_box_distance(a: [f64; 2], b: [f64; 2], c: [f64; 2], h: [f64; 2]) -> f
 #[test]
 fn the_check_rejects_the_hop_of_other_weights() {
     let base = preset("luxo_hop").unwrap();
-    let r = run(&base.discretise().unwrap(), SolverKind::Sqp);
-    assert_eq!(r.status, Status::Converged);
+    let r = common::solve_checked("luxo_hop", &base.discretise().unwrap());
     let other = Problem {
         control_weight: vec![2.0, 1.0, 1.0],
         ..base
@@ -360,20 +288,8 @@ fn luxo_hops_onto_a_block() {
     let Plant::Character(c) = &ocp.model else {
         panic!("luxo_hop is a character")
     };
-    let r = run(&ocp, SolverKind::Sqp);
-    assert_eq!(r.status, Status::Converged, "{:?}", r.status);
-    let (xs, us) = (&r.trajectory.xs, &r.trajectory.us);
-    let defect = common::max_defect(&ocp, xs, us);
-    assert!(defect <= 1e-8, "dynamics defect {defect:e}");
-    let terminal = ocp.terminal_error(xs);
-    assert!(terminal <= 1e-8, "terminal {terminal:e}");
-    let touchdown = ocp.constraint_violation(xs);
-    assert!(
-        touchdown <= 1e-8,
-        "touchdown and terminal rows {touchdown:e}"
-    );
-    let inequality = ocp.inequality_violation(xs, us);
-    assert!(inequality <= 1e-8, "inequality rows {inequality:e}");
+    let r = common::solve_checked("luxo onto a block", &ocp);
+    let xs = &r.trajectory.xs;
     let nx = ocp.nx();
     let q = |t: usize| &xs[t * nx..t * nx + c.nq()];
     let landing = (0..ocp.steps).find(|&t| c.schedule.touchdown(t)).unwrap();
@@ -396,19 +312,5 @@ fn luxo_hops_onto_a_block() {
         deepest <= 1e-8,
         "a contact point is {deepest:e} m inside the ground"
     );
-    let rep = kkt(&ocp, &r.trajectory);
-    eprintln!(
-        "luxo onto a block: J {:.6} in {} iterations; defect {defect:.1e}, terminal {terminal:.1e}, touchdown {touchdown:.1e}, inequalities {inequality:.1e}, deepest point {deepest:.1e} m; check: stationarity {:.1e}, violation {:.1e}",
-        r.cost, r.iterations, rep.stationarity, rep.violation
-    );
-    assert!(
-        rep.violation <= 1e-8,
-        "check's violation {:e}",
-        rep.violation
-    );
-    assert!(
-        rep.stationarity <= 1e-6,
-        "stationarity {:e}",
-        rep.stationarity
-    );
+    eprintln!("luxo onto a block: deepest contact point {deepest:.1e} m");
 }

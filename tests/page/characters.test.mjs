@@ -9,14 +9,7 @@ import assert from 'node:assert/strict';
 import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { check } from '../../scripts/check_trajectory.mjs';
-import { artifacts, browser, finished, metric, open } from './harness.mjs';
-
-const setScrub = (page, value) =>
-  page.evaluate((v) => {
-    const s = document.getElementById('scrub');
-    s.value = String(v);
-    s.dispatchEvent(new Event('input', { bubbles: true }));
-  }, value);
+import { artifacts, browser, finished, metric, open, setScrub } from './harness.mjs';
 
 /** The presets of the page's menu. */
 async function menuPresets() {

@@ -50,6 +50,14 @@ export async function finished(page, minId = 1) {
   return page.evaluate(() => JSON.parse(JSON.stringify(window.__spacetime)));
 }
 
+/** Moves the time scrubber to `value` (0 … 1000) as a user's drag would. */
+export const setScrub = (page, value) =>
+  page.evaluate((v) => {
+    const s = document.getElementById('scrub');
+    s.value = String(v);
+    s.dispatchEvent(new Event('input', { bubbles: true }));
+  }, value);
+
 /** The id of the newest solve once input has settled (at least `min`). */
 export async function lastSolve(page, min) {
   await page.waitForFunction((m) => window.__spacetime.solveId >= m, min, { timeout: 10_000 });

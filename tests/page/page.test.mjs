@@ -10,17 +10,10 @@ import { readFileSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { gzipSync } from 'node:zlib';
 import { check } from '../../scripts/check_trajectory.mjs';
-import { artifacts, browser, dist, finished, lastSolve, metric, open, SOLVE_TIMEOUT } from './harness.mjs';
+import { artifacts, browser, dist, finished, lastSolve, metric, open, setScrub, SOLVE_TIMEOUT } from './harness.mjs';
 
 // This file runs first (package.json): it starts tests/artifacts/metrics.txt afresh.
 before(() => writeFileSync(join(artifacts, 'metrics.txt'), ''));
-
-const setScrub = (page, value) =>
-  page.evaluate((v) => {
-    const s = document.getElementById('scrub');
-    s.value = String(v);
-    s.dispatchEvent(new Event('input', { bubbles: true }));
-  }, value);
 
 const canvasPixels = (page) => page.evaluate(() => document.getElementById('arm').toDataURL('image/png'));
 

@@ -395,6 +395,43 @@ mod tests {
         p.discretise().unwrap()
     }
 
+    /// The largest errors of a character's path-row Jacobian and of its
+    /// w-weighted Hessian at x against central differences (of the rows
+    /// and of the Jacobian) into `worst`; neither depends on q̇.
+    fn character_fd_errors(ocp: &Ocp, x: &[f64], w: &[f64], worst: &mut [f64; 2]) {
+        let (nq, nx, p) = (ocp.model.nq(), ocp.nx(), ocp.path_rows());
+        let (mut g, mut jac) = (vec![0.0; p], vec![0.0; p * nx]);
+        ocp.path_jacobian(1, x, &mut g, &mut jac);
+        let mut h = DMatrix::zeros(nx, nx);
+        ocp.path_weighted_hessian(1, x, w, &mut h);
+        let eps = 1e-6;
+        for i in 0..nq {
+            let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+            xp[i] += eps;
+            xm[i] -= eps;
+            let (mut gp, mut gm) = (vec![0.0; p], vec![0.0; p]);
+            let (mut jp, mut jm) = (vec![0.0; p * nx], vec![0.0; p * nx]);
+            ocp.path_jacobian(1, &xp, &mut gp, &mut jp);
+            ocp.path_jacobian(1, &xm, &mut gm, &mut jm);
+            for r in 0..p {
+                let fd = (gp[r] - gm[r]) / (2.0 * eps);
+                worst[0] = worst[0].max((jac[r * nx + i] - fd).abs());
+                assert_eq!(jac[r * nx + nq + i], 0.0, "no q̇ dependence");
+            }
+            for j in 0..nq {
+                let fd: f64 = (0..p)
+                    .map(|r| w[r] * (jp[r * nx + j] - jm[r * nx + j]) / (2.0 * eps))
+                    .sum();
+                worst[1] = worst[1].max((h[(j, i)] - fd).abs());
+            }
+        }
+        for i in nq..nx {
+            for j in 0..nx {
+                assert_eq!(h[(i, j)], 0.0);
+            }
+        }
+    }
+
     /// The lamp and the biped against a disc and a box: the rows' Jacobian
     /// and weighted Hessian against central differences, at random poses
     /// about the obstacles, with bodies clear of them, within the margin
@@ -445,34 +482,7 @@ mod tests {
                 }
                 tested += 1;
                 negative += g[nc..].iter().filter(|&&v| v < 0.0).count();
-                let mut h = DMatrix::zeros(nx, nx);
-                ocp.path_weighted_hessian(1, &x, &w, &mut h);
-                let eps = 1e-6;
-                for i in 0..nq {
-                    let (mut xp, mut xm) = (x.clone(), x.clone());
-                    xp[i] += eps;
-                    xm[i] -= eps;
-                    let (mut gp, mut gm) = (vec![0.0; p], vec![0.0; p]);
-                    let (mut jp, mut jm) = (vec![0.0; p * nx], vec![0.0; p * nx]);
-                    ocp.path_jacobian(1, &xp, &mut gp, &mut jp);
-                    ocp.path_jacobian(1, &xm, &mut gm, &mut jm);
-                    for r in 0..p {
-                        let fd = (gp[r] - gm[r]) / (2.0 * eps);
-                        worst[0] = worst[0].max((jac[r * nx + i] - fd).abs());
-                        assert_eq!(jac[r * nx + nq + i], 0.0, "no q̇ dependence");
-                    }
-                    for j in 0..nq {
-                        let fd: f64 = (0..p)
-                            .map(|r| w[r] * (jp[r * nx + j] - jm[r * nx + j]) / (2.0 * eps))
-                            .sum();
-                        worst[1] = worst[1].max((h[(j, i)] - fd).abs());
-                    }
-                }
-                for i in nq..nx {
-                    for j in 0..nx {
-                        assert_eq!(h[(i, j)], 0.0);
-                    }
-                }
+                character_fd_errors(&ocp, &x, &w, &mut worst);
             }
         }
         println!(
@@ -512,10 +522,9 @@ mod tests {
                     height: 0.04,
                 },
             ];
-            let Plant::Character(c) = &mut ocp.model else {
-                unreachable!()
-            };
-            c.ground = blocks;
+            if let Plant::Character(c) = &mut ocp.model {
+                c.ground = blocks;
+            }
             let Plant::Character(c) = &ocp.model else {
                 unreachable!()
             };
@@ -527,8 +536,8 @@ mod tests {
                 for i in 0..nq {
                     x[i] = centre[i] + dq[i];
                 }
-                let (mut g, mut jac) = (vec![0.0; nc], vec![0.0; nc * nx]);
-                ocp.path_jacobian(1, &x, &mut g, &mut jac);
+                let mut g = vec![0.0; nc];
+                ocp.path_eval(1, &x, &mut g);
                 if g.iter().any(|&v| v < 0.0) {
                     continue;
                 }
@@ -542,28 +551,7 @@ mod tests {
                     })
                     .count();
                 let w = random_vec(&mut rng, nc, 2.0);
-                let mut h = DMatrix::zeros(nx, nx);
-                ocp.path_weighted_hessian(1, &x, &w, &mut h);
-                let eps = 1e-6;
-                for i in 0..nq {
-                    let (mut xp, mut xm) = (x.clone(), x.clone());
-                    xp[i] += eps;
-                    xm[i] -= eps;
-                    let (mut gp, mut gm) = (vec![0.0; nc], vec![0.0; nc]);
-                    let (mut jp, mut jm) = (vec![0.0; nc * nx], vec![0.0; nc * nx]);
-                    ocp.path_jacobian(1, &xp, &mut gp, &mut jp);
-                    ocp.path_jacobian(1, &xm, &mut gm, &mut jm);
-                    for r in 0..nc {
-                        let fd = (gp[r] - gm[r]) / (2.0 * eps);
-                        worst[0] = worst[0].max((jac[r * nx + i] - fd).abs());
-                    }
-                    for j in 0..nq {
-                        let fd: f64 = (0..nc)
-                            .map(|r| w[r] * (jp[r * nx + j] - jm[r * nx + j]) / (2.0 * eps))
-                            .sum();
-                        worst[1] = worst[1].max((h[(j, i)] - fd).abs());
-                    }
-                }
+                character_fd_errors(&ocp, &x, &w, &mut worst);
             }
         }
         println!(
