@@ -108,7 +108,8 @@ export class ArmView {
     this.onResize();
   }
 
-  private fit(s: Scene): void {
+  /** Fits the view to the scene's extent; returns the extent's half size, m. */
+  private fit(s: Scene): number {
     const [x0, y0, x1, y1] = extent(s.model, s.start, s.goal);
     const w = Math.max(x1 - x0, 1e-3);
     const h = Math.max(y1 - y0, 1e-3);
@@ -116,6 +117,7 @@ export class ArmView {
     const room = s.model.kind === 'arm' ? 1.12 : 1.5;
     this.scale = Math.min(this.cssW / (w * room), this.cssH / (h * room));
     this.centre = [(x0 + x1) / 2, (y0 + y1) / 2];
+    return Math.max(w, h) / 2;
   }
 
   /** World point (metres) to CSS pixels. */
@@ -172,14 +174,13 @@ export class ArmView {
   draw(s: Scene): void {
     this.last = s;
     const ctx = this.ctx;
-    this.fit(s);
+    const half = this.fit(s);
     ctx.setTransform(this.dpr, 0, 0, this.dpr, 0, 0);
     ctx.clearRect(0, 0, this.cssW, this.cssH);
     ctx.fillStyle = '#ffffff';
     ctx.fillRect(0, 0, this.cssW, this.cssH);
     const m = s.model;
-    const [x0, y0, x1, y1] = extent(m, s.start, s.goal);
-    this.grid(Math.max(x1 - x0, y1 - y0) / 2);
+    this.grid(half);
     const n = m.kind === 'arm' ? m.chain.links.length : m.tree.bodies.length;
     const size = m.kind === 'arm' ? 0.06 : 0.02;
     const lw = Math.max(3, Math.min(12, this.scale * size * (2 / Math.max(2, n)) ** 0.5));

@@ -9,7 +9,7 @@
 //!   constant, so the row y − h(x) has the derivatives of y wherever x is
 //!   off a block's edge;
 //! * the clearance d(p) = min(y, d_1(p), …, d_K(p)), with d_k the signed
-//!   distance to block k ([`Obstacle::distance`] of its box): the exact
+//!   distance to block k's box (as for an obstacle box): the exact
 //!   signed distance to the ground's union outside it, negative inside. A
 //!   flying point keeps d(p) ≥ 0, which holds it off a block's sides as
 //!   well as its top. Where two of the terms are equal the minimum has a
@@ -20,7 +20,7 @@
 //! body's segment is kept out of obstacles ([`super::obstacle`]), not out
 //! of blocks.
 
-use super::obstacle::Obstacle;
+use super::obstacle::box_distance;
 use crate::error::ProblemError;
 use crate::numeric::real::Real;
 use serde::{Deserialize, Serialize};
@@ -39,13 +39,10 @@ pub struct Block {
 }
 
 impl Block {
-    /// The block as a keep-out box.
-    fn shape(&self) -> Obstacle {
-        let [l, r] = self.x;
-        Obstacle::rect(
-            [0.5 * (l + r), 0.5 * self.height],
-            [0.5 * (r - l), 0.5 * self.height],
-        )
+    /// d_k(p): the signed distance of p to the block's box.
+    fn distance<T: Real>(&self, p: [T; 2]) -> T {
+        let ([l, r], h) = (self.x, 0.5 * self.height);
+        box_distance([0.5 * (l + r), h], [0.5 * (r - l), h], p)
     }
 }
 
@@ -112,7 +109,7 @@ pub fn height(blocks: &[Block], x: f64) -> f64 {
 pub fn clearance<T: Real>(blocks: &[Block], p: [T; 2]) -> T {
     let mut d = p[1];
     for b in blocks {
-        let e = b.shape().distance(p);
+        let e = b.distance(p);
         if e.re() < d.re() {
             d = e;
         }

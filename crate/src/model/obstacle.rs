@@ -107,26 +107,12 @@ impl Obstacle {
 
     /// The signed distance of the point p to the shape.
     pub fn distance<T: Real>(&self, p: [T; 2]) -> T {
-        let (dx, dy) = (p[0] + (-self.centre[0]), p[1] + (-self.centre[1]));
         match self.kind {
-            Kind::Circle => norm(dx, dy) + (-self.size[0]),
-            Kind::Box => {
-                // q = |p − c| − h; outside the box |max(q, 0)|, inside max(q_x, q_y).
-                let qx = abs(dx) + (-self.size[0]);
-                let qy = abs(dy) + (-self.size[1]);
-                match (qx.re() > 0.0, qy.re() > 0.0) {
-                    (true, true) => norm(qx, qy),
-                    (true, false) => qx,
-                    (false, true) => qy,
-                    (false, false) => {
-                        if qx.re() > qy.re() {
-                            qx
-                        } else {
-                            qy
-                        }
-                    }
-                }
+            Kind::Circle => {
+                let (dx, dy) = (p[0] + (-self.centre[0]), p[1] + (-self.centre[1]));
+                norm(dx, dy) + (-self.size[0])
             }
+            Kind::Box => box_distance(self.centre, [self.size[0], self.size[1]], p),
         }
     }
 
@@ -210,6 +196,26 @@ pub fn link_clearances<T: Real>(chain: &Chain, q: &[T], obstacles: &[Obstacle], 
     for i in 0..chain.n() {
         for (k, o) in obstacles.iter().enumerate() {
             out[i * obstacles.len() + k] = o.clearance(joints[i], joints[i + 1]);
+        }
+    }
+}
+
+/// The signed distance of the point p to the axis-aligned box of centre c
+/// and half sizes h.
+pub(crate) fn box_distance<T: Real>(c: [f64; 2], h: [f64; 2], p: [T; 2]) -> T {
+    // q = |p − c| − h; outside the box |max(q, 0)|, inside max(q_x, q_y).
+    let qx = abs(p[0] + (-c[0])) + (-h[0]);
+    let qy = abs(p[1] + (-c[1])) + (-h[1]);
+    match (qx.re() > 0.0, qy.re() > 0.0) {
+        (true, true) => norm(qx, qy),
+        (true, false) => qx,
+        (false, true) => qy,
+        (false, false) => {
+            if qx.re() > qy.re() {
+                qx
+            } else {
+                qy
+            }
         }
     }
 }
