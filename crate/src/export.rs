@@ -207,16 +207,27 @@ fn character_rows(c: &Character, friction: f64, traj: &Trajectory, file: &mut Tr
             point: [p.along, p.across],
         })
         .collect();
+}
+
+/// Each step's ground force [f_x, f_y] on every contact point, zero where
+/// the point is not held: the forces that the rigid contact dynamics of the
+/// step's phase eliminate. An arm has no contact points (empty rows).
+pub fn contact_forces(ocp: &Ocp, traj: &Trajectory) -> Vec<Vec<[f64; 2]>> {
+    let Plant::Character(c) = &ocp.model else {
+        return vec![Vec::new(); traj.steps()];
+    };
     let mut force = [0.0; MAX_ROWS];
-    for t in 0..steps {
-        let active = c.schedule.active(t);
-        c.contact_forces(t, traj.x(t), traj.u(t), &mut force);
-        let mut row = vec![[0.0; 2]; tree.contacts.len()];
-        for (a, &k) in active.iter().enumerate() {
-            row[k] = [force[2 * a], force[2 * a + 1]];
-        }
-        file.contact_force[t] = row;
-    }
+    (0..traj.steps())
+        .map(|t| {
+            let active = c.schedule.active(t);
+            c.contact_forces(t, traj.x(t), traj.u(t), &mut force);
+            let mut row = vec![[0.0; 2]; c.tree.contacts.len()];
+            for (a, &k) in active.iter().enumerate() {
+                row[k] = [force[2 * a], force[2 * a + 1]];
+            }
+            row
+        })
+        .collect()
 }
 
 /// The chain's links as bodies, each the child of the one before.
@@ -301,7 +312,7 @@ pub fn json(
         body_com: Vec::new(),
         body_angle: Vec::new(),
         contacts: Vec::new(),
-        contact_force: vec![Vec::new(); steps],
+        contact_force: contact_forces(ocp, traj),
         held: vec![Vec::new(); steps],
         free_terminal: ocp.free_terminal.clone(),
         obstacles: ocp.obstacles.clone(),

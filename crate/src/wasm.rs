@@ -166,6 +166,19 @@ pub fn export_json(
     export::json(&ocp, &traj, multipliers.as_ref())
 }
 
+/// Each step's ground force [f_x, f_y] on every contact point of a
+/// trajectory of the problem, flat N · contacts · 2 (empty for an arm).
+#[wasm_bindgen]
+pub fn contact_forces(
+    #[wasm_bindgen(unchecked_param_type = "string")] problem_json: JsValue,
+    xs: &[f64],
+    us: &[f64],
+) -> Result<Vec<f64>, FieldError> {
+    let (_, ocp) = parse_problem(&text("problem", &problem_json)?)?;
+    let traj = Trajectory::from_flat(xs, us, ocp.nx(), ocp.nu())?;
+    Ok(export::contact_forces(&ocp, &traj).concat().concat())
+}
+
 /// Multipliers from JS (null or undefined: none), checked against `ocp`.
 fn multipliers_of(js: &JsValue, ocp: &Ocp) -> Result<Option<Multipliers>, FieldError> {
     if js.is_null() || js.is_undefined() {

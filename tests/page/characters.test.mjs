@@ -19,6 +19,26 @@ async function menuPresets() {
   return names;
 }
 
+/**
+ * The arrows the canvas drew (the `forces` hook) against the exported
+ * file at step t: one per held contact point, at the drawn point, of the
+ * file's force, red exactly where |f_x| reaches μ f_y (to 1e-6 weights),
+ * and every force inside the cone (the solver's inequality tolerance).
+ */
+async function drawnForcesMatch(page, name, file, t, figure) {
+  const drawn = await page.evaluate(() => window.__spacetime.forces);
+  const weight = file.bodies.reduce((w, b) => w + b.mass, 0) * file.gravity;
+  assert.deepEqual(drawn.map((d) => d.contact).sort(), [...file.held[t]].sort(), `${name}: contacts with arrows at step ${t}`);
+  for (const d of drawn) {
+    const [fx, fy] = file.contact_force[t][d.contact];
+    assert.ok(Math.hypot(d.force[0] - fx, d.force[1] - fy) <= 1e-9 * weight, `${name}: step ${t} contact ${d.contact} drawn ${d.force}, file [${fx}, ${fy}]`);
+    const at = figure.contacts[d.contact];
+    assert.ok(Math.hypot(d.at[0] - at[0], d.at[1] - at[1]) <= 1e-12, `${name}: arrow at ${d.at}, contact drawn at ${at}`);
+    assert.ok(fy >= -1e-8 && Math.abs(fx) <= file.friction * fy + 1e-8, `${name}: step ${t} force [${fx}, ${fy}] outside the cone`);
+    assert.equal(d.onCone, fy > 0 && Math.abs(fx) >= file.friction * fy - 1e-6 * weight, `${name}: step ${t} contact ${d.contact} colour`);
+  }
+}
+
 describe('characters', () => {
   test('every character preset loads from its URL, converges by the SQP, exports a file the physics check accepts, and is drawn where the file puts it', async () => {
     const names = await menuPresets();
@@ -64,7 +84,19 @@ describe('characters', () => {
         assert.ok(Math.hypot(drawn[0] - joint[0], drawn[1] - joint[1]) <= 1e-9, `${name}: body ${i}'s joint drawn at ${drawn}, the file's ${joint}`);
         assert.ok(Math.hypot(f.coms[i][0] - cx, f.coms[i][1] - cy) <= 1e-9, `${name}: body ${i}'s centre of mass`);
       });
+      // The ground forces drawn at the last step are the file's, on the
+      // drawn contact points, coloured by the friction cone; none in flight.
+      await drawnForcesMatch(page, name, file, N - 1, f);
       await page.screenshot({ path: join(artifacts, `character-${name}.png`), fullPage: true });
+      // Mid first phase, and the first step of the next (flight, or single support).
+      const next = file.phase.findIndex((ph) => ph !== file.phase[0]);
+      assert.ok(next > 0, `${name}: one phase only`);
+      for (const t of [Math.floor(next / 2), next]) {
+        await setScrub(page, Math.round(((t + 0.5) / N) * 1000));
+        await page.waitForTimeout(200);
+        const [g] = await page.evaluate(() => window.__spacetime.figures);
+        await drawnForcesMatch(page, name, file, t, g);
+      }
       assert.deepEqual(problems, [], name);
       await page.close();
     }

@@ -24,7 +24,7 @@ const DEG = 180 / Math.PI;
 const ARM_HINT =
   "Drag the green goal handles (end effector: inverse kinematics; joints: one link). Click the canvas to add an end-effector via-point at the scrubber's time; click a via-point to remove it.";
 const CHARACTER_HINT =
-  "The character on the ground line: its contact points are the dots, the line its root's path; its goal is its preset's. Click the canvas to add a via-point for its last body's tip at the scrubber's time; click a via-point to remove it.";
+  "The character on the ground line: its contact points are the dots, the line its root's path, the arrows the ground forces of the shown step in their friction cones (red: on the cone's edge); its goal is its preset's. Click the canvas to add a via-point for its last body's tip at the scrubber's time; click a via-point to remove it.";
 
 function fmtDeg(rad: number): string {
   return String(Math.round(rad * DEG * 100) / 100);

@@ -55,7 +55,32 @@ export interface Scene {
   showStart?: boolean;
   /** Force arrows (live mode's push), world coordinates. */
   arrows?: Arrow[];
+  /** A character's ground forces at the shown step, drawn on `arms[arm]`'s contact points. */
+  forces?: GroundForces;
 }
+
+export interface GroundForces {
+  arm: number;
+  /** The character's weight Σ m_i g, N: an arrow of one weight is `WEIGHT_PX` long. */
+  weight: number;
+  /** μ: held forces keep |f_x| ≤ μ f_y. */
+  friction: number;
+  /** The held contact points' indices, and each one's force [f_x, f_y], N. */
+  held: { contact: number; force: Pt }[];
+}
+
+/** A ground force as drawn: where, how large, and whether it sits on the friction cone's edge. */
+export interface DrawnForce {
+  contact: number;
+  at: Pt;
+  force: Pt;
+  onCone: boolean;
+}
+
+/** Screen length of an arrow of one body weight, px. */
+const WEIGHT_PX = 90;
+/** |f_x| within this many weights of μ f_y counts as on the cone's edge (the solvers meet it to 1e-8). */
+const CONE_EDGE = 1e-6;
 
 export interface Arrow {
   from: Pt;
@@ -82,6 +107,8 @@ export class ArmView {
   private onResize: () => void;
   /** Scene geometry last drawn, for hit tests. */
   private last: Scene | null = null;
+  /** The ground forces last drawn. */
+  private forces: DrawnForce[] = [];
 
   constructor(canvas: HTMLCanvasElement, onResize: () => void) {
     this.canvas = canvas;
@@ -148,6 +175,11 @@ export class ArmView {
   }
 
   /** The pose of each trajectory the last scene showed, at its shown time. */
+  /** The ground forces the canvas last drew. */
+  shownForces(): DrawnForce[] {
+    return this.forces;
+  }
+
   shownFigures(): Figure[] {
     const s = this.last;
     return s ? s.arms.map((a) => figure(s.model, stateAt(a.xs, a.nx, a.at))) : [];
@@ -211,9 +243,43 @@ export class ArmView {
       this.arm(m, q, 0, { colour: a.colour, alpha: 1, width: lw, com: true });
     }
 
+    this.forces = [];
+    const shown = s.forces && s.arms[s.forces.arm];
+    if (s.forces && shown) this.groundForces(figure(m, stateAt(shown.xs, shown.nx, shown.at)), s.forces);
     for (const a of s.arrows ?? []) this.arrow(a);
     if (s.editable) this.handles(s);
     if (s.banner) this.bannerText(s.banner);
+  }
+
+  /**
+   * Each held contact point's friction cone, a faint wedge of half angle
+   * atan μ about the normal, and its force as an arrow scaled to the
+   * body's weight: red where it sits on the cone's edge (the friction
+   * constraint active), green inside it.
+   */
+  private groundForces(f: Figure, g: GroundForces): void {
+    const ctx = this.ctx;
+    const perN = WEIGHT_PX / this.scale / Math.max(g.weight, 1e-9);
+    for (const { contact, force } of g.held) {
+      const at = f.contacts[contact];
+      if (!at) continue;
+      const [fx, fy] = force;
+      const onCone = fy > 0 && Math.abs(fx) >= g.friction * fy - CONE_EDGE * g.weight;
+      this.forces.push({ contact, at, force, onCone });
+      const p = this.toScreen(at);
+      const side = WEIGHT_PX / Math.hypot(1, g.friction);
+      ctx.save();
+      ctx.fillStyle = '#0ea5e9';
+      ctx.globalAlpha = 0.12;
+      ctx.beginPath();
+      ctx.moveTo(p[0], p[1]);
+      ctx.lineTo(p[0] - side * g.friction, p[1] - side);
+      ctx.lineTo(p[0] + side * g.friction, p[1] - side);
+      ctx.closePath();
+      ctx.fill();
+      ctx.restore();
+      this.arrow({ from: at, to: [at[0] + fx * perN, at[1] + fy * perN], colour: onCone ? '#dc2626' : '#0d9488' });
+    }
   }
 
   private arrow(a: Arrow): void {

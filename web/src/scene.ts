@@ -5,14 +5,15 @@
 // the focused run, and a banner when the focused run failed. Live mode shows the world
 // instead.
 
-import type { ArmView, Scene, TrailEntry } from './draw';
+import { contact_forces } from '../pkg/spacetime.js';
+import type { ArmView, GroundForces, Scene, TrailEntry } from './draw';
 import { modelOf } from './figure';
 import type { EnginePlay } from './engine_play';
 import type { LiveMode } from './live';
-import { dof } from './problem';
-import { iterateAt } from './runs';
+import { dof, type Pt } from './problem';
+import { iterateAt, type Iterate } from './runs';
 import type { Page } from './state';
-import { isConverged, reasonOf, SEARCH_BEST, SEARCH_FAINT, SOLVER_COLOUR, SOLVER_LABEL } from './types';
+import { isConverged, reasonOf, SEARCH_BEST, SEARCH_FAINT, SOLVER_COLOUR, SOLVER_LABEL, type Problem } from './types';
 
 export function drawArm(view: ArmView, page: Page, live: Pick<LiveMode, 'active' | 'scene'>, enginePlay: Pick<EnginePlay, 'arms'>): void {
   const p = page.settings.problem;
@@ -27,10 +28,13 @@ export function drawArm(view: ArmView, page: Page, live: Pick<LiveMode, 'active'
   const arms: Scene['arms'] = [];
   const trail: TrailEntry[] = [];
   const multi = (runs?.solvers.length ?? 1) > 1;
+  const fr = page.focusRun();
+  let forces: GroundForces | undefined;
   for (const r of runs?.list() ?? []) {
     if (r.error && r.iterates.length === 0) continue;
     const it = iterateAt(r, k);
     if (!it) continue;
+    if (r === fr && runs) forces = groundForces(runs.problem, p, it, Math.floor(t / r.dt + 1e-9), arms.length);
     arms.push({ xs: it.xs, nx: r.nx, at: t / r.dt, colour: multi ? SOLVER_COLOUR[r.solver] : '#1e293b', label: r.solver });
     if (!multi) {
       const earlier = r.iterates.filter((x) => x.iteration < it.iteration).slice(-6);
@@ -38,7 +42,6 @@ export function drawArm(view: ArmView, page: Page, live: Pick<LiveMode, 'active'
     }
   }
   trail.unshift(...searchPaths(page));
-  const fr = page.focusRun();
   if (fr && runs) arms.push(...enginePlay.arms(`${runs.id}/${fr.solver}`, t / fr.dt));
   let banner: string | null = null;
   if (fr?.error) banner = `${SOLVER_LABEL[fr.solver]}: ${fr.error}`;
@@ -58,8 +61,39 @@ export function drawArm(view: ArmView, page: Page, live: Pick<LiveMode, 'active'
     trail,
     editable: !page.settings.embed && p.tree === null,
     banner,
+    forces,
     ...pointer,
   });
+}
+
+/** Each shown iterate's ground forces, flat N · contacts · 2, computed once by the crate's contact dynamics. */
+const forceCache = new WeakMap<Iterate, Float64Array>();
+
+/** A character's held contact points at `step` (clamped to the last) of `it`, and their forces; undefined for an arm. */
+function groundForces(problemJson: string, p: Problem, it: Iterate, step: number, arm: number): GroundForces | undefined {
+  const tree = p.tree;
+  const names = (tree?.contacts ?? []).map((c) => c.name);
+  if (!tree || names.length === 0) return undefined;
+  let all = forceCache.get(it);
+  if (!all) {
+    try {
+      all = contact_forces(problemJson, it.xs, it.us);
+    } catch {
+      return undefined;
+    }
+    forceCache.set(it, all);
+  }
+  const t = Math.max(0, Math.min(p.steps - 1, step));
+  let end = 0;
+  const phase = p.phases.find((ph) => (end += ph.steps) > t);
+  const row = t * names.length * 2;
+  const held = (phase?.contacts ?? [])
+    .map((name) => names.indexOf(name))
+    .filter((c) => c >= 0)
+    .map((contact) => ({ contact, force: [all[row + 2 * contact], all[row + 2 * contact + 1]] as Pt }));
+  // The crate writes every field of the problem it parsed, gravity included.
+  const weight = tree.bodies.reduce((w, b) => w + b.mass, 0) * (tree.gravity ?? NaN);
+  return weight > 0 ? { arm, weight, friction: p.friction, held } : undefined;
 }
 
 /** Each ended start of the current search, faint, and the starts that reached its best optimum, bold. */

@@ -4,7 +4,7 @@
 // coordinates for synthetic pointers, and one makes the solver panic.
 
 import type { Actions } from './actions';
-import type { ArmView } from './draw';
+import type { ArmView, DrawnForce } from './draw';
 import type { Figure } from './figure';
 import type { Engine } from './engine';
 import type { EnginePlay, EngineReport } from './engine_play';
@@ -46,6 +46,8 @@ export interface TestHooks {
   handle(which: 'ee' | number): { x: number; y: number } | null;
   /** The poses the canvas last drew at the shown time, one per shown trajectory, in world metres. */
   readonly figures: Figure[];
+  /** The ground forces the canvas last drew on the focused run's character (empty for an arm or in flight). */
+  readonly forces: DrawnForce[];
   /** Client coordinates of the world point (x, y) m on the arm canvas. */
   client(x: number, y: number): { x: number; y: number };
   /**
@@ -194,6 +196,9 @@ export function exposeTestHooks(s: HookSources): void {
     },
     get figures() {
       return view.shownFigures();
+    },
+    get forces() {
+      return view.shownForces();
     },
     client: (x, y) => client(view.toScreen([x, y])),
     panicForTest: (message) => solver.panicForTest(message),
