@@ -207,27 +207,38 @@ fn character_rows(c: &Character, friction: f64, traj: &Trajectory, file: &mut Tr
             point: [p.along, p.across],
         })
         .collect();
+    let (f, nc) = (held_forces(c, traj), tree.contacts.len());
+    file.contact_force = (0..steps)
+        .map(|t| {
+            (t * nc..(t + 1) * nc)
+                .map(|k| [f[2 * k], f[2 * k + 1]])
+                .collect()
+        })
+        .collect();
 }
 
 /// Each step's ground force [f_x, f_y] on every contact point, zero where
-/// the point is not held: the forces that the rigid contact dynamics of the
-/// step's phase eliminate. An arm has no contact points (empty rows).
-pub fn contact_forces(ocp: &Ocp, traj: &Trajectory) -> Vec<Vec<[f64; 2]>> {
-    let Plant::Character(c) = &ocp.model else {
-        return vec![Vec::new(); traj.steps()];
-    };
+/// the point is not held, flat N · contacts · 2: the forces that the rigid
+/// contact dynamics of the step's phase eliminate. An arm has no contact
+/// points (empty).
+pub fn contact_forces(ocp: &Ocp, traj: &Trajectory) -> Vec<f64> {
+    match &ocp.model {
+        Plant::Character(c) => held_forces(c, traj),
+        Plant::Chain(_) => Vec::new(),
+    }
+}
+
+fn held_forces(c: &Character, traj: &Trajectory) -> Vec<f64> {
+    let width = 2 * c.tree.contacts.len();
+    let mut out = vec![0.0; traj.steps() * width];
     let mut force = [0.0; MAX_ROWS];
-    (0..traj.steps())
-        .map(|t| {
-            let active = c.schedule.active(t);
-            c.contact_forces(t, traj.x(t), traj.u(t), &mut force);
-            let mut row = vec![[0.0; 2]; c.tree.contacts.len()];
-            for (a, &k) in active.iter().enumerate() {
-                row[k] = [force[2 * a], force[2 * a + 1]];
-            }
-            row
-        })
-        .collect()
+    for (t, row) in out.chunks_exact_mut(width.max(1)).enumerate() {
+        c.contact_forces(t, traj.x(t), traj.u(t), &mut force);
+        for (a, &k) in c.schedule.active(t).iter().enumerate() {
+            row[2 * k..2 * k + 2].copy_from_slice(&force[2 * a..2 * a + 2]);
+        }
+    }
+    out
 }
 
 /// The chain's links as bodies, each the child of the one before.
@@ -312,7 +323,7 @@ pub fn json(
         body_com: Vec::new(),
         body_angle: Vec::new(),
         contacts: Vec::new(),
-        contact_force: contact_forces(ocp, traj),
+        contact_force: vec![Vec::new(); steps],
         held: vec![Vec::new(); steps],
         free_terminal: ocp.free_terminal.clone(),
         obstacles: ocp.obstacles.clone(),

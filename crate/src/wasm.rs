@@ -176,7 +176,7 @@ pub fn contact_forces(
 ) -> Result<Vec<f64>, FieldError> {
     let (_, ocp) = parse_problem(&text("problem", &problem_json)?)?;
     let traj = Trajectory::from_flat(xs, us, ocp.nx(), ocp.nu())?;
-    Ok(export::contact_forces(&ocp, &traj).concat().concat())
+    Ok(export::contact_forces(&ocp, &traj))
 }
 
 /// Multipliers from JS (null or undefined: none), checked against `ocp`.
