@@ -39,6 +39,41 @@ async function drawnForcesMatch(page, name, file, t, figure) {
   }
 }
 
+/**
+ * The ground-force plot read out under the pointer at step t against the
+ * file: each held point's f_n and f_t and the bounds ±μ f_n; the torque
+ * and force plots shade the problem's phases in order.
+ */
+async function plottedForcesMatch(page, name, p, file, t) {
+  await page.click('#final');
+  if ((await page.locator('#play').textContent()) !== '▶') await page.click('#play');
+  await page.locator('#plot-force').scrollIntoViewIfNeeded();
+  const x = t * file.dt;
+  const at = await page.evaluate((v) => window.__spacetime.plotClient('force', { x: v }), x);
+  assert.ok(at, `${name}: the force plot has no frame`);
+  await page.mouse.move(at.x, at.y);
+  await page.waitForFunction((v) => window.__spacetime.plots.force.readout?.x === v, x, { timeout: 5000 });
+  const plots = await page.evaluate(() => JSON.parse(JSON.stringify(window.__spacetime.plots)));
+  const phases = p.phases.map((ph) => ph.name);
+  assert.deepEqual(plots.force.bands, phases, `${name}: force plot's bands`);
+  assert.deepEqual(plots.u.bands, phases, `${name}: torque plot's bands`);
+  const values = plots.force.readout.values;
+  const weight = file.bodies.reduce((w, b) => w + b.mass, 0) * file.gravity;
+  const near = (a, b) => Math.abs(a - b) <= 1e-9 * weight;
+  assert.ok(file.held[t].length > 0, `${name}: nothing held at step ${t}`);
+  for (const c of file.held[t]) {
+    const contact = file.contacts[c].name;
+    const [fx, fy] = file.contact_force[t][c];
+    const of = (label) => values.filter((v) => v.label === label).map((v) => v.y);
+    assert.ok(near(of(`${contact} f_n`)[0], fy), `${name}: ${contact} f_n read ${of(`${contact} f_n`)}, file ${fy}`);
+    assert.ok(near(of(`${contact} f_t`)[0], fx), `${name}: ${contact} f_t read ${of(`${contact} f_t`)}, file ${fx}`);
+    const bounds = of(`${contact} ±μ f_n`).sort((a, b) => a - b);
+    assert.ok(bounds.length === 2 && near(bounds[0], -file.friction * fy) && near(bounds[1], file.friction * fy), `${name}: ${contact} bounds ${bounds}`);
+  }
+  await page.locator('#plot-force').screenshot({ path: join(artifacts, `character-${name}-forces.png`) });
+  await page.mouse.move(0, 0);
+}
+
 describe('characters', () => {
   test('every character preset loads from its URL, converges by the SQP, exports a file the physics check accepts, and is drawn where the file puts it', async () => {
     const names = await menuPresets();
@@ -48,6 +83,7 @@ describe('characters', () => {
       const h = await finished(page);
       const p = JSON.parse(h.problem);
       if (p.tree === null) {
+        assert.ok(await page.locator('#plot-force-box').isHidden(), `${name}: an arm shows a ground-force plot`);
         await page.close();
         continue;
       }
@@ -97,6 +133,7 @@ describe('characters', () => {
         const [g] = await page.evaluate(() => window.__spacetime.figures);
         await drawnForcesMatch(page, name, file, t, g);
       }
+      await plottedForcesMatch(page, name, p, file, Math.floor(next / 2));
       assert.deepEqual(problems, [], name);
       await page.close();
     }

@@ -30,6 +30,15 @@ export interface PlotData {
   marker?: number | null;
   xRange?: [number, number];
   legend?: { label: string; colour: string }[];
+  /** Shaded x intervals behind the series (a character's phases), each labelled at its top. */
+  bands?: Band[];
+}
+
+export interface Band {
+  x0: number;
+  x1: number;
+  colour: string;
+  label: string;
 }
 
 export interface PlotOptions {
@@ -58,6 +67,8 @@ export interface PlotReport {
   /** The drawn y range (in data units, on log plots too). */
   yRange: [number, number];
   zoomed: boolean;
+  /** The labels of the shaded bands, in order. */
+  bands: string[];
 }
 
 const AXIS = '#94a3b8';
@@ -152,6 +163,7 @@ export class Plot {
       fullXRange: f ? [f.full[0], f.full[1]] : [0, 1],
       yRange: f ? (this.log ? [10 ** f.y0, 10 ** f.y1] : [f.y0, f.y1]) : [0, 1],
       zoomed: this.zoom !== null,
+      bands: (this.data.bands ?? []).map((b) => b.label),
     };
   }
 
@@ -404,6 +416,14 @@ export class Plot {
     ctx.beginPath();
     ctx.rect(left, top, pw, ph);
     ctx.clip();
+    ctx.textAlign = 'left';
+    ctx.textBaseline = 'top';
+    for (const b of d.bands ?? []) {
+      ctx.fillStyle = b.colour;
+      ctx.fillRect(sx(b.x0), top, sx(b.x1) - sx(b.x0), ph);
+      ctx.fillStyle = TEXT;
+      ctx.fillText(b.label, sx(b.x0) + 3, top + 2);
+    }
     for (const h of lines) {
       ctx.strokeStyle = h.colour;
       ctx.setLineDash(h.dash ?? [5, 4]);

@@ -5,9 +5,9 @@
 // the focused run, and a banner when the focused run failed. Live mode shows the world
 // instead.
 
-import { contact_forces } from '../pkg/spacetime.js';
 import type { ArmView, GroundForces, Scene, TrailEntry } from './draw';
 import { modelOf } from './figure';
+import { contactForces, contactNames, heldAt, weight } from './ground_forces';
 import type { EnginePlay } from './engine_play';
 import type { LiveMode } from './live';
 import { dof, type Pt } from './problem';
@@ -66,36 +66,6 @@ export function drawArm(view: ArmView, page: Page, live: Pick<LiveMode, 'active'
   });
 }
 
-/** Each shown iterate's ground forces, flat N · contacts · 2, computed once by the crate's contact dynamics. */
-const forceCache = new WeakMap<Iterate, Float64Array>();
-
-/** A character's held contact points at `step` (clamped to the last) of `it`, and their forces; undefined for an arm. */
-function groundForces(problemJson: string, p: Problem, it: Iterate, step: number, arm: number): GroundForces | undefined {
-  const tree = p.tree;
-  const names = (tree?.contacts ?? []).map((c) => c.name);
-  if (!tree || names.length === 0) return undefined;
-  let all = forceCache.get(it);
-  if (!all) {
-    try {
-      all = contact_forces(problemJson, it.xs, it.us);
-    } catch {
-      return undefined;
-    }
-    forceCache.set(it, all);
-  }
-  const t = Math.max(0, Math.min(p.steps - 1, step));
-  let end = 0;
-  const phase = p.phases.find((ph) => (end += ph.steps) > t);
-  const row = t * names.length * 2;
-  const held = (phase?.contacts ?? [])
-    .map((name) => names.indexOf(name))
-    .filter((c) => c >= 0)
-    .map((contact) => ({ contact, force: [all[row + 2 * contact], all[row + 2 * contact + 1]] as Pt }));
-  // The crate writes every field of the problem it parsed, gravity included.
-  const weight = tree.bodies.reduce((w, b) => w + b.mass, 0) * (tree.gravity ?? NaN);
-  return weight > 0 ? { arm, weight, friction: p.friction, held } : undefined;
-}
-
 /** Each ended start of the current search, faint, and the starts that reached its best optimum, bold. */
 function searchPaths(page: Page): TrailEntry[] {
   const s = page.currentSearch();
@@ -109,4 +79,15 @@ function searchPaths(page: Page): TrailEntry[] {
     else out.unshift({ xs: a.xs, nx, alpha: 0.2, colour: SEARCH_FAINT, width: 1.25 });
   }
   return out;
+}
+
+/** A character's held contact points at `step` of `it`, and their forces; undefined for an arm. */
+function groundForces(problemJson: string, p: Problem, it: Iterate, step: number, arm: number): GroundForces | undefined {
+  const all = contactForces(problemJson, p, it);
+  const w = weight(p);
+  if (!all || !(w > 0)) return undefined;
+  const t = Math.max(0, Math.min(p.steps - 1, step));
+  const row = t * contactNames(p).length * 2;
+  const held = heldAt(p, t).map((contact) => ({ contact, force: [all[row + 2 * contact], all[row + 2 * contact + 1]] as Pt }));
+  return { arm, weight: w, friction: p.friction, held };
 }

@@ -1,18 +1,23 @@
-// The four plots under the canvas: J and the constraint violation per
+// The plots under the canvas: J and the constraint violation per
 // iteration (every run, with the shown iteration marked), and the torques
 // u(t) and joint angles q(t) of the focused run's shown iterate (with the
 // torque limits, the goal angles and the player's time marked). The two
 // iteration plots zoom, since a long solve's tail is flat at full width.
+// A character adds its ground forces: each contact point's normal and
+// tangential force with the friction bounds ±μ f_n, and both time plots
+// shade its contact phases.
 
 import { el } from './dom';
-import { JOINT_COLOURS, Plot, type PlotReport, type Series } from './plots';
+import { contactForces, contactNames, heldAt } from './ground_forces';
+import { JOINT_COLOURS, Plot, type Band, type PlotReport, type Series } from './plots';
 import { controls, dof } from './problem';
 import { iterateAt, type Run } from './runs';
 import type { Page } from './state';
-import { SOLVER_COLOUR, SOLVER_LABEL } from './types';
+import { SOLVER_COLOUR, SOLVER_LABEL, type Problem } from './types';
 
-export type PlotName = 'cost' | 'violation' | 'u' | 'q';
+export type PlotName = 'cost' | 'violation' | 'u' | 'q' | 'force';
 
+const FORCE_TITLE = 'Ground forces (N): solid f_n, dashed f_t, dotted ±μ f_n';
 const atTime = (t: number) => `t = ${t.toFixed(3)} s`;
 // Two iterations is the narrowest range in which a line still has a slope.
 const ITERATION_ZOOM = { minSpan: 2 };
@@ -22,13 +27,15 @@ export class SolvePlots {
   private readonly violation = new Plot(el('plot-violation'), { title: 'Constraint violation (log)', log: true, xLabel: 'iteration', zoom: ITERATION_ZOOM });
   private readonly u = new Plot(el('plot-u'), { title: 'Torques u(t)', xLabel: 't (s)', xText: atTime });
   private readonly q = new Plot(el('plot-q'), { title: 'Joint angles q(t)', xLabel: 't (s)', xText: atTime });
+  private readonly force = new Plot(el('plot-force'), { title: FORCE_TITLE, xLabel: 't (s)', xText: atTime });
+  private readonly forceBox = el('plot-force-box');
 
   plot(name: PlotName): Plot {
     return this[name];
   }
 
   report(): Record<PlotName, PlotReport> {
-    return { cost: this.cost.report(), violation: this.violation.report(), u: this.u.report(), q: this.q.report() };
+    return { cost: this.cost.report(), violation: this.violation.report(), u: this.u.report(), q: this.q.report(), force: this.force.report() };
   }
 
   render(page: Page): void {
@@ -53,9 +60,13 @@ export class SolvePlots {
     const suffix = multi && fr ? ` (${SOLVER_LABEL[fr.solver]})` : '';
     this.u.setTitle(`Torques u(t)${suffix}`);
     this.q.setTitle(`Joint angles q(t)${suffix}`);
+    this.force.setTitle(`${FORCE_TITLE}${suffix}`);
+    this.forceBox.hidden = p.tree === null;
+    const bands = phaseBands(p);
     if (!fr || !it) {
-      this.u.draw({ series: [], xRange: [0, T] });
+      this.u.draw({ series: [], xRange: [0, T], bands });
       this.q.draw({ series: [], xRange: [0, T] });
+      this.force.draw({ series: [], xRange: [0, T], bands });
       return;
     }
     const N = Math.floor(it.us.length / fr.nu);
@@ -69,7 +80,38 @@ export class SolvePlots {
       qs.push({ x: tQ, y: Float64Array.from({ length: N + 1 }, (_, i) => it.xs[i * fr.nx + first + j]), colour: JOINT_COLOURS[j], label });
     }
     const limits = p.torque_limit ? [...new Set(p.torque_limit)].flatMap((u) => [{ y: u, colour: '#ef4444' }, { y: -u, colour: '#ef4444' }]) : [];
-    this.u.draw({ series: us, hlines: limits, marker: t, xRange: [0, T], legend: jl });
+    this.u.draw({ series: us, hlines: limits, marker: t, xRange: [0, T], legend: jl, bands });
     this.q.draw({ series: qs, hlines: p.goal.slice(first, first + n).map((g, j) => ({ y: g, colour: JOINT_COLOURS[j], dash: [2, 4], label: jl[j].label })), marker: t, xRange: [0, T], legend: jl });
+    const all = runs ? contactForces(runs.problem, p, it) : null;
+    const names = contactNames(p);
+    const series: Series[] = [];
+    if (all) {
+      names.forEach((name, c) => {
+        const colour = JOINT_COLOURS[c % JOINT_COLOURS.length];
+        // NaN where the point is not held, so that each line breaks between stances.
+        const held = Float64Array.from({ length: N }, (_, i) => (heldAt(p, i).includes(c) ? 1 : NaN));
+        const fn = Float64Array.from({ length: N }, (_, i) => held[i] * all[(i * names.length + c) * 2 + 1]);
+        const ft = Float64Array.from({ length: N }, (_, i) => held[i] * all[(i * names.length + c) * 2]);
+        const bound = `${name} ±μ f_n`;
+        series.push({ x: tU, y: fn, colour, width: 1.75, label: `${name} f_n` });
+        series.push({ x: tU, y: ft, colour, dash: [5, 3], label: `${name} f_t` });
+        series.push({ x: tU, y: fn.map((v) => p.friction * v), colour, width: 0.75, dash: [1, 3], label: bound });
+        series.push({ x: tU, y: fn.map((v) => -p.friction * v), colour, width: 0.75, dash: [1, 3], label: bound });
+      });
+    }
+    // No legend: the title says which line is which, the read-out names each contact.
+    this.force.draw({ series, marker: t, xRange: [0, T], bands });
   }
+}
+
+/** A character's contact phases as bands over t (none for an arm): flight light blue, stance grey, each named with its held points. */
+function phaseBands(p: Problem): Band[] {
+  if (p.tree === null) return [];
+  const dt = p.horizon / p.steps;
+  let start = 0;
+  return p.phases.map((ph) => {
+    const b = { x0: start * dt, x1: (start + ph.steps) * dt, colour: (ph.contacts ?? []).length === 0 ? '#e0f2fe' : '#f1f5f9', label: ph.name };
+    start += ph.steps;
+    return b;
+  });
 }
