@@ -71,6 +71,15 @@ async function plottedForcesMatch(page, name, p, file, t) {
     assert.ok(bounds.length === 2 && near(bounds[0], -file.friction * fy) && near(bounds[1], file.friction * fy), `${name}: ${contact} bounds ${bounds}`);
   }
   await page.locator('#plot-force').screenshot({ path: join(artifacts, `character-${name}-forces.png`) });
+  // The root's height and x at step t are the file's.
+  await page.locator('#plot-root').scrollIntoViewIfNeeded();
+  const rootAt = await page.evaluate((v) => window.__spacetime.plotClient('root', { x: v }), x);
+  await page.mouse.move(rootAt.x, rootAt.y);
+  await page.waitForFunction((v) => window.__spacetime.plots.root.readout?.x === v, x, { timeout: 5000 });
+  const root = await page.evaluate(() => JSON.parse(JSON.stringify(window.__spacetime.plots.root)));
+  assert.deepEqual(root.bands, phases, `${name}: root plot's bands`);
+  const read = Object.fromEntries(root.readout.values.map((v) => [v.label, v.y]));
+  assert.ok(Math.abs(read.y - file.q[t][1]) <= 1e-12 && Math.abs(read.x - file.q[t][0]) <= 1e-12, `${name}: root read ${JSON.stringify(read)}, file ${file.q[t].slice(0, 2)}`);
   await page.mouse.move(0, 0);
 }
 
@@ -84,6 +93,7 @@ describe('characters', () => {
       const p = JSON.parse(h.problem);
       if (p.tree === null) {
         assert.ok(await page.locator('#plot-force-box').isHidden(), `${name}: an arm shows a ground-force plot`);
+        assert.ok(await page.locator('#plot-root-box').isHidden(), `${name}: an arm shows a root plot`);
         await page.close();
         continue;
       }

@@ -3,9 +3,10 @@
 // u(t) and joint angles q(t) of the focused run's shown iterate (with the
 // torque limits, the goal angles and the player's time marked). The two
 // iteration plots zoom, since a long solve's tail is flat at full width.
-// A character adds its ground forces: each contact point's normal and
-// tangential force with the friction bounds ±μ f_n, and both time plots
-// shade its contact phases.
+// A character adds its ground forces (each contact point's normal and
+// tangential force with the friction bounds ±μ f_n) and, on a floating
+// root, the root's position; its time plots but q(t) shade its contact
+// phases.
 
 import { el } from './dom';
 import { contactForces, contactNames, heldAt } from './ground_forces';
@@ -15,7 +16,7 @@ import { iterateAt, type Run } from './runs';
 import type { Page } from './state';
 import { SOLVER_COLOUR, SOLVER_LABEL, type Problem } from './types';
 
-export type PlotName = 'cost' | 'violation' | 'u' | 'q' | 'force';
+export type PlotName = 'cost' | 'violation' | 'u' | 'q' | 'force' | 'root';
 
 const FORCE_TITLE = 'Ground forces (N): solid f_n, dashed f_t, dotted ±μ f_n';
 const atTime = (t: number) => `t = ${t.toFixed(3)} s`;
@@ -29,13 +30,15 @@ export class SolvePlots {
   private readonly q = new Plot(el('plot-q'), { title: 'Joint angles q(t)', xLabel: 't (s)', xText: atTime });
   private readonly force = new Plot(el('plot-force'), { title: FORCE_TITLE, xLabel: 't (s)', xText: atTime });
   private readonly forceBox = el('plot-force-box');
+  private readonly root = new Plot(el('plot-root'), { title: "Root position (m): solid height y, dashed x", xLabel: 't (s)', xText: atTime });
+  private readonly rootBox = el('plot-root-box');
 
   plot(name: PlotName): Plot {
     return this[name];
   }
 
   report(): Record<PlotName, PlotReport> {
-    return { cost: this.cost.report(), violation: this.violation.report(), u: this.u.report(), q: this.q.report(), force: this.force.report() };
+    return { cost: this.cost.report(), violation: this.violation.report(), u: this.u.report(), q: this.q.report(), force: this.force.report(), root: this.root.report() };
   }
 
   render(page: Page): void {
@@ -62,11 +65,13 @@ export class SolvePlots {
     this.q.setTitle(`Joint angles q(t)${suffix}`);
     this.force.setTitle(`${FORCE_TITLE}${suffix}`);
     this.forceBox.hidden = p.tree === null;
+    this.rootBox.hidden = p.tree === null || p.tree.root !== 'floating';
     const bands = phaseBands(p);
     if (!fr || !it) {
       this.u.draw({ series: [], xRange: [0, T], bands });
       this.q.draw({ series: [], xRange: [0, T] });
       this.force.draw({ series: [], xRange: [0, T], bands });
+      this.root.draw({ series: [], xRange: [0, T], bands });
       return;
     }
     const N = Math.floor(it.us.length / fr.nu);
@@ -101,6 +106,15 @@ export class SolvePlots {
     }
     // No legend: the title says which line is which, the read-out names each contact.
     this.force.draw({ series, marker: t, xRange: [0, T], bands });
+    // A floating root's first two coordinates are its joint's x and y.
+    const rootAt = (k: number) => Float64Array.from({ length: N + 1 }, (_, i) => it.xs[i * fr.nx + k]);
+    this.root.draw({
+      series: p.tree?.root === 'floating' ? [{ x: tQ, y: rootAt(1), colour: '#0f766e', width: 1.75, label: 'y' }, { x: tQ, y: rootAt(0), colour: '#64748b', dash: [5, 3], label: 'x' }] : [],
+      hlines: [{ y: 0, colour: '#475569', dash: [1, 0] }],
+      marker: t,
+      xRange: [0, T],
+      bands,
+    });
   }
 }
 
