@@ -1,8 +1,8 @@
 //! wasm-bindgen tests of the bindings, run in headless Chromium.
 #![cfg(target_arch = "wasm32")]
 use spacetime::wasm::{
-    export_csv, export_json, inverse_kinematics, limits, multistart_guess, presets,
-    solve_multistart, validate_problem, version, Session,
+    export_json, inverse_kinematics, limits, multistart_guess, presets, solve_multistart,
+    validate_problem, version, Session,
 };
 use wasm_bindgen::JsValue;
 use wasm_bindgen_test::*;
@@ -94,6 +94,30 @@ fn field_of<T>(r: Result<T, spacetime::error::FieldError>) -> String {
     }
 }
 
+/// A character's session hands out its iterate's violations by kind (whose
+/// largest is the reported violation) and its ground forces, one [f_x, f_y]
+/// per contact point and step, upward where held.
+#[wasm_bindgen_test]
+fn a_characters_violations_by_kind_and_ground_forces() {
+    let hop = js(&serde_json::to_string(&spacetime::presets::preset("luxo_hop").unwrap()).unwrap());
+    let mut s = Session::new(hop, js("sqp"), js("")).unwrap();
+    for _ in 0..3 {
+        s.step();
+    }
+    let v = s.violations();
+    assert_eq!(v.len(), 6);
+    let reported = field(&s.result(), "violation").as_f64().unwrap();
+    let worst = v.iter().copied().fold(0.0, f64::max);
+    assert!(
+        (worst - reported).abs() <= 1e-12 * (1.0 + reported),
+        "{v:?} {reported}"
+    );
+    let f = s.ground_forces();
+    assert_eq!(f.len(), s.steps() * 2 * 2);
+    // Step 0 holds both heel and toe; together they carry the lamp.
+    assert!(f[1] + f[3] > 0.0, "{:?}", &f[..4]);
+}
+
 #[wasm_bindgen_test]
 fn bad_input_is_an_error_naming_its_field_not_a_panic() {
     assert_eq!(field_of(validate_problem(js("{not json"))), "problem");
@@ -127,7 +151,6 @@ fn bad_input_is_an_error_naming_its_field_not_a_panic() {
         assert_eq!(field_of(r), "multistart", "{k}");
     }
     let (xs, us) = (vec![0.0; 3 * 4], vec![0.0; 2 * 2]);
-    assert_eq!(field_of(export_csv(&xs, &us, 4.0, 2.0, f64::NAN)), "dt");
     assert_eq!(
         field_of(export_json(seed_json(), &xs, &us, JsValue::NULL)),
         "trajectory"
@@ -136,9 +159,6 @@ fn bad_input_is_an_error_naming_its_field_not_a_panic() {
         field_of(export_json(js("{"), &xs, &us, JsValue::NULL)),
         "problem"
     );
-    assert!(export_csv(&xs, &us, 4.0, 2.0, 0.1)
-        .unwrap()
-        .starts_with("t,q1,q2,"));
     let chain = serde_json::to_string(&spacetime::model::Chain::uniform(2, 1.0, 1.0)).unwrap();
     assert_eq!(
         field_of(inverse_kinematics(js(&chain), &[0.0], 1.0, 0.0)),

@@ -9,7 +9,7 @@ use crate::model::ground::Block;
 use crate::model::obstacle::Obstacle;
 use crate::model::tree::character::Character;
 use crate::model::tree::kinematics::Frames;
-use crate::model::tree::{Root, MAX_ROWS};
+use crate::model::tree::Root;
 use crate::model::{Chain, Plant, MAX_LINKS};
 use crate::problem::Ocp;
 use crate::solver::{Multipliers, Trajectory};
@@ -43,13 +43,15 @@ pub fn fingerprint(traj: &Trajectory) -> String {
     format!("{h:016x}")
 }
 
-/// CSV with header `t,q1..qn,qd1..qdn,u1..un`; the last row (t = T) has no torque.
+/// CSV with header `t,q1..qm,qd1..qdm,u1..un` (m = n_x / 2 coordinates, n
+/// torques: a character has more coordinates than torques); the last row
+/// (t = T) has no torque.
 pub fn csv(traj: &Trajectory, dt: f64) -> Result<String, FieldError> {
     check_dt(dt)?;
-    let n = traj.nu;
+    let (nq, n) = (traj.nx / 2, traj.nu);
     let mut s = String::from("t");
-    for k in ["q", "qd", "u"] {
-        for i in 1..=n {
+    for (k, count) in [("q", nq), ("qd", nq), ("u", n)] {
+        for i in 1..=count {
             s.push_str(&format!(",{k}{i}"));
         }
     }
@@ -164,10 +166,10 @@ struct MultiplierRows {
 
 /// A character's rows: its bodies and their poses, its phases, contact
 /// points and ground forces.
-fn character_rows(c: &Character, friction: f64, traj: &Trajectory, file: &mut TrajectoryFile) {
+fn character_rows(ocp: &Ocp, c: &Character, traj: &Trajectory, file: &mut TrajectoryFile) {
     let (tree, nq, steps) = (&c.tree, c.nq(), traj.steps());
     file.gravity = Some(tree.gravity);
-    file.friction = Some(friction);
+    file.friction = Some(ocp.friction);
     file.phase = (0..steps).map(|t| c.schedule.name(t).to_string()).collect();
     file.held = (0..steps).map(|t| c.schedule.active(t).to_vec()).collect();
     file.ground = c.ground.clone();
@@ -207,7 +209,7 @@ fn character_rows(c: &Character, friction: f64, traj: &Trajectory, file: &mut Tr
             point: [p.along, p.across],
         })
         .collect();
-    let (f, nc) = (held_forces(c, traj), tree.contacts.len());
+    let (f, nc) = (ocp.ground_forces(&traj.xs, &traj.us), tree.contacts.len());
     file.contact_force = (0..steps)
         .map(|t| {
             (t * nc..(t + 1) * nc)
@@ -215,30 +217,6 @@ fn character_rows(c: &Character, friction: f64, traj: &Trajectory, file: &mut Tr
                 .collect()
         })
         .collect();
-}
-
-/// Each step's ground force [f_x, f_y] on every contact point, zero where
-/// the point is not held, flat N · contacts · 2: the forces that the rigid
-/// contact dynamics of the step's phase eliminate. An arm has no contact
-/// points (empty).
-pub fn contact_forces(ocp: &Ocp, traj: &Trajectory) -> Vec<f64> {
-    match &ocp.model {
-        Plant::Character(c) => held_forces(c, traj),
-        Plant::Chain(_) => Vec::new(),
-    }
-}
-
-fn held_forces(c: &Character, traj: &Trajectory) -> Vec<f64> {
-    let width = 2 * c.tree.contacts.len();
-    let mut out = vec![0.0; traj.steps() * width];
-    let mut force = [0.0; MAX_ROWS];
-    for (t, row) in out.chunks_exact_mut(width.max(1)).enumerate() {
-        c.contact_forces(t, traj.x(t), traj.u(t), &mut force);
-        for (a, &k) in c.schedule.active(t).iter().enumerate() {
-            row[2 * k..2 * k + 2].copy_from_slice(&force[2 * a..2 * a + 2]);
-        }
-    }
-    out
 }
 
 /// The chain's links as bodies, each the child of the one before.
@@ -338,7 +316,7 @@ pub fn json(
             file.root = Some("fixed".to_string());
             file.bodies = bodies(chain);
         }
-        Plant::Character(c) => character_rows(c, ocp.friction, traj, &mut file),
+        Plant::Character(c) => character_rows(ocp, c, traj, &mut file),
     }
     Ok(serde_json::to_string(&file).expect("plain numbers serialise"))
 }
@@ -426,6 +404,20 @@ mod tests {
         assert_eq!(lines.len(), 5);
         assert_eq!(lines[2], "0.5,0,0,2");
         assert!(lines[4].ends_with(','));
+        // A character's coordinates outnumber its torques: every row has as
+        // many fields as the header.
+        let mut c = Trajectory::zeros(14, 3, 2);
+        c.us = vec![1.0; 6];
+        let s = csv(&c, 0.1).unwrap();
+        let header = s.lines().next().unwrap();
+        assert!(
+            header.starts_with("t,q1,")
+                && header.contains(",q7,qd1,")
+                && header.ends_with(",qd7,u1,u2,u3")
+        );
+        for line in s.lines() {
+            assert_eq!(line.split(',').count(), 1 + 14 + 3, "{line}");
+        }
     }
 
     #[test]

@@ -139,18 +139,6 @@ pub fn inverse_kinematics(
     kinematics::inverse_kinematics_checked(&chain, q0, [x, y])
 }
 
-fn flat(xs: &[f64], us: &[f64], nx: f64, nu: f64) -> Result<Trajectory, FieldError> {
-    let nx = whole("nx", nx, 1, MAX_STATE)?;
-    let nu = whole("nu", nu, 1, MAX_LINKS)?;
-    Trajectory::from_flat(xs, us, nx, nu)
-}
-
-/// CSV (t, q, q̇, u) of a trajectory.
-#[wasm_bindgen]
-pub fn export_csv(xs: &[f64], us: &[f64], nx: f64, nu: f64, dt: f64) -> Result<String, FieldError> {
-    export::csv(&flat(xs, us, nx, nu)?, dt)
-}
-
 /// The JSON trajectory file (docs/trajectory-file.md) of a trajectory of
 /// the problem, with the multipliers (or null) a `Session` gave.
 #[wasm_bindgen]
@@ -164,19 +152,6 @@ pub fn export_json(
     let traj = Trajectory::from_flat(xs, us, ocp.nx(), ocp.nu())?;
     let multipliers = multipliers_of(&multipliers, &ocp)?;
     export::json(&ocp, &traj, multipliers.as_ref())
-}
-
-/// Each step's ground force [f_x, f_y] on every contact point of a
-/// trajectory of the problem, flat N · contacts · 2 (empty for an arm).
-#[wasm_bindgen]
-pub fn contact_forces(
-    #[wasm_bindgen(unchecked_param_type = "string")] problem_json: JsValue,
-    xs: &[f64],
-    us: &[f64],
-) -> Result<Vec<f64>, FieldError> {
-    let (_, ocp) = parse_problem(&text("problem", &problem_json)?)?;
-    let traj = Trajectory::from_flat(xs, us, ocp.nx(), ocp.nu())?;
-    Ok(export::contact_forces(&ocp, &traj))
 }
 
 /// Multipliers from JS (null or undefined: none), checked against `ocp`.
@@ -280,6 +255,20 @@ impl Session {
     #[wasm_bindgen(unchecked_return_type = "Summary")]
     pub fn result(&self) -> JsValue {
         to_js(&self.inner.summary())
+    }
+
+    /// Each kind of constraint's violation at the current iterate, in the
+    /// order of the crate's `Violations::KINDS` (dynamics, terminal, torque,
+    /// contact, ground, obstacles).
+    pub fn violations(&self) -> Vec<f64> {
+        self.inner.violations().to_array().to_vec()
+    }
+
+    /// The current iterate's ground force [f_x, f_y] on every contact point
+    /// at every step, flat N · contacts · 2 (zero where a point is not held;
+    /// empty for an arm).
+    pub fn ground_forces(&self) -> Vec<f64> {
+        self.inner.ground_forces()
     }
 
     /// Current states x_0 … x_N, flat ((N + 1) · nx).

@@ -83,6 +83,27 @@ async function plottedForcesMatch(page, name, p, file, t) {
   await page.mouse.move(0, 0);
 }
 
+/**
+ * The violation plot at iteration 1 of the SQP: the solver's figure and
+ * each kind of constraint that some iteration breaks, dashed; the figure
+ * is the kinds' largest (computed apart, from the trajectory alone), and
+ * a character's dynamics defects are among them.
+ */
+async function violationKindsMatch(page, name) {
+  await page.locator('#plot-violation').scrollIntoViewIfNeeded();
+  const at = await page.evaluate(() => window.__spacetime.plotClient('violation', { x: 1 }));
+  await page.mouse.move(at.x, at.y);
+  await page.waitForFunction(() => window.__spacetime.plots.violation.readout?.x === 1, null, { timeout: 5000 });
+  const values = await page.evaluate(() => JSON.parse(JSON.stringify(window.__spacetime.plots.violation.readout.values)));
+  const [total, ...kinds] = values;
+  assert.equal(total.label, 'SQP', `${name}: ${JSON.stringify(values)}`);
+  assert.ok(kinds.some((k) => k.label === 'dynamics' && k.y > 0), `${name}: no dynamics defect at iteration 1: ${JSON.stringify(values)}`);
+  const worst = Math.max(...kinds.map((k) => k.y));
+  assert.ok(Math.abs(worst - total.y) <= 1e-12 * (1 + total.y), `${name}: the kinds' largest ${worst}, the solver's ${total.y}`);
+  await page.locator('#plot-violation').screenshot({ path: join(artifacts, `character-${name}-violations.png`) });
+  await page.mouse.move(0, 0);
+}
+
 describe('characters', () => {
   test('every character preset loads from its URL, converges by the SQP, exports a file the physics check accepts, and is drawn where the file puts it', async () => {
     const names = await menuPresets();
@@ -122,6 +143,17 @@ describe('characters', () => {
       const file = JSON.parse(readFileSync(await dl.path(), 'utf8'));
       assert.deepEqual(check(file).failures, [], name);
       const N = file.q.length - 1;
+      // The CSV of the same iterate: a column per coordinate (more than the
+      // torques), the file's numbers to the bit.
+      const [dc] = await Promise.all([page.waitForEvent('download'), page.click('#export-csv')]);
+      const rows = readFileSync(await dc.path(), 'utf8').trim().split('\n').map((r) => r.split(','));
+      const nq = file.q[0].length;
+      const nu = file.u[0].length;
+      assert.equal(rows[0].length, 1 + 2 * nq + nu, `${name}: CSV header ${rows[0]}`);
+      assert.equal(rows.length, N + 2, `${name}: CSV rows`);
+      assert.ok(rows.every((r) => r.length === rows[0].length), `${name}: ragged CSV`);
+      assert.deepEqual(rows[N + 1].slice(1, 1 + nq).map(Number), file.q[N], `${name}: CSV q at t = T`);
+      assert.deepEqual(rows[1].slice(1 + 2 * nq).map(Number), file.u[0], `${name}: CSV u at t = 0`);
       file.bodies.forEach((b, i) => {
         const phi = file.body_angle[N][i];
         const [cx, cy] = file.body_com[N][i];
@@ -144,6 +176,7 @@ describe('characters', () => {
         await drawnForcesMatch(page, name, file, t, g);
       }
       await plottedForcesMatch(page, name, p, file, Math.floor(next / 2));
+      await violationKindsMatch(page, name);
       assert.deepEqual(problems, [], name);
       await page.close();
     }

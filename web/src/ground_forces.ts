@@ -1,32 +1,21 @@
-// A character's ground forces along an iterate: each step's [f_x, f_y] on
-// every contact point, from the crate's contact dynamics through the
-// package (computed once per iterate), and the contact points the schedule
-// holds at a step.
+// A character's ground forces along an iterate (each step's [f_x, f_y] on
+// every contact point, from the crate's contact dynamics, sent with the
+// iterate by the solver worker) and the contact points the schedule holds
+// at a step.
 
-import { contact_forces } from '../pkg/spacetime.js';
+import type { Pt } from './problem';
 import type { Iterate } from './runs';
 import type { Problem } from './types';
 
-const cache = new WeakMap<Iterate, Float64Array>();
-
-/** Flat N · contacts · 2 (zero where a point is not held); null for an arm or a problem the package refuses. */
-export function contactForces(problemJson: string, p: Problem, it: Iterate): Float64Array | null {
-  if (!p.tree || (p.tree.contacts ?? []).length === 0) return null;
-  let all = cache.get(it);
-  if (!all) {
-    try {
-      all = contact_forces(problemJson, it.xs, it.us);
-    } catch {
-      return null;
-    }
-    cache.set(it, all);
-  }
-  return all;
-}
-
-/** The contact points' names, in the package's order. */
+/** The contact points' names, in the crate's order. */
 export function contactNames(p: Problem): string[] {
   return (p.tree?.contacts ?? []).map((c) => c.name);
+}
+
+/** Contact point c's force at step t of the iterate (zero where it is not held). */
+export function forceAt(p: Problem, it: Iterate, t: number, c: number): Pt {
+  const k = (t * contactNames(p).length + c) * 2;
+  return [it.forces[k], it.forces[k + 1]];
 }
 
 /** The indices of the contact points held at step t (clamped to 0 … N − 1). */

@@ -39,6 +39,10 @@ export type FromSolver =
       result: SolveResult;
       xs: Float64Array;
       us: Float64Array;
+      /** Each kind's violation at the iterate, in the order of `VIOLATION_KINDS`. */
+      violations: Float64Array;
+      /** A character's ground forces along the iterate, flat N · contacts · 2 (empty for an arm). */
+      forces: Float64Array;
     }
   /**
    * `gains`: the DDP/iLQR feedback K_t of the final trajectory (empty for the

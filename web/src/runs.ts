@@ -2,12 +2,14 @@
 // with its stored iterates, its convergence history and its result.
 
 import type { FromSolver, WarmStart } from './protocol';
-import type { Multipliers, Solver, SolveResult } from './types';
+import { VIOLATION_KINDS, type Multipliers, type Solver, type SolveResult } from './types';
 
 export interface Iterate {
   iteration: number;
   xs: Float64Array;
   us: Float64Array;
+  /** A character's ground forces, flat N · contacts · 2 (empty for an arm). */
+  forces: Float64Array;
 }
 
 export interface Run {
@@ -18,7 +20,8 @@ export interface Run {
   dt: number;
   /** Stored trajectories, thinned beyond MAX_STORED (iteration 0 and the newest are kept). */
   iterates: Iterate[];
-  history: { iteration: number[]; cost: number[]; violation: number[] };
+  /** Per iteration: J, the solver's violation and each kind's (`VIOLATION_KINDS`, one array per kind). */
+  history: { iteration: number[]; cost: number[]; violation: number[]; kinds: number[][] };
   result: SolveResult | null;
   done: boolean;
   error: string | null;
@@ -84,7 +87,7 @@ export class RunSet {
           steps: m.steps,
           dt: m.dt,
           iterates: [],
-          history: { iteration: [], cost: [], violation: [] },
+          history: { iteration: [], cost: [], violation: [], kinds: VIOLATION_KINDS.map(() => []) },
           result: null,
           done: false,
           error: null,
@@ -95,7 +98,7 @@ export class RunSet {
       case 'iteration': {
         const r = this.runs.get(m.solver);
         if (!r) return false;
-        r.iterates.push({ iteration: m.report.iteration, xs: m.xs, us: m.us });
+        r.iterates.push({ iteration: m.report.iteration, xs: m.xs, us: m.us, forces: m.forces });
         if (r.iterates.length > MAX_STORED) {
           const keep = r.iterates.filter((_, i) => i === 0 || i === r.iterates.length - 1 || i % 2 === 0);
           r.iterates = keep;
@@ -103,6 +106,7 @@ export class RunSet {
         r.history.iteration.push(m.report.iteration);
         r.history.cost.push(m.result.cost);
         r.history.violation.push(m.result.violation);
+        VIOLATION_KINDS.forEach((_, i) => r.history.kinds[i].push(m.violations[i]));
         r.result = m.result;
         return true;
       }
@@ -125,7 +129,7 @@ export class RunSet {
             steps: 0,
             dt: 0,
             iterates: [],
-            history: { iteration: [], cost: [], violation: [] },
+            history: { iteration: [], cost: [], violation: [], kinds: VIOLATION_KINDS.map(() => []) },
             result: null,
             done: true,
             error: m.message,

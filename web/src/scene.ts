@@ -7,10 +7,10 @@
 
 import type { ArmView, GroundForces, Scene, TrailEntry } from './draw';
 import { modelOf } from './figure';
-import { contactForces, contactNames, heldAt, weight } from './ground_forces';
+import { forceAt, heldAt, weight } from './ground_forces';
 import type { EnginePlay } from './engine_play';
 import type { LiveMode } from './live';
-import { dof, type Pt } from './problem';
+import { dof } from './problem';
 import { iterateAt, type Iterate } from './runs';
 import type { Page } from './state';
 import { isConverged, reasonOf, SEARCH_BEST, SEARCH_FAINT, SOLVER_COLOUR, SOLVER_LABEL, type Problem } from './types';
@@ -34,7 +34,7 @@ export function drawArm(view: ArmView, page: Page, live: Pick<LiveMode, 'active'
     if (r.error && r.iterates.length === 0) continue;
     const it = iterateAt(r, k);
     if (!it) continue;
-    if (r === fr && runs) forces = groundForces(runs.problem, p, it, Math.floor(t / r.dt + 1e-9), arms.length);
+    if (r === fr) forces = groundForces(p, it, Math.floor(t / r.dt + 1e-9), arms.length);
     arms.push({ xs: it.xs, nx: r.nx, at: t / r.dt, colour: multi ? SOLVER_COLOUR[r.solver] : '#1e293b', label: r.solver });
     if (!multi) {
       const earlier = r.iterates.filter((x) => x.iteration < it.iteration).slice(-6);
@@ -82,12 +82,10 @@ function searchPaths(page: Page): TrailEntry[] {
 }
 
 /** A character's held contact points at `step` of `it`, and their forces; undefined for an arm. */
-function groundForces(problemJson: string, p: Problem, it: Iterate, step: number, arm: number): GroundForces | undefined {
-  const all = contactForces(problemJson, p, it);
+function groundForces(p: Problem, it: Iterate, step: number, arm: number): GroundForces | undefined {
   const w = weight(p);
-  if (!all || !(w > 0)) return undefined;
+  if (it.forces.length === 0 || !(w > 0)) return undefined;
   const t = Math.max(0, Math.min(p.steps - 1, step));
-  const row = t * contactNames(p).length * 2;
-  const held = heldAt(p, t).map((contact) => ({ contact, force: [all[row + 2 * contact], all[row + 2 * contact + 1]] as Pt }));
+  const held = heldAt(p, t).map((contact) => ({ contact, force: forceAt(p, it, t, contact) }));
   return { arm, weight: w, friction: p.friction, held };
 }

@@ -1,5 +1,6 @@
 // The plots under the canvas: J and the constraint violation per
-// iteration (every run, with the shown iteration marked), and the torques
+// iteration (every run, with the shown iteration marked; one run's also
+// split by kind of constraint, problem/violations.rs), and the torques
 // u(t) and joint angles q(t) of the focused run's shown iterate (with the
 // torque limits, the goal angles and the player's time marked). The two
 // iteration plots zoom, since a long solve's tail is flat at full width.
@@ -9,12 +10,12 @@
 // phases.
 
 import { el } from './dom';
-import { contactForces, contactNames, heldAt } from './ground_forces';
+import { contactNames, forceAt, heldAt } from './ground_forces';
 import { JOINT_COLOURS, Plot, type Band, type PlotReport, type Series } from './plots';
 import { controls, dof } from './problem';
 import { iterateAt, type Run } from './runs';
 import type { Page } from './state';
-import { SOLVER_COLOUR, SOLVER_LABEL, type Problem } from './types';
+import { SOLVER_COLOUR, SOLVER_LABEL, VIOLATION_COLOUR, VIOLATION_KINDS, type Problem } from './types';
 
 export type PlotName = 'cost' | 'violation' | 'u' | 'q' | 'force' | 'root';
 
@@ -51,7 +52,20 @@ export class SolvePlots {
       list.map((r) => ({ x: r.history.iteration, y: pick(r), colour: multi ? SOLVER_COLOUR[r.solver] : '#2563eb', width: 1.75, label: SOLVER_LABEL[r.solver] }));
     const legend = multi ? list.map((r) => ({ label: SOLVER_LABEL[r.solver], colour: SOLVER_COLOUR[r.solver] })) : undefined;
     this.cost.draw({ series: conv((r) => r.history.cost), marker: k, legend });
-    this.violation.draw({ series: conv((r) => r.history.violation), marker: k, legend });
+    // One run: its violation, then each kind that any iteration breaks (the
+    // solver's figure is their largest: problem/violations.rs).
+    const kinds: Series[] = [];
+    const kindLegend: { label: string; colour: string }[] = [];
+    const only = multi ? undefined : list[0];
+    VIOLATION_KINDS.forEach((kind, i) => {
+      const y = only?.history.kinds[i];
+      if (!y || !y.some((v) => v > 0)) return;
+      kinds.push({ x: only.history.iteration, y, colour: VIOLATION_COLOUR[kind], width: 1.25, dash: [4, 2], label: kind });
+      kindLegend.push({ label: kind, colour: VIOLATION_COLOUR[kind] });
+    });
+    // The kinds' legend needs the title row's room.
+    this.violation.setTitle(kinds.length > 0 ? 'Violation (log)' : 'Constraint violation (log)');
+    this.violation.draw({ series: [...conv((r) => r.history.violation), ...kinds], marker: k, legend: multi ? legend : kindLegend });
     const fr = page.focusRun();
     const it = fr ? iterateAt(fr, k) : null;
     const p = page.settings.problem;
@@ -87,16 +101,15 @@ export class SolvePlots {
     const limits = p.torque_limit ? [...new Set(p.torque_limit)].flatMap((u) => [{ y: u, colour: '#ef4444' }, { y: -u, colour: '#ef4444' }]) : [];
     this.u.draw({ series: us, hlines: limits, marker: t, xRange: [0, T], legend: jl, bands });
     this.q.draw({ series: qs, hlines: p.goal.slice(first, first + n).map((g, j) => ({ y: g, colour: JOINT_COLOURS[j], dash: [2, 4], label: jl[j].label })), marker: t, xRange: [0, T], legend: jl });
-    const all = runs ? contactForces(runs.problem, p, it) : null;
     const names = contactNames(p);
     const series: Series[] = [];
-    if (all) {
+    if (it.forces.length > 0) {
       names.forEach((name, c) => {
         const colour = JOINT_COLOURS[c % JOINT_COLOURS.length];
         // NaN where the point is not held, so that each line breaks between stances.
         const held = Float64Array.from({ length: N }, (_, i) => (heldAt(p, i).includes(c) ? 1 : NaN));
-        const fn = Float64Array.from({ length: N }, (_, i) => held[i] * all[(i * names.length + c) * 2 + 1]);
-        const ft = Float64Array.from({ length: N }, (_, i) => held[i] * all[(i * names.length + c) * 2]);
+        const fn = Float64Array.from({ length: N }, (_, i) => held[i] * forceAt(p, it, i, c)[1]);
+        const ft = Float64Array.from({ length: N }, (_, i) => held[i] * forceAt(p, it, i, c)[0]);
         const bound = `${name} ±μ f_n`;
         series.push({ x: tU, y: fn, colour, width: 1.75, label: `${name} f_n` });
         series.push({ x: tU, y: ft, colour, dash: [5, 3], label: `${name} f_t` });

@@ -92,8 +92,10 @@ async function runOne(id: number, problem: string, solver: Solver, start: WarmSt
       if (!session.step()) break;
       const xs = session.states();
       const us = session.controls();
+      const violations = session.violations();
+      const forces = session.ground_forces();
       // step() returned true: an iteration ran, so there is a report.
-      worker.post({ type: 'iteration', id, solver, report: session.report()!, result: session.result(), xs, us }, [xs.buffer, us.buffer]);
+      worker.post({ type: 'iteration', id, solver, report: session.report()!, result: session.result(), xs, us, violations, forces }, [xs.buffer, us.buffer, violations.buffer, forces.buffer]);
       await yieldToEvents();
     }
     const gains = session.feedback_gains();

@@ -46,6 +46,17 @@ export type Chain = Required<ChainInput>;
 
 export const INTEGRATORS: readonly Integrator[] = ['euler', 'semi-implicit', 'rk4'];
 
+/** The kinds of constraint `Session.violations()` measures, in its order (the crate's `Violations::KINDS`), with their plot colours. */
+export const VIOLATION_KINDS = ['dynamics', 'terminal', 'torque', 'contact', 'ground', 'obstacles'] as const;
+export const VIOLATION_COLOUR: Record<(typeof VIOLATION_KINDS)[number], string> = {
+  dynamics: '#7c3aed',
+  terminal: '#16a34a',
+  torque: '#ef4444',
+  contact: '#0d9488',
+  ground: '#475569',
+  obstacles: '#b45309',
+};
+
 export type Solver = SolverKind;
 export const SOLVERS: readonly Solver[] = ['ddp', 'ilqr', 'adjoint', 'sqp'];
 export type SolverChoice = Solver | 'all';

@@ -34,6 +34,27 @@ pub const ROWS_PER_CONTACT: usize = 3;
 pub const MAX_STAGE_ROWS: usize = ROWS_PER_CONTACT * MAX_CONTACTS;
 
 impl Ocp {
+    /// Each step's ground force [f_x, f_y] on every contact point, zero
+    /// where the point is not held, flat N · contacts · 2, along the states
+    /// `xs` and controls `us`: the forces that the rigid contact dynamics of
+    /// the step's phase eliminate (these rows' λ). Empty for an arm.
+    pub fn ground_forces(&self, xs: &[f64], us: &[f64]) -> Vec<f64> {
+        let Plant::Character(c) = &self.model else {
+            return Vec::new();
+        };
+        let (nx, nu, width) = (self.nx(), self.nu(), 2 * c.tree.contacts.len());
+        let mut out = vec![0.0; self.steps * width];
+        let mut force = [0.0; MAX_ROWS];
+        for (t, row) in out.chunks_exact_mut(width.max(1)).enumerate() {
+            let (x, u) = (&xs[t * nx..(t + 1) * nx], &us[t * nu..(t + 1) * nu]);
+            c.contact_forces(t, x, u, &mut force);
+            for (a, &k) in c.schedule.active(t).iter().enumerate() {
+                row[2 * k..2 * k + 2].copy_from_slice(&force[2 * a..2 * a + 2]);
+            }
+        }
+        out
+    }
+
     /// Stage rows per step: three per contact point of a character.
     pub fn stage_rows(&self) -> usize {
         match &self.model {

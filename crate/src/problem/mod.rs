@@ -49,6 +49,7 @@ pub const MAX_OBSTACLES: usize = 16;
 
 pub mod contact_force;
 pub mod path;
+pub mod violations;
 
 /// Gains of the computed-torque PD initial guess (report §III.b, App. B).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

@@ -5,6 +5,7 @@ use super::driver::Driver;
 use super::method::{IterationReport, Method, Multipliers, Summary, Trajectory};
 use super::pd::pd_guess;
 use super::registry::{method, Settings, SolverKind};
+use crate::problem::violations::Violations;
 use crate::problem::Ocp;
 
 pub struct Session {
@@ -67,6 +68,18 @@ impl Session {
     /// Status and figures of the current iterate.
     pub fn summary(&self) -> Summary {
         self.driver.summary(&self.ocp)
+    }
+
+    /// The current iterate's ground forces ([`Ocp::ground_forces`]).
+    pub fn ground_forces(&self) -> Vec<f64> {
+        let traj = self.method().trajectory();
+        self.ocp.ground_forces(&traj.xs, &traj.us)
+    }
+
+    /// Each kind of constraint's violation at the current iterate.
+    pub fn violations(&self) -> Violations {
+        let traj = self.method().trajectory();
+        self.ocp.violations(&traj.xs, &traj.us)
     }
 
     pub fn method(&self) -> &dyn Method {
