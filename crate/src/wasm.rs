@@ -23,7 +23,7 @@
 
 use crate::error::{whole, FieldError};
 use crate::export;
-use crate::model::{kinematics, Chain, MAX_LINKS, MAX_STATE};
+use crate::model::{kinematics, Chain, MAX_LINKS};
 use crate::presets::catalogue;
 use crate::problem::{Ocp, Problem, MAX_DT, MAX_OBSTACLES, MAX_STEPS};
 use crate::solver::multistart::{multistart, start_guess, DEFAULT_AMPLITUDE, MAX_STARTS};
