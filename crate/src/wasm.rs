@@ -258,8 +258,8 @@ impl Session {
     }
 
     /// Each kind of constraint's violation at the current iterate, in the
-    /// order of the crate's `Violations::KINDS` (dynamics, terminal, torque,
-    /// contact, ground, obstacles).
+    /// order of `Violations::to_array` (dynamics, terminal, torque, contact,
+    /// ground, obstacles).
     pub fn violations(&self) -> Vec<f64> {
         self.inner.violations().to_array().to_vec()
     }

@@ -7,7 +7,7 @@
 
 import type { ArmView, GroundForces, Scene, TrailEntry } from './draw';
 import { modelOf } from './figure';
-import { forceAt, heldAt, weight } from './ground_forces';
+import { contactNames, forceAt, heldSteps, weight } from './ground_forces';
 import type { EnginePlay } from './engine_play';
 import type { LiveMode } from './live';
 import { dof } from './problem';
@@ -86,6 +86,7 @@ function groundForces(p: Problem, it: Iterate, step: number, arm: number): Groun
   const w = weight(p);
   if (it.forces.length === 0 || !(w > 0)) return undefined;
   const t = Math.max(0, Math.min(p.steps - 1, step));
-  const held = heldAt(p, t).map((contact) => ({ contact, force: forceAt(p, it, t, contact) }));
+  const nc = contactNames(p).length;
+  const held = (heldSteps(p)[t] ?? []).map((contact) => ({ contact, force: forceAt(it, nc, t, contact) }));
   return { arm, weight: w, friction: p.friction, held };
 }

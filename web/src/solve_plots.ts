@@ -10,7 +10,7 @@
 // phases.
 
 import { el } from './dom';
-import { contactNames, forceAt, heldAt } from './ground_forces';
+import { contactNames, forceAt, heldSteps } from './ground_forces';
 import { JOINT_COLOURS, Plot, type Band, type PlotReport, type Series } from './plots';
 import { controls, dof } from './problem';
 import { iterateAt, type Run } from './runs';
@@ -104,12 +104,13 @@ export class SolvePlots {
     const names = contactNames(p);
     const series: Series[] = [];
     if (it.forces.length > 0) {
+      const steps = heldSteps(p);
       names.forEach((name, c) => {
         const colour = JOINT_COLOURS[c % JOINT_COLOURS.length];
         // NaN where the point is not held, so that each line breaks between stances.
-        const held = Float64Array.from({ length: N }, (_, i) => (heldAt(p, i).includes(c) ? 1 : NaN));
-        const fn = Float64Array.from({ length: N }, (_, i) => held[i] * forceAt(p, it, i, c)[1]);
-        const ft = Float64Array.from({ length: N }, (_, i) => held[i] * forceAt(p, it, i, c)[0]);
+        const held = Float64Array.from({ length: N }, (_, i) => (steps[i]?.includes(c) ? 1 : NaN));
+        const fn = Float64Array.from({ length: N }, (_, i) => held[i] * forceAt(it, names.length, i, c)[1]);
+        const ft = Float64Array.from({ length: N }, (_, i) => held[i] * forceAt(it, names.length, i, c)[0]);
         const bound = `${name} ±μ f_n`;
         series.push({ x: tU, y: fn, colour, width: 1.75, label: `${name} f_n` });
         series.push({ x: tU, y: ft, colour, dash: [5, 3], label: `${name} f_t` });
@@ -131,7 +132,7 @@ export class SolvePlots {
   }
 }
 
-/** A character's contact phases as bands over t (none for an arm): flight light blue, stance grey, each named with its held points. */
+/** A character's contact phases as bands over t (none for an arm), each labelled with its name: flight light blue, stance grey. */
 function phaseBands(p: Problem): Band[] {
   if (p.tree === null) return [];
   const dt = p.horizon / p.steps;

@@ -46,7 +46,7 @@ export type Chain = Required<ChainInput>;
 
 export const INTEGRATORS: readonly Integrator[] = ['euler', 'semi-implicit', 'rk4'];
 
-/** The kinds of constraint `Session.violations()` measures, in its order (the crate's `Violations::KINDS`), with their plot colours. */
+/** The kinds of constraint `Session.violations()` measures, in its order (the crate's `Violations::to_array`), with their plot colours. */
 export const VIOLATION_KINDS = ['dynamics', 'terminal', 'torque', 'contact', 'ground', 'obstacles'] as const;
 export const VIOLATION_COLOUR: Record<(typeof VIOLATION_KINDS)[number], string> = {
   dynamics: '#7c3aed',

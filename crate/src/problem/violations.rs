@@ -6,7 +6,7 @@
 //! through the model's own step, the rows through the problem's functions.
 
 use super::Ocp;
-use crate::model::MAX_STATE;
+use crate::model::{Plant, MAX_STATE};
 use crate::numeric::maxima::{max_nan, positive_part};
 
 /// The largest violation of each kind of constraint along a trajectory.
@@ -27,17 +27,8 @@ pub struct Violations {
 }
 
 impl Violations {
-    /// The kinds in the order of [`Violations::to_array`].
-    pub const KINDS: [&'static str; 6] = [
-        "dynamics",
-        "terminal",
-        "torque",
-        "contact",
-        "ground",
-        "obstacles",
-    ];
-
-    /// The values in the order of [`Violations::KINDS`].
+    /// The values in the order dynamics, terminal, torque, contact, ground,
+    /// obstacles (the page's `VIOLATION_KINDS`).
     pub fn to_array(&self) -> [f64; 6] {
         [
             self.dynamics,
@@ -68,8 +59,8 @@ impl Ocp {
         // A character's first rows are its contact points' ground rows
         // (path.rs), one per point; the rest are obstacle rows.
         let ground_rows = match &self.model {
-            crate::model::Plant::Character(c) => c.tree.contacts.len(),
-            crate::model::Plant::Chain(_) => 0,
+            Plant::Character(c) => c.tree.contacts.len(),
+            Plant::Chain(_) => 0,
         };
         let (mut ground, mut obstacles): (f64, f64) = (0.0, 0.0);
         self.each_path_step(xs, |_, g: &[f64]| {
@@ -98,7 +89,7 @@ mod tests {
     use crate::presets::catalogue;
     use crate::solver::{Session, Settings, SolverKind};
 
-    /// On every preset's initial guess and answer, the kinds' maximum is
+    /// On every preset after three SQP iterations, the kinds' maximum is
     /// the violation the solver reports (which the SQP measures itself),
     /// each kind is where it belongs (no contact, ground or torque
     /// violation where the problem has none of those rows), and a defect
