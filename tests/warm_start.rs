@@ -3,6 +3,7 @@
 //! the path rows' included) instead of the PD guess.
 
 use spacetime::presets::preset;
+use spacetime::solver::kkt::kkt;
 use spacetime::solver::pd::pd_guess;
 use spacetime::solver::{solve, solve_warm, Settings, Silent, SolverKind, Status};
 
@@ -165,5 +166,64 @@ fn warm_start_multipliers_of_the_wrong_size_are_refused() {
     match &r.status {
         Status::Diverged(why) => assert!(why.contains("multipliers.costates[3]"), "{why}"),
         s => panic!("{s:?}"),
+    }
+}
+
+/// DDP and iLQR on a character: started from the SQP's answer (its
+/// controls, states and multipliers, the contact-force rows' included) they
+/// converge at the SQP's J (to 1e-8 relative), with every residual within
+/// 1e-8 and the independent check's stationarity within 1e-6 on their own
+/// trajectories. From the keyframed sketch, whose controls do not
+/// reproduce its states, both end at once, `stalled`, and say why.
+#[test]
+fn ddp_and_ilqr_refine_a_characters_answer_and_refuse_its_sketch() {
+    let settings = Settings::default();
+    for name in ["luxo_hop", "luxo_hurdle", "hopper", "biped_step"] {
+        let ocp = preset(name).unwrap().discretise().unwrap();
+        let sketch = pd_guess(&ocp, ocp.pd);
+        let sqp = solve(SolverKind::Sqp, &ocp, &sketch, &settings, &mut Silent);
+        assert!(sqp.status.is_converged(), "{name}: {:?}", sqp.status);
+        for kind in [SolverKind::Ddp, SolverKind::Ilqr] {
+            let cold = solve(kind, &ocp, &sketch, &settings, &mut Silent);
+            match &cold.status {
+                Status::Stalled(why) => assert!(why.contains("meets the dynamics"), "{why}"),
+                other => panic!("{name}/{kind:?} from the sketch: {other:?}"),
+            }
+            assert_eq!(cold.iterations, 0);
+            let r = solve_warm(
+                kind,
+                &ocp,
+                &sqp.trajectory,
+                sqp.multipliers.clone(),
+                &settings,
+                &mut Silent,
+            );
+            let (xs, us) = (&r.trajectory.xs, &r.trajectory.us);
+            let rep = kkt(&ocp, &r.trajectory);
+            eprintln!(
+                "{name}/{}: {} in {} iterations, J {:.10} (SQP {:.10}), violation {:.1e}, \
+                 stationarity {:.1e}",
+                kind.name(),
+                r.status.name(),
+                r.iterations,
+                r.cost,
+                sqp.cost,
+                r.violation,
+                rep.stationarity
+            );
+            assert!(
+                (r.cost - sqp.cost).abs() <= 1e-8 * sqp.cost,
+                "{name}/{kind:?}"
+            );
+            assert!(ocp.constraint_violation(xs) <= 1e-8, "{name}/{kind:?}");
+            assert!(ocp.inequality_violation(xs, us) <= 1e-8, "{name}/{kind:?}");
+            assert!(rep.violation <= 1e-8, "{name}/{kind:?}: {rep:?}");
+            assert!(r.status.is_converged(), "{name}/{kind:?}: {:?}", r.status);
+            assert!(
+                rep.stationarity <= 1e-6,
+                "{name}/{kind:?}: {}",
+                rep.stationarity
+            );
+        }
     }
 }

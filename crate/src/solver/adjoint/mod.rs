@@ -463,7 +463,8 @@ impl Method for Adjoint {
     ) -> Result<(), Status> {
         if ocp.stage_rows() > 0 {
             return Err(Status::Stalled(
-                "the contact-force rows of a character's stance are the SQP's alone".into(),
+                "the adjoint method does not take the contact-force rows of a character's stance"
+                    .into(),
             ));
         }
         if guess.us.len() != self.v.len() {

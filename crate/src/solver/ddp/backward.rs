@@ -344,6 +344,7 @@ impl Ddp {
         for t in (0..self.steps).rev() {
             self.expand::<NX, NU, NZ>(ocp, t);
             self.add_constraints(ocp, t);
+            self.add_stage(ocp, t);
             self.gains::<NX, NU, NZ>(ocp, t)?;
             self.qu_all[t * nu..(t + 1) * nu].copy_from_slice(self.qu.as_slice());
             let qzu = self.qzu.as_slice();

@@ -106,6 +106,15 @@ impl Ddp {
                 self.du[i] = target - u[i];
                 dj += 2.0 * ocp.r[i] * u[i] * self.du[i];
             }
+            if self.s > 0 {
+                let (mut dxt, mut dut) = (
+                    [0.0; crate::model::MAX_STATE],
+                    [0.0; crate::model::MAX_STATE],
+                );
+                dxt[..nx].copy_from_slice(&self.dx);
+                dut[..nu].copy_from_slice(&self.du);
+                s1 += self.stage_slope(ocp, t, &dxt[..nx], &dut[..nu]);
+            }
             for i in 0..nx {
                 dj += 2.0 * ocp.q[i] * (xbuf[i] - ocp.goal[i]) * self.dx[i];
             }
@@ -197,7 +206,7 @@ impl Ddp {
                 d -= self.path_merit(ocp, t, &x[..nx], None).0;
             }
         }
-        d
+        d + self.stage_merit_change(ocp)
     }
 
     /// Closed-loop rollout into `trial` with step α; false if it went

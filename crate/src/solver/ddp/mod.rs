@@ -267,6 +267,14 @@ pub struct Ddp {
     pval: Vec<f64>,
     pjac: Vec<f64>,
     pw: Vec<f64>,
+    /// Stage rows per step S, their multipliers μ ≥ 0 (flat N · S), h and
+    /// ∂h/∂(x, u) of the current iterate (flat N · S and N · S · (nx + nu))
+    /// and one step's weights (path.rs).
+    s: usize,
+    smult: Vec<f64>,
+    sval: Vec<f64>,
+    sjac: Vec<f64>,
+    sw: Vec<f64>,
 }
 
 impl Ddp {
@@ -348,6 +356,11 @@ impl Ddp {
             pval: vec![0.0; ocp.path_rows()],
             pjac: vec![0.0; ocp.path_rows() * nx],
             pw: vec![0.0; ocp.path_rows()],
+            s: ocp.stage_rows(),
+            smult: vec![0.0; steps * ocp.stage_rows()],
+            sval: vec![0.0; steps * ocp.stage_rows()],
+            sjac: vec![0.0; steps * ocp.stage_rows() * (nx + nu)],
+            sw: vec![0.0; ocp.stage_rows()],
         }
     }
 
@@ -381,7 +394,9 @@ impl Ddp {
         self.direction(ocp)?;
         // The path multipliers are updated in either phase: δν covers ν only.
         let equalities = !self.newton && self.m > 0;
-        let path = self.p > 0 && self.path_residual(ocp) > self.settings.terminal_tolerance;
+        let path = (self.p > 0 || self.s > 0)
+            && self.path_residual(ocp).max(self.stage_residual())
+                > self.settings.terminal_tolerance;
         if (equalities || path) && self.kkt <= self.settings.al_tolerance {
             // The fixed-multiplier subproblem is solved: first-order
             // multiplier update (Hestenes–Powell, Rockafellar for the path
@@ -391,6 +406,7 @@ impl Ddp {
                 self.multiplier_update(ocp);
             }
             self.path_update(ocp);
+            self.stage_update();
             self.evaluate_violation(ocp);
             self.direction(ocp)?;
         }
@@ -482,14 +498,14 @@ impl Ddp {
     }
 
     /// The violation of the current iterate: equality residuals, bound
-    /// excess and the path rows' residual (path.rs).
+    /// excess and the path and stage rows' residuals (path.rs).
     fn evaluate_violation(&mut self, ocp: &Ocp) {
         self.violation = max_nan(
             max_nan(
                 ocp.constraint_violation(&self.traj.xs),
                 ocp.bound_violation(&self.traj.us),
             ),
-            self.path_residual(ocp),
+            max_nan(self.path_residual(ocp), self.stage_residual()),
         );
     }
 
@@ -512,6 +528,7 @@ impl Ddp {
                 &mut self.fu[t],
             );
         }
+        self.stage_linearise(ocp);
         self.cost = ocp.cost(&self.traj.xs, &self.traj.us);
         self.evaluate_violation(ocp);
         if !(self.cost.is_finite() && self.violation.is_finite()) {
@@ -538,11 +555,6 @@ impl Method for Ddp {
         guess: &Trajectory,
         multipliers: Option<&Multipliers>,
     ) -> Result<(), Status> {
-        if ocp.stage_rows() > 0 {
-            return Err(Status::Stalled(
-                "the contact-force rows of a character's stance are the SQP's alone".into(),
-            ));
-        }
         if guess.us.len() != self.traj.us.len() {
             return Err(Status::Diverged(format!(
                 "guess has {} controls, expected {}",
@@ -553,14 +565,21 @@ impl Method for Ddp {
         self.traj.us.copy_from_slice(&guess.us);
         ocp.project_controls(&mut self.traj.us);
         // The iterate must satisfy the dynamics exactly: roll the guess out.
+        if ocp.stage_rows() > 0 {
+            self.check_feasible_start(ocp, guess)?;
+        }
         ocp.model.rollout(&ocp.x0, &self.traj.us, &mut self.traj.xs);
         match multipliers {
             Some(m) => self.mult.copy_from_slice(&m.constraints),
             None => self.mult.fill(0.0),
         }
+        // Multipliers.path: the path rows' (N + 1)·P, then the stage rows' N·S.
         self.pmult.fill(0.0);
-        if let Some(m) = multipliers.filter(|m| m.path.len() == self.pmult.len()) {
-            self.pmult.copy_from_slice(&m.path);
+        self.smult.fill(0.0);
+        let p = self.pmult.len();
+        if let Some(m) = multipliers.filter(|m| m.path.len() == p + self.smult.len()) {
+            self.pmult.copy_from_slice(&m.path[..p]);
+            self.smult.copy_from_slice(&m.path[p..]);
         }
         for v in self.k.iter_mut() {
             *v = 0.0;
@@ -689,7 +708,11 @@ impl Method for Ddp {
                 .zip(&self.dmult)
                 .map(|(a, b)| a + b)
                 .collect(),
-            path: self.path_multipliers(ocp),
+            path: {
+                let mut path = self.path_multipliers(ocp);
+                path.extend(self.stage_multipliers());
+                path
+            },
         })
     }
 }
