@@ -1,8 +1,8 @@
 //! wasm-bindgen tests of the bindings, run in headless Chromium.
 #![cfg(target_arch = "wasm32")]
 use spacetime::wasm::{
-    export_json, inverse_kinematics, limits, multistart_guess, presets, solve_multistart,
-    validate_problem, version, Session,
+    export_json, inverse_kinematics, limits, multistart_guess, presets, validate_problem, version,
+    Session,
 };
 use wasm_bindgen::JsValue;
 use wasm_bindgen_test::*;
@@ -144,11 +144,9 @@ fn bad_input_is_an_error_naming_its_field_not_a_panic() {
         field_of(Session::new(seed_json(), js("sqp"), js("{not json"))),
         "settings"
     );
-    // A start count of 0 or in the millions is an error, not an empty or
-    // hours-long solve, and so is one that is not a whole number.
-    for k in [0.0, 1e6, -1.0, 1.5, f64::NAN] {
-        let r = solve_multistart(seed_json(), js("ddp"), k);
-        assert_eq!(field_of(r), "multistart", "{k}");
+    // A start index in the millions, negative or not whole is an error.
+    for k in [1e6, -1.0, 1.5, f64::NAN] {
+        assert_eq!(field_of(multistart_guess(seed_json(), k)), "k", "{k}");
     }
     let (xs, us) = (vec![0.0; 3 * 4], vec![0.0; 2 * 2]);
     assert_eq!(
@@ -159,7 +157,9 @@ fn bad_input_is_an_error_naming_its_field_not_a_panic() {
         field_of(export_json(js("{"), &xs, &us, JsValue::NULL)),
         "problem"
     );
-    let chain = serde_json::to_string(&spacetime::model::Chain::uniform(2, 1.0, 1.0)).unwrap();
+    let mut p = spacetime::presets::preset("seed").unwrap();
+    p.chain = spacetime::model::Chain::uniform(2, 1.0, 1.0);
+    let chain = serde_json::to_string(&p).unwrap();
     assert_eq!(
         field_of(inverse_kinematics(js(&chain), &[0.0], 1.0, 0.0)),
         "q0"
@@ -199,7 +199,7 @@ fn non_string_arguments_are_errors_and_the_instance_survives() {
     );
     assert_eq!(
         field_of(inverse_kinematics(JsValue::TRUE, &[0.0, 0.0], 1.0, 0.0)),
-        "chain"
+        "problem"
     );
     match validate_problem(JsValue::from_f64(123.0)) {
         Err(e) => assert_eq!(e.message, "problem must be a string, got number"),
@@ -361,11 +361,21 @@ fn a_session_from_an_answer_warm_starts() {
 }
 
 /// Start k of a multi-start, solved by a Session of its own (as one worker
-/// of a pool would), gives the bits `solve_multistart` gives for it.
+/// of a pool would), gives the bits the crate's `multistart` (the CLI's
+/// `--multistart`) gives for it.
 #[wasm_bindgen_test]
 fn a_session_from_a_multistart_guess_is_that_start_to_the_bit() {
-    let report = solve_multistart(seed_json(), js("ddp"), 4.0).unwrap();
-    let starts = js_sys::Array::from(&field(&report, "starts"));
+    let ocp = spacetime::presets::preset("seed")
+        .unwrap()
+        .discretise()
+        .unwrap();
+    let ms = spacetime::solver::multistart::multistart(
+        &ocp,
+        spacetime::solver::SolverKind::Ddp,
+        &spacetime::solver::Settings::default(),
+        4,
+    )
+    .unwrap();
     let floats = |v: JsValue| js_sys::Float64Array::new(&v).to_vec();
     for k in 0..4 {
         let g = multistart_guess(seed_json(), k as f64).unwrap();
@@ -373,18 +383,10 @@ fn a_session_from_a_multistart_guess_is_that_start_to_the_bit() {
         let mut s =
             Session::from_guess(seed_json(), js("ddp"), js(""), &xs, &us, JsValue::NULL).unwrap();
         while s.step() {}
-        let want = starts.get(k);
+        let want = &ms.results[k];
         let cost = field(&s.result(), "cost").as_f64().unwrap();
-        assert_eq!(
-            cost.to_bits(),
-            field(&want, "cost").as_f64().unwrap().to_bits(),
-            "start {k}"
-        );
-        assert_eq!(
-            s.controls(),
-            floats(field(&want, "us")),
-            "start {k}: controls"
-        );
+        assert_eq!(cost.to_bits(), want.cost.to_bits(), "start {k}");
+        assert_eq!(s.controls(), want.trajectory.us, "start {k}: controls");
     }
     assert_eq!(field_of(multistart_guess(seed_json(), 64.0)), "k");
     assert_eq!(field_of(multistart_guess(seed_json(), 1.5)), "k");

@@ -23,10 +23,10 @@
 
 use crate::error::{whole, FieldError};
 use crate::export;
-use crate::model::{kinematics, Chain, MAX_LINKS};
+use crate::model::{kinematics, MAX_LINKS};
 use crate::presets::catalogue;
 use crate::problem::{Ocp, Problem, MAX_DT, MAX_OBSTACLES, MAX_STEPS};
-use crate::solver::multistart::{multistart, start_guess, DEFAULT_AMPLITUDE, MAX_STARTS};
+use crate::solver::multistart::{start_guess, DEFAULT_AMPLITUDE, MAX_STARTS};
 use crate::solver::{Multipliers, Session as Solve, Settings, SolverKind, Trajectory};
 use serde::Serialize;
 use wasm_bindgen::prelude::*;
@@ -126,16 +126,19 @@ pub fn validate_problem(
     parse_problem(&text("problem", &problem_json)?).map(|_| ())
 }
 
-/// Joint angles putting the end effector at (x, y), starting from `q0`;
-/// non-finite input, or angles that would not be finite, throw.
+/// Joint angles putting the end effector of the problem's arm at (x, y),
+/// starting from `q0`; non-finite input, or angles that would not be
+/// finite, throw. The problem, not the chain alone, is parsed: one parser
+/// less in the page's package.
 #[wasm_bindgen]
 pub fn inverse_kinematics(
-    #[wasm_bindgen(unchecked_param_type = "string")] chain_json: JsValue,
+    #[wasm_bindgen(unchecked_param_type = "string")] problem_json: JsValue,
     q0: &[f64],
     x: f64,
     y: f64,
 ) -> Result<Vec<f64>, FieldError> {
-    let chain = Chain::from_json(&text("chain", &chain_json)?)?;
+    let chain = Problem::from_json(&text("problem", &problem_json)?)?.chain;
+    chain.validate()?;
     kinematics::inverse_kinematics_checked(&chain, q0, [x, y])
 }
 
@@ -310,9 +313,9 @@ impl Session {
 }
 
 /// Start k of a multi-start (0: the PD guess), as a trajectory to hand to
-/// `Session.from_guess` with null multipliers: a pool of workers can run the
-/// starts of `solve_multistart` (and of the CLI's `--multistart`) one each,
-/// to the same bits.
+/// `Session.from_guess` with null multipliers: a pool of workers runs the
+/// starts of the CLI's `--multistart` one each, to the same bits, without
+/// blocking the page's thread for K solves.
 #[wasm_bindgen(unchecked_return_type = "Trajectory")]
 pub fn multistart_guess(
     #[wasm_bindgen(unchecked_param_type = "string")] problem_json: JsValue,
@@ -321,19 +324,4 @@ pub fn multistart_guess(
     let (_, ocp) = parse_problem(&text("problem", &problem_json)?)?;
     let k = whole("k", k, 0, MAX_STARTS - 1)?;
     Ok(to_js(&start_guess(&ocp, k, DEFAULT_AMPLITUDE)))
-}
-
-/// K-start solve, one start after another (`best` is null when no start
-/// converged).
-#[wasm_bindgen(unchecked_return_type = "MultiStartReport")]
-pub fn solve_multistart(
-    #[wasm_bindgen(unchecked_param_type = "string")] problem_json: JsValue,
-    #[wasm_bindgen(unchecked_param_type = "string")] solver: JsValue,
-    k: f64,
-) -> Result<JsValue, FieldError> {
-    let (_, ocp) = parse_problem(&text("problem", &problem_json)?)?;
-    let kind: SolverKind = text("solver", &solver)?.parse().map_err(err)?;
-    let k = whole("multistart", k, 1, MAX_STARTS)?;
-    let ms = multistart(&ocp, kind, &Settings::default(), k).map_err(err)?;
-    Ok(to_js(&ms.report()))
 }
