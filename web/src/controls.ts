@@ -1,14 +1,16 @@
 // The form: solver (with "all"), preset, links (count, masses, lengths,
-// start and goal angles), T, N, integrator, torque limit, via-point list.
+// start and goal angles), a character's friction, landing spot and phases
+// (with the timeline strip), T, N, integrator, torque limit, via-point list.
 // Every edit builds a candidate problem; a value that does not parse or is
 // out of range shows a message next to its field and the last valid problem
 // stays. Messages are set with textContent only.
 
 import { el } from './dom';
-import { controls, limits, isRod, links, normalise, rod, withLinkCount } from './problem';
+import { controls, hasLanding, jointPositions, limits, isRod, links, normalise, reach, rod, round, withLinkCount } from './problem';
 import type { FieldError, FieldKey, PageState } from './url';
-import { InputError, parseList, parseRanged } from './url';
-import type { Preset, Problem, Solver, SolverChoice } from './types';
+import { InputError, parseList, parsePhases, parseRanged, phasesText } from './url';
+import { Timeline } from './timeline';
+import type { Obstacle, Preset, Problem, Solver, SolverChoice } from './types';
 import { INTEGRATORS, SOLVER_CHOICES, SOLVERS } from './types';
 
 export interface ControlsHost {
@@ -25,6 +27,26 @@ const ARM_HINT =
   "Drag the green goal handles (end effector: inverse kinematics; joints: one link). Click the canvas to add an end-effector via-point at the scrubber's time; click a via-point to remove it.";
 const CHARACTER_HINT =
   "The character on the ground line: its contact points are the dots, the line its root's path, the arrows the ground forces of the shown step in their friction cones (red: on the cone's edge); its goal is its preset's. Click the canvas to add a via-point for its last body's tip at the scrubber's time; click a via-point to remove it.";
+
+/**
+ * A new obstacle where it is in the way but clear of the start: for an arm
+ * a disc (or square) halfway along the straight line between the start's
+ * and the goal's end effectors, raised a tenth of the reach; for a
+ * character a hurdle on the ground halfway to the landing spot.
+ */
+function newObstacle(p: Problem, kind: 'circle' | 'box'): Obstacle {
+  if (p.tree !== null) {
+    const x = round(0.5 * (p.start[0] + p.goal[0]), 3);
+    return kind === 'circle' ? { kind, centre: [x, 0.25], size: [0.05] } : { kind, centre: [x, 0.05], size: [0.02, 0.05] };
+  }
+  const n = links(p);
+  const a = jointPositions(p.chain, p.start).at(-1)!;
+  const b = jointPositions(p.chain, p.goal.slice(0, n)).at(-1)!;
+  const r = reach(p.chain);
+  const centre: [number, number] = [round(0.5 * (a[0] + b[0]), 3), round(0.5 * (a[1] + b[1]) + 0.1 * r, 3)];
+  const s = round(0.08 * r, 3);
+  return kind === 'circle' ? { kind, centre, size: [s] } : { kind, centre, size: [s, s] };
+}
 
 function fmtDeg(rad: number): string {
   return String(Math.round(rad * DEG * 100) / 100);
@@ -45,6 +67,12 @@ export class Controls {
   private readonly integrator = el<HTMLSelectElement>('integrator');
   private readonly torque = el<HTMLInputElement>('torque');
   private readonly viaList = el<HTMLUListElement>('via-list');
+  private readonly friction = el<HTMLInputElement>('friction');
+  private readonly landing = el<HTMLInputElement>('landing');
+  private readonly phases = el<HTMLInputElement>('phases');
+  private readonly timeline: Timeline;
+  private readonly obstacleList = el<HTMLUListElement>('obstacle-list');
+  private readonly margin = el<HTMLInputElement>('margin');
 
   constructor(host: ControlsHost, presets: Preset[]) {
     this.host = host;
@@ -99,6 +127,37 @@ export class Controls {
       }),
     );
     el<HTMLButtonElement>('via-clear').addEventListener('click', () => this.edit('via', null, (p) => ({ ...p, via_points: [] })));
+    this.friction.addEventListener('change', () =>
+      this.edit('friction', this.friction, (p) => ({ ...p, friction: parseRanged(this.friction.value, 'friction μ', { min: 0, max: 10 }) })),
+    );
+    this.landing.addEventListener('change', () =>
+      this.edit('landing', this.landing, (p) => {
+        const goal = [...p.goal];
+        goal[0] = parseRanged(this.landing.value, 'landing x', { min: -100, max: 100 });
+        return { ...p, goal };
+      }),
+    );
+    // Typed phases set N to their sum at the same dt; the strip keeps N.
+    this.phases.addEventListener('change', () =>
+      this.edit('phases', this.phases, (p) => {
+        const phases = parsePhases(this.phases.value.trim(), p);
+        const steps = phases.reduce((a, ph) => a + ph.steps, 0);
+        if (steps > limits().max_steps) throw new InputError(`the phases add up to ${steps} steps, above the ${limits().max_steps} allowed`);
+        return { ...p, phases, steps, horizon: (p.horizon * steps) / p.steps };
+      }),
+    );
+    this.timeline = new Timeline(el('timeline'), (f) => this.edit('phases', null, f));
+    this.margin.addEventListener('change', () =>
+      this.edit('obstacles', this.margin, (p) => ({ ...p, obstacle_margin: parseRanged(this.margin.value, 'obstacle margin', { min: 0, max: 10 }) })),
+    );
+    for (const kind of ['circle', 'box'] as const) {
+      el<HTMLButtonElement>(kind === 'circle' ? 'obstacle-add-disc' : 'obstacle-add-box').addEventListener('click', () =>
+        this.edit('obstacles', null, (p) => {
+          if (p.obstacles.length >= limits().max_obstacles) throw new InputError(`at most ${limits().max_obstacles} obstacles`);
+          return { ...p, obstacles: [...p.obstacles, newObstacle(p, kind)] };
+        }),
+      );
+    }
     // Enter in a text field applies it without submitting the form.
     el<HTMLFormElement>('form').addEventListener('submit', (e) => e.preventDefault());
   }
@@ -175,6 +234,18 @@ export class Controls {
     for (const i of [this.linkCount, this.horizon, this.steps, this.torque]) i.removeAttribute('aria-invalid');
     // A character's bodies come from its preset; the form edits an arm's links.
     el<HTMLElement>('arm-fields').hidden = p.tree !== null;
+    el<HTMLElement>('character-fields').hidden = p.tree === null;
+    if (p.tree !== null) {
+      this.friction.value = String(p.friction);
+      el<HTMLElement>('landing-row').hidden = !hasLanding(p);
+      this.landing.value = String(p.goal[0]);
+      this.phases.value = phasesText(p.phases);
+      for (const i of [this.friction, this.landing, this.phases]) i.removeAttribute('aria-invalid');
+    }
+    this.timeline.render(p);
+    this.margin.value = String(p.obstacle_margin);
+    this.margin.removeAttribute('aria-invalid');
+    this.renderObstacles(p);
     el<HTMLButtonElement>('live-toggle').disabled = p.tree !== null;
     el<HTMLButtonElement>('search-run').disabled = p.tree !== null;
     el<HTMLElement>('canvas-hint').textContent = p.tree === null ? ARM_HINT : CHARACTER_HINT;
@@ -237,6 +308,34 @@ export class Controls {
       rows.push(tr);
     }
     this.rows.replaceChildren(...rows);
+  }
+
+  private renderObstacles(p: Problem): void {
+    const items = p.obstacles.map((o, i) => {
+      const li = document.createElement('li');
+      const what = document.createElement('span');
+      what.className = 'what';
+      const [x, y] = o.centre.map((v) => v.toFixed(3));
+      what.textContent =
+        o.kind === 'circle'
+          ? `${i + 1}. disc at (${x}, ${y}) m, radius ${o.size[0].toFixed(3)} m`
+          : `${i + 1}. box at (${x}, ${y}) m, ${(2 * o.size[0]).toFixed(3)} × ${(2 * o.size[1]).toFixed(3)} m`;
+      const del = document.createElement('button');
+      del.type = 'button';
+      del.className = 'btn small';
+      del.textContent = 'Remove';
+      del.setAttribute('aria-label', `remove obstacle ${i + 1}`);
+      del.addEventListener('click', () => this.edit('obstacles', null, (q) => ({ ...q, obstacles: q.obstacles.filter((_, j) => j !== i) })));
+      li.append(what, del);
+      return li;
+    });
+    if (items.length === 0) {
+      const li = document.createElement('li');
+      li.className = 'empty';
+      li.textContent = 'None.';
+      items.push(li);
+    }
+    this.obstacleList.replaceChildren(...items);
   }
 
   private renderVia(p: Problem): void {

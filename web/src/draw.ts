@@ -30,7 +30,13 @@ export interface TrailEntry {
   width?: number;
 }
 
-export type Handle = { kind: 'ee' } | { kind: 'joint'; link: number } | { kind: 'via'; index: number };
+export type Handle =
+  | { kind: 'ee' }
+  | { kind: 'joint'; link: number }
+  | { kind: 'via'; index: number }
+  | { kind: 'landing' }
+  /** An obstacle's centre (drag to move it) or its rim or corner (drag to resize it). */
+  | { kind: 'obstacle' | 'obstacle-size'; index: number };
 
 export interface Scene {
   model: Model;
@@ -47,6 +53,10 @@ export interface Scene {
   trail: TrailEntry[];
   /** Show an arm's goal drag handles. */
   editable: boolean;
+  /** A character's landing spot (its root's terminal x, m), shown as a handle on the ground line. */
+  landing?: number;
+  /** Show the obstacles' move and resize handles. */
+  obstaclesEditable?: boolean;
   hover: Handle | null;
   active: Handle | null;
   /** A short message drawn on the canvas (e.g. a failed solve). */
@@ -94,6 +104,7 @@ const GOAL = '#16a34a';
 const START = '#64748b';
 const VIA = '#db2777';
 const OBSTACLE = '#b45309';
+const OBSTACLE_HANDLE = '#92400e';
 
 export class ArmView {
   readonly canvas: HTMLCanvasElement;
@@ -121,6 +132,9 @@ export class ArmView {
     this.resize();
   }
 
+  /** The half size the view holds during a drag (`fit`). */
+  private held: number | null = null;
+
   resize(): void {
     const r = this.canvas.getBoundingClientRect();
     this.cssW = Math.max(1, r.width);
@@ -135,8 +149,21 @@ export class ArmView {
     this.onResize();
   }
 
-  /** Fits the view to the scene's extent; returns the extent's half size, m. */
+  /**
+   * Fits the view to the scene's extent; returns the extent's half size, m.
+   * While a handle is dragged the view holds still: a character's goal
+   * moves its extent, and a view that followed would move the world under
+   * the pointer.
+   */
   private fit(s: Scene): number {
+    if (s.active && this.held !== null) return this.held;
+    this.held = null;
+    const half = this.fitExtent(s);
+    if (s.active) this.held = half;
+    return half;
+  }
+
+  private fitExtent(s: Scene): number {
     const [x0, y0, x1, y1] = extent(s.model, s.start, s.goal);
     const w = Math.max(x1 - x0, 1e-3);
     const h = Math.max(y1 - y0, 1e-3);
@@ -170,6 +197,15 @@ export class ArmView {
       const pts = jointPositions(s.model.chain, s.goal);
       for (let i = 0; i + 1 < s.model.chain.links.length; i++) out.push({ handle: { kind: 'joint', link: i }, at: this.toScreen(pts[i + 1]), r: 11 });
       out.push({ handle: { kind: 'ee' }, at: this.toScreen(pts[pts.length - 1]), r: 14 });
+    }
+    if (s.landing !== undefined) out.push({ handle: { kind: 'landing' }, at: this.toScreen([s.landing, 0]), r: 12 });
+    if (s.obstaclesEditable) {
+      (s.obstacles ?? []).forEach((o, index) => {
+        const [cx, cy] = o.centre;
+        const rim: Pt = o.kind === 'circle' ? [cx + o.size[0], cy] : [cx + o.size[0], cy + o.size[1]];
+        out.push({ handle: { kind: 'obstacle', index }, at: this.toScreen([cx, cy]), r: 8 });
+        out.push({ handle: { kind: 'obstacle-size', index }, at: this.toScreen(rim), r: 7 });
+      });
     }
     return out;
   }
@@ -247,7 +283,7 @@ export class ArmView {
     const shown = s.forces && s.arms[s.forces.arm];
     if (s.forces && shown) this.groundForces(figure(m, stateAt(shown.xs, shown.nx, shown.at)), s.forces);
     for (const a of s.arrows ?? []) this.arrow(a);
-    if (s.editable) this.handles(s);
+    if (s.editable || s.landing !== undefined || s.obstaclesEditable) this.handles(s);
     if (s.banner) this.bannerText(s.banner);
   }
 
@@ -577,8 +613,21 @@ export class ArmView {
     const ctx = this.ctx;
     for (const h of this.handlePositions()) {
       if (h.handle.kind === 'via') continue;
-      const isOn = (x: Handle | null) =>
-        !!x && x.kind === h.handle.kind && (x.kind !== 'joint' || (h.handle.kind === 'joint' && x.link === h.handle.link));
+      const isOn = (x: Handle | null) => JSON.stringify(x) === JSON.stringify(h.handle);
+      if (h.handle.kind === 'obstacle' || h.handle.kind === 'obstacle-size') {
+        ctx.save();
+        ctx.strokeStyle = OBSTACLE_HANDLE;
+        ctx.fillStyle = isOn(s.hover) || isOn(s.active) ? 'rgba(180,83,9,0.35)' : 'rgba(255,255,255,0.8)';
+        ctx.lineWidth = 1.5;
+        const r = h.r - 2;
+        ctx.beginPath();
+        if (h.handle.kind === 'obstacle') ctx.arc(h.at[0], h.at[1], r, 0, 2 * Math.PI);
+        else ctx.rect(h.at[0] - r, h.at[1] - r, 2 * r, 2 * r);
+        ctx.fill();
+        ctx.stroke();
+        ctx.restore();
+        continue;
+      }
       const hot = isOn(s.hover) || isOn(s.active);
       ctx.save();
       ctx.strokeStyle = GOAL;
@@ -590,6 +639,16 @@ export class ArmView {
       ctx.fill();
       ctx.stroke();
       ctx.restore();
+      if (h.handle.kind === 'landing' && s.landing !== undefined) {
+        // Below the ground line: the goal ghost's label is above it.
+        ctx.save();
+        ctx.font = '12px system-ui, -apple-system, Segoe UI, sans-serif';
+        ctx.fillStyle = GOAL;
+        ctx.textAlign = 'center';
+        ctx.textBaseline = 'top';
+        ctx.fillText(`landing x = ${s.landing.toFixed(3)} m`, h.at[0], h.at[1] + h.r + 4);
+        ctx.restore();
+      }
     }
   }
 

@@ -9,7 +9,7 @@ import { inverse_kinematics } from '../pkg/spacetime.js';
 import type { Actions } from './actions';
 import type { ArmView, Handle } from './draw';
 import type { LiveMode } from './live';
-import { jointPositions, links, normalise, reach, round, wrapAngle } from './problem';
+import { jointPositions, links, normalise, problemJson, reach, round, wrapAngle } from './problem';
 import type { Page } from './state';
 
 interface Press {
@@ -130,8 +130,23 @@ export class CanvasPointer {
       const R = reach(p.chain);
       const d = Math.hypot(x, y);
       const s = d > R * 0.999 ? (R * 0.999) / d : 1;
-      const q = inverse_kinematics(JSON.stringify(p.chain), Float64Array.from(p.goal.slice(0, n)), x * s, y * s);
+      const q = inverse_kinematics(problemJson(p), Float64Array.from(p.goal.slice(0, n)), x * s, y * s);
       for (let j = 0; j < n; j++) p.goal[j] = round(q[j], 4);
+    } else if (h.kind === 'obstacle' || h.kind === 'obstacle-size') {
+      const o = p.obstacles[h.index];
+      if (!o) return;
+      const [cx, cy] = o.centre;
+      if (h.kind === 'obstacle') o.centre = [round(x, 3), round(y, 3)];
+      else if (o.kind === 'circle') o.size = [Math.max(0.01, round(Math.hypot(x - cx, y - cy), 3))];
+      else o.size = [Math.max(0.005, round(Math.abs(x - cx), 3)), Math.max(0.005, round(Math.abs(y - cy), 3))];
+      const err = this.actions.commit(p, 'obstacles', 'follow', true);
+      if (err) this.page.setNotice([err]);
+      return;
+    } else if (h.kind === 'landing') {
+      p.goal[0] = round(x, 3);
+      const err = this.actions.commit(p, 'landing', 'follow', true);
+      if (err) this.page.setNotice([err]);
+      return;
     } else if (h.kind === 'joint') {
       const pts = jointPositions(p.chain, p.goal);
       const i = h.link;

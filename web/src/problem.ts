@@ -52,6 +52,11 @@ export function controls(p: Problem): number {
   return p.tree ? dof(p) - (p.tree.root === 'floating' ? 3 : 0) : p.chain.links.length;
 }
 
+/** Whether the floating root's terminal x is held (so the landing spot can be edited). */
+export function hasLanding(p: Problem): boolean {
+  return p.tree?.root === 'floating' && !(p.free_terminal ?? []).includes(0);
+}
+
 /** A deep copy with a fixed key order, so JSON.stringify is canonical. */
 export function normalise(p: Problem): Problem {
   return {

@@ -10,7 +10,7 @@ import { modelOf } from './figure';
 import { contactNames, forceAt, heldSteps, weight } from './ground_forces';
 import type { EnginePlay } from './engine_play';
 import type { LiveMode } from './live';
-import { dof } from './problem';
+import { dof, hasLanding } from './problem';
 import { iterateAt, type Iterate } from './runs';
 import type { Page } from './state';
 import { isConverged, reasonOf, SEARCH_BEST, SEARCH_FAINT, SOLVER_COLOUR, SOLVER_LABEL, type Problem } from './types';
@@ -60,6 +60,8 @@ export function drawArm(view: ArmView, page: Page, live: Pick<LiveMode, 'active'
     arms,
     trail,
     editable: !page.settings.embed && p.tree === null,
+    landing: !page.settings.embed && hasLanding(p) ? p.goal[0] : undefined,
+    obstaclesEditable: !page.settings.embed,
     banner,
     forces,
     ...pointer,

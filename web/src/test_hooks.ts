@@ -42,8 +42,10 @@ export interface TestHooks {
   readonly workerRestarts: number;
   readonly iterationsReceived: number;
   readonly embed: boolean;
-  /** Client coordinates of a goal handle ('ee' or joint link index), for pointer tests. */
-  handle(which: 'ee' | number): { x: number; y: number } | null;
+  /** Client coordinates of a world point (m) in the canvas's current view, for pointer tests. */
+  clientOf(x: number, y: number): { x: number; y: number };
+  /** Client coordinates of a handle ('ee', a joint link index, a character's 'landing', or an obstacle's `{kind, index}`), for pointer tests. */
+  handle(which: 'ee' | 'landing' | number | { kind: 'obstacle' | 'obstacle-size'; index: number }): { x: number; y: number } | null;
   /** The poses the canvas last drew at the shown time, one per shown trajectory, in world metres. */
   readonly figures: Figure[];
   /** The ground forces the canvas last drew on the focused run's character (empty for an arm or in flight). */
@@ -188,10 +190,17 @@ export function exposeTestHooks(s: HookSources): void {
       return page.iterationsReceived;
     },
     embed: page.settings.embed,
+    clientOf: (x, y) => client(view.toScreen([x, y])),
     handle: (which) => {
       const h = view
         .handlePositions()
-        .find((x) => (which === 'ee' ? x.handle.kind === 'ee' : x.handle.kind === 'joint' && x.handle.link === which));
+        .find((x) =>
+          typeof which === 'string'
+            ? x.handle.kind === which
+            : typeof which === 'number'
+              ? x.handle.kind === 'joint' && x.handle.link === which
+              : JSON.stringify(x.handle) === JSON.stringify(which),
+        );
       return h ? client(h.at) : null;
     },
     get figures() {

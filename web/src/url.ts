@@ -25,10 +25,15 @@
 //   R, Q     diagonal control weights (n) and, arm, state weights (2n)
 //   term     hard | soft,W
 //   kp, kv   arm: gains of the PD initial guess
+//   mu       character: friction coefficient μ of the ground, 0–10
+//   ph       character: the contact schedule, phases separated by ';', each
+//            "name:steps:contact,contact" (no contacts = flight); the steps
+//            add up to N
+//   land     character: the floating root's terminal x (m)
 //   embed    1 = only the canvas and a minimal control strip
 
-import { controls, dof, limits, isRod, links, normalise, reach, rod, withLinkCount } from './problem';
-import type { FieldError as WasmFieldError, Obstacle, Preset, Problem, SolverChoice, ViaPoint } from './types';
+import { controls, dof, hasLanding, limits, isRod, links, normalise, reach, rod, withLinkCount } from './problem';
+import type { FieldError as WasmFieldError, Obstacle, Phase, Preset, Problem, SolverChoice, ViaPoint } from './types';
 import { INTEGRATORS, SOLVER_CHOICES } from './types';
 
 /** The form fields an error message can be attached to. */
@@ -49,6 +54,9 @@ export type FieldKey =
   | 'terminal'
   | 'pd'
   | 'embed'
+  | 'friction'
+  | 'phases'
+  | 'landing'
   | 'general';
 
 export interface FieldError {
@@ -132,7 +140,8 @@ export function fieldKeyOf(path: string): FieldKey {
     case 'torque_limit':
       return 'torque';
     case 'phases':
-      return 'steps';
+    case 'friction':
+      return root;
     case 'control_weight':
     case 'state_weight':
       return 'weights';
@@ -193,10 +202,43 @@ function parseObstacles(text: string): Obstacle[] {
   });
 }
 
+/**
+ * A contact schedule "name:steps:contact,contact;…" for problem `p`:
+ * phases of whole steps ≥ 1, named uniquely, each holding contacts of the
+ * character's (none: flight). The sum is not checked here.
+ */
+export function parsePhases(text: string, p: Problem): Phase[] {
+  const names = (p.tree?.contacts ?? []).map((c) => c.name);
+  const entries = text.split(';');
+  if (entries.length > limits().max_steps) throw new InputError(`at most ${limits().max_steps} phases, got ${entries.length}`);
+  const seen = new Set<string>();
+  return entries.map((entry, i) => {
+    const what = `phase ${i + 1}`;
+    const parts = entry.split(':');
+    if (parts.length !== 3) throw new InputError(`${what}: "name:steps:contacts" needs 3 parts, got ${parts.length}`);
+    const name = parts[0].trim();
+    if (name === '' || name.length > 40) throw new InputError(`${what}: a name of 1 to 40 characters, got “${clip(name)}”`);
+    if (seen.has(name)) throw new InputError(`${what}: the name “${clip(name)}” is taken`);
+    seen.add(name);
+    const steps = parseRanged(parts[1], `${what} steps`, { min: 1, max: limits().max_steps, integer: true });
+    const contacts = parts[2].trim() === '' ? [] : parts[2].split(',').map((c) => c.trim());
+    for (const c of contacts) {
+      if (!names.includes(c)) throw new InputError(`${what}: no contact “${clip(c)}” (the character has ${names.join(', ')})`);
+    }
+    if (new Set(contacts).size !== contacts.length) throw new InputError(`${what}: a contact listed twice`);
+    return { name, steps, contacts };
+  });
+}
+
+/** The schedule as `parsePhases` reads it. */
+export function phasesText(phases: Phase[]): string {
+  return phases.map((ph) => `${ph.name}:${ph.steps}:${(ph.contacts ?? []).join(',')}`).join(';');
+}
+
 /** The URL parameters parseSearch reads. */
 export const KNOWN = new Set([
   'preset', 'solver', 'n', 'm', 'l', 'com', 'I', 'g', 'T', 'N', 'int', 'q0', 'qd0', 'qg', 'qdg',
-  'umax', 'via', 'obs', 'margin', 'R', 'Q', 'term', 'kp', 'kv', 'embed',
+  'umax', 'via', 'obs', 'margin', 'R', 'Q', 'term', 'kp', 'kv', 'embed', 'mu', 'ph', 'land',
 ]);
 
 /**
@@ -245,6 +287,11 @@ export function parseSearch(
     if (arm) attempt(param, field, f);
     else if (q.get(param) !== null) errors.push({ field, param, message: `URL parameter ${param}: an arm's, not for the character ${preset}; ignored` });
   };
+  // And a character's schedule, friction and landing spot are refused for an arm.
+  const characterAttempt = (param: string, field: FieldKey, f: (text: string) => void) => {
+    if (!arm) attempt(param, field, f);
+    else if (q.get(param) !== null) errors.push({ field, param, message: `URL parameter ${param}: a character's, not for the arm ${preset}; ignored` });
+  };
   let embed = false;
   attempt('embed', 'embed', (t) => {
     if (t !== '0' && t !== '1') throw new InputError(`must be 0 or 1, got “${clip(t)}”`);
@@ -286,6 +333,19 @@ export function parseSearch(
   });
   attempt('N', 'steps', (t) => {
     p.steps = parseRanged(t, 'steps N', { min: 1, max: limits().max_steps, integer: true });
+  });
+  characterAttempt('ph', 'phases', (t) => {
+    const phases = parsePhases(t, p);
+    const sum = phases.reduce((a, ph) => a + ph.steps, 0);
+    if (sum !== p.steps) throw new InputError(`the phases add up to ${sum} steps, not N = ${p.steps}`);
+    p.phases = phases;
+  });
+  characterAttempt('mu', 'friction', (t) => {
+    p.friction = parseRanged(t, 'friction μ', { min: 0, max: 10 });
+  });
+  characterAttempt('land', 'landing', (t) => {
+    if (!hasLanding(p)) throw new InputError(`${preset} leaves its root's terminal x free`);
+    p.goal[0] = parseRanged(t, 'landing x', PLACE);
   });
   if (p.horizon / p.steps > limits().max_dt) {
     errors.push({
@@ -388,8 +448,12 @@ export function toSearch(s: PageState): string {
   if (arm && p.state_weight.length) out.push(['Q', list(p.state_weight)]);
   if (p.terminal.kind === 'soft') out.push(['term', `soft,${num(p.terminal.weight)}`]);
   if (arm && (p.pd.kp !== 25 || p.pd.kv !== 10)) out.push(['kp', num(p.pd.kp)], ['kv', num(p.pd.kv)]);
+  if (!arm) {
+    out.push(['ph', phasesText(p.phases)], ['mu', num(p.friction)]);
+    if (hasLanding(p)) out.push(['land', num(p.goal[0])]);
+  }
   if (s.embed) out.push(['embed', '1']);
   return out
-    .map(([k, v]) => `${k}=${encodeURIComponent(v).replace(/%2C/g, ',').replace(/%3B/g, ';')}`)
+    .map(([k, v]) => `${k}=${encodeURIComponent(v).replace(/%2C/g, ',').replace(/%3B/g, ';').replace(/%3A/g, ':')}`)
     .join('&');
 }
