@@ -47,6 +47,40 @@ function native(json, solver) {
   return { us: (1000 * r.solve_ms) / Math.max(1, r.iterations), iterations: r.iterations, status: r.status };
 }
 
+// DDP's iterations are of two kinds: while the terminal violation is above
+// the settings' newton_violation (1e-2) its pass runs on z = x, below it on
+// z = [x; ν] with the 2n terminal multipliers, which costs about twice as
+// much. From the CLI's iteration table (iter, J, violation, kkt, step, reg,
+// cumulative ms): each iteration's time, split by the violation it reports
+// (the pass that ends it ran with that violation). Returns µs/it and the
+// count of each kind.
+const NEWTON_VIOLATION = 1e-2;
+function ddpKinds(json) {
+  const file = path.join(dir, "p.json");
+  fs.writeFileSync(file, json);
+  let out;
+  try {
+    out = execFileSync(cli, ["solve", "--problem", file, "--solver", "ddp"], { stdio: ["ignore", "pipe", "ignore"] });
+  } catch (e) {
+    out = e.stdout;
+  }
+  const kinds = { plain: { ms: 0, n: 0 }, newton: { ms: 0, n: 0 } };
+  let last = null;
+  for (const line of out.toString().split("\n")) {
+    const f = line.trim().split(/\s+/);
+    if (f.length !== 7 || !/^\d+$/.test(f[0])) continue;
+    const ms = Number(f[6]);
+    if (last !== null) {
+      const k = kinds[Number(f[2]) <= NEWTON_VIOLATION ? "newton" : "plain"];
+      k.ms += ms - last;
+      k.n += 1;
+    }
+    last = ms;
+  }
+  const us = (k) => (k.n > 0 ? (1000 * k.ms) / k.n : NaN);
+  return { plain: us(kinds.plain), newton: us(kinds.newton), nPlain: kinds.plain.n, nNewton: kinds.newton.n };
+}
+
 const { page, close } = await openInChromium(root, "tests/page/bench.html");
 async function chromium(json, solver) {
   return page.evaluate(async ([json, solver]) => {
@@ -100,6 +134,30 @@ try {
   console.log(`|---|${links.map(() => "---|").join("")}`);
   for (const N of steps) for (const solver of solvers) {
     console.log(`| ${N} ${solver} | ${links.map((n) => { const b = best[`${N}/${solver}/${n}`]; return `${b.it} ${b.status}`; }).join(" | ")} |`);
+  }
+
+  // DDP's iterations by kind, natively (a separate timing pass per case).
+  const kinds = {};
+  for (let r = 0; r < repeats; r++) {
+    for (const N of steps) for (const n of links) {
+      const k = ddpKinds(JSON.stringify(problem(n, N)));
+      const b = (kinds[`${N}/${n}`] ??= { plain: Infinity, newton: Infinity });
+      b.plain = Math.min(b.plain, k.plain);
+      b.newton = Math.min(b.newton, k.newton);
+      b.count = `${k.nPlain}/${k.nNewton}`;
+    }
+  }
+  for (const N of steps) {
+    console.log();
+    console.log(`Native DDP by kind of iteration, N = ${N} (minimum of ${repeats} runs; violation above/below ${NEWTON_VIOLATION}):`);
+    console.log();
+    console.log(`| n | ${links.join(" | ")} |`);
+    console.log(`|---|${links.map(() => "---|").join("")}`);
+    const row = (name, f) => console.log(`| ${name} | ${links.map((n) => f(kinds[`${N}/${n}`])).join(" | ")} |`);
+    const fmt = (v) => (Number.isFinite(v) ? v.toFixed(0) : "–");
+    row("iterations z = x / z = [x; ν]", (b) => b.count);
+    row("z = x µs/it", (b) => fmt(b.plain));
+    row("z = [x; ν] µs/it", (b) => fmt(b.newton));
   }
 } finally {
   await close();
