@@ -7,8 +7,9 @@
 
 import { describe, test } from 'node:test';
 import assert from 'node:assert/strict';
+import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
-import { artifacts, browser, finished, lastSolve, open } from './harness.mjs';
+import { artifacts, browser, finished, lastSolve, metric, open } from './harness.mjs';
 
 const problemOf = (h) => JSON.parse(h.problem);
 const err = (page, field) => page.locator(`[data-error-for="${field}"]`).first().innerText();
@@ -223,6 +224,43 @@ describe('editing a character', () => {
     assert.equal(c.problem, h.problem);
     assert.ok(Math.abs(c.cost - h.cost) <= 1e-9, `J ${h.cost} vs ${c.cost}`);
     assert.doesNotMatch(page.url(), /[?&]obs=/);
+    assert.deepEqual(problems, []);
+    await page.close();
+  });
+
+  test('a flight shows the centre of mass at each step and its ballistic arc from the take-off', async () => {
+    const { page, problems } = await open('?preset=luxo_hurdle&solver=sqp');
+    const h = await finished(page);
+    await page.click('#final');
+    const p = problemOf(h);
+    const [dl] = await Promise.all([page.waitForEvent('download'), page.click('#export-json')]);
+    const file = JSON.parse(readFileSync(await dl.path(), 'utf8'));
+    const flights = await page.evaluate(() => JSON.parse(JSON.stringify(window.__spacetime.flights)));
+    // One flight, the schedule's, from its first step to the next phase's first.
+    const start = p.phases[0].steps;
+    assert.deepEqual(flights.map((f) => [f.from, f.to]), [[start, start + p.phases[1].steps]]);
+    const [f] = flights;
+    // The drawn centre of mass is the file's bodies' mass-weighted centre at each step.
+    const mass = file.bodies.reduce((a, b) => a + b.mass, 0);
+    f.com.forEach(([x, y], k) => {
+      const coms = file.body_com[f.from + k];
+      const cx = coms.reduce((a, c, i) => a + file.bodies[i].mass * c[0], 0) / mass;
+      const cy = coms.reduce((a, c, i) => a + file.bodies[i].mass * c[1], 0) / mass;
+      assert.ok(Math.hypot(x - cx, y - cy) <= 1e-12, `step ${f.from + k}: drawn (${x}, ${y}), file (${cx}, ${cy})`);
+    });
+    // The arc passes through the first two steps' centres and falls at g: second differences −g dt², none in x.
+    assert.deepEqual(f.arc[0], f.com[0]);
+    assert.ok(Math.hypot(f.arc[1][0] - f.com[1][0], f.arc[1][1] - f.com[1][1]) <= 1e-12, 'the arc misses the second step');
+    for (let k = 1; k + 1 < f.arc.length; k++) {
+      const ax = f.arc[k + 1][0] - 2 * f.arc[k][0] + f.arc[k - 1][0];
+      const ay = f.arc[k + 1][1] - 2 * f.arc[k][1] + f.arc[k - 1][1];
+      assert.ok(Math.abs(ax) <= 1e-12 && Math.abs(ay + file.gravity * file.dt ** 2) <= 1e-12, `arc step ${k}: ${ax}, ${ay}`);
+    }
+    // How far the discrete motion strays from it (reported, not bounded: the drift is the scheme's).
+    const off = Math.max(...f.com.map((c, k) => Math.hypot(c[0] - f.arc[k][0], c[1] - f.arc[k][1])));
+    assert.ok(Number.isFinite(off) && off > 0, `offset ${off}`);
+    metric(`luxo_hurdle_flight_com_off_arc_max_m=${off.toFixed(4)}`);
+    await page.locator('#arm').screenshot({ path: join(artifacts, 'character-flight-arc.png') });
     assert.deepEqual(problems, []);
     await page.close();
   });

@@ -8,6 +8,7 @@
 // trail of earlier iterations, and the body itself: links, joints, centres
 // of mass and contact points.
 
+import type { Flight } from './flight';
 import { extent, figure, type Figure, type Model } from './figure';
 import { jointPositions, reach, type Pt } from './problem';
 import type { Block, Chain, Obstacle, ViaPoint } from './types';
@@ -67,6 +68,8 @@ export interface Scene {
   arrows?: Arrow[];
   /** A character's ground forces at the shown step, drawn on `arms[arm]`'s contact points. */
   forces?: GroundForces;
+  /** The shown trajectory's flights: its centre of mass and the ballistic arc (flight.ts). */
+  flights?: Flight[];
 }
 
 export interface GroundForces {
@@ -105,6 +108,7 @@ const START = '#64748b';
 const VIA = '#db2777';
 const OBSTACLE = '#b45309';
 const OBSTACLE_HANDLE = '#92400e';
+const ARC = '#7c3aed';
 
 export class ArmView {
   readonly canvas: HTMLCanvasElement;
@@ -211,6 +215,11 @@ export class ArmView {
   }
 
   /** The pose of each trajectory the last scene showed, at its shown time. */
+  /** The flights the canvas last drew. */
+  shownFlights(): Flight[] {
+    return this.last?.flights ?? [];
+  }
+
   /** The ground forces the canvas last drew. */
   shownForces(): DrawnForce[] {
     return this.forces;
@@ -270,6 +279,8 @@ export class ArmView {
     for (const t of s.trail) this.path(t.xs, t.nx, m, t.colour, t.alpha, t.width ?? 1.5);
     for (const a of s.arms) this.path(a.xs, a.nx, m, a.colour, 0.9, 2.25);
 
+    for (const f of s.flights ?? []) this.flight(f);
+
     // Via-points.
     s.via.forEach((v, i) => this.via(s, v, i, lw));
 
@@ -293,6 +304,33 @@ export class ArmView {
    * body's weight: red where it sits on the cone's edge (the friction
    * constraint active), green inside it.
    */
+  /** A flight: the ballistic arc dashed, the centre of mass at each step a dot, labelled at the apex. */
+  private flight(f: Flight): void {
+    const ctx = this.ctx;
+    ctx.save();
+    ctx.strokeStyle = ARC;
+    ctx.fillStyle = ARC;
+    ctx.lineWidth = 1.5;
+    ctx.setLineDash([6, 4]);
+    ctx.beginPath();
+    f.arc.forEach((p, i) => {
+      const [x, y] = this.toScreen(p);
+      if (i === 0) ctx.moveTo(x, y);
+      else ctx.lineTo(x, y);
+    });
+    ctx.stroke();
+    ctx.setLineDash([]);
+    for (const p of f.com) {
+      const [x, y] = this.toScreen(p);
+      ctx.beginPath();
+      ctx.arc(x, y, 1.6, 0, 2 * Math.PI);
+      ctx.fill();
+    }
+    ctx.restore();
+    const apex = f.arc.reduce((a, b) => (b[1] > a[1] ? b : a));
+    this.label(apex, 'centre of mass: ballistic arc', ARC);
+  }
+
   private groundForces(f: Figure, g: GroundForces): void {
     const ctx = this.ctx;
     const perN = WEIGHT_PX / this.scale / Math.max(g.weight, 1e-9);

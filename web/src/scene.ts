@@ -10,6 +10,7 @@ import { modelOf } from './figure';
 import { contactNames, forceAt, heldSteps, weight } from './ground_forces';
 import type { EnginePlay } from './engine_play';
 import type { LiveMode } from './live';
+import { flights, type Flight } from './flight';
 import { dof, hasLanding } from './problem';
 import { iterateAt, type Iterate } from './runs';
 import type { Page } from './state';
@@ -30,11 +31,15 @@ export function drawArm(view: ArmView, page: Page, live: Pick<LiveMode, 'active'
   const multi = (runs?.solvers.length ?? 1) > 1;
   const fr = page.focusRun();
   let forces: GroundForces | undefined;
+  let flown: Flight[] | undefined;
   for (const r of runs?.list() ?? []) {
     if (r.error && r.iterates.length === 0) continue;
     const it = iterateAt(r, k);
     if (!it) continue;
-    if (r === fr) forces = groundForces(p, it, Math.floor(t / r.dt + 1e-9), arms.length);
+    if (r === fr) {
+      forces = groundForces(p, it, Math.floor(t / r.dt + 1e-9), arms.length);
+      flown = flights(p, it.xs, r.nx);
+    }
     arms.push({ xs: it.xs, nx: r.nx, at: t / r.dt, colour: multi ? SOLVER_COLOUR[r.solver] : '#1e293b', label: r.solver });
     if (!multi) {
       const earlier = r.iterates.filter((x) => x.iteration < it.iteration).slice(-6);
@@ -64,6 +69,7 @@ export function drawArm(view: ArmView, page: Page, live: Pick<LiveMode, 'active'
     obstaclesEditable: !page.settings.embed,
     banner,
     forces,
+    flights: flown,
     ...pointer,
   });
 }

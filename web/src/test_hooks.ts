@@ -7,6 +7,7 @@ import type { Actions } from './actions';
 import type { ArmView, DrawnForce } from './draw';
 import type { Figure } from './figure';
 import type { Engine } from './engine';
+import type { Flight } from './flight';
 import type { EnginePlay, EngineReport } from './engine_play';
 import type { LiveMode, LiveReport } from './live';
 import type { SearchPool } from './search_pool';
@@ -48,6 +49,8 @@ export interface TestHooks {
   handle(which: 'ee' | 'landing' | number | { kind: 'obstacle' | 'obstacle-size'; index: number }): { x: number; y: number } | null;
   /** The poses the canvas last drew at the shown time, one per shown trajectory, in world metres. */
   readonly figures: Figure[];
+  /** The flights the canvas last drew: centre of mass and ballistic arc (flight.ts). */
+  readonly flights: Flight[];
   /** The ground forces the canvas last drew on the focused run's character (empty for an arm or in flight). */
   readonly forces: DrawnForce[];
   /** Client coordinates of the world point (x, y) m on the arm canvas. */
@@ -202,6 +205,9 @@ export function exposeTestHooks(s: HookSources): void {
               : JSON.stringify(x.handle) === JSON.stringify(which),
         );
       return h ? client(h.at) : null;
+    },
+    get flights() {
+      return view.shownFlights();
     },
     get figures() {
       return view.shownFigures();
