@@ -136,8 +136,9 @@ export class ArmView {
     this.resize();
   }
 
-  /** The half size the view holds during a drag (`fit`). */
+  /** The half size the view holds during a drag (`fit`), and the last one drawn. */
   private held: number | null = null;
+  private half = 1;
 
   resize(): void {
     const r = this.canvas.getBoundingClientRect();
@@ -162,9 +163,17 @@ export class ArmView {
   private fit(s: Scene): number {
     if (s.active && this.held !== null) return this.held;
     this.held = null;
-    const half = this.fitExtent(s);
-    if (s.active) this.held = half;
-    return half;
+    this.half = this.fitExtent(s);
+    if (s.active) this.held = this.half;
+    return this.half;
+  }
+
+  /**
+   * Holds the view as last drawn, from the press that starts a drag: the
+   * drag's first move can change the goal before a frame draws it active.
+   */
+  hold(): void {
+    this.held = this.half;
   }
 
   private fitExtent(s: Scene): number {

@@ -66,6 +66,7 @@ export class CanvasPointer {
     }
     this.press = { x: e.clientX, y: e.clientY, handle: h, moved: false };
     if (h && h.kind !== 'via') {
+      view.hold();
       page.setDragging(h);
       canvas.setPointerCapture(e.pointerId);
       this.setCursor(h);
