@@ -287,30 +287,13 @@ impl Ddp {
     /// the iterations crawl. The test is the guess's own one-step defects
     /// |F(x_t, u_t) − x_{t+1}| ≤ 1e-6 (1 + max |x|), not its rollout, which
     /// multiplies an answer's 1e-9 defects by the flight's sensitivity.
-    pub(super) fn check_feasible_start(
-        &mut self,
-        ocp: &Ocp,
-        guess: &Trajectory,
-    ) -> Result<(), Status> {
-        let (nx, nu) = (self.nx, self.nu);
-        let (xs, us) = (&guess.xs, &guess.us);
+    pub(super) fn check_feasible_start(&self, ocp: &Ocp, guess: &Trajectory) -> Result<(), Status> {
+        let xs = &guess.xs;
         if xs.len() != self.traj.xs.len() {
             return Ok(());
         }
         let scale = xs.iter().fold(1.0f64, |a, v| max_nan(a, v.abs()));
-        let mut off: f64 = 0.0;
-        for t in 0..self.steps {
-            let next = &mut self.dx_next;
-            ocp.model.step(
-                t,
-                &xs[t * nx..(t + 1) * nx],
-                &us[t * nu..(t + 1) * nu],
-                next,
-            );
-            for (p, q) in next.iter().zip(&xs[(t + 1) * nx..(t + 2) * nx]) {
-                off = max_nan(off, (p - q).abs());
-            }
-        }
+        let off = ocp.violations(xs, &guess.us).dynamics;
         if off <= 1e-6 * scale {
             return Ok(());
         }
