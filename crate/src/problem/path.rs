@@ -175,6 +175,32 @@ impl Ocp {
         worst
     }
 
+    /// The least clearance, m, of any link or body from any obstacle over
+    /// t = 1 … N of `xs` (negative inside one), without the margin: whether
+    /// a motion the solver did not make, an engine's, clears the hurdle.
+    /// `None` without obstacles; NaN if any state is.
+    pub fn obstacle_clearance(&self, xs: &[f64]) -> Option<f64> {
+        if self.obstacles.is_empty() {
+            return None;
+        }
+        let rows = self.path_rows();
+        let first = match &self.model {
+            Plant::Chain(_) => 0,
+            Plant::Character(c) => c.tree.contacts.len(),
+        };
+        let mut least = f64::INFINITY;
+        self.each_path_step(xs, |_, g| {
+            for &v in &g[first..rows] {
+                least = if v.is_nan() || least.is_nan() {
+                    f64::NAN
+                } else {
+                    least.min(v + self.margin)
+                };
+            }
+        });
+        Some(least)
+    }
+
     /// `f(t, g(x_t))` for t = 1 … N of the states `xs` (flat, (N + 1) · 2n),
     /// nothing without path rows.
     pub fn each_path_step(&self, xs: &[f64], mut f: impl FnMut(usize, &[f64])) {

@@ -10,7 +10,8 @@
 //! * [`pd`] (an arm's initial guess), [`keyframe`] (a character's),
 //!   [`multistart`], [`augmented`] (the
 //!   augmented Lagrangian shared by DDP and the adjoint method), [`kkt`]
-//!   (the optimality check) and [`settings_check`].
+//!   (the optimality check), [`lqr`] (a tracking LQR about a plan, the
+//!   feedback of a solver that keeps no gains) and [`settings_check`].
 
 pub mod adjoint;
 pub mod augmented;
@@ -18,6 +19,7 @@ pub mod ddp;
 pub mod driver;
 pub mod keyframe;
 pub mod kkt;
+pub mod lqr;
 pub mod method;
 pub mod multistart;
 pub mod pd;

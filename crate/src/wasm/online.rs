@@ -8,7 +8,7 @@ use super::{err, parse_problem, text};
 use crate::error::{whole, FieldError};
 use crate::model::{Chain, MAX_LINKS};
 use crate::online::{OnlineSession, OnlineSettings};
-use crate::world::{play_plan, Playback};
+use crate::world::{play_plan, Gains, Playback};
 use wasm_bindgen::prelude::*;
 
 /// A link index from JS; the session checks it against its chain.
@@ -134,28 +134,51 @@ pub struct EnginePlayback {
     inner: Playback,
 }
 
+/// NaN for an absent figure.
+fn or_nan(v: Option<f64>) -> f64 {
+    v.unwrap_or(f64::NAN)
+}
+
 #[wasm_bindgen]
 impl EnginePlayback {
     /// Engine states open loop, flat (N + 1)·nx.
     pub fn open_loop(&self) -> Vec<f64> {
-        self.inner.open_loop.clone()
+        self.inner.open_loop.states.clone()
     }
-    /// Engine states with feedback (empty when no gains were given).
+    /// Engine states with feedback, flat (N + 1)·nx.
     pub fn feedback(&self) -> Vec<f64> {
-        self.inner.feedback.clone().unwrap_or_default()
+        self.inner.feedback.states.clone()
+    }
+    /// Whether the feedback gains were the plan's own (DDP, iLQR) rather
+    /// than the tracking LQR's.
+    pub fn plan_gains(&self) -> bool {
+        self.inner.gains == Gains::Plan
     }
     pub fn open_loop_terminal_error(&self) -> f64 {
-        self.inner.open_loop_terminal_error
+        self.inner.open_loop.terminal_error
     }
-    /// NaN when no gains were given.
     pub fn feedback_terminal_error(&self) -> f64 {
-        self.inner.feedback_terminal_error.unwrap_or(f64::NAN)
+        self.inner.feedback.terminal_error
+    }
+    /// A character's root x at N less the plan's, m; NaN for an arm.
+    pub fn open_loop_landing_error(&self) -> f64 {
+        or_nan(self.inner.open_loop.landing_error)
+    }
+    pub fn feedback_landing_error(&self) -> f64 {
+        or_nan(self.inner.feedback.landing_error)
+    }
+    /// The least clearance from the obstacles, m; NaN without obstacles.
+    pub fn open_loop_clearance(&self) -> f64 {
+        or_nan(self.inner.open_loop.clearance)
+    }
+    pub fn feedback_clearance(&self) -> f64 {
+        or_nan(self.inner.feedback.clearance)
     }
 }
 
 /// Plays a finished solve of `problem_json` (states `xs`, controls `us`, and
 /// the DDP/iLQR gains from `Session.feedback_gains()`, or an empty array
-/// for none) in the engine.
+/// for the tracking LQR's) in the engine.
 #[wasm_bindgen]
 pub fn play_in_engine(
     #[wasm_bindgen(unchecked_param_type = "string")] problem_json: JsValue,

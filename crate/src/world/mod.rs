@@ -1,4 +1,5 @@
-//! The *world* of the online mode: the chain simulated by an independent
+//! The *world* of the online mode and of "play in the engine": the arm or
+//! character simulated by an independent
 //! physics engine, [Rapier](https://rapier.rs) (`rapier2d-f64`), rather than
 //! by the optimiser's own equations of motion.
 //!
@@ -6,15 +7,26 @@
 //! never looks inside: it reads x = [q; q̇] back from the engine and applies
 //! joint torques, exactly as it would on a robot.
 //!
-//! * [`RapierChain`]: one dynamic body per link, revolute impulse joints,
-//!   torques as equal and opposite body torques;
-//! * [`play`]: the engine driven by a planned trajectory, open loop or with
-//!   the planner's feedback gains;
-//! * [`play_plan`] ([`playback`]): both of those for a finished solve, with
-//!   their terminal errors (the page's "play in the engine").
+//! * [`RapierChain`]: an arm, one dynamic body per link, revolute impulse
+//!   joints, torques as equal and opposite body torques;
+//! * [`RapierTree`]: a character, the same for a tree on a floating root,
+//!   with ball colliders at its contact points on a ground with friction;
+//! * [`play_plan`] ([`playback`]): a finished solve's torques played open
+//!   loop and with feedback, with their terminal and landing errors and
+//!   their clearance of the obstacles (the page's "play in the engine").
 
 pub mod playback;
 mod rapier_chain;
+mod rapier_tree;
 
-pub use playback::{play_plan, Playback};
-pub use rapier_chain::{play, reference_rollout, RapierChain, WorldSettings};
+pub use playback::{play, play_plan, Gains, Motion, Playback};
+pub use rapier_chain::{reference_rollout, RapierChain, WorldSettings};
+pub use rapier_tree::{RapierTree, CONTACT_RADIUS};
+
+/// What a plan's playback needs of an engine world.
+pub trait Engine {
+    /// x = [q; q̇] read back from the engine.
+    fn state(&self) -> Vec<f64>;
+    /// Steps for `seconds` (whole engine steps) under the torques `u`, held.
+    fn advance(&mut self, u: &[f64], seconds: f64);
+}

@@ -74,6 +74,13 @@ pub struct RapierChain {
     time: f64,
 }
 
+/// The angle a read from the engine, in (−π, π], moved by whole turns to
+/// the one nearest `previous`: an unwrapped angle stays continuous across
+/// steps.
+pub(super) fn unwrap_onto(previous: f64, a: f64) -> f64 {
+    previous + wrap(a - wrap(previous))
+}
+
 /// Wraps an angle into (−π, π].
 fn wrap(a: f64) -> f64 {
     let r = (a + PI).rem_euclid(2.0 * PI) - PI;
@@ -87,7 +94,7 @@ fn wrap(a: f64) -> f64 {
 /// The inertia Rapier is given: Rapier reads an inertia of exactly 0 as
 /// "rotation locked" (its inverse is stored as 0), so a point-mass link
 /// (I = 0, allowed by [`Chain::validate`]) gets a negligible positive one.
-fn engine_inertia(mass: f64, length: f64, inertia: f64) -> f64 {
+pub(super) fn engine_inertia(mass: f64, length: f64, inertia: f64) -> f64 {
     inertia.max(1e-9 * mass * length * length)
 }
 
@@ -254,7 +261,7 @@ impl RapierChain {
         self.time += self.dt();
         for i in 0..n {
             let a = self.world.bodies[self.bodies[i]].rotation().angle();
-            self.phi[i] += wrap(a - wrap(self.phi[i]));
+            self.phi[i] = unwrap_onto(self.phi[i], a);
         }
     }
 
@@ -316,42 +323,13 @@ impl RapierChain {
     }
 }
 
-/// Plays a planned trajectory in the engine: u_t = ū_t (open loop, `gains`
-/// `None`) or u_t = ū_t + K_t (x_t − x̄_t) (with the planner's feedback
-/// gains, flat N·n·2n row-major per step, and its planned states x̄), each
-/// held for `control_dt`. Returns the engine's states at the control
-/// instants, flat (N + 1)·2n.
-pub fn play(
-    chain: &Chain,
-    x0: &[f64],
-    control_dt: f64,
-    us: &[f64],
-    feedback: Option<(&[f64], &[f64])>,
-    settings: WorldSettings,
-) -> Vec<f64> {
-    let n = chain.n();
-    let nx = 2 * n;
-    let steps = us.len() / n;
-    let mut world = RapierChain::new(chain, x0, settings);
-    let mut out = Vec::with_capacity((steps + 1) * nx);
-    let mut u = vec![0.0; n];
-    for t in 0..steps {
-        let x = world.state();
-        out.extend_from_slice(&x);
-        u.copy_from_slice(&us[t * n..(t + 1) * n]);
-        if let Some((xs_plan, gains)) = feedback {
-            let k = &gains[t * n * nx..(t + 1) * n * nx];
-            let xbar = &xs_plan[t * nx..(t + 1) * nx];
-            for i in 0..n {
-                for j in 0..nx {
-                    u[i] += k[i * nx + j] * (x[j] - xbar[j]);
-                }
-            }
-        }
-        world.advance(&u, control_dt);
+impl super::Engine for RapierChain {
+    fn state(&self) -> Vec<f64> {
+        RapierChain::state(self)
     }
-    out.extend_from_slice(&world.state());
-    out
+    fn advance(&mut self, u: &[f64], seconds: f64) {
+        RapierChain::advance(self, u, seconds)
+    }
 }
 
 /// Our own model stepped at `dt` with `integrator` under the same held
