@@ -9,7 +9,7 @@ import { describe, test } from 'node:test';
 import assert from 'node:assert/strict';
 import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
-import { artifacts, browser, finished, lastSolve, metric, open } from './harness.mjs';
+import { artifacts, browser, finished, lastSolve, metric, open, setScrub } from './harness.mjs';
 
 const problemOf = (h) => JSON.parse(h.problem);
 const err = (page, field) => page.locator(`[data-error-for="${field}"]`).first().innerText();
@@ -296,4 +296,76 @@ describe('editing a character', () => {
     assert.deepEqual(problems, []);
     await page.close();
   });
+
+  test('play in the engine: a character in Rapier, its landing error and its clearance of the hurdle shown', async () => {
+    for (const preset of ['biped_step', 'luxo_hurdle']) {
+      const { page, problems } = await open(`?preset=${preset}&solver=sqp`);
+      const h = await finished(page);
+      assert.equal(h.status, 'converged', JSON.stringify(h.results));
+      assert.equal(await page.locator('#engine-play').isDisabled(), false);
+      await page.click('#engine-play');
+      await page.waitForFunction(() => ['done', 'error'].includes(window.__spacetime.engine.status), null, { timeout: 60_000 });
+      const e = await page.evaluate(() => window.__spacetime.engine);
+      assert.equal(e.status, 'done', e.message);
+      assert.equal(e.gains, 'lqr');
+      metric(`engine_play_${preset}_sqp_lqr open_loop_landing_m=${e.openLoopLanding.toFixed(4)} feedback_landing_m=${e.feedbackLanding.toFixed(4)} feedback_clearance_m=${e.feedbackClearance}`);
+      const text = await page.locator('#engine-result').innerText();
+      assert.match(text, /open loop: terminal error .*, lands [+−]\d+\.\d cm from the mark/);
+      if (preset === 'biped_step') {
+        // The step the plan resolves: the LQR puts the engine's biped on its mark.
+        assert.ok(Math.abs(e.feedbackLanding) < 0.01 && Math.abs(e.openLoopLanding) > 0.1, JSON.stringify(e));
+        assert.equal(e.feedbackClearance, null);
+      } else {
+        assert.match(text, /(clears the obstacles by|enters an obstacle by) \d+\.\d cm/);
+        assert.equal(typeof e.feedbackClearance, 'number');
+      }
+      // Both engine bodies are drawn over the plan, as characters.
+      await page.waitForTimeout(800);
+      const figures = await page.evaluate(() => window.__spacetime.figures);
+      assert.equal(figures.length, 3);
+      assert.ok(figures.every((f) => f.contacts.length > 0 && f.base === null));
+      await page.screenshot({ path: join(artifacts, `engine-play-${preset}.png`), fullPage: true });
+      assert.deepEqual(problems, []);
+      await page.close();
+    }
+  });
+
+  test('the camera follows the root of a long jump, a toggle fixes it, and the URL keeps the choice', async () => {
+    // 2 m: the motion is five times the lamp's size, and the solve need not end for the view to show it.
+    const { page, problems } = await open('?preset=luxo_hop&solver=sqp&land=2');
+    await page.waitForFunction(() => window.__spacetime.figures.length > 0, null, { timeout: 30_000 });
+    const size = await page.locator('#arm').boundingBox();
+    const inView = (p) => p.x >= size.x && p.x <= size.x + size.width && p.y >= size.y && p.y <= size.y + size.height;
+    const rootAt = async (frac) => {
+      await setScrub(page, 1000 * frac);
+      await page.waitForTimeout(150);
+      return page.evaluate(() => {
+        const f = window.__spacetime.figures[0];
+        const height = Math.max(...f.segments.flat().map((p) => p[1])) - Math.min(...f.segments.flat().map((p) => p[1]));
+        const top = window.__spacetime.clientOf(0, height);
+        const bottom = window.__spacetime.clientOf(0, 0);
+        return { ...window.__spacetime.clientOf(f.tip[0], f.tip[1]), px: bottom.y - top.y };
+      });
+    };
+    assert.ok(await page.locator('#camera-follow').isChecked());
+    const [a, b] = [await rootAt(0), await rootAt(1)];
+    assert.ok(inView(a) && inView(b), `the root left the view: ${JSON.stringify([a, b, size])}`);
+    // Fixed: the whole jump shows, the lamp drawn smaller.
+    await page.uncheck('#camera-follow');
+    assert.match(page.url(), /cam=fixed/);
+    const [c, d] = [await rootAt(0), await rootAt(1)];
+    assert.ok(inView(c) && inView(d));
+    assert.ok(c.px < 0.6 * a.px, `fixed ${c.px} px vs followed ${a.px} px`);
+    const again = await open(page.url().slice(browser.base.length));
+    assert.equal(await again.page.locator('#camera-follow').isChecked(), false);
+    await again.page.close();
+    // Hostile values are named and leave the default.
+    const bad = await open('?preset=luxo_hop&cam=sideways');
+    assert.ok(await bad.page.locator('#camera-follow').isChecked());
+    assert.match(await bad.page.locator('#notice').innerText(), /cam.*follow or fixed/);
+    await bad.page.close();
+    assert.deepEqual(problems, []);
+    await page.close();
+  });
 });
+

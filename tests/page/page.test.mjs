@@ -559,14 +559,19 @@ describe('page', () => {
     assert.match(text, /with DDP's feedback gains: \d\.\d\de[+-]\d+/);
     await page.waitForTimeout(1200);
     await page.screenshot({ path: join(artifacts, 'engine-play.png'), fullPage: true });
-    // SQP keeps no gains: open loop only, said so.
+    assert.equal(e.gains, 'plan');
+    // SQP keeps no gains: the crate's tracking LQR about its plan, said so.
     await page.selectOption('#solver', 'sqp');
     const h2 = await finished(page, h.solveId + 1);
     assert.equal(h2.status, 'converged');
     await page.click('#engine-play');
     await page.waitForFunction(() => window.__spacetime.engine.status === 'done', null, { timeout: 60_000 });
-    assert.equal(await page.evaluate(() => window.__spacetime.engine.feedbackError), null);
-    assert.match(await page.locator('#engine-result').innerText(), /SQP keeps no gains/);
+    const e2 = await page.evaluate(() => window.__spacetime.engine);
+    metric(`engine_play_seed_sqp_lqr open_loop_terminal_error=${e2.openLoopError.toExponential(2)} feedback_terminal_error=${e2.feedbackError.toExponential(2)}`);
+    assert.equal(e2.gains, 'lqr');
+    assert.ok(e2.feedbackError < 0.1 && e2.openLoopError > 10 * e2.feedbackError, JSON.stringify(e2));
+    assert.equal(e2.feedbackLanding, null);
+    assert.match(await page.locator('#engine-result').innerText(), /with an LQR about SQP's plan: terminal error/);
     assert.deepEqual(problems, []);
     await page.close();
   });

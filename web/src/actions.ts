@@ -16,7 +16,7 @@ import type { SolverClient } from './solver_client';
 import type { Page } from './state';
 import type { WarmStart } from './protocol';
 import type { FieldError, Preset, Problem, Solver, SolverChoice } from './types';
-import { toSearch, type FieldKey } from './url';
+import { toSearch, type Camera, type FieldKey } from './url';
 
 export class Actions implements ControlsHost, SearchHost {
   private searches = 0;
@@ -117,6 +117,13 @@ export class Actions implements ControlsHost, SearchHost {
     page.startSolve(id, [s.solver], s.problem, 'tour', Object.keys(starts) as Solver[], `start ${k} of the search`);
     page.invalidate('search');
     this.enginePlay.clear();
+  }
+
+  /** Whether a character's camera follows its root; kept in the URL. */
+  setCamera(camera: Camera): void {
+    this.page.settings.camera = camera;
+    this.writeUrl();
+    this.page.invalidate('arm');
   }
 
   setDragStart(start: 'answer' | 'pd'): void {

@@ -243,6 +243,8 @@ export class Controls {
       for (const i of [this.friction, this.landing, this.phases]) i.removeAttribute('aria-invalid');
     }
     this.timeline.render(p);
+    el<HTMLElement>('camera-row').hidden = p.tree === null;
+    el<HTMLInputElement>('camera-follow').checked = state.camera === 'follow';
     this.margin.value = String(p.obstacle_margin);
     this.margin.removeAttribute('aria-invalid');
     this.renderObstacles(p);

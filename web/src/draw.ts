@@ -70,6 +70,8 @@ export interface Scene {
   forces?: GroundForces;
   /** The shown trajectory's flights: its centre of mass and the ballistic arc (flight.ts). */
   flights?: Flight[];
+  /** A character's camera follows its root (`arms[0]`'s) where the whole motion would draw it small. */
+  follow?: boolean;
 }
 
 export interface GroundForces {
@@ -89,6 +91,11 @@ export interface DrawnForce {
   force: Pt;
   onCone: boolean;
 }
+
+/** A character's camera follows its root when the motion is this many pose sizes across (draw.ts `followRoot`). */
+const FOLLOW_RATIO = 3;
+/** The followed view's smaller side, in pose sizes. */
+const FOLLOW_WINDOW = 3;
 
 /** Screen length of an arrow of one body weight, px. */
 const WEIGHT_PX = 90;
@@ -177,14 +184,34 @@ export class ArmView {
   }
 
   private fitExtent(s: Scene): number {
-    const [x0, y0, x1, y1] = extent(s.model, s.start, s.goal);
+    const box = extent(s.model, s.start, s.goal);
+    const [x0, y0, x1, y1] = box;
     const w = Math.max(x1 - x0, 1e-3);
     const h = Math.max(y1 - y0, 1e-3);
     // An arm's box is its reach circle's; a character's poses get room to move.
     const room = s.model.kind === 'arm' ? 1.12 : 1.5;
     this.scale = Math.min(this.cssW / (w * room), this.cssH / (h * room));
     this.centre = [(x0 + x1) / 2, (y0 + y1) / 2];
+    if (s.follow && s.model.kind === 'character' && s.arms[0]) this.followRoot(s, box);
     return Math.max(w, h) / 2;
+  }
+
+  /**
+   * The camera on a character's root: where the start-to-goal box is more
+   * than `FOLLOW_RATIO` times the start pose's size, the whole motion would
+   * draw the body small, so the view frames a window `FOLLOW_WINDOW` poses
+   * wide about the shown root instead, its floor as the fixed view's.
+   */
+  private followRoot(s: Scene, box: [number, number, number, number]): void {
+    const [px0, py0, px1, py1] = extent(s.model, s.start, s.start);
+    const size = Math.max(px1 - px0, py1 - py0, 1e-3);
+    if (Math.max(box[2] - box[0], box[3] - box[1]) <= FOLLOW_RATIO * size) return;
+    const a = s.arms[0];
+    const root = figure(s.model, stateAt(a.xs, a.nx, a.at)).tip;
+    const window = FOLLOW_WINDOW * size;
+    this.scale = Math.min(this.cssW, this.cssH) / window;
+    const halfH = this.cssH / (2 * this.scale);
+    this.centre = [root[0] + (px0 + px1) / 2 - s.start[0], Math.max(root[1] + (py0 + py1) / 2 - s.start[1], box[1] + 0.9 * halfH)];
   }
 
   /** World point (metres) to CSS pixels. */

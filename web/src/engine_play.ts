@@ -1,13 +1,15 @@
 // "Play in the engine": the focused solver's final torques sent to the
-// engine (Rapier) in the engine worker, open loop and, for DDP/iLQR, with the
-// plan's feedback gains u = ū_t + K_t (x − x̄_t). Both engine motions are
-// overlaid on the planned one with their own colours, animated by the same
-// player, and their terminal errors are shown as numbers.
+// engine (Rapier) in the engine worker, open loop and with feedback
+// u = ū_t + K_t (x − x̄): DDP's and iLQR's own gains, or for a solver that
+// keeps none the tracking LQR the crate makes about its plan. Both engine
+// motions are overlaid on the planned one with their own colours, animated
+// by the same player, with their terminal errors, a character's landing
+// error and the obstacles' clearance as numbers.
 
 import { span, swatch } from './dom';
 import type { ArmTrajectory } from './draw';
 import type { Engine } from './engine';
-import type { FromEngine } from './protocol';
+import type { EngineMotion, FromEngine } from './protocol';
 import type { Run } from './runs';
 import { SOLVER_LABEL } from './types';
 
@@ -19,8 +21,42 @@ export interface EngineReport {
   status: 'idle' | 'running' | 'done' | 'error';
   openLoopError: number | null;
   feedbackError: number | null;
+  /** A character's root x at N less the plan's, m (null for an arm). */
+  openLoopLanding: number | null;
+  feedbackLanding: number | null;
+  /** The least clearance from the obstacles, m (null without obstacles). */
+  openLoopClearance: number | null;
+  feedbackClearance: number | null;
+  /** Whose gains the feedback used: the plan's own, or the tracking LQR's. */
+  gains: 'plan' | 'lqr' | null;
   message: string;
 }
+
+const IDLE: EngineReport = {
+  status: 'idle',
+  openLoopError: null,
+  feedbackError: null,
+  openLoopLanding: null,
+  feedbackLanding: null,
+  openLoopClearance: null,
+  feedbackClearance: null,
+  gains: null,
+  message: '',
+};
+
+/** NaN (a figure that does not apply) as null. */
+const known = (v: number) => (Number.isNaN(v) ? null : v);
+
+/** The figures of one motion, as shown. */
+function describe(m: EngineMotion): string {
+  const parts = [`terminal error ${fmt(m.terminalError)}`];
+  if (!Number.isNaN(m.landingError)) parts.push(`lands ${signedCm(m.landingError)} from the mark`);
+  if (!Number.isNaN(m.clearance)) parts.push(m.clearance >= 0 ? `clears the obstacles by ${cm(m.clearance)}` : `enters an obstacle by ${cm(-m.clearance)}`);
+  return parts.join(', ');
+}
+
+const cm = (v: number) => `${(100 * v).toFixed(1)} cm`;
+const signedCm = (v: number) => (Number.isFinite(v) ? `${v >= 0 ? '+' : '−'}${cm(Math.abs(v))}` : '–');
 
 interface Played {
   key: string;
@@ -32,7 +68,7 @@ interface Played {
 const fmt = (v: number) => (Number.isFinite(v) ? v.toExponential(2) : '–');
 
 export class EnginePlay {
-  private readonly status: EngineReport = { status: 'idle', openLoopError: null, feedbackError: null, message: '' };
+  private status: EngineReport = { ...IDLE };
   private readonly engine: Engine;
   private readonly out: HTMLElement;
   private id = 0;
@@ -71,9 +107,7 @@ export class EnginePlay {
   clear(): void {
     this.played = null;
     this.pending = null;
-    this.status.status = 'idle';
-    this.status.openLoopError = null;
-    this.status.feedbackError = null;
+    this.status = { ...IDLE };
     this.out.hidden = true;
   }
 
@@ -90,15 +124,25 @@ export class EnginePlay {
     }
     if (m.type !== 'played') return false;
     this.pending = null;
-    this.played = { key: p.key, nx: p.nx, openLoop: m.openLoop, feedback: m.feedback };
-    this.status.status = 'done';
-    this.status.openLoopError = m.openLoopError;
-    this.status.feedbackError = m.feedback.length ? m.feedbackError : null;
+    this.played = { key: p.key, nx: p.nx, openLoop: m.openLoop.states, feedback: m.feedback.states };
+    const [o, f] = [m.openLoop, m.feedback];
+    this.status = {
+      status: 'done',
+      openLoopError: o.terminalError,
+      feedbackError: f.terminalError,
+      openLoopLanding: known(o.landingError),
+      feedbackLanding: known(f.landingError),
+      openLoopClearance: known(o.clearance),
+      feedbackClearance: known(f.clearance),
+      gains: m.planGains ? 'plan' : 'lqr',
+      message: '',
+    };
     const name = SOLVER_LABEL[p.solver];
-    const parts: [string, string][] = [[OPEN_LOOP, `open loop: terminal error ${fmt(m.openLoopError)}`]];
-    if (m.feedback.length) parts.push([FEEDBACK, `with ${name}'s feedback gains: ${fmt(m.feedbackError)}`]);
-    else parts.push(['#94a3b8', `no feedback: ${name} keeps no gains (DDP and iLQR do)`]);
-    this.show(`${name}'s torques in the engine (Rapier), max-abs x_N − x_goal:`, parts);
+    const gains = m.planGains ? `with ${name}'s feedback gains` : `with an LQR about ${name}'s plan`;
+    this.show(`${name}'s torques in the engine (Rapier):`, [
+      [OPEN_LOOP, `open loop: ${describe(o)}`],
+      [FEEDBACK, `${gains}: ${describe(f)}`],
+    ]);
     return true;
   }
 
@@ -115,9 +159,10 @@ export class EnginePlay {
   arms(key: string, at: number): ArmTrajectory[] {
     const p = this.played;
     if (!p || p.key !== key) return [];
-    const out: ArmTrajectory[] = [{ xs: p.openLoop, nx: p.nx, at, colour: OPEN_LOOP, label: 'engine, open loop' }];
-    if (p.feedback.length) out.push({ xs: p.feedback, nx: p.nx, at, colour: FEEDBACK, label: 'engine, feedback' });
-    return out;
+    return [
+      { xs: p.openLoop, nx: p.nx, at, colour: OPEN_LOOP, label: 'engine, open loop' },
+      { xs: p.feedback, nx: p.nx, at, colour: FEEDBACK, label: 'engine, feedback' },
+    ];
   }
 
   private show(title: string, parts: [string, string][]): void {

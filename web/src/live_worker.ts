@@ -10,7 +10,8 @@
 // queueing frames.
 //
 // "Play in the engine": one call to play_in_engine, answered with both
-// playbacks.
+// playbacks (with the plan's gains, or the tracking LQR's the crate makes
+// when the plan has none).
 //
 // Bad input (a bad mass, a malformed goal) comes back from Rust as a JsError
 // and is posted as 'live-error'; the session goes on. A panic is posted as
@@ -120,18 +121,11 @@ function handle(m: ToEngine): void {
     case 'play':
       try {
         const p = play_in_engine(m.problem, m.xs, m.us, m.gains);
-        const openLoop = p.open_loop();
-        const feedback = p.feedback();
-        const msg: FromEngine = {
-          type: 'played',
-          id: m.id,
-          openLoop,
-          feedback,
-          openLoopError: p.open_loop_terminal_error(),
-          feedbackError: p.feedback_terminal_error(),
-        };
+        const openLoop = { states: p.open_loop(), terminalError: p.open_loop_terminal_error(), landingError: p.open_loop_landing_error(), clearance: p.open_loop_clearance() };
+        const feedback = { states: p.feedback(), terminalError: p.feedback_terminal_error(), landingError: p.feedback_landing_error(), clearance: p.feedback_clearance() };
+        const msg: FromEngine = { type: 'played', id: m.id, planGains: p.plan_gains(), openLoop, feedback };
         p.free();
-        worker.post(msg, [openLoop.buffer, feedback.buffer]);
+        worker.post(msg, [openLoop.states.buffer, feedback.states.buffer]);
       } catch (e) {
         if (!worker.reportCrash(e)) worker.post({ type: 'play-error', id: m.id, message: errorText(e) });
       }

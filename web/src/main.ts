@@ -36,7 +36,7 @@ async function main(): Promise<void> {
   const presets = packagePresets();
   const validate = validateProblem;
 
-  const defaults: PageState = { preset: 'seed', solver: DEFAULT_SOLVER, problem: normalise(presets.find((p) => p.name === 'seed')!.problem), embed: false };
+  const defaults: PageState = { preset: 'seed', solver: DEFAULT_SOLVER, problem: normalise(presets.find((p) => p.name === 'seed')!.problem), embed: false, camera: 'follow' };
   const parsed = parseSearch(location.search, presets, validate, defaults);
   const page = new Page(parsed.state);
   if (page.settings.embed) document.body.classList.add('embed');
@@ -102,6 +102,8 @@ async function main(): Promise<void> {
   el<HTMLButtonElement>('engine-play').addEventListener('click', () => actions.playInEngine());
   el<HTMLButtonElement>('cancel-solve').addEventListener('click', () => actions.cancel());
   el<HTMLButtonElement>('restart-pd').addEventListener('click', () => actions.restartFromPd());
+  const follow = el<HTMLInputElement>('camera-follow');
+  follow.addEventListener('change', () => actions.setCamera(follow.checked ? 'follow' : 'fixed'));
   const dragStart = el<HTMLSelectElement>('drag-start');
   dragStart.addEventListener('change', () => actions.setDragStart(dragStart.value === 'pd' ? 'pd' : 'answer'));
   document.addEventListener('keydown', (e) => {

@@ -62,6 +62,18 @@ export type FromSolver =
 
 // The engine worker (live mode and "play in the engine").
 
+/** One engine motion under a plan (crate::world::Motion); NaN for a figure that does not apply. */
+export interface EngineMotion {
+  /** States at the plan's steps, flat (N + 1)·nx. */
+  states: Float64Array;
+  /** max-abs of x_N − x_goal over the fixed components. */
+  terminalError: number;
+  /** A character's root x at N less the plan's, m; NaN for an arm. */
+  landingError: number;
+  /** The least clearance of any body from any obstacle, m; NaN without obstacles. */
+  clearance: number;
+}
+
 /** A force on a link's centre of mass during one frame, N. */
 export interface Push {
   link: number;
@@ -101,7 +113,14 @@ export type FromEngine =
     }
   /** Bad input to the live session: a readable message, the session goes on. */
   | { type: 'live-error'; id: number; field: LiveField; link: number | null; message: string }
-  | { type: 'played'; id: number; openLoop: Float64Array; feedback: Float64Array; openLoopError: number; feedbackError: number }
+  | {
+      type: 'played';
+      id: number;
+      /** Whether the feedback gains were the plan's own (DDP, iLQR), not the tracking LQR's about it. */
+      planGains: boolean;
+      openLoop: EngineMotion;
+      feedback: EngineMotion;
+    }
   | { type: 'play-error'; id: number; message: string }
   /** A crash of the engine's wasm code (a panic): the page replaces the worker. */
   | { type: 'fatal'; message: string };

@@ -70,6 +70,7 @@ export function drawArm(view: ArmView, page: Page, live: Pick<LiveMode, 'active'
     banner,
     forces,
     flights: flown,
+    follow: page.settings.camera === 'follow',
     ...pointer,
   });
 }

@@ -197,14 +197,9 @@ export class Page {
   }
 
   /** The focused run converged with a trajectory to play in the engine. */
-  /** Whether the problem is an arm's: live mode, the engine and the search serve arms; a character is solved and shown. */
-  isArm(): boolean {
-    return this.settings.problem.tree === null;
-  }
-
   canPlayInEngine(): boolean {
     const fr = this.focusRun();
-    return this.isArm() && !!fr && fr.done && !fr.error && isConverged(fr.result?.status) && fr.iterates.length > 0;
+    return !!fr && fr.done && !fr.error && isConverged(fr.result?.status) && fr.iterates.length > 0;
   }
 
   /** The solvers the solver choice runs, in order. */

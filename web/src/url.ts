@@ -31,6 +31,8 @@
 //            add up to N
 //   land     character: the floating root's terminal x (m)
 //   embed    1 = only the canvas and a minimal control strip
+//   cam      character: follow (default) | fixed, whether the camera
+//            follows the root of a motion too long to show whole at size
 
 import { controls, dof, hasLanding, limits, isRod, links, normalise, reach, rod, withLinkCount } from './problem';
 import type { FieldError as WasmFieldError, Obstacle, Phase, Preset, Problem, SolverChoice, ViaPoint } from './types';
@@ -54,6 +56,7 @@ export type FieldKey =
   | 'terminal'
   | 'pd'
   | 'embed'
+  | 'camera'
   | 'friction'
   | 'phases'
   | 'landing'
@@ -65,11 +68,14 @@ export interface FieldError {
   message: string;
 }
 
+export type Camera = 'follow' | 'fixed';
+
 export interface PageState {
   preset: string;
   solver: SolverChoice;
   problem: Problem;
   embed: boolean;
+  camera: Camera;
 }
 
 /** Thrown by the parsers below; the message names the value and the rule. */
@@ -238,7 +244,7 @@ export function phasesText(phases: Phase[]): string {
 /** The URL parameters parseSearch reads. */
 export const KNOWN = new Set([
   'preset', 'solver', 'n', 'm', 'l', 'com', 'I', 'g', 'T', 'N', 'int', 'q0', 'qd0', 'qg', 'qdg',
-  'umax', 'via', 'obs', 'margin', 'R', 'Q', 'term', 'kp', 'kv', 'embed', 'mu', 'ph', 'land',
+  'umax', 'via', 'obs', 'margin', 'R', 'Q', 'term', 'kp', 'kv', 'embed', 'cam', 'mu', 'ph', 'land',
 ]);
 
 /**
@@ -296,6 +302,11 @@ export function parseSearch(
   attempt('embed', 'embed', (t) => {
     if (t !== '0' && t !== '1') throw new InputError(`must be 0 or 1, got “${clip(t)}”`);
     embed = t === '1';
+  });
+  let camera: Camera = 'follow';
+  characterAttempt('cam', 'camera', (t) => {
+    if (t !== 'follow' && t !== 'fixed') throw new InputError(`must be follow or fixed, got “${clip(t)}”`);
+    camera = t;
   });
 
   armAttempt('n', 'links', (t) => {
@@ -400,9 +411,9 @@ export function parseSearch(
     if (problemError !== null) {
       errors.push({ field: fieldKeyOf(problemError.field), param: '', message: `URL problem rejected: ${problemError.message}` });
     }
-    return { state: { ...fallback, embed, solver }, errors };
+    return { state: { ...fallback, embed, camera, solver }, errors };
   }
-  return { state: { preset, solver, problem: p, embed }, errors };
+  return { state: { preset, solver, problem: p, embed, camera }, errors };
 }
 
 const num = (x: number) => String(x);
@@ -453,6 +464,7 @@ export function toSearch(s: PageState): string {
     if (hasLanding(p)) out.push(['land', num(p.goal[0])]);
   }
   if (s.embed) out.push(['embed', '1']);
+  if (!arm && s.camera === 'fixed') out.push(['cam', 'fixed']);
   return out
     .map(([k, v]) => `${k}=${encodeURIComponent(v).replace(/%2C/g, ',').replace(/%3B/g, ';').replace(/%3A/g, ':')}`)
     .join('&');

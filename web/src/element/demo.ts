@@ -116,6 +116,7 @@ export class Demo {
     this.frame.dataset.controls = controls;
     // A figure (controls="none") offers nothing to drag or click.
     page.settings.embed = controls === 'none';
+    page.settings.camera = state.camera;
     const same = !!page.runs && page.runs.problem === problemJson(state.problem) && page.settings.solver === state.solver;
     page.setPreset(state.preset);
     page.setSolver(state.solver);

@@ -19,7 +19,7 @@ export function loadPackage(): Promise<Package> {
   loading ??= init({ module_or_path: new URL('./spacetime_bg.wasm', import.meta.url) }).then(() => {
     const presets = packagePresets();
     const seed = presets.find((p) => p.name === 'seed')!.problem;
-    return { presets, defaults: () => ({ preset: 'seed', solver: DEFAULT_SOLVER, problem: normalise(seed), embed: false }) };
+    return { presets, defaults: () => ({ preset: 'seed', solver: DEFAULT_SOLVER, problem: normalise(seed), embed: false, camera: 'follow' }) };
   });
   return loading;
 }
