@@ -124,7 +124,9 @@ fn bad_plans_are_typed_errors() {
 /// 90 rad/s), so the plan's own torques, run in our own model at 1 ms with
 /// the contacts held exactly, already leave it (luxo_hop's head by 0.08
 /// rad in 50 ms), and the LQR about it does not land them, in that model or
-/// in the engine (docs/online.md). Their figures are printed, not bounded.
+/// in the engine (docs/online.md). On the lamp the LQR still more than
+/// halves the open loop's miss (−36 cm against −87 cm on luxo_hop); the
+/// hopper falls with it.
 #[test]
 fn the_lqr_tracks_a_characters_plan_that_its_step_resolves() {
     for task in ["biped_step", "luxo_hop", "luxo_hurdle", "hopper"] {
@@ -154,8 +156,14 @@ fn the_lqr_tracks_a_characters_plan_that_its_step_resolves() {
         );
         assert!(fb.states.iter().all(|v| v.is_finite()), "{task}");
         assert_eq!(fb.clearance.is_some(), !ocp.obstacles.is_empty(), "{task}");
+        let (o, f) = (open.landing_error.unwrap(), fb.landing_error.unwrap());
+        if task.starts_with("luxo") {
+            assert!(
+                f.abs() < 0.5 * o.abs(),
+                "{task}: {f} m with the LQR, {o} m open loop"
+            );
+        }
         if task == "biped_step" {
-            let (o, f) = (open.landing_error.unwrap(), fb.landing_error.unwrap());
             assert!(o.abs() > 0.1, "{task}: open loop landed {o} m off");
             assert!(f.abs() < 0.01, "{task}: the LQR landed {f} m off");
             assert!(fb.terminal_error < 0.1, "{task}: {}", fb.terminal_error);
