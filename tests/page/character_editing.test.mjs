@@ -310,7 +310,7 @@ describe('editing a character', () => {
       assert.equal(e.gains, 'lqr');
       metric(`engine_play_${preset}_sqp_lqr open_loop_landing_m=${e.openLoopLanding.toFixed(4)} feedback_landing_m=${e.feedbackLanding.toFixed(4)} feedback_clearance_m=${e.feedbackClearance}`);
       const text = await page.locator('#engine-result').innerText();
-      assert.match(text, /open loop: terminal error .*, lands [+−]\d+\.\d cm from the mark/);
+      assert.match(text, /open loop: terminal error .*, lands [+−]\d+\.\d{3} m from the mark/);
       if (preset === 'biped_step') {
         // The step the plan resolves: the LQR puts the engine's biped on its mark.
         assert.ok(Math.abs(e.feedbackLanding) < 0.01 && Math.abs(e.openLoopLanding) > 0.1, JSON.stringify(e));
@@ -336,10 +336,10 @@ describe('editing a character', () => {
     await page.waitForFunction(() => window.__spacetime.figures.length > 0, null, { timeout: 30_000 });
     const size = await page.locator('#arm').boundingBox();
     const inView = (p) => p.x >= size.x && p.x <= size.x + size.width && p.y >= size.y && p.y <= size.y + size.height;
-    const rootAt = async (frac) => {
-      await setScrub(page, 1000 * frac);
-      await page.waitForTimeout(150);
-      return page.evaluate(() => {
+    const rootAt = async (frac, on = page) => {
+      await setScrub(on, 1000 * frac);
+      await on.waitForTimeout(150);
+      return on.evaluate(() => {
         const f = window.__spacetime.figures[0];
         const height = Math.max(...f.segments.flat().map((p) => p[1])) - Math.min(...f.segments.flat().map((p) => p[1]));
         const top = window.__spacetime.clientOf(0, height);
@@ -363,6 +363,12 @@ describe('editing a character', () => {
     const bad = await open('?preset=luxo_hop&cam=sideways');
     assert.ok(await bad.page.locator('#camera-follow').isChecked());
     assert.match(await bad.page.locator('#notice').innerText(), /cam.*follow or fixed/);
+    // A preset's hop shows whole either way: the camera follows only a motion five poses across.
+    await bad.page.waitForFunction(() => window.__spacetime.figures.length > 0, null, { timeout: 30_000 });
+    const followed = await rootAt(0.5, bad.page);
+    await bad.page.uncheck('#camera-follow');
+    const fixed = await rootAt(0.5, bad.page);
+    assert.ok(Math.abs(followed.px - fixed.px) < 0.5 && Math.abs(followed.x - fixed.x) < 0.5, JSON.stringify([followed, fixed]));
     await bad.page.close();
     assert.deepEqual(problems, []);
     await page.close();

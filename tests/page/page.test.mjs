@@ -556,7 +556,7 @@ describe('page', () => {
     assert.ok(e.openLoopError > 10 * e.feedbackError);
     const text = await page.locator('#engine-result').innerText();
     assert.match(text, /open loop: terminal error \d\.\d\de[+-]\d+/);
-    assert.match(text, /with DDP's feedback gains: \d\.\d\de[+-]\d+/);
+    assert.match(text, /with DDP's feedback gains: terminal error \d\.\d\de[+-]\d+/);
     await page.waitForTimeout(1200);
     await page.screenshot({ path: join(artifacts, 'engine-play.png'), fullPage: true });
     assert.equal(e.gains, 'plan');

@@ -92,8 +92,8 @@ export interface DrawnForce {
   onCone: boolean;
 }
 
-/** A character's camera follows its root when the motion is this many pose sizes across (draw.ts `followRoot`). */
-const FOLLOW_RATIO = 3;
+/** A character's camera follows its root when the motion is this many pose sizes across (`followRoot`): the presets are at most 3.2, so their views stay whole. */
+const FOLLOW_RATIO = 5;
 /** The followed view's smaller side, in pose sizes. */
 const FOLLOW_WINDOW = 3;
 

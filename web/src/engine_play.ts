@@ -50,13 +50,13 @@ const known = (v: number) => (Number.isNaN(v) ? null : v);
 /** The figures of one motion, as shown. */
 function describe(m: EngineMotion): string {
   const parts = [`terminal error ${fmt(m.terminalError)}`];
-  if (!Number.isNaN(m.landingError)) parts.push(`lands ${signedCm(m.landingError)} from the mark`);
+  if (!Number.isNaN(m.landingError)) parts.push(`lands ${signedMetres(m.landingError)} from the mark`);
   if (!Number.isNaN(m.clearance)) parts.push(m.clearance >= 0 ? `clears the obstacles by ${cm(m.clearance)}` : `enters an obstacle by ${cm(-m.clearance)}`);
   return parts.join(', ');
 }
 
 const cm = (v: number) => `${(100 * v).toFixed(1)} cm`;
-const signedCm = (v: number) => (Number.isFinite(v) ? `${v >= 0 ? '+' : '−'}${cm(Math.abs(v))}` : '–');
+const signedMetres = (v: number) => (Number.isFinite(v) ? `${v >= 0 ? '+' : '−'}${Math.abs(v).toFixed(3)} m` : '–');
 
 interface Played {
   key: string;
