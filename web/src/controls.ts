@@ -322,22 +322,11 @@ export class Controls {
         o.kind === 'circle'
           ? `${i + 1}. disc at (${x}, ${y}) m, radius ${o.size[0].toFixed(3)} m`
           : `${i + 1}. box at (${x}, ${y}) m, ${(2 * o.size[0]).toFixed(3)} × ${(2 * o.size[1]).toFixed(3)} m`;
-      const del = document.createElement('button');
-      del.type = 'button';
-      del.className = 'btn small';
-      del.textContent = 'Remove';
-      del.setAttribute('aria-label', `remove obstacle ${i + 1}`);
-      del.addEventListener('click', () => this.edit('obstacles', null, (q) => ({ ...q, obstacles: q.obstacles.filter((_, j) => j !== i) })));
+      const del = removeButton(`remove obstacle ${i + 1}`, () => this.edit('obstacles', null, (q) => ({ ...q, obstacles: q.obstacles.filter((_, j) => j !== i) })));
       li.append(what, del);
       return li;
     });
-    if (items.length === 0) {
-      const li = document.createElement('li');
-      li.className = 'empty';
-      li.textContent = 'None.';
-      items.push(li);
-    }
-    this.obstacleList.replaceChildren(...items);
+    this.obstacleList.replaceChildren(...orNone(items));
   }
 
   private renderVia(p: Problem): void {
@@ -363,21 +352,30 @@ export class Controls {
       );
       const unit = document.createElement('span');
       unit.textContent = 's';
-      const del = document.createElement('button');
-      del.type = 'button';
-      del.className = 'btn small';
-      del.textContent = 'Remove';
-      del.setAttribute('aria-label', `remove via-point ${i + 1}`);
-      del.addEventListener('click', () => this.edit('via', null, (q) => ({ ...q, via_points: q.via_points.filter((_, j) => j !== i) })));
+      const del = removeButton(`remove via-point ${i + 1}`, () => this.edit('via', null, (q) => ({ ...q, via_points: q.via_points.filter((_, j) => j !== i) })));
       li.append(what, time, unit, del);
       items.push(li);
     });
-    if (items.length === 0) {
-      const li = document.createElement('li');
-      li.className = 'empty';
-      li.textContent = 'None.';
-      items.push(li);
-    }
-    this.viaList.replaceChildren(...items);
+    this.viaList.replaceChildren(...orNone(items));
   }
+}
+
+/** A list's items, or a single "None." item for an empty list. */
+function orNone(items: HTMLLIElement[]): HTMLLIElement[] {
+  if (items.length > 0) return items;
+  const li = document.createElement('li');
+  li.className = 'empty';
+  li.textContent = 'None.';
+  return [li];
+}
+
+/** A list item's small Remove button. */
+function removeButton(label: string, remove: () => void): HTMLButtonElement {
+  const del = document.createElement('button');
+  del.type = 'button';
+  del.className = 'btn small';
+  del.textContent = 'Remove';
+  del.setAttribute('aria-label', label);
+  del.addEventListener('click', remove);
+  return del;
 }

@@ -25,6 +25,8 @@ pub use rapier_tree::{RapierTree, CONTACT_RADIUS};
 
 /// What a plan's playback needs of an engine world.
 pub trait Engine {
+    /// The engine's time step, s.
+    fn dt(&self) -> f64;
     /// x = [q; q̇] read back from the engine.
     fn state(&self) -> Vec<f64>;
     /// Steps for `seconds` (whole engine steps) under the torques `u`, held.

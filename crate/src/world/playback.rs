@@ -89,23 +89,18 @@ pub fn play_plan(
     };
     let settings = engine_settings(ocp.dt());
     let run = |feedback: Option<(&[f64], &[f64])>| {
-        let states = match &ocp.model {
-            Plant::Chain(d) => play(
-                &mut RapierChain::new(&d.chain, &ocp.x0, settings),
-                ocp,
-                us,
-                feedback,
-            ),
-            Plant::Character(c) => play(
-                &mut RapierTree::new(&c.tree, &c.ground, ocp.friction, &ocp.x0, settings),
-                ocp,
-                us,
-                feedback,
-            ),
-        };
-        let landing_error = match &ocp.model {
-            Plant::Chain(_) => None,
-            Plant::Character(_) => Some(states[steps * nx] - xs[steps * nx]),
+        let (states, landing_error) = match &ocp.model {
+            Plant::Chain(d) => {
+                let mut world = RapierChain::new(&d.chain, &ocp.x0, settings);
+                (play(&mut world, ocp, us, feedback), None)
+            }
+            Plant::Character(c) => {
+                let mut world =
+                    RapierTree::new(&c.tree, &c.ground, ocp.friction, &ocp.x0, settings);
+                let states = play(&mut world, ocp, us, feedback);
+                let landing = states[steps * nx] - xs[steps * nx];
+                (states, Some(landing))
+            }
         };
         Motion {
             terminal_error: ocp.terminal_error(&states),
@@ -137,10 +132,9 @@ pub fn play(
     feedback: Option<(&[f64], &[f64])>,
 ) -> Vec<f64> {
     let (nx, nu, steps) = (ocp.nx(), ocp.nu(), ocp.steps);
-    let sub = engine_settings(ocp.dt());
-    let substeps = (ocp.dt() / sub.dt).round() as usize;
+    let substeps = (ocp.dt() / world.dt()).round().max(1.0) as usize;
     let mut out = Vec::with_capacity((steps + 1) * nx);
-    let mut u = vec![0.0; nu];
+    let (mut u, mut xbar) = (vec![0.0; nu], vec![0.0; nx]);
     for t in 0..steps {
         out.extend_from_slice(&world.state());
         let ubar = &us[t * nu..(t + 1) * nu];
@@ -154,16 +148,18 @@ pub fn play(
             &xs_plan[(t + 1) * nx..(t + 2) * nx],
         );
         for s in 0..substeps {
-            let x = world.state();
             let a = s as f64 / substeps as f64;
+            for j in 0..nx {
+                xbar[j] = from[j] + a * (to[j] - from[j]);
+            }
+            let x = world.state();
             u.copy_from_slice(ubar);
             for i in 0..nu {
                 for j in 0..nx {
-                    let xbar = from[j] + a * (to[j] - from[j]);
-                    u[i] += k[i * nx + j] * (x[j] - xbar);
+                    u[i] += k[i * nx + j] * (x[j] - xbar[j]);
                 }
             }
-            world.advance(&u, sub.dt);
+            world.advance(&u, world.dt());
         }
     }
     out.extend_from_slice(&world.state());

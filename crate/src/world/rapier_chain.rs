@@ -94,8 +94,37 @@ fn wrap(a: f64) -> f64 {
 /// The inertia Rapier is given: Rapier reads an inertia of exactly 0 as
 /// "rotation locked" (its inverse is stored as 0), so a point-mass link
 /// (I = 0, allowed by [`Chain::validate`]) gets a negligible positive one.
-pub(super) fn engine_inertia(mass: f64, length: f64, inertia: f64) -> f64 {
+fn engine_inertia(mass: f64, length: f64, inertia: f64) -> f64 {
     inertia.max(1e-9 * mass * length * length)
+}
+
+/// A body's mass and inertia about its frame's origin, its centre of mass.
+fn mass_properties(mass: f64, length: f64, inertia: f64) -> MassProperties {
+    MassProperties::new(Vector::ZERO, mass, engine_inertia(mass, length, inertia))
+}
+
+/// An empty world with gravity g along −y and the engine's step and
+/// solver iterations.
+pub(super) fn new_world(gravity: f64, settings: WorldSettings) -> PhysicsWorld {
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vector::new(0.0, -gravity);
+    world.integration_parameters.dt = settings.dt;
+    world.integration_parameters.num_solver_iterations = settings.solver_iterations.max(1);
+    world
+}
+
+/// A dynamic body of a link's or a tree body's inertia, never asleep.
+pub(super) fn insert_link_body(
+    world: &mut PhysicsWorld,
+    mass: f64,
+    length: f64,
+    inertia: f64,
+) -> RigidBodyHandle {
+    world.insert_body(
+        RigidBodyBuilder::dynamic()
+            .additional_mass_properties(mass_properties(mass, length, inertia))
+            .can_sleep(false),
+    )
 }
 
 impl RapierChain {
@@ -103,24 +132,12 @@ impl RapierChain {
     pub fn new(chain: &Chain, x0: &[f64], settings: WorldSettings) -> Self {
         let n = chain.n();
         assert_eq!(x0.len(), 2 * n, "x0 has length {} for n = {n}", x0.len());
-        let mut world = PhysicsWorld::new();
-        world.gravity = Vector::new(0.0, -chain.gravity);
-        world.integration_parameters.dt = settings.dt;
-        world.integration_parameters.num_solver_iterations = settings.solver_iterations.max(1);
+        let mut world = new_world(chain.gravity, settings);
         let base = world.insert_body(RigidBodyBuilder::fixed());
         let mut bodies = Vec::with_capacity(n);
         let mut parent = base;
         for (i, l) in chain.links.iter().enumerate() {
-            let props = MassProperties::new(
-                Vector::ZERO,
-                l.mass,
-                engine_inertia(l.mass, l.length, l.inertia),
-            );
-            let body = world.insert_body(
-                RigidBodyBuilder::dynamic()
-                    .additional_mass_properties(props)
-                    .can_sleep(false),
-            );
+            let body = insert_link_body(&mut world, l.mass, l.length, l.inertia);
             let anchor1 = if i == 0 {
                 Vector::ZERO
             } else {
@@ -237,11 +254,7 @@ impl RapierChain {
         let l = &mut self.chain.links[link];
         l.inertia *= mass / l.mass;
         l.mass = mass;
-        let props = MassProperties::new(
-            Vector::ZERO,
-            l.mass,
-            engine_inertia(l.mass, l.length, l.inertia),
-        );
+        let props = mass_properties(l.mass, l.length, l.inertia);
         self.world.bodies[self.bodies[link]].set_additional_mass_properties(props, true);
     }
 
@@ -324,6 +337,9 @@ impl RapierChain {
 }
 
 impl super::Engine for RapierChain {
+    fn dt(&self) -> f64 {
+        RapierChain::dt(self)
+    }
     fn state(&self) -> Vec<f64> {
         RapierChain::state(self)
     }

@@ -28,7 +28,7 @@
 //! which let it sink by up to its allowed linear error and slide where the
 //! force nears the cone's edge.
 
-use super::rapier_chain::{engine_inertia, unwrap_onto, WorldSettings};
+use super::rapier_chain::{insert_link_body, new_world, unwrap_onto, WorldSettings};
 use crate::model::ground::Block;
 use crate::model::tree::kinematics::Frames;
 use crate::model::tree::{Root, Tree, MAX_DOF};
@@ -62,10 +62,7 @@ impl RapierTree {
     ) -> Self {
         let n = tree.n();
         assert_eq!(x0.len(), 2 * tree.dof(), "x0 has length {}", x0.len());
-        let mut world = PhysicsWorld::new();
-        world.gravity = Vector::new(0.0, -tree.gravity);
-        world.integration_parameters.dt = settings.dt;
-        world.integration_parameters.num_solver_iterations = settings.solver_iterations.max(1);
+        let mut world = new_world(tree.gravity, settings);
         let (points, ground) = (Group::GROUP_1, Group::GROUP_2);
         let ground_groups = InteractionGroups::new(ground, points, InteractionTestMode::And);
         let point_groups = InteractionGroups::new(points, ground, InteractionTestMode::And);
@@ -86,16 +83,7 @@ impl RapierTree {
         let base = world.insert_body(RigidBodyBuilder::fixed());
         let mut bodies: Vec<RigidBodyHandle> = Vec::with_capacity(n);
         for (i, b) in tree.bodies.iter().enumerate() {
-            let props = MassProperties::new(
-                Vector::ZERO,
-                b.mass,
-                engine_inertia(b.mass, b.length, b.inertia),
-            );
-            let body = world.insert_body(
-                RigidBodyBuilder::dynamic()
-                    .additional_mass_properties(props)
-                    .can_sleep(false),
-            );
+            let body = insert_link_body(&mut world, b.mass, b.length, b.inertia);
             let joint = |anchor: Vector| {
                 RevoluteJointBuilder::new()
                     .local_anchor1(anchor)
@@ -129,7 +117,7 @@ impl RapierTree {
             bodies,
             tree: tree.clone(),
             phi: vec![0.0; n],
-            torque: vec![0.0; n],
+            torque: vec![0.0; tree.nu()],
         };
         w.set_state(x0);
         w
@@ -150,11 +138,12 @@ impl RapierTree {
         let mut cols = [[0.0; 2]; MAX_DOF];
         let mut omega = vec![0.0; tree.n()];
         for i in 0..tree.n() {
-            let b = &tree.bodies[i];
-            let w = qd[tree.angle_index(i)] + b.parent.map_or(0.0, |p| omega[p]);
-            omega[i] = w;
-            let phi = frames.sin[i].atan2(frames.cos[i]);
+            let (b, k) = (&tree.bodies[i], tree.angle_index(i));
+            // the model's angles, unwrapped, as the engine's are kept
+            let phi = q[k] + b.parent.map_or(0.0, |p| self.phi[p]);
+            let w = qd[k] + b.parent.map_or(0.0, |p| omega[p]);
             self.phi[i] = phi;
+            omega[i] = w;
             let c = frames.com[i];
             frames.jacobian(tree, i, c, &mut cols);
             let mut v = [0.0; 2];
@@ -167,12 +156,6 @@ impl RapierTree {
             rb.set_linvel(Vector::new(v[0], v[1]), true);
             rb.set_angvel(w, true);
         }
-        // the model's angles, not their wrapped copies
-        let mut phi = vec![0.0; tree.n()];
-        for (i, b) in tree.bodies.iter().enumerate() {
-            phi[i] = q[tree.angle_index(i)] + b.parent.map_or(0.0, |p| phi[p]);
-        }
-        self.phi = phi;
     }
 
     /// x = [q; q̇] read back: a floating root's (x, y) is its joint end
@@ -230,6 +213,9 @@ impl RapierTree {
 }
 
 impl super::Engine for RapierTree {
+    fn dt(&self) -> f64 {
+        RapierTree::dt(self)
+    }
     fn state(&self) -> Vec<f64> {
         RapierTree::state(self)
     }
